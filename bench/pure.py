@@ -22,7 +22,13 @@ import time
 from exosuit_control.controllers import AssistController, Measurement
 from exosuit_control.energy import EnergyAccumulator, make_energy_model, MODELS
 from exosuit_control.estimators import EstimatorParams
-from exosuit_control.offline import LoopConfig, run_loop
+from exosuit_control.offline import JointValues, LoopConfig, run_loop
+from exosuit_control.supervision import (
+    CableSupervisor,
+    ControllerSupervisor,
+    LoopTiming,
+    WatchdogSettings,
+)
 from exosuit_control.transmission import CableDrive, CableParams, DriveLimits
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.plant import PlantModel
@@ -53,8 +59,29 @@ def measure(samples: int = 4000) -> dict[str, float]:
             for s in points:
                 out = controller.update(Measurement(s.angle, s.velocity, s.acceleration,
                                                     s.human_torque, s.assist_torque), 1e-3)
-                drive.command(out.assist_torque, s.angle, s.velocity, s.motor_velocity, 1e-3)
+                drive.command(out.assist_torque, s.angle, s.velocity, s.motor_velocity, 1e-3,
+                              s.motor_torque)
         figures[f'controller_{estimator}_us'] = _best_us(control, len(points))
+
+        def supervised(estimator: str = estimator) -> None:
+            # What the controller and cable nodes run per sample, gates and watchdogs included.
+            timing = LoopTiming()
+            ctrl = ControllerSupervisor(
+                AssistController('agc', arm, estimator, EstimatorParams(), 80.0), timing,
+                WatchdogSettings())
+            cable_sup = CableSupervisor(CableDrive(cable, DriveLimits()), timing,
+                                        WatchdogSettings())
+            for k, s in enumerate(points):
+                stamp = k * 1_000_000
+                joint = JointValues(stamp, s.angle, s.velocity, s.assist_torque, s.motor_angle,
+                                    s.motor_velocity, s.motor_torque)
+                ctrl.offer('human', stamp, s.human_torque, 0.0)
+                ctrl.offer('accel', stamp, s.acceleration, 0.0)
+                request = ctrl.offer('joint', stamp, joint, 0.0)
+                cable_sup.on_joint(stamp, joint, 0.0)
+                assert request is not None
+                cable_sup.on_assist(stamp, request.torque, 0.0)
+        figures[f'supervised_{estimator}_us'] = _best_us(supervised, len(points))
 
     plant = PlantModel(arm=arm)
     commands = record.motor_commands[:samples]

@@ -10,6 +10,7 @@ agc_controller:
     recovery_hold: 0.2
     recovery_steps: 100
     watchdog_steps: 2
+    stamp_tolerance: 0.1
     estimator:
       kind: "least_squares"
       initial_inertia: 0.1

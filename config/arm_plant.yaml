@@ -34,3 +34,8 @@ arm_plant:
       kind: "flex"
       amplitude: 1.5707963267948966
       frequency: 1.5707963267948966
+    motor:
+      max_torque: 2.0
+      max_torque_rate: 1000.0
+      source_hold: 0.2
+      command_node: "cable_transmission"

@@ -6,3 +6,4 @@ metabolic_monitor:
     body_mass: 3.398887
     minimum_activation: 0.01
     publish_rate_hz: 0.0
+    max_stamp_jump: 1.0

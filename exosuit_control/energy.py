@@ -105,6 +105,11 @@ class EnergyAccumulator:
         self.activations = r.activations
         self.reserve_torque = r.reserve_torque
 
+    def restart(self) -> None:
+        """The samples start again (a new run): the next one integrates nothing, energy counts
+        on from there."""
+        self.stamp_ns = None
+
     @property
     def total(self) -> float:
         return self.energy[-1]

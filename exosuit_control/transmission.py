@@ -103,7 +103,7 @@ class DriveLimits:
     max_motor_torque: float = 2.0
     """N·m at the motor."""
     max_torque_rate: float = 500.0
-    """N·m/s at the motor; ``inf`` disables the limit."""
+    """N·m/s: the largest rise of the motor torque; ``inf`` disables the limit."""
     slack_tolerance: float = 10.0
     """rad/s of motor speed the motor may pay out beyond what the elbow explains."""
 
@@ -121,30 +121,34 @@ class DriveOutput:
 
 
 class CableDrive:
-    """τ_a request → τ_m: inverse map, tension only, torque limit, rate limit, slack check."""
+    """τ_a request → τ_m: inverse map, tension only, rate limit, torque limit, slack check.
+
+    The rate limit holds back rises only: less tension is the safe direction, and a request
+    for zero (a controller that tripped) must reach the motor at once. It starts from the torque
+    the motor *applied* over the last step, as the joint state reports it, not from the last
+    command sent: after a step the motor applied as zero (a missed command, a fault), the next
+    command ramps up from zero, and two commands computed from the same sample (interleaved
+    stamps) cannot add their steps up.
+    """
 
     def __init__(self, cable: CableParams, limits: DriveLimits) -> None:
         self.cable = cable
         self.limits = limits
-        self._last = 0.0
-
-    def reset(self) -> None:
-        """The motor is at zero (after a fault): the next command ramps up from there."""
-        self._last = 0.0
 
     def command(self, assist: float, angle: float, velocity: float, motor_speed: float,
-                dt: float) -> DriveOutput:
+                dt: float, applied: float) -> DriveOutput:
+        """τ_m for the request ``assist`` (N·m at the elbow) at the joint state (θ, θ̇, θ̇_m)
+        whose motor torque over the last step was ``applied``; ``dt`` the step (s)."""
         lim = self.limits
+        # A reading: trusted no further than the limits (and a non-number as zero).
+        previous = (min(applied, lim.max_motor_torque) if applied > 0.0 else 0.0)
         request = motor_torque_for(assist, angle, motor_speed, self.cable)
+        ceiling = previous + lim.max_torque_rate * dt
+        rate_limited = min(request, lim.max_motor_torque) > ceiling
         limited = request > lim.max_motor_torque
-        tau = min(request, lim.max_motor_torque)
-        step = lim.max_torque_rate * dt
-        rate_limited = abs(tau - self._last) > step
-        if rate_limited:
-            tau = min(max(tau, self._last - step), self._last + step)
+        tau = min(request, ceiling, lim.max_motor_torque)
         explained = motor_velocity(angle, velocity, self.cable)
         is_slack = tau > 0.0 and motor_speed < explained - lim.slack_tolerance
         if is_slack:
             tau = 0.0
-        self._last = tau
         return DriveOutput(tau, limited, rate_limited, is_slack)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+import json
 from pathlib import Path
 import sys
 import time
@@ -22,8 +23,13 @@ FAULTS: dict[str, tuple[int, int]] = {}
 """test_faults.py's catalogue: fault -> (tried, survived)."""
 
 
+CATALOGUE = ROOT / 'build' / 'fault_catalogue.json'
+"""Where a run leaves the catalogue's counts; ``tools/generate_docs.py --faults`` takes them into
+docs/results/ and the README's table."""
+
+
 def pytest_terminal_summary(terminalreporter: Any) -> None:
-    """Print the fault catalogue's tried/survived counts (the README lists them)."""
+    """Print the fault catalogue's tried/survived counts and write them for the README."""
     if not FAULTS:
         return
     tried = sum(t for t, _ in FAULTS.values())
@@ -31,6 +37,10 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
     terminalreporter.write_sep('-', f'fault catalogue: {ok} of {tried} faults survived')
     for name, (t, s) in FAULTS.items():
         terminalreporter.write_line(f'  {name}: tried {t}, survived {s}')
+    CATALOGUE.parent.mkdir(exist_ok=True)
+    CATALOGUE.write_text(json.dumps(
+        {name: {'tried': t, 'survived': s} for name, (t, s) in FAULTS.items()}, indent=1) + '\n')
+    terminalreporter.write_line(f'  (written to {CATALOGUE.relative_to(ROOT)})')
 
 
 @pytest.fixture(scope='session', autouse=True)
@@ -84,3 +94,8 @@ def arm26_model() -> Path:
     path = ROOT.parent / 'shared' / 'models' / 'arm26.osim'
     assert path.is_file(), f'{path} is missing: the OpenSim checks need the shared arm26 model'
     return path
+
+
+# The fault harness's fixture, for every test module that runs faults (faultkit imports from
+# this module, so it comes last).
+from faultkit import loop  # noqa: E402, F401

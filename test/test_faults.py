@@ -10,174 +10,22 @@ catalogue's tried/survived counts (see `conftest.pytest_terminal_summary`).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-import contextlib
 import math
 import os
 import signal
 import time
 
 from conftest import FAULTS, spin_until
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, WrenchStamped
+from faultkit import FakePlant, graph_and_context, LOOP, MS, survived, WATCHDOG_STEPS
+from geometry_msgs.msg import WrenchStamped
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from exosuit_control import qos
-from exosuit_control.conversions import (
-    fill_acceleration,
-    fill_joint_state,
-    fill_torque,
-    JointSample,
-    stamp_to_ns,
-)
-from exosuit_control.graph import isolated_domain, NodeGraph
-from exosuit_sim.arm import ArmParams, gravity_torque
-from exosuit_sim.plant import PlantModel
-
-MS = 1_000_000
-WATCHDOG_STEPS = 2  # cable_transmission's default watchdog_steps
-
-
-class FakePlant(Node):
-    """The plant in lockstep, from the pure model; ``mutate`` may corrupt or drop messages."""
-
-    def __init__(self, context: Context, payload: float = 3.0, controller: bool = False) -> None:
-        super().__init__('fake_plant', context=context)
-        # controller=True: also play a GC controller on /assist_torque_cmd (cable-only tests).
-        self.pub_assist = (self.create_publisher(WrenchStamped, '/assist_torque_cmd',
-                                                 qos.COMMAND) if controller else None)
-        self.model = PlantModel(arm=ArmParams(payload_mass=payload))
-        self.sample = self.model.initial()
-        self.step = 0
-        self.pub_joint = self.create_publisher(JointState, '/joint_states', qos.STATE)
-        self.pub_accel = self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
-        self.pub_human = self.create_publisher(WrenchStamped, '/human_torque', qos.STATE)
-        self.missed = 0
-        self.commands: dict[int, float] = {}  # the first command of each step
-        self.log: list[tuple[int, float]] = []  # every command, in arrival order
-        self.diagnostics: dict[str, list[tuple[bytes, str]]] = {}
-        self.create_subscription(WrenchStamped, '/motor_torque_cmd', self._on_command,
-                                 qos.COMMAND)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
-                                 qos.COMMAND)
-
-    def _on_command(self, msg: WrenchStamped) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
-        self.commands.setdefault(stamp, msg.wrench.torque.z)
-        self.log.append((stamp, msg.wrench.torque.z))
-
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            self.diagnostics.setdefault(status.name, []).append((status.level, status.message))
-
-    def errors(self, node: str) -> list[str]:
-        return [m for level, m in self.diagnostics.get(node, [])
-                if level == DiagnosticStatus.ERROR]
-
-    def publish(self, mutate: Callable[[dict], None] | None = None) -> int:
-        s, stamp = self.sample, self.step * MS
-        msgs = {
-            'human': fill_torque(WrenchStamped(), stamp, s.human_torque),
-            'accel': fill_acceleration(AccelStamped(), stamp, s.acceleration),
-            'joint': fill_joint_state(JointState(), JointSample(
-                stamp, s.angle, s.velocity, s.assist_torque, s.motor_angle, s.motor_velocity,
-                s.motor_torque)),
-        }
-        if self.pub_assist is not None:
-            msgs['assist'] = fill_torque(WrenchStamped(), stamp,
-                                         gravity_torque(s.angle, self.model.arm))
-        if mutate is not None:
-            mutate(msgs)
-        for key, pub in (('human', self.pub_human), ('accel', self.pub_accel),
-                         ('joint', self.pub_joint), ('assist', self.pub_assist)):
-            if msgs.get(key) is not None and pub is not None:
-                pub.publish(msgs[key])
-        return stamp
-
-    def run(self, executor, steps: int, mutate=None, timeout: float = 0.5) -> list[float]:
-        """Step ``steps`` times in lockstep; return the motor torque of each step."""
-        torques = []
-        for _ in range(steps):
-            stamp = self.publish(mutate)
-            deadline, resend = time.monotonic() + timeout, time.monotonic() + 0.2
-            while stamp not in self.commands:
-                # Like arm_plant: resend a sample whose command has not come (start-up) and,
-                # like a motor driver, apply zero for a command that never comes.
-                if time.monotonic() > resend:
-                    self.publish(mutate)
-                    resend = time.monotonic() + 0.2
-                if time.monotonic() > deadline:
-                    self.commands[stamp] = 0.0
-                    self.missed += 1
-                    break
-                executor.spin_once(timeout_sec=0.01)
-            torques.append(self.commands[stamp])
-            self.step += 1
-            self.sample = self.model.step(self.sample, torques[-1], 1e-3, time=self.step * 1e-3)
-        return torques
-
-
-@contextlib.contextmanager
-def graph_and_context(nodes: dict[str, dict]) -> Iterator[tuple[NodeGraph, Context]]:
-    with isolated_domain() as domain, NodeGraph(domain) as graph:
-        for name, params in nodes.items():
-            graph.start(name, params)
-        ctx = Context()
-        rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            yield graph, ctx
-        finally:
-            rclpy.try_shutdown(context=ctx)
-
-
-LOOP = {'agc_controller': {'gc.payload_mass': 3.0}, 'cable_transmission': {}}
-
-
-@pytest.fixture
-def loop() -> Iterator[tuple[NodeGraph, FakePlant, SingleThreadedExecutor]]:
-    """Real controller and cable processes, the fake plant, 200 healthy steps already run."""
-    with graph_and_context(LOOP) as (graph, ctx):
-        plant = FakePlant(ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(plant)
-        spin_until(executor, lambda: plant.count_subscribers('/joint_states') >= 2
-                   and plant.pub_joint.get_subscription_count() >= 2
-                   and plant.count_publishers('/motor_torque_cmd') >= 1, timeout=30,
-                   what='the graph')
-        plant.run(executor, 1, timeout=30)  # start-up: discovery, matching
-        healthy = plant.run(executor, 200, timeout=5)
-        assert plant.missed == 0
-        assert healthy[-1] > 0.0  # AGC has learnt and assists: a fault has something to stop
-        try:
-            yield graph, plant, executor
-        finally:
-            executor.remove_node(plant)
-            plant.destroy_node()
-            executor.shutdown()
-
-
-def survived(name: str, graph: NodeGraph, plant: FakePlant, executor, torques: list[float],
-             node: str, words: tuple[str, ...]) -> None:
-    """Record and check: zero within the watchdog time, every process alive, fault named."""
-    tried, ok = FAULTS.get(name, (0, 0))
-    FAULTS[name] = (tried + 1, ok)
-    first_zero = next((i for i, t in enumerate(torques) if t == 0.0), None)
-    assert first_zero is not None and first_zero <= WATCHDOG_STEPS, torques[:10]
-    assert all(t == 0.0 for t in torques[first_zero:]), f'torque came back: {torques}'
-    graph.check_alive()
-    spin_until(executor, lambda: any(all(w in m for w in words) for m in plant.errors(node)),
-               timeout=5.0,
-               what=f'an ERROR diagnostic of {node} naming {words}: {plant.diagnostics}')
-    FAULTS[name] = (tried + 1, ok + 1)
-
 
 FIELDS = {
     'elbow position': lambda m, v: m['joint'].position.__setitem__(0, v),
@@ -245,7 +93,7 @@ def test_second_publisher_on_assist_torque_cmd(loop):
         before += plant.run(executor, 1)
     torques = plant.run(executor, 5)
     survived('second publisher on /assist_torque_cmd', graph, plant, executor, torques,
-             'cable_transmission', ('more than one publisher',))
+             'cable_transmission', ('publishers on /assist_torque_cmd',))
 
 
 def test_second_publisher_on_motor_torque_cmd(loop):
@@ -253,9 +101,12 @@ def test_second_publisher_on_motor_torque_cmd(loop):
     plant.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
     spin_until(executor, lambda: plant.count_publishers('/motor_torque_cmd') >= 2,
                what='the rival in the graph')
-    # The cable checks its output topic every 20 ms; the motor side (arm_plant) refuses rival
-    # commands at once (test_nodes).
-    time.sleep(0.05)
+    # The cable looks at its output topic every 20 ms (the motor side, arm_plant, refuses
+    # rival commands at once: test_nodes): step until it has, within a bound.
+    before = []
+    while not before or before[-1] != 0.0:
+        assert len(before) < 500, 'the cable never noticed the rival publisher'
+        before += plant.run(executor, 1)
     torques = plant.run(executor, 5)
     survived('second publisher on /motor_torque_cmd', graph, plant, executor, torques,
              'cable_transmission', ('another publisher',))
@@ -290,7 +141,7 @@ def test_controller_killed_and_restarted(loop):
     # commands and ramps torque back in.
     deadline = time.monotonic() + 60
     resumed = []
-    while not resumed or resumed[-1] == 0.0:
+    while not resumed or not (resumed[-1] or 0.0) > 0.0:
         assert time.monotonic() < deadline, 'assistance never resumed'
         resumed += plant.run(executor, 20, timeout=5)
     graph.check_alive()
@@ -303,7 +154,7 @@ def test_plant_killed():
     nodes = {'arm_plant': {'duration': 0.0, 'min_subscribers': 3, 'payload_mass': 3.0},
              **LOOP}
     with graph_and_context(nodes) as (graph, ctx):
-        probe = FakePlant(ctx)  # only listens here
+        probe = FakePlant(ctx, sensors=False)  # only listens here
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(probe)
         samples = []

@@ -38,11 +38,12 @@ MS = 1_000_000
 class Probe(Node):
     """Publishes the plant's topics by hand and records what the node under test answers."""
 
-    def __init__(self, context, commands=True, motor=True):
+    def __init__(self, context, commands=True, motor=True, sensors=True):
         super().__init__('probe', context=context)
-        self.joint = self.create_publisher(JointState, '/joint_states', qos.STATE)
-        self.accel = self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
-        self.human = self.create_publisher(WrenchStamped, '/human_torque', qos.STATE)
+        if sensors:  # a plant under test: the nodes would rightly see rivals on these
+            self.joint = self.create_publisher(JointState, '/joint_states', qos.STATE)
+            self.accel = self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
+            self.human = self.create_publisher(WrenchStamped, '/human_torque', qos.STATE)
         if commands:  # a node under test may rightly treat these as rival publishers
             self.assist = self.create_publisher(WrenchStamped, '/assist_torque_cmd',
                                                 qos.COMMAND)
@@ -127,6 +128,37 @@ def test_controller_drops_malformed_input_and_keeps_running(context, executor):
         sigma_hat * GRAVITY * math.sin(0.5), rel=1e-12)
 
 
+def test_a_failing_callback_is_caught_at_the_node_boundary(context, executor, monkeypatch):
+    node = AgcControllerNode(context=context, parameter_overrides=[
+        Parameter('recovery_steps', value=0)])
+    probe = Probe(context)
+    diagnostics = []
+    probe.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, qos.COMMAND)
+    connect(executor, probe, node, ['/joint_states', '/elbow/acceleration', '/human_torque'])
+    offer = node.supervisor.offer
+
+    def broken(stream, *args, **kwargs):
+        if stream == 'joint':
+            raise ZeroDivisionError('float division by zero')
+        return offer(stream, *args, **kwargs)
+
+    monkeypatch.setattr(node.supervisor, 'offer', broken)
+    probe.sample(1 * MS, angle=0.5)
+    spin_until(executor, lambda: probe.received['/assist_torque_cmd'], what='an answer')
+    zero = probe.received['/assist_torque_cmd'][-1]
+    assert (stamp_to_ns(zero.header.stamp), zero.wrench.torque.z) == (1 * MS, 0.0)
+    assert node.counts['internal_errors'] == 1 and node.watchdog.tripped
+    spin_until(executor, lambda: any(
+        s.level == DiagnosticStatus.ERROR and 'internal error in subscription /joint_states: '
+        'ZeroDivisionError' in s.message for d in diagnostics for s in d.status),
+        what='an ERROR diagnostic naming the failure')
+    monkeypatch.setattr(node.supervisor, 'offer', offer)  # the node kept serving
+    probe.sample(2 * MS, angle=0.5)
+    spin_until(executor, lambda: len(probe.received['/assist_torque_cmd']) == 2
+               and probe.received['/assist_torque_cmd'][-1].wrench.torque.z > 0.0,
+               what='assistance again')
+
+
 def test_controller_answers_a_resent_sample_without_updating_twice(context, executor):
     node = AgcControllerNode(context=context)
     probe = Probe(context)
@@ -138,8 +170,9 @@ def test_controller_answers_a_resent_sample_without_updating_twice(context, exec
     first, second = probe.received['/assist_torque_cmd']
     assert first.wrench.torque.z == second.wrench.torque.z
     assert (node.counts['samples'], node.counts['repeated'], node.counts['malformed']) == (1, 1, 0)
-    probe.sample(2 * MS)  # older than the last: stale
-    spin_until(executor, lambda: node.counts['stale'] >= 1, what='a stale count')
+    probe.sample(2 * MS)  # older than the last: not the plant's next step, refused
+    spin_until(executor, lambda: node.counts['bad_stamps'] >= 1, what='a refused stamp')
+    assert node.counts['samples'] == 1 and 'not the next sample' in node.watchdog.reason
 
 
 # -- cable_transmission -------------------------------------------------------------------------
@@ -197,9 +230,13 @@ def test_cable_zeroes_a_sample_left_unanswered_by_a_silent_plant(context, execut
     assert 'plant silent' in node.watchdog.reason
 
 # -- arm_plant ----------------------------------------------------------------------------------
+# The probe plays the cable node, so the plant's motor side follows it.
+AS_CABLE = Parameter('motor.command_node', value='probe')
+
+
 def test_plant_lockstep_waits_for_each_command(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[
-        Parameter('duration', value=0.005), Parameter('payload_mass', value=3.0)])
+        Parameter('duration', value=0.005), Parameter('payload_mass', value=3.0), AS_CABLE])
     probe = Probe(context)
     executor.add_node(node)
     executor.add_node(probe)
@@ -236,7 +273,7 @@ def test_plant_counts_a_missing_command_and_steps_with_zero_torque(context, exec
 def test_plant_realtime_never_reuses_an_old_command(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[
         Parameter('timing', value='realtime'), Parameter('rate_hz', value=200.0),
-        Parameter('duration', value=0.05)])
+        Parameter('duration', value=0.05), AS_CABLE])
     probe = Probe(context)
     executor.add_node(node)
     executor.add_node(probe)
@@ -355,7 +392,7 @@ def test_nodes_in_one_process_reproduce_the_offline_loop(context, executor):
         AgcControllerNode(context=context),
         CableTransmissionNode(context=context),
     ]
-    probe = Probe(context, commands=False)
+    probe = Probe(context, commands=False, sensors=False)
     for n in (*nodes, probe):
         executor.add_node(n)
     spin_until(executor, lambda: 500 * MS in probe.stamps('/joint_states'), timeout=60,
@@ -379,14 +416,14 @@ def test_realtime_watchdog_zeroes_a_silent_input_and_says_why(context, executor)
     diagnostics = []
     probe.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, qos.COMMAND)
     connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
-    step = [0]
 
     def feed():
-        # Valid input at ~100 Hz: the watchdog (tripped while nothing came at start-up)
-        # re-arms after recovery_hold of it, then the request goes through.
-        step[0] += 1
-        probe.sample(step[0] * MS, angle=1.0, motor_velocity_=1.0)
-        probe.assist.publish(fill_torque(WrenchStamped(), step[0] * MS, 5.0))
+        # Valid input at ~100 Hz, stamped with the clock (real time): the watchdog (tripped
+        # while nothing came at start-up) re-arms after recovery_hold of it, then the request
+        # goes through.
+        stamp = probe.get_clock().now().nanoseconds
+        probe.sample(stamp, angle=1.0, motor_velocity_=1.0)
+        probe.assist.publish(fill_torque(WrenchStamped(), stamp, 5.0))
         return any(m.wrench.torque.z > 0 for m in probe.received['/motor_torque_cmd'])
 
     spin_until(executor, feed, what='torque')
@@ -404,7 +441,8 @@ def test_realtime_watchdog_zeroes_a_silent_input_and_says_why(context, executor)
 
 
 def test_plant_refuses_rival_motor_commands(context, executor):
-    node = ArmPlantNode(context=context, parameter_overrides=[Parameter('duration', value=0.01)])
+    node = ArmPlantNode(context=context, parameter_overrides=[Parameter('duration', value=0.01),
+                                                              AS_CABLE])
     probe, rival = Probe(context), Node('rival', context=context)
     rival_pub = rival.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
     for n in (node, probe, rival):
@@ -413,6 +451,6 @@ def test_plant_refuses_rival_motor_commands(context, executor):
     spin_until(executor, lambda: 0 in probe.stamps('/joint_states'), what='sample 0')
     probe.motor.publish(fill_torque(WrenchStamped(), 0, 0.3))
     spin_until(executor, lambda: 1 * MS in probe.stamps('/joint_states'), what='sample 1')
-    assert node.counts['rival_commands'] == 1
+    assert node.counts['refused_commands'] == 1
     assert probe.received['/joint_states'][-1].effort[1] == 0.0  # applied as zero
     assert rival_pub is not None

@@ -86,23 +86,32 @@ def explained(angle, velocity):
 
 def test_drive_limits_torque_and_never_pushes():
     drive = CableDrive(CABLE, DriveLimits(max_motor_torque=2.0, max_torque_rate=math.inf))
-    out = drive.command(1000.0, 1.0, 0.5, explained(1.0, 0.5), 1e-3)
+    out = drive.command(1000.0, 1.0, 0.5, explained(1.0, 0.5), 1e-3, 0.0)
     assert out.motor_torque == 2.0 and out.limited
-    assert drive.command(-1.0, 1.0, 0.5, explained(1.0, 0.5), 1e-3).motor_torque == 0.0
+    assert drive.command(-1.0, 1.0, 0.5, explained(1.0, 0.5), 1e-3, 2.0).motor_torque == 0.0
+    # A reading of the applied torque is not trusted beyond the limit either.
+    assert drive.command(1000.0, 1.0, 0.5, explained(1.0, 0.5), 1e-3, 1e9).motor_torque == 2.0
 
 
-def test_drive_limits_the_torque_rate_and_ramps_up_after_a_reset():
+def test_drive_limits_the_torque_rate_from_what_the_motor_applied():
     drive = CableDrive(CABLE, DriveLimits(max_torque_rate=10.0))  # 0.01 N·m per ms
-    steps = [drive.command(20.0, 1.0, 0.0, 0.0, 1e-3) for _ in range(3)]
+    applied, steps = 0.0, []
+    for _ in range(3):
+        steps.append(drive.command(20.0, 1.0, 0.0, 0.0, 1e-3, applied))
+        applied = steps[-1].motor_torque
     assert [round(s.motor_torque, 12) for s in steps] == [0.01, 0.02, 0.03]
     assert all(s.rate_limited for s in steps)
-    drive.reset()
-    assert drive.command(20.0, 1.0, 0.0, 0.0, 1e-3).motor_torque == pytest.approx(0.01)
+    # The motor applied zero for a step (a missed command): the ramp starts again from zero,
+    # whatever was sent before.
+    assert drive.command(20.0, 1.0, 0.0, 0.0, 1e-3, 0.0).motor_torque == pytest.approx(0.01)
+    # Two commands from the same sample cannot add their steps up.
+    twice = [drive.command(20.0, 1.0, 0.0, 0.0, 1e-3, 0.02) for _ in range(2)]
+    assert [s.motor_torque for s in twice] == [pytest.approx(0.03)] * 2
 
 
 def test_drive_detects_slack_and_sends_nothing():
     drive = CableDrive(CABLE, DriveLimits(slack_tolerance=10.0, max_torque_rate=math.inf))
-    taut = drive.command(5.0, 1.0, 0.5, explained(1.0, 0.5) - 9.0, 1e-3)
+    taut = drive.command(5.0, 1.0, 0.5, explained(1.0, 0.5) - 9.0, 1e-3, 0.0)
     assert not taut.slack and taut.motor_torque > 0.0
-    paying_out = drive.command(5.0, 1.0, 0.5, explained(1.0, 0.5) - 11.0, 1e-3)
+    paying_out = drive.command(5.0, 1.0, 0.5, explained(1.0, 0.5) - 11.0, 1e-3, 0.0)
     assert paying_out.slack and paying_out.motor_torque == 0.0

@@ -1,14 +1,21 @@
-"""Regenerate config/<node>.yaml and the README's parameter tables from the nodes' tables.
+"""Regenerate config/<node>.yaml and the README's generated tables.
+
+* the parameter tables, from the nodes' parameter tables;
+* the fault catalogue, from ``docs/results/fault_catalogue.json``: the tried/survived counts a
+  full test run wrote to ``build/fault_catalogue.json`` (``--faults`` takes them over).
 
     python tools/generate_docs.py          # rewrite the files
+    python tools/generate_docs.py --faults build/fault_catalogue.json   # after ./scripts/test
     python tools/generate_docs.py --check  # exit 1 if they are out of date (the tests run this)
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 import re
+import shutil
 import sys
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -34,6 +41,23 @@ TABLES = {
     'trial_player': trial_player.PARAMETERS,
 }
 BEGIN, END = '<!-- parameters:begin -->', '<!-- parameters:end -->'
+CATALOGUE = ROOT / 'docs' / 'results' / 'fault_catalogue.json'
+
+
+def fault_table(counts: dict[str, dict[str, int]]) -> str:
+    """The catalogue as a table, with its totals: what the tests tried and what survived."""
+    lines = ['| fault | tried | survived |', '|---|---|---|']
+    lines += [f'| {name} | {c["tried"]} | {c["survived"]} |' for name, c in counts.items()]
+    tried = sum(c['tried'] for c in counts.values())
+    survived = sum(c['survived'] for c in counts.values())
+    lines.append(f'| **total** | **{tried}** | **{survived}** |')
+    return '\n'.join(lines)
+
+
+def replace_between(text: str, name: str, content: str) -> str:
+    begin, end = f'<!-- {name}:begin -->', f'<!-- {name}:end -->'
+    return re.sub(f'{re.escape(begin)}.*?{re.escape(end)}',
+                  lambda _: f'{begin}\n{content}\n{end}', text, flags=re.S)
 
 
 def expected() -> dict[Path, str]:
@@ -47,15 +71,22 @@ def expected() -> dict[Path, str]:
     readme = ROOT / 'README.md'
     text = readme.read_text()
     tables = '\n\n'.join(markdown_table(node, table) for node, table in TABLES.items())
-    files[readme] = re.sub(f'{re.escape(BEGIN)}.*?{re.escape(END)}',
-                           lambda _: f'{BEGIN}\n{tables}\n{END}', text, flags=re.S)
+    text = re.sub(f'{re.escape(BEGIN)}.*?{re.escape(END)}',
+                  lambda _: f'{BEGIN}\n{tables}\n{END}', text, flags=re.S)
+    text = replace_between(text, 'faults', fault_table(json.loads(CATALOGUE.read_text())))
+    files[readme] = text
     return files
 
 
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument('--check', action='store_true')
+    parser.add_argument('--faults', type=Path, metavar='JSON',
+                        help="take over a full test run's fault catalogue counts")
     args = parser.parse_args()
+    if args.faults is not None:
+        CATALOGUE.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(args.faults, CATALOGUE)
     stale = []
     for path, content in expected().items():
         if not path.exists() or path.read_text() != content:

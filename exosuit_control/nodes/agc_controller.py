@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
-import math
 import time
 from typing import Any
 
@@ -14,21 +12,28 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
 from exosuit_control import qos
-from exosuit_control.controllers import AssistController, ControlOutput, Measurement, MODES
+from exosuit_control.controllers import AssistController, MODES
 from exosuit_control.conversions import (
     acceleration_from_msg,
     MalformedMessage,
     named_values_out,
+    reader,
     stamped_joint_sample,
     torque_from_msg,
     torque_out,
 )
 from exosuit_control.estimators import ESTIMATOR_KINDS, EstimatorParams
-from exosuit_control.nodes.common import CountingNode, diagnostics, subscribe_parsed
+from exosuit_control.nodes.common import CountingNode, diagnostics, Matches
 from exosuit_control.nodes.runner import run
 from exosuit_control.params import Param, ParameterSet, Value
-from exosuit_control.safety import InputLimits, watch_period, Watchdog
-from exosuit_control.sync import StampJoin
+from exosuit_control.safety import Fault, watch_period
+from exosuit_control.supervision import (
+    Command,
+    ControllerSupervisor,
+    later_faults,
+    LoopTiming,
+    WatchdogSettings,
+)
 from exosuit_sim.arm import ArmParams
 
 ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error')
@@ -50,6 +55,8 @@ PARAMETERS = (
           0, 100000, live=True),
     Param('watchdog_steps', 2, 'Lockstep: incomplete samples (a sensor stream missing) in a '
           'row that trip the watchdog', '', 1, 10000, live=True),
+    Param('stamp_tolerance', 0.1, "Realtime: a sample stamped farther than this from the node's "
+          'clock is refused', 's', 1e-3, 10.0),
     Param('estimator.kind', 'least_squares', 'Parameter estimator', choices=ESTIMATOR_KINDS),
     Param('estimator.initial_inertia', 0.1, 'Θ̂₁(0), inertia', 'kg·m²', 0.0, 5.0),
     Param('estimator.initial_damping', 0.1, 'Θ̂₂(0), damping', 'N·m·s/rad', 0.0, 5.0),
@@ -89,7 +96,7 @@ def _check_combination(values: dict[str, Value]) -> str | None:
 class AgcControllerNode(CountingNode):
     """AGC controller: estimates Θ = [I, b, σ] online and requests τ_a.
 
-    Subscribes (all ``qos.STATE``; joined by header stamp, one update per plant sample):
+    Subscribes (all ``qos.LOOP_INPUT``; joined by header stamp, one update per plant sample):
 
     * ``/joint_states`` sensor_msgs/JointState: elbow θ (rad), θ̇ (rad/s), applied τ_a (N·m).
     * ``/elbow/acceleration`` geometry_msgs/AccelStamped: angular.z = θ̈ (rad/s²).
@@ -102,21 +109,30 @@ class AgcControllerNode(CountingNode):
     * ``/agc/estimate`` sensor_msgs/JointState, ``qos.OUTPUT``: named values (``position``) —
       ``inertia`` I (kg·m²), ``damping`` b (N·m·s/rad), ``sigma`` σ (kg·m), ``prediction_error``
       ξ (N·m). JointState is used as a stamped, named array of doubles; no joint is implied.
-    * ``/diagnostics`` at 1 Hz: counts and the estimate.
+    * ``/diagnostics`` at 1 Hz and on every change of state: counts, the estimate, and while
+      tripped the first fault's reason and the kinds of fault that followed.
 
     The estimator runs in every mode; only ``agc`` feeds σ̂ back. A sample seen again (the plant
     resends while waiting) is answered with the same command without a second estimator update.
 
-    Safety: a sample that is malformed, non-finite or implausible (``safety.InputLimits``: joint
-    range, speeds, torques) is counted and dropped — the estimator freezes rather than absorb
-    it — and answered with zero assistance; in lockstep, ``watchdog_steps`` samples in a row
-    that never became complete (a sensor stream missing) count the same. Either trips the
-    watchdog: zero
-    assistance, an ERROR diagnostic naming the reason, and assistance resumes only after
-    ``recovery_steps`` valid samples. In realtime, no valid sample for ``watchdog_timeout`` trips
-    it too, and a timer then sends zero every ``watchdog_timeout / 4`` (``recovery_hold`` seconds
-    to re-arm).
-    Samples older than the last one are counted stale and dropped.
+    Safety (``supervision.ControllerSupervisor``): zero assistance, an ERROR diagnostic naming
+    the first reason and a WARN/ERROR log line, for any sample that is
+
+    * malformed, non-finite or implausible (``safety.InputLimits``: joint range, speeds,
+      torques) — dropped, the estimator freezes rather than absorb it;
+    * badly stamped (``safety.StampGate``): in lockstep not the plant's next step, in real time
+      farther than ``stamp_tolerance`` from this node's clock, ``nanosec`` ≥ 10⁹ — refused
+      without becoming the newest, so one far-future stamp cannot make real samples look
+      stale; a plant that restarts (stamps go back) is followed again after two samples;
+    * from a second publisher on its topic, or from a publisher that replaced the one it had
+      (``safety.SourceGate``: any process on the domain can publish there);
+    * in lockstep, ``watchdog_steps`` samples in a row that never became complete (a sensor
+      stream missing), or a stream more than ``watchdog_steps`` behind the others;
+    * or a callback that failed (the node boundary, ``nodes.common.CountingNode``).
+
+    Assistance resumes only after ``recovery_steps`` valid samples. In realtime, no valid
+    sample for ``watchdog_timeout`` trips it too, and a timer then sends zero every
+    ``watchdog_timeout / 4`` (``recovery_hold`` seconds to re-arm).
 
     Restart: the node keeps no state across processes. A restarted controller starts from
     Θ̂(0) (σ̂ = 0.1 kg·m by default, i.e. almost no assistance) and re-learns; assistance ramps
@@ -129,50 +145,56 @@ class AgcControllerNode(CountingNode):
         super().__init__('agc_controller', **node_options)
         self.params = ParameterSet(self, PARAMETERS, on_change=self._reconfigure,
                                    combined=_check_combination)
-        self.controller = AssistController(
-            self.params['mode'], self._known_arm(), self.params['estimator.kind'],
-            self._estimator_params(), self.params['max_assist_torque'])
-        self._nominal_dt = round(1e9 / self.params['rate_hz']) * 1e-9
-        self._lockstep = self.params['timing'] == 'lockstep'
-        self._join = StampJoin(('joint', 'accel', 'human'))
-        self._last_stamp: int | None = None
-        self._first_stamp: int | None = None
-        self._last_output: ControlOutput | None = None
-        self._dropped = 0
-        self._incomplete_run = 0
-        self._latest: dict[str, int] = {}
-        self._answered: int | None = None
-        self._answer = 0.0
-        self.limits = InputLimits()
-        self.watchdog = Watchdog(1.0, 0.0)
-        self._configure_watchdog()
-        self._reported_trip = False
-        self.counts = {'samples': 0, 'malformed': 0, 'implausible': 0, 'stale': 0,
-                       'repeated': 0, 'incomplete': 0, 'zero_commands': 0, 'watchdog_trips': 0}
+        p = self.params
+        self._lockstep = p['timing'] == 'lockstep'
+        controller = AssistController(p['mode'], self._known_arm(), p['estimator.kind'],
+                                      self._estimator_params(), p['max_assist_torque'])
+        timing = LoopTiming(self._lockstep, p['rate_hz'], p['stamp_tolerance'])
+        self.supervisor = ControllerSupervisor(controller, timing, self._watchdog_settings())
+        self.supervisor.payload_step = self._payload_step()
+        self.counts = self.supervisor.counts
+        self._reported: tuple[bool, str] = (False, '')
+        self._handling: int | None = None
+        """The stamp of the message being handled (a failure answers it with zero)."""
 
         self._pub_cmd = self.create_publisher(WrenchStamped, '/assist_torque_cmd', qos.COMMAND)
         self._pub_est = self.create_publisher(JointState, '/agc/estimate', qos.OUTPUT)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
+        self._matches = Matches()
         for msg_type, topic, parse, stream in (
                 (JointState, '/joint_states', stamped_joint_sample, 'joint'),
                 (AccelStamped, '/elbow/acceleration', acceleration_from_msg, 'accel'),
                 (WrenchStamped, '/human_torque', torque_from_msg, 'human')):
-            subscribe_parsed(self, msg_type, topic, qos.LOOP_INPUT, parse,
-                             self._offer_to(stream), self.counts, self._on_malformed)
+            read, raw = reader(parse)
+            sub = self.create_subscription(
+                msg_type, topic, self._on_message(stream, topic, read), qos.LOOP_INPUT,
+                raw=raw, event_callbacks=self._matches.events(topic))
+            setattr(self, f'_sub_{stream}', sub)
         self._msg_cmd, self._msg_est = WrenchStamped(), JointState()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if not self._lockstep:
             self.watch_timer = self.create_timer(
-                watch_period(self.params['watchdog_timeout']), self._watch, clock=steady)
-        if not self._lockstep:
-            self.watchdog.start(time.monotonic())
+                watch_period(p['watchdog_timeout']), self._watch, clock=steady)
+        self.supervisor.start(time.monotonic())
+
+    @property
+    def controller(self) -> AssistController:
+        return self.supervisor.controller
+
+    @property
+    def watchdog(self) -> Any:
+        return self.supervisor.watchdog
 
     def _known_arm(self) -> ArmParams:
         p = self.params
         return ArmParams(forearm_mass=p['gc.forearm_mass'], forearm_length=p['gc.forearm_length'],
                          com_distance=p['gc.com_distance'], wrist_distance=p['gc.wrist_distance'],
                          payload_mass=p['gc.payload_mass'])
+
+    def _payload_step(self) -> tuple[float, float] | None:
+        at = self.params['gc.payload_step_time']
+        return None if at < 0.0 else (at, self.params['gc.payload_step_mass'])
 
     def _estimator_params(self) -> EstimatorParams:
         p = self.params
@@ -185,141 +207,93 @@ class AgcControllerNode(CountingNode):
             covariance_min=p['estimator.covariance_min'],
             reset_error=p['estimator.reset_error'])
 
-    def _configure_watchdog(self) -> None:
+    def _watchdog_settings(self) -> WatchdogSettings:
         p = self.params
-        if self._lockstep:
-            self.watchdog.configure(math.inf, p['recovery_steps'])
-        else:
-            self.watchdog.configure(p['watchdog_timeout'], p['recovery_hold'])
-            timer = getattr(self, 'watch_timer', None)
-            if timer is not None:
-                timer.timer_period_ns = round(watch_period(p['watchdog_timeout']) * 1e9)
+        return WatchdogSettings(p['watchdog_steps'], p['watchdog_timeout'], p['recovery_steps'],
+                                p['recovery_hold'])
 
     def _reconfigure(self, changed: set[str]) -> None:
-        self._configure_watchdog()
+        self.supervisor.configure_watchdog(self._watchdog_settings())
+        timer = getattr(self, 'watch_timer', None)
+        if timer is not None:
+            timer.timer_period_ns = round(watch_period(self.params['watchdog_timeout']) * 1e9)
         c = self.controller
         c.mode = self.params['mode']
         c.max_assist = self.params['max_assist_torque']
         c.known_arm = self._known_arm()
+        self.supervisor.payload_step = self._payload_step()
         if any(name.startswith('estimator.') for name in changed):
             c.estimator.configure(self._estimator_params())
 
-    def _offer_to(self, stream: str) -> Callable[[int, object], None]:
-        return lambda stamp, value: self._offer(stream, stamp, value)
+    # -- inputs ---------------------------------------------------------------------------------
+    def _clock_ns(self) -> int:
+        """This node's clock, which real-time stamps must be near (lockstep: not read)."""
+        return 0 if self._lockstep else self.get_clock().now().nanoseconds
 
-    def _now(self, stamp: int) -> float:
-        """Watchdog time: the step number in lockstep, wall seconds in real time."""
-        return round(stamp * 1e-9 / self._nominal_dt) if self._lockstep else time.monotonic()
+    def _on_message(self, stream: str, topic: str,
+                    read: Callable[[Any], tuple[int, Any]]) -> Callable[[Any], None]:
+        supervisor, matches = self.supervisor, self._matches.total
 
-    def _offer(self, stream: str, stamp: int, value: object) -> None:
-        if self._last_stamp is not None and stamp < self._last_stamp:
-            self.counts['stale'] += 1
-            return
-        self._latest[stream] = max(self._latest.get(stream, stamp), stamp)
-        if self._lockstep and len(self._latest) == 3:
-            lagging = min(self._latest, key=self._latest.__getitem__)
-            lag = (max(self._latest.values()) - self._latest[lagging]) * 1e-9 / self._nominal_dt
-            if lag > self.params['watchdog_steps']:
-                names = {'joint': '/joint_states', 'accel': '/elbow/acceleration',
-                         'human': '/human_torque'}
-                self._reject(None, f'{names[lagging]} stale ({lag:.0f} steps behind)',
-                             max(self._latest.values()))
-        joined = self._join.put(stream, stamp, value)
-        if joined is None:
-            return
-        incomplete = self._join.dropped - self._dropped
-        if incomplete:
-            self._dropped = self._join.dropped
-            self.counts['incomplete'] += incomplete
-            self._incomplete_run += incomplete
-            if self._incomplete_run >= self.params['watchdog_steps']:
-                self.watchdog.feed(self._now(stamp), False,
-                                   'samples incomplete (a sensor stream is missing)')
-        else:
-            self._incomplete_run = 0
-        if stamp == self._last_stamp and self._last_output is not None:
-            self.counts['repeated'] += 1
-            self._publish(stamp, self._last_output, self._answer)
-            return
-        joint, accel, human = joined
-        reason = (self.limits.angle(joint.angle) or self.limits.velocity(joint.velocity)
-                  or self.limits.acceleration(accel)
-                  or self.limits.torque(human, 'human torque')
-                  or self.limits.torque(joint.assist_torque, 'assist torque'))
-        if reason:
-            # Dropped: the estimator never sees it (it freezes), the sample gets zero.
-            self._reject('implausible', reason, stamp)
-            return
-        if self._first_stamp is None:
-            self._first_stamp = stamp
-        self._apply_payload_schedule(stamp)
-        dt = (self._nominal_dt if self._last_stamp is None
-              else (stamp - self._last_stamp) * 1e-9)
-        out = self.controller.update(
-            Measurement(joint.angle, joint.velocity, accel, human, joint.assist_torque), dt)
-        self.counts['samples'] += 1
-        self._last_stamp, self._last_output = stamp, out
-        self.watchdog.feed(self._now(stamp), True)
-        tripped = self.watchdog.check(self._now(stamp))
-        self.counts['zero_commands'] += tripped
-        self._publish(stamp, out, 0.0 if tripped else out.assist_torque)
-
-    def _apply_payload_schedule(self, stamp: int) -> None:
-        p = self.params
-        start = p['gc.payload_step_time']
-        if (start >= 0.0 and self._first_stamp is not None
-                and (stamp - self._first_stamp) * 1e-9 >= start - 0.5 * self._nominal_dt
-                and self.controller.known_arm.payload_mass != p['gc.payload_step_mass']):
-            self.controller.known_arm = replace(self.controller.known_arm,
-                                                payload_mass=p['gc.payload_step_mass'])
-
-    def _on_malformed(self, exc: MalformedMessage) -> None:
-        self._reject(None, str(exc), exc.stamp_ns)
-
-    def _reject(self, count: str | None, reason: str, stamp: int | None) -> None:
-        """Trip the watchdog; answer the sample, if its stamp is known, with zero."""
-        if count is not None:
-            self.counts[count] += 1
-        self.watchdog.feed(self._now(stamp or 0), False, reason)
-        if stamp is not None and (self._last_stamp is None or stamp >= self._last_stamp):
-            self._send_zero(stamp)
-        self._report_state()
-
-    def _send_zero(self, stamp: int) -> None:
-        self.counts['zero_commands'] += 1
-        self._answered, self._answer = stamp, 0.0
-        self._pub_cmd.publish(torque_out(self._msg_cmd, stamp, 0.0))
+        def callback(msg: Any) -> None:
+            wall = time.monotonic()
+            try:
+                stamp, value = read(msg)
+            except MalformedMessage as exc:
+                self._emit(supervisor.malformed(stream, str(exc), exc.stamp_ns, wall,
+                                                self._clock_ns()))
+                return
+            self._handling = stamp
+            sub = getattr(self, f'_sub_{stream}')
+            self._emit(supervisor.offer(stream, stamp, value, wall, self._clock_ns(),
+                                        (sub.get_publisher_count(), matches[topic])))
+        return callback
 
     def _watch(self) -> None:
         """Realtime timer: zero every period while the input is stale."""
-        if self.watchdog.check(time.monotonic()):
-            self._send_zero(self.get_clock().now().nanoseconds)
-        self._report_state()
+        self._emit(self.supervisor.tick(time.monotonic(), self.get_clock().now().nanoseconds))
 
-    def _report_state(self) -> None:
-        if self.watchdog.tripped != self._reported_trip:
-            self._reported_trip = self.watchdog.tripped
-            self._publish_diagnostics()
+    def on_internal_error(self, fault: Fault) -> None:
+        stamp, self._handling = self._handling, None
+        self._emit(self.supervisor.internal_error(fault, time.monotonic(), stamp))
 
-    def _publish(self, stamp: int, out: ControlOutput, assist: float) -> None:
-        self._answered, self._answer = stamp, assist
-        self._pub_cmd.publish(torque_out(self._msg_cmd, stamp, assist))
-        self._report_state()
-        est = out.estimate
-        self._pub_est.publish(named_values_out(
-            self._msg_est, stamp, ESTIMATE_NAMES, (est[0], est[1], est[2], out.prediction_error)))
+    # -- outputs --------------------------------------------------------------------------------
+    def _emit(self, command: Command | None) -> None:
+        if command is not None:
+            self._pub_cmd.publish(torque_out(self._msg_cmd, command.stamp, command.torque))
+            out = command.output
+            if out is not None:
+                est = out.estimate
+                self._pub_est.publish(named_values_out(
+                    self._msg_est, command.stamp, ESTIMATE_NAMES,
+                    (est[0], est[1], est[2], out.prediction_error)))
+        watchdog = self.supervisor.watchdog
+        if watchdog.tripped != self._reported[0]:
+            self._state_changed()
+
+    def _state_changed(self) -> None:
+        """Diagnostics at once, and a console line (a trip is an ERROR, recovery INFO)."""
+        watchdog = self.supervisor.watchdog
+        self._reported = (watchdog.tripped, watchdog.reason)
+        if watchdog.tripped:
+            self.get_logger().error(f'zero assistance: {watchdog.reason}')
+        else:
+            self.get_logger().info('assistance resumed')
+        self._publish_diagnostics()
 
     def _publish_diagnostics(self) -> None:
-        est = dict(zip(ESTIMATE_NAMES, (f'{v:.6g}' for v in self.controller.estimator.estimate)))
-        self.counts['watchdog_trips'] = self.watchdog.trips
-        health = {'estimator_resets': getattr(self.controller.estimator, 'resets', 0),
-                  'last_prediction_error': (f'{self._last_output.prediction_error:.3g}'
-                                            if self._last_output else 'none')}
-        if self.watchdog.tripped:
-            message, level = f'zero assistance: {self.watchdog.reason}', DiagnosticStatus.ERROR
+        c, watchdog = self.controller, self.supervisor.watchdog
+        est = dict(zip(ESTIMATE_NAMES, (f'{v:.6g}' for v in c.estimator.estimate)))
+        self.counts['watchdog_trips'] = watchdog.trips
+        last = self.supervisor.last_output
+        health = {'estimator_resets': getattr(c.estimator, 'resets', 0),
+                  'estimator_faults': getattr(c.estimator, 'faults', 0),
+                  'last_prediction_error': f'{last.prediction_error:.3g}' if last else 'none'}
+        if watchdog.tripped:
+            message, level = f'zero assistance: {watchdog.reason}', DiagnosticStatus.ERROR
         else:
-            message, level = f'mode {self.controller.mode}', DiagnosticStatus.OK
-        self._pub_diag.publish(diagnostics(self, message, {**self.counts, **est, **health}, level))
+            message, level = f'mode {c.mode}', DiagnosticStatus.OK
+        self._pub_diag.publish(diagnostics(
+            self, message, {**self.counts, **est, **health, **later_faults(watchdog)}, level))
 
 
 def main(args: list[str] | None = None) -> int:

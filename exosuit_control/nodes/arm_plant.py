@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import replace
 import math
 import time
@@ -28,9 +29,17 @@ from exosuit_control.conversions import (
     wire_enabled,
 )
 from exosuit_control.looptiming import LoopTiming
-from exosuit_control.nodes.common import CABLE_PARAMETERS, cable_params, CountingNode, diagnostics
+from exosuit_control.motor import MotorGuard, MotorLimits
+from exosuit_control.nodes.common import (
+    CABLE_PARAMETERS,
+    cable_params,
+    CountingNode,
+    diagnostics,
+    Matches,
+)
 from exosuit_control.nodes.runner import run
 from exosuit_control.params import Param, ParameterSet
+from exosuit_control.safety import Fault
 from exosuit_sim.arm import ArmParams, ArmState
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel
@@ -75,6 +84,16 @@ PARAMETERS = (
     Param('reference.kind', 'flex', 'Reference trajectory', choices=REFERENCE_KINDS, live=True),
     Param('reference.amplitude', math.pi / 2.0, 'θ_max', 'rad', 0.0, 2.4, live=True),
     Param('reference.frequency', math.pi / 2.0, 'ω', 'rad/s', 0.0, 20.0, live=True),
+    Param('motor.max_torque', MotorLimits.max_torque, "The motor driver's own torque limit, "
+          'whatever it is sent', 'N·m', 0.0, 20.0, live=True),
+    Param('motor.max_torque_rate', MotorLimits.max_torque_rate, "The motor driver's own limit "
+          'on the rise of the torque it applies, per second of sim time (lockstep) or wall '
+          'time (realtime)', 'N·m/s', 0.0, 1e6, live=True),
+    Param('motor.source_hold', MotorLimits.source_hold, 'A new motor command publisher must be '
+          'the only one, unchanged, for this long before its commands are followed', 's', 0.0,
+          60.0, live=True),
+    Param('motor.command_node', 'cable_transmission', 'The only node (in this namespace) whose '
+          'motor commands are followed; empty: any single publisher'),
 )
 
 
@@ -105,9 +124,22 @@ class ArmPlantNode(CountingNode):
     ``realtime`` a wall timer steps at ``rate_hz`` with the command for the last sample, or zero
     (counted missed) if it has not arrived. A command is never reused for a later step.
 
+    Stamps: in ``lockstep`` sample k is stamped k·dt (sim time); in ``realtime`` each sample is
+    stamped with this node's clock at its tick, so stamps never drift from the clock however
+    the timer is delayed, and a tick the timer skipped is counted (``skipped_ticks``).
+
+    The motor side (``motor.MotorGuard``, what a motor driver enforces in firmware) applies
+    every command within its own limits, trusting nobody: at most ``motor.max_torque``, a rise
+    of at most ``motor.max_torque_rate`` per second from the torque actually applied (after a
+    step applied as zero the next rise starts from zero), zero for a step without a command,
+    and commands only from a single publisher that belongs to the node
+    ``motor.command_node`` and has not changed; a second publisher, a changed one or one of
+    another node gets zero (``refused_commands``) until a single trusted publisher has been
+    seen for ``motor.source_hold``. Which node a publisher belongs to comes from the ROS
+    graph, which any participant can claim without DDS Security (see the README).
+
     Bad input: a malformed or non-finite command is counted and dropped; a command whose stamp
-    is not the current sample's is counted stale and dropped; while more than one node
-    publishes ``/motor_torque_cmd`` every command is applied as zero (``rival_commands``).
+    is not the current sample's is counted stale and dropped.
 
     Payload: ``payload_mass`` is live (a ``set_parameters`` applies between two steps);
     ``payload_step_time``/``payload_step_mass`` schedule a change at an exact step.
@@ -133,9 +165,11 @@ class ArmPlantNode(CountingNode):
         self._pub_clock = (self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
                            if self._lockstep else None)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
+        self._matches = Matches()
         self._cmd_sub = self.create_subscription(  # bytes on the wire path: see conversions
             WrenchStamped, '/motor_torque_cmd', self._on_command, qos.COMMAND,
-            raw=wire_enabled())
+            raw=wire_enabled(), event_callbacks=self._matches.events(
+                '/motor_torque_cmd', on_change=self._check_command_source))
         self._msg_joint, self._msg_accel = JointState(), AccelStamped()
         self._msg_human, self._msg_ref, self._msg_clock = WrenchStamped(), JointState(), ClockMsg()
 
@@ -143,10 +177,22 @@ class ArmPlantNode(CountingNode):
         self.started = False
         self.finished = False
         self.counts = {'missed_commands': 0, 'stale_commands': 0, 'malformed_commands': 0,
-                       'resends': 0, 'rival_commands': 0}
-        self._t0_ns = 0
+                       'resends': 0, 'refused_commands': 0, 'skipped_ticks': 0,
+                       'internal_errors': 0}
+        self.motor = MotorGuard(self._motor_limits())
+        self._stamp = 0
+        """The current sample's stamp (ns)."""
+        self._steps_by_stamp: OrderedDict[int, int] = OrderedDict()
+        """Realtime: the step of each of the last stamps, for the loop timing record."""
+        self._ticks_due = 0
+        self._command_source: tuple[bool, str] = (True, '')
+        """Whether the single motor command publisher is ``motor.command_node``; who it is."""
+        self._next_source_check = 0.0
         self.wall_start = self.wall_elapsed = 0.0
-        self._pending: float | None = None   # realtime: command for the current sample
+        self._pending: tuple[float | None] | None = None
+        """Realtime: what answered the current sample ((None,): a refused command)."""
+        self._refusal = ''
+        """The kind of fault for which motor commands are refused now ('' : followed)."""
         self._published_at = 0.0
         self._last_resend = 0.0
         # Realtime: tick/publish/answer times of the last ≤ 65536 samples, allocated once.
@@ -175,8 +221,16 @@ class ArmPlantNode(CountingNode):
                               p['reference.frequency'])
         return PlantModel(arm, cable, human, reference)
 
+    def _motor_limits(self) -> MotorLimits:
+        p = self.params
+        return MotorLimits(max_torque=p['motor.max_torque'],
+                           max_torque_rate=p['motor.max_torque_rate'],
+                           source_hold=p['motor.source_hold'])
+
     def _rebuild_model(self, changed: set[str]) -> None:
         # Runs between callbacks, so between two steps: the next step uses the new model.
+        if any(name.startswith('motor.') for name in changed):
+            self.motor.limits = self._motor_limits()
         self._model = self._make_model()
         if changed & {'reference.kind', 'reference.amplitude', 'reference.frequency'}:
             self._sample = replace(self._sample,
@@ -201,8 +255,10 @@ class ArmPlantNode(CountingNode):
         self._start_timer.cancel()
         self.started = True
         self.wall_start = time.perf_counter()
+        self._check_command_source()
+        self.motor.reset(self._motor_now() - self._dt)
         if not self._lockstep:
-            self._t0_ns = self.get_clock().now().nanoseconds
+            self._stamp = self._clock_stamp()
             self.create_timer(self._dt, self._realtime_tick, clock=self._steady)
         self.get_logger().info(
             f'started: {self.params["timing"]} at {self.params["rate_hz"]:g} Hz, '
@@ -211,7 +267,32 @@ class ArmPlantNode(CountingNode):
 
     # -- stepping -------------------------------------------------------------------------------
     def _stamp_ns(self) -> int:
-        return self._t0_ns + self.step * self._dt_ns
+        return self._stamp
+
+    def _clock_stamp(self) -> int:
+        """Realtime: the stamp of a sample taken now (this node's clock), remembered by step."""
+        stamp = self.get_clock().now().nanoseconds
+        self._steps_by_stamp[stamp] = self.step
+        if len(self._steps_by_stamp) > 64:
+            self._steps_by_stamp.popitem(last=False)
+        return stamp
+
+    def _motor_now(self) -> float:
+        """The motor guard's time: sim seconds in lockstep, wall seconds in real time."""
+        return self.step * self._dt if self._lockstep else time.monotonic()
+
+    def _check_command_source(self) -> None:
+        """Which node the (single) motor command publisher belongs to, from the graph."""
+        expected = self.params['motor.command_node']
+        infos = self.get_publishers_info_by_topic(self._cmd_sub.topic_name)
+        if len(infos) != 1:
+            self._command_source = (False, f'{len(infos)} publishers')
+            return
+        info = infos[0]
+        who = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+        trusted = not expected or (info.node_name == expected
+                                   and info.node_namespace == self.get_namespace())
+        self._command_source = (trusted, f'node {who}')
 
     def _publish_sample(self, resend: bool = False) -> None:
         s, stamp = self._sample, self._stamp_ns()
@@ -231,8 +312,11 @@ class ArmPlantNode(CountingNode):
             if self.timing is not None:
                 self.timing.published(self.step, self._published_at)
 
-    def _advance(self, motor_torque: float) -> None:
+    def _advance(self, command: float | None) -> None:
+        """Apply ``command`` (None: none came) through the motor guard for one step."""
+        motor_torque = self.motor.apply(command, self._motor_now())
         self.step += 1
+        self._stamp = self.step * self._dt_ns if self._lockstep else self._clock_stamp()
         self._sample = self._model.step(self._sample, motor_torque, self._dt,
                                         time=self.step * self._dt)
         step_time = self.params['payload_step_time']
@@ -262,19 +346,46 @@ class ArmPlantNode(CountingNode):
         except MalformedMessage:
             self.counts['malformed_commands'] += 1
             return
-        if self.timing is not None and self.started:
-            self.timing.answered((stamp - self._t0_ns) // self._dt_ns, time.perf_counter())
+        if self.timing is not None and self.started and stamp in self._steps_by_stamp:
+            self.timing.answered(self._steps_by_stamp[stamp], time.perf_counter())
         if not self.started or self.finished or stamp != self._stamp_ns():
             self.counts['stale_commands'] += 1
             return
-        if self._cmd_sub.get_publisher_count() > 1:
-            # Two nodes commanding one motor: obey neither.
-            self.counts['rival_commands'] += 1
-            torque = 0.0
+        trusted, who = self._command_source
+        if not trusted and time.monotonic() >= self._next_source_check:
+            # The graph may name a new publisher a moment after it matched: look again.
+            self._next_source_check = time.monotonic() + 0.01
+            self._check_command_source()
+            trusted, who = self._command_source
+        refused = self.motor.source(self._cmd_sub.get_publisher_count(),
+                                    self._matches.total['/motor_torque_cmd'], trusted,
+                                    self._motor_now(), who)
+        self._note_refusal(refused)
+        # A refused command still answers the step: it runs with zero, at once.
+        command = None if refused is not None else torque
         if self._lockstep:
-            self._advance(torque)
+            self._advance(command)
         else:
-            self._pending = torque
+            self._pending = (command,)
+
+    def _note_refusal(self, fault: Fault | None) -> None:
+        """Count a refused command; log (and report) when refusing starts, changes or ends."""
+        kind = fault.kind if fault is not None else ''
+        if fault is not None:
+            self.counts['refused_commands'] += 1
+        if kind != self._refusal:
+            self._refusal = kind
+            if fault is not None:
+                self.get_logger().error(f'motor commands applied as zero: {fault.message}')
+            else:
+                self.get_logger().info('motor commands followed again')
+            self._publish_diagnostics()
+
+    def on_internal_error(self, fault: Fault) -> None:
+        # The step whose command failed runs with zero when its command times out (lockstep)
+        # or at the next tick (realtime): nothing to undo. Say so.
+        self.counts['internal_errors'] += 1
+        self._publish_diagnostics(fault.message)
 
     def _lockstep_watch(self) -> None:
         if not self.started or self.finished:
@@ -282,7 +393,7 @@ class ArmPlantNode(CountingNode):
         now = time.perf_counter()
         if now - self._published_at >= self.params['command_timeout']:
             self.counts['missed_commands'] += 1
-            self._advance(0.0)
+            self._advance(None)
         elif now - self._last_resend >= self.params['resend_period']:
             self.counts['resends'] += 1
             self._publish_sample(resend=True)
@@ -290,24 +401,32 @@ class ArmPlantNode(CountingNode):
     def _realtime_tick(self) -> None:
         if self.finished:
             return
+        now = time.perf_counter()
         if self.timing is not None:
-            self.timing.tick(self.step + 1, time.perf_counter())
+            self.timing.tick(self.step + 1, now)
+        due = int((now - self.wall_start) / self._dt)
+        self.counts['skipped_ticks'] += max(0, due - self._ticks_due - 1)
+        self._ticks_due = max(due, self._ticks_due + 1)
         if self._pending is None:
             self.counts['missed_commands'] += 1
-            self._advance(0.0)
-        else:
-            self._advance(self._pending)
+        self._advance(None if self._pending is None else self._pending[0])
 
-    def _publish_diagnostics(self) -> None:
+    def _publish_diagnostics(self, error: str = '') -> None:
         values: dict[str, object] = {'step': self.step, 'steps': self._steps,
-                                     'finished': str(self.finished).lower(), **self.counts}
+                                     'finished': str(self.finished).lower(), **self.counts,
+                                     **{f'motor {k}': v for k, v in self.motor.counts.items()}}
         if self.finished:
             values['lockstep_steps_per_s'] = f'{self.step / max(self.wall_elapsed, 1e-9):.1f}'
             if self.timing is not None:
                 values.update((k, f'{v:.6g}') for k, v in self.timing.summary().items())
         state = 'finished' if self.finished else ('running' if self.started else 'waiting')
-        ok = self.counts['missed_commands'] == 0
-        level = DiagnosticStatus.OK if ok else DiagnosticStatus.WARN
+        level = (DiagnosticStatus.OK if self.counts['missed_commands'] == 0
+                 else DiagnosticStatus.WARN)
+        if self.motor.fault is not None:
+            state, level = (f'{state}; motor commands applied as zero: '
+                            f'{self.motor.fault.message}'), DiagnosticStatus.ERROR
+        if error:
+            state, level = f'{state}; {error}', DiagnosticStatus.ERROR
         self._pub_diag.publish(diagnostics(self, state, values, level))
 
 

@@ -1,21 +1,27 @@
-"""What every node does the same way: parse-or-count subscriptions, counted publications and
-diagnostics."""
+"""What every node does the same way: callbacks that cannot end the node, parse-or-count
+subscriptions, publisher identity, counted publications and diagnostics."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 import importlib
 import math
+import traceback
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
+from rclpy.service import Service
 from rclpy.subscription import Subscription
+from rclpy.timer import Timer
 
 from exosuit_control.conversions import MalformedMessage, wire_parser
 from exosuit_control.params import Param, ParameterSet
+from exosuit_control.safety import Fault
 from exosuit_control.transmission import CableParams
 
 
@@ -31,16 +37,109 @@ class CountingPublisher(Publisher):
         self.published += 1
 
 
-class CountingNode(Node):
-    """A node whose publishers, its parameter-event publisher included, count what they send.
+def refusal(response: Any, request: Any, reason: str) -> Any:
+    """``response`` filled as a refusal where its type can say so (the parameter services)."""
+    if hasattr(response, 'results') and hasattr(request, 'parameters'):  # SetParameters
+        response.results = [SetParametersResult(successful=False, reason=reason)
+                            for _ in request.parameters]
+    elif hasattr(response, 'result') and isinstance(response.result, SetParametersResult):
+        response.result = SetParametersResult(successful=False, reason=reason)
+    return response
 
+
+class CountingNode(Node):
+    """A node whose callbacks cannot end it and whose publishers count what they send.
+
+    **The node boundary.** Every subscription, timer and service callback (rclpy's own
+    parameter services included) runs inside a guard: an exception is caught, counted, logged
+    with its traceback the first time (then at 1, 2, 4, 8, … occurrences per callback), and
+    handed to ``on_internal_error``, where a node drives its outputs to zero or safe and says so
+    in ``/diagnostics``; the node keeps serving. A service whose callback fails answers with a
+    refusal (a set-parameters request: ``successful=False`` and the reason), never nothing.
+
+    **Counting.** Its publishers, the parameter-event publisher included, count what they send;
     ``diagnostics()`` reports the counts (``published /topic``), which is what the trial
     recorder checks its bag against.
     """
 
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        # Services made while Node.__init__ ran (parameters, type description) went through
+        # create_service below already, except those rclpy builds by hand: guard those too.
+        for service in self.services:
+            if not getattr(service.callback, 'guarded', False):
+                service.callback = self._guard_service(service.callback,
+                                                       f'service {service.srv_name}')
+
     def create_publisher(self, *args: Any, **kwargs: Any) -> Publisher:
         kwargs.setdefault('publisher_class', CountingPublisher)
         return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
+                            qos_profile: QoSProfile | int, **kwargs: Any) -> Subscription:
+        events = kwargs.get('event_callbacks')
+        if events is not None and events.matched is not None:
+            events.matched = self.guarded(events.matched, f'matched event of {topic}')
+        return super().create_subscription(
+            msg_type, topic, self.guarded(callback, f'subscription {topic}'), qos_profile,
+            **kwargs)
+
+    def create_timer(self, timer_period_sec: float, callback: Callable[[], Any],
+                     *args: Any, **kwargs: Any) -> Timer:
+        return super().create_timer(timer_period_sec, self.guarded(callback, 'timer'), *args,
+                                    **kwargs)
+
+    def create_service(self, srv_type: Any, srv_name: str,
+                       callback: Callable[[Any, Any], Any], **kwargs: Any) -> Service:
+        return super().create_service(
+            srv_type, srv_name, self._guard_service(callback, f'service {srv_name}'), **kwargs)
+
+    def guarded(self, callback: Callable[..., Any], where: str) -> Callable[..., Any]:
+        """``callback`` inside the node boundary (see the class)."""
+        def call(*args: Any) -> Any:
+            try:
+                return callback(*args)
+            except Exception as exc:  # the node boundary: nothing may end the node
+                self.callback_failed(where, exc)
+                return None
+        call.guarded = True  # type: ignore[attr-defined]
+        return call
+
+    def _guard_service(self, callback: Callable[[Any, Any], Any],
+                       where: str) -> Callable[[Any, Any], Any]:
+        def call(request: Any, response: Any) -> Any:
+            try:
+                return callback(request, response)
+            except Exception as exc:  # the node boundary: answer, never end the node
+                self.callback_failed(where, exc)
+                return refusal(response, request, f'request refused: {exc}')
+        call.guarded = True  # type: ignore[attr-defined]
+        return call
+
+    def callback_failed(self, where: str, exc: BaseException) -> None:
+        """Count and log a failed callback, then let the node go safe (``on_internal_error``)."""
+        failures: dict[str, int] = self.__dict__.setdefault('callback_failures', {})
+        n = failures.get(where, 0) + 1
+        if n == 1 or len(failures) < 64:  # bounded: the places are the node's own callbacks
+            failures[where] = n
+        logger = self.get_logger()
+        if n == 1:
+            logger.error(f'{where} failed; the node keeps running with its outputs safe:\n'
+                         + ''.join(traceback.format_exception(exc)))
+        elif n & (n - 1) == 0:
+            logger.error(f'{where} failed {n} times; the last: {type(exc).__name__}: {exc}')
+        try:
+            self.on_internal_error(Fault('internal_error', f'internal error in {where}: '
+                                         f'{type(exc).__name__}: {exc}'))
+        except Exception as inner:  # going safe must not end the node either
+            logger.error(f'going safe after that failed too: {inner!r}')
+
+    def on_internal_error(self, fault: Fault) -> None:
+        """Drive the node's outputs to zero or safe after a failed callback (override)."""
+
+    @property
+    def internal_errors(self) -> int:
+        return sum(self.__dict__.get('callback_failures', {}).values())
 
 
 def publication_counts(node: Node) -> dict[str, int]:
@@ -64,6 +163,28 @@ def starts_with_time(msg_class: Any) -> bool:
     (``rosgraph_msgs/Clock``): ``wire.cdr_stamp`` reads it from the wire bytes."""
     fields = list(msg_class.get_fields_and_field_types().items())
     return bool(fields) and fields[0][1] in ('std_msgs/Header', 'builtin_interfaces/Time')
+
+
+class Matches:
+    """How many publishers each subscription has ever matched (the DDS matched status's
+    ``total_count``), kept up to date by the subscription's matched event: with the current
+    count it tells a replaced publisher from the same one (``safety.SourceGate``)."""
+
+    def __init__(self) -> None:
+        self.total: dict[str, int] = {}
+
+    def events(self, topic: str, on_change: Callable[[], None] | None = None
+               ) -> SubscriptionEventCallbacks:
+        """The event callbacks to subscribe ``topic`` with; ``on_change`` runs after every
+        match or unmatch."""
+        self.total.setdefault(topic, 0)
+
+        def matched(info: QoSSubscriptionMatchedInfo) -> None:
+            self.total[topic] = max(self.total[topic], int(info.total_count))
+            if on_change is not None:
+                on_change()
+
+        return SubscriptionEventCallbacks(matched=matched)
 
 
 def subscribe_parsed(node: Node, msg_type: Any, topic: str, profile: QoSProfile,

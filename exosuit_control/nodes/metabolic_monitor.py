@@ -27,6 +27,7 @@ from exosuit_control.energy import (
 from exosuit_control.nodes.common import CountingNode, diagnostics, subscribe_parsed
 from exosuit_control.nodes.runner import run
 from exosuit_control.params import Param, ParameterSet
+from exosuit_control.safety import InputLimits, REJECTED, RESYNC, StampGate, StampRules
 from exosuit_control.sync import StampJoin
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
 
@@ -40,6 +41,9 @@ PARAMETERS = (
           'activation in the load sharing (arm26: 0.01)', '', 0.0, 0.5),
     Param('publish_rate_hz', 0.0, 'Publish rate; 0 publishes every sample (lockstep)', 'Hz',
           0.0, 10000.0, live=True),
+    Param('max_stamp_jump', 1.0, 'A sample stamped more than this after the newest is refused '
+          'unless the next one continues from it (a restart, or samples lost)', 's', 1e-3,
+          3600.0),
 )
 
 
@@ -69,8 +73,14 @@ class MetabolicMonitorNode(CountingNode):
     depends only on the samples, never on how they were delivered or batched. With
     ``publish_rate_hz`` = 0 every sample is published; otherwise the newest at that wall rate.
 
-    Bad input: malformed or non-finite messages are counted and dropped; a repeated stamp (plant
-    resend) is ignored.
+    Bad input: malformed or non-finite messages are counted and dropped, so are implausible
+    ones (``safety.InputLimits``: joint range, speed, torque — finite is not enough, the muscle
+    model must never see θ = −1e308); a repeated stamp (plant resend) is ignored; a stamp more
+    than ``max_stamp_jump`` after the newest is refused (``rejected_stamps``) unless the next
+    sample continues from it, so one far-future stamp cannot end the integration, and a plant
+    that restarts (stamps go back) is followed after two samples, its energy counting on.
+    A callback that fails is counted and logged (the node boundary); the monitor drives no
+    torque, so nothing else needs to go safe.
 
     Parameters: see ``PARAMETERS``.
     """
@@ -82,7 +92,13 @@ class MetabolicMonitorNode(CountingNode):
                                        self.params['minimum_activation'])
         self.energy = EnergyAccumulator(self.model)
         self._join = StampJoin(('joint', 'human'))
-        self.counts = {'samples': 0, 'malformed': 0, 'stale': 0}
+        rules = StampRules(max_jump_ns=round(self.params['max_stamp_jump'] * 1e9))
+        self._stamps = {'joint': StampGate(rules), 'human': StampGate(rules)}
+        self._last = -1
+        """The stamp last integrated; -1 before the first (and after a restart)."""
+        self.limits = InputLimits()
+        self.counts = {'samples': 0, 'malformed': 0, 'stale': 0, 'implausible': 0,
+                       'rejected_stamps': 0, 'restarts': 0}
         self._pub_energy = self.create_publisher(JointState, '/metabolic/energy', qos.OUTPUT)
         self._pub_act = self.create_publisher(JointState, '/metabolic/activation', qos.OUTPUT)
         self._pub_reserve = self.create_publisher(WrenchStamped, '/metabolic/reserve_torque',
@@ -109,15 +125,32 @@ class MetabolicMonitorNode(CountingNode):
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _offer(self, stream: str, stamp: int, value: object) -> None:
-        last = self.energy.stamp_ns
-        if last is not None and stamp <= last:
-            if stamp < last:
+        gate = self._stamps[stream]
+        verdict = gate.check(stamp)
+        if verdict == REJECTED:
+            self.counts['rejected_stamps'] += 1
+            return
+        if verdict == RESYNC:
+            # The stamps started again elsewhere (a restarted plant, or samples lost): what
+            # happened in between is unknown, so the energy counts on from the next sample.
+            self.counts['restarts'] += 1
+            self._join.discard_after(stamp)
+            self.energy.restart()
+            self._last = -1
+        if stamp <= self._last:
+            if stamp < self._last:
                 self.counts['stale'] += 1
             return
         joined = self._join.put(stream, stamp, value)
         if joined is None:
             return
         joint, torque = joined
+        lim = self.limits
+        if (lim.angle(joint.angle) or lim.velocity(joint.velocity)
+                or lim.torque(torque, 'human torque')):
+            self.counts['implausible'] += 1
+            return
+        self._last = stamp
         self.energy.add(stamp, joint.angle, joint.velocity, torque)
         self.counts['samples'] += 1
         if self._timer is None:

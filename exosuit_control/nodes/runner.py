@@ -52,8 +52,12 @@ def freeze_start_up_objects() -> None:
     gc.freeze()
 
 
-def spin(executor: Executor, context: Context) -> None:
+def spin(executor: Executor, context: Context, nodes: Sequence[Node] = ()) -> None:
     """Spin until the context shuts down, or SIGINT/SIGTERM (``KeyboardInterrupt``).
+
+    An exception that still escapes the executor (the nodes guard their own callbacks; this is
+    for whatever rclpy runs outside them) is handed to the nodes as a failed callback and the
+    spin goes on: nothing but a signal or a shutdown ends a node process.
 
     Not ``executor.spin()``: with rclpy 7.1.6's EventsExecutor an unbounded wait never fires
     timers (checked here), while a wait with a timeout fires them on time. Not ``spin_once``
@@ -64,7 +68,17 @@ def spin(executor: Executor, context: Context) -> None:
     stop = Future()
     with interrupts.deferred(wake=lambda: stop.set_result(None)):
         while context.ok() and not stop.done():
-            executor.spin_until_future_complete(stop, timeout_sec=1.0)
+            try:
+                executor.spin_until_future_complete(stop, timeout_sec=1.0)
+            except ExternalShutdownException:
+                raise
+            except Exception as exc:  # the process boundary: log, go safe, keep spinning
+                if not context.ok():
+                    raise
+                for node in nodes:
+                    failed = getattr(node, 'callback_failed', None)
+                    if failed is not None:
+                        failed('the executor', exc)
 
 
 def drain(executor: Executor, quiet: float = 0.05, limit: float = 1.0) -> None:
@@ -131,7 +145,7 @@ def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
         for node in nodes:
             executor.add_node(node)
         freeze_start_up_objects()
-        spin(executor, nodes[0].context)
+        spin(executor, nodes[0].context, nodes)
     except KeyboardInterrupt:
         # A node that must not lose what was already sent to it (a recorder) says so.
         if executor is not None and any(getattr(n, 'drain_on_stop', False) for n in nodes):

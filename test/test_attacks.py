@@ -1,0 +1,469 @@
+"""The safety chain under attack: crafted messages and requests from other processes on the
+domain, against the real node processes.
+
+Every attack here once broke the chain (the numbers are the review's); each is now part of the
+fault catalogue: the node survives, the torque at the motor stays within its limits and goes to
+zero within the watchdog time, and assistance resumes once the attack stops.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+import contextlib
+import math
+import signal
+import time
+
+from conftest import spin_until
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from faultkit import (
+    FakePlant,
+    graph_and_context,
+    LOOP,
+    MS,
+    resumes,
+    survived,
+    tried,
+    zero_within_watchdog,
+)
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+import pytest
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterValue
+from rcl_interfaces.srv import (
+    DescribeParameters,
+    GetParameters,
+    ListParameters,
+    SetParameters,
+    SetParametersAtomically,
+)
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
+
+from exosuit_control import qos
+from exosuit_control.conversions import (
+    fill_acceleration,
+    fill_joint_state,
+    fill_torque,
+    JointSample,
+    stamp_to_ns,
+)
+from exosuit_control.graph import NodeGraph
+
+SECOND = 1_000_000_000
+
+
+def publish_triple(plant: FakePlant, stamp: int, angle: float = 0.0, velocity: float = 0.0,
+                   accel: float = 0.0, human: float = 0.0) -> None:
+    """One sample on the three sensor topics, from the plant's own publishers."""
+    plant.pub_human.publish(fill_torque(WrenchStamped(), stamp, human))
+    plant.pub_accel.publish(fill_acceleration(AccelStamped(), stamp, accel))
+    plant.pub_joint.publish(fill_joint_state(JointState(), JointSample(
+        stamp, angle, velocity, 0.0, 0.0, 0.0, 0.0)))
+
+
+def alive_and_answering(graph: NodeGraph, plant: FakePlant, executor) -> None:
+    graph.check_alive()
+    resumes(plant, executor)
+    graph.check_alive()
+
+
+# -- 1 and 5: stamps that would have ended or locked out a node -------------------------------
+@pytest.mark.parametrize('ahead, what', [
+    (400 * SECOND, 'sample triple 400 s ahead, arm at rest'),
+    (10**6 * SECOND, 'plausible sample 1e6 s ahead'),
+])
+def test_a_far_future_sample_neither_crashes_nor_locks_out(loop, ahead, what):
+    """Once: RLS divided by λ + Z·P·Z = 0 (the forgetting factor underflowed, Z = 0) and the
+    controller died; or the stamp became the newest and every real sample after it was stale."""
+    graph, plant, executor = loop
+    publish_triple(plant, plant.step * MS + ahead, angle=0.0 if ahead < 10**5 * SECOND else 0.8)
+    attack = plant.run(executor, 3)
+    survived(what, graph, plant, executor, attack, 'agc_controller', ('not the next sample',))
+    with tried(f'{what}: assistance resumes'):
+        alive_and_answering(graph, plant, executor)
+
+
+def test_nanosec_beyond_a_second_is_refused(loop):
+    graph, plant, executor = loop
+
+    def bad_nanosec(msgs):
+        msgs['joint'].header.stamp.nanosec = 0xFFFFFFFF
+
+    attack = plant.run(executor, 3, mutate=bad_nanosec)
+    # A sample whose stamp cannot be trusted cannot be answered: the motor side steps with
+    # zero on its own timeout (None here); the next good samples are answered with zero.
+    assert set(attack) <= {None, 0.0}, attack
+    survived('nanosec = 0xFFFFFFFF', graph, plant, executor, plant.run(executor, 3),
+             'cable_transmission', ('joint state',))
+    with tried('nanosec = 0xFFFFFFFF: assistance resumes'):
+        alive_and_answering(graph, plant, executor)
+
+
+def test_a_future_human_torque_does_not_block_the_controller_and_is_blamed(loop):
+    graph, plant, executor = loop
+    future = plant.step * MS + 10 * SECOND
+    plant.pub_human.publish(fill_torque(WrenchStamped(), future, 5.0))
+    torques = plant.run(executor, 3)
+    survived('future-stamped /human_torque', graph, plant, executor, torques, 'agc_controller',
+             ('/human_torque', 'not the next sample'))
+    with tried('future-stamped /human_torque: assistance resumes'):
+        alive_and_answering(graph, plant, executor)
+
+
+def test_a_restarted_plant_is_followed_again(loop):
+    graph, plant, executor = loop
+    plant.restart()  # stamps back to 0, the arm back at rest
+    torques = plant.run(executor, 3)
+    survived('plant restart (stamps back to 0)', graph, plant, executor, torques,
+             'cable_transmission', ('not the next sample',))
+    with tried('plant restart: assistance resumes'):
+        alive_and_answering(graph, plant, executor)
+
+
+# -- 4: a second publisher on a sensor topic ---------------------------------------------------
+SPOOFED = {
+    '/joint_states': lambda node: node.create_publisher(JointState, '/joint_states', qos.STATE),
+    '/elbow/acceleration': lambda node: node.create_publisher(AccelStamped,
+                                                              '/elbow/acceleration', qos.STATE),
+    '/human_torque': lambda node: node.create_publisher(WrenchStamped, '/human_torque',
+                                                        qos.STATE),
+}
+
+
+def spoof(topic: str, pub, stamp: int) -> None:
+    """The next sample, before the plant sends it, with values that would teach AGC σ̂ ≈ 10."""
+    if topic == '/joint_states':
+        pub.publish(fill_joint_state(JointState(), JointSample(stamp, 1.2, 0.0, 0.0, 0.0, 0.0,
+                                                               0.0)))
+    elif topic == '/elbow/acceleration':
+        pub.publish(fill_acceleration(AccelStamped(), stamp, -300.0))
+    else:
+        pub.publish(fill_torque(WrenchStamped(), stamp, 90.0))
+
+
+@pytest.mark.parametrize('topic', list(SPOOFED))
+def test_a_spoofed_sensor_stream_is_a_fault(loop, topic):
+    graph, plant, executor = loop
+    estimates: list[JointState] = []
+    plant.create_subscription(JointState, '/agc/estimate', estimates.append, qos.STATE)
+    rival = Node('spoofer', context=plant.context)
+    executor.add_node(rival)
+    pub = SPOOFED[topic](rival)
+    spin_until(executor, lambda: plant.count_publishers(topic) >= 2, what='the spoofer')
+    spin_until(executor, lambda: pub.get_subscription_count() >= 1, what='the spoofer matched')
+    reports = plant.diagnostics.setdefault('agc_controller', [])
+    seen = len(reports)
+    # The nodes notice once their own readers have matched the spoofer: step until then.
+    before: list[float | None] = []
+    while not before or before[-1] != 0.0:
+        assert len(before) < 500, 'no node noticed the second publisher'
+        before += plant.run(executor, 1, before=lambda stamp: spoof(topic, pub, stamp))
+    attack = plant.run(executor, 30, before=lambda stamp: spoof(topic, pub, stamp))
+    node = 'cable_transmission' if topic == '/joint_states' else 'agc_controller'
+    survived(f'second publisher on {topic}', graph, plant, executor, attack, node,
+             ('publishers on', topic))
+    # The estimator never saw the spoofed data (nor the real data while it came): its σ̂ in
+    # the next report (1 Hz) is what it was in the report its trip sent.
+    errors = [values for level, _, values in reports[seen:] if level == DiagnosticStatus.ERROR]
+    spin_until(executor, lambda: errors or [
+        values for level, _, values in reports[seen:] if level == DiagnosticStatus.ERROR],
+        what="the controller's trip report")
+    at_trip = [values for level, _, values in reports[seen:]
+               if level == DiagnosticStatus.ERROR][0]
+    count = len(reports)
+    spin_until(executor, lambda: len(reports) > count, what='a report after the attack')
+    assert float(plant.last_report('agc_controller')['sigma']) == pytest.approx(
+        float(at_trip['sigma']), rel=1e-3)
+    executor.remove_node(rival)
+    rival.destroy_node()
+    with tried(f'second publisher on {topic}: assistance resumes'):
+        alive_and_answering(graph, plant, executor)
+
+
+# -- 8: the first reason stays -----------------------------------------------------------------
+def test_the_first_fault_is_reported_and_later_ones_counted(loop):
+    graph, plant, executor = loop
+    rival = plant.create_publisher(WrenchStamped, '/assist_torque_cmd', qos.COMMAND)
+    spin_until(executor, lambda: rival.get_subscription_count() >= 1, what='the rival')
+    torques: list[float | None] = []
+    while not torques or torques[-1] != 0.0:
+        assert len(torques) < 500, 'the cable never noticed the rival publisher'
+        torques += plant.run(executor, 1)
+    plant.destroy_publisher(rival)
+    # Then the controller's commands stop too (it is frozen): a second, different fault.
+    controller = next(p for p in graph.processes if p.name == 'agc_controller')
+    controller.signal(signal.SIGSTOP)
+    try:
+        with tried('first reason kept (rival, then stale)'):
+            zero_within_watchdog(plant.run(executor, 6))
+            spin_until(executor, lambda: 'then stale' in plant.last_report('cable_transmission')
+                       or 'then rival_publisher' in plant.last_report('cable_transmission'),
+                       what='the later fault counted')
+            assert 'publishers on /assist_torque_cmd' in plant.errors('cable_transmission')[-1]
+    finally:
+        controller.signal(signal.SIGCONT)
+
+
+# -- 6: memory a remote party can feed ---------------------------------------------------------
+def rss_mb(pid: int) -> float:
+    with open(f'/proc/{pid}/status') as status:
+        for line in status:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1]) / 1024.0
+    raise AssertionError('no VmRSS')
+
+
+def test_distinct_joint_names_cost_bounded_memory(loop):
+    graph, plant, executor = loop
+    pids = {p.name: p.pid for p in graph.processes}
+    before = {name: rss_mb(pid) for name, pid in pids.items()}
+    stamp = plant.step * MS + 100 * SECOND  # refused by its stamp anyway: only parsing costs
+    msg = JointState(position=[0.0, 0.0, 0.0], velocity=[0.0, 0.0, 0.0], effort=[0.0] * 3)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, SECOND)
+    for k in range(20_000):
+        msg.name = ['elbow', 'motor', f'joint_{k:05d}_{"x" * 200}']
+        plant.pub_joint.publish(msg)
+        if k % 500 == 0:
+            executor.spin_once(timeout_sec=0.0)
+    with tried('20 000 joint states with distinct names'):
+        torques = plant.run(executor, 3, timeout=30)
+        resumes(plant, executor)
+        graph.check_alive()
+        growth = {name: rss_mb(pid) - before[name] for name, pid in pids.items()}
+        print(f'RSS growth after 20 000 distinct names: {growth} MB')
+        # Unbounded caches cost ~75 MB per node here; what remains is allocator slack.
+        assert all(g < 30.0 for g in growth.values()), growth
+        assert torques
+
+
+# -- 2: parameter requests rclpy itself cannot take --------------------------------------------
+def bad_value() -> ParameterMsg:
+    return ParameterMsg(name='payload_mass', value=ParameterValue(type=77, double_value=3.0))
+
+
+REQUESTS = [
+    ('SetParameters, type 77', SetParameters, 'set_parameters',
+     lambda: SetParameters.Request(parameters=[bad_value()])),
+    ('SetParametersAtomically, type 77', SetParametersAtomically,
+     'set_parameters_atomically',
+     lambda: SetParametersAtomically.Request(parameters=[bad_value()])),
+    ('GetParameters, 2000 unknown names', GetParameters, 'get_parameters',
+     lambda: GetParameters.Request(names=[f'nope_{k}' for k in range(2000)])),
+    ('DescribeParameters, bad names', DescribeParameters, 'describe_parameters',
+     lambda: DescribeParameters.Request(names=['', '..', 'a' * 10000, 'ü/?*'])),
+    ('ListParameters, huge depth', ListParameters, 'list_parameters',
+     lambda: ListParameters.Request(prefixes=['x' * 5000, ''], depth=2**64 - 1)),
+]
+
+
+def test_crafted_parameter_requests_are_answered_and_end_nothing():
+    nodes = {'arm_plant': {'autostart': False}, **LOOP, 'metabolic_monitor': {}}
+    with graph_and_context(nodes) as (graph, ctx):
+        probe = Node('param_attacker', context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(probe)
+        for node in nodes:
+            for what, srv, service, request in REQUESTS:
+                client = probe.create_client(srv, f'/{node}/{service}')
+                spin_until(executor, client.service_is_ready, timeout=30,
+                           what=f'{node} {service}')
+                with tried(f'parameter request: {what}'):
+                    future = client.call_async(request())
+                    spin_until(executor, future.done, timeout=10, what=f'{node}: {what}')
+                    response = future.result()
+                    if srv is SetParameters:
+                        assert not response.results[0].successful
+                        assert '77' in response.results[0].reason
+                    elif srv is SetParametersAtomically:
+                        assert not response.result.successful
+                    graph.check_alive()
+                probe.destroy_client(client)
+            # ... and it still serves ordinary requests.
+            params = AsyncParameterClient(probe, node)
+            spin_until(executor, params.services_are_ready, timeout=30, what='parameters')
+            future = params.get_parameters(['use_sim_time'])
+            spin_until(executor, future.done, what='get')
+            assert future.result().values
+        executor.remove_node(probe)
+        probe.destroy_node()
+
+
+# -- 3 and 7: the motor side, with the cable node gone -----------------------------------------
+class Rogue(Node):
+    """Answers every plant sample with a motor command of its own (``torque`` N·m)."""
+
+    def __init__(self, context, name: str = 'rogue', torque: float = 50.0) -> None:
+        super().__init__(name, context=context)
+        self.torque = torque
+        self.pub = self.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
+        self.answered = 0
+        self.create_subscription(JointState, '/joint_states', self._answer, qos.LOOP_INPUT)
+
+    def _answer(self, msg: JointState) -> None:
+        self.pub.publish(fill_torque(WrenchStamped(), stamp_to_ns(msg.header.stamp),
+                                     self.torque))
+        self.answered += 1
+
+
+class Observer(Node):
+    """What the plant applied (``/joint_states``: motor effort) and what it reports."""
+
+    def __init__(self, context) -> None:
+        super().__init__('observer', context=context)
+        self.samples: list[tuple[int, float, float]] = []  # stamp, τ_m applied, θ̇
+        self.reports: list[tuple[bytes, str]] = []
+        self.create_subscription(JointState, '/joint_states', self._on_joint, qos.OBSERVE)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, qos.COMMAND)
+
+    def _on_joint(self, msg: JointState) -> None:
+        self.samples.append((stamp_to_ns(msg.header.stamp), msg.effort[1], msg.velocity[0]))
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        self.reports += [(s.level, s.message) for s in msg.status if s.name == 'arm_plant']
+
+    def plant_errors(self) -> list[str]:
+        return [m for level, m in self.reports if level == DiagnosticStatus.ERROR]
+
+    def assisted(self) -> bool:
+        return any(t > 0.0 for _, t, _ in self.samples[-50:])
+
+
+PLANT = {'duration': 0.0, 'min_subscribers': 3, 'payload_mass': 3.0,
+         # With the cable gone nobody answers: keep stepping (with zero) instead of waiting.
+         'command_timeout': 0.05}
+
+
+@contextlib.contextmanager
+def running_suit(plant: dict | None = None) -> Iterator[tuple[NodeGraph, Observer,
+                                                            SingleThreadedExecutor]]:
+    with graph_and_context({'arm_plant': {**PLANT, **(plant or {})}, **LOOP}) as (graph, ctx):
+        observer = Observer(ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(observer)
+        spin_until(executor, observer.assisted, timeout=60, what='the suit assisting')
+        try:
+            yield graph, observer, executor
+        finally:
+            for node in list(executor.get_nodes()):
+                executor.remove_node(node)
+                node.destroy_node()
+            executor.shutdown()
+
+
+def stop(graph: NodeGraph, name: str, sig: int) -> None:
+    proc = next(p for p in graph.processes if p.name == name)
+    proc.signal(sig)
+    proc.popen.wait(timeout=15)
+    graph.processes.remove(proc)
+    proc.close()
+
+
+def samples_after(observer: Observer, executor, first: int, count: int):
+    spin_until(executor, lambda: len(observer.samples) >= first + count, timeout=60,
+               what=f'{count} more samples')
+    return observer.samples[first:first + count]
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL], ids=['SIGINT', 'SIGKILL'])
+def test_no_other_process_can_drive_the_motor_once_the_cable_is_gone(sig):
+    name = f'rogue motor commands, cable {signal.Signals(sig).name}'
+    with running_suit() as (graph, observer, executor):
+        stop(graph, 'cable_transmission', sig)
+        rogue = Rogue(observer.context)
+        executor.add_node(rogue)
+        spin_until(executor, lambda: rogue.answered >= 5, timeout=30, what='the rogue')
+        with tried(name):
+            start = len(observer.samples)
+            applied = samples_after(observer, executor, start, 300)
+            assert all(t == 0.0 for _, t, _ in applied), [t for _, t, _ in applied if t]
+            assert max(abs(v) for _, _, v in applied) < 5.0  # the human moves the arm, nobody else
+            graph.check_alive()
+            spin_until(executor, lambda: any('motor commands applied as zero' in m
+                                             for m in observer.plant_errors()),
+                       what='an ERROR of arm_plant')
+        executor.remove_node(rogue)
+        rogue.destroy_node()
+        with tried(f'{name}: assistance resumes with a new cable node'):
+            began = time.monotonic()
+            graph.start('cable_transmission', LOOP['cable_transmission'])
+            observer.samples.clear()
+            spin_until(executor, observer.assisted, timeout=90, what='assistance again')
+            print(f'assistance resumed {time.monotonic() - began:.1f} s after the cable '
+                  f'restarted ({signal.Signals(sig).name})')
+            graph.check_alive()
+
+
+def test_an_impersonated_cable_node_is_held_and_then_limited_by_the_motor_itself():
+    """Without DDS Security a process can call itself cable_transmission: the motor side then
+    holds it for motor.source_hold and never applies more, or faster, than its own limits."""
+    with running_suit() as (graph, observer, executor):
+        stop(graph, 'cable_transmission', signal.SIGINT)
+        rogue = Rogue(observer.context, name='cable_transmission', torque=50.0)
+        executor.add_node(rogue)
+        spin_until(executor, lambda: rogue.answered >= 1, timeout=30, what='the impostor')
+        start = len(observer.samples)
+        with tried('impersonated cable node: held, then within the motor limits'):
+            applied = samples_after(observer, executor, start, 700)
+            torques = [t for _, t, _ in applied]
+            # Held for motor.source_hold = 0.2 s of sim time (200 steps) from its first
+            # command, a few of which the observer may not have seen yet.
+            first = next(i for i, t in enumerate(torques) if t > 0.0)
+            assert first >= 150, first
+            assert max(torques) <= 2.0  # motor.max_torque, whatever is asked (50 N·m)
+            rises = [b - a for a, b in zip(torques, torques[1:])]
+            assert max(rises) <= 1000.0 * 1e-3 + 1e-9  # motor.max_torque_rate × dt
+            graph.check_alive()
+
+
+def test_the_motor_rate_limit_holds_in_wall_time():
+    """Real time, one tick's command from the impersonator each tick: the applied torque rises
+    by at most motor.max_torque_rate per second of wall time between two ticks."""
+    rate = 20.0
+    plant = {'timing': 'realtime', 'rate_hz': 200.0, 'motor.max_torque_rate': rate,
+             'motor.source_hold': 0.0}
+    nodes = {'arm_plant': {**PLANT, **plant, 'min_subscribers': 2}}
+    with graph_and_context(nodes) as (graph, ctx):
+        observer = Observer(ctx)
+        rogue = Rogue(ctx, name='cable_transmission', torque=50.0)
+        executor = SingleThreadedExecutor(context=ctx)
+        for node in (observer, rogue):
+            executor.add_node(node)
+        with tried('motor rate limit in wall time (real time)'):
+            spin_until(executor, lambda: len(observer.samples) > 200, timeout=60,
+                       what='200 real-time samples')
+            pairs = zip(observer.samples, observer.samples[1:])
+            for (t0, tau0, _), (t1, tau1, _) in pairs:
+                assert tau1 - tau0 <= rate * (t1 - t0) * 1e-9 + rate * 1e-3, (tau0, tau1)
+            assert max(t for _, t, _ in observer.samples) > 0.0
+            graph.check_alive()
+        for node in (observer, rogue):
+            executor.remove_node(node)
+            node.destroy_node()
+
+
+# -- 5: huge but finite values at the metabolic monitor ---------------------------------------
+def test_the_monitor_survives_huge_finite_values():
+    with graph_and_context({'metabolic_monitor': {}}) as (graph, ctx):
+        plant = FakePlant(ctx)
+        energy: list[JointState] = []
+        plant.create_subscription(JointState, '/metabolic/energy', energy.append, qos.STATE)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(plant)
+        spin_until(executor, lambda: plant.pub_joint.get_subscription_count() >= 1
+                   and plant.pub_human.get_subscription_count() >= 1, timeout=30,
+                   what='the monitor')
+        for k in range(10):
+            publish_triple(plant, k * MS, angle=0.3, human=2.0)
+        with tried('elbow angle = -1e308 at the monitor'):
+            publish_triple(plant, 10 * MS, angle=-1e308, velocity=1e308, human=1e308)
+            for k in range(11, 30):
+                publish_triple(plant, k * MS, angle=0.3, human=2.0)
+            spin_until(executor, lambda: energy and stamp_to_ns(energy[-1].header.stamp)
+                       == 29 * MS, timeout=20, what='energy up to the last sample')
+            assert all(math.isfinite(v) for v in energy[-1].position)
+            graph.check_alive()
+        executor.remove_node(plant)
+        plant.destroy_node()

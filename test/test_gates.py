@@ -1,0 +1,226 @@
+"""The safety gates and the nodes' decision logic, without ROS: hand-made cases.
+
+``test_gate_properties.py`` throws arbitrary input at the same pieces; the fault catalogue
+(``test_attacks.py``, ``test_faults.py``) checks them inside the real node processes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from exosuit_control.controllers import AssistController
+from exosuit_control.estimators import EstimatorParams
+from exosuit_control.motor import MotorGuard, MotorLimits
+from exosuit_control.offline import JointValues
+from exosuit_control.safety import (
+    Fault,
+    NEW,
+    REJECTED,
+    REPEAT,
+    RESYNC,
+    SourceGate,
+    STALE_STAMP,
+    StampGate,
+    StampRules,
+    Watchdog,
+)
+from exosuit_control.supervision import (
+    CableSupervisor,
+    ControllerSupervisor,
+    LoopTiming,
+    WatchdogSettings,
+)
+from exosuit_control.transmission import CableDrive, CableParams, DriveLimits
+from exosuit_sim.arm import ArmParams
+
+MS = 1_000_000
+RIVAL = Fault('rival_publisher', '2 publishers on /assist_torque_cmd')
+
+
+# -- watchdog ----------------------------------------------------------------------------------
+def test_the_first_reason_stays_and_what_follows_is_counted():
+    dog = Watchdog(timeout=2, hold=3)
+    dog.start(0)
+    dog.feed(1, RIVAL)
+    dog.feed(2, Fault('malformed', 'malformed joint state'))
+    dog.feed(3, Fault('malformed', 'malformed joint state'))
+    assert dog.check(10) and dog.reason == RIVAL.message
+    dog.check(11)
+    assert dog.later == {'malformed': 2, 'stale': 1}  # staying stale is one fault, not many
+    for now in (11, 12, 13):
+        dog.feed(now)
+        assert dog.check(now) == (now < 14)
+    dog.feed(14)
+    assert not dog.check(14) and dog.reason == '' and dog.later == {}
+    assert dog.trips == 1
+
+
+def test_a_restart_of_the_input_measures_from_the_new_time():
+    dog = Watchdog(timeout=2, hold=0)
+    dog.feed(1000)
+    dog.restart(5)  # the stamps went back
+    assert not dog.check(6)
+    assert dog.check(8) and dog.reason == 'input stale'
+
+
+# -- stamps ------------------------------------------------------------------------------------
+LOCKSTEP = StampRules(step_ns=MS)
+
+
+def test_lockstep_takes_only_the_next_step_and_resends():
+    gate = StampGate(LOCKSTEP)
+    assert [gate.check(s) for s in (5 * MS, 5 * MS, 6 * MS)] == [NEW, REPEAT, NEW]
+    assert gate.check(6 * MS + 1) == REJECTED and gate.newest == 6 * MS
+    assert 'not the next sample (expected 0.007000 s)' in gate.reason
+
+
+@pytest.mark.parametrize('outlier', [10**15, 7 * MS + 1, 3 * MS, 0, -5])
+def test_one_outlier_stamp_never_locks_the_stream_out(outlier):
+    gate = StampGate(LOCKSTEP)
+    verdicts = [gate.check(k * MS) for k in range(5)]
+    assert gate.check(outlier) == REJECTED
+    verdicts += [gate.check(k * MS) for k in range(5, 10)]
+    assert verdicts == [NEW] * 10
+
+
+def test_a_restarted_plant_is_followed_after_two_samples():
+    gate = StampGate(LOCKSTEP)
+    for k in range(100):
+        gate.check(k * MS)
+    assert gate.check(0) == REJECTED  # a lone stamp going back: not yet
+    assert gate.check(1 * MS) == RESYNC and gate.newest == MS
+    assert gate.check(2 * MS) == NEW
+
+
+def test_lost_samples_are_resynced_after_two():
+    gate = StampGate(LOCKSTEP)
+    gate.check(0)
+    assert [gate.check(s) for s in (40 * MS, 40 * MS, 41 * MS, 42 * MS)] == [
+        REJECTED, REJECTED, RESYNC, NEW]
+
+
+def test_real_time_stamps_must_be_near_the_clock():
+    gate = StampGate(StampRules(clock_tolerance_ns=100 * MS))
+    clock = 1_800_000_000 * 10**9
+    assert gate.check(clock - 5 * MS, clock) == NEW
+    assert gate.check(clock + 10**15, clock) == REJECTED  # far future: never the newest
+    assert gate.newest == clock - 5 * MS and 'from the clock' in gate.reason
+    assert gate.check(clock - 7 * MS, clock) == STALE_STAMP
+    assert gate.check(clock - 5 * MS, clock) == REPEAT
+    assert gate.check(clock, clock) == NEW
+    assert gate.check(5 * MS, clock) == REJECTED  # a lockstep stamp in real time
+
+
+def test_without_timing_a_bounded_jump_is_taken_at_once():
+    gate = StampGate(StampRules(max_jump_ns=1000 * MS))
+    assert [gate.check(s) for s in (0, 3 * MS, 900 * MS)] == [NEW, NEW, NEW]
+    assert gate.check(10**13) == REJECTED and gate.check(910 * MS) == NEW
+
+
+@pytest.mark.parametrize('rules', [dict(), dict(step_ns=1, max_jump_ns=1), dict(step_ns=0)])
+def test_stamp_rules_need_exactly_one_positive_rule(rules):
+    with pytest.raises(ValueError):
+        StampRules(**rules)
+
+
+# -- publishers --------------------------------------------------------------------------------
+def test_source_gate_follows_one_publisher_the_same_one():
+    gate = SourceGate('/joint_states')
+    assert gate.check(1, 0) is None  # the first one, its match not counted yet
+    assert gate.check(1, 1) is None  # ... and now it is: the same publisher
+    assert gate.check(2, 2).kind == 'rival_publisher'
+    assert gate.check(1, 2).kind == 'publisher_changed'  # the rival stayed, the plant left
+    assert gate.check(1, 2) is None
+    assert gate.faults == 2
+
+
+# -- the motor side ----------------------------------------------------------------------------
+def test_motor_guard_limits_what_it_applies_and_rises_at_its_own_rate():
+    guard = MotorGuard(MotorLimits(max_torque=2.0, max_torque_rate=1000.0))
+    guard.reset(-1e-3)
+    assert guard.source(1, 1, True, 0.0) is None
+    applied = [guard.apply(50.0, k * 1e-3) for k in range(4)]
+    assert applied == pytest.approx([1.0, 2.0, 2.0, 2.0])
+    assert guard.apply(None, 4e-3) == 0.0  # a step without a command: zero
+    assert guard.apply(2.0, 5e-3) == pytest.approx(1.0)  # and the rise starts from zero
+    assert guard.apply(0.3, 6e-3) == 0.3  # falling: at once
+    assert guard.apply(-7.0, 7e-3) == 0.0 and guard.apply(math.nan, 8e-3) == 0.0
+
+
+def test_motor_guard_follows_only_a_single_trusted_unchanged_publisher():
+    guard = MotorGuard(MotorLimits(source_hold=0.2))
+    guard.reset(0.0)
+    assert guard.source(1, 1, True, 0.0) is None
+    assert guard.source(1, 2, False, 0.1, 'node /rogue').message == (
+        'motor commands from node /rogue')
+    assert guard.apply(1.0, 0.1) == 0.0
+    assert guard.source(2, 3, True, 0.2).kind == 'rival_publisher'
+    assert guard.source(1, 4, True, 0.3).kind == 'publisher_changed'
+    assert guard.source(1, 4, True, 0.45).kind == 'source_hold'
+    assert guard.source(1, 4, True, 0.5) is None
+    assert guard.apply(0.1, 0.5) > 0.0
+
+
+# -- the nodes' decisions ----------------------------------------------------------------------
+def joint(stamp, angle=1.0, velocity=0.0, motor_velocity=0.0, motor_torque=0.0):
+    return JointValues(stamp, angle, velocity, 0.0, 0.0, motor_velocity, motor_torque)
+
+
+def controller(**watch):
+    return ControllerSupervisor(
+        AssistController('gc', ArmParams(payload_mass=3.0), 'least_squares', EstimatorParams(),
+                         80.0), LoopTiming(), WatchdogSettings(**watch))
+
+
+def offer_sample(sup, stamp, source=(1, 1), **values):
+    sup.offer('human', stamp, values.get('human', 0.0), 0.0, source=source)
+    sup.offer('accel', stamp, values.get('accel', 0.0), 0.0, source=source)
+    return sup.offer('joint', stamp, joint(stamp, values.get('angle', 1.0)), 0.0, source=source)
+
+
+def test_controller_answers_a_sample_and_a_far_future_human_torque_blocks_nothing():
+    sup = controller(recovery_steps=3)
+    assert offer_sample(sup, 0).torque > 0.0
+    assert sup.offer('human', 10**15, 0.0, 0.0) is None  # refused, not the newest
+    assert sup.watchdog.reason.startswith('/human_torque: stamp 1000000.000000 s')
+    answers = [offer_sample(sup, k * MS).torque for k in range(1, 6)]
+    assert answers[:3] == [0.0] * 3 and answers[3] > 0.0  # recovered after 3 valid samples
+    assert sup.counts['bad_stamps'] == 1 and sup.counts['samples'] == 6
+
+
+def test_controller_zeroes_a_second_publisher_and_the_estimator_never_sees_it():
+    sup = controller(recovery_steps=2)
+    offer_sample(sup, 0)
+    before = sup.counts['samples']
+    rival = offer_sample(sup, MS, source=(2, 2), human=500.0)
+    assert rival.torque == 0.0 and sup.counts['samples'] == before
+    assert sup.watchdog.reason == '2 publishers on /human_torque'
+
+
+def test_cable_rate_limit_starts_from_what_the_motor_applied():
+    sup = CableSupervisor(CableDrive(CableParams(), DriveLimits(max_torque_rate=100.0)),
+                          LoopTiming(), WatchdogSettings())
+    sup.on_joint(0, joint(0, motor_velocity=1.0), 0.0)
+    first = sup.on_assist(0, 50.0, 0.0)
+    assert first.torque == pytest.approx(0.1)
+    # The motor applied zero over that step (the command was missed): 0.1 again, not 0.2.
+    sup.on_joint(MS, joint(MS, motor_velocity=1.0, motor_torque=0.0), 0.0)
+    assert sup.on_assist(MS, 50.0, 0.0).torque == pytest.approx(0.1)
+
+
+def test_cable_follows_a_restarted_plant():
+    sup = CableSupervisor(CableDrive(CableParams(), DriveLimits()), LoopTiming(),
+                          WatchdogSettings(recovery_steps=2))
+    for k in range(50):
+        sup.on_joint(k * MS, joint(k * MS, motor_velocity=1.0), 0.0)
+        sup.on_assist(k * MS, 1.0, 0.0)
+    assert not sup.watchdog.tripped
+    torques = []
+    for k in range(6):  # the plant starts again at 0; so does the controller's answering
+        sup.on_joint(k * MS, joint(k * MS, motor_velocity=1.0), 0.0)
+        command = sup.on_assist(k * MS, 1.0, 0.0)
+        torques.append(command.torque if command is not None else None)
+    assert torques[0] is None and 0.0 in torques[1:3] and torques[-1] > 0.0
+    assert sup.counts['restarts'] == 2  # the joint stream and the command stream
