@@ -125,21 +125,35 @@ def test_reset_restores_the_initial_estimate():
     assert est.estimate == (0.1, 0.1, 0.1)
 
 
-@pytest.mark.parametrize('mode,expected', [
-    ('none', 0.0),
-    ('gc', ArmParams(payload_mass=3.0).sigma * GRAVITY * math.sin(0.5)),
-    ('agc', 0.1 * GRAVITY * math.sin(0.5)),
-])
-def test_controller_laws(mode, expected):
-    ctrl = AssistController(mode, ArmParams(payload_mass=3.0), 'gradient',
+ZGS = GRAVITY * math.sin(0.5)
+"""g·sin θ of the controller-law sample below (θ = 0.5 rad, at rest, no torque)."""
+
+
+def sigma_after_one_step(estimator):
+    """σ̂ after the sample (θ = 0.5, at rest, y = 0) from Θ̂(0) = 0.1, by the laws' formulas.
+
+    Z = [0, 0, g·sin θ] and ξ = −0.1·g·sin θ. Gradient (implicit Euler, Γ = 1/0.05 = 20):
+    σ̂⁺ = σ̂ + dt·Γ·Z₃·ξ/(1 + dt·Γ·Z₃²). RLS from P(0) = Γ·I: σ̂⁺ = σ̂ + Γ·Z₃·ξ/(λ + Γ·Z₃²).
+    """
+    dt, gamma, xi = 1e-3, 20.0, -0.1 * ZGS
+    if estimator == 'gradient':
+        return 0.1 + dt * gamma * ZGS * xi / (1.0 + dt * gamma * ZGS ** 2)
+    return 0.1 + gamma * ZGS * xi / (math.exp(-dt / 0.5) + gamma * ZGS ** 2)
+
+
+@pytest.mark.parametrize('estimator', ['gradient', 'least_squares'])
+@pytest.mark.parametrize('mode', ['none', 'gc', 'agc'])
+def test_controller_laws(mode, estimator):
+    ctrl = AssistController(mode, ArmParams(payload_mass=3.0), estimator,
                             EstimatorParams(initial=(0.1, 0.1, 0.1)), max_assist=80.0)
-    # A sample with no excitation leaves Θ̂ at Θ̂(0), so AGC asks for 0.1·g·sin θ.
     out = ctrl.update(Measurement(0.5, 0.0, 0.0, 0.0, 0.0), 1e-3)
-    zgs = GRAVITY * math.sin(0.5)
-    assert out.prediction_error == pytest.approx(-0.1 * zgs)
-    if mode == 'agc':
-        expected = out.estimate[2] * zgs
-    assert out.assist_torque == pytest.approx(expected)
+    assert out.prediction_error == pytest.approx(-0.1 * ZGS)
+    # The sample moves σ̂ (Z₃ = g·sin θ ≠ 0), and AGC feeds back the estimate *after* it.
+    sigma = sigma_after_one_step(estimator)
+    assert out.estimate[2] == pytest.approx(sigma, rel=1e-12)
+    expected = {'none': 0.0, 'gc': ArmParams(payload_mass=3.0).sigma * ZGS,
+                'agc': sigma * ZGS}[mode]
+    assert out.assist_torque == pytest.approx(expected, rel=1e-12)
 
 
 def test_controller_never_pushes_and_respects_its_limit():
@@ -149,3 +163,4 @@ def test_controller_never_pushes_and_respects_its_limit():
     assert ctrl.update(Measurement(1.5, 0.0, 0.0, 0.0, 0.0), 1e-3).assist_torque == 5.0
     with pytest.raises(ValueError, match='mode must be one of'):
         AssistController('pid', ArmParams(), 'gradient', EstimatorParams(), 5.0)
+
