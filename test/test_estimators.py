@@ -12,6 +12,7 @@ from exosuit_control.estimators import (
     LeastSquaresEstimator,
     make_estimator,
 )
+from exosuit_control.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams, GRAVITY
 
 TRUE = (0.0201, 0.0, 1.2385)
@@ -164,3 +165,100 @@ def test_controller_never_pushes_and_respects_its_limit():
     with pytest.raises(ValueError, match='mode must be one of'):
         AssistController('pid', ArmParams(), 'gradient', EstimatorParams(), 5.0)
 
+
+# Bit-identity with the plain laws. The estimators guard against bad input (see the module);
+# on ordinary samples the guards must not change a single bit, because the graph tests compare
+# node trials with the offline loop bit for bit and the published results come from that loop.
+# These are the two laws with no guard at all, written out independently of the module but in
+# the same order of operations (floating point is not associative: bit equality needs the same
+# order). This test was committed before the guards, against the unguarded module, and passed.
+
+class PlainGradient:
+    def __init__(self, params):
+        self.params, self.gain, self.theta = params, 1.0 / params.gain_weight, params.initial
+
+    def update(self, z, y, dt):
+        th = self.theta
+        error = y - (z[0] * th[0] + z[1] * th[1] + z[2] * th[2])
+        zz = z[0] * z[0] + z[1] * z[1] + z[2] * z[2]
+        step = dt * self.gain * error / (1.0 + dt * self.gain * zz)
+        self.theta = tuple(min(max(t + step * zi, lo), hi) for t, zi, lo, hi in zip(
+            th, z, self.params.lower, self.params.upper))
+        return error, self.theta
+
+
+class PlainLeastSquares:
+    def __init__(self, params):
+        self.params, self.theta = params, params.initial
+        self.p = self.prior_covariance()
+        self.branches = {'reset': 0, 'forget': 0, 'no_forget': 0, 'floor': 0}
+
+    def prior_covariance(self):
+        p0 = 1.0 / self.params.gain_weight
+        return [[p0, 0.0, 0.0], [0.0, p0, 0.0], [0.0, 0.0, p0]]
+
+    def box(self, theta):
+        return tuple(min(max(t, lo), hi)
+                     for t, lo, hi in zip(theta, self.params.lower, self.params.upper))
+
+    def update(self, z, y, dt):
+        params, th = self.params, self.theta
+        lam = math.exp(-dt / params.forgetting_time)
+        shown = self.box(th)
+        prediction_error = y - (z[0] * shown[0] + z[1] * shown[1] + z[2] * shown[2])
+        error = y - (z[0] * th[0] + z[1] * th[1] + z[2] * th[2])
+        p = self.p
+        if 0.0 < params.reset_error < abs(error):
+            # As the module does it: the sample that triggers a reset still takes its gain
+            # from the covariance before the reset, and that update is then dropped; P(0)
+            # takes effect from the next sample.
+            self.branches['reset'] += 1
+            self.p = self.prior_covariance()
+        pz = [p[i][0] * z[0] + p[i][1] * z[1] + p[i][2] * z[2] for i in range(3)]
+        denominator = lam + (z[0] * pz[0] + z[1] * pz[1] + z[2] * pz[2])
+        gain = [pz[i] / denominator for i in range(3)]
+        self.theta = tuple(th[i] + gain[i] * error for i in range(3))
+        for i in range(3):
+            for j in range(3):
+                p[i][j] -= gain[i] * pz[j]
+        trace = p[0][0] + p[1][1] + p[2][2]
+        if trace <= 3.0 * params.covariance_max * lam:
+            self.branches['forget'] += 1
+            for row in p:
+                row[:] = [v / lam for v in row]
+        else:
+            self.branches['no_forget'] += 1
+        for i in range(3):
+            if p[i][i] < params.covariance_min:
+                self.branches['floor'] += 1
+                p[i][i] = params.covariance_min
+        return prediction_error, self.box(self.theta)
+
+
+BIT_CASES = {
+    'gradient, payload 1 → 3 kg': (
+        'gradient', EstimatorParams(), ()),
+    'RLS, payload 1 → 3 kg (covariance resets)': (
+        'least_squares', EstimatorParams(), ('reset',)),
+    'RLS, tight covariance bounds (forgetting suspended, diagonal floored)': (
+        'least_squares', EstimatorParams(covariance_max=2.0, covariance_min=0.5,
+                                         forgetting_time=0.05), ('no_forget', 'floor')),
+}
+
+
+@pytest.mark.parametrize('case', BIT_CASES)
+def test_nominal_samples_give_exactly_the_plain_laws(case):
+    """A 4 s closed AGC loop (PlantModel, human, cable) at 1 kHz, replayed through the laws."""
+    kind, params, branches = BIT_CASES[case]
+    record = run_loop(LoopConfig(controller='agc', estimator=kind, estimator_params=params,
+                                 arm=ArmParams(payload_mass=1.0), payload_step=(2.0, 3.0)))
+    plain = PlainGradient(params) if kind == 'gradient' else PlainLeastSquares(params)
+    dt = round(1e9 / 1000.0) * 1e-9  # run_loop's step
+    assert len(record.samples) == 4001
+    for k, s in enumerate(record.samples):
+        m = Measurement(s.angle, s.velocity, s.acceleration, s.human_torque, s.assist_torque)
+        error, estimate = plain.update(m.regressor(), m.human_torque + m.assist_torque, dt)
+        # == on floats, not approx: the same bits (repr would also show them).
+        assert (record.prediction_errors[k], record.estimates[k]) == (error, estimate), k
+    for branch in branches:  # the case really went through the branch it is named for
+        assert plain.branches[branch] > 0, branch
