@@ -53,7 +53,7 @@ def test_explicit_euler_would_diverge_where_the_implicit_law_does_not():
 
 @pytest.mark.parametrize('dt', [1e-4, 1e-3, 1e-2, 1.0])
 def test_gradient_lyapunov_function_never_increases(dt):
-    est = GradientEstimator(EstimatorParams())
+    est = GradientEstimator(EstimatorParams(max_dt=1.0))  # the law itself, at every dt
 
     def lyapunov():
         return sum(0.05 * (t - e) ** 2 for t, e in zip(TRUE, est.estimate))
@@ -67,7 +67,7 @@ def test_gradient_lyapunov_function_never_increases(dt):
 
 
 def test_least_squares_first_step_by_hand():
-    est = LeastSquaresEstimator(EstimatorParams(forgetting_time=1.0))
+    est = LeastSquaresEstimator(EstimatorParams(forgetting_time=1.0, max_dt=1.0))
     z, y, dt = (1.0, 0.0, 0.0), 1.0, 1.0
     lam = math.exp(-1.0)
     xi = est.update(z, y, dt)
