@@ -49,6 +49,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import sys
 from typing import Literal, Protocol
 
 EstimatorKind = Literal['gradient', 'least_squares']
@@ -121,8 +122,9 @@ class Estimator(Protocol):
 
 
 def _check_shared(params: EstimatorParams) -> None:
-    if not 0.0 < params.gain_weight < math.inf:
-        raise ValueError(f'gain_weight must be > 0 and finite, got {params.gain_weight}')
+    if not (0.0 < params.gain_weight < math.inf and 1.0 / params.gain_weight < math.inf):
+        raise ValueError(
+            f'gain_weight must be > 0 with 1/gain_weight finite, got {params.gain_weight}')
     if not 0.0 < params.max_dt < math.inf:
         raise ValueError(f'max_dt must be > 0 s and finite, got {params.max_dt}')
     if not all(math.isfinite(v) for v in (*params.initial, *params.lower, *params.upper)):
@@ -132,11 +134,16 @@ def _check_shared(params: EstimatorParams) -> None:
         raise ValueError(f'lower must not exceed upper, got {params.lower} and {params.upper}')
 
 
+def _finite_limit(value: float) -> float:
+    """``value``, or the largest float if it overflowed: a limit that never lets ±inf pass."""
+    return min(value, sys.float_info.max)
+
+
 def _estimate_limit(params: EstimatorParams) -> Vector3:
     lo, hi, init = params.lower, params.upper, params.initial
-    return (ESTIMATE_LIMIT * max(1.0, abs(lo[0]), abs(hi[0]), abs(init[0])),
-            ESTIMATE_LIMIT * max(1.0, abs(lo[1]), abs(hi[1]), abs(init[1])),
-            ESTIMATE_LIMIT * max(1.0, abs(lo[2]), abs(hi[2]), abs(init[2])))
+    return (_finite_limit(ESTIMATE_LIMIT * max(1.0, abs(lo[0]), abs(hi[0]), abs(init[0]))),
+            _finite_limit(ESTIMATE_LIMIT * max(1.0, abs(lo[1]), abs(hi[1]), abs(init[1]))),
+            _finite_limit(ESTIMATE_LIMIT * max(1.0, abs(lo[2]), abs(hi[2]), abs(init[2]))))
 
 
 def _usable(regressor: Vector3, torque: float, dt: float) -> bool:
@@ -237,8 +244,8 @@ class LeastSquaresEstimator:
                 f'{params.covariance_min} and {params.covariance_max}')
         self._params = params
         self._limit = _estimate_limit(params)
-        self._covariance_limit = COVARIANCE_LIMIT * max(1.0 / params.gain_weight,
-                                                        3.0 * params.covariance_max)
+        self._covariance_limit = _finite_limit(
+            COVARIANCE_LIMIT * max(1.0 / params.gain_weight, 3.0 * params.covariance_max))
 
     @property
     def estimate(self) -> Vector3:
