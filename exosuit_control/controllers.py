@@ -6,7 +6,8 @@ cable transmission turns τ_a into τ_m = G⁻¹·τ_a; the paper's τ_m = G⁻�
 
 The estimator runs in every mode (estimating needs no assistance), so GC and unassisted trials
 report Θ̂ too; only AGC feeds it back. A cable only pulls, so requests are clipped to
-[0, max_assist].
+[0, max_assist]. Any measurement floats give a request in that range: the estimator skips
+non-finite samples (see ``estimators``), and a non-finite θ asks for 0.
 """
 
 from __future__ import annotations
@@ -37,8 +38,9 @@ class Measurement:
     assist_torque: float
 
     def regressor(self) -> Vector3:
-        """Z = [θ̈, θ̇, g·sin θ]."""
-        return (self.acceleration, self.velocity, GRAVITY * math.sin(self.angle))
+        """Z = [θ̈, θ̇, g·sin θ]; g·sin θ is NaN for a non-finite θ (the estimator skips it)."""
+        gravity = GRAVITY * math.sin(self.angle) if math.isfinite(self.angle) else math.nan
+        return (self.acceleration, self.velocity, gravity)
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,8 @@ class AssistController:
         elif self.mode == 'agc':
             request = estimate[2] * regressor[2]
         else:
+            request = 0.0
+        if not math.isfinite(request):  # θ was not finite: no gravity to compensate is known
             request = 0.0
         return ControlOutput(min(max(request, 0.0), self.max_assist), estimate, error)
 
