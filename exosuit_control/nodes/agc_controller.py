@@ -102,7 +102,8 @@ class AgcControllerNode(CountingNode):
     * ``/agc/estimate`` sensor_msgs/JointState, ``qos.OUTPUT``: named values (``position``) —
       ``inertia`` I (kg·m²), ``damping`` b (N·m·s/rad), ``sigma`` σ (kg·m), ``prediction_error``
       ξ (N·m). JointState is used as a stamped, named array of doubles; no joint is implied.
-    * ``/diagnostics`` at 1 Hz: counts and the estimate.
+    * ``/diagnostics`` at 1 Hz: counts and the estimate; ``estimator_faults`` counts estimator
+      states that went non-finite or out of bounds and were reset to Θ̂(0) (``estimators``).
 
     The estimator runs in every mode; only ``agc`` feeds σ̂ back. A sample seen again (the plant
     resends while waiting) is answered with the same command without a second estimator update.
@@ -313,6 +314,7 @@ class AgcControllerNode(CountingNode):
         est = dict(zip(ESTIMATE_NAMES, (f'{v:.6g}' for v in self.controller.estimator.estimate)))
         self.counts['watchdog_trips'] = self.watchdog.trips
         health = {'estimator_resets': getattr(self.controller.estimator, 'resets', 0),
+                  'estimator_faults': self.controller.estimator.faults,
                   'last_prediction_error': (f'{self._last_output.prediction_error:.3g}'
                                             if self._last_output else 'none')}
         if self.watchdog.tripped:
