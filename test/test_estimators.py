@@ -12,6 +12,7 @@ from exosuit_control.estimators import (
     LeastSquaresEstimator,
     make_estimator,
 )
+from exosuit_control.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams, GRAVITY
 
 TRUE = (0.0201, 0.0, 1.2385)
@@ -52,7 +53,7 @@ def test_explicit_euler_would_diverge_where_the_implicit_law_does_not():
 
 @pytest.mark.parametrize('dt', [1e-4, 1e-3, 1e-2, 1.0])
 def test_gradient_lyapunov_function_never_increases(dt):
-    est = GradientEstimator(EstimatorParams())
+    est = GradientEstimator(EstimatorParams(max_dt=1.0))  # the law itself, at every dt
 
     def lyapunov():
         return sum(0.05 * (t - e) ** 2 for t, e in zip(TRUE, est.estimate))
@@ -66,7 +67,7 @@ def test_gradient_lyapunov_function_never_increases(dt):
 
 
 def test_least_squares_first_step_by_hand():
-    est = LeastSquaresEstimator(EstimatorParams(forgetting_time=1.0))
+    est = LeastSquaresEstimator(EstimatorParams(forgetting_time=1.0, max_dt=1.0))
     z, y, dt = (1.0, 0.0, 0.0), 1.0, 1.0
     lam = math.exp(-1.0)
     xi = est.update(z, y, dt)
@@ -125,21 +126,35 @@ def test_reset_restores_the_initial_estimate():
     assert est.estimate == (0.1, 0.1, 0.1)
 
 
-@pytest.mark.parametrize('mode,expected', [
-    ('none', 0.0),
-    ('gc', ArmParams(payload_mass=3.0).sigma * GRAVITY * math.sin(0.5)),
-    ('agc', 0.1 * GRAVITY * math.sin(0.5)),
-])
-def test_controller_laws(mode, expected):
-    ctrl = AssistController(mode, ArmParams(payload_mass=3.0), 'gradient',
+ZGS = GRAVITY * math.sin(0.5)
+"""g·sin θ of the controller-law sample below (θ = 0.5 rad, at rest, no torque)."""
+
+
+def sigma_after_one_step(estimator):
+    """σ̂ after the sample (θ = 0.5, at rest, y = 0) from Θ̂(0) = 0.1, by the laws' formulas.
+
+    Z = [0, 0, g·sin θ] and ξ = −0.1·g·sin θ. Gradient (implicit Euler, Γ = 1/0.05 = 20):
+    σ̂⁺ = σ̂ + dt·Γ·Z₃·ξ/(1 + dt·Γ·Z₃²). RLS from P(0) = Γ·I: σ̂⁺ = σ̂ + Γ·Z₃·ξ/(λ + Γ·Z₃²).
+    """
+    dt, gamma, xi = 1e-3, 20.0, -0.1 * ZGS
+    if estimator == 'gradient':
+        return 0.1 + dt * gamma * ZGS * xi / (1.0 + dt * gamma * ZGS ** 2)
+    return 0.1 + gamma * ZGS * xi / (math.exp(-dt / 0.5) + gamma * ZGS ** 2)
+
+
+@pytest.mark.parametrize('estimator', ['gradient', 'least_squares'])
+@pytest.mark.parametrize('mode', ['none', 'gc', 'agc'])
+def test_controller_laws(mode, estimator):
+    ctrl = AssistController(mode, ArmParams(payload_mass=3.0), estimator,
                             EstimatorParams(initial=(0.1, 0.1, 0.1)), max_assist=80.0)
-    # A sample with no excitation leaves Θ̂ at Θ̂(0), so AGC asks for 0.1·g·sin θ.
     out = ctrl.update(Measurement(0.5, 0.0, 0.0, 0.0, 0.0), 1e-3)
-    zgs = GRAVITY * math.sin(0.5)
-    assert out.prediction_error == pytest.approx(-0.1 * zgs)
-    if mode == 'agc':
-        expected = out.estimate[2] * zgs
-    assert out.assist_torque == pytest.approx(expected)
+    assert out.prediction_error == pytest.approx(-0.1 * ZGS)
+    # The sample moves σ̂ (Z₃ = g·sin θ ≠ 0), and AGC feeds back the estimate *after* it.
+    sigma = sigma_after_one_step(estimator)
+    assert out.estimate[2] == pytest.approx(sigma, rel=1e-12)
+    expected = {'none': 0.0, 'gc': ArmParams(payload_mass=3.0).sigma * ZGS,
+                'agc': sigma * ZGS}[mode]
+    assert out.assist_torque == pytest.approx(expected, rel=1e-12)
 
 
 def test_controller_never_pushes_and_respects_its_limit():
@@ -149,3 +164,101 @@ def test_controller_never_pushes_and_respects_its_limit():
     assert ctrl.update(Measurement(1.5, 0.0, 0.0, 0.0, 0.0), 1e-3).assist_torque == 5.0
     with pytest.raises(ValueError, match='mode must be one of'):
         AssistController('pid', ArmParams(), 'gradient', EstimatorParams(), 5.0)
+
+
+# Bit-identity with the plain laws. The estimators guard against bad input (see the module);
+# on ordinary samples the guards must not change a single bit, because the graph tests compare
+# node trials with the offline loop bit for bit and the published results come from that loop.
+# These are the two laws with no guard at all, written out independently of the module but in
+# the same order of operations (floating point is not associative: bit equality needs the same
+# order). This test was committed before the guards, against the unguarded module, and passed.
+
+class PlainGradient:
+    def __init__(self, params):
+        self.params, self.gain, self.theta = params, 1.0 / params.gain_weight, params.initial
+
+    def update(self, z, y, dt):
+        th = self.theta
+        error = y - (z[0] * th[0] + z[1] * th[1] + z[2] * th[2])
+        zz = z[0] * z[0] + z[1] * z[1] + z[2] * z[2]
+        step = dt * self.gain * error / (1.0 + dt * self.gain * zz)
+        self.theta = tuple(min(max(t + step * zi, lo), hi) for t, zi, lo, hi in zip(
+            th, z, self.params.lower, self.params.upper))
+        return error, self.theta
+
+
+class PlainLeastSquares:
+    def __init__(self, params):
+        self.params, self.theta = params, params.initial
+        self.p = self.prior_covariance()
+        self.branches = {'reset': 0, 'forget': 0, 'no_forget': 0, 'floor': 0}
+
+    def prior_covariance(self):
+        p0 = 1.0 / self.params.gain_weight
+        return [[p0, 0.0, 0.0], [0.0, p0, 0.0], [0.0, 0.0, p0]]
+
+    def box(self, theta):
+        return tuple(min(max(t, lo), hi)
+                     for t, lo, hi in zip(theta, self.params.lower, self.params.upper))
+
+    def update(self, z, y, dt):
+        params, th = self.params, self.theta
+        lam = math.exp(-dt / params.forgetting_time)
+        shown = self.box(th)
+        prediction_error = y - (z[0] * shown[0] + z[1] * shown[1] + z[2] * shown[2])
+        error = y - (z[0] * th[0] + z[1] * th[1] + z[2] * th[2])
+        p = self.p
+        if 0.0 < params.reset_error < abs(error):
+            # As the module does it: the sample that triggers a reset still takes its gain
+            # from the covariance before the reset, and that update is then dropped; P(0)
+            # takes effect from the next sample.
+            self.branches['reset'] += 1
+            self.p = self.prior_covariance()
+        pz = [p[i][0] * z[0] + p[i][1] * z[1] + p[i][2] * z[2] for i in range(3)]
+        denominator = lam + (z[0] * pz[0] + z[1] * pz[1] + z[2] * pz[2])
+        gain = [pz[i] / denominator for i in range(3)]
+        self.theta = tuple(th[i] + gain[i] * error for i in range(3))
+        for i in range(3):
+            for j in range(3):
+                p[i][j] -= gain[i] * pz[j]
+        trace = p[0][0] + p[1][1] + p[2][2]
+        if trace <= 3.0 * params.covariance_max * lam:
+            self.branches['forget'] += 1
+            for row in p:
+                row[:] = [v / lam for v in row]
+        else:
+            self.branches['no_forget'] += 1
+        for i in range(3):
+            if p[i][i] < params.covariance_min:
+                self.branches['floor'] += 1
+                p[i][i] = params.covariance_min
+        return prediction_error, self.box(self.theta)
+
+
+BIT_CASES = {
+    'gradient, payload 1 → 3 kg': (
+        'gradient', EstimatorParams(), ()),
+    'RLS, payload 1 → 3 kg (covariance resets)': (
+        'least_squares', EstimatorParams(), ('reset',)),
+    'RLS, tight covariance bounds (forgetting suspended, diagonal floored)': (
+        'least_squares', EstimatorParams(covariance_max=2.0, covariance_min=0.5,
+                                         forgetting_time=0.05), ('no_forget', 'floor')),
+}
+
+
+@pytest.mark.parametrize('case', BIT_CASES)
+def test_nominal_samples_give_exactly_the_plain_laws(case):
+    """A 4 s closed AGC loop (PlantModel, human, cable) at 1 kHz, replayed through the laws."""
+    kind, params, branches = BIT_CASES[case]
+    record = run_loop(LoopConfig(controller='agc', estimator=kind, estimator_params=params,
+                                 arm=ArmParams(payload_mass=1.0), payload_step=(2.0, 3.0)))
+    plain = PlainGradient(params) if kind == 'gradient' else PlainLeastSquares(params)
+    dt = round(1e9 / 1000.0) * 1e-9  # run_loop's step
+    assert len(record.samples) == 4001
+    for k, s in enumerate(record.samples):
+        m = Measurement(s.angle, s.velocity, s.acceleration, s.human_torque, s.assist_torque)
+        error, estimate = plain.update(m.regressor(), m.human_torque + m.assist_torque, dt)
+        # == on floats, not approx: the same bits (repr would also show them).
+        assert (record.prediction_errors[k], record.estimates[k]) == (error, estimate), k
+    for branch in branches:  # the case really went through the branch it is named for
+        assert plain.branches[branch] > 0, branch
