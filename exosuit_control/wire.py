@@ -21,12 +21,25 @@ x y z); ``JointState`` = Header, string[] name, double[] position, velocity, eff
 Only the encapsulations ``CDR_LE`` and ``CDR_BE`` are read; anything else (e.g. XCDR2 from
 another middleware) raises ``UnsupportedEncoding``, and the caller falls back to rclpy's
 deserialiser. Written messages are ``CDR_LE`` with an empty ``frame_id``.
+
+Bounded caches. The codec caches what it built for a layout seen before (structs, name
+sections, array layouts), and what arrives on a subscription is chosen by whoever publishes on
+the domain, so every cache is a ``BoundedCache``: two generations of at most ``capacity``
+entries each (the capacities are beside each cache), and nothing larger than
+``MAX_CACHED_SECTION`` bytes of names is cached at all. So the caches hold at most a few
+hundred kB whatever arrives (a cache used to keep every name set it was sent: 20 000 distinct
+ones cost ~75 MB, never freed). An entry that is looked up at least once every ``capacity``
+insertions of others is never dropped, so the few layouts a process reads and writes all the
+time (a handful of name sets at hundreds of Hz) stay cache hits through a flood of others, which
+costs only its own misses. Nothing depends on a cache for being right: a dropped entry is built
+again.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 import struct
+from typing import Any, TypeVar
 
 NS_PER_S = 1_000_000_000
 CDR_LE = b'\x00\x01\x00\x00'
@@ -42,16 +55,111 @@ class UnsupportedEncoding(WireFormatError):
     """An encapsulation this module does not read (use rclpy's deserialiser)."""
 
 
+_Key = TypeVar('_Key')
+_Value = TypeVar('_Value')
+
+
+class BoundedCache(dict[_Key, _Value]):
+    """A cache of at most ``2 * capacity`` entries that keeps the entries in use.
+
+    Two generations: this dict, the recent one (read with ``get`` at a plain dict's speed), and
+    the one before it. When the recent one is full, it becomes the older one and the one before
+    it is dropped; ``recall`` moves an entry still in the older one back into the recent one.
+    So an entry looked up at least once every ``capacity`` insertions of others survives any
+    number of them (a lookup that misses the recent generation costs one ``recall``, not a
+    rebuild), and any other entry is gone after at most ``2 * capacity`` insertions.
+    """
+
+    def __init__(self, capacity: int) -> None:
+        super().__init__()
+        self.capacity = capacity
+        self._older: dict[_Key, _Value] = {}
+
+    @property
+    def held(self) -> int:
+        """Entries held in both generations (at most ``bound``)."""
+        return len(self) + len(self._older)
+
+    @property
+    def bound(self) -> int:
+        return 2 * self.capacity
+
+    def recall(self, key: _Key) -> _Value | None:
+        """The entry for ``key`` if the older generation still has it (then recent again)."""
+        value = self._older.pop(key, None)
+        if value is not None:
+            self._store(key, value)
+        return value
+
+    def put(self, key: _Key, value: _Value) -> _Value:
+        """Cache ``value`` for ``key`` in the recent generation (starting a new one if full)."""
+        return self._store(key, value)
+
+    def _store(self, key: _Key, value: _Value) -> _Value:
+        if len(self) >= self.capacity and key not in self:
+            self._older = dict(self)
+            self.clear()
+        self[key] = value
+        return value
+
+
+_Item = TypeVar('_Item')
+
+
+class BoundedScan(list[_Item]):
+    """``BoundedCache`` for entries found by scanning rather than by key: this list (iterated
+    at a plain list's speed) is the recent generation, ``older`` the one before it, with the
+    same bound (``2 * capacity``) and the same promise to the entries in use."""
+
+    def __init__(self, capacity: int) -> None:
+        super().__init__()
+        self.capacity = capacity
+        self._older: list[_Item] = []
+
+    @property
+    def held(self) -> int:
+        """Entries held in both generations (at most ``bound``)."""
+        return len(self) + len(self._older)
+
+    @property
+    def bound(self) -> int:
+        return 2 * self.capacity
+
+    def older(self) -> Sequence[_Item]:
+        """The older generation (to scan when the recent one has nothing; then ``add``)."""
+        return self._older
+
+    def add(self, item: _Item) -> _Item:
+        """Put ``item`` in the recent generation (from the older one if it is there)."""
+        if item in self:
+            return item
+        if item in self._older:
+            self._older.remove(item)
+        if len(self) >= self.capacity:
+            self._older = list(self)
+            self.clear()
+        self.append(item)
+        return item
+
+
+MAX_CACHED_SECTION = 1024
+"""Bytes of name section (frame_id tail and names, ``_name_section``) beyond which names are not
+cached: the graph's longest is under 100 bytes; this bounds each entry of the caches below."""
+
 _LE_HEADER = struct.Struct('<iII')  # sec, nanosec, len(frame_id) + 1
 _LE_STAMPED_6D = struct.Struct('<iII4x6d')  # empty frame_id: NUL + 3 pad, then 6 doubles
 _LE_CLOCK = struct.Struct('<iI')
-_STRUCTS: dict[str, struct.Struct] = {}
+_STRUCTS: BoundedCache[str, struct.Struct] = BoundedCache(64)
+"""Structs by format, some made of counts that a message announces; this module's fixed
+formats are a dozen."""
 
 
 def _struct(fmt: str) -> struct.Struct:
     s = _STRUCTS.get(fmt)
     if s is None:
-        s = _STRUCTS[fmt] = struct.Struct(fmt)
+        s = _STRUCTS.recall(fmt)
+    if s is None:
+        s = _STRUCTS.put(fmt, struct.Struct(fmt))
     return s
 
 
@@ -118,9 +226,11 @@ def read_stamped_last(buf: bytes) -> tuple[int, float]:
     return stamp, values[5]
 
 
-_KNOWN_SECTIONS: list[tuple[bytes, tuple[str, ...], int]] = []
-"""Name sections in exactly the bytes ``joint_state`` writes (``_name_section``), seen before:
-a message that starts with one of them has those names, no decoding needed."""
+_KNOWN_SECTIONS: BoundedScan[tuple[bytes, tuple[str, ...], int]] = BoundedScan(16)
+"""Name sections in exactly the bytes ``joint_state`` writes (``_name_section``), seen before,
+with their names and the offset after them: a message that starts with one of them has those
+names, no decoding needed. Scanned in order (the recent generation, then the older one), so
+small: a process reads a handful of name sets (the whole graph in one process, fewer than 8)."""
 
 
 def _names(buf: bytes, order: str, offset: int) -> tuple[tuple[str, ...], int]:
@@ -153,6 +263,12 @@ def read_joint_state(buf: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...
         if buf.startswith(candidate[0], 12):
             known = candidate
             break
+    else:
+        # Not a recent one: an older one is brought back rather than decoded again.
+        for candidate in _KNOWN_SECTIONS.older():
+            if buf.startswith(candidate[0], 12):
+                known = _KNOWN_SECTIONS.add(candidate)
+                break
     if known is not None and buf[:4] == CDR_LE:
         order = '<'
         _, names, offset = known
@@ -168,17 +284,18 @@ def read_joint_state(buf: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...
                                   'announce') from None
         except UnicodeDecodeError:
             raise WireFormatError('a name is not UTF-8') from None
-        canonical, end = _name_section(names)
-        if (order == '<' and end == offset and buf.startswith(canonical, 12)
-                and len(_KNOWN_SECTIONS) < 64):
-            _KNOWN_SECTIONS.append((canonical, names, end))
+        if order == '<' and offset - 12 <= MAX_CACHED_SECTION:
+            canonical, end = _name_section(names)
+            if end == offset and buf.startswith(canonical, 12):
+                _KNOWN_SECTIONS.add((canonical, names, end))
     position, velocity, effort = _arrays(buf, order, offset)
     return stamp, names, position, velocity, effort
 
 
-_TAILS: dict[tuple[str, int, int], tuple[struct.Struct, int, int, int]] = {}
+_TAILS: BoundedCache[tuple[str, int, int], tuple[struct.Struct, int, int, int]] = (
+    BoundedCache(64))
 """The three double arrays after a JointState's names, by (byte order, offset mod 8, bytes
-left): one ``struct`` that reads them all, and the counts it was made for."""
+left): one ``struct`` that reads them all, and the counts it was made for (a few per topic)."""
 
 
 def _arrays(buf: bytes, order: str, offset: int) -> tuple[tuple[float, ...], ...]:
@@ -186,6 +303,8 @@ def _arrays(buf: bytes, order: str, offset: int) -> tuple[tuple[float, ...], ...
     size = len(buf)
     key = (order, offset % 8, size - offset)
     tail = _TAILS.get(key)
+    if tail is None:
+        tail = _TAILS.recall(key)
     if tail is not None:
         layout, c0, c1, c2 = tail
         v = layout.unpack_from(buf, offset)
@@ -217,8 +336,7 @@ def _arrays(buf: bytes, order: str, offset: int) -> tuple[tuple[float, ...], ...
     except struct.error:
         raise WireFormatError(f'{size} bytes are too short for the JointState they '
                               'announce') from None
-    if len(_TAILS) < 256:
-        _TAILS[key] = (struct.Struct(''.join(fmt)), counts[0], counts[1], counts[2])
+    _TAILS.put(key, (struct.Struct(''.join(fmt)), counts[0], counts[1], counts[2]))
     return arrays[0], arrays[1], arrays[2]
 
 
@@ -241,13 +359,17 @@ def clock(stamp_ns: int) -> bytes:
     return CDR_LE + _LE_CLOCK.pack(sec, nanosec)
 
 
-_NAME_SECTIONS: dict[tuple[str, ...], tuple[bytes, int]] = {}
+_NAME_SECTIONS: BoundedCache[tuple[str, ...], tuple[bytes, int]] = BoundedCache(32)
+"""Name sections by names: the sets a process writes and the canonical ones it reads."""
 
 
 def _name_section(names: tuple[str, ...]) -> tuple[bytes, int]:
     """The empty-frame_id header's tail and the name sequence, and the offset after them; the
-    same for every message with these names, so built once."""
+    same for every message with these names, so built once (if at most ``MAX_CACHED_SECTION``
+    bytes)."""
     cached = _NAME_SECTIONS.get(names)
+    if cached is None:
+        cached = _NAME_SECTIONS.recall(names)
     if cached is None:
         parts = [b'\x01\x00\x00\x00\x00\x00\x00\x00']  # frame_id: length 1, NUL, pad
         offset = _PAYLOAD + 16
@@ -258,11 +380,15 @@ def _name_section(names: tuple[str, ...]) -> tuple[bytes, int]:
             data = name.encode() + b'\x00'
             parts.append(b'\x00' * pad + struct.pack('<I', len(data)) + data)
             offset += pad + 4 + len(data)
-        cached = _NAME_SECTIONS[names] = (b''.join(parts), offset)
+        cached = (b''.join(parts), offset)
+        if len(cached[0]) <= MAX_CACHED_SECTION:
+            _NAME_SECTIONS.put(names, cached)
     return cached
 
 
-_LAYOUTS: dict[tuple[tuple[str, ...], int, int, int], tuple[struct.Struct, bytes]] = {}
+_LAYOUTS: BoundedCache[tuple[tuple[str, ...], int, int, int], tuple[struct.Struct, bytes]] = (
+    BoundedCache(32))
+"""Writers' layouts by names and array lengths (a process writes a handful)."""
 
 
 def _layout(names: tuple[str, ...], counts: tuple[int, int, int]) -> tuple[struct.Struct, bytes]:
@@ -270,6 +396,8 @@ def _layout(names: tuple[str, ...], counts: tuple[int, int, int]) -> tuple[struc
     encapsulation, sec, nanosec, the constant name section (as a byte string), the arrays."""
     key = (names, *counts)
     cached = _LAYOUTS.get(key)
+    if cached is None:
+        cached = _LAYOUTS.recall(key)
     if cached is None:
         section, offset = _name_section(names)
         fmt = [f'<4siI{len(section)}s']
@@ -281,8 +409,16 @@ def _layout(names: tuple[str, ...], counts: tuple[int, int, int]) -> tuple[struc
                 pad = -(offset - _PAYLOAD) % 8
                 fmt.append(f'{pad}x{count}d')
                 offset += pad + 8 * count
-        cached = _LAYOUTS[key] = (struct.Struct(''.join(fmt)), section)
+        cached = (struct.Struct(''.join(fmt)), section)
+        if len(section) <= MAX_CACHED_SECTION:
+            _LAYOUTS.put(key, cached)
     return cached
+
+
+CACHES: dict[str, BoundedCache[Any, Any] | BoundedScan[Any]] = {
+    '_STRUCTS': _STRUCTS, '_KNOWN_SECTIONS': _KNOWN_SECTIONS, '_TAILS': _TAILS,
+    '_NAME_SECTIONS': _NAME_SECTIONS, '_LAYOUTS': _LAYOUTS}
+"""Every cache of this module, by name: each holds at most its ``bound`` entries."""
 
 
 def joint_state(stamp_ns: int, names: tuple[str, ...], position: Sequence[float],

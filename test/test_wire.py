@@ -245,3 +245,119 @@ def test_the_switch_turns_the_wire_path_off(monkeypatch):
     assert wire_parser(stamped_joint_sample) is None
     msg = WrenchStamped()
     assert torque_out(msg, 5, 2.0) is msg and msg.wrench.torque.z == 2.0
+
+
+PLANT_NAMES = ('elbow', 'motor')
+ELBOW_VALUE = named_values_parser(('elbow',))
+
+
+# -- bounded caches ----------------------------------------------------------------------------
+def test_a_bounded_cache_keeps_what_is_used_and_drops_the_rest():
+    cache = wire.BoundedCache(4)
+    cache.put('used', 0)
+    for i in range(1000):
+        cache.put(i, i)
+        assert cache.held <= cache.bound == 8 and len(cache) <= 4
+        # Looked up once per insertion of another: never dropped (at worst recalled).
+        assert (cache.get('used') if 'used' in cache else cache.recall('used')) == 0
+    assert 990 not in cache and cache.recall(990) is None  # gone after 2 * capacity others
+    scan = wire.BoundedScan(4)
+    scan.add('used')
+    for i in range(1000):
+        scan.add(i)
+        assert scan.held <= scan.bound == 8 and len(scan) <= 4
+        if 'used' not in scan:
+            assert 'used' in scan.older()
+            scan.add('used')
+    assert 990 not in scan and 990 not in scan.older()
+
+
+def _caches_within_bounds():
+    for name, cache in wire.CACHES.items():
+        assert len(cache) <= cache.capacity, name
+        assert cache.held <= cache.bound, name
+
+
+def test_20000_distinct_name_sets_leave_every_cache_within_its_bound():
+    """A remote party sending a new name set per message (it used to cost a node ~75 MB, kept
+    for ever): every cache stays within its bound, and so does the memory the reads keep."""
+    import gc
+    import tracemalloc
+    flood = []
+    for i in range(20_000):
+        names = (f'flood{i}', 'elbow', 'motor')
+        n = i % 40  # array lengths varied too: new structs and tails
+        if i % 3:  # in the bytes the wire writes (known sections)...
+            flood.append(wire.joint_state(i, names, [0.5] * n, [0.25] * (n % 7), [1.0] * (n % 3)))
+        else:  # ...and in a form it does not
+            flood.append(_big_endian_joint_state(i, 'f', names, ([0.5] * n, (), ())))
+    _caches_within_bounds()  # the writes feed the writer's caches
+    parsers = (wire_parser(stamped_joint_sample), wire_parser(ELBOW_VALUE))
+    gc.collect()
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        for i, data in enumerate(flood):
+            assert wire.read_joint_state(data)[1][0] == f'flood{i}'
+            try:
+                parsers[i % 2](data)
+            except MalformedMessage:  # arrays shorter than the names
+                pass
+        gc.collect()
+        kept = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    _caches_within_bounds()
+    assert kept < 500_000, f'reading 20 000 name sets kept {kept} bytes'
+
+
+def test_the_graphs_own_layouts_stay_cache_hits_through_a_flood(monkeypatch):
+    """One plant sample per 8 flood messages (the plant at 500 Hz against a 4 kHz flood, all
+    in one process that also writes the plant's samples): never decoded or built again.
+
+    (The flood's arrays are never as long in all as the plant's: a tail of the same length but
+    other counts shares its cache key and takes it over, costing the plant a rebuild per such
+    message; bounded, as any message's cost, but not what this test is about.)"""
+    def plant_sample(k):
+        return wire.joint_state(k, PLANT_NAMES, (0.1, k), (0.3, 0.4), (0.5, 0.6))
+
+    plant = plant_sample(0)
+    wire.read_joint_state(plant)  # the plant's layouts are in the caches from here on
+    section, plant_offset = wire._name_section(PLANT_NAMES)
+    plant_tail = ('<', plant_offset % 8, len(plant) - plant_offset)
+    misses = []
+    decode = wire._names
+
+    def spy_names(buf, order, offset):
+        if buf.startswith(section, 12):
+            misses.append('names decoded')
+        return decode(buf, order, offset)
+
+    def spy_put(what, cache, is_plants):
+        put = cache.put
+
+        def spy(key, value):
+            if is_plants(key):
+                misses.append(what)
+            return put(key, value)
+        monkeypatch.setattr(cache, 'put', spy)
+
+    monkeypatch.setattr(wire, '_names', spy_names)
+    spy_put('tail built', wire._TAILS, lambda key: key == plant_tail)
+    spy_put('layout built', wire._LAYOUTS, lambda key: key[0] == PLANT_NAMES)
+    spy_put('name section built', wire._NAME_SECTIONS, lambda key: key == PLANT_NAMES)
+    floods = 0
+    for i in range(4000):
+        flood = wire.joint_state(i, (f'flood{i}',), [0.0] * (i % 100))
+        offset = wire._name_section((f'flood{i}',))[1]
+        if ('<', offset % 8, len(flood) - offset) == plant_tail:
+            continue
+        wire.read_joint_state(flood)
+        floods += 1
+        if floods % 8 == 0:
+            sample = plant_sample(i)
+            assert wire.read_joint_state(sample) == (i, PLANT_NAMES, (0.1, i), (0.3, 0.4),
+                                                     (0.5, 0.6))
+    assert misses == []
+    assert floods > 3900
+    _caches_within_bounds()
