@@ -1,8 +1,9 @@
 """Messages ↔ plain values. The only module besides the nodes that knows message layouts.
 
 Every ``*_from_msg`` raises ``MalformedMessage`` (a ``ValueError``) for a message the graph
-cannot use: missing joint names, arrays shorter than the names, non-finite numbers. Nodes count
-and drop those; nothing downstream ever sees a NaN.
+cannot use: a stamp with a negative sec (sim time starts at 0) or a nanosec ≥ 10⁹, missing
+joint names, arrays shorter than the names, non-finite numbers. Nodes count and drop those;
+nothing downstream ever sees a NaN or a stamp that is not one.
 
 Wire fast path (``exosuit_control.wire``): ``wire_parser(parse)`` gives, for the parsers below,
 the same parser working on the message's serialised bytes (a raw subscription), and the
@@ -46,7 +47,18 @@ class MalformedMessage(ValueError):
 
 
 def stamp_to_ns(stamp: Time) -> int:
+    """The stamp in ns as it is, unchecked (the parsers below use ``valid_stamp_ns``)."""
     return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def valid_stamp_ns(stamp: Time) -> int:
+    """The stamp in ns, or ``MalformedMessage`` if the graph cannot use it: sec < 0 (sim time
+    starts at 0) or nanosec outside [0, 10⁹) — the wire path's refusals, in its words
+    (``wire.stamp_problem``). No stamp ns to answer with then (``stamp_ns`` is None)."""
+    sec, nanosec = stamp.sec, stamp.nanosec
+    if sec < 0 or not 0 <= nanosec < NS_PER_S:
+        raise MalformedMessage(str(wire.stamp_problem(sec, nanosec)))
+    return sec * NS_PER_S + nanosec
 
 
 def set_stamp(stamp: Time, ns: int) -> None:
@@ -106,7 +118,7 @@ def _joint_sample(stamp_ns: int, names: Sequence[str], position: Sequence[float]
 
 
 def joint_sample_from_msg(msg: JointState) -> JointSample:
-    return _joint_sample(stamp_to_ns(msg.header.stamp), list(msg.name), msg.position,
+    return _joint_sample(valid_stamp_ns(msg.header.stamp), list(msg.name), msg.position,
                          msg.velocity, msg.effort)
 
 
@@ -127,7 +139,7 @@ def fill_joint_state(msg: JointState, s: JointSample) -> JointState:
 
 def torque_from_msg(msg: WrenchStamped) -> tuple[int, float]:
     """(stamp ns, torque.z)."""
-    stamp = stamp_to_ns(msg.header.stamp)
+    stamp = valid_stamp_ns(msg.header.stamp)
     return stamp, _finite(msg.wrench.torque.z, 'torque.z', stamp)
 
 
@@ -139,7 +151,7 @@ def fill_torque(msg: WrenchStamped, stamp_ns: int, torque: float) -> WrenchStamp
 
 def acceleration_from_msg(msg: AccelStamped) -> tuple[int, float]:
     """(stamp ns, angular.z = θ̈)."""
-    stamp = stamp_to_ns(msg.header.stamp)
+    stamp = valid_stamp_ns(msg.header.stamp)
     return stamp, _finite(msg.accel.angular.z, 'angular.z', stamp)
 
 
@@ -168,7 +180,7 @@ def _named_values(stamp_ns: int, present: Sequence[str], position: Sequence[floa
 
 def named_values_from_msg(msg: JointState, names: Sequence[str]) -> tuple[int, list[float]]:
     """Read a named-values JointState (positions by name): /agc/estimate, /metabolic/*."""
-    return _named_values(stamp_to_ns(msg.header.stamp), msg.name, msg.position, names)
+    return _named_values(valid_stamp_ns(msg.header.stamp), msg.name, msg.position, names)
 
 
 def fill_named_values(msg: JointState, stamp_ns: int, names: Sequence[str],

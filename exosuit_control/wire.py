@@ -22,6 +22,11 @@ Only the encapsulations ``CDR_LE`` and ``CDR_BE`` are read; anything else (e.g. 
 another middleware) raises ``UnsupportedEncoding``, and the caller falls back to rclpy's
 deserialiser. Written messages are ``CDR_LE`` with an empty ``frame_id``.
 
+Every reader raises ``WireFormatError`` (and nothing else) for bytes it cannot use, also for a
+stamp the graph cannot use: a negative ``sec`` (sim time starts at 0, so no stamp of the graph
+is negative) or a ``nanosec`` of 10⁹ or more (the wire holds any uint32: 0xFFFFFFFF would shift
+the stamp by ~4 s). ``stamp_problem`` says why, in the words the message path uses too.
+
 Bounded caches. The codec caches what it built for a layout seen before (structs, name
 sections, array layouts), and what arrives on a subscription is chosen by whoever publishes on
 the domain, so every cache is a ``BoundedCache``: two generations of at most ``capacity``
@@ -163,6 +168,27 @@ def _struct(fmt: str) -> struct.Struct:
     return s
 
 
+def stamp_problem(sec: int, nanosec: int) -> str | None:
+    """Why ``(sec, nanosec)`` is not a stamp the graph can use, or None if it is one.
+
+    ``sec`` must be ≥ 0 (sim time starts at 0: no stamp of the graph is before it) and
+    ``nanosec`` within [0, 10⁹) (the wire holds any uint32, and 0xFFFFFFFF would move the stamp
+    ~4 s on). The message path (``conversions``) gives the same reasons.
+    """
+    if sec < 0:
+        return f'stamp sec {sec} is negative (sim time starts at 0)'
+    if not 0 <= nanosec < NS_PER_S:
+        return f'stamp nanosec {nanosec} is not within [0, {NS_PER_S})'
+    return None
+
+
+def _stamp_ns(sec: int, nanosec: int) -> int:
+    """The stamp in ns; ``WireFormatError`` if ``stamp_problem`` finds one."""
+    if sec < 0 or nanosec >= NS_PER_S:
+        raise WireFormatError(stamp_problem(sec, nanosec))
+    return sec * NS_PER_S + nanosec
+
+
 def _split_stamp(stamp_ns: int) -> tuple[int, int]:
     sec, nanosec = divmod(stamp_ns, NS_PER_S)
     return sec, nanosec
@@ -173,12 +199,15 @@ def cdr_stamp(data: bytes) -> int | None:
 
     Reads the two words after the 4-byte encapsulation header (``int32 sec``, ``uint32
     nanosec``, in the byte order the header names) without deserialising the rest; None if the
-    message is too short. Only meaningful for types that start with such a time.
+    message is too short or the stamp is not one the graph uses (``stamp_problem``: sec < 0 or
+    nanosec ≥ 10⁹). Only meaningful for types that start with such a time.
     """
     if len(data) < 12:
         return None
     sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
-    return int(sec) * 1_000_000_000 + int(nanosec)
+    if sec < 0 or nanosec >= NS_PER_S:
+        return None
+    return int(sec) * NS_PER_S + int(nanosec)
 
 
 # -- reading ------------------------------------------------------------------------------------
@@ -190,7 +219,7 @@ def _order(buf: bytes) -> str:
 
 
 def _header(buf: bytes, order: str) -> tuple[int, int]:
-    """(stamp ns, offset after the header)."""
+    """(stamp ns, offset after the header); the stamp checked (``stamp_problem``)."""
     try:
         sec, nanosec, length = _struct(order + 'iII').unpack_from(buf, _PAYLOAD)
     except struct.error:
@@ -198,7 +227,7 @@ def _header(buf: bytes, order: str) -> tuple[int, int]:
     end = _PAYLOAD + 12 + length
     if length == 0 or end > len(buf):
         raise WireFormatError(f'frame_id of {length} bytes overruns a {len(buf)}-byte message')
-    return sec * NS_PER_S + nanosec, end
+    return _stamp_ns(sec, nanosec), end
 
 
 def _align(offset: int, size: int) -> int:
@@ -221,6 +250,8 @@ def read_stamped_last(buf: bytes) -> tuple[int, float]:
     if buf[:4] == CDR_LE and len(buf) >= 68 and buf[12:16] == b'\x01\x00\x00\x00':
         # The usual case, empty frame_id: one unpack.
         v = _LE_STAMPED_6D.unpack_from(buf, _PAYLOAD)
+        if v[0] < 0 or v[1] >= NS_PER_S:
+            raise WireFormatError(stamp_problem(v[0], v[1]))
         return v[0] * NS_PER_S + v[1], v[8]
     stamp, values = read_stamped_6d(buf)
     return stamp, values[5]
@@ -273,6 +304,8 @@ def read_joint_state(buf: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...
         order = '<'
         _, names, offset = known
         sec, nanosec = _LE_CLOCK.unpack_from(buf, _PAYLOAD)
+        if sec < 0 or nanosec >= NS_PER_S:
+            raise WireFormatError(stamp_problem(sec, nanosec))
         stamp = sec * NS_PER_S + nanosec
     else:
         order = _order(buf)

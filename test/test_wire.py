@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import random
+import re
 import struct
 
 from geometry_msgs.msg import AccelStamped, WrenchStamped
@@ -182,8 +183,8 @@ def test_another_encoding_falls_back_to_rclpy():
 def _outcome(parse, arg):
     try:
         return parse(arg)
-    except MalformedMessage:
-        return 'malformed'
+    except MalformedMessage as exc:
+        return 'malformed', str(exc), exc.stamp_ns
 
 
 def joint_state_cases():
@@ -247,8 +248,83 @@ def test_the_switch_turns_the_wire_path_off(monkeypatch):
     assert torque_out(msg, 5, 2.0) is msg and msg.wrench.torque.z == 2.0
 
 
+# -- stamps the graph cannot use: refused on both paths ----------------------------------------
+BAD_STAMPS = [(0, 1_000_000_000), (7, 0xFFFFFFFF), (-1, 0), (-1, 999_999_999),
+              (-2**31, 0xFFFFFFFF)]
+EDGE_STAMPS = [(0, 0), (0, 999_999_999), (2**31 - 1, 999_999_999)]
 PLANT_NAMES = ('elbow', 'motor')
 ELBOW_VALUE = named_values_parser(('elbow',))
+
+
+def _stamped_messages(sec, nanosec, frame):
+    """A JointState (the plant's names), WrenchStamped and AccelStamped with this stamp."""
+    msgs = (JointState(name=list(PLANT_NAMES), position=[0.1, 0.2], velocity=[0.3, 0.4],
+                       effort=[0.5, 0.6]), WrenchStamped(), AccelStamped())
+    for msg in msgs:
+        msg.header.frame_id = frame
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    return msgs
+
+
+def _patch_stamp(data, sec, nanosec):
+    out = bytearray(data)
+    struct.pack_into('<iI', out, 4, sec, nanosec)
+    return bytes(out)
+
+
+@pytest.mark.parametrize('frame', ['', 'base_link'])  # '': the wire's fast paths
+@pytest.mark.parametrize(('sec', 'nanosec'), BAD_STAMPS)
+def test_a_stamp_out_of_range_is_refused_alike_on_both_paths(sec, nanosec, frame):
+    reason = wire.stamp_problem(sec, nanosec)
+    field, value = ('sec', sec) if sec < 0 else ('nanosec', nanosec)
+    assert f'stamp {field} {value} ' in reason
+    joint, wrench, accel = _stamped_messages(sec, nanosec, frame)
+    for parse, msg in ((stamped_joint_sample, joint), (ELBOW_VALUE, joint),
+                       (torque_from_msg, wrench), (acceleration_from_msg, accel)):
+        data = serialize_message(msg)
+        # No stamp to answer with: the sample is dropped, not answered at a made-up time.
+        assert _outcome(parse, msg) == ('malformed', reason, None)
+        assert _outcome(wire_parser(parse), data) == ('malformed', reason, None)
+        assert wire.cdr_stamp(data) is None
+    for read, msg in ((wire.read_joint_state, joint), (wire.read_stamped_6d, wrench),
+                      (wire.read_stamped_last, wrench), (wire.read_stamped_last, accel)):
+        with pytest.raises(wire.WireFormatError) as refused:
+            read(serialize_message(msg))
+        assert str(refused.value) == reason
+
+
+@pytest.mark.parametrize(('sec', 'nanosec'), BAD_STAMPS)
+def test_the_fast_paths_check_the_stamp_too(sec, nanosec):
+    """A message in exactly the bytes the graph writes, its name section already known."""
+    good = wire.joint_state(5, PLANT_NAMES, (0.1, 0.2), (0.3, 0.4), (0.5, 0.6))
+    assert wire.read_joint_state(good)[0] == 5
+    assert any(good.startswith(known[0], 12) for known in wire._KNOWN_SECTIONS)
+    bad = _patch_stamp(good, sec, nanosec)
+    reason = wire.stamp_problem(sec, nanosec)
+    with pytest.raises(wire.WireFormatError, match=re.escape(reason)):
+        wire.read_joint_state(bad)
+    assert _outcome(wire_parser(stamped_joint_sample), bad) == ('malformed', reason, None)
+    bad = _patch_stamp(wire.stamped_z(5, 1.0), sec, nanosec)
+    with pytest.raises(wire.WireFormatError):
+        wire.read_stamped_last(bad)
+    assert _outcome(wire_parser(torque_from_msg), bad) == ('malformed', reason, None)
+    assert wire.cdr_stamp(bad) is None
+
+
+@pytest.mark.parametrize('frame', ['', 'base_link'])
+@pytest.mark.parametrize(('sec', 'nanosec'), EDGE_STAMPS)
+def test_stamps_at_the_edges_of_the_range_are_read_alike(sec, nanosec, frame):
+    stamp = sec * 1_000_000_000 + nanosec
+    joint, wrench, accel = _stamped_messages(sec, nanosec, frame)
+    assert wire.stamp_problem(sec, nanosec) is None
+    for parse, msg in ((stamped_joint_sample, joint), (ELBOW_VALUE, joint),
+                       (torque_from_msg, wrench), (acceleration_from_msg, accel)):
+        data = serialize_message(msg)
+        assert _outcome(wire_parser(parse), data) == _outcome(parse, msg)
+        assert _outcome(parse, msg)[0] == stamp
+        assert wire.cdr_stamp(data) == stamp
+    written = wire.joint_state(stamp, PLANT_NAMES, (0.1, 0.2))
+    assert wire.read_joint_state(written)[0] == wire.read_joint_state(written)[0] == stamp
 
 
 # -- bounded caches ----------------------------------------------------------------------------
