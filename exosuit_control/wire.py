@@ -281,6 +281,9 @@ def _names(buf: bytes, order: str, offset: int) -> tuple[tuple[str, ...], int]:
         offset = start + length
         if length == 0 or offset > size:
             raise WireFormatError('a name overruns the message')
+        if buf[offset - 1]:
+            # Not CDR; rclpy would keep that byte as part of the name, not drop it.
+            raise WireFormatError('a name does not end in NUL')
         names.append(buf[start:offset - 1].decode())
     return tuple(names), offset
 

@@ -166,6 +166,14 @@ def test_truncated_bytes_are_refused_not_misread(cut):
             wire_parser(torque_from_msg)(wrench[:cut])
 
 
+def test_a_name_without_its_nul_is_refused_not_misread():
+    data = bytearray(wire.joint_state(5, ('elbow', 'motor'), (1.0, 2.0)))
+    wire.read_joint_state(bytes(data))  # its name section known: the change is seen anyway
+    data[data.index(b'elbow\x00') + 5] = ord('x')
+    with pytest.raises(wire.WireFormatError, match='does not end in NUL'):
+        wire.read_joint_state(bytes(data))
+
+
 def test_another_encoding_falls_back_to_rclpy():
     msg = WrenchStamped()
     conversions.fill_torque(msg, 42, 0.75)
