@@ -29,15 +29,16 @@ the stamp by ~4 s). ``stamp_problem`` says why, in the words the message path us
 
 Bounded caches. The codec caches what it built for a layout seen before (structs, name
 sections, array layouts), and what arrives on a subscription is chosen by whoever publishes on
-the domain, so every cache is a ``BoundedCache``: two generations of at most ``capacity``
-entries each (the capacities are beside each cache), and nothing larger than
-``MAX_CACHED_SECTION`` bytes of names is cached at all. So the caches hold at most a few
-hundred kB whatever arrives (a cache used to keep every name set it was sent: 20 000 distinct
-ones cost ~75 MB, never freed). An entry that is looked up at least once every ``capacity``
-insertions of others is never dropped, so the few layouts a process reads and writes all the
-time (a handful of name sets at hundreds of Hz) stay cache hits through a flood of others, which
-costs only its own misses. Nothing depends on a cache for being right: a dropped entry is built
-again.
+the domain, so every cache is a ``BoundedCache`` (``BoundedScan`` for the name sections looked
+for by scanning): two generations of at most ``capacity`` entries each (the capacities are
+beside each cache, listed in ``CACHES``), and nothing larger than ``MAX_CACHED_SECTION`` bytes
+of names is cached at all. So all the caches together hold about 1 MB at most whatever arrives
+(measured with the costliest names: 125 one-character CJK names per set), where one cache used
+to keep every name set it was sent (20 000 distinct ones cost a node ~75 MB, never freed). An
+entry that is looked up at least once every ``capacity`` insertions of others is never dropped,
+so the few layouts a process reads and writes all the time (a handful of name sets at hundreds
+of Hz) stay cache hits through a flood of others, which costs only its own misses. Nothing
+depends on a cache for being right: a dropped entry is built again.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ _Value = TypeVar('_Value')
 class BoundedCache(dict[_Key, _Value]):
     """A cache of at most ``2 * capacity`` entries that keeps the entries in use.
 
-    Two generations: this dict, the recent one (read with ``get`` at a plain dict's speed), and
+    Two generations: this dict, the recent one (read with the dict's own ``get``), and
     the one before it. When the recent one is full, it becomes the older one and the one before
     it is dropped; ``recall`` moves an entry still in the older one back into the recent one.
     So an entry looked up at least once every ``capacity`` insertions of others survives any
