@@ -333,13 +333,14 @@ _TAILS: BoundedCache[tuple[str, int, int], tuple[struct.Struct, int, int, int]] 
     BoundedCache(64))
 """The three double arrays after a JointState's names, by (byte order, offset mod 8, bytes
 left): one ``struct`` that reads them all, and the counts it was made for (a few per topic)."""
+_tail = _TAILS.get  # bound once: looking a method up on a dict subclass costs ~20 ns a call
 
 
 def _arrays(buf: bytes, order: str, offset: int) -> tuple[tuple[float, ...], ...]:
     """position, velocity, effort: the three double sequences starting at ``offset``."""
     size = len(buf)
     key = (order, offset % 8, size - offset)
-    tail = _TAILS.get(key)
+    tail = _tail(key)
     if tail is None:
         tail = _TAILS.recall(key)
     if tail is not None:
@@ -426,13 +427,14 @@ def _name_section(names: tuple[str, ...]) -> tuple[bytes, int]:
 _LAYOUTS: BoundedCache[tuple[tuple[str, ...], int, int, int], tuple[struct.Struct, bytes]] = (
     BoundedCache(32))
 """Writers' layouts by names and array lengths (a process writes a handful)."""
+_cached_layout = _LAYOUTS.get  # bound once, as ``_tail``
 
 
 def _layout(names: tuple[str, ...], counts: tuple[int, int, int]) -> tuple[struct.Struct, bytes]:
     """The struct that packs a JointState with these names and array lengths in one call:
     encapsulation, sec, nanosec, the constant name section (as a byte string), the arrays."""
     key = (names, *counts)
-    cached = _LAYOUTS.get(key)
+    cached = _cached_layout(key)
     if cached is None:
         cached = _LAYOUTS.recall(key)
     if cached is None:
