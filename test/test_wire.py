@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import random
+import re
 import struct
 
 from geometry_msgs.msg import AccelStamped, WrenchStamped
@@ -165,6 +166,14 @@ def test_truncated_bytes_are_refused_not_misread(cut):
             wire_parser(torque_from_msg)(wrench[:cut])
 
 
+def test_a_name_without_its_nul_is_refused_not_misread():
+    data = bytearray(wire.joint_state(5, ('elbow', 'motor'), (1.0, 2.0)))
+    wire.read_joint_state(bytes(data))  # its name section known: the change is seen anyway
+    data[data.index(b'elbow\x00') + 5] = ord('x')
+    with pytest.raises(wire.WireFormatError, match='does not end in NUL'):
+        wire.read_joint_state(bytes(data))
+
+
 def test_another_encoding_falls_back_to_rclpy():
     msg = WrenchStamped()
     conversions.fill_torque(msg, 42, 0.75)
@@ -182,8 +191,8 @@ def test_another_encoding_falls_back_to_rclpy():
 def _outcome(parse, arg):
     try:
         return parse(arg)
-    except MalformedMessage:
-        return 'malformed'
+    except MalformedMessage as exc:
+        return 'malformed', str(exc), exc.stamp_ns
 
 
 def joint_state_cases():
@@ -245,3 +254,194 @@ def test_the_switch_turns_the_wire_path_off(monkeypatch):
     assert wire_parser(stamped_joint_sample) is None
     msg = WrenchStamped()
     assert torque_out(msg, 5, 2.0) is msg and msg.wrench.torque.z == 2.0
+
+
+# -- stamps the graph cannot use: refused on both paths ----------------------------------------
+BAD_STAMPS = [(0, 1_000_000_000), (7, 0xFFFFFFFF), (-1, 0), (-1, 999_999_999),
+              (-2**31, 0xFFFFFFFF)]
+EDGE_STAMPS = [(0, 0), (0, 999_999_999), (2**31 - 1, 999_999_999)]
+PLANT_NAMES = ('elbow', 'motor')
+ELBOW_VALUE = named_values_parser(('elbow',))
+
+
+def _stamped_messages(sec, nanosec, frame):
+    """A JointState (the plant's names), WrenchStamped and AccelStamped with this stamp."""
+    msgs = (JointState(name=list(PLANT_NAMES), position=[0.1, 0.2], velocity=[0.3, 0.4],
+                       effort=[0.5, 0.6]), WrenchStamped(), AccelStamped())
+    for msg in msgs:
+        msg.header.frame_id = frame
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    return msgs
+
+
+def _patch_stamp(data, sec, nanosec):
+    out = bytearray(data)
+    struct.pack_into('<iI', out, 4, sec, nanosec)
+    return bytes(out)
+
+
+@pytest.mark.parametrize('frame', ['', 'base_link'])  # '': the wire's fast paths
+@pytest.mark.parametrize(('sec', 'nanosec'), BAD_STAMPS)
+def test_a_stamp_out_of_range_is_refused_alike_on_both_paths(sec, nanosec, frame):
+    reason = wire.stamp_problem(sec, nanosec)
+    field, value = ('sec', sec) if sec < 0 else ('nanosec', nanosec)
+    assert f'stamp {field} {value} ' in reason
+    joint, wrench, accel = _stamped_messages(sec, nanosec, frame)
+    for parse, msg in ((stamped_joint_sample, joint), (ELBOW_VALUE, joint),
+                       (torque_from_msg, wrench), (acceleration_from_msg, accel)):
+        data = serialize_message(msg)
+        # No stamp to answer with: the sample is dropped, not answered at a made-up time.
+        assert _outcome(parse, msg) == ('malformed', reason, None)
+        assert _outcome(wire_parser(parse), data) == ('malformed', reason, None)
+        assert wire.cdr_stamp(data) is None
+    for read, msg in ((wire.read_joint_state, joint), (wire.read_stamped_6d, wrench),
+                      (wire.read_stamped_last, wrench), (wire.read_stamped_last, accel)):
+        with pytest.raises(wire.WireFormatError) as refused:
+            read(serialize_message(msg))
+        assert str(refused.value) == reason
+
+
+@pytest.mark.parametrize(('sec', 'nanosec'), BAD_STAMPS)
+def test_the_fast_paths_check_the_stamp_too(sec, nanosec):
+    """A message in exactly the bytes the graph writes, its name section already known."""
+    good = wire.joint_state(5, PLANT_NAMES, (0.1, 0.2), (0.3, 0.4), (0.5, 0.6))
+    assert wire.read_joint_state(good)[0] == 5
+    assert any(good.startswith(known[0], 12) for known in wire._KNOWN_SECTIONS)
+    bad = _patch_stamp(good, sec, nanosec)
+    reason = wire.stamp_problem(sec, nanosec)
+    with pytest.raises(wire.WireFormatError, match=re.escape(reason)):
+        wire.read_joint_state(bad)
+    assert _outcome(wire_parser(stamped_joint_sample), bad) == ('malformed', reason, None)
+    bad = _patch_stamp(wire.stamped_z(5, 1.0), sec, nanosec)
+    with pytest.raises(wire.WireFormatError):
+        wire.read_stamped_last(bad)
+    assert _outcome(wire_parser(torque_from_msg), bad) == ('malformed', reason, None)
+    assert wire.cdr_stamp(bad) is None
+
+
+@pytest.mark.parametrize('frame', ['', 'base_link'])
+@pytest.mark.parametrize(('sec', 'nanosec'), EDGE_STAMPS)
+def test_stamps_at_the_edges_of_the_range_are_read_alike(sec, nanosec, frame):
+    stamp = sec * 1_000_000_000 + nanosec
+    joint, wrench, accel = _stamped_messages(sec, nanosec, frame)
+    assert wire.stamp_problem(sec, nanosec) is None
+    for parse, msg in ((stamped_joint_sample, joint), (ELBOW_VALUE, joint),
+                       (torque_from_msg, wrench), (acceleration_from_msg, accel)):
+        data = serialize_message(msg)
+        assert _outcome(wire_parser(parse), data) == _outcome(parse, msg)
+        assert _outcome(parse, msg)[0] == stamp
+        assert wire.cdr_stamp(data) == stamp
+    written = wire.joint_state(stamp, PLANT_NAMES, (0.1, 0.2))
+    assert wire.read_joint_state(written)[0] == wire.read_joint_state(written)[0] == stamp
+
+
+# -- bounded caches ----------------------------------------------------------------------------
+def test_a_bounded_cache_keeps_what_is_used_and_drops_the_rest():
+    cache = wire.BoundedCache(4)
+    cache.put('used', 0)
+    for i in range(1000):
+        cache.put(i, i)
+        assert cache.held <= cache.bound == 8 and len(cache) <= 4
+        # Looked up once per insertion of another: never dropped (at worst recalled).
+        assert (cache.get('used') if 'used' in cache else cache.recall('used')) == 0
+    assert 990 not in cache and cache.recall(990) is None  # gone after 2 * capacity others
+    scan = wire.BoundedScan(4)
+    scan.add('used')
+    for i in range(1000):
+        scan.add(i)
+        assert scan.held <= scan.bound == 8 and len(scan) <= 4
+        if 'used' not in scan:
+            assert 'used' in scan.older()
+            scan.add('used')
+    assert 990 not in scan and 990 not in scan.older()
+
+
+def _caches_within_bounds():
+    for name, cache in wire.CACHES.items():
+        assert len(cache) <= cache.capacity, name
+        assert cache.held <= cache.bound, name
+
+
+def test_20000_distinct_name_sets_leave_every_cache_within_its_bound():
+    """A remote party sending a new name set per message (it used to cost a node ~75 MB, kept
+    for ever): every cache stays within its bound, and so does the memory the reads keep."""
+    import gc
+    import tracemalloc
+    flood = []
+    for i in range(20_000):
+        names = (f'flood{i}', 'elbow', 'motor')
+        n = i % 40  # array lengths varied too: new structs and tails
+        if i % 3:  # in the bytes the wire writes (known sections)...
+            flood.append(wire.joint_state(i, names, [0.5] * n, [0.25] * (n % 7), [1.0] * (n % 3)))
+        else:  # ...and in a form it does not
+            flood.append(_big_endian_joint_state(i, 'f', names, ([0.5] * n, (), ())))
+    _caches_within_bounds()  # the writes feed the writer's caches
+    parsers = (wire_parser(stamped_joint_sample), wire_parser(ELBOW_VALUE))
+    gc.collect()
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        for i, data in enumerate(flood):
+            assert wire.read_joint_state(data)[1][0] == f'flood{i}'
+            try:
+                parsers[i % 2](data)
+            except MalformedMessage:  # arrays shorter than the names
+                pass
+        gc.collect()
+        kept = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    _caches_within_bounds()
+    assert kept < 500_000, f'reading 20 000 name sets kept {kept} bytes'
+
+
+def test_the_graphs_own_layouts_stay_cache_hits_through_a_flood(monkeypatch):
+    """One plant sample per 8 flood messages (the plant at 500 Hz against a 4 kHz flood, all
+    in one process that also writes the plant's samples): never decoded or built again.
+
+    (The flood's arrays are never as long in all as the plant's: a tail of the same length but
+    other counts shares its cache key and takes it over, costing the plant a rebuild per such
+    message; bounded, as any message's cost, but not what this test is about.)"""
+    def plant_sample(k):
+        return wire.joint_state(k, PLANT_NAMES, (0.1, k), (0.3, 0.4), (0.5, 0.6))
+
+    plant = plant_sample(0)
+    wire.read_joint_state(plant)  # the plant's layouts are in the caches from here on
+    section, plant_offset = wire._name_section(PLANT_NAMES)
+    plant_tail = ('<', plant_offset % 8, len(plant) - plant_offset)
+    misses = []
+    decode = wire._names
+
+    def spy_names(buf, order, offset):
+        if buf.startswith(section, 12):
+            misses.append('names decoded')
+        return decode(buf, order, offset)
+
+    def spy_put(what, cache, is_plants):
+        put = cache.put
+
+        def spy(key, value):
+            if is_plants(key):
+                misses.append(what)
+            return put(key, value)
+        monkeypatch.setattr(cache, 'put', spy)
+
+    monkeypatch.setattr(wire, '_names', spy_names)
+    spy_put('tail built', wire._TAILS, lambda key: key == plant_tail)
+    spy_put('layout built', wire._LAYOUTS, lambda key: key[0] == PLANT_NAMES)
+    spy_put('name section built', wire._NAME_SECTIONS, lambda key: key == PLANT_NAMES)
+    floods = 0
+    for i in range(4000):
+        flood = wire.joint_state(i, (f'flood{i}',), [0.0] * (i % 100))
+        offset = wire._name_section((f'flood{i}',))[1]
+        if ('<', offset % 8, len(flood) - offset) == plant_tail:
+            continue
+        wire.read_joint_state(flood)
+        floods += 1
+        if floods % 8 == 0:
+            sample = plant_sample(i)
+            assert wire.read_joint_state(sample) == (i, PLANT_NAMES, (0.1, i), (0.3, 0.4),
+                                                     (0.5, 0.6))
+    assert misses == []
+    assert floods > 3900
+    _caches_within_bounds()
