@@ -15,6 +15,7 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from exosuit_control.graph import isolated_domain
+from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -80,7 +81,9 @@ def spin_until(executor: Executor, condition: Callable[[], bool], timeout: float
 
 @pytest.fixture(scope='session')
 def arm26_model() -> Path:
-    """OpenSim's arm26 model, which every checkout finds at ../shared/models (never copied in)."""
-    path = ROOT.parent / 'shared' / 'models' / 'arm26.osim'
-    assert path.is_file(), f'{path} is missing: the OpenSim checks need the shared arm26 model'
-    return path
+    """OpenSim's arm26 model as osim-rl ships it, or ``$EXOSUIT_ARM26_MODEL`` (never copied in)."""
+    try:
+        return arm26_model_path()
+    except Arm26ModelNotFound as error:
+        reason = str(error)
+    pytest.fail(f'the OpenSim checks need the arm26 model: {reason}', pytrace=False)

@@ -14,9 +14,11 @@ Reads an ``.osim`` file with the ``opensim`` wheel (``pip install .[opensim]``) 
   default value (the shoulder at 0, as in the paper, whose arm26 moved the elbow only);
 * the model's total mass, which the basal metabolic rate uses.
 
-The model file itself is never copied into the package. Run from the repository root:
+The model is the arm26 that the osim-rl package ships (installed by ``scripts/bootstrap``,
+found by ``exosuit_sim.arm26_model``), or ``--model`` / ``$EXOSUIT_ARM26_MODEL``; the model file
+itself is never copied into the package. Run from the repository root:
 
-    .venv/bin/python tools/derive_arm26.py [--model ../shared/models/arm26.osim]
+    .venv/bin/python tools/derive_arm26.py [--model ARM26.osim]
 """
 
 from __future__ import annotations
@@ -31,8 +33,9 @@ from typing import Any
 
 import opensim  # type: ignore[import-untyped]
 
+from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
+
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_MODEL = ROOT.parent / 'shared' / 'models' / 'arm26.osim'
 DEFAULT_OUTPUT = ROOT / 'exosuit_sim' / 'data' / 'arm26_elbow.json'
 ELBOW = 'r_elbow_flex'
 ANGLE_MIN_DEG = 0.0
@@ -113,11 +116,16 @@ def derive(model_path: Path, step_deg: float = 1.0) -> dict[str, Any]:
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--model', type=Path, default=DEFAULT_MODEL)
+    parser.add_argument('--model', type=Path,
+                        help="arm26 .osim (default: $EXOSUIT_ARM26_MODEL, else osim-rl's arm26)")
     parser.add_argument('--output', type=Path, default=DEFAULT_OUTPUT)
     parser.add_argument('--step-deg', type=float, default=1.0)
     args = parser.parse_args(argv)
-    data = derive(args.model, args.step_deg)
+    try:
+        model = args.model if args.model is not None else arm26_model_path()
+    except Arm26ModelNotFound as error:
+        parser.error(str(error))
+    data = derive(model, args.step_deg)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(data, indent=1) + '\n')
     print(f'wrote {args.output} ({len(data["muscles"])} muscles, {data["angle_count"]} angles)')

@@ -4,9 +4,10 @@
 Runs ``exosuit_control.offline.run_loop`` (4 s at 1 kHz, least-squares estimator, the human's
 gravity feedforward only when unassisted), integrates ``exosuit_sim.metabolics`` over each trial
 and prints Markdown tables: energy by model and term, % reduction against unassisted, and with
-``--opensim MODEL.osim`` the same trials through OpenSim's probes (the opensim extra).
+``--opensim`` the same trials through OpenSim's probes (the opensim extra) on the arm26 model
+osim-rl ships (``exosuit_sim.arm26_model``), or on ``--opensim MODEL.osim``.
 
-    .venv/bin/python tools/metabolic_table.py [--opensim ../shared/models/arm26.osim]
+    .venv/bin/python tools/metabolic_table.py [--opensim [ARM26.osim]]
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from exosuit_control.estimators import ESTIMATOR_KINDS
 from exosuit_control.metrics import reduction_percent
 from exosuit_control.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams
+from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 from exosuit_sim.energetics import BASAL_COEFFICIENT
 from exosuit_sim.human import HumanParams
 from exosuit_sim.metabolics import (
@@ -66,9 +68,17 @@ def print_parameters() -> None:
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--opensim', type=Path, help='arm26 .osim: add the OpenSim cross-check')
+    parser.add_argument('--opensim', nargs='?', const='', metavar='ARM26.osim',
+                        help='add the OpenSim cross-check, on this arm26 model if given '
+                        "(default: $EXOSUIT_ARM26_MODEL, else osim-rl's arm26)")
     parser.add_argument('--estimator', default='least_squares', choices=ESTIMATOR_KINDS)
     args = parser.parse_args(argv)
+    model: Path | None = None
+    if args.opensim is not None:
+        try:
+            model = Path(args.opensim) if args.opensim else arm26_model_path()
+        except Arm26ModelNotFound as error:
+            parser.error(str(error))
     print_parameters()
     trials = {(mode, m): kinematics(mode, m, args.estimator) for mode in MODES for m in PAYLOADS}
     started = time.perf_counter()
@@ -116,7 +126,7 @@ def main(argv: Sequence[str] | None = None) -> None:
                 assisted = energy[name, (mode, m)]['total'] + extra
                 cells.append(f'{reduction_percent(assisted, unassisted):.0f} %')
         print(f'| {m:g} kg | ' + ' | '.join(cells) + ' |')
-    if args.opensim is None:
+    if model is None:
         return
     from exosuit_sim.opensim_reference import opensim_trial_energy, OpenSimMetabolics
     print("\n**OpenSim cross-check** (J; both sides with OpenSim's basal mass, arm26 + "
@@ -126,7 +136,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     print('|---' * (2 + 3 * len(ENERGY_MODELS)) + '|')
     sharing = MuscleMetabolicModel(MetabolicParams())
     for m in PAYLOADS:
-        reference = OpenSimMetabolics(args.opensim, m)
+        reference = OpenSimMetabolics(model, m)
         for mode in MODES:
             samples = trials[mode, m]
             inputs = [(a, v, sharing.sample(a, v, t).activations) for a, v, t in samples]
