@@ -81,3 +81,12 @@ class AssistController:
 
     def reset(self) -> None:
         self.estimator.reset()
+
+    def forget(self) -> None:
+        """Back to Θ̂(0), keeping the estimator's counts: what it learnt may have come from a
+        spoofed stream (relearning from the prior is the safe direction: little assistance)."""
+        est = self.estimator
+        counts = {k: getattr(est, k) for k in ('resets', 'faults') if hasattr(est, k)}
+        est.reset()
+        for key, value in counts.items():
+            setattr(est, key, value)

@@ -197,7 +197,9 @@ class ControllerSupervisor(_Supervisor):
         scheduled payload step); AGC is told nothing."""
         self.counts = {'samples': 0, 'malformed': 0, 'implausible': 0, 'stale': 0,
                        'repeated': 0, 'incomplete': 0, 'zero_commands': 0, 'bad_stamps': 0,
-                       'rival_publishers': 0, 'restarts': 0, 'internal_errors': 0}
+                       'rival_publishers': 0, 'estimates_forgotten': 0, 'restarts': 0,
+                       'internal_errors': 0}
+        self._forgot = False
         self.configure_watchdog(watch)
 
     def configure_watchdog(self, watch: WatchdogSettings) -> None:
@@ -224,6 +226,14 @@ class ControllerSupervisor(_Supervisor):
             return None
         fault = self.streams[stream].source.check(*source)
         if fault is not None:
+            if not self._forgot:
+                # The subscription's publisher count can lag the first messages of a new
+                # publisher by a moment (DDS updates it from its listener thread), so what
+                # the estimator took just before may have been spoofed: start again from
+                # the prior.
+                self._forgot = True
+                self.counts['estimates_forgotten'] += 1
+                self.controller.forget()
             return self._reject('rival_publishers', fault, stamp, wall)
         zero = None
         if self._lockstep and verdict != REPEAT:
@@ -263,6 +273,7 @@ class ControllerSupervisor(_Supervisor):
         out = self.controller.update(
             Measurement(joint.angle, joint.velocity, accel, human, joint.assist_torque), dt)
         self.counts['samples'] += 1
+        self._forgot = False
         self.last_stamp, self.last_output = stamp, out
         now = self.now(stamp, wall)
         self.watchdog.feed(now)
@@ -400,6 +411,8 @@ class CableSupervisor(_Supervisor):
         self._seen(stamp, wall)
         now = self.now(stamp, wall)
         self.watchdog.start(now)
+        if self.assist is not None and self.assist[0] == stamp:
+            return self._try_answer(wall)  # its command came first: a valid step either way
         if self.watchdog.check(now) and self._lockstep:
             return self._send(stamp, 0.0)  # tripped: answer now, so the plant need not time out
         return self._try_answer(wall)

@@ -189,10 +189,20 @@ def tried(name: str) -> Iterator[None]:
 
 
 def zero_within_watchdog(torques: list[float | None]) -> None:
-    """The node answered zero within the watchdog time and nothing but zero after that."""
-    first_zero = next((i for i, t in enumerate(torques) if t == 0.0), None)
-    assert first_zero is not None and first_zero <= WATCHDOG_STEPS, torques[:10]
-    assert all(t == 0.0 for t in torques[first_zero:]), f'torque came back: {torques}'
+    """Zero at the motor within the watchdog time and nothing else after it, and the node's own
+    zero answer within one step more.
+
+    A step left unanswered (None) runs with zero at the motor (its own command timeout, as a
+    driver's firmware does); that is zero at the motor, but not the node noticing the fault:
+    the node must also answer zero itself, at the latest the step after its watchdog trips.
+    """
+    first_safe = next((i for i, t in enumerate(torques) if t is None or t == 0.0), None)
+    assert first_safe is not None and first_safe <= WATCHDOG_STEPS, torques[:10]
+    assert all(t is None or t == 0.0 for t in torques[first_safe:]), \
+        f'torque came back: {torques}'
+    answered = next((i for i, t in enumerate(torques) if t == 0.0), None)
+    assert answered is not None and answered <= WATCHDOG_STEPS + 1, \
+        f'the node never answered with zero itself: {torques[:10]}'
 
 
 def named(executor, plant: FakePlant, node: str, words: tuple[str, ...]) -> None:
@@ -216,7 +226,11 @@ def resumes(plant: FakePlant, executor, within: int = 400) -> list[float | None]
     does, at most ``within`` steps; the torques on the way."""
     torques: list[float | None] = []
     while not torques or not (torques[-1] or 0.0) > 0.0:
-        assert len(torques) < within, f'assistance never resumed: {torques[-20:]}'
+        if len(torques) >= within:
+            last = {n: plant.diagnostics.get(n, [(b'', '', {})])[-1]
+                    for n in ('agc_controller', 'cable_transmission')}
+            raise AssertionError(f'assistance never resumed: {torques[-20:]}; the nodes '
+                                 f'reported: {last}')
         torques += plant.run(executor, 10, timeout=2.0)
     return torques
 

@@ -120,7 +120,10 @@ def test_a_restarted_plant_is_followed_again(loop):
     survived('plant restart (stamps back to 0)', graph, plant, executor, torques,
              'cable_transmission', ('not the next sample',))
     with tried('plant restart: assistance resumes'):
-        alive_and_answering(graph, plant, executor)
+        # The arm starts again at rest, where g·sin θ ≈ 0 tells AGC little about σ: its
+        # request can stay at zero a while after both watchdogs have re-armed.
+        graph.check_alive()
+        resumes(plant, executor, within=2000)
 
 
 # -- 4: a second publisher on a sensor topic ---------------------------------------------------
@@ -165,8 +168,9 @@ def test_a_spoofed_sensor_stream_is_a_fault(loop, topic):
     node = 'cable_transmission' if topic == '/joint_states' else 'agc_controller'
     survived(f'second publisher on {topic}', graph, plant, executor, attack, node,
              ('publishers on', topic))
-    # The estimator never saw the spoofed data (nor the real data while it came): its σ̂ in
-    # the next report (1 Hz) is what it was in the report its trip sent.
+    # The estimator did not learn the spoofed data: the first publisher it noticed made it
+    # forget (back to the prior, σ̂(0) = 0.1 kg·m), and it saw nothing while both published; so
+    # its σ̂ in the next report (1 Hz) is what it was in the report its trip sent.
     errors = [values for level, _, values in reports[seen:] if level == DiagnosticStatus.ERROR]
     spin_until(executor, lambda: errors or [
         values for level, _, values in reports[seen:] if level == DiagnosticStatus.ERROR],
@@ -175,8 +179,8 @@ def test_a_spoofed_sensor_stream_is_a_fault(loop, topic):
                if level == DiagnosticStatus.ERROR][0]
     count = len(reports)
     spin_until(executor, lambda: len(reports) > count, what='a report after the attack')
-    assert float(plant.last_report('agc_controller')['sigma']) == pytest.approx(
-        float(at_trip['sigma']), rel=1e-3)
+    sigma = float(plant.last_report('agc_controller')['sigma'])
+    assert sigma == pytest.approx(float(at_trip['sigma']), rel=1e-3) and sigma < 0.5
     executor.remove_node(rival)
     rival.destroy_node()
     with tried(f'second publisher on {topic}: assistance resumes'):
@@ -230,7 +234,9 @@ def test_distinct_joint_names_cost_bounded_memory(loop):
             executor.spin_once(timeout_sec=0.0)
     with tried('20 000 joint states with distinct names'):
         torques = plant.run(executor, 3, timeout=30)
-        resumes(plant, executor)
+        # Each flood message that still comes in is a fault of its own (the reliable writer
+        # keeps delivering its history): recovery starts after the last one.
+        resumes(plant, executor, within=5000)
         graph.check_alive()
         growth = {name: rss_mb(pid) - before[name] for name, pid in pids.items()}
         print(f'RSS growth after 20 000 distinct names: {growth} MB')
@@ -300,12 +306,16 @@ class Rogue(Node):
         self.torque = torque
         self.pub = self.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
         self.answered = 0
+        self.first: int | None = None
+        """The stamp of the first sample it answered."""
         self.create_subscription(JointState, '/joint_states', self._answer, qos.LOOP_INPUT)
 
     def _answer(self, msg: JointState) -> None:
-        self.pub.publish(fill_torque(WrenchStamped(), stamp_to_ns(msg.header.stamp),
-                                     self.torque))
+        stamp = stamp_to_ns(msg.header.stamp)
+        self.pub.publish(fill_torque(WrenchStamped(), stamp, self.torque))
         self.answered += 1
+        if self.first is None:
+            self.first = stamp
 
 
 class Observer(Node):
@@ -361,10 +371,14 @@ def stop(graph: NodeGraph, name: str, sig: int) -> None:
     proc.close()
 
 
-def samples_after(observer: Observer, executor, first: int, count: int):
-    spin_until(executor, lambda: len(observer.samples) >= first + count, timeout=60,
-               what=f'{count} more samples')
-    return observer.samples[first:first + count]
+def samples_after(observer: Observer, executor, stamp: int, count: int):
+    """``count`` samples stamped after ``stamp`` (the observer may still be reading older
+    ones when the attack begins)."""
+    def later():
+        return [s for s in observer.samples if s[0] > stamp]
+    spin_until(executor, lambda: len(later()) >= count, timeout=60,
+               what=f'{count} samples after {stamp}')
+    return later()[:count]
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL], ids=['SIGINT', 'SIGKILL'])
@@ -376,8 +390,7 @@ def test_no_other_process_can_drive_the_motor_once_the_cable_is_gone(sig):
         executor.add_node(rogue)
         spin_until(executor, lambda: rogue.answered >= 5, timeout=30, what='the rogue')
         with tried(name):
-            start = len(observer.samples)
-            applied = samples_after(observer, executor, start, 300)
+            applied = samples_after(observer, executor, rogue.first, 300)
             assert all(t == 0.0 for _, t, _ in applied), [t for _, t, _ in applied if t]
             assert max(abs(v) for _, _, v in applied) < 5.0  # the human moves the arm, nobody else
             graph.check_alive()
@@ -404,14 +417,13 @@ def test_an_impersonated_cable_node_is_held_and_then_limited_by_the_motor_itself
         rogue = Rogue(observer.context, name='cable_transmission', torque=50.0)
         executor.add_node(rogue)
         spin_until(executor, lambda: rogue.answered >= 1, timeout=30, what='the impostor')
-        start = len(observer.samples)
         with tried('impersonated cable node: held, then within the motor limits'):
-            applied = samples_after(observer, executor, start, 700)
+            applied = samples_after(observer, executor, rogue.first, 700)
             torques = [t for _, t, _ in applied]
             # Held for motor.source_hold = 0.2 s of sim time (200 steps) from its first
-            # command, a few of which the observer may not have seen yet.
+            # command (sample k carries the torque applied over the step after sample k − 1).
             first = next(i for i, t in enumerate(torques) if t > 0.0)
-            assert first >= 150, first
+            assert first >= 198, first
             assert max(torques) <= 2.0  # motor.max_torque, whatever is asked (50 N·m)
             rises = [b - a for a, b in zip(torques, torques[1:])]
             assert max(rises) <= 1000.0 * 1e-3 + 1e-9  # motor.max_torque_rate × dt

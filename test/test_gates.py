@@ -224,3 +224,18 @@ def test_cable_follows_a_restarted_plant():
         torques.append(command.torque if command is not None else None)
     assert torques[0] is None and 0.0 in torques[1:3] and torques[-1] > 0.0
     assert sup.counts['restarts'] == 2  # the joint stream and the command stream
+
+
+def test_cable_recovers_when_the_commands_come_before_their_samples():
+    """While tripped, a sample whose command came first is still a valid step (the command
+    and the sample of one stamp may arrive in either order)."""
+    sup = CableSupervisor(CableDrive(CableParams(), DriveLimits()), LoopTiming(),
+                          WatchdogSettings(recovery_steps=5))
+    sup.on_joint(0, joint(0, motor_velocity=1.0), 0.0)
+    sup.on_assist(0, 1.0, 0.0)
+    sup.malformed('joint', 'broken', None, 0.0)
+    torques = []
+    for k in range(1, 12):
+        sup.on_assist(k * MS, 1.0, 0.0)  # the command first, then its sample
+        torques.append(sup.on_joint(k * MS, joint(k * MS, motor_velocity=1.0), 0.0).torque)
+    assert torques[:4] == [0.0] * 4 and torques[-1] > 0.0

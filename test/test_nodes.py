@@ -259,8 +259,8 @@ def test_plant_lockstep_waits_for_each_command(context, executor):
 
 def test_plant_counts_a_missing_command_and_steps_with_zero_torque(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[
-        Parameter('duration', value=0.002), Parameter('command_timeout', value=0.05)])
-    probe = Probe(context)
+        Parameter('duration', value=0.002), Parameter('command_timeout', value=0.05), AS_CABLE])
+    probe = Probe(context)  # the cable, which never answers
     executor.add_node(node)
     executor.add_node(probe)
     spin_until(executor, lambda: 2 * MS in probe.stamps('/joint_states'), what='the end')
@@ -444,13 +444,15 @@ def test_plant_refuses_rival_motor_commands(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[Parameter('duration', value=0.01),
                                                               AS_CABLE])
     probe, rival = Probe(context), Node('rival', context=context)
-    rival_pub = rival.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
     for n in (node, probe, rival):
         executor.add_node(n)
-    spin_until(executor, lambda: node._cmd_sub.get_publisher_count() == 2, what='two publishers')
+    # The plant starts with its one cable (the probe); then a second publisher appears.
     spin_until(executor, lambda: 0 in probe.stamps('/joint_states'), what='sample 0')
+    rival_pub = rival.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
+    spin_until(executor, lambda: node._cmd_sub.get_publisher_count() == 2, what='two publishers')
     probe.motor.publish(fill_torque(WrenchStamped(), 0, 0.3))
     spin_until(executor, lambda: 1 * MS in probe.stamps('/joint_states'), what='sample 1')
     assert node.counts['refused_commands'] == 1
     assert probe.received['/joint_states'][-1].effort[1] == 0.0  # applied as zero
+    assert node.motor.fault is not None and node.motor.fault.kind == 'rival_publisher'
     assert rival_pub is not None

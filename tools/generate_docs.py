@@ -1,8 +1,9 @@
 """Regenerate config/<node>.yaml and the README's generated tables.
 
 * the parameter tables, from the nodes' parameter tables;
-* the fault catalogue, from ``docs/results/fault_catalogue.json``: the tried/survived counts a
-  full test run wrote to ``build/fault_catalogue.json`` (``--faults`` takes them over).
+* the fault catalogue in docs/safety.md, from ``docs/results/fault_catalogue.json``: the
+  tried/survived counts a full test run wrote to ``build/fault_catalogue.json`` (``--faults``
+  takes them over).
 
     python tools/generate_docs.py          # rewrite the files
     python tools/generate_docs.py --faults build/fault_catalogue.json   # after ./scripts/test
@@ -73,8 +74,10 @@ def expected() -> dict[Path, str]:
     tables = '\n\n'.join(markdown_table(node, table) for node, table in TABLES.items())
     text = re.sub(f'{re.escape(BEGIN)}.*?{re.escape(END)}',
                   lambda _: f'{BEGIN}\n{tables}\n{END}', text, flags=re.S)
-    text = replace_between(text, 'faults', fault_table(json.loads(CATALOGUE.read_text())))
     files[readme] = text
+    safety = ROOT / 'docs' / 'safety.md'
+    files[safety] = replace_between(safety.read_text(), 'faults',
+                                    fault_table(json.loads(CATALOGUE.read_text())))
     return files
 
 

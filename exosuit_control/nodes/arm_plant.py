@@ -53,7 +53,8 @@ PARAMETERS = (
           choices=TIMING),
     Param('rate_hz', 1000.0, 'Simulation and sample rate', 'Hz', 1.0, 10000.0),
     Param('duration', 0.0, 'Trial length; 0 runs until stopped', 's', 0.0, 86400.0),
-    Param('autostart', True, 'Start stepping as soon as the graph is connected; set it true at '
+    Param('autostart', True, 'Start stepping as soon as the graph is connected (its readers '
+          'matched, and one motor command publisher, of motor.command_node); set it true at '
           'runtime to start a node launched with autostart false', live=True),
     Param('min_subscribers', 1, 'Wait for at least this many matched /joint_states subscribers '
           'before the first step', '', 0, 64),
@@ -85,13 +86,13 @@ PARAMETERS = (
     Param('reference.amplitude', math.pi / 2.0, 'θ_max', 'rad', 0.0, 2.4, live=True),
     Param('reference.frequency', math.pi / 2.0, 'ω', 'rad/s', 0.0, 20.0, live=True),
     Param('motor.max_torque', MotorLimits.max_torque, "The motor driver's own torque limit, "
-          'whatever it is sent', 'N·m', 0.0, 20.0, live=True),
+          'whatever it is sent (read-only: no request can raise it)', 'N·m', 0.0, 20.0),
     Param('motor.max_torque_rate', MotorLimits.max_torque_rate, "The motor driver's own limit "
           'on the rise of the torque it applies, per second of sim time (lockstep) or wall '
-          'time (realtime)', 'N·m/s', 0.0, 1e6, live=True),
+          'time (realtime)', 'N·m/s', 0.0, 1e6),
     Param('motor.source_hold', MotorLimits.source_hold, 'A new motor command publisher must be '
           'the only one, unchanged, for this long before its commands are followed', 's', 0.0,
-          60.0, live=True),
+          60.0),
     Param('motor.command_node', 'cable_transmission', 'The only node (in this namespace) whose '
           'motor commands are followed; empty: any single publisher'),
 )
@@ -229,8 +230,6 @@ class ArmPlantNode(CountingNode):
 
     def _rebuild_model(self, changed: set[str]) -> None:
         # Runs between callbacks, so between two steps: the next step uses the new model.
-        if any(name.startswith('motor.') for name in changed):
-            self.motor.limits = self._motor_limits()
         self._model = self._make_model()
         if changed & {'reference.kind', 'reference.amplitude', 'reference.frequency'}:
             self._sample = replace(self._sample,
@@ -238,7 +237,10 @@ class ArmPlantNode(CountingNode):
 
     # -- start-up -------------------------------------------------------------------------------
     def _connected(self) -> bool:
-        """Every subscriber the graph knows of has matched, and at least ``min_subscribers``."""
+        """Every subscriber the graph knows of has matched, and at least ``min_subscribers``;
+        and the motor command publisher has matched and is the one the motor side follows
+        (else the first commands would be refused while discovery catches up, and a lockstep
+        trial would depend on how fast it did)."""
         if self._pub_joint.get_subscription_count() < self.params['min_subscribers']:
             return False
         for pub, topic in ((self._pub_joint, '/joint_states'),
@@ -247,7 +249,10 @@ class ArmPlantNode(CountingNode):
                            (self._pub_ref, '/human/reference')):
             if pub.get_subscription_count() < self.count_subscribers(topic):
                 return False
-        return True
+        if self._cmd_sub.get_publisher_count() != 1:
+            return False
+        self._check_command_source()
+        return self._command_source[0]
 
     def _try_start(self) -> None:
         if self.started or not self.params['autostart'] or not self._connected():
@@ -255,7 +260,6 @@ class ArmPlantNode(CountingNode):
         self._start_timer.cancel()
         self.started = True
         self.wall_start = time.perf_counter()
-        self._check_command_source()
         self.motor.reset(self._motor_now() - self._dt)
         if not self._lockstep:
             self._stamp = self._clock_stamp()
