@@ -1,4 +1,4 @@
-"""ament_python package: exosuit_control (nodes, controllers) and exosuit_sim (plant models)."""
+"""ament_python package: exosuit_control (control, ros, trials) and exosuit_sim (plant models)."""
 
 from glob import glob
 
@@ -9,7 +9,8 @@ PACKAGE = 'exosuit_control'
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=['exosuit_control', 'exosuit_control.nodes', 'exosuit_sim'],
+    packages=['exosuit_control', 'exosuit_control.control', 'exosuit_control.ros',
+              'exosuit_control.ros.nodes', 'exosuit_control.trials', 'exosuit_sim'],
     package_data={'exosuit_control': ['py.typed'], 'exosuit_sim': ['py.typed', 'data/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
@@ -29,17 +30,17 @@ setup(
     python_requires='>=3.10',
     entry_points={
         'console_scripts': [
-            'arm_plant = exosuit_control.nodes.arm_plant:main',
-            'agc_controller = exosuit_control.nodes.agc_controller:main',
-            'cable_transmission = exosuit_control.nodes.cable_transmission:main',
-            'metabolic_monitor = exosuit_control.nodes.metabolic_monitor:main',
-            'trial_recorder = exosuit_control.nodes.trial_recorder:main',
-            'trial_player = exosuit_control.nodes.trial_player:main',
-            'exosuit_suit = exosuit_control.nodes.suit:main',
-            'exosuit-trial = exosuit_control.trial:main',
-            'exosuit-replay = exosuit_control.replay:main',
-            'exosuit-sweep = exosuit_control.sweep:main',
-            'exosuit-report = exosuit_control.report:main',
+            'arm_plant = exosuit_control.ros.nodes.arm_plant:main',
+            'agc_controller = exosuit_control.ros.nodes.agc_controller:main',
+            'cable_transmission = exosuit_control.ros.nodes.cable_transmission:main',
+            'metabolic_monitor = exosuit_control.ros.nodes.metabolic_monitor:main',
+            'trial_recorder = exosuit_control.ros.nodes.trial_recorder:main',
+            'trial_player = exosuit_control.ros.nodes.trial_player:main',
+            'exosuit_suit = exosuit_control.ros.nodes.suit:main',
+            'exosuit-trial = exosuit_control.trials.trial:main',
+            'exosuit-replay = exosuit_control.trials.replay:main',
+            'exosuit-sweep = exosuit_control.trials.sweep:main',
+            'exosuit-report = exosuit_control.trials.report:main',
         ],
     },
 )

@@ -1,8 +1,8 @@
 """Bare rclpy baseline: the graph's control loop with nothing but rclpy in it.
 
-Three nodes with the graph's loop topics, message types and QoS profiles (``exosuit_control.qos``;
-the only other project module used is ``looptiming``, which measures the loop exactly as the
-plant does) and no model, parsing, validation or logging:
+Three nodes with the graph's loop topics, message types and QoS profiles
+(``exosuit_control.ros.qos``; the only other project module used is ``looptiming``, which
+measures the loop exactly as the plant does) and no model, parsing, validation or logging:
 
 * ``bare_plant`` publishes /clock, /human_torque, /elbow/acceleration, /joint_states and
   /human/reference, in the plant's order (same types, same array sizes) and subscribes
@@ -18,7 +18,7 @@ plant does) and no model, parsing, validation or logging:
 (steps/s, and in realtime the same ``LoopTiming`` summary the project's plant reports) to
 ``--result`` and keeps spinning until stopped. ``--nodes`` picks which of the three run in this
 process (one executor). ``--wire``: the same loop on raw subscriptions, publishing bytes
-(``exosuit_control.wire``, the project's fast path), only reading each message's stamp: the
+(``exosuit_control.ros.wire``, the project's fast path), only reading each message's stamp: the
 ceiling of that technique, for comparison; the baseline proper is without it. ``--ping``: one
 message per hop (/joint_states → /assist_torque_cmd → /motor_torque_cmd), the kind of loop
 behind the figures quoted in issue 6.
@@ -45,13 +45,13 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos, wire
-from exosuit_control.looptiming import LoopTiming
+from exosuit_control.ros import qos, wire
+from exosuit_control.ros.looptiming import LoopTiming
 
 ROLES = ('plant', 'controller', 'transmission')
 NS = 1_000_000_000
 WIRE = False
-"""``--wire``: raw subscriptions and bytes (``exosuit_control.wire``), as the project's nodes."""
+"""``--wire``: raw subscriptions and bytes (``exosuit_control.ros.wire``), as the nodes."""
 PING = False
 """``--ping``: one message per hop (joint state → assist → motor), no other topic."""
 _SEC_NANOSEC = struct.Struct('<iI')
@@ -305,7 +305,7 @@ def main(argv: list[str] | None = None) -> int:
                         help='wall time between all readers matching and the first step (s)')
     parser.add_argument('--result', type=Path, default=Path('bare-result.json'))
     parser.add_argument('--wire', action='store_true',
-                        help='raw subscriptions and serialised publishing (exosuit_control.wire)')
+                        help='raw subscriptions and serialised publishing (ros.wire)')
     parser.add_argument('--ping', action='store_true',
                         help="one message per hop instead of the graph's topics")
     args = parser.parse_args(argv)
@@ -330,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
         for node in nodes:
             executor.add_node(node)
         context = nodes[0].context
-        idle = Future()  # as exosuit_control.nodes.runner.spin (see there why)
+        idle = Future()  # as exosuit_control.ros.nodes.runner.spin (see there why)
         while context.ok():
             executor.spin_until_future_complete(idle, timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -43,10 +43,10 @@ from typing import Any
 import pure  # bench/pure.py, next to this script
 
 # exosuit_control is the installed package (scripts/bootstrap), as in the node processes.
-from exosuit_control.deployment import parse_deployment
-from exosuit_control.graph import isolated_domain, NodeGraph, ros_environment
-from exosuit_control.procstat import cpu_seconds, peak_rss_mb
-from exosuit_control.trial import node_parameters, run_trial, set_parameters, TrialConfig
+from exosuit_control.trials.deployment import parse_deployment
+from exosuit_control.trials.graph import isolated_domain, NodeGraph, ros_environment
+from exosuit_control.trials.procstat import cpu_seconds, peak_rss_mb
+from exosuit_control.trials.trial import node_parameters, run_trial, set_parameters, TrialConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 BARE = str(ROOT / 'bench' / 'bare.py')
@@ -148,7 +148,7 @@ def project_realtime(deployment: str, rate: float, duration: float,
                      executor: str = 'events', settle: float = 0.5) -> dict[str, Any]:
     """The graph with the plant on a wall timer; the plant's timing figures, CPU, RSS.
 
-    ``deployment``: a spec of ``exosuit_control.deployment``, optionally followed by
+    ``deployment``: a spec of ``exosuit_control.trials.deployment``, optionally followed by
     ``MONITOR_NICE`` (the monitor's own process started with ``--nice``)."""
     from diagnostic_msgs.msg import DiagnosticArray
     import rclpy
@@ -157,8 +157,8 @@ def project_realtime(deployment: str, rate: float, duration: float,
     from rclpy.parameter_client import AsyncParameterClient
     from rclpy.signals import SignalHandlerOptions
 
-    from exosuit_control import qos
-    from exosuit_control.nodes.runner import make_executor
+    from exosuit_control.ros import qos
+    from exosuit_control.ros.nodes.runner import make_executor
 
     # Every node in real-time mode: the safety watchdogs then run on wall time, as on a suit.
     config = TrialConfig(controller='agc', payload_kg=3.0, duration_s=duration, rate_hz=rate,
@@ -230,7 +230,7 @@ def project_realtime(deployment: str, rate: float, duration: float,
 @contextlib.contextmanager
 def wire_switched_off() -> Any:
     """``EXOSUIT_WIRE=0`` for node processes started meanwhile and for nodes built here."""
-    from exosuit_control import conversions
+    from exosuit_control.ros import conversions
     saved = os.environ.get('EXOSUIT_WIRE'), conversions.USE_WIRE
     os.environ['EXOSUIT_WIRE'] = '0'
     conversions.USE_WIRE = False

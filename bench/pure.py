@@ -19,18 +19,19 @@ import argparse
 import json
 import time
 
-from exosuit_control.controllers import AssistController, Measurement
-from exosuit_control.energy import EnergyAccumulator, make_energy_model, MODELS
-from exosuit_control.estimators import EstimatorParams
-from exosuit_control.offline import JointValues, LoopConfig, run_loop
-from exosuit_control.supervision import (
+from exosuit_control.control.controllers import AssistController, Measurement
+from exosuit_control.control.drive import CableDrive, DriveLimits
+from exosuit_control.control.estimators import EstimatorParams
+from exosuit_control.control.offline import JointValues, LoopConfig, run_loop
+from exosuit_control.control.supervision import (
     CableSupervisor,
     ControllerSupervisor,
     LoopTiming,
     WatchdogSettings,
 )
-from exosuit_control.transmission import CableDrive, CableParams, DriveLimits
 from exosuit_sim.arm import ArmParams
+from exosuit_sim.cable import CableParams
+from exosuit_sim.energy import EnergyAccumulator, make_energy_model, MODELS
 from exosuit_sim.plant import PlantModel
 
 PASSES = 5

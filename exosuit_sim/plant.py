@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from exosuit_control.transmission import assist_torque, CableParams, motor_angle, motor_velocity
 from exosuit_sim.arm import acceleration, ArmParams, ArmState, rk4_step
+from exosuit_sim.cable import assist_torque, CableParams, motor_angle, motor_velocity
 from exosuit_sim.human import human_torque, HumanParams
 from exosuit_sim.reference import Reference, ReferenceSample
 

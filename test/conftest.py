@@ -15,7 +15,7 @@ from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from exosuit_control.graph import isolated_domain
+from exosuit_control.trials.graph import isolated_domain
 from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,7 +46,7 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
 
 @pytest.fixture(scope='session', autouse=True)
 def ros_domain() -> Iterator[int]:
-    """A ROS_DOMAIN_ID no other process using exosuit_control.graph holds, for this session."""
+    """A ROS_DOMAIN_ID no other process using ``trials.graph`` holds, for this session."""
     with isolated_domain() as domain, pytest.MonkeyPatch.context() as mp:
         mp.setenv('ROS_DOMAIN_ID', str(domain))
         mp.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

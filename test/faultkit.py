@@ -25,15 +25,15 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos
-from exosuit_control.conversions import (
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import (
     fill_acceleration,
     fill_joint_state,
     fill_torque,
     JointSample,
     stamp_to_ns,
 )
-from exosuit_control.graph import isolated_domain, NodeGraph
+from exosuit_control.trials.graph import isolated_domain, NodeGraph
 from exosuit_sim.arm import ArmParams, gravity_torque
 from exosuit_sim.plant import PlantModel
 

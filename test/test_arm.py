@@ -4,8 +4,9 @@ import math
 
 import pytest
 
-from exosuit_control.transmission import CableParams, motor_torque_for
+from exosuit_control.control.drive import motor_torque_for
 from exosuit_sim.arm import acceleration, ArmParams, ArmState, GRAVITY, gravity_torque, rk4_step
+from exosuit_sim.cable import CableParams
 from exosuit_sim.human import human_torque, HumanParams
 from exosuit_sim.plant import PlantModel
 from exosuit_sim.reference import Reference, ReferenceSample
@@ -108,7 +109,7 @@ def test_gc_exactly_cancels_gravity_in_the_plant(speed_sign):
     # Put the arm at 60° moving either way, then hand it the GC motor torque.
     from dataclasses import replace
 
-    from exosuit_control.transmission import motor_velocity
+    from exosuit_sim.cable import motor_velocity
     angle, velocity = math.radians(60), 0.8 * speed_sign
     sample = replace(start, angle=angle, velocity=velocity,
                      motor_velocity=motor_velocity(angle, velocity, cable))

@@ -42,15 +42,15 @@ from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos
-from exosuit_control.conversions import (
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import (
     fill_acceleration,
     fill_joint_state,
     fill_torque,
     JointSample,
     stamp_to_ns,
 )
-from exosuit_control.graph import NodeGraph
+from exosuit_control.trials.graph import NodeGraph
 
 SECOND = 1_000_000_000
 

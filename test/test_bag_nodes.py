@@ -17,15 +17,15 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from test_bags import wrench
 
-from exosuit_control import qos
-from exosuit_control.bags import BagWriter, decode, qos_profile, read_bag, Topic
-from exosuit_control.conversions import fill_torque, stamp_to_ns
-from exosuit_control.graph import executable, ros_environment
-from exosuit_control.nodes.common import CountingNode, diagnostics
-from exosuit_control.nodes.trial_player import TrialPlayerNode
-from exosuit_control.nodes.trial_recorder import TrialRecorderNode
-from exosuit_control.params import ParameterError
-from exosuit_control.recording import RECORDER_METADATA_KEY
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import fill_torque, stamp_to_ns
+from exosuit_control.ros.nodes.common import CountingNode, diagnostics
+from exosuit_control.ros.nodes.trial_player import TrialPlayerNode
+from exosuit_control.ros.nodes.trial_recorder import TrialRecorderNode
+from exosuit_control.ros.params import ParameterError
+from exosuit_control.trials.bags import BagWriter, decode, qos_profile, read_bag, Topic
+from exosuit_control.trials.graph import executable, ros_environment
+from exosuit_control.trials.recording import RECORDER_METADATA_KEY
 
 MS = 1_000_000
 WRENCH = 'geometry_msgs/msg/WrenchStamped'

@@ -21,19 +21,19 @@ from mcap_ros2.decoder import DecoderFactory
 import pytest
 from rosbags.rosbag2 import Reader
 
-from exosuit_control.bags import decode, read_bag, recover
-from exosuit_control.delivery import reported_counts
-from exosuit_control.graph import package_prefix
-from exosuit_control.recording import (
+from exosuit_control.ros.wire import cdr_stamp
+from exosuit_control.trials.bags import decode, read_bag, recover
+from exosuit_control.trials.delivery import reported_counts
+from exosuit_control.trials.graph import package_prefix
+from exosuit_control.trials.recording import (
     RECORDER_METADATA_KEY,
     recording_from_bag,
     trial_metadata,
     TRIAL_TOPICS,
 )
-from exosuit_control.replay import replay_parameters, run_replay
-from exosuit_control.trial import LiveTrial, record_trial, summarise, TrialConfig
-from exosuit_control.whatif import compare_outputs, first_by_stamp, OUTPUT_TOPICS
-from exosuit_control.wire import cdr_stamp
+from exosuit_control.trials.replay import replay_parameters, run_replay
+from exosuit_control.trials.trial import LiveTrial, record_trial, summarise, TrialConfig
+from exosuit_control.trials.whatif import compare_outputs, first_by_stamp, OUTPUT_TOPICS
 
 CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=1.0)
 FINAL = CONFIG.steps * CONFIG.dt_ns

@@ -14,7 +14,9 @@ import pytest
 from rosbags.interfaces import QosDurability, QosReliability
 from rosbags.rosbag2 import Reader
 
-from exosuit_control.bags import (
+from exosuit_control.ros.nodes import agc_controller, cable_transmission
+from exosuit_control.ros.wire import cdr_stamp
+from exosuit_control.trials.bags import (
     BagWriter,
     decode,
     message_stamp,
@@ -26,11 +28,9 @@ from exosuit_control.bags import (
     Topic,
     TYPESTORE,
 )
-from exosuit_control.delivery import DeliveryCheck, reported_counts
-from exosuit_control.nodes import agc_controller, cable_transmission
-from exosuit_control.recording import ESTIMATE_NAMES
-from exosuit_control.whatif import compare_outputs, parse_override
-from exosuit_control.wire import cdr_stamp
+from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
+from exosuit_control.trials.recording import ESTIMATE_NAMES
+from exosuit_control.trials.whatif import compare_outputs, parse_override
 
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
 JOINTS = 'sensor_msgs/msg/JointState'

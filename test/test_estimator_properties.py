@@ -13,8 +13,8 @@ from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 import pytest
 
-from exosuit_control.controllers import AssistController, Measurement, MODES
-from exosuit_control.estimators import (
+from exosuit_control.control.controllers import AssistController, Measurement, MODES
+from exosuit_control.control.estimators import (
     COVARIANCE_LIMIT,
     ESTIMATOR_KINDS,
     EstimatorParams,

@@ -5,14 +5,14 @@ import random
 
 import pytest
 
-from exosuit_control.controllers import AssistController, Measurement
-from exosuit_control.estimators import (
+from exosuit_control.control.controllers import AssistController, Measurement
+from exosuit_control.control.estimators import (
     EstimatorParams,
     GradientEstimator,
     LeastSquaresEstimator,
     make_estimator,
 )
-from exosuit_control.offline import LoopConfig, run_loop
+from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams, GRAVITY
 
 TRUE = (0.0201, 0.0, 1.2385)

@@ -25,7 +25,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos
+from exosuit_control.ros import qos
 
 FIELDS = {
     'elbow position': lambda m, v: m['joint'].position.__setitem__(0, v),

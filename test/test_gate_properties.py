@@ -12,11 +12,12 @@ import math
 from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 
-from exosuit_control.controllers import AssistController
-from exosuit_control.estimators import EstimatorParams
-from exosuit_control.motor import MotorGuard, MotorLimits
-from exosuit_control.offline import JointValues
-from exosuit_control.safety import (
+from exosuit_control.control.controllers import AssistController
+from exosuit_control.control.drive import CableDrive, DriveLimits
+from exosuit_control.control.estimators import EstimatorParams
+from exosuit_control.control.motor import MotorGuard, MotorLimits
+from exosuit_control.control.offline import JointValues
+from exosuit_control.control.safety import (
     Fault,
     NEW,
     REJECTED,
@@ -28,14 +29,14 @@ from exosuit_control.safety import (
     StampRules,
     Watchdog,
 )
-from exosuit_control.supervision import (
+from exosuit_control.control.supervision import (
     CableSupervisor,
     ControllerSupervisor,
     LoopTiming,
     WatchdogSettings,
 )
-from exosuit_control.transmission import CableDrive, CableParams, DriveLimits
 from exosuit_sim.arm import ArmParams
+from exosuit_sim.cable import CableParams
 
 MS = 1_000_000
 SETTINGS = settings(derandomize=True, deadline=None, max_examples=300,

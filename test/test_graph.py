@@ -15,10 +15,10 @@ import time
 
 import pytest
 
-from exosuit_control.graph import isolated_domain, NodeGraph, package_prefix
-from exosuit_control.metrics import rms
-from exosuit_control.offline import LoopConfig, run_loop
-from exosuit_control.trial import run_trial, TrialConfig
+from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.trials.graph import isolated_domain, NodeGraph, package_prefix
+from exosuit_control.trials.metrics import rms
+from exosuit_control.trials.trial import run_trial, TrialConfig
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.human import HumanParams
 

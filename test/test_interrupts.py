@@ -7,7 +7,7 @@ import signal
 
 import pytest
 
-from exosuit_control import interrupts
+from exosuit_control.ros import interrupts
 
 
 @pytest.fixture

@@ -1,16 +1,12 @@
-"""Code quality gates that CI enforces: ruff, mypy (strict on the pure layer), generated docs."""
+"""Code quality gates that CI enforces: ruff, mypy (strict on the pure modules), generated docs."""
 
 from pathlib import Path
 import subprocess
 import sys
 
+from importgraph import module_path, pure_modules
+
 ROOT = Path(__file__).resolve().parents[1]
-PURE = ['exosuit_sim', *(f'exosuit_control/{m}.py' for m in (
-    'transmission', 'estimators', 'controllers', 'metrics', 'offline', 'sync', 'energy',
-    'bags', 'delivery', 'interrupts', 'looptiming', 'deployment', 'procstat', 'wire'))]
-NO_RCLPY = [*PURE, *(f'exosuit_control/{m}.py' for m in (
-    'recording', 'whatif', 'results', 'plots', 'report'))]
-"""Bag reading, summaries and figures: exosuit-report runs no node and needs no rclpy."""
 
 
 def run(*cmd):
@@ -22,19 +18,16 @@ def test_ruff():
     run(sys.executable, '-m', 'ruff', 'check', 'exosuit_control', 'exosuit_sim', 'test', 'tools')
 
 
-def test_mypy_strict_on_the_pure_layer():
-    run(sys.executable, '-m', 'mypy', '--strict', *PURE)
+def test_mypy_strict_on_every_pure_module():
+    """Strict typing wherever the import graph finds no ROS: exosuit_sim, exosuit_control.control
+    and the pure modules of the other layers (wire codec, bags, results, ...)."""
+    paths = [str(module_path(m).relative_to(ROOT)) for m in pure_modules()]
+    assert 'exosuit_control/control/supervision.py' in paths and 'exosuit_sim/plant.py' in paths
+    run(sys.executable, '-m', 'mypy', '--strict', *paths)
 
 
 def test_mypy_on_everything():
     run(sys.executable, '-m', 'mypy', 'exosuit_control', 'exosuit_sim')
-
-
-def test_pure_layer_never_imports_rclpy():
-    modules = [p.removesuffix('.py').replace('/', '.') for p in NO_RCLPY]
-    modules += [f'exosuit_sim.{f.stem}' for f in (ROOT / 'exosuit_sim').glob('*.py')]
-    run(sys.executable, '-c', f'import sys; import {", ".join(modules)}; '
-        "assert not [m for m in sys.modules if m.startswith('rclpy')], 'rclpy imported'")
 
 
 def test_config_files_and_readme_tables_are_generated_from_the_parameter_tables():

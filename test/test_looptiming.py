@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from exosuit_control.deployment import describe, IN_PROCESS, NODES, parse_deployment
-from exosuit_control.looptiming import LoopTiming
+from exosuit_control.ros.looptiming import LoopTiming
+from exosuit_control.trials.deployment import describe, IN_PROCESS, NODES, parse_deployment
 
 MS = 1e-3
 

@@ -6,8 +6,8 @@ import random
 
 import pytest
 
-from exosuit_control.metrics import reduction_percent
-from exosuit_control.offline import LoopConfig, run_loop
+from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.trials.metrics import reduction_percent
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.energetics import HeatOptions
 from exosuit_sim.human import HumanParams

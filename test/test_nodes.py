@@ -13,8 +13,9 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos
-from exosuit_control.conversions import (
+from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import (
     fill_acceleration,
     fill_joint_state,
     fill_torque,
@@ -22,14 +23,13 @@ from exosuit_control.conversions import (
     named_values_from_msg,
     stamp_to_ns,
 )
-from exosuit_control.energy import ENERGY_NAMES
-from exosuit_control.nodes.agc_controller import AgcControllerNode, ESTIMATE_NAMES
-from exosuit_control.nodes.arm_plant import ArmPlantNode
-from exosuit_control.nodes.cable_transmission import CableTransmissionNode
-from exosuit_control.nodes.metabolic_monitor import MetabolicMonitorNode
-from exosuit_control.offline import LoopConfig, run_loop
-from exosuit_control.transmission import CableParams, gain, motor_velocity
+from exosuit_control.ros.nodes.agc_controller import AgcControllerNode, ESTIMATE_NAMES
+from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
+from exosuit_control.ros.nodes.cable_transmission import CableTransmissionNode
+from exosuit_control.ros.nodes.metabolic_monitor import MetabolicMonitorNode
 from exosuit_sim.arm import ArmParams, GRAVITY
+from exosuit_sim.cable import CableParams, gain, motor_velocity
+from exosuit_sim.energy import ENERGY_NAMES
 from exosuit_sim.human import HumanParams
 
 MS = 1_000_000

@@ -8,8 +8,8 @@ mass (arm26 plus payload) on both sides.
 
 import pytest
 
-from exosuit_control.metrics import rms
-from exosuit_control.offline import LoopConfig, run_loop
+from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.trials.metrics import rms
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.human import HumanParams
 from exosuit_sim.metabolics import (

@@ -1,6 +1,6 @@
 """StampJoin: one joined sample per publication, whatever the arrival order."""
 
-from exosuit_control.sync import StampJoin
+from exosuit_control.control.sync import StampJoin
 
 
 def test_completes_when_all_streams_share_a_stamp():

@@ -4,16 +4,14 @@ import math
 
 import pytest
 
-from exosuit_control.transmission import (
+from exosuit_control.control.drive import CableDrive, DriveLimits, motor_torque_for
+from exosuit_sim.cable import (
     assist_torque,
-    CableDrive,
     CableParams,
-    DriveLimits,
     extension,
     gain,
     moment_arm,
     motor_angle,
-    motor_torque_for,
     motor_velocity,
 )
 

@@ -14,8 +14,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from exosuit_control import conversions, wire
-from exosuit_control.conversions import (
+from exosuit_control.ros import conversions, wire
+from exosuit_control.ros.conversions import (
     acceleration_from_msg,
     acceleration_out,
     clock_out,

@@ -19,8 +19,8 @@ from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
-from exosuit_control import conversions, wire
-from exosuit_control.conversions import (
+from exosuit_control.ros import conversions, wire
+from exosuit_control.ros.conversions import (
     acceleration_from_msg,
     MalformedMessage,
     named_values_parser,

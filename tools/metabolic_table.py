@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Trial metabolic energy for unassisted/GC/AGC at 0/3/5/10 kg, as docs/metabolic_model.md shows.
 
-Runs ``exosuit_control.offline.run_loop`` (4 s at 1 kHz, least-squares estimator, the human's
-gravity feedforward only when unassisted), integrates ``exosuit_sim.metabolics`` over each trial
-and prints Markdown tables: energy by model and term, % reduction against unassisted, and with
-``--opensim`` the same trials through OpenSim's probes (the opensim extra) on the arm26 model
-osim-rl ships (``exosuit_sim.arm26_model``), or on ``--opensim MODEL.osim``.
+Runs ``exosuit_control.control.offline.run_loop`` (4 s at 1 kHz, least-squares estimator, the
+human's gravity feedforward only when unassisted), integrates ``exosuit_sim.metabolics`` over
+each trial and prints Markdown tables: energy by model and term, % reduction against
+unassisted, and with ``--opensim`` the same trials through OpenSim's probes (the opensim extra)
+on the arm26 model osim-rl ships (``exosuit_sim.arm26_model``), or on ``--opensim MODEL.osim``.
 
     .venv/bin/python tools/metabolic_table.py [--opensim [ARM26.osim]]
 """
@@ -18,9 +18,9 @@ import math
 from pathlib import Path
 import time
 
-from exosuit_control.estimators import ESTIMATOR_KINDS
-from exosuit_control.metrics import reduction_percent
-from exosuit_control.offline import LoopConfig, run_loop
+from exosuit_control.control.estimators import ESTIMATOR_KINDS
+from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.trials.metrics import reduction_percent
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 from exosuit_sim.energetics import BASAL_COEFFICIENT

@@ -18,8 +18,9 @@ from dataclasses import dataclass, replace
 import math
 from typing import Any, Protocol
 
-from exosuit_control.controllers import AssistController, ControlOutput, Measurement
-from exosuit_control.safety import (
+from exosuit_control.control.controllers import AssistController, ControlOutput, Measurement
+from exosuit_control.control.drive import CableDrive
+from exosuit_control.control.safety import (
     Fault,
     InputLimits,
     NEW,
@@ -32,8 +33,7 @@ from exosuit_control.safety import (
     StampRules,
     Watchdog,
 )
-from exosuit_control.sync import StampJoin
-from exosuit_control.transmission import CableDrive
+from exosuit_control.control.sync import StampJoin
 
 
 class JointReading(Protocol):

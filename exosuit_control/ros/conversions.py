@@ -5,7 +5,7 @@ cannot use: a stamp with a negative sec (sim time starts at 0) or a nanosec ≥ 
 joint names, arrays shorter than the names, non-finite numbers. Nodes count and drop those;
 nothing downstream ever sees a NaN or a stamp that is not one.
 
-Wire fast path (``exosuit_control.wire``): ``wire_parser(parse)`` gives, for the parsers below,
+Wire fast path (``exosuit_control.ros.wire``): ``wire_parser(parse)`` gives, for the parsers below,
 the same parser working on the message's serialised bytes (a raw subscription), and the
 ``*_out`` functions give what to publish — the message's bytes. Both skip rclpy's conversion
 to and from Python message objects, the largest per-message cost of a Python node, and give
@@ -26,7 +26,7 @@ from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from exosuit_control import wire
+from exosuit_control.ros import wire
 
 ELBOW = 'elbow'
 MOTOR = 'motor'

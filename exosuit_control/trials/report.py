@@ -12,10 +12,10 @@ from collections.abc import Sequence
 from pathlib import Path
 import sys
 
-from exosuit_control.bags import read_bag
-from exosuit_control.recording import recording_from_bag, trial_metadata
-from exosuit_control.results import TrialData, write_results
-from exosuit_control.trial import TrialConfig, TrialError
+from exosuit_control.trials.bags import read_bag
+from exosuit_control.trials.recording import recording_from_bag, trial_metadata
+from exosuit_control.trials.results import TrialData, write_results
+from exosuit_control.trials.trial import TrialConfig, TrialError
 
 
 def is_bag(path: Path) -> bool:
@@ -44,7 +44,7 @@ def load_trial(path: Path) -> TrialData:
     bag = read_bag(path)
     if not bag.complete:
         raise ValueError(f'{path} was never closed (its recorder was killed); '
-                         'exosuit_control.bags.recover reads what it kept')
+                         'exosuit_control.trials.bags.recover reads what it kept')
     return TrialData(path.name, TrialConfig(**trial_metadata(bag)), recording_from_bag(bag))
 
 

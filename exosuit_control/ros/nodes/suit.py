@@ -24,14 +24,15 @@ from typing import Any
 
 from rclpy.node import Node
 
-from exosuit_control.deployment import NODES, SHORT_NAMES
-from exosuit_control.nodes.runner import run_nodes
+from exosuit_control.ros.nodes.runner import run_nodes
+from exosuit_control.trials.deployment import NODES, SHORT_NAMES
 
 NODE_CLASSES = {
-    'arm_plant': ('exosuit_control.nodes.arm_plant', 'ArmPlantNode'),
-    'agc_controller': ('exosuit_control.nodes.agc_controller', 'AgcControllerNode'),
-    'cable_transmission': ('exosuit_control.nodes.cable_transmission', 'CableTransmissionNode'),
-    'metabolic_monitor': ('exosuit_control.nodes.metabolic_monitor', 'MetabolicMonitorNode'),
+    'arm_plant': ('exosuit_control.ros.nodes.arm_plant', 'ArmPlantNode'),
+    'agc_controller': ('exosuit_control.ros.nodes.agc_controller', 'AgcControllerNode'),
+    'cable_transmission': ('exosuit_control.ros.nodes.cable_transmission',
+                           'CableTransmissionNode'),
+    'metabolic_monitor': ('exosuit_control.ros.nodes.metabolic_monitor', 'MetabolicMonitorNode'),
 }
 """Node name → (module, class), imported on demand."""
 

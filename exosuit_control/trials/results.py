@@ -16,11 +16,11 @@ import math
 from pathlib import Path
 from typing import Any
 
-from exosuit_control.controllers import MODES
-from exosuit_control.estimators import ESTIMATOR_KINDS
-from exosuit_control.metrics import reduction_percent
-from exosuit_control.recording import Recording
-from exosuit_control.trial import (
+from exosuit_control.control.controllers import MODES
+from exosuit_control.control.estimators import ESTIMATOR_KINDS
+from exosuit_control.trials.metrics import reduction_percent
+from exosuit_control.trials.recording import Recording
+from exosuit_control.trials.trial import (
     PAPER_FIG_8_HIGH_PAYLOAD,
     PAPER_TABLE_5,
     summarise,
@@ -192,7 +192,7 @@ def summary_document(trials: Sequence[TrialData]) -> tuple[dict[str, Any],
 
 def write_results(out: Path, trials: Sequence[TrialData]) -> list[Path]:
     """Write summary.json, summary.csv and the PNG figures into ``out``; return the files."""
-    from exosuit_control import plots
+    from exosuit_control.trials import plots
 
     out.mkdir(parents=True, exist_ok=True)
     doc, series = summary_document(trials)

@@ -15,19 +15,19 @@ from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-from exosuit_control import qos
-from exosuit_control.bags import BagWriter, qos_profile, STORAGES, Topic
-from exosuit_control.delivery import DeliveryCheck, reported_counts
-from exosuit_control.nodes.common import (
+from exosuit_control.ros import qos
+from exosuit_control.ros.nodes.common import (
     CountingNode,
     diagnostics,
     message_class,
     starts_with_time,
 )
-from exosuit_control.nodes.runner import run
-from exosuit_control.params import Param, ParameterError, ParameterSet
-from exosuit_control.recording import DEFAULT_TOPICS, RECORDER_METADATA_KEY
-from exosuit_control.wire import cdr_stamp
+from exosuit_control.ros.nodes.runner import run
+from exosuit_control.ros.params import Param, ParameterError, ParameterSet
+from exosuit_control.ros.wire import cdr_stamp
+from exosuit_control.trials.bags import BagWriter, qos_profile, STORAGES, Topic
+from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
+from exosuit_control.trials.recording import DEFAULT_TOPICS, RECORDER_METADATA_KEY
 
 PARAMETERS = (
     Param('path', '', 'Bag directory to create (it must not exist); empty: '
@@ -83,7 +83,7 @@ class TrialRecorderNode(CountingNode):
     its state changes: ``connected`` (every topic subscribed and matched with every publisher),
     ``ready`` (connected, and each topic's publisher has reported its count once), ``complete``
     (every checked topic received exactly what its publisher reports sending, see
-    ``exosuit_control.delivery``), ``lost``, ``unverified``, ``recorded``, and per topic
+    ``exosuit_control.trials.delivery``), ``lost``, ``unverified``, ``recorded``, and per topic
     ``recorded <topic>`` and ``newest <topic>`` (newest header stamp, ns).
 
     Closing (SIGINT, SIGTERM, node destruction) first takes in what is still queued or on its way
@@ -91,7 +91,7 @@ class TrialRecorderNode(CountingNode):
     and ``metadata.yaml`` with custom data ``exosuit.recorder``: per-topic received / expected /
     lost / unverified, logged too. Every ``flush_period`` the bag is flushed (an MCAP chunk
     closed, an sqlite3 transaction committed), so a SIGKILL leaves everything up to the last
-    flush readable (``exosuit_control.bags.read_bag``, ``recover``).
+    flush readable (``exosuit_control.trials.bags.read_bag``, ``recover``).
 
     Bad input: a ``path`` that exists, unknown ``storage`` or bad ``custom_data`` JSON refuse
     start-up (exit status 2); a topic whose publishers disagree on its type is not recorded

@@ -13,13 +13,13 @@ from dataclasses import asdict, dataclass
 import math
 from typing import Any, TYPE_CHECKING
 
-from exosuit_control.bags import Bag, decode
-from exosuit_control.metrics import relative_error, rms
-from exosuit_control.recording import ESTIMATE_NAMES
-from exosuit_control.wire import cdr_stamp
+from exosuit_control.ros.wire import cdr_stamp
+from exosuit_control.trials.bags import Bag, decode
+from exosuit_control.trials.metrics import relative_error, rms
+from exosuit_control.trials.recording import ESTIMATE_NAMES
 
 if TYPE_CHECKING:  # the tables come from the nodes; this module stays free of rclpy
-    from exosuit_control.params import Param, Value
+    from exosuit_control.ros.params import Param, Value
 
 INPUT_TOPICS = ('/clock', '/joint_states', '/elbow/acceleration', '/human_torque',
                 '/human/reference')

@@ -1,4 +1,5 @@
-"""Single flexor cable through a Bowden sheath: motor torque τ_m → elbow torque τ_a.
+"""The cable as physics: a single flexor cable through a Bowden sheath, motor torque τ_m → elbow
+torque τ_a (the plant's side; the drive that computes τ_m is ``exosuit_control.control.drive``).
 
 Sign convention (all of it follows from "flexion is positive"):
 
@@ -83,72 +84,3 @@ def assist_torque(motor_torque: float, angle: float, motor_speed: float,
     if motor_torque <= 0.0:
         return 0.0
     return max(0.0, gain(angle, motor_speed, cable) * motor_torque)
-
-
-def motor_torque_for(assist: float, angle: float, motor_speed: float,
-                     cable: CableParams) -> float:
-    """Inverse map τ_m = τ_a / G (N·m); zero for a non-positive request or moment arm."""
-    if assist <= 0.0:
-        return 0.0
-    g = gain(angle, motor_speed, cable)
-    if g <= 0.0:
-        return 0.0
-    return assist / g
-
-
-@dataclass(frozen=True)
-class DriveLimits:
-    """What the cable drive never exceeds."""
-
-    max_motor_torque: float = 2.0
-    """N·m at the motor."""
-    max_torque_rate: float = 500.0
-    """N·m/s: the largest rise of the motor torque; ``inf`` disables the limit."""
-    slack_tolerance: float = 10.0
-    """rad/s of motor speed the motor may pay out beyond what the elbow explains."""
-
-
-@dataclass(frozen=True)
-class DriveOutput:
-    motor_torque: float
-    """τ_m to send (N·m)."""
-    limited: bool
-    """The torque limit cut the request."""
-    rate_limited: bool
-    """The rate limit cut the request."""
-    slack: bool
-    """Slack detected: the output is zero."""
-
-
-class CableDrive:
-    """τ_a request → τ_m: inverse map, tension only, rate limit, torque limit, slack check.
-
-    The rate limit holds back rises only: less tension is the safe direction, and a request
-    for zero (a controller that tripped) must reach the motor at once. It starts from the torque
-    the motor *applied* over the last step, as the joint state reports it, not from the last
-    command sent: after a step the motor applied as zero (a missed command, a fault), the next
-    command ramps up from zero, and two commands computed from the same sample (interleaved
-    stamps) cannot add their steps up.
-    """
-
-    def __init__(self, cable: CableParams, limits: DriveLimits) -> None:
-        self.cable = cable
-        self.limits = limits
-
-    def command(self, assist: float, angle: float, velocity: float, motor_speed: float,
-                dt: float, applied: float) -> DriveOutput:
-        """τ_m for the request ``assist`` (N·m at the elbow) at the joint state (θ, θ̇, θ̇_m)
-        whose motor torque over the last step was ``applied``; ``dt`` the step (s)."""
-        lim = self.limits
-        # A reading: trusted no further than the limits (and a non-number as zero).
-        previous = (min(applied, lim.max_motor_torque) if applied > 0.0 else 0.0)
-        request = motor_torque_for(assist, angle, motor_speed, self.cable)
-        ceiling = previous + lim.max_torque_rate * dt
-        rate_limited = min(request, lim.max_motor_torque) > ceiling
-        limited = request > lim.max_motor_torque
-        tau = min(request, ceiling, lim.max_motor_torque)
-        explained = motor_velocity(angle, velocity, self.cable)
-        is_slack = tau > 0.0 and motor_speed < explained - lim.slack_tolerance
-        if is_slack:
-            tau = 0.0
-        return DriveOutput(tau, limited, rate_limited, is_slack)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import math
 from typing import Literal
 
-from exosuit_control.estimators import Estimator, EstimatorParams, make_estimator, Vector3
+from exosuit_control.control.estimators import Estimator, EstimatorParams, make_estimator, Vector3
 from exosuit_sim.arm import ArmParams, GRAVITY
 
 Mode = Literal['none', 'gc', 'agc']

@@ -3,8 +3,8 @@
 Runs every condition (payload × controller, and × estimator for AGC; unassisted and GC do not
 depend on the estimator and run once per payload) as a lockstep trial through the node
 processes, recording each into ``DIR/bags/<trial>``, then writes ``DIR/summary.json``,
-``DIR/summary.csv`` and the figures (``exosuit_control.plots``) from what the trials' observer
-recorded. ``exosuit-report DIR`` rebuilds the same files from the bags alone.
+``DIR/summary.csv`` and the figures (``exosuit_control.trials.plots``) from what the trials'
+observer recorded. ``exosuit-report DIR`` rebuilds the same files from the bags alone.
 """
 
 from __future__ import annotations
@@ -17,12 +17,12 @@ import sys
 import time
 from typing import Any
 
-from exosuit_control import interrupts
-from exosuit_control.bags import STORAGES
-from exosuit_control.controllers import MODES
-from exosuit_control.estimators import ESTIMATOR_KINDS
-from exosuit_control.results import LABELS, trial_name, TrialData, write_results
-from exosuit_control.trial import (
+from exosuit_control.control.controllers import MODES
+from exosuit_control.control.estimators import ESTIMATOR_KINDS
+from exosuit_control.ros import interrupts
+from exosuit_control.trials.bags import STORAGES
+from exosuit_control.trials.results import LABELS, trial_name, TrialData, write_results
+from exosuit_control.trials.trial import (
     add_deployment_arguments,
     bad_deployment,
     record_trial,

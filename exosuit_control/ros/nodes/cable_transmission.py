@@ -10,32 +10,32 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos
-from exosuit_control.conversions import (
-    MalformedMessage,
-    reader,
-    stamped_joint_sample,
-    torque_from_msg,
-    torque_out,
-)
-from exosuit_control.nodes.common import (
-    CABLE_PARAMETERS,
-    cable_params,
-    CountingNode,
-    diagnostics,
-    Matches,
-)
-from exosuit_control.nodes.runner import run
-from exosuit_control.params import Param, ParameterSet
-from exosuit_control.safety import Fault, watch_period, Watchdog
-from exosuit_control.supervision import (
+from exosuit_control.control.drive import CableDrive, DriveLimits
+from exosuit_control.control.safety import Fault, watch_period, Watchdog
+from exosuit_control.control.supervision import (
     CableSupervisor,
     Command,
     later_faults,
     LoopTiming,
     WatchdogSettings,
 )
-from exosuit_control.transmission import CableDrive, DriveLimits
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import (
+    MalformedMessage,
+    reader,
+    stamped_joint_sample,
+    torque_from_msg,
+    torque_out,
+)
+from exosuit_control.ros.nodes.common import (
+    CABLE_PARAMETERS,
+    cable_params,
+    CountingNode,
+    diagnostics,
+    Matches,
+)
+from exosuit_control.ros.nodes.runner import run
+from exosuit_control.ros.params import Param, ParameterSet
 
 TIMING = ('lockstep', 'realtime')
 

@@ -15,8 +15,10 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos
-from exosuit_control.conversions import (
+from exosuit_control.control.motor import MotorGuard, MotorLimits
+from exosuit_control.control.safety import Fault
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import (
     acceleration_out,
     clock_out,
     ELBOW,
@@ -28,18 +30,16 @@ from exosuit_control.conversions import (
     torque_out,
     wire_enabled,
 )
-from exosuit_control.looptiming import LoopTiming
-from exosuit_control.motor import MotorGuard, MotorLimits
-from exosuit_control.nodes.common import (
+from exosuit_control.ros.looptiming import LoopTiming
+from exosuit_control.ros.nodes.common import (
     CABLE_PARAMETERS,
     cable_params,
     CountingNode,
     diagnostics,
     Matches,
 )
-from exosuit_control.nodes.runner import run
-from exosuit_control.params import Param, ParameterSet
-from exosuit_control.safety import Fault
+from exosuit_control.ros.nodes.runner import run
+from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_sim.arm import ArmParams, ArmState
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel
@@ -114,7 +114,7 @@ class ArmPlantNode(CountingNode):
     * ``/diagnostics`` diagnostic_msgs/DiagnosticArray, 1 Hz and once when the trial ends:
       steps, missed/stale/malformed commands, resends; at the end also steps per wall second
       and, in ``realtime``, the share of commands back before the next tick, loop latency and
-      tick jitter (``exosuit_control.looptiming``).
+      tick jitter (``exosuit_control.ros.looptiming``).
 
     Subscribes ``/motor_torque_cmd`` geometry_msgs/WrenchStamped, ``qos.COMMAND``: torque.z = τ_m
     (N·m), stamped with the sample it answers.

@@ -11,9 +11,18 @@ from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos
-from exosuit_control.controllers import AssistController, MODES
-from exosuit_control.conversions import (
+from exosuit_control.control.controllers import AssistController, MODES
+from exosuit_control.control.estimators import ESTIMATOR_KINDS, EstimatorParams
+from exosuit_control.control.safety import Fault, watch_period
+from exosuit_control.control.supervision import (
+    Command,
+    ControllerSupervisor,
+    later_faults,
+    LoopTiming,
+    WatchdogSettings,
+)
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import (
     acceleration_from_msg,
     MalformedMessage,
     named_values_out,
@@ -22,18 +31,9 @@ from exosuit_control.conversions import (
     torque_from_msg,
     torque_out,
 )
-from exosuit_control.estimators import ESTIMATOR_KINDS, EstimatorParams
-from exosuit_control.nodes.common import CountingNode, diagnostics, Matches
-from exosuit_control.nodes.runner import run
-from exosuit_control.params import Param, ParameterSet, Value
-from exosuit_control.safety import Fault, watch_period
-from exosuit_control.supervision import (
-    Command,
-    ControllerSupervisor,
-    later_faults,
-    LoopTiming,
-    WatchdogSettings,
-)
+from exosuit_control.ros.nodes.common import CountingNode, diagnostics, Matches
+from exosuit_control.ros.nodes.runner import run
+from exosuit_control.ros.params import Param, ParameterSet, Value
 from exosuit_sim.arm import ArmParams
 
 ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error')

@@ -19,26 +19,26 @@ import tempfile
 import time
 from typing import Any
 
-from exosuit_control import interrupts
-from exosuit_control.bags import Bag, read_bag, STORAGES
-from exosuit_control.controllers import MODES
-from exosuit_control.graph import isolated_domain, NodeGraph
-from exosuit_control.recording import trial_metadata, TRIAL_METADATA_KEY
-from exosuit_control.trial import (
+from exosuit_control.control.controllers import MODES
+from exosuit_control.ros import interrupts
+from exosuit_control.ros.wire import cdr_stamp
+from exosuit_control.trials.bags import Bag, read_bag, STORAGES
+from exosuit_control.trials.graph import isolated_domain, NodeGraph
+from exosuit_control.trials.recording import trial_metadata, TRIAL_METADATA_KEY
+from exosuit_control.trials.trial import (
     node_parameters,
     run_guarded,
     set_parameters,
     TrialConfig,
     TrialError,
 )
-from exosuit_control.whatif import (
+from exosuit_control.trials.whatif import (
     compare_outputs,
     format_report,
     INPUT_TOPICS,
     OUTPUT_TOPICS,
     parse_override,
 )
-from exosuit_control.wire import cdr_stamp
 from exosuit_sim.arm import ArmParams
 
 REPLAY_METADATA_KEY = 'exosuit.replay'
@@ -48,7 +48,7 @@ REPLAY_METADATA_KEY = 'exosuit.replay'
 def replay_parameters(bag: Bag, controller: str | None,
                       overrides: Sequence[str]) -> tuple[TrialConfig, dict[str, dict[str, Any]]]:
     """The recorded trial's configuration and the replay's controller and cable parameters."""
-    from exosuit_control.nodes import agc_controller, cable_transmission
+    from exosuit_control.ros.nodes import agc_controller, cable_transmission
 
     config = TrialConfig(**trial_metadata(bag))
     if controller is not None:
@@ -86,8 +86,8 @@ def run_replay(source: Path, out: Path, config: TrialConfig,
     from rclpy.parameter_client import AsyncParameterClient
     from rclpy.signals import SignalHandlerOptions
 
-    from exosuit_control.nodes.observer import TrialObserver
-    from exosuit_control.nodes.runner import make_executor
+    from exosuit_control.ros.nodes.observer import TrialObserver
+    from exosuit_control.ros.nodes.runner import make_executor
 
     bag = read_bag(source)
     inputs = [t for t in INPUT_TOPICS if t in bag.topics]

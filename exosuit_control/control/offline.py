@@ -10,17 +10,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-from exosuit_control.controllers import AssistController
-from exosuit_control.estimators import EstimatorParams, Vector3
-from exosuit_control.motor import MotorGuard, MotorLimits
-from exosuit_control.supervision import (
+from exosuit_control.control.controllers import AssistController
+from exosuit_control.control.drive import CableDrive, DriveLimits
+from exosuit_control.control.estimators import EstimatorParams, Vector3
+from exosuit_control.control.motor import MotorGuard, MotorLimits
+from exosuit_control.control.supervision import (
     CableSupervisor,
     ControllerSupervisor,
     LoopTiming,
     WatchdogSettings,
 )
-from exosuit_control.transmission import CableDrive, CableParams, DriveLimits
 from exosuit_sim.arm import ArmParams
+from exosuit_sim.cable import CableParams
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel, PlantSample
 from exosuit_sim.reference import Reference

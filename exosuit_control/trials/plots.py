@@ -25,7 +25,7 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-from exosuit_control.trial import PAPER_FIG_8_HIGH_PAYLOAD, TrialConfig  # noqa: E402
+from exosuit_control.trials.trial import PAPER_FIG_8_HIGH_PAYLOAD, TrialConfig  # noqa: E402
 
 COLOURS = {'none': 'tab:gray', 'gc': 'tab:blue', 'agc': 'tab:red'}
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}

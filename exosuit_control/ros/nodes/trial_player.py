@@ -11,17 +11,17 @@ from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import QosDurability, QosReliability
 
-from exosuit_control import qos
-from exosuit_control.bags import Bag, BagMessage, read_bag, Topic
-from exosuit_control.nodes.common import (
+from exosuit_control.ros import qos
+from exosuit_control.ros.nodes.common import (
     CountingNode,
     diagnostics,
     message_class,
     starts_with_time,
 )
-from exosuit_control.nodes.runner import run
-from exosuit_control.params import Param, ParameterError, ParameterSet
-from exosuit_control.wire import cdr_stamp
+from exosuit_control.ros.nodes.runner import run
+from exosuit_control.ros.params import Param, ParameterError, ParameterSet
+from exosuit_control.ros.wire import cdr_stamp
+from exosuit_control.trials.bags import Bag, BagMessage, read_bag, Topic
 
 MODES = ('timed', 'lockstep')
 NOT_REPLAYED = ('/parameter_events', '/diagnostics', '/rosout')

@@ -26,8 +26,8 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
-from exosuit_control import interrupts
-from exosuit_control.params import ParameterError
+from exosuit_control.ros import interrupts
+from exosuit_control.ros.params import ParameterError
 
 EXECUTORS = ('events', 'single')
 
@@ -63,7 +63,7 @@ def spin(executor: Executor, context: Context, nodes: Sequence[Node] = ()) -> No
     timers (checked here), while a wait with a timeout fires them on time. Not ``spin_once``
     either, which comes back to Python after every event: ``spin_until_future_complete`` on a
     future stays in the executor for the whole second, unless a signal completes the future
-    (``exosuit_control.interrupts``): then the loop ends between two callbacks.
+    (``exosuit_control.ros.interrupts``): then the loop ends between two callbacks.
     """
     stop = Future()
     with interrupts.deferred(wake=lambda: stop.set_result(None)):

@@ -8,9 +8,9 @@ from rclpy.context import Context
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos
-from exosuit_control.nodes.common import subscribe_parsed
-from exosuit_control.recording import record_diagnostics, Recording, STREAMS
+from exosuit_control.ros import qos
+from exosuit_control.ros.nodes.common import subscribe_parsed
+from exosuit_control.trials.recording import record_diagnostics, Recording, STREAMS
 
 __all__ = ['Recording', 'TrialObserver']
 _MESSAGE_CLASSES = {'sensor_msgs/msg/JointState': JointState,
@@ -21,7 +21,8 @@ class TrialObserver(Node):
     """Subscribes to the plant's samples, the controller's estimate, the monitor's energy and
     ``/diagnostics`` (all reliable, observer depth) and records them in ``recording``.
 
-    The streams and their parsing are ``exosuit_control.recording``'s, the same that read a bag.
+    The streams and their parsing are ``exosuit_control.trials.recording``'s, the same that
+    read a bag.
     A malformed message is counted in ``counts['malformed']`` and dropped.
     """
 

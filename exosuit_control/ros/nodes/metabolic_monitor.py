@@ -10,25 +10,25 @@ from rclpy.clock import Clock, ClockType
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 
-from exosuit_control import qos
-from exosuit_control.conversions import (
+from exosuit_control.control.safety import InputLimits, REJECTED, RESYNC, StampGate, StampRules
+from exosuit_control.control.sync import StampJoin
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import (
     named_values_out,
     stamped_joint_sample,
     torque_from_msg,
     torque_out,
 )
-from exosuit_control.energy import (
+from exosuit_control.ros.nodes.common import CountingNode, diagnostics, subscribe_parsed
+from exosuit_control.ros.nodes.runner import run
+from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_sim.energy import (
     DEFAULT_BODY_MASS,
     ENERGY_NAMES,
     EnergyAccumulator,
     make_energy_model,
     MODELS,
 )
-from exosuit_control.nodes.common import CountingNode, diagnostics, subscribe_parsed
-from exosuit_control.nodes.runner import run
-from exosuit_control.params import Param, ParameterSet
-from exosuit_control.safety import InputLimits, REJECTED, RESYNC, StampGate, StampRules
-from exosuit_control.sync import StampJoin
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
 
 PARAMETERS = (

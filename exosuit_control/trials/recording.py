@@ -13,8 +13,7 @@ from dataclasses import dataclass, field
 import json
 from typing import Any
 
-from exosuit_control.bags import Bag, decode
-from exosuit_control.conversions import (
+from exosuit_control.ros.conversions import (
     ELBOW,
     JointSample,
     named_value_parser,
@@ -23,7 +22,8 @@ from exosuit_control.conversions import (
     stamped_joint_sample,
     torque_from_msg,
 )
-from exosuit_control.energy import ENERGY_NAMES
+from exosuit_control.trials.bags import Bag, decode
+from exosuit_sim.energy import ENERGY_NAMES
 
 ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error')
 """Entries of /agc/estimate: Θ̂ = [I (kg·m²), b (N·m·s/rad), σ (kg·m)] and ξ (N·m)."""

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from exosuit_control.safety import Fault
+from exosuit_control.control.safety import Fault
 
 
 @dataclass(frozen=True)

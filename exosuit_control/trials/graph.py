@@ -32,13 +32,13 @@ from typing import Any, IO
 
 PACKAGE = 'exosuit_control'
 NODE_MODULES = {
-    'arm_plant': 'exosuit_control.nodes.arm_plant',
-    'agc_controller': 'exosuit_control.nodes.agc_controller',
-    'cable_transmission': 'exosuit_control.nodes.cable_transmission',
-    'metabolic_monitor': 'exosuit_control.nodes.metabolic_monitor',
-    'trial_recorder': 'exosuit_control.nodes.trial_recorder',
-    'trial_player': 'exosuit_control.nodes.trial_player',
-    'exosuit_suit': 'exosuit_control.nodes.suit',
+    'arm_plant': 'exosuit_control.ros.nodes.arm_plant',
+    'agc_controller': 'exosuit_control.ros.nodes.agc_controller',
+    'cable_transmission': 'exosuit_control.ros.nodes.cable_transmission',
+    'metabolic_monitor': 'exosuit_control.ros.nodes.metabolic_monitor',
+    'trial_recorder': 'exosuit_control.ros.nodes.trial_recorder',
+    'trial_player': 'exosuit_control.ros.nodes.trial_player',
+    'exosuit_suit': 'exosuit_control.ros.nodes.suit',
 }
 _LOCK_DIR = Path(tempfile.gettempdir()) / 'exosuit_control-domains'
 _MAX_DOMAIN = 101  # highest id whose ports stay clear of the ephemeral range (ROS 2 docs)

@@ -21,22 +21,33 @@ import sys
 import time
 from typing import Any, TypeVar
 
-from exosuit_control import interrupts
-from exosuit_control.bags import read_metadata, STORAGES
-from exosuit_control.controllers import MODES
-from exosuit_control.deployment import IN_PROCESS, NAMED, NODES, parse_deployment
-from exosuit_control.energy import ENERGY_NAMES
-from exosuit_control.estimators import ESTIMATOR_KINDS
-from exosuit_control.graph import isolated_domain, NodeGraph, parameter_args, ros_environment
-from exosuit_control.metrics import convergence_time, peak, reduction_percent, relative_error, rms
-from exosuit_control.procstat import CpuWindow
-from exosuit_control.recording import (
+from exosuit_control.control.controllers import MODES
+from exosuit_control.control.estimators import ESTIMATOR_KINDS
+from exosuit_control.ros import interrupts
+from exosuit_control.trials.bags import read_metadata, STORAGES
+from exosuit_control.trials.deployment import IN_PROCESS, NAMED, NODES, parse_deployment
+from exosuit_control.trials.graph import (
+    isolated_domain,
+    NodeGraph,
+    parameter_args,
+    ros_environment,
+)
+from exosuit_control.trials.metrics import (
+    convergence_time,
+    peak,
+    reduction_percent,
+    relative_error,
+    rms,
+)
+from exosuit_control.trials.procstat import CpuWindow
+from exosuit_control.trials.recording import (
     RECORDER_METADATA_KEY,
     Recording,
     TRIAL_METADATA_KEY,
     TRIAL_TOPICS,
 )
 from exosuit_sim.arm import ArmParams
+from exosuit_sim.energy import ENERGY_NAMES
 from exosuit_sim.reference import REFERENCE_KINDS
 
 PAPER_TABLE_5 = {0.0: (35.0, 28.0), 3.0: (65.0, 50.0), 5.0: (67.0, 66.0), 10.0: (67.0, 66.0)}
@@ -57,8 +68,8 @@ class TrialConfig:
     """``auto``: the human carries gravity only when unassisted; ``on``/``off`` force it."""
     executor: str = 'events'
     deployment: str = 'separate'
-    """Which nodes share a process (``exosuit_control.deployment``); ``in-process`` runs every
-    node inside the trial's own process, on the observer's executor."""
+    """Which nodes share a process (``exosuit_control.trials.deployment``); ``in-process`` runs
+    every node inside the trial's own process, on the observer's executor."""
     plant: dict[str, Any] = field(default_factory=dict)
     controller_params: dict[str, Any] = field(default_factory=dict)
     cable: dict[str, Any] = field(default_factory=dict)
@@ -164,9 +175,9 @@ class LiveTrial:
         from rclpy.signals import SignalHandlerOptions
         from rclpy.task import Future
 
-        from exosuit_control.nodes.observer import TrialObserver
-        from exosuit_control.nodes.runner import make_executor
-        from exosuit_control.nodes.suit import make_nodes
+        from exosuit_control.ros.nodes.observer import TrialObserver
+        from exosuit_control.ros.nodes.runner import make_executor
+        from exosuit_control.ros.nodes.suit import make_nodes
 
         stack = self._stack
         try:
@@ -493,7 +504,7 @@ def add_deployment_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--deployment', default='separate', metavar='SPEC',
                         help='which nodes share a process: '
                         f'{", ".join(NAMED)}, {IN_PROCESS} or a list such as '
-                        "'plant,controller+cable,monitor' (see exosuit_control.deployment)")
+                        "'plant,controller+cable,monitor' (see exosuit_control.trials.deployment)")
     parser.add_argument('--in-process', dest='deployment', action='store_const',
                         const=IN_PROCESS, help='run every node inside this process '
                         '(same as --deployment in-process)')

@@ -19,10 +19,10 @@ from rclpy.service import Service
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 
-from exosuit_control.conversions import MalformedMessage, wire_parser
-from exosuit_control.params import Param, ParameterSet
-from exosuit_control.safety import Fault
-from exosuit_control.transmission import CableParams
+from exosuit_control.control.safety import Fault
+from exosuit_control.ros.conversions import MalformedMessage, wire_parser
+from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_sim.cable import CableParams
 
 
 class CountingPublisher(Publisher):

@@ -1,0 +1,1 @@
+"""Trial tooling: graphs of node processes, trials, sweeps, replay, bags, results and plots."""
