@@ -34,6 +34,11 @@ arm_plant:
       kind: "flex"
       amplitude: 1.5707963267948966
       frequency: 1.5707963267948966
+    fault:
+      stream: "none"
+      kind: "nan"
+      start: 0.0
+      duration: 0.0
     motor:
       max_torque: 2.0
       max_torque_rate: 1000.0

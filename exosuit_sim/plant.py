@@ -42,6 +42,16 @@ class PlantModel:
     cable: CableParams = CableParams()
     human: HumanParams = HumanParams()
     reference: Reference = Reference()
+    payload_step: tuple[float, float] | None = None
+    """(time s, kg): from the step that starts at this sim time on, the payload is this (picked
+    up or put down); ``arm.payload_mass`` before it."""
+
+    def arm_at(self, time: float, dt: float) -> ArmParams:
+        """The arm over the step that starts at ``time`` (the payload step applied)."""
+        step = self.payload_step
+        if step is not None and time >= step[0] - 0.5 * dt:
+            return self.arm.with_payload(step[1])
+        return self.arm
 
     def initial(self, time: float = 0.0, state: ArmState | None = None) -> PlantSample:
         """The sample at ``time`` with the arm at ``state`` and no torque applied yet."""
@@ -54,20 +64,21 @@ class PlantModel:
         ``time`` is the next sample's time (default ``sample.time + dt``); a caller that counts
         steps passes k·dt so that time does not drift by accumulated rounding.
         """
+        arm = self.arm_at(sample.time, dt)
         state = ArmState(sample.angle, sample.velocity)
         tau_a = assist_torque(motor_torque, sample.angle, sample.motor_velocity, self.cable)
-        tau_h = human_torque(state, sample.reference, self.arm, self.human)
-        nxt = rk4_step(state, tau_h + tau_a, self.arm, dt)
+        tau_h = human_torque(state, sample.reference, arm, self.human)
+        nxt = rk4_step(state, tau_h + tau_a, arm, dt)
         next_time = sample.time + dt if time is None else time
-        return self._sample(next_time, nxt, tau_h, tau_a, max(motor_torque, 0.0))
+        return self._sample(next_time, nxt, tau_h, tau_a, max(motor_torque, 0.0), arm)
 
     def _sample(self, time: float, state: ArmState, tau_h: float, tau_a: float,
-                tau_m: float) -> PlantSample:
+                tau_m: float, arm: ArmParams | None = None) -> PlantSample:
         return PlantSample(
             time=time,
             angle=state.angle,
             velocity=state.velocity,
-            acceleration=acceleration(state, tau_h + tau_a, self.arm),
+            acceleration=acceleration(state, tau_h + tau_a, arm or self.arm),
             motor_angle=motor_angle(state.angle, self.cable),
             motor_velocity=motor_velocity(state.angle, state.velocity, self.cable),
             human_torque=tau_h,

@@ -193,3 +193,38 @@ def test_cable_supervisor_never_sends_more_than_its_limit(events, max_motor, loc
             assert 0.0 <= out.torque <= max_motor
             if sup.watchdog.tripped:
                 assert out.torque == 0.0
+
+
+@SETTINGS
+@given(st.lists(st.tuples(st.sampled_from(['ok', 'ok', 'ok', 'malformed_joint', 'no_command',
+                                           'negative']), st.floats(0.0, 30.0)),
+                min_size=1, max_size=150),
+       st.integers(0, 20))
+def test_cable_answers_do_not_depend_on_which_message_of_a_sample_came_first(steps, hold):
+    """Lockstep: a sample's joint state and its command may reach the cable in either order;
+    the first command for each sample (what the motor applies) must be the same."""
+    def run(command_first: bool) -> list[float | None]:
+        sup = CableSupervisor(CableDrive(CableParams(), DriveLimits()), LoopTiming(),
+                              WatchdogSettings(recovery_steps=hold))
+        first: list[float | None] = []
+        for k, (kind, assist) in enumerate(steps):
+            stamp = k * MS
+            joint = joint_values(stamp, 1.0, 0.0, 1.0, 0.0, 0.0)
+            command = None if kind == 'no_command' else (-1.0 if kind == 'negative' else assist)
+
+            def deliver_command(stamp=stamp, command=command):
+                return None if command is None else sup.on_assist(stamp, command, 0.0)
+
+            def deliver_joint(stamp=stamp, joint=joint, kind=kind):
+                if kind == 'malformed_joint':
+                    return sup.malformed('joint', 'bad', stamp, 0.0)
+                return sup.on_joint(stamp, joint, 0.0)
+
+            events = [deliver_command, deliver_joint]
+            if not command_first:
+                events.reverse()
+            answers = [out for out in (event() for event in events) if out is not None]
+            first.append(next((a.torque for a in answers if a.stamp == stamp), None))
+        return first
+
+    assert run(True) == run(False)

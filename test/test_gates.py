@@ -224,7 +224,7 @@ def test_cable_follows_a_restarted_plant():
         command = sup.on_assist(k * MS, 1.0, 0.0)
         torques.append(command.torque if command is not None else None)
     assert torques[0] is None and 0.0 in torques[1:3] and torques[-1] > 0.0
-    assert sup.counts['restarts'] == 2  # the joint stream and the command stream
+    assert sup.counts['restarts'] == 1  # the joint stream; commands follow its stamps
 
 
 def test_cable_recovers_when_the_commands_come_before_their_samples():

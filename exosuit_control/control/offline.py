@@ -8,7 +8,7 @@ of that τ_m. The graph test compares the nodes' trial with this, sample by samp
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from exosuit_control.control.controllers import AssistController
 from exosuit_control.control.drive import CableDrive, DriveLimits
@@ -22,6 +22,7 @@ from exosuit_control.control.supervision import (
 )
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.cable import CableParams
+from exosuit_sim.faults import SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel, PlantSample
 from exosuit_sim.reference import Reference
@@ -56,6 +57,8 @@ class LoopConfig:
     rate_hz: float = 1000.0
     payload_step: tuple[float, float] | None = None
     """(time s, new payload kg): the payload changes at that time; GC is told, AGC is not."""
+    sensor_fault: SensorFault = SensorFault()
+    """A sensor fault, as the plant's ``fault.*`` parameters inject it."""
 
 
 @dataclass
@@ -67,13 +70,17 @@ class LoopRecord:
     prediction_errors: list[float] = field(default_factory=list)
     assist_requests: list[float] = field(default_factory=list)
     motor_commands: list[float] = field(default_factory=list)
+    """The first motor command stamped with each sample (0.0 where none came)."""
+    answered: list[bool] = field(default_factory=list)
+    """Whether a motor command came for the sample (else the motor side timed out: zero)."""
 
 
 def run_loop(config: LoopConfig) -> LoopRecord:
     timing = LoopTiming(lockstep=True, rate_hz=config.rate_hz)
     dt_ns, dt = timing.step_ns, timing.dt
     steps = round(config.duration * 1e9 / dt_ns)
-    plant = PlantModel(config.arm, config.cable, config.human, config.reference)
+    plant = PlantModel(config.arm, config.cable, config.human, config.reference,
+                       config.payload_step)
     controller = ControllerSupervisor(
         AssistController(config.controller, config.arm, config.estimator,
                          config.estimator_params, config.max_assist_torque),
@@ -84,32 +91,49 @@ def run_loop(config: LoopConfig) -> LoopRecord:
     motor.reset(-dt)
     record = LoopRecord()
 
-    def step_index(time: float) -> int:
-        return round(time * 1e9 / dt_ns)
-
+    fault = config.sensor_fault
     sample = plant.initial()
     for k in range(steps + 1):
         stamp = k * dt_ns
-        joint = JointValues(stamp, sample.angle, sample.velocity, sample.assist_torque,
+        angle = sample.angle
+        joint = JointValues(stamp, angle, sample.velocity, sample.assist_torque,
                             sample.motor_angle, sample.motor_velocity, sample.motor_torque)
-        # In the order the plant publishes them; the controller answers once all three came.
-        controller.offer('human', stamp, sample.human_torque, 0.0)
-        controller.offer('accel', stamp, sample.acceleration, 0.0)
-        request = controller.offer('joint', stamp, joint, 0.0)
-        cable.on_joint(stamp, joint, 0.0)
-        assert request is not None and controller.last_output is not None
-        command = cable.on_assist(request.stamp, request.torque, 0.0)
-        tau_m = command.torque if command is not None else None
+        # What the sensors publish, in the plant's order (a faulty stream: NaN, which the
+        # nodes' parsers refuse as malformed, or nothing), and what the controller answers.
+        requests = []
+        for stream, name, value in (('human', 'human', sample.human_torque),
+                                    ('accel', 'acceleration', sample.acceleration),
+                                    ('joint', 'joint', joint)):
+            if fault.affects(name, k, dt):
+                if fault.kind == 'nan':
+                    requests.append(controller.malformed(stream, f'{name} is not finite',
+                                                         stamp, 0.0))
+            else:
+                requests.append(controller.offer(stream, stamp, value, 0.0))
+        # The cable: the joint state, then the controller's answers (the other order gives
+        # the same first command: CableSupervisor.on_joint).
+        commands = []
+        if fault.affects('joint', k, dt):
+            if fault.kind == 'nan':
+                commands.append(cable.malformed('joint', 'elbow position is not finite',
+                                                stamp, 0.0))
+        else:
+            commands.append(cable.on_joint(stamp, joint, 0.0))
+        for request in requests:
+            if request is not None:
+                commands.append(cable.on_assist(request.stamp, request.torque, 0.0))
+        # The motor side follows the first command stamped with the sample, if any came.
+        tau_m = next((c.torque for c in commands if c is not None and c.stamp == stamp), None)
         out = controller.last_output
+        answered = [r for r in requests if r is not None and r.stamp == stamp]
         record.samples.append(sample)
-        record.estimates.append(out.estimate)
-        record.prediction_errors.append(out.prediction_error)
-        record.assist_requests.append(request.torque)
+        prior = config.estimator_params.initial
+        record.estimates.append(out.estimate if out is not None else prior)
+        record.prediction_errors.append(out.prediction_error if out is not None else 0.0)
+        record.assist_requests.append(answered[0].torque if answered else 0.0)
         record.motor_commands.append(tau_m if tau_m is not None else 0.0)
+        record.answered.append(tau_m is not None)
         if k < steps:
             applied = motor.apply(tau_m, k * dt)
             sample = plant.step(sample, applied, dt, time=(k + 1) * dt)
-            if config.payload_step is not None and k + 1 == step_index(config.payload_step[0]):
-                plant = replace(plant, arm=replace(config.arm,
-                                                   payload_mass=config.payload_step[1]))
     return record

@@ -101,6 +101,16 @@ class Watchdog:
                 self._trip(STALE)
         return self.tripped
 
+    def stale(self, now: float) -> bool:
+        """No valid input for longer than ``timeout`` at ``now``."""
+        return self._last_valid is not None and now - self._last_valid > self.timeout
+
+    def would_recover(self, now: float) -> bool:
+        """Whether a valid input at ``now`` would re-arm it (it is tripped and the hold has
+        passed, or would pass with this input)."""
+        since = self._valid_since if self._valid_since is not None else now
+        return self.tripped and now - since >= self.hold
+
     def restart(self, now: float) -> None:
         """The input's time base started again (a restarted plant): measure from ``now``."""
         self._last_valid = now

@@ -360,7 +360,7 @@ class CableSupervisor(_Supervisor):
         self.counts = {'commands': 0, 'zero_commands': 0, 'malformed': 0, 'implausible': 0,
                        'negative_tension': 0, 'stale': 0, 'limited': 0, 'rate_limited': 0,
                        'slack': 0, 'extra_publishers': 0, 'bad_stamps': 0, 'restarts': 0,
-                       'internal_errors': 0}
+                       'early_commands': 0, 'internal_errors': 0}
         self.joint: JointReading | None = None
         self.assist: tuple[int, float] | None = None
         self.answered: int | None = None
@@ -370,6 +370,10 @@ class CableSupervisor(_Supervisor):
         self._silent = False
         self._plant_heard = 0.0
         """When the plant last sent a sample (a resend counts): monotonic seconds."""
+        self._command_newest: int | None = None
+        """Lockstep: the newest command stamp taken."""
+        self._zero_due: int | None = None
+        """Lockstep: a refused sample whose zero answer waits for its command."""
         self.configure_watchdog(watch)
 
     def configure_watchdog(self, watch: WatchdogSettings) -> None:
@@ -386,7 +390,7 @@ class CableSupervisor(_Supervisor):
     def restarted(self, stamp: int, wall: float) -> None:
         super().restarted(stamp, wall)
         self.joint = self.assist = None
-        self.answered = None
+        self.answered = self._command_newest = self._zero_due = None
         self._pending, self._silent = None, False
 
     # -- inputs ---------------------------------------------------------------------------------
@@ -399,27 +403,69 @@ class CableSupervisor(_Supervisor):
         fault = self.streams['joint'].source.check(*source)
         if fault is not None:
             self.joint = None
-            return self._reject('extra_publishers', fault, stamp, wall)
+            return self._reject_sample('extra_publishers', fault, stamp, wall)
         lim = self.limits
         reason = (lim.angle(joint.angle) or lim.velocity(joint.velocity)
                   or lim.motor_velocity(joint.motor_velocity)
                   or lim.torque(joint.assist_torque, 'assist torque'))
         if reason:
             self.joint = None
-            return self._reject('implausible', Fault('implausible', reason), stamp, wall)
+            return self._reject_sample('implausible', Fault('implausible', reason), stamp,
+                                       wall)
         self.joint = joint
         self._seen(stamp, wall)
         now = self.now(stamp, wall)
         self.watchdog.start(now)
         if self.assist is not None and self.assist[0] == stamp:
             return self._try_answer(wall)  # its command came first: a valid step either way
-        if self.watchdog.check(now) and self._lockstep:
-            return self._send(stamp, 0.0)  # tripped: answer now, so the plant need not time out
+        # Lockstep, the commands stale (the previous ``watchdog_steps`` samples got none; this
+        # one's may still come) and the watchdog staying tripped whatever this sample's command
+        # will be: answer zero now, so the plant need not time out waiting for a controller
+        # that is gone. While the controller answers (tripped for another reason, or not),
+        # wait for its command: the plant then never runs ahead of the controller, and the
+        # answer never depends on which of the two messages of a sample came first.
+        if self._lockstep and self.watchdog.stale(now - 1):
+            self.watchdog.check(now - 1)
+            if not self.watchdog.would_recover(now):
+                return self._send(stamp, 0.0)
         return self._try_answer(wall)
+
+    def _command_stamp(self, stamp: int, clock_ns: int, wall: float) -> str:
+        """A command's stamp. In real time the clock rule, as for the samples. In lockstep it
+        must answer a sample the plant has sent, give or take ``watchdog_steps`` (its joint
+        state may still be on its way): one beyond that is refused without becoming the
+        newest (and answered with zero); one older than the newest command is stale (dropped,
+        no fault: the controller answers only complete samples, so it may skip stamps, never
+        go back)."""
+        if not self._lockstep:
+            return self._gate('assist', stamp, clock_ns, wall)
+        joint = self.streams['joint'].stamps.newest
+        if joint is None:
+            self._count('early_commands')  # kept, answered once the plant's sample is here
+            return NEW
+        ahead = (stamp - joint) / self.timing.step_ns
+        if ahead > self.watch.watchdog_steps:
+            self._count('bad_stamps')
+            self.watchdog.feed(self.now(joint, wall), Fault(
+                'bad_stamp', f'/assist_torque_cmd: stamp {stamp * 1e-9:.6f} s answers no '
+                f'sample the plant sent (newest {joint * 1e-9:.6f} s)'))
+            return REJECTED
+        newest = self._command_newest
+        if newest is not None and stamp <= newest:
+            if stamp < newest:
+                self._count('stale')
+                return STALE_STAMP
+            return REPEAT
+        self._command_newest = stamp
+        return NEW
 
     def on_assist(self, stamp: int, assist: float, wall: float, clock_ns: int = 0,
                   source: Source = SOLE) -> Command | None:
-        verdict = self._gate('assist', stamp, clock_ns, wall)
+        verdict = self._command_stamp(stamp, clock_ns, wall)
+        if verdict == REJECTED and self._lockstep:
+            # Beyond the joint states this node has: its sample's joint state is lost (or the
+            # stamp is forged). Zero is the one safe answer whatever it is for.
+            return self._send(stamp, 0.0)
         if verdict == REJECTED or verdict == STALE_STAMP:
             return None
         fault = self.streams['assist'].source.check(*source)
@@ -434,20 +480,44 @@ class CableSupervisor(_Supervisor):
             return self._reject('implausible', Fault('implausible', reason), stamp, wall)
         self.assist = (stamp, assist)
         self._seen(stamp, wall)
-        joint_stamp = self.joint.stamp_ns if self.joint is not None else None
-        if self._lockstep and joint_stamp is not None and (
-                (stamp - joint_stamp) * 1e-9 / self._dt > self.watch.watchdog_steps):
-            return self._reject('stale', Fault('stale', 'joint state stale'), stamp, wall)
+        if stamp == self._zero_due:
+            self._zero_due = None
+            return self._send(stamp, 0.0)  # its sample was refused: see _reject_sample
+        # A joint state stream that stopped shows as refused stamps when it comes back (not
+        # the next sample) and as commands never answered meanwhile (the motor side times
+        # out): not judged here, where it would depend on which message of a sample came first.
         return self._try_answer(wall)
 
     def malformed(self, stream: str, reason: str, stamp: int | None, wall: float,
                   clock_ns: int = 0) -> Command | None:
-        what = 'joint state' if stream == 'joint' else 'assist command'
-        fault = Fault('malformed', f'malformed {what}: {reason}')
-        if stamp is not None and self._gate(stream, stamp, clock_ns, wall) in (NEW, REPEAT,
-                                                                                RESYNC):
+        if stream == 'joint':
+            fault = Fault('malformed', f'malformed joint state: {reason}')
+            if stamp is not None and self._gate('joint', stamp, clock_ns, wall) in (
+                    NEW, REPEAT, RESYNC):
+                return self._reject_sample('malformed', fault, stamp, wall)
+            return self._reject('malformed', fault, None, wall)
+        fault = Fault('malformed', f'malformed assist command: {reason}')
+        if stamp is not None and self._command_stamp(stamp, clock_ns, wall) in (NEW, REPEAT):
             return self._reject('malformed', fault, stamp, wall)
         return self._reject('malformed', fault, None, wall)
+
+    def _reject_sample(self, count: str, fault: Fault, stamp: int,
+                       wall: float) -> Command | None:
+        """A plant sample this node cannot use: the watchdog trips and the sample is answered
+        with zero. In lockstep the zero waits for the controller's command for the sample,
+        unless that has come already or the commands are stale (the controller gone): the
+        plant then steps only once the controller has seen the sample too, whatever the
+        fault, and a trial stays the same to the last bit however the messages interleave."""
+        if not self._lockstep:
+            return self._reject(count, fault, stamp, wall)
+        self.counts[count] += 1
+        now = self.now(stamp, wall)
+        self.watchdog.feed(now, fault)
+        commanded = self.assist is not None and self.assist[0] == stamp
+        if commanded or self.watchdog.stale(now - 1):
+            return self._send(stamp, 0.0)
+        self._zero_due = stamp
+        return None
 
     def _seen(self, stamp: int, wall: float) -> None:
         """Note when the newest sample first showed up (the plant-silence check starts there)."""
@@ -461,6 +531,8 @@ class CableSupervisor(_Supervisor):
             return None
         stamp = joint.stamp_ns
         now = self.now(stamp, wall)
+        if self._lockstep:
+            self.watchdog.check(now - 1)  # the samples before this one: stale? (see on_joint)
         self.watchdog.feed(now)  # a valid command for this sample: counts
         if stamp == self.answered:
             # Answered already (a resent sample, or zero sent at once while tripped): the same

@@ -11,7 +11,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
@@ -30,6 +29,7 @@ from exosuit_control.ros.conversions import (
     torque_out,
     wire_enabled,
 )
+from exosuit_control.ros.lockstep import Handshake, MISSED, RESEND
 from exosuit_control.ros.looptiming import LoopTiming
 from exosuit_control.ros.nodes.common import (
     CABLE_PARAMETERS,
@@ -41,6 +41,7 @@ from exosuit_control.ros.nodes.common import (
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_sim.arm import ArmParams, ArmState
+from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel
 from exosuit_sim.reference import Reference, REFERENCE_KINDS
@@ -69,22 +70,39 @@ PARAMETERS = (
           '(picked up or put down); < 0: never', 's', -1.0, 1e6, live=True),
     Param('payload_step_mass', 0.0, 'Payload from payload_step_time on', 'kg', 0.0, 25.0,
           live=True),
-    Param('payload_inertia', False, "Add the payload's point-mass inertia M·(l_e + l_w)² "
+    Param('payload_inertia', ArmParams.payload_inertia,
+          "Add the payload's point-mass inertia M·(l_e + l_w)² "
           "(not in the paper's Eq. 1)"),
-    Param('forearm_mass', 1.5343, 'm_e, forearm mass', 'kg', 0.1, 10.0),
-    Param('forearm_length', 0.28, 'l_e, forearm length', 'm', 0.05, 1.0),
-    Param('com_distance', 0.1815, 'l_c, elbow to forearm centre of gravity', 'm', 0.01, 1.0),
-    Param('wrist_distance', 0.04, 'l_w, end of forearm to wrist centre', 'm', 0.0, 0.5),
-    Param('inertia', 0.0201, 'I_e, forearm inertia about the elbow', 'kg·m²', 1e-4, 5.0),
-    Param('damping', 0.0, 'b_e, elbow damping', 'N·m·s/rad', 0.0, 5.0),
+    Param('forearm_mass', ArmParams.forearm_mass, 'm_e, forearm mass', 'kg', 0.1, 10.0),
+    Param('forearm_length', ArmParams.forearm_length, 'l_e, forearm length', 'm', 0.05, 1.0),
+    Param('com_distance', ArmParams.com_distance,
+          'l_c, elbow to forearm centre of gravity', 'm', 0.01, 1.0),
+    Param('wrist_distance', ArmParams.wrist_distance,
+          'l_w, end of forearm to wrist centre', 'm', 0.0, 0.5),
+    Param('inertia', ArmParams.inertia,
+          'I_e, forearm inertia about the elbow', 'kg·m²', 1e-4, 5.0),
+    Param('damping', ArmParams.damping, 'b_e, elbow damping', 'N·m·s/rad', 0.0, 5.0),
     *CABLE_PARAMETERS,
-    Param('human.kp', 900.0, 'Human tracking position gain k_p', '1/s²', 0.0, 1e6, live=True),
-    Param('human.kd', 60.0, 'Human tracking velocity gain k_d', '1/s', 0.0, 1e4, live=True),
-    Param('human.gravity_feedforward', False, 'The human also supplies the gravity moment '
+    Param('human.kp', HumanParams.kp,
+          'Human tracking position gain k_p', '1/s²', 0.0, 1e6, live=True),
+    Param('human.kd', HumanParams.kd,
+          'Human tracking velocity gain k_d', '1/s', 0.0, 1e4, live=True),
+    Param('human.gravity_feedforward', HumanParams.gravity_feedforward,
+          'The human also supplies the gravity moment '
           '(needed without assistance)', live=True),
-    Param('reference.kind', 'flex', 'Reference trajectory', choices=REFERENCE_KINDS, live=True),
-    Param('reference.amplitude', math.pi / 2.0, 'θ_max', 'rad', 0.0, 2.4, live=True),
-    Param('reference.frequency', math.pi / 2.0, 'ω', 'rad/s', 0.0, 20.0, live=True),
+    Param('reference.kind', Reference.kind,
+          'Reference trajectory', choices=REFERENCE_KINDS, live=True),
+    Param('reference.amplitude', Reference.amplitude, 'θ_max', 'rad', 0.0, 2.4, live=True),
+    Param('reference.frequency', Reference.frequency, 'ω', 'rad/s', 0.0, 20.0, live=True),
+    Param('fault.stream', SensorFault.stream, 'Inject a sensor fault into this stream (a test '
+          'of the safety chain): none, joint (elbow angle), acceleration or human (torque)',
+          choices=FAULT_STREAMS),
+    Param('fault.kind', SensorFault.kind, 'nan: publish the value as NaN; drop: publish nothing',
+          choices=FAULT_KINDS),
+    Param('fault.start', SensorFault.start, 'Sim time of the first faulty sample', 's', 0.0,
+          1e6),
+    Param('fault.duration', SensorFault.duration, 'How long the fault lasts; 0: none', 's', 0.0,
+          1e6),
     Param('motor.max_torque', MotorLimits.max_torque, "The motor driver's own torque limit, "
           'whatever it is sent (read-only: no request can raise it)', 'N·m', 0.0, 20.0),
     Param('motor.max_torque_rate', MotorLimits.max_torque_rate, "The motor driver's own limit "
@@ -158,6 +176,8 @@ class ArmPlantNode(CountingNode):
         self._steps = round(p['duration'] * 1e9 / self._dt_ns) if p['duration'] > 0 else 0
         self._model = self._make_model()
         self._sample = self._model.initial(0.0, ArmState(p['initial_angle'], 0.0))
+        self._fault = SensorFault(p['fault.stream'], p['fault.kind'], p['fault.start'],
+                                  p['fault.duration'])
 
         self._pub_joint = self.create_publisher(JointState, '/joint_states', qos.STATE)
         self._pub_accel = self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
@@ -194,15 +214,14 @@ class ArmPlantNode(CountingNode):
         """Realtime: what answered the current sample ((None,): a refused command)."""
         self._refusal = ''
         """The kind of fault for which motor commands are refused now ('' : followed)."""
-        self._published_at = 0.0
-        self._last_resend = 0.0
+        self._handshake = Handshake(p['resend_period'], p['command_timeout'])
         # Realtime: tick/publish/answer times of the last ≤ 65536 samples, allocated once.
         capacity = min(self._steps + 1, 1 << 16) if self._steps else 1 << 16
         self.timing = None if self._lockstep else LoopTiming(self._dt, capacity)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._steady = steady
         if self._lockstep:
-            self._watch = self.create_timer(min(p['resend_period'], p['command_timeout']) / 2,
+            self._watch = self.create_timer(self._handshake.watch_period(),
                                             self._lockstep_watch, clock=steady)
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
@@ -220,7 +239,9 @@ class ArmPlantNode(CountingNode):
                             gravity_feedforward=p['human.gravity_feedforward'])
         reference = Reference(p['reference.kind'], p['reference.amplitude'],
                               p['reference.frequency'])
-        return PlantModel(arm, cable, human, reference)
+        at = p['payload_step_time']
+        return PlantModel(arm, cable, human, reference,
+                          None if at < 0.0 else (at, p['payload_step_mass']))
 
     def _motor_limits(self) -> MotorLimits:
         p = self.params
@@ -230,6 +251,8 @@ class ArmPlantNode(CountingNode):
 
     def _rebuild_model(self, changed: set[str]) -> None:
         # Runs between callbacks, so between two steps: the next step uses the new model.
+        self._handshake.resend_period = self.params['resend_period']
+        self._handshake.timeout = self.params['command_timeout']
         self._model = self._make_model()
         if changed & {'reference.kind', 'reference.amplitude', 'reference.frequency'}:
             self._sample = replace(self._sample,
@@ -302,19 +325,30 @@ class ArmPlantNode(CountingNode):
         s, stamp = self._sample, self._stamp_ns()
         if self._pub_clock is not None:
             self._pub_clock.publish(clock_out(self._msg_clock, stamp))
-        self._pub_human.publish(torque_out(self._msg_human, stamp, s.human_torque))
-        self._pub_accel.publish(acceleration_out(self._msg_accel, stamp, s.acceleration))
-        self._pub_joint.publish(joint_state_out(self._msg_joint, JointSample(
-            stamp, s.angle, s.velocity, s.assist_torque, s.motor_angle, s.motor_velocity,
-            s.motor_torque)))
+        # An injected sensor fault (fault.*): that stream's value is NaN, or it is not sent.
+        faulty = self._fault.stream if self._fault.affects(self._fault.stream, self.step,
+                                                           self._dt) else ''
+        drop, nan = self._fault.kind == 'drop', math.nan
+        if not (faulty == 'human' and drop):
+            self._pub_human.publish(torque_out(
+                self._msg_human, stamp, nan if faulty == 'human' else s.human_torque))
+        if not (faulty == 'acceleration' and drop):
+            self._pub_accel.publish(acceleration_out(
+                self._msg_accel, stamp, nan if faulty == 'acceleration' else s.acceleration))
+        if not (faulty == 'joint' and drop):
+            self._pub_joint.publish(joint_state_out(self._msg_joint, JointSample(
+                stamp, nan if faulty == 'joint' else s.angle, s.velocity, s.assist_torque,
+                s.motor_angle, s.motor_velocity, s.motor_torque)))
         # After the loop's inputs: only observers read the reference.
         self._pub_ref.publish(named_values_out(self._msg_ref, stamp, (ELBOW,),
                                                (s.reference.angle,), (s.reference.velocity,)))
-        self._last_resend = time.perf_counter()
-        if not resend:
-            self._published_at = self._last_resend
+        now = time.perf_counter()
+        if resend:
+            self._handshake.resent(now)
+        else:
+            self._handshake.sent(now)
             if self.timing is not None:
-                self.timing.published(self.step, self._published_at)
+                self.timing.published(self.step, now)
 
     def _advance(self, command: float | None) -> None:
         """Apply ``command`` (None: none came) through the motor guard for one step."""
@@ -323,14 +357,6 @@ class ArmPlantNode(CountingNode):
         self._stamp = self.step * self._dt_ns if self._lockstep else self._clock_stamp()
         self._sample = self._model.step(self._sample, motor_torque, self._dt,
                                         time=self.step * self._dt)
-        step_time = self.params['payload_step_time']
-        if step_time >= 0.0 and self.step == round(step_time * 1e9 / self._dt_ns):
-            # Between two steps, as a live parameter change would be.
-            self.get_logger().info(
-                f'payload {self.params["payload_mass"]:g} -> '
-                f'{self.params["payload_step_mass"]:g} kg at t = {self.step * self._dt:g} s')
-            new = Parameter('payload_mass', value=self.params['payload_step_mass'])
-            self.set_parameters([new])
         self._pending = None
         self._publish_sample()
         if self._steps and self.step >= self._steps:
@@ -394,11 +420,11 @@ class ArmPlantNode(CountingNode):
     def _lockstep_watch(self) -> None:
         if not self.started or self.finished:
             return
-        now = time.perf_counter()
-        if now - self._published_at >= self.params['command_timeout']:
+        due = self._handshake.due(time.perf_counter())
+        if due == MISSED:
             self.counts['missed_commands'] += 1
             self._advance(None)
-        elif now - self._last_resend >= self.params['resend_period']:
+        elif due == RESEND:
             self.counts['resends'] += 1
             self._publish_sample(resend=True)
 

@@ -43,26 +43,34 @@ PARAMETERS = (
     Param('timing', 'lockstep', 'lockstep: the watchdog counts plant steps; realtime: wall time',
           choices=TIMING),
     Param('rate_hz', 1000.0, 'Nominal sample rate', 'Hz', 1.0, 10000.0),
-    Param('max_motor_torque', 2.0, 'Largest motor torque ever sent', 'N·m', 0.0, 20.0,
+    Param('max_motor_torque', DriveLimits.max_motor_torque,
+          'Largest motor torque ever sent', 'N·m', 0.0, 20.0,
           live=True),
-    Param('max_torque_rate', 500.0, 'Largest rise of motor torque, from what the motor applied '
+    Param('max_torque_rate', DriveLimits.max_torque_rate,
+          'Largest rise of motor torque, from what the motor applied '
           'over the last step (the friction switch at a reversal of motion is a legitimate step '
           'of up to 55 %); falls are never held back', 'N·m/s', 0.0, 1e5,
           live=True),
-    Param('slack_tolerance', 10.0, 'Motor speed it may pay out beyond what the elbow explains '
+    Param('slack_tolerance', DriveLimits.slack_tolerance,
+          'Motor speed it may pay out beyond what the elbow explains '
           'before the cable counts as slack', 'rad/s', 0.0, 1e4, live=True),
-    Param('watchdog_timeout', 0.02, 'Realtime: input older than this trips the watchdog', 's',
+    Param('watchdog_timeout', WatchdogSettings.watchdog_timeout,
+          'Realtime: input older than this trips the watchdog', 's',
           1e-4, 10.0, live=True),
-    Param('recovery_hold', 0.2, 'Realtime: fresh valid input needed before torque resumes', 's',
+    Param('recovery_hold', WatchdogSettings.recovery_hold,
+          'Realtime: fresh valid input needed before torque resumes', 's',
           0.0, 60.0, live=True),
-    Param('watchdog_steps', 2, 'Lockstep: steps without a valid command that trip the watchdog',
+    Param('watchdog_steps', WatchdogSettings.watchdog_steps,
+          'Lockstep: steps without a valid command that trip the watchdog',
           '', 1, 10000, live=True),
-    Param('recovery_steps', 100, 'Lockstep: valid steps needed before torque resumes', '', 0,
+    Param('recovery_steps', WatchdogSettings.recovery_steps,
+          'Lockstep: valid steps needed before torque resumes', '', 0,
           100000, live=True),
     Param('silence_timeout', 1.0, 'Lockstep: a running plant silent this long (wall time, '
           'no sample or resend) trips the watchdog and takes the last command back', 's',
           1e-3, 60.0, live=True),
-    Param('stamp_tolerance', 0.1, "Realtime: input stamped farther than this from the node's "
+    Param('stamp_tolerance', LoopTiming.stamp_tolerance,
+          "Realtime: input stamped farther than this from the node's "
           'clock is refused', 's', 1e-3, 10.0),
     *CABLE_PARAMETERS,
 )

@@ -236,12 +236,14 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
 
 
 CABLE_PARAMETERS = (
-    Param('strap_half_width', 0.05, 'a, half width of the forearm at the strap', 'm', 0.005, 0.2),
-    Param('strap_distance', 0.1, 'b, elbow to strap', 'm', 0.01, 0.5),
-    Param('spool_radius', 0.03, 'R_m, spool radius', 'm', 0.001, 0.2),
-    Param('gear_ratio', 25.0, 'N, gear ratio', '', 1.0, 500.0),
-    Param('friction', 0.07, 'μ, cable-sheath friction coefficient', '', 0.0, 1.0),
-    Param('sheath_curvature', math.pi, 'φ, sheath wrap angle', 'rad', 0.0, 4.0 * math.pi),
+    Param('strap_half_width', CableParams.strap_half_width,
+          'a, half width of the forearm at the strap', 'm', 0.005, 0.2),
+    Param('strap_distance', CableParams.strap_distance, 'b, elbow to strap', 'm', 0.01, 0.5),
+    Param('spool_radius', CableParams.spool_radius, 'R_m, spool radius', 'm', 0.001, 0.2),
+    Param('gear_ratio', CableParams.gear_ratio, 'N, gear ratio', '', 1.0, 500.0),
+    Param('friction', CableParams.friction, 'μ, cable-sheath friction coefficient', '', 0.0, 1.0),
+    Param('sheath_curvature', CableParams.sheath_curvature,
+          'φ, sheath wrap angle', 'rad', 0.0, 4.0 * math.pi),
 )
 """The cable's geometry and drive (Table 2), read-only: the plant's true cable and the drive's
 model of it are declared from the same rows."""

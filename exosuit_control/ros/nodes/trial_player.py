@@ -12,6 +12,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import QosDurability, QosReliability
 
 from exosuit_control.ros import qos
+from exosuit_control.ros.lockstep import Handshake, MISSED, RESEND
 from exosuit_control.ros.nodes.common import (
     CountingNode,
     diagnostics,
@@ -119,7 +120,7 @@ class TrialPlayerNode(CountingNode):
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__('trial_player', **node_options)
-        self.params = ParameterSet(self, PARAMETERS)
+        self.params = ParameterSet(self, PARAMETERS, on_change=self._retime)
         p = self.params
         try:
             self.bag = read_bag(p['bag'])
@@ -137,6 +138,7 @@ class TrialPlayerNode(CountingNode):
                 raise ParameterError(f'trial_player: remap rules are FROM:=TO, got {rule!r}')
             self.remap[source] = target
         self.lockstep = p['mode'] == 'lockstep'
+        self._handshake = Handshake(p['resend_period'], p['lockstep_timeout'], first_waits=True)
         self.counts = {'missed': 0, 'stale': 0, 'resends': 0}
         self.started = self.finished = False
         self.position = 0
@@ -160,9 +162,7 @@ class TrialPlayerNode(CountingNode):
                            else 'geometry_msgs/msg/WrenchStamped')
             self._answer = self.create_subscription(
                 message_class(answer_type), answer, self._on_answer, qos.COMMAND)
-            self._sent_at = self._resent_at = 0.0
-            self.create_timer(min(p['lockstep_timeout'], p['resend_period']) / 2, self._watch,
-                              clock=steady)
+            self.create_timer(self._handshake.watch_period(), self._watch, clock=steady)
         else:
             played = [m for m in self.bag.messages if m.topic in self._pubs]
             start = min((m.timestamp for m in played), default=0) + offset_ns
@@ -215,6 +215,10 @@ class TrialPlayerNode(CountingNode):
         if self.position >= len(self.schedule):
             self._finish()
 
+    def _retime(self, changed: set[str]) -> None:
+        self._handshake.resend_period = self.params['resend_period']
+        self._handshake.timeout = self.params['lockstep_timeout']
+
     # -- lockstep -------------------------------------------------------------------------------
     def _send_step(self, resend: bool = False) -> None:
         if self.position >= len(self.steps):
@@ -222,9 +226,10 @@ class TrialPlayerNode(CountingNode):
             return
         for m in self.steps[self.position][1]:
             self._pubs[m.topic].publish(m.data)
-        self._resent_at = time.perf_counter()
-        if not resend:
-            self._sent_at = self._resent_at
+        if resend:
+            self._handshake.resent(time.perf_counter())
+        else:
+            self._handshake.sent(time.perf_counter())
 
     def _on_answer(self, msg: Any) -> None:
         if not self.started or self.finished:
@@ -239,14 +244,13 @@ class TrialPlayerNode(CountingNode):
     def _watch(self) -> None:
         if not self.started or self.finished:
             return
-        now = time.perf_counter()
-        # The first sample is resent until it is answered: until then the answer cannot be
-        # late, only undiscovered (a fresh node's endpoints can take seconds to reach us).
-        if self.position > 0 and now - self._sent_at >= self.params['lockstep_timeout']:
+        # The first sample is resent until it is answered (Handshake.first_waits).
+        due = self._handshake.due(time.perf_counter())
+        if due == MISSED:
             self.counts['missed'] += 1
             self.position += 1
             self._send_step()
-        elif now - self._resent_at >= self.params['resend_period']:
+        elif due == RESEND:
             self.counts['resends'] += 1
             self._send_step(resend=True)
 
