@@ -21,6 +21,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- The mcap Python package (requirements.txt pins it). rosdistro has no key for it alone;
+       mcap-ros2-support, the same project's ROS 2 layer, is the key that installs it. -->
+  <exec_depend>mcap-ros2-support</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -17,8 +17,8 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
     ],
-    # rclpy, the message packages, numpy, scipy and rosbags come from the ROS install (or
-    # requirements.txt in a plain venv): see README, "Set-up".
+    # rclpy, the message packages, numpy, scipy, rosbags and mcap come from the ROS install
+    # (package.xml, through rosdep) or requirements.txt in a plain venv: see README, "Set-up".
     install_requires=[],
     # opensim: tools/derive_arm26.py and the cross-check against OpenSim's metabolic probes.
     extras_require={'plots': ['matplotlib'], 'opensim': ['opensim==4.6']},
