@@ -12,10 +12,11 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 import pytest
 from rosbags.interfaces import QosDurability, QosReliability
-from rosbags.rosbag2 import Reader
+from rosbags.rosbag2 import Reader, Writer
 
 from exosuit_control.ros.nodes import agc_controller, cable_transmission
 from exosuit_control.ros.wire import cdr_stamp
+from exosuit_control.trials import bags
 from exosuit_control.trials.bags import (
     BagWriter,
     decode,
@@ -105,6 +106,30 @@ def test_mcap_library_reads_a_closed_bag(tmp_path):
                    message, msg in make_reader(f, decoder_factories=[DecoderFactory()])
                    .iter_decoded_messages()]
     assert decoded == [(TOPIC.name, k * MS, 0.5 * k) for k in range(30)]
+    with mcap_file.open('rb') as f:
+        assert make_reader(f).get_header().profile == 'ros2'  # what rosbag2 and rosbags require
+
+
+@pytest.mark.parametrize('storage', STORAGES)
+def test_a_topic_without_messages_is_kept(tmp_path, storage):
+    writer = BagWriter(tmp_path / 'bag', storage)
+    quiet = Topic('/quiet', JOINTS, (qos_profile(False, False, depth=5),))
+    for topic in (TOPIC, quiet):
+        writer.add_topic(topic)
+    writer.write(TOPIC.name, 0, wrench(0, 1.0))
+    writer.close()
+    bag = read_bag(tmp_path / 'bag')
+    assert bag.topics == {TOPIC.name: TOPIC, quiet.name: quiet}
+    assert bag.counts() == {TOPIC.name: 1, quiet.name: 0}
+
+
+def test_the_writer_refuses_a_storage_it_cannot_flush(tmp_path, monkeypatch):
+    """Should rosbags' Writer stop taking its storages from STORAGE_PLUGINS, it would open its
+    own, which cannot be flushed: the bag writer says so instead of losing what it promised."""
+    monkeypatch.setattr(bags._Writer, 'STORAGE_PLUGINS', Writer.STORAGE_PLUGINS)
+    for storage in STORAGES:
+        with pytest.raises(TypeError, match='flushing storage'):
+            BagWriter(tmp_path / storage, storage)
 
 
 @pytest.mark.parametrize('storage', STORAGES)

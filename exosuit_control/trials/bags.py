@@ -1,10 +1,12 @@
-"""rosbag2 bags (Jazzy, metadata version 9) written and read with ``rosbags``; no ROS needed.
+"""rosbag2 bags (Jazzy, metadata version 9) written with ``rosbags``' Writer; no ROS needed.
 
 * ``BagWriter`` writes wire bytes as they came (nothing is re-serialised) to ``mcap`` (default)
   or ``sqlite3`` storage, and ``flush()`` makes everything written so far durable: an MCAP chunk
-  is closed and handed to the OS, an sqlite3 transaction committed. A writer that is killed
-  hard therefore leaves its messages up to the last flush on disk, without ``metadata.yaml``
-  or, for MCAP, without the file's summary and footer.
+  is closed and handed to the OS, an sqlite3 transaction committed. rosbags keeps the bag and
+  writes ``metadata.yaml``; the storage files are written through its storage plugin table by
+  the ``mcap`` library's ``Writer`` and by ``sqlite3``, whose flush and commit are public. A
+  writer that is killed hard therefore leaves its messages up to the last flush on disk,
+  without ``metadata.yaml`` or, for MCAP, without the file's summary and footer.
 * ``read_bag`` reads a closed bag with ``rosbags`` and an unfinished one (no ``metadata.yaml``)
   by scanning its complete MCAP records or committed sqlite3 rows; ``Bag.complete`` tells which.
   ``recover`` writes an unfinished bag's messages into a new, closed bag.
@@ -17,14 +19,20 @@ subscriptions) are what rmw sent and read back fine, which is why the recorder s
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 import sqlite3
 import struct
-from typing import Any, cast, Final, Literal
+from typing import Any, cast, Final, Literal, TYPE_CHECKING
 
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 from rosbags.interfaces import (
+    Connection,
+    ConnectionExtRosbag2,
+    MessageDefinitionFormat,
     Qos,
     QosDurability,
     QosHistory,
@@ -32,12 +40,13 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
-from rosbags.rosbag2.storage_mcap import McapWriter
-from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys import get_typestore, Stores
 from ruamel.yaml import YAML
+
+if TYPE_CHECKING:
+    from rosbags.rosbag2.writer import StorageWriter
 
 STORAGES = ('mcap', 'sqlite3')
 BAG_VERSION: Final[Literal[9]] = 9
@@ -102,23 +111,133 @@ def qos_profile(reliable: bool, transient_local: bool, depth: int = 0,
 
 
 # -- writing ------------------------------------------------------------------------------------
-class _FlushingMcapWriter(McapWriter):
+# rosbags' Writer keeps the bag (connections, counts, custom data, metadata.yaml) and hands the
+# storage file to the class its public ``STORAGE_PLUGINS`` names for the plugin, through the
+# ``StorageWriter`` protocol its writer module declares. Its own storages cannot be flushed
+# without their private state, so these two are ours: the mcap library's public ``Writer``
+# (whose ``flush`` closes the chunk and hands it to the OS) and sqlite3 itself (a commit).
+class _Storage(ABC):
+    """A rosbags storage writer that can also make what it was given durable."""
+
+    path: Path
+
+    @abstractmethod
+    def flush(self) -> None:
+        """Everything written so far survives a hard kill of this process from here on."""
+
+
+class _McapStorage(_Storage):
+    """rosbag2's MCAP storage (profile ``ros2``), uncompressed 1 MiB chunks, with ``mcap``."""
+
+    def __init__(self, path: Path, compression: CompressionMode) -> None:
+        if compression != CompressionMode.NONE:
+            raise ValueError(f'BagWriter writes uncompressed MCAP, got {compression.name}')
+        self.path = path / f'{path.name}.mcap'
+        self._file = self.path.open('xb')
+        self._mcap = McapWriter(self._file, chunk_size=2**20, compression=CompressionType.NONE)
+        self._mcap.start(profile='ros2')
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[int, int] = {}
+
+    def add_msgtype(self, connection: Connection) -> None:
+        encoding = ('ros2msg' if connection.msgdef.format == MessageDefinitionFormat.MSG
+                    else 'ros2idl')
+        self._schemas[connection.msgtype] = self._mcap.register_schema(
+            connection.msgtype, encoding, connection.msgdef.data.encode())
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        ext = cast(ConnectionExtRosbag2, connection.ext)
+        self._channels[connection.id] = self._mcap.register_channel(
+            connection.topic, ext.serialization_format, self._schemas[connection.msgtype],
+            {'offered_qos_profiles': offered_qos_profiles})
+
+    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
+        self._mcap.add_message(self._channels[connection.id], timestamp, bytes(data), timestamp)
+
     def flush(self) -> None:
         # A chunk with messages goes to the file whole (with its schemas and channels the first
         # time); a reader of a killed file finds complete chunks only, up to here.
-        if self.chunk.msgs:
-            self.close_chunk()
-        self.bio.flush()
+        self._mcap.flush()  # type: ignore[no-untyped-call]  # mcap 1.6 leaves it unannotated
+
+    def close(self, version: int, metadata: str) -> None:
+        _ = version  # in ``metadata`` already
+        self._mcap.add_metadata('rosbag2', {'serialized_metadata': metadata})
+        self._mcap.finish()  # type: ignore[no-untyped-call]  # unannotated, as flush
+        self._file.close()
+
+    def abort(self) -> None:
+        self._file.close()
 
 
-class _CommittingSqlite3Writer(Sqlite3Writer):
+class _Sqlite3Storage(_Storage):
+    """rosbag2's sqlite3 storage, schema version 4 (Jazzy's ``rosbag2_storage_sqlite3``)."""
+
+    SCHEMA = """
+        CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
+        CREATE TABLE metadata(id INTEGER PRIMARY KEY, metadata_version INTEGER NOT NULL,
+                              metadata TEXT NOT NULL);
+        CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
+                            serialization_format TEXT NOT NULL,
+                            offered_qos_profiles TEXT NOT NULL,
+                            type_description_hash TEXT NOT NULL);
+        CREATE TABLE message_definitions(id INTEGER PRIMARY KEY, topic_type TEXT NOT NULL,
+                                         encoding TEXT NOT NULL,
+                                         encoded_message_definition TEXT NOT NULL,
+                                         type_description_hash TEXT NOT NULL);
+        CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,
+                              timestamp INTEGER NOT NULL, data BLOB NOT NULL);
+        CREATE INDEX timestamp_idx ON messages (timestamp ASC);
+        INSERT INTO schema(schema_version, ros_distro) VALUES (4, 'rosbags');
+    """
+    """Jazzy's tables; ``ros_distro`` as ``metadata.yaml`` has it (rosbags writes that)."""
+
+    def __init__(self, path: Path, compression: CompressionMode) -> None:
+        if compression != CompressionMode.NONE:
+            raise ValueError(f'BagWriter writes uncompressed sqlite3, got {compression.name}')
+        self.path = path / f'{path.name}.db3'
+        # Python 3.11's implicit transactions: the first INSERT begins one, flush() commits it.
+        # The rollback journal (sqlite's default), so what is committed is in the .db3 file.
+        self._conn = sqlite3.connect(f'file:{self.path}?mode=rwc', uri=True)
+        self._conn.executescript(self.SCHEMA)
+
+    def add_msgtype(self, connection: Connection) -> None:
+        encoding = ('ros2msg' if connection.msgdef.format == MessageDefinitionFormat.MSG
+                    else 'ros2idl')
+        self._conn.execute(
+            'INSERT INTO message_definitions (topic_type, encoding, encoded_message_definition,'
+            ' type_description_hash) VALUES (?, ?, ?, ?)',
+            (connection.msgtype, encoding, connection.msgdef.data, connection.digest))
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        ext = cast(ConnectionExtRosbag2, connection.ext)
+        self._conn.execute('INSERT INTO topics VALUES (?, ?, ?, ?, ?, ?)', (
+            connection.id, connection.topic, connection.msgtype, ext.serialization_format,
+            offered_qos_profiles, connection.digest))
+
+    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
+        self._conn.execute('INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)',
+                           (connection.id, timestamp, data))
+
     def flush(self) -> None:
-        self.conn.commit()
+        self._conn.commit()
+
+    def close(self, version: int, metadata: str) -> None:
+        self._conn.execute('INSERT INTO metadata (metadata_version, metadata) VALUES (?, ?)',
+                           (version, metadata))
+        self._conn.commit()
+        self._conn.execute('PRAGMA optimize')
+        self._conn.close()
+
+    def abort(self) -> None:
+        try:
+            self._conn.rollback()
+        finally:
+            self._conn.close()
 
 
 class _Writer(Writer):
-    STORAGE_PLUGINS = {StoragePlugin.MCAP: _FlushingMcapWriter,
-                       StoragePlugin.SQLITE3: _CommittingSqlite3Writer}
+    STORAGE_PLUGINS: Mapping[StoragePlugin, type[StorageWriter]] = {
+        StoragePlugin.MCAP: _McapStorage, StoragePlugin.SQLITE3: _Sqlite3Storage}
 
 
 class BagWriter:
@@ -137,7 +256,14 @@ class BagWriter:
         for key, value in (custom_data or {}).items():
             self._writer.set_custom_data(key, value)
         self._writer.open()
-        self._connections: dict[str, Any] = {}
+        opened = self._writer.storage
+        if not isinstance(opened, _Storage):
+            # rosbags' Writer took its own storage: its plugin table is no longer read from
+            # STORAGE_PLUGINS, and flush() could not keep its promise.
+            raise TypeError(f'rosbags Writer opened a {type(opened).__name__}, not our '
+                            f'flushing storage; see {__name__}._Writer')
+        self._storage: _Storage = opened
+        self._connections: dict[str, Connection] = {}
         self.counts: dict[str, int] = {}
 
     def add_topic(self, topic: Topic) -> None:
@@ -152,7 +278,7 @@ class BagWriter:
 
     def flush(self) -> None:
         """Make everything written so far survive a hard kill of this process."""
-        cast(Any, self._writer.storage).flush()
+        self._storage.flush()
 
     def close(self, custom_data: Mapping[str, str] | None = None) -> None:
         for key, value in (custom_data or {}).items():
@@ -161,7 +287,7 @@ class BagWriter:
 
     @property
     def storage_file(self) -> Path:
-        return cast(Path, cast(Any, self._writer.storage).path)
+        return self._storage.path
 
 
 # -- reading ------------------------------------------------------------------------------------
