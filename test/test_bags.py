@@ -4,6 +4,7 @@ what-if comparisons. No ROS graph: messages are serialised with the rosbags type
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 import shutil
 
@@ -165,6 +166,63 @@ def test_mcap_scan_stops_at_a_record_cut_in_half(tmp_path):
                 if type(record).__name__ == 'Message':
                     messages.append(record)
     assert len(messages) == 10
+
+
+def clock(stamp_ns: int) -> bytes:
+    msg = T['rosgraph_msgs/msg/Clock'](clock=T['builtin_interfaces/msg/Time'](
+        sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000))
+    return bytes(TYPESTORE.serialize_cdr(msg, 'rosgraph_msgs/msg/Clock'))
+
+
+def test_an_mcap_cut_at_any_byte_keeps_every_chunk_before_the_cut(tmp_path):
+    """Every length a killed writer can leave, from an empty file to the closed one: our reader
+    keeps the messages (and topics) of the chunks that end before the cut, nothing else."""
+    late = Topic('/clock', 'rosgraph_msgs/msg/Clock', (qos_profile(False, False, depth=1),))
+    writer = BagWriter(tmp_path / 'live')
+    writer.add_topic(TOPIC)
+    for k in range(2):
+        writer.write(TOPIC.name, k * MS, wrench(k * MS, k))
+    writer.flush()
+    writer.add_topic(late)  # a publisher seen later: its channel goes into the second chunk
+    writer.write(late.name, 2 * MS, clock(2 * MS))
+    writer.write(TOPIC.name, 3 * MS, wrench(3 * MS, 3.0))
+    writer.flush()
+    writer.flush()  # nothing new: no empty chunk
+    writer.write(TOPIC.name, 4 * MS, wrench(4 * MS, 4.0))  # the last chunk, closed by close()
+    writer.close()
+    closed = read_bag(tmp_path / 'live')
+    (mcap_file,) = (tmp_path / 'live').glob('*.mcap')
+    data = mcap_file.read_bytes()
+    with mcap_file.open('rb') as f:  # where the chunks end, from the summary
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    chunk_ends = [c.chunk_start_offset + c.chunk_length for c in summary.chunk_indexes]
+    kept_after = [0, 2, 4, 5]  # messages kept once 0, 1, 2, 3 chunks are whole
+    assert len(chunk_ends) == 3 and len(closed.messages) == kept_after[-1]
+    cut = tmp_path / 'cut'
+    cut.mkdir()
+    (cut / 'cut.mcap').write_bytes(data)
+    for size in reversed(range(len(data) + 1)):
+        os.truncate(cut / 'cut.mcap', size)
+        if size < 8:  # not even the magic
+            with pytest.raises(ValueError, match='not an MCAP file'):
+                read_bag(cut)
+            continue
+        bag = read_bag(cut)
+        kept = closed.messages[:kept_after[sum(end <= size for end in chunk_ends)]]
+        assert not bag.complete and bag.messages == kept, size
+        assert bag.topics == {m.topic: closed.topics[m.topic] for m in kept}, size
+
+
+def test_a_damaged_mcap_chunk_is_an_error_not_a_cut(tmp_path):
+    write_sample_bag(tmp_path / 'live', 'mcap', 20, flush_at=10, close=False).flush()
+    shutil.copytree(tmp_path / 'live', tmp_path / 'damaged')
+    (mcap_file,) = (tmp_path / 'damaged').glob('*.mcap')
+    data = bytearray(mcap_file.read_bytes())
+    data[len(data) // 4] ^= 0xFF  # inside the first chunk, the second one follows whole
+    mcap_file.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match='crc'):
+        read_bag(tmp_path / 'damaged')
 
 
 def test_cdr_stamp_reads_the_header_and_clock_without_deserialising():

@@ -8,8 +8,9 @@
   writer that is killed hard therefore leaves its messages up to the last flush on disk,
   without ``metadata.yaml`` or, for MCAP, without the file's summary and footer.
 * ``read_bag`` reads a closed bag with ``rosbags`` and an unfinished one (no ``metadata.yaml``)
-  by scanning its complete MCAP records or committed sqlite3 rows; ``Bag.complete`` tells which.
-  ``recover`` writes an unfinished bag's messages into a new, closed bag.
+  from its complete MCAP records (the ``mcap`` library's stream reader, up to the cut) or its
+  committed sqlite3 rows; ``Bag.complete`` tells which. ``recover`` writes an unfinished bag's
+  messages into a new, closed bag.
 * ``decode`` deserialises with the ``rosbags`` Jazzy typestore, ``message_stamp`` reads the
   header stamp (or ``rosgraph_msgs/Clock``'s time).
 
@@ -22,11 +23,16 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
+import os
 from pathlib import Path
 import sqlite3
 import struct
-from typing import Any, cast, Final, Literal, TYPE_CHECKING
+from typing import Any, BinaryIO, cast, Final, Literal, TYPE_CHECKING
 
+from mcap.exceptions import EndOfFile
+from mcap.records import Channel, McapRecord, Message, Schema
+from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from rosbags.interfaces import (
@@ -334,89 +340,57 @@ def _read_closed(path: Path) -> Bag:
     return Bag(path, meta['storage'], topics, messages, meta['custom_data'], complete=True)
 
 
-class _Cursor:
-    def __init__(self, data: bytes) -> None:
-        self.data, self.pos = data, 0
-
-    def take(self, size: int) -> bytes:
-        if self.pos + size > len(self.data):
-            raise EOFError
-        chunk = self.data[self.pos:self.pos + size]
-        self.pos += size
-        return chunk
-
-    def u16(self) -> int:
-        return int(struct.unpack('<H', self.take(2))[0])
-
-    def u32(self) -> int:
-        return int(struct.unpack('<I', self.take(4))[0])
-
-    def u64(self) -> int:
-        return int(struct.unpack('<Q', self.take(8))[0])
-
-    def string(self) -> str:
-        return self.take(self.u32()).decode()
-
-    def records(self) -> Iterator[tuple[int, _Cursor]]:
-        """MCAP records (opcode, body) up to the first incomplete one."""
-        while self.pos < len(self.data):
-            try:
-                opcode = self.take(1)[0]
-                body = self.take(self.u64())
-            except EOFError:
-                return
-            yield opcode, _Cursor(body)
-
-
 def scan_mcap(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
     """Topics and messages of every complete record of an MCAP file, truncated or not.
 
-    A file whose writer was killed ends inside a record, or has no summary; what precedes is
-    read here (chunks uncompressed or zstd/lz4 compressed, as ``rosbags`` writes them).
+    A file whose writer was killed has no summary and may end inside a record; what precedes
+    the cut is read with the ``mcap`` library's stream reader, chunks checked against their CRC.
     """
-    from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
-
-    data = path.read_bytes()
-    if not data.startswith(_MCAP_MAGIC):
-        raise ValueError(f'{path} is not an MCAP file')
     schemas: dict[int, str] = {}
     channels: dict[int, Topic] = {}
     messages: list[BagMessage] = []
-
-    def visit(records: Iterator[tuple[int, _Cursor]]) -> None:
-        for opcode, body in records:
-            if opcode == 0x03:  # schema
-                schema_id = body.u16()
-                schemas[schema_id] = body.string()
-            elif opcode == 0x04:  # channel
-                channel_id, schema_id = body.u16(), body.u16()
-                topic, _encoding = body.string(), body.string()
-                meta = _Cursor(body.take(body.u32()))
-                qos: list[Qos] = []
-                while meta.pos < len(meta.data):
-                    key, value = meta.string(), meta.string()
-                    if key == 'offered_qos_profiles':
-                        qos = parse_qos(value)
-                channels[channel_id] = Topic(topic, schemas[schema_id], tuple(qos))
-            elif opcode == 0x05:  # message
-                channel_id = body.u16()
-                body.take(4)  # sequence
-                log_time = body.u64()
-                body.take(8)  # publish time
-                messages.append(BagMessage(channels[channel_id].name, log_time,
-                                           body.data[body.pos:]))
-            elif opcode == 0x06:  # chunk
-                body.take(8 + 8)  # message start and end time
-                size = body.u64()
-                body.take(4)  # crc
-                compression = body.string()
-                payload = body.take(body.u64())
-                visit(_Cursor(DECOMPRESSORS[compression](payload, size)).records())
-
-    cursor = _Cursor(data)
-    cursor.take(len(_MCAP_MAGIC))
-    visit(cursor.records())
+    with path.open('rb') as f:
+        if f.read(len(_MCAP_MAGIC)) != _MCAP_MAGIC:
+            raise ValueError(f'{path} is not an MCAP file')
+        f.seek(0)
+        for record in _complete_records(f, path):
+            if isinstance(record, Schema):
+                schemas[record.id] = record.name
+            elif isinstance(record, Channel):
+                qos = record.metadata.get('offered_qos_profiles')
+                channels[record.id] = Topic(record.topic, schemas[record.schema_id],
+                                            _offered_qos(qos) if qos is not None else ())
+            elif isinstance(record, Message):
+                messages.append(BagMessage(channels[record.channel_id].name, record.log_time,
+                                           record.data))
     return {t.name: t for t in channels.values()}, messages
+
+
+@lru_cache(maxsize=256)
+def _offered_qos(text: str) -> tuple[Qos, ...]:
+    """A storage's ``offered_qos_profiles`` (YAML, slow to parse; a bag's topics share few)."""
+    return tuple(parse_qos(text))
+
+
+_CUT = (EndOfFile, struct.error, UnicodeDecodeError)
+"""What the stream reader raises on a record cut short: an empty read, a fixed-size field or a
+string read short."""
+
+
+def _complete_records(f: BinaryIO, path: Path) -> Iterator[McapRecord]:
+    """The stream reader's records up to the end of the file or the record the end cuts."""
+    size = os.fstat(f.fileno()).st_size
+    records = StreamReader(f, validate_crcs=True).records
+    while True:
+        try:
+            record = next(records)
+        except StopIteration:
+            return
+        except _CUT:
+            if f.tell() < size:  # it stopped before the end: damage, not a cut
+                raise
+            return
+        yield record
 
 
 def _scan_sqlite3(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
@@ -426,7 +400,7 @@ def _scan_sqlite3(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
         topics, by_id = {}, {}
         for topic_id, name, msgtype, qos in conn.execute(
                 'SELECT id, name, type, offered_qos_profiles FROM topics ORDER BY id'):
-            topics[name] = Topic(name, msgtype, tuple(parse_qos(qos)))
+            topics[name] = Topic(name, msgtype, _offered_qos(qos))
             by_id[topic_id] = name
         messages = [BagMessage(by_id[topic_id], timestamp, bytes(data))
                     for topic_id, timestamp, data in conn.execute(
