@@ -149,6 +149,20 @@ def test_a_killed_writer_leaves_what_it_flushed(tmp_path, storage):
         assert reader.message_count == 25
 
 
+def test_a_killed_sqlite3_writer_leaves_its_commits_readable_after_a_long_transaction(tmp_path):
+    """More than sqlite's page cache (2 MB) written since the last flush must not reach the .db3
+    file: a reader of the killed bag would first have to roll it back, read-only it cannot."""
+    writer = write_sample_bag(tmp_path / 'live', 'sqlite3', 25, flush_at=25, close=False)
+    for k in range(25, 25 + 30_000):
+        writer.write(TOPIC.name, k * MS, wrench(k * MS, 0.5 * k))
+    shutil.copytree(tmp_path / 'live', tmp_path / 'killed')
+    writer.close()
+    (db3,) = (tmp_path / 'killed').glob('*.db3')
+    assert db3.stat().st_size < 1_000_000  # the uncommitted 3 MB never got there
+    killed = read_bag(tmp_path / 'killed')
+    assert [m.data for m in killed.messages] == [wrench(k * MS, 0.5 * k) for k in range(25)]
+
+
 def test_mcap_scan_stops_at_a_record_cut_in_half(tmp_path):
     writer = write_sample_bag(tmp_path / 'live', 'mcap', 60, flush_at=10, close=False)
     writer.flush()  # a second chunk of 50 messages (about 5 kB), then its message index

@@ -205,6 +205,11 @@ class _Sqlite3Storage(_Storage):
         # The rollback journal (sqlite's default), so what is committed is in the .db3 file.
         self._conn = sqlite3.connect(f'file:{self.path}?mode=rwc', uri=True)
         self._conn.executescript(self.SCHEMA)
+        # Uncommitted pages stay in memory until the commit instead of spilling into the .db3
+        # once the page cache (2 MB) is full: a spill leaves a hot journal that a reader must
+        # roll back, which a read-only reader of a killed bag cannot do. The memory this takes
+        # is what was written since the last flush.
+        self._conn.execute('PRAGMA cache_spill = OFF')
 
     def add_msgtype(self, connection: Connection) -> None:
         encoding = ('ros2msg' if connection.msgdef.format == MessageDefinitionFormat.MSG
