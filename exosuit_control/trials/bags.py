@@ -358,7 +358,7 @@ def scan_mcap(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
         if f.read(len(_MCAP_MAGIC)) != _MCAP_MAGIC:
             raise ValueError(f'{path} is not an MCAP file')
         f.seek(0)
-        for record in _complete_records(f, path):
+        for record in _complete_records(f):
             if isinstance(record, Schema):
                 schemas[record.id] = record.name
             elif isinstance(record, Channel):
@@ -382,7 +382,7 @@ _CUT = (EndOfFile, struct.error, UnicodeDecodeError)
 string read short."""
 
 
-def _complete_records(f: BinaryIO, path: Path) -> Iterator[McapRecord]:
+def _complete_records(f: BinaryIO) -> Iterator[McapRecord]:
     """The stream reader's records up to the end of the file or the record the end cuts."""
     size = os.fstat(f.fileno()).st_size
     records = StreamReader(f, validate_crcs=True).records
