@@ -4,6 +4,7 @@ what-if comparisons. No ROS graph: messages are serialised with the rosbags type
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 import shutil
 
@@ -12,10 +13,11 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 import pytest
 from rosbags.interfaces import QosDurability, QosReliability
-from rosbags.rosbag2 import Reader
+from rosbags.rosbag2 import Reader, Writer
 
 from exosuit_control.ros.nodes import agc_controller, cable_transmission
 from exosuit_control.ros.wire import cdr_stamp
+from exosuit_control.trials import bags
 from exosuit_control.trials.bags import (
     BagWriter,
     decode,
@@ -105,6 +107,30 @@ def test_mcap_library_reads_a_closed_bag(tmp_path):
                    message, msg in make_reader(f, decoder_factories=[DecoderFactory()])
                    .iter_decoded_messages()]
     assert decoded == [(TOPIC.name, k * MS, 0.5 * k) for k in range(30)]
+    with mcap_file.open('rb') as f:
+        assert make_reader(f).get_header().profile == 'ros2'  # what rosbag2 and rosbags require
+
+
+@pytest.mark.parametrize('storage', STORAGES)
+def test_a_topic_without_messages_is_kept(tmp_path, storage):
+    writer = BagWriter(tmp_path / 'bag', storage)
+    quiet = Topic('/quiet', JOINTS, (qos_profile(False, False, depth=5),))
+    for topic in (TOPIC, quiet):
+        writer.add_topic(topic)
+    writer.write(TOPIC.name, 0, wrench(0, 1.0))
+    writer.close()
+    bag = read_bag(tmp_path / 'bag')
+    assert bag.topics == {TOPIC.name: TOPIC, quiet.name: quiet}
+    assert bag.counts() == {TOPIC.name: 1, quiet.name: 0}
+
+
+def test_the_writer_refuses_a_storage_it_cannot_flush(tmp_path, monkeypatch):
+    """Should rosbags' Writer stop taking its storages from STORAGE_PLUGINS, it would open its
+    own, which cannot be flushed: the bag writer says so instead of losing what it promised."""
+    monkeypatch.setattr(bags._Writer, 'STORAGE_PLUGINS', Writer.STORAGE_PLUGINS)
+    for storage in STORAGES:
+        with pytest.raises(TypeError, match='flushing storage'):
+            BagWriter(tmp_path / storage, storage)
 
 
 @pytest.mark.parametrize('storage', STORAGES)
@@ -121,6 +147,20 @@ def test_a_killed_writer_leaves_what_it_flushed(tmp_path, storage):
     assert [m.data for m in recovered.messages] == [m.data for m in killed.messages]
     with Reader(tmp_path / 'recovered') as reader:
         assert reader.message_count == 25
+
+
+def test_a_killed_sqlite3_writer_leaves_its_commits_readable_after_a_long_transaction(tmp_path):
+    """More than sqlite's page cache (2 MB) written since the last flush must not reach the .db3
+    file: a reader of the killed bag would first have to roll it back, read-only it cannot."""
+    writer = write_sample_bag(tmp_path / 'live', 'sqlite3', 25, flush_at=25, close=False)
+    for k in range(25, 25 + 30_000):
+        writer.write(TOPIC.name, k * MS, wrench(k * MS, 0.5 * k))
+    shutil.copytree(tmp_path / 'live', tmp_path / 'killed')
+    writer.close()
+    (db3,) = (tmp_path / 'killed').glob('*.db3')
+    assert db3.stat().st_size < 1_000_000  # the uncommitted 3 MB never got there
+    killed = read_bag(tmp_path / 'killed')
+    assert [m.data for m in killed.messages] == [wrench(k * MS, 0.5 * k) for k in range(25)]
 
 
 def test_mcap_scan_stops_at_a_record_cut_in_half(tmp_path):
@@ -140,6 +180,63 @@ def test_mcap_scan_stops_at_a_record_cut_in_half(tmp_path):
                 if type(record).__name__ == 'Message':
                     messages.append(record)
     assert len(messages) == 10
+
+
+def clock(stamp_ns: int) -> bytes:
+    msg = T['rosgraph_msgs/msg/Clock'](clock=T['builtin_interfaces/msg/Time'](
+        sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000))
+    return bytes(TYPESTORE.serialize_cdr(msg, 'rosgraph_msgs/msg/Clock'))
+
+
+def test_an_mcap_cut_at_any_byte_keeps_every_chunk_before_the_cut(tmp_path):
+    """Every length a killed writer can leave, from an empty file to the closed one: our reader
+    keeps the messages (and topics) of the chunks that end before the cut, nothing else."""
+    late = Topic('/clock', 'rosgraph_msgs/msg/Clock', (qos_profile(False, False, depth=1),))
+    writer = BagWriter(tmp_path / 'live')
+    writer.add_topic(TOPIC)
+    for k in range(2):
+        writer.write(TOPIC.name, k * MS, wrench(k * MS, k))
+    writer.flush()
+    writer.add_topic(late)  # a publisher seen later: its channel goes into the second chunk
+    writer.write(late.name, 2 * MS, clock(2 * MS))
+    writer.write(TOPIC.name, 3 * MS, wrench(3 * MS, 3.0))
+    writer.flush()
+    writer.flush()  # nothing new: no empty chunk
+    writer.write(TOPIC.name, 4 * MS, wrench(4 * MS, 4.0))  # the last chunk, closed by close()
+    writer.close()
+    closed = read_bag(tmp_path / 'live')
+    (mcap_file,) = (tmp_path / 'live').glob('*.mcap')
+    data = mcap_file.read_bytes()
+    with mcap_file.open('rb') as f:  # where the chunks end, from the summary
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    chunk_ends = [c.chunk_start_offset + c.chunk_length for c in summary.chunk_indexes]
+    kept_after = [0, 2, 4, 5]  # messages kept once 0, 1, 2, 3 chunks are whole
+    assert len(chunk_ends) == 3 and len(closed.messages) == kept_after[-1]
+    cut = tmp_path / 'cut'
+    cut.mkdir()
+    (cut / 'cut.mcap').write_bytes(data)
+    for size in reversed(range(len(data) + 1)):
+        os.truncate(cut / 'cut.mcap', size)
+        if size < 8:  # not even the magic
+            with pytest.raises(ValueError, match='not an MCAP file'):
+                read_bag(cut)
+            continue
+        bag = read_bag(cut)
+        kept = closed.messages[:kept_after[sum(end <= size for end in chunk_ends)]]
+        assert not bag.complete and bag.messages == kept, size
+        assert bag.topics == {m.topic: closed.topics[m.topic] for m in kept}, size
+
+
+def test_a_damaged_mcap_chunk_is_an_error_not_a_cut(tmp_path):
+    write_sample_bag(tmp_path / 'live', 'mcap', 20, flush_at=10, close=False).flush()
+    shutil.copytree(tmp_path / 'live', tmp_path / 'damaged')
+    (mcap_file,) = (tmp_path / 'damaged').glob('*.mcap')
+    data = bytearray(mcap_file.read_bytes())
+    data[len(data) // 4] ^= 0xFF  # inside the first chunk, the second one follows whole
+    mcap_file.write_bytes(bytes(data))
+    with pytest.raises(ValueError, match='crc'):
+        read_bag(tmp_path / 'damaged')
 
 
 def test_cdr_stamp_reads_the_header_and_clock_without_deserialising():

@@ -1,13 +1,16 @@
-"""rosbag2 bags (Jazzy, metadata version 9) written and read with ``rosbags``; no ROS needed.
+"""rosbag2 bags (Jazzy, metadata version 9) written with ``rosbags``' Writer; no ROS needed.
 
 * ``BagWriter`` writes wire bytes as they came (nothing is re-serialised) to ``mcap`` (default)
   or ``sqlite3`` storage, and ``flush()`` makes everything written so far durable: an MCAP chunk
-  is closed and handed to the OS, an sqlite3 transaction committed. A writer that is killed
-  hard therefore leaves its messages up to the last flush on disk, without ``metadata.yaml``
-  or, for MCAP, without the file's summary and footer.
+  is closed and handed to the OS, an sqlite3 transaction committed. rosbags keeps the bag and
+  writes ``metadata.yaml``; the storage files are written through its storage plugin table by
+  the ``mcap`` library's ``Writer`` and by ``sqlite3``, whose flush and commit are public. A
+  writer that is killed hard therefore leaves its messages up to the last flush on disk,
+  without ``metadata.yaml`` or, for MCAP, without the file's summary and footer.
 * ``read_bag`` reads a closed bag with ``rosbags`` and an unfinished one (no ``metadata.yaml``)
-  by scanning its complete MCAP records or committed sqlite3 rows; ``Bag.complete`` tells which.
-  ``recover`` writes an unfinished bag's messages into a new, closed bag.
+  from its complete MCAP records (the ``mcap`` library's stream reader, up to the cut) or its
+  committed sqlite3 rows; ``Bag.complete`` tells which. ``recover`` writes an unfinished bag's
+  messages into a new, closed bag.
 * ``decode`` deserialises with the ``rosbags`` Jazzy typestore, ``message_stamp`` reads the
   header stamp (or ``rosgraph_msgs/Clock``'s time).
 
@@ -17,14 +20,25 @@ subscriptions) are what rmw sent and read back fine, which is why the recorder s
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
+import os
 from pathlib import Path
 import sqlite3
 import struct
-from typing import Any, cast, Final, Literal
+from typing import Any, BinaryIO, cast, Final, Literal, TYPE_CHECKING
 
+from mcap.exceptions import EndOfFile
+from mcap.records import Channel, McapRecord, Message, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 from rosbags.interfaces import (
+    Connection,
+    ConnectionExtRosbag2,
+    MessageDefinitionFormat,
     Qos,
     QosDurability,
     QosHistory,
@@ -32,12 +46,13 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
-from rosbags.rosbag2.storage_mcap import McapWriter
-from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
 from rosbags.typesys import get_typestore, Stores
 from ruamel.yaml import YAML
+
+if TYPE_CHECKING:
+    from rosbags.rosbag2.writer import StorageWriter
 
 STORAGES = ('mcap', 'sqlite3')
 BAG_VERSION: Final[Literal[9]] = 9
@@ -102,23 +117,138 @@ def qos_profile(reliable: bool, transient_local: bool, depth: int = 0,
 
 
 # -- writing ------------------------------------------------------------------------------------
-class _FlushingMcapWriter(McapWriter):
+# rosbags' Writer keeps the bag (connections, counts, custom data, metadata.yaml) and hands the
+# storage file to the class its public ``STORAGE_PLUGINS`` names for the plugin, through the
+# ``StorageWriter`` protocol its writer module declares. Its own storages cannot be flushed
+# without their private state, so these two are ours: the mcap library's public ``Writer``
+# (whose ``flush`` closes the chunk and hands it to the OS) and sqlite3 itself (a commit).
+class _Storage(ABC):
+    """A rosbags storage writer that can also make what it was given durable."""
+
+    path: Path
+
+    @abstractmethod
+    def flush(self) -> None:
+        """Everything written so far survives a hard kill of this process from here on."""
+
+
+class _McapStorage(_Storage):
+    """rosbag2's MCAP storage (profile ``ros2``), uncompressed 1 MiB chunks, with ``mcap``."""
+
+    def __init__(self, path: Path, compression: CompressionMode) -> None:
+        if compression != CompressionMode.NONE:
+            raise ValueError(f'BagWriter writes uncompressed MCAP, got {compression.name}')
+        self.path = path / f'{path.name}.mcap'
+        self._file = self.path.open('xb')
+        self._mcap = McapWriter(self._file, chunk_size=2**20, compression=CompressionType.NONE)
+        self._mcap.start(profile='ros2')
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[int, int] = {}
+
+    def add_msgtype(self, connection: Connection) -> None:
+        encoding = ('ros2msg' if connection.msgdef.format == MessageDefinitionFormat.MSG
+                    else 'ros2idl')
+        self._schemas[connection.msgtype] = self._mcap.register_schema(
+            connection.msgtype, encoding, connection.msgdef.data.encode())
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        ext = cast(ConnectionExtRosbag2, connection.ext)
+        self._channels[connection.id] = self._mcap.register_channel(
+            connection.topic, ext.serialization_format, self._schemas[connection.msgtype],
+            {'offered_qos_profiles': offered_qos_profiles})
+
+    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
+        self._mcap.add_message(self._channels[connection.id], timestamp, bytes(data), timestamp)
+
     def flush(self) -> None:
         # A chunk with messages goes to the file whole (with its schemas and channels the first
         # time); a reader of a killed file finds complete chunks only, up to here.
-        if self.chunk.msgs:
-            self.close_chunk()
-        self.bio.flush()
+        self._mcap.flush()  # type: ignore[no-untyped-call]  # mcap 1.6 leaves it unannotated
+
+    def close(self, version: int, metadata: str) -> None:
+        _ = version  # in ``metadata`` already
+        self._mcap.add_metadata('rosbag2', {'serialized_metadata': metadata})
+        self._mcap.finish()  # type: ignore[no-untyped-call]  # unannotated, as flush
+        self._file.close()
+
+    def abort(self) -> None:
+        self._file.close()
 
 
-class _CommittingSqlite3Writer(Sqlite3Writer):
+class _Sqlite3Storage(_Storage):
+    """rosbag2's sqlite3 storage, schema version 4 (Jazzy's ``rosbag2_storage_sqlite3``)."""
+
+    SCHEMA = """
+        CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
+        CREATE TABLE metadata(id INTEGER PRIMARY KEY, metadata_version INTEGER NOT NULL,
+                              metadata TEXT NOT NULL);
+        CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, type TEXT NOT NULL,
+                            serialization_format TEXT NOT NULL,
+                            offered_qos_profiles TEXT NOT NULL,
+                            type_description_hash TEXT NOT NULL);
+        CREATE TABLE message_definitions(id INTEGER PRIMARY KEY, topic_type TEXT NOT NULL,
+                                         encoding TEXT NOT NULL,
+                                         encoded_message_definition TEXT NOT NULL,
+                                         type_description_hash TEXT NOT NULL);
+        CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT NULL,
+                              timestamp INTEGER NOT NULL, data BLOB NOT NULL);
+        CREATE INDEX timestamp_idx ON messages (timestamp ASC);
+        INSERT INTO schema(schema_version, ros_distro) VALUES (4, 'rosbags');
+    """
+    """Jazzy's tables; ``ros_distro`` as ``metadata.yaml`` has it (rosbags writes that)."""
+
+    def __init__(self, path: Path, compression: CompressionMode) -> None:
+        if compression != CompressionMode.NONE:
+            raise ValueError(f'BagWriter writes uncompressed sqlite3, got {compression.name}')
+        self.path = path / f'{path.name}.db3'
+        # Python 3.11's implicit transactions: the first INSERT begins one, flush() commits it.
+        # The rollback journal (sqlite's default), so what is committed is in the .db3 file.
+        self._conn = sqlite3.connect(f'file:{self.path}?mode=rwc', uri=True)
+        self._conn.executescript(self.SCHEMA)
+        # Uncommitted pages stay in memory until the commit instead of spilling into the .db3
+        # once the page cache (2 MB) is full: a spill leaves a hot journal that a reader must
+        # roll back, which a read-only reader of a killed bag cannot do. The memory this takes
+        # is what was written since the last flush.
+        self._conn.execute('PRAGMA cache_spill = OFF')
+
+    def add_msgtype(self, connection: Connection) -> None:
+        encoding = ('ros2msg' if connection.msgdef.format == MessageDefinitionFormat.MSG
+                    else 'ros2idl')
+        self._conn.execute(
+            'INSERT INTO message_definitions (topic_type, encoding, encoded_message_definition,'
+            ' type_description_hash) VALUES (?, ?, ?, ?)',
+            (connection.msgtype, encoding, connection.msgdef.data, connection.digest))
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        ext = cast(ConnectionExtRosbag2, connection.ext)
+        self._conn.execute('INSERT INTO topics VALUES (?, ?, ?, ?, ?, ?)', (
+            connection.id, connection.topic, connection.msgtype, ext.serialization_format,
+            offered_qos_profiles, connection.digest))
+
+    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
+        self._conn.execute('INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)',
+                           (connection.id, timestamp, data))
+
     def flush(self) -> None:
-        self.conn.commit()
+        self._conn.commit()
+
+    def close(self, version: int, metadata: str) -> None:
+        self._conn.execute('INSERT INTO metadata (metadata_version, metadata) VALUES (?, ?)',
+                           (version, metadata))
+        self._conn.commit()
+        self._conn.execute('PRAGMA optimize')
+        self._conn.close()
+
+    def abort(self) -> None:
+        try:
+            self._conn.rollback()
+        finally:
+            self._conn.close()
 
 
 class _Writer(Writer):
-    STORAGE_PLUGINS = {StoragePlugin.MCAP: _FlushingMcapWriter,
-                       StoragePlugin.SQLITE3: _CommittingSqlite3Writer}
+    STORAGE_PLUGINS: Mapping[StoragePlugin, type[StorageWriter]] = {
+        StoragePlugin.MCAP: _McapStorage, StoragePlugin.SQLITE3: _Sqlite3Storage}
 
 
 class BagWriter:
@@ -137,7 +267,14 @@ class BagWriter:
         for key, value in (custom_data or {}).items():
             self._writer.set_custom_data(key, value)
         self._writer.open()
-        self._connections: dict[str, Any] = {}
+        opened = self._writer.storage
+        if not isinstance(opened, _Storage):
+            # rosbags' Writer took its own storage: its plugin table is no longer read from
+            # STORAGE_PLUGINS, and flush() could not keep its promise.
+            raise TypeError(f'rosbags Writer opened a {type(opened).__name__}, not our '
+                            f'flushing storage; see {__name__}._Writer')
+        self._storage: _Storage = opened
+        self._connections: dict[str, Connection] = {}
         self.counts: dict[str, int] = {}
 
     def add_topic(self, topic: Topic) -> None:
@@ -152,7 +289,7 @@ class BagWriter:
 
     def flush(self) -> None:
         """Make everything written so far survive a hard kill of this process."""
-        cast(Any, self._writer.storage).flush()
+        self._storage.flush()
 
     def close(self, custom_data: Mapping[str, str] | None = None) -> None:
         for key, value in (custom_data or {}).items():
@@ -161,7 +298,7 @@ class BagWriter:
 
     @property
     def storage_file(self) -> Path:
-        return cast(Path, cast(Any, self._writer.storage).path)
+        return self._storage.path
 
 
 # -- reading ------------------------------------------------------------------------------------
@@ -208,89 +345,57 @@ def _read_closed(path: Path) -> Bag:
     return Bag(path, meta['storage'], topics, messages, meta['custom_data'], complete=True)
 
 
-class _Cursor:
-    def __init__(self, data: bytes) -> None:
-        self.data, self.pos = data, 0
-
-    def take(self, size: int) -> bytes:
-        if self.pos + size > len(self.data):
-            raise EOFError
-        chunk = self.data[self.pos:self.pos + size]
-        self.pos += size
-        return chunk
-
-    def u16(self) -> int:
-        return int(struct.unpack('<H', self.take(2))[0])
-
-    def u32(self) -> int:
-        return int(struct.unpack('<I', self.take(4))[0])
-
-    def u64(self) -> int:
-        return int(struct.unpack('<Q', self.take(8))[0])
-
-    def string(self) -> str:
-        return self.take(self.u32()).decode()
-
-    def records(self) -> Iterator[tuple[int, _Cursor]]:
-        """MCAP records (opcode, body) up to the first incomplete one."""
-        while self.pos < len(self.data):
-            try:
-                opcode = self.take(1)[0]
-                body = self.take(self.u64())
-            except EOFError:
-                return
-            yield opcode, _Cursor(body)
-
-
 def scan_mcap(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
     """Topics and messages of every complete record of an MCAP file, truncated or not.
 
-    A file whose writer was killed ends inside a record, or has no summary; what precedes is
-    read here (chunks uncompressed or zstd/lz4 compressed, as ``rosbags`` writes them).
+    A file whose writer was killed has no summary and may end inside a record; what precedes
+    the cut is read with the ``mcap`` library's stream reader, chunks checked against their CRC.
     """
-    from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
-
-    data = path.read_bytes()
-    if not data.startswith(_MCAP_MAGIC):
-        raise ValueError(f'{path} is not an MCAP file')
     schemas: dict[int, str] = {}
     channels: dict[int, Topic] = {}
     messages: list[BagMessage] = []
-
-    def visit(records: Iterator[tuple[int, _Cursor]]) -> None:
-        for opcode, body in records:
-            if opcode == 0x03:  # schema
-                schema_id = body.u16()
-                schemas[schema_id] = body.string()
-            elif opcode == 0x04:  # channel
-                channel_id, schema_id = body.u16(), body.u16()
-                topic, _encoding = body.string(), body.string()
-                meta = _Cursor(body.take(body.u32()))
-                qos: list[Qos] = []
-                while meta.pos < len(meta.data):
-                    key, value = meta.string(), meta.string()
-                    if key == 'offered_qos_profiles':
-                        qos = parse_qos(value)
-                channels[channel_id] = Topic(topic, schemas[schema_id], tuple(qos))
-            elif opcode == 0x05:  # message
-                channel_id = body.u16()
-                body.take(4)  # sequence
-                log_time = body.u64()
-                body.take(8)  # publish time
-                messages.append(BagMessage(channels[channel_id].name, log_time,
-                                           body.data[body.pos:]))
-            elif opcode == 0x06:  # chunk
-                body.take(8 + 8)  # message start and end time
-                size = body.u64()
-                body.take(4)  # crc
-                compression = body.string()
-                payload = body.take(body.u64())
-                visit(_Cursor(DECOMPRESSORS[compression](payload, size)).records())
-
-    cursor = _Cursor(data)
-    cursor.take(len(_MCAP_MAGIC))
-    visit(cursor.records())
+    with path.open('rb') as f:
+        if f.read(len(_MCAP_MAGIC)) != _MCAP_MAGIC:
+            raise ValueError(f'{path} is not an MCAP file')
+        f.seek(0)
+        for record in _complete_records(f):
+            if isinstance(record, Schema):
+                schemas[record.id] = record.name
+            elif isinstance(record, Channel):
+                qos = record.metadata.get('offered_qos_profiles')
+                channels[record.id] = Topic(record.topic, schemas[record.schema_id],
+                                            _offered_qos(qos) if qos is not None else ())
+            elif isinstance(record, Message):
+                messages.append(BagMessage(channels[record.channel_id].name, record.log_time,
+                                           record.data))
     return {t.name: t for t in channels.values()}, messages
+
+
+@lru_cache(maxsize=256)
+def _offered_qos(text: str) -> tuple[Qos, ...]:
+    """A storage's ``offered_qos_profiles`` (YAML, slow to parse; a bag's topics share few)."""
+    return tuple(parse_qos(text))
+
+
+_CUT = (EndOfFile, struct.error, UnicodeDecodeError)
+"""What the stream reader raises on a record cut short: an empty read, a fixed-size field or a
+string read short."""
+
+
+def _complete_records(f: BinaryIO) -> Iterator[McapRecord]:
+    """The stream reader's records up to the end of the file or the record the end cuts."""
+    size = os.fstat(f.fileno()).st_size
+    records = StreamReader(f, validate_crcs=True).records
+    while True:
+        try:
+            record = next(records)
+        except StopIteration:
+            return
+        except _CUT:
+            if f.tell() < size:  # it stopped before the end: damage, not a cut
+                raise
+            return
+        yield record
 
 
 def _scan_sqlite3(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
@@ -300,7 +405,7 @@ def _scan_sqlite3(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
         topics, by_id = {}, {}
         for topic_id, name, msgtype, qos in conn.execute(
                 'SELECT id, name, type, offered_qos_profiles FROM topics ORDER BY id'):
-            topics[name] = Topic(name, msgtype, tuple(parse_qos(qos)))
+            topics[name] = Topic(name, msgtype, _offered_qos(qos))
             by_id[topic_id] = name
         messages = [BagMessage(by_id[topic_id], timestamp, bytes(data))
                     for topic_id, timestamp, data in conn.execute(
