@@ -6,13 +6,15 @@ exact checks, not timing-dependent ones.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+import contextlib
 import os
 from pathlib import Path
 import signal
 import subprocess
-import sys
 import time
 
+from ament_index_python.packages import get_package_prefix
 import pytest
 
 from exosuit_control.control.offline import LoopConfig, run_loop
@@ -115,11 +117,8 @@ def test_nice_lowers_the_priority_of_a_node_process():
     want = os.getpriority(os.PRIO_PROCESS, 0) + 3
     with isolated_domain() as domain, NodeGraph(domain) as graph:
         proc = graph.start('cable_transmission', node_args=['--nice', '3'])
-        deadline = time.monotonic() + 30
-        while os.getpriority(os.PRIO_PROCESS, proc.pid) != want:  # set after parsing options
-            assert proc.alive(), proc.log_tail()
-            assert time.monotonic() < deadline, 'priority never lowered'
-            time.sleep(0.05)
+        wait_while_running(proc.popen, lambda: os.getpriority(os.PRIO_PROCESS, proc.pid) == want,
+                           30.0, 'the priority to be lowered', proc.log_tail)
         assert graph.stop() == {'cable_transmission': 0}
 
 
@@ -133,8 +132,43 @@ def _children(pid: int) -> list[int]:
     return found
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_interrupted_trial_leaves_no_process_behind(sig):
+def wait_while_running(proc: subprocess.Popen, condition: Callable[[], bool], timeout: float,
+                       what: str, details: Callable[[], object] = lambda: '') -> None:
+    """Until ``condition()`` holds; fail if ``proc`` exits first, or after ``timeout`` s.
+
+    Between two checks it waits on the process (which ends the wait as soon as it exits).
+    """
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            pytest.fail(f'timed out after {timeout} s waiting for {what}: {details()}')
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(timeout=0.05)
+            pytest.fail(f'exited with status {proc.returncode} before {what}: {details()}')
+
+
+def _log(pid: int, node: str) -> bytes:
+    """What process ``pid`` wrote so far if it is ``node`` (``NodeGraph`` names each process's
+    log after it), else nothing."""
+    with contextlib.suppress(OSError):
+        log = Path(os.readlink(f'/proc/{pid}/fd/1'))
+        if log.name == f'{node}.log':
+            return log.read_bytes()
+    return b''
+
+
+def _output(proc: subprocess.Popen) -> tuple[bytes, bytes]:
+    """What ``proc`` wrote, once stopped (killed if it still runs)."""
+    if proc.poll() is None:
+        proc.kill()
+    return proc.communicate(timeout=30)
+
+
+@contextlib.contextmanager
+def trial_under_way() -> Iterator[tuple[subprocess.Popen, dict[int, int]]]:
+    """An ``exosuit-trial`` of 600 s, once its plant has started stepping; the trial process
+    and a pidfd of each of its four node processes (pid -> pidfd), opened while they are its
+    unreaped children, so that they stay the same processes whatever happens to it."""
     prefix = package_prefix()
     assert prefix is not None, 'package not installed in the ROS layout (run scripts/bootstrap)'
     exe = prefix / 'lib' / 'exosuit_control' / 'exosuit-trial'
@@ -143,23 +177,34 @@ def test_interrupted_trial_leaves_no_process_behind(sig):
     proc = subprocess.Popen([str(exe), '--controller', 'agc', '--payload', '3',
                              '--duration', '600'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    pidfds: dict[int, int] = {}
     try:
-        deadline = time.monotonic() + 60
-        while len(_children(proc.pid)) < 4:
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, 'nodes did not start'
-            time.sleep(0.05)
-        nodes = _children(proc.pid)
-        time.sleep(1.0)  # let it get into the trial proper
+        wait_while_running(proc, lambda: len(_children(proc.pid)) >= 4, 60.0,
+                           'the nodes to start', lambda: _output(proc))
+        for pid in _children(proc.pid):
+            pidfds[pid] = os.pidfd_open(pid)
+        wait_while_running(proc, lambda: any(b'started:' in _log(pid, 'arm_plant')
+                                             for pid in pidfds), 60.0,
+                           'the plant to start stepping', lambda: _output(proc))
+        yield proc, pidfds
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid, fd in pidfds.items():  # anything left behind by a failed test
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(pid, signal.SIGKILL)
+            os.close(fd)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_trial_leaves_no_process_behind(sig):
+    with trial_under_way() as (proc, nodes):
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 130, err
         assert b'all nodes stopped' in err
         assert all(_gone(pid) for pid in nodes)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
 
 
 def test_nodes_are_installed_where_ros2_run_looks():
@@ -173,7 +218,8 @@ def test_nodes_are_installed_where_ros2_run_looks():
         assert os.access(prefix / 'lib' / 'exosuit_control' / exe, os.X_OK), exe
     for node in ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_monitor'):
         assert (prefix / 'share' / 'exosuit_control' / 'config' / f'{node}.yaml').is_file()
-    assert sys.prefix
+    # ros2 run asks the ament index for the prefix: it must find this one.
+    assert Path(get_package_prefix('exosuit_control')) == prefix
 
 
 @pytest.mark.parametrize('start,end', [(3.0, 10.0), (10.0, 0.0)])
