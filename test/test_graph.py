@@ -10,15 +10,23 @@ from collections.abc import Callable, Iterator
 import contextlib
 import os
 from pathlib import Path
+import select
 import signal
 import subprocess
+import sys
 import time
 
 from ament_index_python.packages import get_package_prefix
 import pytest
 
 from exosuit_control.control.offline import LoopConfig, run_loop
-from exosuit_control.trials.graph import isolated_domain, NodeGraph, package_prefix
+from exosuit_control.trials import orphan_guard
+from exosuit_control.trials.graph import (
+    dying_with_this_process,
+    isolated_domain,
+    NodeGraph,
+    package_prefix,
+)
 from exosuit_control.trials.metrics import rms
 from exosuit_control.trials.trial import run_trial, TrialConfig
 from exosuit_sim.arm import ArmParams
@@ -147,6 +155,24 @@ def wait_while_running(proc: subprocess.Popen, condition: Callable[[], bool], ti
             pytest.fail(f'exited with status {proc.returncode} before {what}: {details()}')
 
 
+def wait_gone(pidfds: dict[int, int], timeout: float) -> set[int]:
+    """Wait for the processes behind ``pidfds`` (pid -> pidfd) to end; the pids still running
+    after ``timeout`` s. A pidfd turns readable when its process ends, reaped or not."""
+    poller = select.poll()
+    running = {fd: pid for pid, fd in pidfds.items()}
+    for fd in running:
+        poller.register(fd, select.POLLIN)
+    deadline = time.monotonic() + timeout
+    while running:
+        ready = poller.poll(max(0.0, deadline - time.monotonic()) * 1000)
+        if not ready:
+            break
+        for fd, _ in ready:
+            poller.unregister(fd)
+            del running[fd]
+    return set(running.values())
+
+
 def _log(pid: int, node: str) -> bytes:
     """What process ``pid`` wrote so far if it is ``node`` (``NodeGraph`` names each process's
     log after it), else nothing."""
@@ -205,6 +231,39 @@ def test_interrupted_trial_leaves_no_process_behind(sig):
         assert proc.returncode == 130, err
         assert b'all nodes stopped' in err
         assert all(_gone(pid) for pid in nodes)
+
+
+def test_killed_trial_leaves_no_process_behind():
+    """SIGKILL: the trial stops nothing; each node gets SIGTERM from the kernel and stops."""
+    with trial_under_way() as (proc, nodes):
+        proc.kill()
+        proc.communicate(timeout=60)
+        assert proc.returncode == -signal.SIGKILL
+        assert wait_gone(nodes, 30.0) == set()
+
+
+_GET_PDEATHSIG = ('import ctypes, sys; n = ctypes.c_int(); '
+                  'ctypes.CDLL(None).prctl(2, ctypes.byref(n)); print(n.value)')  # PR_GET_...
+
+
+def test_a_guarded_command_runs_with_the_death_signal_asked_for():
+    """The request survives the exec into the command."""
+    cmd = dying_with_this_process([sys.executable, '-S', '-c', _GET_PDEATHSIG])
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    assert done.returncode == 0, done.stderr
+    assert int(done.stdout) == signal.SIGTERM
+
+
+def test_a_guarded_command_does_not_start_once_its_parent_is_gone(tmp_path):
+    """The race with a parent that died before the request: the guard's parent is no longer
+    the one it was given (here it never was), so it exits without running the command."""
+    marker = tmp_path / 'ran'
+    cmd = [sys.executable, '-S', orphan_guard.__file__, str(os.getppid()), '--',
+           'touch', str(marker)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    assert done.returncode == orphan_guard.EXIT_ORPHANED, done.stderr
+    assert 'is gone' in done.stderr
+    assert not marker.exists()
 
 
 def test_nodes_are_installed_where_ros2_run_looks():

@@ -9,15 +9,14 @@ Used by ``exosuit-trial`` and by the tests; no ``launch`` needed.
 * ``executable()`` finds a node the way ``ros2 run`` does: ``<prefix>/lib/exosuit_control/<exe>``
   for the prefix that holds ``share/ament_index/resource_index/packages/exosuit_control``.
 * ``NodeGraph`` starts processes in their own process groups, tied to this process with
-  ``PR_SET_PDEATHSIG`` (they die with it even if it is SIGKILLed), and on exit stops each with
-  SIGINT, then SIGTERM, then SIGKILL.
+  ``PR_SET_PDEATHSIG`` (they die with it even if it is SIGKILLed: ``orphan_guard`` asks for it
+  and then execs the node), and on exit stops each with SIGINT, then SIGTERM, then SIGKILL.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
 import contextlib
-import ctypes
 import fcntl
 import json
 import os
@@ -179,13 +178,16 @@ def parameter_args(name: str, parameters: Mapping[str, Any] | None, workdir: Pat
     return args
 
 
-def _die_with_parent() -> None:
-    os.setpgrp()
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
+_ORPHAN_GUARD = Path(__file__).resolve().with_name('orphan_guard.py')
+
+
+def dying_with_this_process(cmd: Sequence[str]) -> list[str]:
+    """``cmd`` run so that it gets SIGTERM when the calling thread ends (``orphan_guard``).
+
+    Not a ``preexec_fn``: rclpy's threads may be running in this process, and Python code
+    between fork and exec can then deadlock the child.
+    """
+    return [sys.executable, '-S', str(_ORPHAN_GUARD), str(os.getpid()), '--', *cmd]
 
 
 class NodeProcess:
@@ -251,11 +253,16 @@ class NodeGraph:
         return self.start_command('+'.join(nodes), cmd)
 
     def start_command(self, name: str, cmd: Sequence[str]) -> NodeProcess:
-        """Start ``cmd`` (any program) in this graph's environment, stopped with the graph."""
+        """Start ``cmd`` (any program) in this graph's environment, stopped with the graph.
+
+        In its own process group; it gets SIGTERM if the thread calling this ends first (this
+        process SIGKILLed, say), so call it from the thread that owns the graph.
+        """
         log_path = self.workdir / f'{name}.log'
         log = open(log_path, 'wb')
-        popen = subprocess.Popen(cmd, env=self.env, stdin=subprocess.DEVNULL, stdout=log,
-                                 stderr=subprocess.STDOUT, preexec_fn=_die_with_parent)
+        popen = subprocess.Popen(dying_with_this_process(cmd), env=self.env,
+                                 stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                 process_group=0)
         proc = NodeProcess(name, popen, log_path, log)
         self.processes.append(proc)
         return proc
