@@ -20,6 +20,7 @@ from ament_index_python.packages import get_package_prefix
 import pytest
 
 from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.trials import graph as trials_graph
 from exosuit_control.trials import orphan_guard
 from exosuit_control.trials.graph import (
     dying_with_this_process,
@@ -128,6 +129,21 @@ def test_nice_lowers_the_priority_of_a_node_process():
         wait_while_running(proc.popen, lambda: os.getpriority(os.PRIO_PROCESS, proc.pid) == want,
                            30.0, 'the priority to be lowered', proc.log_tail)
         assert graph.stop() == {'cable_transmission': 0}
+
+
+def test_a_domain_whose_holder_was_killed_cools_down_like_a_released_one(tmp_path, monkeypatch):
+    """Its processes' participants may still be in discovery data: not handed out while
+    another id is free, and not lost either."""
+    monkeypatch.setattr(trials_graph, '_LOCK_DIR', tmp_path)
+    monkeypatch.setattr(trials_graph, '_MAX_DOMAIN', 2)
+    (tmp_path / '1.lock').write_text('held by 12345\n')  # its holder died holding it
+    with isolated_domain() as domain:
+        assert domain == 2
+        assert (tmp_path / '2.lock').read_text().startswith('held')
+        with isolated_domain() as last:  # the only one left
+            assert last == 1
+    for lock in ('1.lock', '2.lock'):
+        assert time.time() - float((tmp_path / lock).read_text()) < trials_graph._COOLDOWN
 
 
 def _children(pid: int) -> list[int]:

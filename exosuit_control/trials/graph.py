@@ -42,6 +42,7 @@ NODE_MODULES = {
 _LOCK_DIR = Path(tempfile.gettempdir()) / 'exosuit_control-domains'
 _MAX_DOMAIN = 101  # highest id whose ports stay clear of the ephemeral range (ROS 2 docs)
 _COOLDOWN = 30.0  # s; longer than Fast DDS's default participant lease (20 s)
+_HELD = 'held'  # what a lock file says while its id is taken; then, when it was released
 
 
 @contextlib.contextmanager
@@ -51,7 +52,9 @@ def isolated_domain() -> Iterator[int]:
     An id released less than ``_COOLDOWN`` seconds ago is skipped while others are free: a
     participant that died without saying goodbye (SIGKILL) stays in Fast DDS's discovery data
     until its lease runs out (20 s by default), and a new graph on that id would see its ghost
-    publishers — which the safety chain rightly treats as rivals.
+    publishers — which the safety chain rightly treats as rivals. A holder that was itself
+    killed (its lock file still says held) released the id when it died, some time before it
+    is found free: it counts as released then.
     """
     _LOCK_DIR.mkdir(parents=True, exist_ok=True)
     ids = list(range(1, _MAX_DOMAIN + 1))
@@ -65,25 +68,35 @@ def isolated_domain() -> Iterator[int]:
                 handle.close()
                 continue
             handle.seek(0)
-            try:
-                released = float(handle.read().strip() or 0.0)
-            except ValueError:
-                released = 0.0
+            text = handle.read().strip()
+            if text.startswith(_HELD):
+                released = time.time()
+                _note(handle, f'{released:.3f}')
+            else:
+                try:
+                    released = float(text or 0.0)
+                except ValueError:
+                    released = 0.0
             if not cooling_ok and time.time() - released < _COOLDOWN:
                 fcntl.flock(handle, fcntl.LOCK_UN)
                 handle.close()
                 continue
+            _note(handle, f'{_HELD} by {os.getpid()}')
             try:
                 yield domain
             finally:
-                handle.seek(0)
-                handle.truncate()
-                handle.write(f'{time.time():.3f}\n')
-                handle.flush()
+                _note(handle, f'{time.time():.3f}')
                 fcntl.flock(handle, fcntl.LOCK_UN)
                 handle.close()
             return
     raise RuntimeError(f'no free ROS domain id in 1..{_MAX_DOMAIN}')
+
+
+def _note(handle: IO[str], text: str) -> None:
+    handle.seek(0)
+    handle.truncate()
+    handle.write(text + '\n')
+    handle.flush()
 
 
 def ros_environment(domain: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
