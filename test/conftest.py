@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 import json
+import os
 from pathlib import Path
 import sys
 import time
@@ -15,7 +16,7 @@ from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from exosuit_control.trials.graph import isolated_domain
+from exosuit_control.trials.graph import isolated_domain, PACKAGE
 from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,6 +45,17 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
     terminalreporter.write_line(f'  (written to {CATALOGUE.relative_to(ROOT)})')
 
 
+def ament_prefix_path(current: str | None, prefix: str = sys.prefix) -> str | None:
+    """``AMENT_PREFIX_PATH`` with ``prefix`` first if the package is installed there (a venv
+    from ``scripts/bootstrap``); else ``current`` as it is (a sourced colcon workspace already
+    names the prefix that holds it)."""
+    if not Path(prefix, 'share', 'ament_index', 'resource_index', 'packages',
+                PACKAGE).is_file():
+        return current
+    others = [p for p in (current or '').split(os.pathsep) if p and p != prefix]
+    return os.pathsep.join([prefix, *others])
+
+
 @pytest.fixture(scope='session', autouse=True)
 def ros_domain() -> Iterator[int]:
     """A ROS_DOMAIN_ID no other process using ``trials.graph`` holds, for this session."""
@@ -51,7 +63,9 @@ def ros_domain() -> Iterator[int]:
         mp.setenv('ROS_DOMAIN_ID', str(domain))
         mp.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         mp.delenv('ROS_LOCALHOST_ONLY', raising=False)
-        mp.setenv('AMENT_PREFIX_PATH', sys.prefix)
+        prefixes = ament_prefix_path(os.environ.get('AMENT_PREFIX_PATH'))
+        if prefixes is not None:
+            mp.setenv('AMENT_PREFIX_PATH', prefixes)
         yield domain
 
 

@@ -17,6 +17,7 @@ import sys
 import time
 
 from ament_index_python.packages import get_package_prefix
+from conftest import ament_prefix_path
 import pytest
 
 from exosuit_control.control.offline import LoopConfig, run_loop
@@ -295,6 +296,21 @@ def test_nodes_are_installed_where_ros2_run_looks():
         assert (prefix / 'share' / 'exosuit_control' / 'config' / f'{node}.yaml').is_file()
     # ros2 run asks the ament index for the prefix: it must find this one.
     assert Path(get_package_prefix('exosuit_control')) == prefix
+
+
+def test_the_suite_puts_a_prefix_holding_the_package_first_and_keeps_the_others(tmp_path):
+    venv, other = tmp_path / 'venv', tmp_path / 'other'
+    index = venv / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    index.mkdir(parents=True)
+    (index / 'exosuit_control').touch()
+    workspace = os.pathsep.join(['/ws/install/exosuit_control', '/opt/ros/jazzy'])
+    assert ament_prefix_path(None, str(venv)) == str(venv)
+    assert ament_prefix_path(workspace, str(venv)) == os.pathsep.join([str(venv), workspace])
+    assert ament_prefix_path(os.pathsep.join(['/a', str(venv)]), str(venv)) == os.pathsep.join(
+        [str(venv), '/a'])
+    # A prefix without the package (a colcon workspace's interpreter): left as sourced.
+    assert ament_prefix_path(workspace, str(other)) == workspace
+    assert ament_prefix_path(None, str(other)) is None
 
 
 @pytest.mark.parametrize('start,end', [(3.0, 10.0), (10.0, 0.0)])
