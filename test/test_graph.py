@@ -6,17 +6,29 @@ exact checks, not timing-dependent ones.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+import contextlib
 import os
 from pathlib import Path
+import select
 import signal
 import subprocess
 import sys
 import time
 
+from ament_index_python.packages import get_package_prefix
+from conftest import ament_prefix_path
 import pytest
 
 from exosuit_control.control.offline import LoopConfig, run_loop
-from exosuit_control.trials.graph import isolated_domain, NodeGraph, package_prefix
+from exosuit_control.trials import graph as trials_graph
+from exosuit_control.trials import orphan_guard
+from exosuit_control.trials.graph import (
+    dying_with_this_process,
+    isolated_domain,
+    NodeGraph,
+    package_prefix,
+)
 from exosuit_control.trials.metrics import rms
 from exosuit_control.trials.trial import run_trial, TrialConfig
 from exosuit_sim.arm import ArmParams
@@ -115,12 +127,24 @@ def test_nice_lowers_the_priority_of_a_node_process():
     want = os.getpriority(os.PRIO_PROCESS, 0) + 3
     with isolated_domain() as domain, NodeGraph(domain) as graph:
         proc = graph.start('cable_transmission', node_args=['--nice', '3'])
-        deadline = time.monotonic() + 30
-        while os.getpriority(os.PRIO_PROCESS, proc.pid) != want:  # set after parsing options
-            assert proc.alive(), proc.log_tail()
-            assert time.monotonic() < deadline, 'priority never lowered'
-            time.sleep(0.05)
+        wait_while_running(proc.popen, lambda: os.getpriority(os.PRIO_PROCESS, proc.pid) == want,
+                           30.0, 'the priority to be lowered', proc.log_tail)
         assert graph.stop() == {'cable_transmission': 0}
+
+
+def test_a_domain_whose_holder_was_killed_cools_down_like_a_released_one(tmp_path, monkeypatch):
+    """Its processes' participants may still be in discovery data: not handed out while
+    another id is free, and not lost either."""
+    monkeypatch.setattr(trials_graph, '_LOCK_DIR', tmp_path)
+    monkeypatch.setattr(trials_graph, '_MAX_DOMAIN', 2)
+    (tmp_path / '1.lock').write_text('held by 12345\n')  # its holder died holding it
+    with isolated_domain() as domain:
+        assert domain == 2
+        assert (tmp_path / '2.lock').read_text().startswith('held')
+        with isolated_domain() as last:  # the only one left
+            assert last == 1
+    for lock in ('1.lock', '2.lock'):
+        assert time.time() - float((tmp_path / lock).read_text()) < trials_graph._COOLDOWN
 
 
 def _children(pid: int) -> list[int]:
@@ -133,8 +157,61 @@ def _children(pid: int) -> list[int]:
     return found
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_interrupted_trial_leaves_no_process_behind(sig):
+def wait_while_running(proc: subprocess.Popen, condition: Callable[[], bool], timeout: float,
+                       what: str, details: Callable[[], object] = lambda: '') -> None:
+    """Until ``condition()`` holds; fail if ``proc`` exits first, or after ``timeout`` s.
+
+    Between two checks it waits on the process (which ends the wait as soon as it exits).
+    """
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            pytest.fail(f'timed out after {timeout} s waiting for {what}: {details()}')
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(timeout=0.05)
+            pytest.fail(f'exited with status {proc.returncode} before {what}: {details()}')
+
+
+def wait_gone(pidfds: dict[int, int], timeout: float) -> set[int]:
+    """Wait for the processes behind ``pidfds`` (pid -> pidfd) to end; the pids still running
+    after ``timeout`` s. A pidfd turns readable when its process ends, reaped or not."""
+    poller = select.poll()
+    running = {fd: pid for pid, fd in pidfds.items()}
+    for fd in running:
+        poller.register(fd, select.POLLIN)
+    deadline = time.monotonic() + timeout
+    while running:
+        ready = poller.poll(max(0.0, deadline - time.monotonic()) * 1000)
+        if not ready:
+            break
+        for fd, _ in ready:
+            poller.unregister(fd)
+            del running[fd]
+    return set(running.values())
+
+
+def _log(pid: int, node: str) -> bytes:
+    """What process ``pid`` wrote so far if it is ``node`` (``NodeGraph`` names each process's
+    log after it), else nothing."""
+    with contextlib.suppress(OSError):
+        log = Path(os.readlink(f'/proc/{pid}/fd/1'))
+        if log.name == f'{node}.log':
+            return log.read_bytes()
+    return b''
+
+
+def _output(proc: subprocess.Popen) -> tuple[bytes, bytes]:
+    """What ``proc`` wrote, once stopped (killed if it still runs)."""
+    if proc.poll() is None:
+        proc.kill()
+    return proc.communicate(timeout=30)
+
+
+@contextlib.contextmanager
+def trial_under_way() -> Iterator[tuple[subprocess.Popen, dict[int, int]]]:
+    """An ``exosuit-trial`` of 600 s, once its plant has started stepping; the trial process
+    and a pidfd of each of its four node processes (pid -> pidfd), opened while they are its
+    unreaped children, so that they stay the same processes whatever happens to it."""
     prefix = package_prefix()
     assert prefix is not None, 'package not installed in the ROS layout (run scripts/bootstrap)'
     exe = prefix / 'lib' / 'exosuit_control' / 'exosuit-trial'
@@ -143,23 +220,67 @@ def test_interrupted_trial_leaves_no_process_behind(sig):
     proc = subprocess.Popen([str(exe), '--controller', 'agc', '--payload', '3',
                              '--duration', '600'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    pidfds: dict[int, int] = {}
     try:
-        deadline = time.monotonic() + 60
-        while len(_children(proc.pid)) < 4:
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, 'nodes did not start'
-            time.sleep(0.05)
-        nodes = _children(proc.pid)
-        time.sleep(1.0)  # let it get into the trial proper
+        wait_while_running(proc, lambda: len(_children(proc.pid)) >= 4, 60.0,
+                           'the nodes to start', lambda: _output(proc))
+        for pid in _children(proc.pid):
+            pidfds[pid] = os.pidfd_open(pid)
+        wait_while_running(proc, lambda: any(b'started:' in _log(pid, 'arm_plant')
+                                             for pid in pidfds), 60.0,
+                           'the plant to start stepping', lambda: _output(proc))
+        yield proc, pidfds
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid, fd in pidfds.items():  # anything left behind by a failed test
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(pid, signal.SIGKILL)
+            os.close(fd)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_trial_leaves_no_process_behind(sig):
+    with trial_under_way() as (proc, nodes):
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 130, err
         assert b'all nodes stopped' in err
         assert all(_gone(pid) for pid in nodes)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+
+
+def test_killed_trial_leaves_no_process_behind():
+    """SIGKILL: the trial stops nothing; each node gets SIGTERM from the kernel and stops."""
+    with trial_under_way() as (proc, nodes):
+        proc.kill()
+        proc.communicate(timeout=60)
+        assert proc.returncode == -signal.SIGKILL
+        assert wait_gone(nodes, 30.0) == set()
+
+
+_GET_PDEATHSIG = ('import ctypes, sys; n = ctypes.c_int(); '
+                  'ctypes.CDLL(None).prctl(2, ctypes.byref(n)); print(n.value)')  # PR_GET_...
+
+
+def test_a_guarded_command_runs_with_the_death_signal_asked_for():
+    """The request survives the exec into the command."""
+    cmd = dying_with_this_process([sys.executable, '-S', '-c', _GET_PDEATHSIG])
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    assert done.returncode == 0, done.stderr
+    assert int(done.stdout) == signal.SIGTERM
+
+
+def test_a_guarded_command_does_not_start_once_its_parent_is_gone(tmp_path):
+    """The race with a parent that died before the request: the guard's parent is no longer
+    the one it was given (here it never was), so it exits without running the command."""
+    marker = tmp_path / 'ran'
+    cmd = [sys.executable, '-S', orphan_guard.__file__, str(os.getppid()), '--',
+           'touch', str(marker)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+    assert done.returncode == orphan_guard.EXIT_ORPHANED, done.stderr
+    assert 'is gone' in done.stderr
+    assert not marker.exists()
 
 
 def test_nodes_are_installed_where_ros2_run_looks():
@@ -173,7 +294,23 @@ def test_nodes_are_installed_where_ros2_run_looks():
         assert os.access(prefix / 'lib' / 'exosuit_control' / exe, os.X_OK), exe
     for node in ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_monitor'):
         assert (prefix / 'share' / 'exosuit_control' / 'config' / f'{node}.yaml').is_file()
-    assert sys.prefix
+    # ros2 run asks the ament index for the prefix: it must find this one.
+    assert Path(get_package_prefix('exosuit_control')) == prefix
+
+
+def test_the_suite_puts_a_prefix_holding_the_package_first_and_keeps_the_others(tmp_path):
+    venv, other = tmp_path / 'venv', tmp_path / 'other'
+    index = venv / 'share' / 'ament_index' / 'resource_index' / 'packages'
+    index.mkdir(parents=True)
+    (index / 'exosuit_control').touch()
+    workspace = os.pathsep.join(['/ws/install/exosuit_control', '/opt/ros/jazzy'])
+    assert ament_prefix_path(None, str(venv)) == str(venv)
+    assert ament_prefix_path(workspace, str(venv)) == os.pathsep.join([str(venv), workspace])
+    assert ament_prefix_path(os.pathsep.join(['/a', str(venv)]), str(venv)) == os.pathsep.join(
+        [str(venv), '/a'])
+    # A prefix without the package (a colcon workspace's interpreter): left as sourced.
+    assert ament_prefix_path(workspace, str(other)) == workspace
+    assert ament_prefix_path(None, str(other)) is None
 
 
 @pytest.mark.parametrize('start,end', [(3.0, 10.0), (10.0, 0.0)])

@@ -9,15 +9,14 @@ Used by ``exosuit-trial`` and by the tests; no ``launch`` needed.
 * ``executable()`` finds a node the way ``ros2 run`` does: ``<prefix>/lib/exosuit_control/<exe>``
   for the prefix that holds ``share/ament_index/resource_index/packages/exosuit_control``.
 * ``NodeGraph`` starts processes in their own process groups, tied to this process with
-  ``PR_SET_PDEATHSIG`` (they die with it even if it is SIGKILLed), and on exit stops each with
-  SIGINT, then SIGTERM, then SIGKILL.
+  ``PR_SET_PDEATHSIG`` (they die with it even if it is SIGKILLed: ``orphan_guard`` asks for it
+  and then execs the node), and on exit stops each with SIGINT, then SIGTERM, then SIGKILL.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
 import contextlib
-import ctypes
 import fcntl
 import json
 import os
@@ -43,6 +42,7 @@ NODE_MODULES = {
 _LOCK_DIR = Path(tempfile.gettempdir()) / 'exosuit_control-domains'
 _MAX_DOMAIN = 101  # highest id whose ports stay clear of the ephemeral range (ROS 2 docs)
 _COOLDOWN = 30.0  # s; longer than Fast DDS's default participant lease (20 s)
+_HELD = 'held'  # what a lock file says while its id is taken; then, when it was released
 
 
 @contextlib.contextmanager
@@ -52,7 +52,9 @@ def isolated_domain() -> Iterator[int]:
     An id released less than ``_COOLDOWN`` seconds ago is skipped while others are free: a
     participant that died without saying goodbye (SIGKILL) stays in Fast DDS's discovery data
     until its lease runs out (20 s by default), and a new graph on that id would see its ghost
-    publishers — which the safety chain rightly treats as rivals.
+    publishers — which the safety chain rightly treats as rivals. A holder that was itself
+    killed (its lock file still says held) released the id when it died, some time before it
+    is found free: it counts as released then.
     """
     _LOCK_DIR.mkdir(parents=True, exist_ok=True)
     ids = list(range(1, _MAX_DOMAIN + 1))
@@ -66,25 +68,35 @@ def isolated_domain() -> Iterator[int]:
                 handle.close()
                 continue
             handle.seek(0)
-            try:
-                released = float(handle.read().strip() or 0.0)
-            except ValueError:
-                released = 0.0
+            text = handle.read().strip()
+            if text.startswith(_HELD):
+                released = time.time()
+                _note(handle, f'{released:.3f}')
+            else:
+                try:
+                    released = float(text or 0.0)
+                except ValueError:
+                    released = 0.0
             if not cooling_ok and time.time() - released < _COOLDOWN:
                 fcntl.flock(handle, fcntl.LOCK_UN)
                 handle.close()
                 continue
+            _note(handle, f'{_HELD} by {os.getpid()}')
             try:
                 yield domain
             finally:
-                handle.seek(0)
-                handle.truncate()
-                handle.write(f'{time.time():.3f}\n')
-                handle.flush()
+                _note(handle, f'{time.time():.3f}')
                 fcntl.flock(handle, fcntl.LOCK_UN)
                 handle.close()
             return
     raise RuntimeError(f'no free ROS domain id in 1..{_MAX_DOMAIN}')
+
+
+def _note(handle: IO[str], text: str) -> None:
+    handle.seek(0)
+    handle.truncate()
+    handle.write(text + '\n')
+    handle.flush()
 
 
 def ros_environment(domain: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
@@ -179,13 +191,16 @@ def parameter_args(name: str, parameters: Mapping[str, Any] | None, workdir: Pat
     return args
 
 
-def _die_with_parent() -> None:
-    os.setpgrp()
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
+_ORPHAN_GUARD = Path(__file__).resolve().with_name('orphan_guard.py')
+
+
+def dying_with_this_process(cmd: Sequence[str]) -> list[str]:
+    """``cmd`` run so that it gets SIGTERM when the calling thread ends (``orphan_guard``).
+
+    Not a ``preexec_fn``: rclpy's threads may be running in this process, and Python code
+    between fork and exec can then deadlock the child.
+    """
+    return [sys.executable, '-S', str(_ORPHAN_GUARD), str(os.getpid()), '--', *cmd]
 
 
 class NodeProcess:
@@ -251,11 +266,16 @@ class NodeGraph:
         return self.start_command('+'.join(nodes), cmd)
 
     def start_command(self, name: str, cmd: Sequence[str]) -> NodeProcess:
-        """Start ``cmd`` (any program) in this graph's environment, stopped with the graph."""
+        """Start ``cmd`` (any program) in this graph's environment, stopped with the graph.
+
+        In its own process group; it gets SIGTERM if the thread calling this ends first (this
+        process SIGKILLed, say), so call it from the thread that owns the graph.
+        """
         log_path = self.workdir / f'{name}.log'
         log = open(log_path, 'wb')
-        popen = subprocess.Popen(cmd, env=self.env, stdin=subprocess.DEVNULL, stdout=log,
-                                 stderr=subprocess.STDOUT, preexec_fn=_die_with_parent)
+        popen = subprocess.Popen(dying_with_this_process(cmd), env=self.env,
+                                 stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                 process_group=0)
         proc = NodeProcess(name, popen, log_path, log)
         self.processes.append(proc)
         return proc
