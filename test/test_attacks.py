@@ -448,7 +448,8 @@ def test_the_motor_rate_limit_holds_in_wall_time():
                        what='200 real-time samples')
             pairs = zip(observer.samples, observer.samples[1:])
             for (t0, tau0, _), (t1, tau1, _) in pairs:
-                assert tau1 - tau0 <= rate * (t1 - t0) * 1e-9 + rate * 1e-3, (tau0, tau1)
+                # The plant reads its clock once per tick, for the stamp and the motor alike.
+                assert tau1 - tau0 <= rate * (t1 - t0) * 1e-9 + 1e-9, (tau0, tau1)
             assert max(t for _, t, _ in observer.samples) > 0.0
             graph.check_alive()
         for node in (observer, rogue):

@@ -203,6 +203,7 @@ class ArmPlantNode(CountingNode):
         self.motor = MotorGuard(self._motor_limits())
         self._stamp = 0
         """The current sample's stamp (ns)."""
+        self._clock0 = self.get_clock().now().nanoseconds
         self._steps_by_stamp: OrderedDict[int, int] = OrderedDict()
         """Realtime: the step of each of the last stamps, for the loop timing record."""
         self._ticks_due = 0
@@ -296,17 +297,22 @@ class ArmPlantNode(CountingNode):
     def _stamp_ns(self) -> int:
         return self._stamp
 
-    def _clock_stamp(self) -> int:
-        """Realtime: the stamp of a sample taken now (this node's clock), remembered by step."""
-        stamp = self.get_clock().now().nanoseconds
+    def _clock_stamp(self, stamp: int | None = None) -> int:
+        """Realtime: the stamp of a sample taken now (this node's clock, or ``stamp`` read from
+        it), remembered by step."""
+        if stamp is None:
+            stamp = self.get_clock().now().nanoseconds
         self._steps_by_stamp[stamp] = self.step
         if len(self._steps_by_stamp) > 64:
             self._steps_by_stamp.popitem(last=False)
         return stamp
 
     def _motor_now(self) -> float:
-        """The motor guard's time: sim seconds in lockstep, wall seconds in real time."""
-        return self.step * self._dt if self._lockstep else time.monotonic()
+        """The motor guard's time: sim seconds in lockstep; in real time seconds of this node's
+        clock since it started (small numbers: exact differences)."""
+        if self._lockstep:
+            return self.step * self._dt
+        return (self.get_clock().now().nanoseconds - self._clock0) * 1e-9
 
     def _check_command_source(self) -> None:
         """Which node the (single) motor command publisher belongs to, from the graph."""
@@ -352,9 +358,13 @@ class ArmPlantNode(CountingNode):
 
     def _advance(self, command: float | None) -> None:
         """Apply ``command`` (None: none came) through the motor guard for one step."""
-        motor_torque = self.motor.apply(command, self._motor_now())
+        # Real time: one reading of the clock per tick, for the new sample's stamp and the
+        # motor's time alike (its rate limit is then exact against the stamps).
+        stamp = 0 if self._lockstep else self.get_clock().now().nanoseconds
+        now = self.step * self._dt if self._lockstep else (stamp - self._clock0) * 1e-9
+        motor_torque = self.motor.apply(command, now)
         self.step += 1
-        self._stamp = self.step * self._dt_ns if self._lockstep else self._clock_stamp()
+        self._stamp = self.step * self._dt_ns if self._lockstep else self._clock_stamp(stamp)
         self._sample = self._model.step(self._sample, motor_torque, self._dt,
                                         time=self.step * self._dt)
         self._pending = None
