@@ -24,7 +24,7 @@ from rosbags.rosbag2 import Reader
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import decode, read_bag, recover
 from exosuit_control.trials.delivery import reported_counts
-from exosuit_control.trials.graph import package_prefix
+from exosuit_control.trials.graph import isolated_domain, package_prefix
 from exosuit_control.trials.recording import (
     RECORDER_METADATA_KEY,
     recording_from_bag,
@@ -32,7 +32,13 @@ from exosuit_control.trials.recording import (
     TRIAL_TOPICS,
 )
 from exosuit_control.trials.replay import replay_parameters, run_replay
-from exosuit_control.trials.trial import LiveTrial, record_trial, summarise, TrialConfig
+from exosuit_control.trials.trial import (
+    LiveTrial,
+    record_trial,
+    ros_context,
+    summarise,
+    TrialConfig,
+)
 from exosuit_control.trials.whatif import compare_outputs, first_by_stamp, OUTPUT_TOPICS
 
 CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=1.0)
@@ -58,6 +64,7 @@ def _exe(name: str) -> str:
 def recorded(tmp_path_factory):
     """The trial, recorded; the recorder stopped with SIGINT before anything else."""
     path = tmp_path_factory.mktemp('recorded') / 'agc_3kg'
+    environment = dict(os.environ)
     with LiveTrial(CONFIG, path) as trial:
         trial.start()
         trial.wait_finished()
@@ -67,7 +74,22 @@ def recorded(tmp_path_factory):
         os.kill(recorder.pid, signal.SIGINT)
         assert recorder.popen.wait(timeout=30) == 0, recorder.log_tail()
         trial.stop()
+    assert dict(os.environ) == environment  # the next test's nodes use the session's domain
     return trial.recording, path
+
+
+def test_a_trial_context_leaves_the_environment_as_it_was(monkeypatch):
+    """rcl reads the discovery range from the environment in rcl_init only: it is set for that
+    call and put back, whatever the caller had (here a domain and the deprecated variable that
+    conflicts with the range)."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', '0')
+    monkeypatch.setenv('ROS_LOCALHOST_ONLY', '1')
+    monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
+    before = dict(os.environ)
+    with isolated_domain() as domain, ros_context(domain) as context:
+        assert context.get_domain_id() == domain and context.ok()
+        assert dict(os.environ) == before
+    assert not context.ok() and dict(os.environ) == before
 
 
 def test_sigint_leaves_a_complete_bag_with_every_sample_exactly(recorded):

@@ -27,6 +27,7 @@ from exosuit_control.trials.graph import isolated_domain, NodeGraph
 from exosuit_control.trials.recording import trial_metadata, TRIAL_METADATA_KEY
 from exosuit_control.trials.trial import (
     node_parameters,
+    ros_context,
     run_guarded,
     set_parameters,
     TrialConfig,
@@ -81,10 +82,8 @@ def run_replay(source: Path, out: Path, config: TrialConfig,
 
     Returns the player's last status (``missed``, ``resends``, ``stale`` answers).
     """
-    import rclpy
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
-    from rclpy.signals import SignalHandlerOptions
 
     from exosuit_control.ros.nodes.observer import TrialObserver
     from exosuit_control.ros.nodes.runner import make_executor
@@ -107,10 +106,7 @@ def run_replay(source: Path, out: Path, config: TrialConfig,
         graph.start('trial_player', {'bag': str(source), 'mode': 'lockstep',
                                      'topics': ' '.join(inputs), 'autostart': False,
                                      'lockstep_topic': '/motor_torque_cmd'})
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        try:
+        with ros_context(domain) as context:
             watcher = TrialObserver(context=context)
             executor = make_executor(config.executor, context)
             executor.add_node(watcher)
@@ -149,8 +145,6 @@ def run_replay(source: Path, out: Path, config: TrialConfig,
             player = dict(status.get('trial_player', {}))
             if player.get('missed', '0') != '0':
                 log(f"  warning: {player['missed']} samples got no answer in time")
-        finally:
-            rclpy.try_shutdown(context=context)
         graph.stop(last=('trial_recorder',))
     return player
 

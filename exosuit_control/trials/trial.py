@@ -10,7 +10,7 @@ makes every figure the same whatever the deployment.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 import contextlib
 from dataclasses import asdict, dataclass, field
 import json
@@ -19,7 +19,7 @@ import os
 from pathlib import Path
 import sys
 import time
-from typing import Any, TypeVar
+from typing import Any, TYPE_CHECKING, TypeVar
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
@@ -49,6 +49,9 @@ from exosuit_control.trials.recording import (
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.energy import ENERGY_NAMES
 from exosuit_sim.reference import REFERENCE_KINDS
+
+if TYPE_CHECKING:
+    from rclpy.context import Context
 
 PAPER_TABLE_5 = {0.0: (35.0, 28.0), 3.0: (65.0, 50.0), 5.0: (67.0, 66.0), 10.0: (67.0, 66.0)}
 """The paper's Table 5: % reduction of RMS human torque, (GC, AGC), by payload (kg)."""
@@ -171,8 +174,6 @@ class LiveTrial:
 
     def __enter__(self) -> LiveTrial:
         # Imported here so that `exosuit-trial --help` does not pay for rclpy.
-        import rclpy
-        from rclpy.signals import SignalHandlerOptions
         from rclpy.task import Future
 
         from exosuit_control.ros.nodes.observer import TrialObserver
@@ -192,12 +193,7 @@ class LiveTrial:
             parameters = node_parameters(self.config, recorder=self.bag_path is not None)
             for group in self.processes:
                 self.graph.start_group({name: parameters[name] for name in group})
-            os.environ.update({k: v for k, v in ros_environment(domain).items()
-                               if k.startswith('ROS_')})
-            self.context = rclpy.Context()
-            rclpy.init(context=self.context, domain_id=domain,
-                       signal_handler_options=SignalHandlerOptions.NO)
-            stack.callback(rclpy.try_shutdown, context=self.context)
+            self.context = stack.enter_context(ros_context(domain))
             stack.callback(self._destroy_nodes)
             for name in (NODES if self.in_process else ()):
                 # The same parameter files a node process would get.
@@ -297,6 +293,37 @@ class LiveTrial:
     def stop(self) -> dict[str, int | None]:
         self.codes = self.graph.stop(last=('trial_recorder',))
         return self.codes
+
+
+@contextlib.contextmanager
+def ros_context(domain: int) -> Iterator[Context]:
+    """An initialised rclpy context on ``domain`` with discovery kept on this host; shut down on
+    exit.
+
+    rcl reads the discovery range and static peers from the environment, and only in
+    ``rcl_init``: the ``ROS_`` variables of ``graph.ros_environment`` are set for that call and
+    put back right after, so the caller's environment (another test's domain) stays as it was.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    wanted = {k: v for k, v in ros_environment(domain).items() if k.startswith('ROS_')}
+    saved = {k: v for k, v in os.environ.items() if k.startswith('ROS_')}
+    context = rclpy.Context()
+    try:
+        for key in saved.keys() - wanted.keys():
+            del os.environ[key]
+        os.environ.update(wanted)
+        rclpy.init(context=context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+    finally:
+        for key in wanted.keys() - saved.keys():
+            del os.environ[key]
+        os.environ.update(saved)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 def set_parameters(client: Any, parameters: list[Any], spin_until: Any, what: str,
