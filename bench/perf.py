@@ -42,11 +42,13 @@ from typing import Any
 
 import pure  # bench/pure.py, next to this script
 
+from exosuit_control.trials.config import node_parameters, TrialConfig
+
 # exosuit_control is the installed package (scripts/bootstrap), as in the node processes.
 from exosuit_control.trials.deployment import parse_deployment
-from exosuit_control.trials.graph import isolated_domain, NodeGraph, ros_environment
+from exosuit_control.trials.graph import isolated_domain, NodeGraph
+from exosuit_control.trials.live import ros_context, run_trial, set_parameters
 from exosuit_control.trials.procstat import cpu_seconds, peak_rss_mb
-from exosuit_control.trials.trial import node_parameters, run_trial, set_parameters, TrialConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 BARE = str(ROOT / 'bench' / 'bare.py')
@@ -101,10 +103,6 @@ class CpuSampler:
         return {n: 100.0 * (c1[n] - c0[n]) / (t1 - t0) for n in self.pids}
 
 
-def _ros_env(domain: int) -> None:
-    os.environ.update({k: v for k, v in ros_environment(domain).items() if k.startswith('ROS_')})
-
-
 def _wait_file(path: Path, graph: NodeGraph, timeout: float) -> dict[str, Any]:
     deadline = time.monotonic() + timeout
     while not path.exists():
@@ -151,11 +149,9 @@ def project_realtime(deployment: str, rate: float, duration: float,
     ``deployment``: a spec of ``exosuit_control.trials.deployment``, optionally followed by
     ``MONITOR_NICE`` (the monitor's own process started with ``--nice``)."""
     from diagnostic_msgs.msg import DiagnosticArray
-    import rclpy
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
-    from rclpy.signals import SignalHandlerOptions
 
     from exosuit_control.ros import qos
     from exosuit_control.ros.nodes.runner import make_executor
@@ -173,13 +169,9 @@ def project_realtime(deployment: str, rate: float, duration: float,
             alone = group == ('metabolic_monitor',)
             graph.start_group({name: parameters[name] for name in group},
                               node_args=['--nice', '10'] if niced and alone else ())
-        _ros_env(domain)
         pids = {p.name: p.pid for p in graph.processes}
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
         plant: dict[str, str] = {}
-        try:
+        with ros_context(domain) as context:
             watcher = Node('bench_watcher', context=context)
 
             def on_diagnostics(msg: DiagnosticArray) -> None:
@@ -221,8 +213,6 @@ def project_realtime(deployment: str, rate: float, duration: float,
             result['processes'] = {n: {'pid': pid, 'cpu_pct': cpu[n],
                                        'peak_rss_mb': peak_rss_mb(pid)}
                                    for n, pid in pids.items()}
-        finally:
-            rclpy.try_shutdown(context=context)
         graph.stop()
     return result
 

@@ -23,8 +23,10 @@ from rosbags.rosbag2 import Reader
 
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import decode, read_bag, recover
+from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.delivery import reported_counts
 from exosuit_control.trials.graph import isolated_domain, package_prefix
+from exosuit_control.trials.live import LiveTrial, record_trial, ros_context
 from exosuit_control.trials.recording import (
     RECORDER_METADATA_KEY,
     recording_from_bag,
@@ -32,13 +34,7 @@ from exosuit_control.trials.recording import (
     TRIAL_TOPICS,
 )
 from exosuit_control.trials.replay import replay_parameters, run_replay
-from exosuit_control.trials.trial import (
-    LiveTrial,
-    record_trial,
-    ros_context,
-    summarise,
-    TrialConfig,
-)
+from exosuit_control.trials.summary import summarise
 from exosuit_control.trials.whatif import compare_outputs, first_by_stamp, OUTPUT_TOPICS
 
 CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=1.0)

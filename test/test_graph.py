@@ -16,9 +16,10 @@ import time
 import pytest
 
 from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.graph import isolated_domain, NodeGraph, package_prefix
+from exosuit_control.trials.live import run_trial
 from exosuit_control.trials.metrics import rms
-from exosuit_control.trials.trial import run_trial, TrialConfig
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.human import HumanParams
 

@@ -6,14 +6,36 @@
 * The plant's physics depends on nothing of the control side; pure control on nothing of the
   ROS plumbing or the trial tooling.
 * ``exosuit-report`` loads no rclpy (it rebuilds results from bags alone).
+* No module imports a command-line module (one that defines ``main``) — for a constant, a type
+  or a helper — but for the node modules: ``ros.nodes.suit`` (it builds the nodes) and
+  ``trials.tables`` (the nodes' parameter tables, which live beside each node's class) may
+  import those.
 """
 
 from __future__ import annotations
 
-from importgraph import modules, reaches, ROS
+import ast
+
+from importgraph import imports, module_path, modules, PACKAGES, reaches, ROS
 import pytest
 
 PURE_LAYERS = [*modules('exosuit_sim'), *modules('exosuit_control.control')]
+EVERY_MODULE = [m for package in PACKAGES for m in modules(package)]
+
+
+def _defines_main(module: str) -> bool:
+    tree = ast.parse(module_path(module).read_text())
+    return any(isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name == 'main'
+               for node in tree.body)
+
+
+COMMAND_LINE_MODULES = [m for m in EVERY_MODULE if _defines_main(m)]
+NODE_MODULES = [m for m in COMMAND_LINE_MODULES if m.startswith('exosuit_control.ros.nodes.')
+                and m != 'exosuit_control.ros.nodes.suit']
+MAY_IMPORT = {
+    'exosuit_control.ros.nodes.suit': NODE_MODULES,  # it builds node classes
+    'exosuit_control.trials.tables': NODE_MODULES,  # the nodes' parameter tables
+}
 
 
 @pytest.mark.parametrize('module', PURE_LAYERS)
@@ -37,6 +59,26 @@ def test_pure_control_needs_no_plumbing_and_no_tooling(module):
 def test_the_report_loads_no_rclpy():
     chain = reaches('exosuit_control.trials.report', ('rclpy',))
     assert chain is None, ' -> '.join(chain)
+
+
+@pytest.mark.parametrize('module', EVERY_MODULE)
+def test_no_module_imports_a_command_line_module(module):
+    allowed = MAY_IMPORT.get(module, ())
+    found = [m for m in imports(module, lazy=True)
+             if m in COMMAND_LINE_MODULES and m != module and m not in allowed]
+    assert not found, f'{module} imports {", ".join(found)}'
+
+
+def test_the_checker_finds_the_command_line_modules():
+    for cli in ('exosuit_control.trials.trial', 'exosuit_control.trials.sweep',
+                'exosuit_control.trials.replay', 'exosuit_control.trials.report',
+                'exosuit_control.ros.nodes.suit', 'exosuit_control.ros.nodes.agc_controller'):
+        assert cli in COMMAND_LINE_MODULES, cli
+    assert 'exosuit_control.trials.cli' not in COMMAND_LINE_MODULES  # shared, has no main
+    # ... and sees an import of one, including one made inside a function.
+    assert 'exosuit_control.ros.nodes.agc_controller' in imports('exosuit_control.trials.tables')
+    assert 'exosuit_control.ros.nodes.registry' in imports('exosuit_control.trials.live',
+                                                           lazy=True)
 
 
 def test_the_checker_sees_a_violation():

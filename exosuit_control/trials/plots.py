@@ -25,7 +25,8 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-from exosuit_control.trials.trial import PAPER_FIG_8_HIGH_PAYLOAD, TrialConfig  # noqa: E402
+from exosuit_control.trials.config import TrialConfig  # noqa: E402
+from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD  # noqa: E402
 
 COLOURS = {'none': 'tab:gray', 'gc': 'tab:blue', 'agc': 'tab:red'}
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}

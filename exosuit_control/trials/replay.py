@@ -23,16 +23,11 @@ from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import Bag, read_bag, STORAGES
+from exosuit_control.trials.cli import run_guarded
+from exosuit_control.trials.config import node_parameters, TrialConfig, TrialError
 from exosuit_control.trials.graph import isolated_domain, NodeGraph
+from exosuit_control.trials.live import ros_context, set_parameters
 from exosuit_control.trials.recording import trial_metadata, TRIAL_METADATA_KEY
-from exosuit_control.trials.trial import (
-    node_parameters,
-    ros_context,
-    run_guarded,
-    set_parameters,
-    TrialConfig,
-    TrialError,
-)
 from exosuit_control.trials.whatif import (
     compare_outputs,
     format_report,
@@ -49,7 +44,7 @@ REPLAY_METADATA_KEY = 'exosuit.replay'
 def replay_parameters(bag: Bag, controller: str | None,
                       overrides: Sequence[str]) -> tuple[TrialConfig, dict[str, dict[str, Any]]]:
     """The recorded trial's configuration and the replay's controller and cable parameters."""
-    from exosuit_control.ros.nodes import agc_controller, cable_transmission
+    from exosuit_control.trials.tables import TABLES
 
     config = TrialConfig(**trial_metadata(bag))
     if controller is not None:
@@ -57,8 +52,7 @@ def replay_parameters(bag: Bag, controller: str | None,
     params = node_parameters(config)
     nodes = {'agc_controller': dict(params['agc_controller']),
              'cable_transmission': dict(params['cable_transmission'])}
-    tables = {'agc_controller': agc_controller.PARAMETERS,
-              'cable_transmission': cable_transmission.PARAMETERS}
+    tables = {name: TABLES[name] for name in nodes}
     for text in overrides:
         node, name, value = parse_override(text, tables)
         nodes[node][name] = value

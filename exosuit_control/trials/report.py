@@ -13,9 +13,9 @@ from pathlib import Path
 import sys
 
 from exosuit_control.trials.bags import read_bag
+from exosuit_control.trials.config import TrialConfig, TrialError
 from exosuit_control.trials.recording import recording_from_bag, trial_metadata
 from exosuit_control.trials.results import TrialData, write_results
-from exosuit_control.trials.trial import TrialConfig, TrialError
 
 
 def is_bag(path: Path) -> bool:

@@ -18,14 +18,11 @@ from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
+from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.metrics import reduction_percent
+from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
 from exosuit_control.trials.recording import Recording
-from exosuit_control.trials.trial import (
-    PAPER_FIG_8_HIGH_PAYLOAD,
-    PAPER_TABLE_5,
-    summarise,
-    TrialConfig,
-)
+from exosuit_control.trials.summary import summarise
 from exosuit_sim.arm import ArmParams
 
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}

@@ -21,15 +21,10 @@ from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
 from exosuit_control.ros import interrupts
 from exosuit_control.trials.bags import STORAGES
+from exosuit_control.trials.cli import add_deployment_arguments, bad_deployment, run_guarded
+from exosuit_control.trials.config import TrialConfig, TrialError
+from exosuit_control.trials.live import record_trial
 from exosuit_control.trials.results import LABELS, trial_name, TrialData, write_results
-from exosuit_control.trials.trial import (
-    add_deployment_arguments,
-    bad_deployment,
-    record_trial,
-    run_guarded,
-    TrialConfig,
-    TrialError,
-)
 from exosuit_sim.reference import REFERENCE_KINDS
 
 DEFAULT_PAYLOADS = (0.0, 3.0, 5.0, 10.0)

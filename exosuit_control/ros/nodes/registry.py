@@ -1,0 +1,44 @@
+"""The graph's four nodes by name: their classes, imported on demand, and built together.
+
+``exosuit_suit`` builds the nodes it is told to run with ``make_nodes``, and so does a trial that
+runs every node inside its own process (``exosuit_control.trials.live``). A node's module is
+imported only when that node is built, so a board without the metabolic monitor never loads the
+muscle model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import importlib
+from typing import Any
+
+from rclpy.node import Node
+
+from exosuit_control.trials.deployment import SHORT_NAMES
+
+NODE_CLASSES = {
+    'arm_plant': ('exosuit_control.ros.nodes.arm_plant', 'ArmPlantNode'),
+    'agc_controller': ('exosuit_control.ros.nodes.agc_controller', 'AgcControllerNode'),
+    'cable_transmission': ('exosuit_control.ros.nodes.cable_transmission',
+                           'CableTransmissionNode'),
+    'metabolic_monitor': ('exosuit_control.ros.nodes.metabolic_monitor', 'MetabolicMonitorNode'),
+}
+"""Node name → (module, class), imported on demand."""
+
+
+def node_class(name: str) -> Any:
+    module, cls = NODE_CLASSES[SHORT_NAMES.get(name, name)]
+    return getattr(importlib.import_module(module), cls)
+
+
+def make_nodes(names: Sequence[str], **node_options: Any) -> list[Node]:
+    """Build the named nodes (``node_options`` go to each); on failure destroy those built."""
+    nodes: list[Node] = []
+    try:
+        for name in names:
+            nodes.append(node_class(name)(**node_options))
+    except BaseException:
+        for node in nodes:
+            node.destroy_node()
+        raise
+    return nodes

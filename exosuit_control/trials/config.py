@@ -1,0 +1,86 @@
+"""A trial's configuration and the parameters it gives each node (no ROS).
+
+``TrialConfig`` is what a trial is (controller, payload, duration, rate, deployment, explicit
+parameter overrides); ``node_parameters`` turns it into each node's parameters, the same for a
+node process, a shared process or a node built in the trial's own process. A bag stores the
+configuration (``recording.TRIAL_METADATA_KEY``), so a recorded trial can be summarised and
+replayed from the bag alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    controller: str = 'agc'
+    payload_kg: float = 0.0
+    duration_s: float = 4.0
+    rate_hz: float = 1000.0
+    reference: str = 'flex'
+    estimator: str = 'least_squares'
+    gravity_feedforward: str = 'auto'
+    """``auto``: the human carries gravity only when unassisted; ``on``/``off`` force it."""
+    executor: str = 'events'
+    deployment: str = 'separate'
+    """Which nodes share a process (``exosuit_control.trials.deployment``); ``in-process`` runs
+    every node inside the trial's own process, on the observer's executor."""
+    plant: dict[str, Any] = field(default_factory=dict)
+    controller_params: dict[str, Any] = field(default_factory=dict)
+    cable: dict[str, Any] = field(default_factory=dict)
+    monitor: dict[str, Any] = field(default_factory=dict)
+    timeout_s: float = 0.0
+    """Give up after this wall time (0: 60 s + 30 × duration)."""
+    payload_step: tuple[float, float] | None = None
+    """(time s, kg): the payload changes then; GC is told, AGC is not."""
+
+    @property
+    def human_gravity(self) -> bool:
+        if self.gravity_feedforward == 'auto':
+            return self.controller == 'none'
+        return self.gravity_feedforward == 'on'
+
+    @property
+    def dt_ns(self) -> int:
+        return round(1e9 / self.rate_hz)
+
+    @property
+    def steps(self) -> int:
+        return round(self.duration_s * 1e9 / self.dt_ns)
+
+
+def node_parameters(config: TrialConfig, recorder: bool = False) -> dict[str, dict[str, Any]]:
+    """Parameters of each node for a trial; explicit overrides win.
+
+    The plant waits for its /joint_states readers: controller, cable, monitor, the trial's
+    observer and, when the trial is recorded, the recorder.
+    """
+    step: dict[str, dict[str, Any]] = {'arm_plant': {}, 'agc_controller': {}}
+    if config.payload_step is not None:
+        at, mass = float(config.payload_step[0]), float(config.payload_step[1])
+        step = {'arm_plant': {'payload_step_time': at, 'payload_step_mass': mass},
+                'agc_controller': {'gc.payload_step_time': at, 'gc.payload_step_mass': mass}}
+    return {
+        'arm_plant': {
+            'timing': 'lockstep', 'rate_hz': float(config.rate_hz),
+            'duration': float(config.duration_s), 'autostart': False,
+            'min_subscribers': 5 if recorder else 4,
+            # Lockstep: a command that takes long on a loaded machine is late, not missing.
+            'command_timeout': 5.0,
+            'payload_mass': float(config.payload_kg), 'reference.kind': config.reference,
+            'human.gravity_feedforward': config.human_gravity, **step['arm_plant'],
+            **config.plant},
+        'agc_controller': {
+            'mode': config.controller, 'rate_hz': float(config.rate_hz),
+            'estimator.kind': config.estimator, 'gc.payload_mass': float(config.payload_kg),
+            **step['agc_controller'], **config.controller_params},
+        'cable_transmission': dict(config.cable),
+        'metabolic_monitor': {'publish_rate_hz': 0.0, **config.monitor},
+    }
+
+
+class TrialError(RuntimeError):
+    pass
+

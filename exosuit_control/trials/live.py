@@ -1,0 +1,315 @@
+"""A trial run live through the node graph: start, step in lockstep, record, stop.
+
+``LiveTrial`` holds one trial's node processes (or, ``in-process``, its nodes), the observer that
+records what they publish and, with a bag, the recorder; ``record_trial`` runs it through and
+summarises it (``summary``), ``compare`` runs unassisted, GC and AGC at one payload. Every process
+is stopped whatever happens: Ctrl-C, SIGTERM, an error, a node that dies.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+import contextlib
+from dataclasses import asdict, dataclass
+import json
+import os
+from pathlib import Path
+import time
+from typing import Any, TYPE_CHECKING
+
+from exosuit_control.control.controllers import MODES
+from exosuit_control.ros import interrupts
+from exosuit_control.trials.config import node_parameters, TrialConfig, TrialError
+from exosuit_control.trials.deployment import IN_PROCESS, NODES, parse_deployment
+from exosuit_control.trials.graph import (
+    isolated_domain,
+    NodeGraph,
+    parameter_args,
+    ros_environment,
+)
+from exosuit_control.trials.metrics import reduction_percent
+from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
+from exosuit_control.trials.procstat import CpuWindow
+from exosuit_control.trials.recording import Recording, TRIAL_METADATA_KEY, TRIAL_TOPICS
+from exosuit_control.trials.summary import bag_info, summarise
+
+if TYPE_CHECKING:
+    from rclpy.context import Context
+
+
+RECORDED_STREAMS = (*TRIAL_TOPICS, '/clock')
+"""Topics whose newest stamp tells that the recorder has the trial's last sample."""
+
+
+@dataclass
+class TrialResult:
+    summary: dict[str, Any]
+    recording: Recording
+    bag: dict[str, Any] | None = None
+    """With a bag: its path, storage, message count, size and the recorder's loss check."""
+
+
+class LiveTrial:
+    """One trial's graph, observer and (with ``bag``) recorder, stopped whatever happens.
+
+    ``start`` waits for the graph (and the recorder) to connect and starts the plant,
+    ``wait_finished`` for the last sample, ``wait_recorded`` for the recorder to hold what the
+    nodes report publishing, ``stop`` stops every process (SIGINT first: the recorder closes
+    its bag). ``run_trial`` does all four; tests use the steps to act in between.
+    """
+
+    def __init__(self, config: TrialConfig, bag: Path | str | None = None,
+                 storage: str = 'mcap') -> None:
+        self.config = config
+        self.bag_path = Path(bag) if bag is not None else None
+        self.storage = storage
+        self.timeout = config.timeout_s or 60.0 + 30.0 * config.duration_s
+        self.final_stamp = config.steps * config.dt_ns
+        self._stack = contextlib.ExitStack()
+        self.in_process = config.deployment == IN_PROCESS
+        self.processes = () if self.in_process else parse_deployment(config.deployment)
+        self.nodes: list[Any] = []
+        """The graph's nodes when they run in this process (``in-process``)."""
+        self.pids: dict[str, int] = {}
+        self.process_stats: dict[str, dict[str, float]] = {}
+        """CPU % and peak RSS of each node process over the stepping loop (``procstat``)."""
+        self._usage: CpuWindow | None = None
+        self.codes: dict[str, int | None] = {}
+        self.may_exit: set[str] = set()
+        """Processes whose exit does not end the trial (a test that kills the recorder)."""
+
+    def __enter__(self) -> LiveTrial:
+        # Imported here so that `exosuit-trial --help` does not pay for rclpy.
+        from rclpy.task import Future
+
+        from exosuit_control.ros.nodes.observer import TrialObserver
+        from exosuit_control.ros.nodes.registry import make_nodes
+        from exosuit_control.ros.nodes.runner import make_executor
+
+        stack = self._stack
+        try:
+            domain = stack.enter_context(isolated_domain())
+            self.graph = stack.enter_context(NodeGraph(
+                domain, extra_args=['--executor', self.config.executor]))
+            if self.bag_path is not None:
+                if self.bag_path.exists():
+                    raise TrialError(f'{self.bag_path} exists; a bag is never overwritten')
+                self.graph.start('trial_recorder', recorder_parameters(
+                    self.config, self.bag_path, self.storage))
+            parameters = node_parameters(self.config, recorder=self.bag_path is not None)
+            for group in self.processes:
+                self.graph.start_group({name: parameters[name] for name in group})
+            self.context = stack.enter_context(ros_context(domain))
+            stack.callback(self._destroy_nodes)
+            for name in (NODES if self.in_process else ()):
+                # The same parameter files a node process would get.
+                self.nodes += make_nodes([name], context=self.context, cli_args=[
+                    '--ros-args', *parameter_args(name, parameters[name], self.graph.workdir)])
+            self.observer = TrialObserver(context=self.context)
+            self.executor = make_executor(self.config.executor, self.context)
+            for node in (*self.nodes, self.observer):
+                self.executor.add_node(node)
+            self._idle = Future()  # never done: spin_until_future_complete runs its timeout
+            self.pids = ({IN_PROCESS: os.getpid()} if self.in_process
+                         else {p.name: p.pid for p in self.graph.processes})
+            self.deadline = time.monotonic() + self.timeout
+        except BaseException:
+            stack.close()
+            raise
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stack.close()
+
+    def _destroy_nodes(self) -> None:
+        for node in self.nodes:
+            node.destroy_node()
+        self.nodes = []
+
+    @property
+    def recording(self) -> Recording:
+        return self.observer.recording
+
+    def status(self, node: str) -> dict[str, str]:
+        return self.recording.diagnostics.get(node, {})
+
+    def spin_until(self, condition: Any, what: str, timeout: float | None = None) -> None:
+        deadline = self.deadline if timeout is None else time.monotonic() + timeout
+        next_check = 0.0
+        while not condition():
+            now = time.monotonic()
+            if now >= next_check:  # waitpid on every process: not on every event
+                next_check = now + 0.1
+                for proc in self.graph.processes:
+                    if not proc.alive() and proc.name not in self.may_exit:
+                        raise TrialError(f'{proc.name} exited with status '
+                                         f'{proc.popen.returncode}:\n{proc.log_tail()}')
+            if now > deadline:
+                raise TrialError(f'timed out waiting for {what}')
+            # 10 ms at a time, not one event: in-process the executor runs every node's
+            # callbacks in between without coming back here.
+            with interrupts.deferred():
+                self.executor.spin_until_future_complete(self._idle, timeout_sec=0.01)
+
+    def start(self) -> None:
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+
+        self.spin_until(self.observer.connected, 'the graph to connect')
+        if self.bag_path is not None:
+            self.spin_until(lambda: self.status('trial_recorder').get('ready') == 'true',
+                            'the recorder to connect')
+        client = AsyncParameterClient(self.observer, 'arm_plant')
+        self.spin_until(lambda: client.services_are_ready(), 'arm_plant parameter services')
+        result = set_parameters(client, [Parameter('autostart', value=True)], self.spin_until,
+                                'arm_plant to accept autostart')
+        if result is None or not result.results[0].successful:
+            raise TrialError(f'arm_plant refused to start: {result}')
+        self._usage = CpuWindow(self.pids)
+        self._usage.start()
+
+    def wait_finished(self) -> None:
+        rec, final = self.recording, self.final_stamp
+
+        def finished() -> bool:
+            # Each stream is reliable and in order: its last sample means all of them.
+            return (self.status('arm_plant').get('finished') == 'true' and final in rec.joints
+                    and final in rec.human_torque and final in rec.reference
+                    and final in rec.estimates and final in rec.energy)
+
+        self.spin_until(finished, f'the trial to finish ({self.config.steps} steps)')
+        if self._usage is not None:
+            self.process_stats = self._usage.stop()  # while the processes still run
+
+    def recorded(self) -> bool:
+        """The recorder holds the last sample of every stream and all that was reported."""
+        status = self.status('trial_recorder')
+        return status.get('complete') == 'true' and all(
+            int(status.get(f'newest {topic}', -1)) >= self.final_stamp
+            for topic in RECORDED_STREAMS)
+
+    def wait_recorded(self, timeout: float = 10.0) -> bool:
+        """Wait (at most ``timeout``) for ``recorded``; False if it did not happen: loss."""
+        try:
+            self.spin_until(self.recorded, 'the recorder', timeout)
+        except TrialError:
+            return False
+        return True
+
+    def stop(self) -> dict[str, int | None]:
+        self.codes = self.graph.stop(last=('trial_recorder',))
+        return self.codes
+
+
+@contextlib.contextmanager
+def ros_context(domain: int) -> Iterator[Context]:
+    """An initialised rclpy context on ``domain`` with discovery kept on this host; shut down on
+    exit.
+
+    rcl reads the discovery range and static peers from the environment, and only in
+    ``rcl_init``: the ``ROS_`` variables of ``graph.ros_environment`` are set for that call and
+    put back right after, so the caller's environment (another test's domain) stays as it was.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    wanted = {k: v for k, v in ros_environment(domain).items() if k.startswith('ROS_')}
+    saved = {k: v for k, v in os.environ.items() if k.startswith('ROS_')}
+    context = rclpy.Context()
+    try:
+        for key in saved.keys() - wanted.keys():
+            del os.environ[key]
+        os.environ.update(wanted)
+        rclpy.init(context=context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+    finally:
+        for key in wanted.keys() - saved.keys():
+            del os.environ[key]
+        os.environ.update(saved)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def set_parameters(client: Any, parameters: list[Any], spin_until: Any, what: str,
+                   resend_after: float = 5.0) -> Any:
+    """``client.set_parameters`` until answered (idempotent values only); the response.
+
+    A service server can answer before its response writer has matched the client's reader
+    (``services_are_ready`` sees only the request side), and that answer is lost: a request
+    unanswered for ``resend_after`` seconds is sent again (seen once in CI: a trial waited its
+    whole timeout for the plant's answer).
+    """
+    future = client.set_parameters(parameters)
+    resend = time.monotonic() + resend_after
+
+    def answered() -> bool:
+        nonlocal future, resend
+        if future.done():
+            return True
+        if time.monotonic() > resend:
+            future = client.set_parameters(parameters)
+            resend = time.monotonic() + resend_after
+        return False
+
+    spin_until(answered, what)
+    return future.result()
+
+
+def recorder_parameters(config: TrialConfig, bag: Path, storage: str = 'mcap') -> dict[str, Any]:
+    """The trial recorder's parameters: sim time stamps, the trial description as metadata."""
+    return {'path': str(bag), 'storage': storage, 'use_sim_time': True,
+            'custom_data': json.dumps({TRIAL_METADATA_KEY: json.dumps(asdict(config))})}
+
+
+def record_trial(config: TrialConfig, bag: Path | str | None = None,
+                 storage: str = 'mcap') -> TrialResult:
+    """Run one trial through the node graph (recording it into ``bag``); summary and data."""
+    with LiveTrial(config, bag, storage) as trial:
+        trial.start()
+        trial.wait_finished()
+        if bag is not None:
+            trial.wait_recorded()
+        codes = trial.stop()
+        pids = trial.pids
+    rec = trial.recording
+    summary = summarise(config, rec)
+    summary['deployment'] = config.deployment
+    summary['exit_codes'] = codes
+    summary['failure_logs'] = trial.graph.failure_logs  # why a node did not exit with 0
+    summary['pids'] = pids
+    summary['processes'] = trial.process_stats
+    info = None
+    if bag is not None:
+        info = bag_info(Path(bag))
+        summary['bag'] = info
+    return TrialResult(summary, rec, info)
+
+
+def run_trial(config: TrialConfig, log: Any = None, bag: Path | str | None = None,
+              storage: str = 'mcap') -> dict[str, Any]:
+    """Run one trial through the node graph; return its summary."""
+    return record_trial(config, bag, storage).summary
+
+
+def compare(base: TrialConfig, log: Any = print, bag_dir: Path | None = None,
+            storage: str = 'mcap') -> dict[str, Any]:
+    """Run unassisted, GC and AGC at one payload; the paper's Table 5 and Fig. 8 measures."""
+    trials = {}
+    for controller in MODES:
+        config = TrialConfig(**{**asdict(base), 'controller': controller})
+        log(f'  running {controller} at {base.payload_kg:g} kg ...')
+        trials[controller] = run_trial(
+            config, bag=None if bag_dir is None else bag_dir / controller, storage=storage)
+    none = trials['none']
+    reductions = {
+        c: {'human_torque_rms_pct': reduction_percent(trials[c]['rms_human_torque_nm'],
+                                                      none['rms_human_torque_nm']),
+            'metabolic_pct': reduction_percent(trials[c]['metabolic_energy_j'],
+                                               none['metabolic_energy_j'])}
+        for c in ('gc', 'agc')}
+    paper = PAPER_TABLE_5.get(float(base.payload_kg))
+    return {'payload_kg': base.payload_kg, 'trials': trials, 'reduction': reductions,
+            'paper_table_5_pct': {'gc': paper[0], 'agc': paper[1]} if paper else None,
+            'paper_fig_8_high_payload_pct': dict(zip(('gc', 'agc'), PAPER_FIG_8_HIGH_PAYLOAD))}
