@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 import contextlib
+from dataclasses import asdict
 import json
 import math
 import os
@@ -138,8 +139,10 @@ def bare_run(layout: str, timing: str, steps: int, rate: float = 1000.0,
 def project_lockstep(deployment: str, steps: int, executor: str = 'events') -> dict[str, Any]:
     summary = run_trial(TrialConfig(controller='agc', payload_kg=3.0, duration_s=steps / 1000.0,
                                     deployment=deployment, executor=executor))
-    return {'steps_per_s': summary['lockstep_steps_per_s'], 'processes': summary['processes'],
-            'missed': summary['missed_commands']}
+    assert summary.run is not None
+    return {'steps_per_s': summary.lockstep_steps_per_s,
+            'processes': {name: asdict(usage) for name, usage in summary.run.processes.items()},
+            'missed': summary.missed_commands}
 
 
 def project_realtime(deployment: str, rate: float, duration: float,
@@ -239,7 +242,7 @@ def sweep_wall() -> float:
     for controller, payload in SWEEP:
         summary = run_trial(TrialConfig(controller=controller, payload_kg=payload,
                                         deployment='in-process'))
-        if summary['missed_commands'] != 0:
+        if summary.missed_commands != 0:
             raise RuntimeError(f'sweep trial {controller} {payload} kg missed commands')
     return time.monotonic() - start
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import asdict
 import json
+import math
 import os
 from pathlib import Path
 import signal
@@ -34,7 +35,7 @@ from exosuit_control.trials.recording import (
     TRIAL_TOPICS,
 )
 from exosuit_control.trials.replay import replay_parameters, run_replay
-from exosuit_control.trials.summary import summarise
+from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_control.trials.whatif import compare_outputs, first_by_stamp, OUTPUT_TOPICS
 
 CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=1.0)
@@ -96,7 +97,8 @@ def test_sigint_leaves_a_complete_bag_with_every_sample_exactly(recorded):
     for stream in STREAMS:
         assert getattr(from_bag, stream) == getattr(live, stream), stream
     assert sorted(live.joints) == list(range(0, FINAL + 1, CONFIG.dt_ns))
-    assert summarise(TrialConfig(**trial_metadata(bag)), from_bag) == summarise(CONFIG, live)
+    assert summarise(TrialConfig.from_json(trial_metadata(bag)), from_bag) == summarise(CONFIG,
+                                                                                      live)
     for topic in (*TRIAL_TOPICS, '/clock'):
         stamps = sorted({cdr_stamp(m.data) for m in bag.on(topic)})
         assert stamps == list(range(0, FINAL + 1, CONFIG.dt_ns)), topic
@@ -169,7 +171,7 @@ def test_mcap_library_reads_the_same_messages(recorded):
 def test_sqlite3_storage_round_trips(tmp_path):
     config = TrialConfig(controller='gc', payload_kg=3.0, duration_s=1.0)
     result = record_trial(config, tmp_path / 'gc_3kg', storage='sqlite3')
-    assert result.bag is not None and result.bag['complete'] and result.bag['lost'] == 0
+    assert result.bag is not None and result.bag.complete and result.bag.lost == 0
     bag = read_bag(tmp_path / 'gc_3kg')
     assert bag.storage == 'sqlite3' and bag.complete
     from_bag = recording_from_bag(bag)
@@ -265,6 +267,25 @@ def test_sweep_shows_progress_and_writes_summary_and_figures(sweep):
     for name in ('fig6_3kg.png', 'fig7_parameter_error.png', 'fig8_metabolic_reduction.png',
                  'fig9_metabolic_cost.png'):
         assert (out / name).read_bytes().startswith(b'\x89PNG'), name
+    for entry in doc['trials']:  # summary.json reads back as the summaries of the bags
+        bag = read_bag(out / 'bags' / entry['bag'])
+        config = TrialConfig.from_json(entry['config'])
+        assert config == TrialConfig.from_json(trial_metadata(bag))
+        from_bag = summarise(config, recording_from_bag(bag))
+        assert _nan_as_null(from_bag.to_json()) == entry['summary'], entry['name']
+        read_back = TrialSummary.from_json(entry['summary'])
+        assert _nan_as_null(read_back.to_json()) == entry['summary'], entry['name']
+
+
+def _nan_as_null(value):
+    """As summary.json writes it: JSON has no NaN."""
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _nan_as_null(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_nan_as_null(v) for v in value]
+    return value
 
 
 def test_report_regenerates_the_sweep_identically_from_its_bags(sweep):

@@ -1,61 +1,22 @@
-"""What the trial tooling's command lines share: deployment options, guarded runs, output.
+"""What the trial tooling's command lines share: options, checks, guarded runs, output.
 
-``exosuit-trial``, ``exosuit-sweep``, ``exosuit-replay`` and ``exosuit-report`` take their
-options, their way of stopping on Ctrl-C or an error and their text and JSON output from here.
-No ROS at import (``--help`` stays fast).
+``exosuit-trial``, ``exosuit-sweep``, ``exosuit-replay`` and ``exosuit-report`` take from here
+their deployment options, their way of stopping on Ctrl-C or an error and their text and JSON
+output. No ROS at import (``--help`` stays fast).
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
-import math
+from collections.abc import Callable, Mapping
+import json
+from pathlib import Path
 import sys
 from typing import Any, TypeVar
 
 from exosuit_control.trials.config import TrialError
 from exosuit_control.trials.deployment import IN_PROCESS, NAMED, parse_deployment
-
-
-def format_trial(s: dict[str, Any]) -> str:
-    return (f"{s['controller']:>4} {s['payload_kg']:>5g} kg"
-            f"  RMS tau_h {s['rms_human_torque_nm']:7.3f} N·m"
-            f"  peak {s['peak_human_torque_nm']:7.3f}"
-            f"  RMS e {s['rms_tracking_error_rad']:.4f} rad"
-            f"  sigma^ {s['sigma_hat_final']:.4f}/{s['sigma_true']:.4f}"
-            f"  E {s['metabolic_energy_j']:7.2f} J  missed {s['missed_commands']}"
-            f"  {s['lockstep_steps_per_s']:.0f} steps/s"
-            + ('' if 'payload_step' not in s else
-               f"\n      payload -> {s['payload_step']['payload_kg']:g} kg at "
-               f"{s['payload_step']['time_s']:g} s: sigma^ error 1 s later "
-               f"{100 * s['payload_step']['sigma_error_1s_after']:.2f} %, within 5 % after "
-               f"{s['payload_step']['sigma_settle_time_s']:.3f} s, human torque in that second "
-               f"peak {s['payload_step']['peak_human_torque_1s_after_nm']:.2f} N·m, RMS "
-               f"{s['payload_step']['rms_human_torque_1s_after_nm']:.2f} N·m"))
-
-
-def format_bag(info: dict[str, Any]) -> str:
-    loss = ('every message its publishers reported is in it' if info['complete']
-            else f"INCOMPLETE: {info['lost']} messages lost")
-    return (f"bag {info['path']} ({info['storage']}): {info['messages']} messages, "
-            f"{info['size_bytes'] / 1e6:.1f} MB; {loss}")
-
-
-def format_comparison(c: dict[str, Any]) -> str:
-    lines = [format_trial(t) for t in c['trials'].values()]
-    paper = c['paper_table_5_pct']
-    lines.append('')
-    lines.append(f"Reduction vs unassisted at {c['payload_kg']:g} kg "
-                 '(paper: Table 5 for RMS human torque, Fig. 8 for metabolic cost)')
-    lines.append('       RMS human torque          metabolic energy')
-    lines.append('       ours      paper           ours      paper (high payloads)')
-    for ctrl in ('gc', 'agc'):
-        r = c['reduction'][ctrl]
-        p = f'{paper[ctrl]:5.0f} %' if paper else '    -  '
-        fig8 = c['paper_fig_8_high_payload_pct'][ctrl]
-        lines.append(f"  {ctrl:>3}  {r['human_torque_rms_pct']:6.1f} %  {p}        "
-                     f"{r['metabolic_pct']:6.1f} %  {fig8:5.0f} %")
-    return '\n'.join(lines)
+from exosuit_control.trials.summary import BagInfo, Comparison, TrialSummary
 
 
 def add_deployment_arguments(parser: argparse.ArgumentParser) -> None:
@@ -97,7 +58,49 @@ def run_guarded(work: Callable[[], Result]) -> tuple[Result | None, int]:
         return None, 1
 
 
-def json_default(value: Any) -> Any:
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    raise TypeError(f'cannot serialise {value!r}')
+def write_json(path: Path, doc: Mapping[str, Any]) -> None:
+    """``doc`` as indented JSON (NaN written as ``NaN``, as Python's json does) into ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=2) + '\n')
+
+
+def format_trial(s: TrialSummary) -> str:
+    text = (f'{s.controller:>4} {s.payload_kg:>5g} kg'
+            f'  RMS tau_h {s.rms_human_torque_nm:7.3f} N·m'
+            f'  peak {s.peak_human_torque_nm:7.3f}'
+            f'  RMS e {s.rms_tracking_error_rad:.4f} rad'
+            f'  sigma^ {s.sigma_hat_final:.4f}/{s.sigma_true:.4f}'
+            f'  E {s.metabolic_energy_j:7.2f} J  missed {s.missed_commands}'
+            f'  {s.lockstep_steps_per_s:.0f} steps/s')
+    step = s.payload_step
+    if step is not None:
+        text += (f'\n      payload -> {step.payload_kg:g} kg at {step.time_s:g} s: sigma^ error '
+                 f'1 s later {100 * step.sigma_error_1s_after:.2f} %, within 5 % after '
+                 f'{step.sigma_settle_time_s:.3f} s, human torque in that second peak '
+                 f'{step.peak_human_torque_1s_after_nm:.2f} N·m, RMS '
+                 f'{step.rms_human_torque_1s_after_nm:.2f} N·m')
+    return text
+
+
+def format_bag(info: BagInfo) -> str:
+    loss = ('every message its publishers reported is in it' if info.complete
+            else f'INCOMPLETE: {info.lost} messages lost')
+    return (f'bag {info.path} ({info.storage}): {info.messages} messages, '
+            f'{info.size_bytes / 1e6:.1f} MB; {loss}')
+
+
+def format_comparison(c: Comparison) -> str:
+    lines = [format_trial(t) for t in c.trials.values()]
+    paper = c.paper_table_5_pct
+    lines.append('')
+    lines.append(f'Reduction vs unassisted at {c.payload_kg:g} kg '
+                 '(paper: Table 5 for RMS human torque, Fig. 8 for metabolic cost)')
+    lines.append('       RMS human torque          metabolic energy')
+    lines.append('       ours      paper           ours      paper (high payloads)')
+    for ctrl in ('gc', 'agc'):
+        r = c.reduction[ctrl]
+        p = f'{paper[ctrl]:5.0f} %' if paper else '    -  '
+        fig8 = c.paper_fig_8_high_payload_pct[ctrl]
+        lines.append(f'  {ctrl:>3}  {r.human_torque_rms_pct:6.1f} %  {p}        '
+                     f'{r.metabolic_pct:6.1f} %  {fig8:5.0f} %')
+    return '\n'.join(lines)

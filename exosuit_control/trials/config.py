@@ -9,12 +9,24 @@ replayed from the bag alone.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
+
+ParameterValue = bool | int | float | str
+"""A node parameter's value (``ros.params.Value``, without importing rclpy)."""
+NodeParameters = dict[str, dict[str, ParameterValue]]
+"""Node name → parameter name → value."""
+
+
+class TrialError(RuntimeError):
+    """A trial that could not run or finish (a node died, a timeout, a sample never seen)."""
 
 
 @dataclass(frozen=True)
 class TrialConfig:
+    """One trial: what it runs and how. Stored in its bag as JSON (``to_json``)."""
+
     controller: str = 'agc'
     payload_kg: float = 0.0
     duration_s: float = 4.0
@@ -27,10 +39,11 @@ class TrialConfig:
     deployment: str = 'separate'
     """Which nodes share a process (``exosuit_control.trials.deployment``); ``in-process`` runs
     every node inside the trial's own process, on the observer's executor."""
-    plant: dict[str, Any] = field(default_factory=dict)
-    controller_params: dict[str, Any] = field(default_factory=dict)
-    cable: dict[str, Any] = field(default_factory=dict)
-    monitor: dict[str, Any] = field(default_factory=dict)
+    plant: dict[str, ParameterValue] = field(default_factory=dict)
+    """Overrides of arm_plant's parameters (and likewise for the other three nodes)."""
+    controller_params: dict[str, ParameterValue] = field(default_factory=dict)
+    cable: dict[str, ParameterValue] = field(default_factory=dict)
+    monitor: dict[str, ParameterValue] = field(default_factory=dict)
     timeout_s: float = 0.0
     """Give up after this wall time (0: 60 s + 30 × duration)."""
     payload_step: tuple[float, float] | None = None
@@ -50,14 +63,38 @@ class TrialConfig:
     def steps(self) -> int:
         return round(self.duration_s * 1e9 / self.dt_ns)
 
+    def to_json(self) -> dict[str, Any]:
+        """The fields, as a bag's custom data and ``summary.json`` hold them."""
+        doc = asdict(self)
+        if self.payload_step is not None:
+            doc['payload_step'] = list(self.payload_step)
+        return doc
 
-def node_parameters(config: TrialConfig, recorder: bool = False) -> dict[str, dict[str, Any]]:
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> TrialConfig:
+        """The configuration ``to_json`` gave (e.g. read back from a bag).
+
+        Raises ValueError for a key that is no field (a bag of another version).
+        """
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(doc) - known)
+        if unknown:
+            raise ValueError(f'not a trial configuration field: {", ".join(unknown)}')
+        values = dict(doc)
+        step = values.get('payload_step')
+        if step is not None:
+            at, mass = step
+            values['payload_step'] = (float(at), float(mass))
+        return cls(**values)
+
+
+def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParameters:
     """Parameters of each node for a trial; explicit overrides win.
 
     The plant waits for its /joint_states readers: controller, cable, monitor, the trial's
     observer and, when the trial is recorded, the recorder.
     """
-    step: dict[str, dict[str, Any]] = {'arm_plant': {}, 'agc_controller': {}}
+    step: NodeParameters = {'arm_plant': {}, 'agc_controller': {}}
     if config.payload_step is not None:
         at, mass = float(config.payload_step[0]), float(config.payload_step[1])
         step = {'arm_plant': {'payload_step_time': at, 'payload_step_mass': mass},
@@ -79,8 +116,4 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> dict[str, di
         'cable_transmission': dict(config.cable),
         'metabolic_monitor': {'publish_rate_hz': 0.0, **config.monitor},
     }
-
-
-class TrialError(RuntimeError):
-    pass
 

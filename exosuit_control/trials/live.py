@@ -8,18 +8,23 @@ is stopped whatever happens: Ctrl-C, SIGTERM, an error, a node that dies.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 import contextlib
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, replace
 import json
 import os
 from pathlib import Path
 import time
-from typing import Any, TYPE_CHECKING
+from typing import TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
-from exosuit_control.trials.config import node_parameters, TrialConfig, TrialError
+from exosuit_control.trials.config import (
+    node_parameters,
+    ParameterValue,
+    TrialConfig,
+    TrialError,
+)
 from exosuit_control.trials.deployment import IN_PROCESS, NODES, parse_deployment
 from exosuit_control.trials.graph import (
     isolated_domain,
@@ -27,26 +32,40 @@ from exosuit_control.trials.graph import (
     parameter_args,
     ros_environment,
 )
-from exosuit_control.trials.metrics import reduction_percent
-from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
-from exosuit_control.trials.procstat import CpuWindow
+from exosuit_control.trials.procstat import CpuWindow, ProcessUsage
 from exosuit_control.trials.recording import Recording, TRIAL_METADATA_KEY, TRIAL_TOPICS
-from exosuit_control.trials.summary import bag_info, summarise
+from exosuit_control.trials.summary import (
+    bag_info,
+    BagInfo,
+    Comparison,
+    comparison,
+    summarise,
+    TrialRun,
+    TrialSummary,
+)
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # rclpy is imported where it is used: `exosuit-trial --help` stays fast
+    from rcl_interfaces.srv import SetParameters
     from rclpy.context import Context
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
 
 
 RECORDED_STREAMS = (*TRIAL_TOPICS, '/clock')
 """Topics whose newest stamp tells that the recorder has the trial's last sample."""
 
 
-@dataclass
+@dataclass(frozen=True)
 class TrialResult:
-    summary: dict[str, Any]
+    summary: TrialSummary
     recording: Recording
-    bag: dict[str, Any] | None = None
-    """With a bag: its path, storage, message count, size and the recorder's loss check."""
+    """What the observer saw, the summary's source (``results`` plots it)."""
+
+    @property
+    def bag(self) -> BagInfo | None:
+        """With a bag: its path, storage, message count, size and the recorder's loss check."""
+        return None if self.summary.run is None else self.summary.run.bag
 
 
 class LiveTrial:
@@ -68,10 +87,10 @@ class LiveTrial:
         self._stack = contextlib.ExitStack()
         self.in_process = config.deployment == IN_PROCESS
         self.processes = () if self.in_process else parse_deployment(config.deployment)
-        self.nodes: list[Any] = []
+        self.nodes: list[Node] = []
         """The graph's nodes when they run in this process (``in-process``)."""
         self.pids: dict[str, int] = {}
-        self.process_stats: dict[str, dict[str, float]] = {}
+        self.process_stats: dict[str, ProcessUsage] = {}
         """CPU % and peak RSS of each node process over the stepping loop (``procstat``)."""
         self._usage: CpuWindow | None = None
         self.codes: dict[str, int | None] = {}
@@ -133,7 +152,8 @@ class LiveTrial:
     def status(self, node: str) -> dict[str, str]:
         return self.recording.diagnostics.get(node, {})
 
-    def spin_until(self, condition: Any, what: str, timeout: float | None = None) -> None:
+    def spin_until(self, condition: Callable[[], bool], what: str,
+                   timeout: float | None = None) -> None:
         deadline = self.deadline if timeout is None else time.monotonic() + timeout
         next_check = 0.0
         while not condition():
@@ -232,8 +252,9 @@ def ros_context(domain: int) -> Iterator[Context]:
         rclpy.try_shutdown(context=context)
 
 
-def set_parameters(client: Any, parameters: list[Any], spin_until: Any, what: str,
-                   resend_after: float = 5.0) -> Any:
+def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],
+                   spin_until: Callable[[Callable[[], bool], str], object], what: str,
+                   resend_after: float = 5.0) -> SetParameters.Response | None:
     """``client.set_parameters`` until answered (idempotent values only); the response.
 
     A service server can answer before its response writer has matched the client's reader
@@ -257,10 +278,11 @@ def set_parameters(client: Any, parameters: list[Any], spin_until: Any, what: st
     return future.result()
 
 
-def recorder_parameters(config: TrialConfig, bag: Path, storage: str = 'mcap') -> dict[str, Any]:
+def recorder_parameters(config: TrialConfig, bag: Path,
+                        storage: str = 'mcap') -> dict[str, ParameterValue]:
     """The trial recorder's parameters: sim time stamps, the trial description as metadata."""
     return {'path': str(bag), 'storage': storage, 'use_sim_time': True,
-            'custom_data': json.dumps({TRIAL_METADATA_KEY: json.dumps(asdict(config))})}
+            'custom_data': json.dumps({TRIAL_METADATA_KEY: json.dumps(config.to_json())})}
 
 
 def record_trial(config: TrialConfig, bag: Path | str | None = None,
@@ -272,44 +294,26 @@ def record_trial(config: TrialConfig, bag: Path | str | None = None,
         if bag is not None:
             trial.wait_recorded()
         codes = trial.stop()
-        pids = trial.pids
-    rec = trial.recording
-    summary = summarise(config, rec)
-    summary['deployment'] = config.deployment
-    summary['exit_codes'] = codes
-    summary['failure_logs'] = trial.graph.failure_logs  # why a node did not exit with 0
-    summary['pids'] = pids
-    summary['processes'] = trial.process_stats
-    info = None
-    if bag is not None:
-        info = bag_info(Path(bag))
-        summary['bag'] = info
-    return TrialResult(summary, rec, info)
+    run = TrialRun(deployment=config.deployment, exit_codes=codes,
+                   failure_logs=dict(trial.graph.failure_logs), pids=dict(trial.pids),
+                   processes=dict(trial.process_stats),
+                   bag=None if bag is None else bag_info(Path(bag)))
+    return TrialResult(replace(summarise(config, trial.recording), run=run), trial.recording)
 
 
-def run_trial(config: TrialConfig, log: Any = None, bag: Path | str | None = None,
-              storage: str = 'mcap') -> dict[str, Any]:
+def run_trial(config: TrialConfig, bag: Path | str | None = None,
+              storage: str = 'mcap') -> TrialSummary:
     """Run one trial through the node graph; return its summary."""
     return record_trial(config, bag, storage).summary
 
 
-def compare(base: TrialConfig, log: Any = print, bag_dir: Path | None = None,
-            storage: str = 'mcap') -> dict[str, Any]:
+def compare(base: TrialConfig, log: Callable[[str], object] = print,
+            bag_dir: Path | None = None, storage: str = 'mcap') -> Comparison:
     """Run unassisted, GC and AGC at one payload; the paper's Table 5 and Fig. 8 measures."""
     trials = {}
     for controller in MODES:
-        config = TrialConfig(**{**asdict(base), 'controller': controller})
         log(f'  running {controller} at {base.payload_kg:g} kg ...')
         trials[controller] = run_trial(
-            config, bag=None if bag_dir is None else bag_dir / controller, storage=storage)
-    none = trials['none']
-    reductions = {
-        c: {'human_torque_rms_pct': reduction_percent(trials[c]['rms_human_torque_nm'],
-                                                      none['rms_human_torque_nm']),
-            'metabolic_pct': reduction_percent(trials[c]['metabolic_energy_j'],
-                                               none['metabolic_energy_j'])}
-        for c in ('gc', 'agc')}
-    paper = PAPER_TABLE_5.get(float(base.payload_kg))
-    return {'payload_kg': base.payload_kg, 'trials': trials, 'reduction': reductions,
-            'paper_table_5_pct': {'gc': paper[0], 'agc': paper[1]} if paper else None,
-            'paper_fig_8_high_payload_pct': dict(zip(('gc', 'agc'), PAPER_FIG_8_HIGH_PAYLOAD))}
+            replace(base, controller=controller),
+            bag=None if bag_dir is None else bag_dir / controller, storage=storage)
+    return comparison(base.payload_kg, trials)

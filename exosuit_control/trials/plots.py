@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import matplotlib
 
@@ -27,6 +27,33 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from exosuit_control.trials.config import TrialConfig  # noqa: E402
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD  # noqa: E402
+
+
+class TrialSeries(Protocol):
+    """What the figures read of a trial's series (``results.Series``; SI units, angles rad)."""
+
+    @property
+    def time(self) -> Sequence[float]: ...
+    @property
+    def angle(self) -> Sequence[float]: ...
+    @property
+    def reference(self) -> Sequence[float]: ...
+    @property
+    def human_torque(self) -> Sequence[float]: ...
+    @property
+    def assist_torque(self) -> Sequence[float]: ...
+    @property
+    def motor_torque(self) -> Sequence[float]: ...
+    @property
+    def energy(self) -> Sequence[float]: ...
+    @property
+    def parameter_error(self) -> Sequence[tuple[float, float, float]]: ...
+    @property
+    def parameter_error_norm(self) -> Sequence[float]: ...
+
+
+Trials = Sequence[tuple[TrialConfig, TrialSeries]]
+
 
 COLOURS = {'none': 'tab:gray', 'gc': 'tab:blue', 'agc': 'tab:red'}
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}
@@ -54,7 +81,7 @@ def _save(fig: Any, path: Path) -> Path:
     return path
 
 
-def figure_6(payload: float, trials: Sequence[tuple[TrialConfig, Any]], path: Path) -> Path:
+def figure_6(payload: float, trials: Trials, path: Path) -> Path:
     several = len({c.estimator for c, _ in trials if c.controller == 'agc'}) > 1
     fig, axes = plt.subplots(3, 2, figsize=(12, 10), sharex=True)
     (traj, human), (energy, assist), (motor, error) = axes
@@ -93,7 +120,7 @@ def figure_6(payload: float, trials: Sequence[tuple[TrialConfig, Any]], path: Pa
     return _save(fig, path)
 
 
-def figure_7(trials: Sequence[tuple[TrialConfig, Any]], path: Path) -> Path:
+def figure_7(trials: Trials, path: Path) -> Path:
     agc = [(c, s) for c, s in trials if c.controller == 'agc']
     several = len({c.estimator for c, _ in agc}) > 1
     payloads = sorted({c.payload_kg for c, _ in agc})
@@ -143,7 +170,7 @@ def figure_8(table: Sequence[dict[str, Any]], path: Path) -> Path:
     return _save(fig, path)
 
 
-def figure_9(trials: Sequence[tuple[TrialConfig, Any]], path: Path) -> Path:
+def figure_9(trials: Trials, path: Path) -> Path:
     payloads = sorted({c.payload_kg for c, _ in trials})
     columns = 2 if len(payloads) > 1 else 1
     rows = math.ceil(len(payloads) / columns)
@@ -165,7 +192,7 @@ def figure_9(trials: Sequence[tuple[TrialConfig, Any]], path: Path) -> Path:
     return _save(fig, path)
 
 
-def write_figures(out: Path, trials: Sequence[tuple[TrialConfig, Any]],
+def write_figures(out: Path, trials: Trials,
                   table: Sequence[dict[str, Any]]) -> list[Path]:
     files = []
     for payload in sorted({c.payload_kg for c, _ in trials}):

@@ -7,6 +7,7 @@ process is gone or ``/proc`` is not there.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
@@ -36,6 +37,15 @@ def peak_rss_mb(pid: int) -> float:
     return math.nan
 
 
+@dataclass(frozen=True)
+class ProcessUsage:
+    """One process over a window: its CPU use (% of one core) and its resident set's peak."""
+
+    pid: int
+    cpu_pct: float
+    peak_rss_mb: float
+
+
 class CpuWindow:
     """CPU use of some processes between ``start()`` and ``stop()``, as % of one core."""
 
@@ -48,12 +58,12 @@ class CpuWindow:
         self._t0 = time.monotonic()
         self._start = {name: cpu_seconds(pid) for name, pid in self.pids.items()}
 
-    def stop(self) -> dict[str, dict[str, float]]:
-        """{name: {pid, cpu_pct, peak_rss_mb}}; call while the processes still run."""
+    def stop(self) -> dict[str, ProcessUsage]:
+        """Each process's usage since ``start``; call while the processes still run."""
         wall = time.monotonic() - self._t0
         result = {}
         for name, pid in self.pids.items():
             used = cpu_seconds(pid) - self._start.get(name, math.nan)
-            result[name] = {'pid': pid, 'cpu_pct': 100.0 * used / wall if wall > 0 else math.nan,
-                            'peak_rss_mb': peak_rss_mb(pid)}
+            result[name] = ProcessUsage(pid, 100.0 * used / wall if wall > 0 else math.nan,
+                                        peak_rss_mb(pid))
         return result

@@ -10,21 +10,26 @@ again: a different command cannot change the samples that follow it.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
-from dataclasses import asdict, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 import json
 from pathlib import Path
 import sys
 import tempfile
 import time
-from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import Bag, read_bag, STORAGES
-from exosuit_control.trials.cli import run_guarded
-from exosuit_control.trials.config import node_parameters, TrialConfig, TrialError
+from exosuit_control.trials.cli import run_guarded, write_json
+from exosuit_control.trials.config import (
+    node_parameters,
+    NodeParameters,
+    ParameterValue,
+    TrialConfig,
+    TrialError,
+)
 from exosuit_control.trials.graph import isolated_domain, NodeGraph
 from exosuit_control.trials.live import ros_context, set_parameters
 from exosuit_control.trials.recording import trial_metadata, TRIAL_METADATA_KEY
@@ -39,20 +44,21 @@ from exosuit_sim.arm import ArmParams
 
 REPLAY_METADATA_KEY = 'exosuit.replay'
 """Bag custom data of a replay's bag: the source bag and the overrides (JSON)."""
+REPLAYED_NODES = ('agc_controller', 'cable_transmission')
+"""The nodes a replay starts afresh (and whose parameters ``--param`` may change)."""
 
 
 def replay_parameters(bag: Bag, controller: str | None,
-                      overrides: Sequence[str]) -> tuple[TrialConfig, dict[str, dict[str, Any]]]:
+                      overrides: Sequence[str]) -> tuple[TrialConfig, NodeParameters]:
     """The recorded trial's configuration and the replay's controller and cable parameters."""
     from exosuit_control.trials.tables import TABLES
 
-    config = TrialConfig(**trial_metadata(bag))
+    config = TrialConfig.from_json(trial_metadata(bag))
     if controller is not None:
         config = replace(config, controller=controller)
     params = node_parameters(config)
-    nodes = {'agc_controller': dict(params['agc_controller']),
-             'cable_transmission': dict(params['cable_transmission'])}
-    tables = {name: TABLES[name] for name in nodes}
+    nodes = {name: dict(params[name]) for name in REPLAYED_NODES}
+    tables = {name: TABLES[name] for name in REPLAYED_NODES}
     for text in overrides:
         node, name, value = parse_override(text, tables)
         nodes[node][name] = value
@@ -65,13 +71,13 @@ def replay_parameters(bag: Bag, controller: str | None,
     return config, nodes
 
 
-def _changed(before: dict[str, Any], after: dict[str, Any]) -> dict[str, Any]:
+def _changed(before: Mapping[str, ParameterValue],
+             after: Mapping[str, ParameterValue]) -> dict[str, ParameterValue]:
     return {k: v for k, v in after.items() if before.get(k) != v}
 
 
-def run_replay(source: Path, out: Path, config: TrialConfig,
-               nodes: dict[str, dict[str, Any]], storage: str = 'mcap',
-               log: Any = print) -> dict[str, str]:
+def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParameters,
+               storage: str = 'mcap', log: Callable[[str], object] = print) -> dict[str, str]:
     """Play ``source``'s plant samples to the nodes; record their commands into ``out``.
 
     Returns the player's last status (``missed``, ``resends``, ``stale`` answers).
@@ -87,7 +93,7 @@ def run_replay(source: Path, out: Path, config: TrialConfig,
     last = max((s for m in bag.on('/joint_states') if (s := cdr_stamp(m.data)) is not None),
                default=0)
     timeout = 60.0 + 30.0 * max(config.duration_s, last * 1e-9)
-    custom = {TRIAL_METADATA_KEY: json.dumps(asdict(config)),
+    custom = {TRIAL_METADATA_KEY: json.dumps(config.to_json()),
               REPLAY_METADATA_KEY: json.dumps({'source': str(source), 'open_loop': True})}
     with isolated_domain() as domain, NodeGraph(
             domain, extra_args=['--executor', config.executor]) as graph:
@@ -107,7 +113,8 @@ def run_replay(source: Path, out: Path, config: TrialConfig,
             deadline = time.monotonic() + timeout
             status = watcher.recording.diagnostics
 
-            def spin_until(condition: Any, what: str, limit: float | None = None) -> bool:
+            def spin_until(condition: Callable[[], bool], what: str,
+                           limit: float | None = None) -> bool:
                 end = deadline if limit is None else min(deadline, time.monotonic() + limit)
                 while not condition():
                     graph.check_alive()
@@ -188,8 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     report['player'] = {k: player.get(k) for k in ('missed', 'resends', 'stale')}
     print(format_report(report))
     if args.summary_json:
-        args.summary_json.parent.mkdir(parents=True, exist_ok=True)
-        args.summary_json.write_text(json.dumps(report, indent=2) + '\n')
+        write_json(args.summary_json, report)
     return 0
 
 

@@ -45,7 +45,8 @@ def load_trial(path: Path) -> TrialData:
     if not bag.complete:
         raise ValueError(f'{path} was never closed (its recorder was killed); '
                          'exosuit_control.trials.bags.recover reads what it kept')
-    return TrialData(path.name, TrialConfig(**trial_metadata(bag)), recording_from_bag(bag))
+    return TrialData(path.name, TrialConfig.from_json(trial_metadata(bag)),
+                     recording_from_bag(bag))
 
 
 def build_parser() -> argparse.ArgumentParser:

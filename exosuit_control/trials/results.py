@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import csv
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 import json
 import math
 from pathlib import Path
@@ -22,7 +22,7 @@ from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.metrics import reduction_percent
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
 from exosuit_control.trials.recording import Recording
-from exosuit_control.trials.summary import summarise
+from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_sim.arm import ArmParams
 
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}
@@ -96,7 +96,7 @@ def _finite(value: Any) -> Any:
     return value
 
 
-def sweep_table(trials: Sequence[tuple[TrialData, dict[str, Any]]]) -> list[dict[str, Any]]:
+def sweep_table(trials: Sequence[tuple[TrialData, TrialSummary]]) -> list[dict[str, Any]]:
     """One row per payload and estimator: Table 5 and Fig. 8 measures, σ̂ convergence."""
     by_key = {(t.config.payload_kg, t.config.controller, t.config.estimator): s
               for t, s in trials}
@@ -118,21 +118,20 @@ def sweep_table(trials: Sequence[tuple[TrialData, dict[str, Any]]]) -> list[dict
             agc = present.get('agc')
             row: dict[str, Any] = {
                 'payload_kg': payload, 'estimator': estimator,
-                'rms_human_torque_nm': {c: s['rms_human_torque_nm'] for c, s in present.items()},
-                'metabolic_energy_j': {c: s['metabolic_energy_j'] for c, s in present.items()},
+                'rms_human_torque_nm': {c: s.rms_human_torque_nm for c, s in present.items()},
+                'metabolic_energy_j': {c: s.metabolic_energy_j for c, s in present.items()},
                 'human_torque_reduction_pct': {
-                    c: reduction_percent(present[c]['rms_human_torque_nm'],
-                                         none['rms_human_torque_nm'])
+                    c: reduction_percent(present[c].rms_human_torque_nm,
+                                         none.rms_human_torque_nm)
                     for c in ('gc', 'agc') if c in present and none is not None},
                 'metabolic_reduction_pct': {
-                    c: reduction_percent(present[c]['metabolic_energy_j'],
-                                         none['metabolic_energy_j'])
+                    c: reduction_percent(present[c].metabolic_energy_j, none.metabolic_energy_j)
                     for c in ('gc', 'agc') if c in present and none is not None},
                 'paper_table_5_pct': {'gc': paper[0], 'agc': paper[1]} if paper else None,
-                'sigma_convergence_time_s': agc['sigma_convergence_time_s'] if agc else None,
-                'sigma_error_at_1s': agc['sigma_error_at_1s'] if agc else None,
-                'sigma_error_final': agc['sigma_error_final'] if agc else None,
-                'missed_commands': sum(s['missed_commands'] for s in present.values()),
+                'sigma_convergence_time_s': agc.sigma_convergence_time_s if agc else None,
+                'sigma_error_at_1s': agc.sigma_error_at_1s if agc else None,
+                'sigma_error_final': agc.sigma_error_final if agc else None,
+                'missed_commands': sum(s.missed_commands for s in present.values()),
             }
             rows.append(row)
     return rows
@@ -177,8 +176,8 @@ def summary_document(trials: Sequence[TrialData]) -> tuple[dict[str, Any],
     ordered = sorted(trials, key=_order)
     summaries = [(t, summarise(t.config, t.recording)) for t in ordered]
     doc = {
-        'trials': [{'name': t.name, 'bag': t.name, 'config': asdict(t.config), 'summary': s}
-                   for t, s in summaries],
+        'trials': [{'name': t.name, 'bag': t.name, 'config': t.config.to_json(),
+                    'summary': s.to_json()} for t, s in summaries],
         'table': sweep_table(summaries),
         'paper': {'table_5_pct': {f'{k:g}': {'gc': v[0], 'agc': v[1]}
                                   for k, v in PAPER_TABLE_5.items()},

@@ -1,29 +1,200 @@
-"""A trial's summary: its figures, from what its observer recorded (live or from a bag)."""
+"""A trial's summary: its figures, from what its observer recorded (live or from a bag).
+
+``summarise`` gives a ``TrialSummary`` from a ``Recording``; a live trial adds how it ran
+(``TrialRun``: deployment, exit codes, processes, bag) once its processes have stopped. The
+JSON form (``to_json``: the summary of ``exosuit-trial --summary-json`` and of a sweep's
+``summary.json``) is flat, a key per figure, the payload step's transient first and the run's
+facts last; ``from_json`` reads it back (a ``null`` float, as ``summary.json`` writes NaN, is
+NaN again). ``comparison`` gives the paper's reductions from the three trials at one payload.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 from exosuit_control.trials.bags import read_metadata
 from exosuit_control.trials.config import TrialConfig, TrialError
-from exosuit_control.trials.metrics import convergence_time, peak, relative_error, rms
+from exosuit_control.trials.metrics import (
+    convergence_time,
+    peak,
+    reduction_percent,
+    relative_error,
+    rms,
+)
+from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
+from exosuit_control.trials.procstat import ProcessUsage
 from exosuit_control.trials.recording import RECORDER_METADATA_KEY, Recording
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.energy import ENERGY_NAMES
 
+Theta = tuple[float, float, float]
+"""Θ = [I (kg·m²), b (N·m·s/rad), σ (kg·m)]."""
 
-def bag_info(path: Path) -> dict[str, Any]:
+
+@dataclass(frozen=True)
+class PayloadStepTransient:
+    """What a payload change mid-trial did: σ̂ relearning, the human torque in the second after."""
+
+    time_s: float
+    payload_kg: float
+    """The payload from ``time_s`` on."""
+    sigma_true_after: float
+    sigma_error_1s_after: float
+    """|σ̂ − σ|/σ one second after the change."""
+    sigma_settle_time_s: float
+    """From the change until σ̂ stays within 5 % of the new σ."""
+    peak_human_torque_1s_after_nm: float
+    rms_human_torque_1s_after_nm: float
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    """A recorded trial's bag, from its metadata: size and the recorder's loss check."""
+
+    path: str
+    storage: str
+    messages: int
+    size_bytes: int
+    complete: bool
+    """Every message the nodes reported publishing is in the bag."""
+    lost: int
+    """Messages missing from the bag (-1: the recorder made no check)."""
+
+
+def bag_info(path: Path) -> BagInfo:
     """What the trial reports about its bag, from the bag's metadata alone."""
     meta = read_metadata(path)
     check = json.loads(meta['custom_data'].get(RECORDER_METADATA_KEY, '{}') or '{}')
-    return {'path': str(path), 'storage': meta['storage'], 'messages': meta['messages'],
-            'size_bytes': sum(f.stat().st_size for f in path.iterdir() if f.is_file()),
-            'complete': bool(check.get('complete', False)), 'lost': int(check.get('lost', -1))}
+    return BagInfo(path=str(path), storage=str(meta['storage']), messages=int(meta['messages']),
+                   size_bytes=sum(f.stat().st_size for f in path.iterdir() if f.is_file()),
+                   complete=bool(check.get('complete', False)), lost=int(check.get('lost', -1)))
 
 
-def summarise(config: TrialConfig, rec: Recording) -> dict[str, Any]:
+@dataclass(frozen=True)
+class TrialRun:
+    """How a live trial ran (not what it measured): wall-clock facts, known once it stopped."""
+
+    deployment: str
+    exit_codes: dict[str, int | None]
+    """Each node process's exit status (None: it would not stop); empty in-process."""
+    failure_logs: dict[str, str]
+    """The end of the log of each process that did not exit with 0."""
+    pids: dict[str, int]
+    processes: dict[str, ProcessUsage]
+    """CPU % and peak RSS of each process over the stepping loop."""
+    bag: BagInfo | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        doc: dict[str, Any] = {
+            'deployment': self.deployment, 'exit_codes': dict(self.exit_codes),
+            'failure_logs': dict(self.failure_logs), 'pids': dict(self.pids),
+            'processes': {name: asdict(usage) for name, usage in self.processes.items()}}
+        if self.bag is not None:
+            doc['bag'] = asdict(self.bag)
+        return doc
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> TrialRun:
+        bag = doc.get('bag')
+        return cls(deployment=str(doc['deployment']), exit_codes=dict(doc['exit_codes']),
+                   failure_logs=dict(doc['failure_logs']), pids=dict(doc['pids']),
+                   processes={name: ProcessUsage(int(u['pid']), _float(u['cpu_pct']),
+                                                 _float(u['peak_rss_mb']))
+                              for name, u in doc['processes'].items()},
+                   bag=None if bag is None else BagInfo(**bag))
+
+
+@dataclass(frozen=True)
+class TrialSummary:
+    """A trial's figures (SI units; torques N·m, angles rad, energy J)."""
+
+    controller: str
+    payload_kg: float
+    duration_s: float
+    rate_hz: float
+    reference: str
+    estimator: str
+    human_gravity_feedforward: bool
+    steps: int
+    samples_observed: int
+    rms_human_torque_nm: float
+    peak_human_torque_nm: float
+    rms_tracking_error_rad: float
+    max_tracking_error_rad: float
+    sigma_true: float
+    """σ at the end (after a payload step: the new payload's)."""
+    sigma_hat_final: float
+    sigma_error_final: float
+    sigma_error_at_1s: float
+    """|σ̂ − σ|/σ at 1 s, against the starting payload's σ."""
+    sigma_convergence_time_s: float
+    """Until σ̂ stays within 5 % of the starting payload's σ (NaN: never)."""
+    theta_true: Theta
+    theta_hat_final: Theta
+    missed_commands: int
+    """The plant's counts (-1: it never reported them)."""
+    stale_commands: int
+    resends: int
+    metabolic_energy_j: float
+    metabolic_terms_j: dict[str, float]
+    """The monitor's energy terms (``exosuit_sim.energy.ENERGY_NAMES``), ``total`` included."""
+    lockstep_steps_per_s: float
+    """Wall-clock speed of the plant's stepping loop (NaN: not reported)."""
+    payload_step: PayloadStepTransient | None = None
+    run: TrialRun | None = None
+    """How it ran; None for a summary of a recording alone (``summarise``)."""
+
+    def to_json(self) -> dict[str, Any]:
+        """The flat JSON form (key order: the transient, the figures, the run's facts)."""
+        doc: dict[str, Any] = {}
+        if self.payload_step is not None:
+            doc['payload_step'] = asdict(self.payload_step)
+        for f in fields(self):
+            if f.name not in _NESTED:
+                value = getattr(self, f.name)
+                doc[f.name] = (list(value) if isinstance(value, tuple)
+                               else dict(value) if isinstance(value, dict) else value)
+        if self.run is not None:
+            doc.update(self.run.to_json())
+        return doc
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> TrialSummary:
+        """The summary ``to_json`` gave, or a sweep's ``summary.json`` holds (NaN as null)."""
+        values: dict[str, Any] = {}
+        for f in fields(cls):
+            if f.name in _NESTED:
+                continue
+            value = doc[f.name]
+            if f.type == 'float':
+                value = _float(value)
+            elif f.type == 'Theta':
+                value = (_float(value[0]), _float(value[1]), _float(value[2]))
+            elif f.type == 'dict[str, float]':
+                value = {k: _float(v) for k, v in value.items()}
+            values[f.name] = value
+        step = doc.get('payload_step')
+        if step is not None:
+            values['payload_step'] = PayloadStepTransient(
+                **{k: _float(v) for k, v in step.items()})
+        if 'deployment' in doc:
+            values['run'] = TrialRun.from_json(doc)
+        return cls(**values)
+
+
+_NESTED = ('payload_step', 'run')
+
+
+def _float(value: Any) -> float:
+    return math.nan if value is None else float(value)
+
+
+def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
     """The trial's figures, from what the observer recorded."""
     stamps = sorted(rec.joints)
     expected = config.steps + 1
@@ -44,7 +215,7 @@ def summarise(config: TrialConfig, rec: Recording) -> dict[str, Any]:
     final = rec.estimates[stamps[-1]]
     terms = dict(zip(ENERGY_NAMES, rec.energy[max(rec.energy)]))
     plant = rec.diagnostics.get('arm_plant', {})
-    transient = {}
+    transient = None
     if config.payload_step is not None:
         at, mass = config.payload_step
         arm = ArmParams(payload_mass=mass)
@@ -52,39 +223,86 @@ def summarise(config: TrialConfig, rec: Recording) -> dict[str, Any]:
         first = round(at * per_second)
         window = [rec.human_torque[s] for s in stamps[first + 1:first + 1 + per_second]]
         after = stamps[min(first + per_second, len(stamps) - 1)]
-        transient = {'payload_step': {
-            'time_s': at, 'payload_kg': mass, 'sigma_true_after': sigma,
-            'sigma_error_1s_after': relative_error(rec.estimates[after][2], sigma),
-            'sigma_settle_time_s': convergence_time(times[first:], sigma_hat[first:], sigma,
-                                                    0.05) - at,
-            'peak_human_torque_1s_after_nm': peak(window),
-            'rms_human_torque_1s_after_nm': rms(window)}}
-    return {**transient,
-        'controller': config.controller,
-        'payload_kg': config.payload_kg,
-        'duration_s': config.duration_s,
-        'rate_hz': config.rate_hz,
-        'reference': config.reference,
-        'estimator': config.estimator,
-        'human_gravity_feedforward': config.human_gravity,
-        'steps': config.steps,
-        'samples_observed': len(stamps),
-        'rms_human_torque_nm': rms(human),
-        'peak_human_torque_nm': peak(human),
-        'rms_tracking_error_rad': rms(errors),
-        'max_tracking_error_rad': peak(errors),
-        'sigma_true': sigma,
-        'sigma_hat_final': final[2],
-        'sigma_error_final': relative_error(final[2], sigma),
-        'sigma_error_at_1s': relative_error(sigma_hat[min(per_second, len(stamps) - 1)],
-                                            sigma_start),
-        'sigma_convergence_time_s': convergence_time(times, sigma_hat, sigma_start, 0.05),
-        'theta_true': list(arm.theta),
-        'theta_hat_final': final[:3],
-        'missed_commands': int(plant.get('missed_commands', -1)),
-        'stale_commands': int(plant.get('stale_commands', -1)),
-        'resends': int(plant.get('resends', -1)),
-        'metabolic_energy_j': terms['total'],
-        'metabolic_terms_j': terms,
-        'lockstep_steps_per_s': float(plant.get('lockstep_steps_per_s', 'nan')),
-    }
+        transient = PayloadStepTransient(
+            time_s=at, payload_kg=mass, sigma_true_after=sigma,
+            sigma_error_1s_after=relative_error(rec.estimates[after][2], sigma),
+            sigma_settle_time_s=convergence_time(times[first:], sigma_hat[first:], sigma,
+                                                 0.05) - at,
+            peak_human_torque_1s_after_nm=peak(window),
+            rms_human_torque_1s_after_nm=rms(window))
+    return TrialSummary(
+        controller=config.controller,
+        payload_kg=config.payload_kg,
+        duration_s=config.duration_s,
+        rate_hz=config.rate_hz,
+        reference=config.reference,
+        estimator=config.estimator,
+        human_gravity_feedforward=config.human_gravity,
+        steps=config.steps,
+        samples_observed=len(stamps),
+        rms_human_torque_nm=rms(human),
+        peak_human_torque_nm=peak(human),
+        rms_tracking_error_rad=rms(errors),
+        max_tracking_error_rad=peak(errors),
+        sigma_true=sigma,
+        sigma_hat_final=final[2],
+        sigma_error_final=relative_error(final[2], sigma),
+        sigma_error_at_1s=relative_error(sigma_hat[min(per_second, len(stamps) - 1)],
+                                         sigma_start),
+        sigma_convergence_time_s=convergence_time(times, sigma_hat, sigma_start, 0.05),
+        theta_true=arm.theta,
+        theta_hat_final=(final[0], final[1], final[2]),
+        missed_commands=int(plant.get('missed_commands', -1)),
+        stale_commands=int(plant.get('stale_commands', -1)),
+        resends=int(plant.get('resends', -1)),
+        metabolic_energy_j=terms['total'],
+        metabolic_terms_j=terms,
+        lockstep_steps_per_s=float(plant.get('lockstep_steps_per_s', 'nan')),
+        payload_step=transient,
+    )
+
+
+@dataclass(frozen=True)
+class Reduction:
+    """Reduction against unassisted, %: the paper's Table 5 and Fig. 8 measures."""
+
+    human_torque_rms_pct: float
+    metabolic_pct: float
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Unassisted, GC and AGC at one payload, and what the paper reports there."""
+
+    payload_kg: float
+    trials: dict[str, TrialSummary]
+    """Controller (``none``, ``gc``, ``agc``) → its trial."""
+    reduction: dict[str, Reduction]
+    """``gc``, ``agc`` → its reductions against ``none``."""
+    paper_table_5_pct: dict[str, float] | None
+    """The paper's Table 5 at this payload (None: a payload it did not test)."""
+    paper_fig_8_high_payload_pct: dict[str, float]
+
+    def to_json(self) -> dict[str, Any]:
+        return {'payload_kg': self.payload_kg,
+                'trials': {c: s.to_json() for c, s in self.trials.items()},
+                'reduction': {c: asdict(r) for c, r in self.reduction.items()},
+                'paper_table_5_pct': (None if self.paper_table_5_pct is None
+                                      else dict(self.paper_table_5_pct)),
+                'paper_fig_8_high_payload_pct': dict(self.paper_fig_8_high_payload_pct)}
+
+
+def comparison(payload_kg: float, trials: Mapping[str, TrialSummary]) -> Comparison:
+    """The reductions of GC and AGC against unassisted (``trials`` holds all three)."""
+    none = trials['none']
+    reductions = {
+        c: Reduction(human_torque_rms_pct=reduction_percent(trials[c].rms_human_torque_nm,
+                                                            none.rms_human_torque_nm),
+                     metabolic_pct=reduction_percent(trials[c].metabolic_energy_j,
+                                                     none.metabolic_energy_j))
+        for c in ('gc', 'agc')}
+    paper = PAPER_TABLE_5.get(float(payload_kg))
+    return Comparison(
+        payload_kg=payload_kg, trials=dict(trials), reduction=reductions,
+        paper_table_5_pct={'gc': paper[0], 'agc': paper[1]} if paper else None,
+        paper_fig_8_high_payload_pct=dict(zip(('gc', 'agc'), PAPER_FIG_8_HIGH_PAYLOAD)))

@@ -10,12 +10,11 @@ observer recorded. ``exosuit-report DIR`` rebuilds the same files from the bags 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 import sys
 import time
-from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
@@ -45,7 +44,7 @@ def conditions(payloads: Sequence[float], controllers: Sequence[str],
 
 
 def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
-              log: Any = print) -> list[TrialData]:
+              log: Callable[..., object] = print) -> list[TrialData]:
     bags = out / 'bags'
     taken = [trial_name(c) for c in configs if (bags / trial_name(c)).exists()]
     if taken:
@@ -61,11 +60,11 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
         result = record_trial(config, bags / name, storage)
         s, bag = result.summary, result.bag
         assert bag is not None
-        loss = '' if bag['complete'] else f"  INCOMPLETE BAG: {bag['lost']} messages lost"
-        log(f"      RMS tau_h {s['rms_human_torque_nm']:.3f} N·m, "
-            f"E {s['metabolic_energy_j']:.2f} J, sigma^ {s['sigma_hat_final']:.4f}/"
-            f"{s['sigma_true']:.4f}, missed {s['missed_commands']}; bag {bag['messages']} "
-            f"messages, {bag['size_bytes'] / 1e6:.1f} MB; {time.perf_counter() - began:.1f} s"
+        loss = '' if bag.complete else f'  INCOMPLETE BAG: {bag.lost} messages lost'
+        log(f'      RMS tau_h {s.rms_human_torque_nm:.3f} N·m, '
+            f'E {s.metabolic_energy_j:.2f} J, sigma^ {s.sigma_hat_final:.4f}/'
+            f'{s.sigma_true:.4f}, missed {s.missed_commands}; bag {bag.messages} '
+            f'messages, {bag.size_bytes / 1e6:.1f} MB; {time.perf_counter() - began:.1f} s'
             f'{loss}', flush=True)
         trials.append(TrialData(name, config, result.recording))
     log(f'{len(configs)} trials in {time.perf_counter() - start:.0f} s', flush=True)

@@ -11,10 +11,8 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
-import json
 from pathlib import Path
 import sys
-from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
@@ -26,11 +24,12 @@ from exosuit_control.trials.cli import (
     format_bag,
     format_comparison,
     format_trial,
-    json_default,
     run_guarded,
+    write_json,
 )
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import compare, run_trial
+from exosuit_control.trials.summary import Comparison, TrialSummary
 from exosuit_sim.reference import REFERENCE_KINDS
 
 
@@ -85,25 +84,25 @@ def main(argv: Sequence[str] | None = None) -> int:
                          estimator=args.estimator, gravity_feedforward=args.human_gravity,
                          executor=args.executor, deployment=args.deployment,
                          payload_step=args.payload_step)
-    def work() -> dict[str, Any]:
+
+    def work() -> TrialSummary | Comparison:
         if args.compare:
             print(f'exosuit-trial --compare at {args.payload:g} kg '
                   f'({args.duration:g} s at {args.rate:g} Hz, {args.estimator})')
-            result = compare(config, bag_dir=args.bag, storage=args.storage)
-            print(format_comparison(result))
-        else:
-            result = run_trial(config, bag=args.bag, storage=args.storage)
-            print(format_trial(result))
-            if args.bag:
-                print(format_bag(result['bag']))
-        return result
+            comparison = compare(config, bag_dir=args.bag, storage=args.storage)
+            print(format_comparison(comparison))
+            return comparison
+        summary = run_trial(config, bag=args.bag, storage=args.storage)
+        print(format_trial(summary))
+        if summary.run is not None and summary.run.bag is not None:
+            print(format_bag(summary.run.bag))
+        return summary
 
     result, status = run_guarded(work)
     if result is None:
         return status
     if args.summary_json:
-        args.summary_json.parent.mkdir(parents=True, exist_ok=True)
-        args.summary_json.write_text(json.dumps(result, indent=2, default=json_default) + '\n')
+        write_json(args.summary_json, result.to_json())
     return 0
 
 

@@ -1,0 +1,143 @@
+"""The trial summary's typed form and its JSON: the keys and their order stay those every
+``summary.json`` and ``--summary-json`` file has; ``from_json`` reads back what ``to_json`` wrote.
+
+A short synthetic recording (no nodes): the figures themselves are checked against the offline
+loop and the paper in test_graph.py.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+import json
+import math
+
+import pytest
+
+from exosuit_control.ros.conversions import JointSample
+from exosuit_control.trials.config import TrialConfig, TrialError
+from exosuit_control.trials.procstat import ProcessUsage
+from exosuit_control.trials.recording import Recording
+from exosuit_control.trials.summary import (
+    BagInfo,
+    comparison,
+    summarise,
+    TrialRun,
+    TrialSummary,
+)
+from exosuit_sim.arm import ArmParams
+from exosuit_sim.energy import ENERGY_NAMES
+
+FIGURES = [
+    'controller', 'payload_kg', 'duration_s', 'rate_hz', 'reference', 'estimator',
+    'human_gravity_feedforward', 'steps', 'samples_observed', 'rms_human_torque_nm',
+    'peak_human_torque_nm', 'rms_tracking_error_rad', 'max_tracking_error_rad', 'sigma_true',
+    'sigma_hat_final', 'sigma_error_final', 'sigma_error_at_1s', 'sigma_convergence_time_s',
+    'theta_true', 'theta_hat_final', 'missed_commands', 'stale_commands', 'resends',
+    'metabolic_energy_j', 'metabolic_terms_j', 'lockstep_steps_per_s']
+"""The keys of a summary before it was typed, in their order (exosuit-trial --summary-json)."""
+RUN = ['deployment', 'exit_codes', 'failure_logs', 'pids', 'processes']
+
+
+def recording(config: TrialConfig, sigma: float, torque: float = 0.5) -> Recording:
+    rec = Recording()
+    for k in range(config.steps + 1):
+        stamp = k * config.dt_ns
+        rec.joints[stamp] = JointSample(stamp, 0.01 * k, 0.1, 1.0, 2.0, 3.0, 0.2)
+        rec.human_torque[stamp] = torque * (-1) ** k
+        rec.reference[stamp] = 0.01 * k - 0.001
+        rec.estimates[stamp] = [0.02, 0.0, sigma, 0.0]
+        rec.energy[stamp] = [0.1 * k] * len(ENERGY_NAMES)
+    rec.diagnostics['arm_plant'] = {'missed_commands': '0', 'stale_commands': '1',
+                                    'resends': '2', 'lockstep_steps_per_s': '950.5'}
+    return rec
+
+
+CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=2.0, rate_hz=100.0)
+SIGMA = ArmParams(payload_mass=3.0).sigma
+RUN_FACTS = TrialRun(deployment='board', exit_codes={'arm_plant': 0, 'monitor': None},
+                     failure_logs={'monitor': 'stopped by SIGKILL'}, pids={'arm_plant': 12},
+                     processes={'arm_plant': ProcessUsage(12, 33.5, 75.25)},
+                     bag=BagInfo('/tmp/b', 'mcap', 100, 2048, True, 0))
+
+
+def test_summary_figures():
+    s = summarise(CONFIG, recording(CONFIG, SIGMA))
+    assert s.steps == 200 and s.samples_observed == 201
+    assert s.rms_human_torque_nm == pytest.approx(0.5) and s.peak_human_torque_nm == 0.5
+    assert s.rms_tracking_error_rad == pytest.approx(0.001)
+    assert s.sigma_true == SIGMA and s.sigma_error_final == 0.0
+    assert s.sigma_convergence_time_s == 0.0 and s.theta_true == ArmParams(payload_mass=3.0).theta
+    assert (s.missed_commands, s.stale_commands, s.resends) == (0, 1, 2)
+    assert s.metabolic_energy_j == pytest.approx(20.0) and s.lockstep_steps_per_s == 950.5
+    assert s.payload_step is None and s.run is None
+
+
+def test_json_keys_are_those_of_the_untyped_summary_in_their_order():
+    s = summarise(CONFIG, recording(CONFIG, SIGMA))
+    assert list(s.to_json()) == FIGURES
+    assert list(replace(s, run=RUN_FACTS).to_json()) == [*FIGURES, *RUN, 'bag']
+    stepped = replace(CONFIG, payload_step=(1.0, 5.0))
+    s = summarise(stepped, recording(stepped, SIGMA))
+    assert s.payload_step is not None
+    assert list(s.to_json()) == ['payload_step', *FIGURES]
+    assert list(s.to_json()['payload_step']) == [
+        'time_s', 'payload_kg', 'sigma_true_after', 'sigma_error_1s_after',
+        'sigma_settle_time_s', 'peak_human_torque_1s_after_nm', 'rms_human_torque_1s_after_nm']
+    assert s.sigma_true == ArmParams(payload_mass=5.0).sigma
+    assert math.isnan(s.payload_step.sigma_settle_time_s)  # σ̂ never learnt the 5 kg
+    doc = replace(s, run=RUN_FACTS).to_json()
+    assert doc['processes'] == {'arm_plant': {'pid': 12, 'cpu_pct': 33.5, 'peak_rss_mb': 75.25}}
+    assert doc['bag'] == {'path': '/tmp/b', 'storage': 'mcap', 'messages': 100,
+                          'size_bytes': 2048, 'complete': True, 'lost': 0}
+    assert doc['theta_true'] == list(ArmParams(payload_mass=5.0).theta)  # after the step
+
+
+@pytest.mark.parametrize('payload_step', [None, (1.0, 5.0)])
+@pytest.mark.parametrize('run', [None, RUN_FACTS, replace(RUN_FACTS, bag=None)])
+def test_from_json_reads_back_what_to_json_wrote(payload_step, run):
+    config = replace(CONFIG, payload_step=payload_step)
+    s = replace(summarise(config, recording(config, SIGMA * 1.2)), run=run)
+    text = json.dumps(s.to_json(), indent=2)
+    back = TrialSummary.from_json(json.loads(text))
+    assert json.dumps(back.to_json(), indent=2) == text
+    assert math.isnan(back.sigma_convergence_time_s)  # NaN read back as NaN
+    assert replace(back, sigma_convergence_time_s=0.0, payload_step=None) == replace(
+        s, sigma_convergence_time_s=0.0, payload_step=None)
+
+
+def test_from_json_takes_null_for_nan_as_summary_json_writes_it():
+    s = summarise(CONFIG, recording(CONFIG, SIGMA * 1.2))
+    doc = {**s.to_json(), 'sigma_convergence_time_s': None}
+    assert math.isnan(TrialSummary.from_json(doc).sigma_convergence_time_s)
+
+
+def test_a_sample_not_observed_is_an_error():
+    rec = recording(CONFIG, SIGMA)
+    del rec.energy[CONFIG.dt_ns * 7]
+    with pytest.raises(TrialError, match='1 of 201 samples were not observed'):
+        summarise(CONFIG, rec)
+
+
+def test_comparison_json():
+    trials = {c: summarise(replace(CONFIG, controller=c), recording(CONFIG, SIGMA, torque))
+              for c, torque in (('none', 2.0), ('gc', 0.5), ('agc', 1.0))}
+    c = comparison(3.0, trials)
+    assert c.reduction['gc'].human_torque_rms_pct == pytest.approx(75.0)
+    assert c.reduction['agc'].human_torque_rms_pct == pytest.approx(50.0)
+    assert c.paper_table_5_pct == {'gc': 65.0, 'agc': 50.0}
+    doc = c.to_json()
+    assert list(doc) == ['payload_kg', 'trials', 'reduction', 'paper_table_5_pct',
+                         'paper_fig_8_high_payload_pct']
+    assert list(doc['trials']) == ['none', 'gc', 'agc']
+    assert doc['reduction']['gc'] == {'human_torque_rms_pct': pytest.approx(75.0),
+                                      'metabolic_pct': 0.0}
+    assert comparison(4.0, trials).paper_table_5_pct is None
+
+
+def test_trial_configuration_json_round_trip():
+    config = replace(CONFIG, payload_step=(1.5, 10.0), plant={'initial_angle': 0.2})
+    doc = json.loads(json.dumps(config.to_json()))
+    assert doc['payload_step'] == [1.5, 10.0]
+    assert TrialConfig.from_json(doc) == config
+    with pytest.raises(ValueError, match='not a trial configuration field: colour'):
+        TrialConfig.from_json({**doc, 'colour': 'red'})
