@@ -344,6 +344,7 @@ def test_what_if_replay_with_a_higher_adaptation_gain_learns_faster(recorded, tm
                          env=_env(), capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
     assert 'open loop' in run.stdout
+    assert '(expected: the replay changed estimator.gain_weight=0.01)' in run.stdout
     report = json.loads(summary.read_text())
     assert not report['identical']
     assert report['sigma_error']['replayed'] < report['sigma_error']['recorded']

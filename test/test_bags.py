@@ -30,7 +30,7 @@ from exosuit_control.trials.bags import (
 )
 from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
 from exosuit_control.trials.recording import ESTIMATE_NAMES
-from exosuit_control.trials.whatif import compare_outputs, parse_override
+from exosuit_control.trials.whatif import compare_outputs, format_report, parse_override
 
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
 JOINTS = 'sensor_msgs/msg/JointState'
@@ -240,3 +240,22 @@ def test_compare_outputs_finds_identical_and_says_which_way_they_moved(tmp_path)
     window = compare_outputs(old, read_bag(tmp_path / 'more'), window_s=1.5e-3)
     assert window['topics']['/assist_torque_cmd']['recorded_samples'] == 2
     assert json.dumps(more)  # the report is plain data
+    assert (same['samples'], same['differing_samples']) == (3, 0)
+    assert (more['samples'], more['differing_samples']) == (3, 2)  # stamp 0 is the same
+
+
+def test_the_replay_report_says_what_differs_and_whether_that_was_expected(tmp_path):
+    _outputs_bag(tmp_path / 'old', [0.0, 1.0, 2.0], [0.1, 0.5, 0.9])
+    _outputs_bag(tmp_path / 'more', [0.0, 1.5, 2.5], [0.1, 0.7, 1.0])
+    old = read_bag(tmp_path / 'old')
+    same = format_report(compare_outputs(old, old)).splitlines()
+    assert same[-2] == 'IDENTICAL: the commands of all 3 samples reproduce the recording exactly'
+    assert same[-1].startswith('open loop:')
+    more = compare_outputs(old, read_bag(tmp_path / 'more'))
+    changed = format_report(more, ['estimator.gain_weight=0.01']).splitlines()
+    assert changed[-2] == ('commands differ from the recording in 2 of 3 samples (expected: the '
+                           'replay changed estimator.gain_weight=0.01)')
+    unchanged = format_report(more).splitlines()
+    assert unchanged[-2] == ('commands differ from the recording in 2 of 3 samples, with the '
+                             'recorded parameters: they should have reproduced it exactly')
+    assert not any('DIFFERENT' in line for line in changed + unchanged)

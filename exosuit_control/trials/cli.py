@@ -1,8 +1,10 @@
 """What the trial tooling's command lines share: options, checks, guarded runs, output.
 
 ``exosuit-trial``, ``exosuit-sweep``, ``exosuit-replay`` and ``exosuit-report`` take from here
-their deployment options, their way of stopping on Ctrl-C or an error and their text and JSON
-output. No ROS at import (``--help`` stays fast).
+their deployment options, the check of every value that becomes a node parameter against that
+node's table (before any process starts: argparse's usage and error, exit 2), their way of
+stopping on Ctrl-C or an error, and their text and JSON output. Nothing here loads rclpy at
+import: ``--help`` stays fast.
 """
 
 from __future__ import annotations
@@ -14,32 +16,68 @@ from pathlib import Path
 import sys
 from typing import Any, TypeVar
 
-from exosuit_control.trials.config import TrialError
+from exosuit_control.trials.config import NodeParameters, TrialError
 from exosuit_control.trials.deployment import IN_PROCESS, NAMED, parse_deployment
 from exosuit_control.trials.summary import BagInfo, Comparison, TrialSummary
 
+TRIAL_OPTIONS = {
+    'mode': '--controller', 'payload_mass': '--payload', 'gc.payload_mass': '--payload',
+    'duration': '--duration', 'rate_hz': '--rate', 'reference.kind': '--reference',
+    'estimator.kind': '--estimator', 'human.gravity_feedforward': '--human-gravity',
+    'payload_step_time': '--payload-step', 'payload_step_mass': '--payload-step',
+    'gc.payload_step_time': '--payload-step', 'gc.payload_step_mass': '--payload-step',
+}
+"""Parameter (of ``config.node_parameters``) → the option of exosuit-trial it comes from."""
+
 
 def add_deployment_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--deployment SPEC`` and ``--in-process`` (checked by ``deployment_error``)."""
+    """``--deployment SPEC`` and ``--in-process`` (checked by ``check_deployment``)."""
     parser.add_argument('--deployment', default='separate', metavar='SPEC',
                         help='which nodes share a process: '
                         f'{", ".join(NAMED)}, {IN_PROCESS} or a list such as '
-                        "'plant,controller+cable,monitor' (see exosuit_control.trials.deployment)")
+                        "'plant,controller+cable,monitor' (see exosuit_control.trials.deployment)"
+                        ' (default: %(default)s)')
     parser.add_argument('--in-process', dest='deployment', action='store_const',
                         const=IN_PROCESS, help='run every node inside this process '
                         '(same as --deployment in-process)')
 
 
-def bad_deployment(spec: str) -> bool:
-    """Whether ``spec`` is not a deployment (saying why on stderr)."""
+def check_deployment(parser: argparse.ArgumentParser, spec: str) -> None:
+    """Refuse (argparse's way, exit 2) a ``--deployment`` that is not one."""
     if spec == IN_PROCESS:
-        return False
+        return
     try:
         parse_deployment(spec)
     except ValueError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return True
-    return False
+        parser.error(f'argument --deployment: {exc}')
+
+
+def check_node_parameters(parser: argparse.ArgumentParser, parameters: NodeParameters,
+                          options: Mapping[str, str]) -> None:
+    """Refuse (argparse's way, exit 2) the first value a node's parameter table refuses.
+
+    ``options`` names the command-line option each parameter comes from (by parameter name),
+    so the error names what to change: ``argument --payload: payload_mass must be within
+    [0, 25] kg, got 30.0``. A node would refuse the same value at start-up, after the other
+    processes had started.
+    """
+    from exosuit_control.trials.tables import TABLES  # the node modules, hence rclpy
+
+    for node, values in parameters.items():
+        rows = {p.name: p for p in TABLES[node]}
+        for name, value in values.items():
+            row = rows.get(name)
+            reason = None if row is None else row.check(value)
+            if reason:
+                where = options.get(name)
+                parser.error(f'argument {where}: {reason}' if where
+                             else f'{node} refuses its parameter {reason}')
+
+
+def check_positive(parser: argparse.ArgumentParser, option: str, value: float,
+                   unit: str = 's') -> None:
+    if not value > 0:
+        parser.error(f'argument {option}: must be > 0 {unit}, got {value}')
 
 
 Result = TypeVar('Result')

@@ -14,7 +14,6 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 import json
 from pathlib import Path
-import sys
 import tempfile
 import time
 
@@ -22,7 +21,7 @@ from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import Bag, read_bag, STORAGES
-from exosuit_control.trials.cli import run_guarded, write_json
+from exosuit_control.trials.cli import check_positive, run_guarded, write_json
 from exosuit_control.trials.config import (
     node_parameters,
     NodeParameters,
@@ -151,36 +150,48 @@ def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParamete
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog='exosuit-replay', description=__doc__.split('\n\n')[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser = argparse.ArgumentParser(prog='exosuit-replay', description=__doc__.split('\n\n')[0])
     parser.add_argument('bag', type=Path, metavar='BAG', help='a bag exosuit-trial recorded')
     parser.add_argument('--controller', choices=MODES, default=None,
-                        help='assistance law of the fresh controller (default: the recorded)')
+                        help='assistance law of the fresh controller (default: the recorded one)')
     parser.add_argument('--param', action='append', default=[], metavar='NAME=VALUE',
                         help='override a parameter of agc_controller or cable_transmission '
-                        '(repeatable)')
+                        '(repeatable; default: the recorded values)')
     parser.add_argument('--out', type=Path, metavar='BAG2',
                         help='record the replay here (default: a temporary bag, deleted)')
-    parser.add_argument('--storage', choices=STORAGES, default='mcap')
+    parser.add_argument('--storage', choices=STORAGES, default='mcap',
+                        help="storage plugin of the replay's bag (default: %(default)s)")
     parser.add_argument('--window', type=float, default=None, metavar='S',
-                        help='compare only samples stamped before S seconds')
-    parser.add_argument('--summary-json', type=Path, metavar='PATH')
+                        help='compare only samples stamped before S seconds (default: the '
+                        'whole trial)')
+    parser.add_argument('--summary-json', type=Path, metavar='PATH',
+                        help='also write the comparison as JSON into PATH')
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    interrupts.install()
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from exosuit_control.trials.tables import TABLES  # after parsing: --help stays fast
+
+    tables = {name: TABLES[name] for name in REPLAYED_NODES}
+    for text in args.param:  # before the bag is read: a typo is told at once
+        try:
+            parse_override(text, tables)
+        except ValueError as exc:
+            parser.error(f'argument --param: {exc}')
+    if args.window is not None:
+        check_positive(parser, '--window', args.window)
+    if args.out is not None and args.out.exists():
+        parser.error(f'argument --out: {args.out} exists; a bag is never overwritten: choose '
+                     'another path or delete it')
     try:
         source = read_bag(args.bag)
+        recorded = TrialConfig.from_json(trial_metadata(source))
         config, nodes = replay_parameters(source, args.controller, args.param)
     except (OSError, ValueError) as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    if args.out is not None and args.out.exists():
-        print(f'error: {args.out} exists; a bag is never overwritten', file=sys.stderr)
-        return 2
+        parser.error(f'argument BAG: {exc}')
+    interrupts.install()
     with tempfile.TemporaryDirectory(prefix='exosuit-replay-') as tmp:
         out = args.out or Path(tmp) / 'replay'
         player, status = run_guarded(
@@ -193,7 +204,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     report['overrides'] = list(args.param)
     report['controller'] = config.controller
     report['player'] = {k: player.get(k) for k in ('missed', 'resends', 'stale')}
-    print(format_report(report))
+    changes = ([f'--controller {config.controller}'] if config.controller != recorded.controller
+               else []) + list(args.param)
+    print(format_report(report, changes))
     if args.summary_json:
         write_json(args.summary_json, report)
     return 0

@@ -50,22 +50,22 @@ def load_trial(path: Path) -> TrialData:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog='exosuit-report', description=__doc__.split('\n\n')[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument('paths', type=Path, nargs='+', metavar='BAG|DIR')
+    parser = argparse.ArgumentParser(prog='exosuit-report', description=__doc__.split('\n\n')[0])
+    parser.add_argument('paths', type=Path, nargs='+', metavar='BAG|DIR',
+                        help="bags, or directories holding bags (a sweep's DIR: its DIR/bags)")
     parser.add_argument('--out', type=Path, metavar='DIR',
-                        help='where to write (default: the DIR given, when one DIR is given)')
+                        help='where to write summary.json, summary.csv and the figures '
+                        '(default: the DIR given, when one DIR is given)')
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     out = args.out
     if out is None:
         if len(args.paths) != 1 or is_bag(args.paths[0]):
-            print('error: --out is needed unless one sweep directory is given', file=sys.stderr)
-            return 2
+            parser.error('argument --out: needed unless one sweep directory is given')
         out = args.paths[0]
     try:
         bags = find_bags(args.paths)

@@ -13,15 +13,21 @@ import argparse
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
-import sys
 import time
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
 from exosuit_control.ros import interrupts
 from exosuit_control.trials.bags import STORAGES
-from exosuit_control.trials.cli import add_deployment_arguments, bad_deployment, run_guarded
-from exosuit_control.trials.config import TrialConfig, TrialError
+from exosuit_control.trials.cli import (
+    add_deployment_arguments,
+    check_deployment,
+    check_node_parameters,
+    check_positive,
+    run_guarded,
+    TRIAL_OPTIONS,
+)
+from exosuit_control.trials.config import node_parameters, TrialConfig, TrialError
 from exosuit_control.trials.live import record_trial
 from exosuit_control.trials.results import LABELS, trial_name, TrialData, write_results
 from exosuit_sim.reference import REFERENCE_KINDS
@@ -43,12 +49,22 @@ def conditions(payloads: Sequence[float], controllers: Sequence[str],
     return configs
 
 
+def taken_bags(configs: Sequence[TrialConfig], out: Path) -> str | None:
+    """Why the sweep may not write into ``out`` (it holds a bag of one of ``configs``), or None."""
+    bags = out / 'bags'
+    taken = [trial_name(c) for c in configs if (bags / trial_name(c)).exists()]
+    if not taken:
+        return None
+    return (f'{bags} already holds {", ".join(taken)} and a bag is never overwritten: choose '
+            f'another --out, or delete those bags (or all of {out}) to run them again')
+
+
 def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
               log: Callable[..., object] = print) -> list[TrialData]:
     bags = out / 'bags'
-    taken = [trial_name(c) for c in configs if (bags / trial_name(c)).exists()]
-    if taken:
-        raise TrialError(f'{bags} already holds {", ".join(taken)}; a bag is never overwritten')
+    refusal = taken_bags(configs, out)
+    if refusal is not None:
+        raise TrialError(refusal)
     trials = []
     start = time.perf_counter()
     for k, config in enumerate(configs, start=1):
@@ -72,34 +88,45 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog='exosuit-sweep', description=__doc__.split('\n\n')[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser = argparse.ArgumentParser(prog='exosuit-sweep', description=__doc__.split('\n\n')[0])
     parser.add_argument('--payloads', type=float, nargs='+', default=list(DEFAULT_PAYLOADS),
-                        metavar='KG')
-    parser.add_argument('--controllers', nargs='+', choices=MODES, default=list(MODES))
+                        metavar='KG', help='payloads held in the hand, kg (default: '
+                        f'{" ".join(f"{p:g}" for p in DEFAULT_PAYLOADS)})')
+    parser.add_argument('--controllers', nargs='+', choices=MODES, default=list(MODES),
+                        help=f'assistance laws to run (default: {" ".join(MODES)})')
     parser.add_argument('--estimators', nargs='+', choices=ESTIMATOR_KINDS,
-                        default=['least_squares'])
-    parser.add_argument('--duration', type=float, default=4.0, metavar='S')
-    parser.add_argument('--rate', type=float, default=1000.0, metavar='HZ')
-    parser.add_argument('--reference', choices=REFERENCE_KINDS, default='flex')
-    parser.add_argument('--storage', choices=STORAGES, default='mcap')
+                        default=['least_squares'], help='parameter estimators: one AGC trial '
+                        'per payload and estimator (default: least_squares)')
+    parser.add_argument('--duration', type=float, default=4.0, metavar='S',
+                        help='length of each trial, s of sim time (default: %(default)s)')
+    parser.add_argument('--rate', type=float, default=1000.0, metavar='HZ',
+                        help='sample and control rate, Hz (default: %(default)s)')
+    parser.add_argument('--reference', choices=REFERENCE_KINDS, default='flex',
+                        help='reference trajectory of the elbow (default: %(default)s)')
+    parser.add_argument('--storage', choices=STORAGES, default='mcap',
+                        help='bag storage plugin (default: %(default)s)')
     add_deployment_arguments(parser)
-    parser.add_argument('--out', type=Path, required=True, metavar='DIR')
+    parser.add_argument('--out', type=Path, required=True, metavar='DIR',
+                        help='where to write: DIR/bags/<trial>, DIR/summary.json, '
+                        'DIR/summary.csv and the figures (required)')
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    if min(args.payloads) < 0 or args.duration <= 0 or args.rate <= 0:
-        print('error: --payloads must be >= 0, --duration and --rate > 0', file=sys.stderr)
-        return 2
-    if bad_deployment(args.deployment):
-        return 2
-    interrupts.install()
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    check_deployment(parser, args.deployment)
     base = TrialConfig(duration_s=args.duration, rate_hz=args.rate, reference=args.reference,
                        deployment=args.deployment)
     configs = conditions(args.payloads, args.controllers, args.estimators, base)
+    options = {**TRIAL_OPTIONS, 'payload_mass': '--payloads', 'gc.payload_mass': '--payloads'}
+    for config in configs:
+        check_node_parameters(parser, node_parameters(config), options)
+    check_positive(parser, '--duration', args.duration)
+    refusal = taken_bags(configs, args.out)
+    if refusal is not None:
+        parser.error(f'argument --out: {refusal}')
+    interrupts.install()
     print(f'exosuit-sweep: {len(configs)} trials ({args.duration:g} s at {args.rate:g} Hz, '
           f'lockstep) into {args.out}', flush=True)
     trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage))

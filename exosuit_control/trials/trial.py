@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from pathlib import Path
-import sys
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
@@ -20,44 +19,57 @@ from exosuit_control.ros import interrupts
 from exosuit_control.trials.bags import STORAGES
 from exosuit_control.trials.cli import (
     add_deployment_arguments,
-    bad_deployment,
+    check_deployment,
+    check_node_parameters,
+    check_positive,
     format_bag,
     format_comparison,
     format_trial,
     run_guarded,
+    TRIAL_OPTIONS,
     write_json,
 )
-from exosuit_control.trials.config import TrialConfig
+from exosuit_control.trials.config import node_parameters, TrialConfig
 from exosuit_control.trials.live import compare, run_trial
 from exosuit_control.trials.summary import Comparison, TrialSummary
 from exosuit_sim.reference import REFERENCE_KINDS
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog='exosuit-trial', description=__doc__.split('\n\n')[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument('--controller', choices=MODES, default='agc')
-    parser.add_argument('--payload', type=float, default=0.0, metavar='KG')
-    parser.add_argument('--duration', type=float, default=4.0, metavar='S')
-    parser.add_argument('--rate', type=float, default=1000.0, metavar='HZ')
-    parser.add_argument('--reference', choices=REFERENCE_KINDS, default='flex')
-    parser.add_argument('--estimator', choices=ESTIMATOR_KINDS, default='least_squares')
+    parser = argparse.ArgumentParser(prog='exosuit-trial', description=__doc__.split('\n\n')[0])
+    parser.add_argument('--controller', choices=MODES, default='agc',
+                        help='assistance law: none (unassisted), gc (gravity compensation, told '
+                        'the payload) or agc (adaptive: learns it) (default: %(default)s)')
+    parser.add_argument('--payload', type=float, default=0.0, metavar='KG',
+                        help='payload held in the hand, kg (default: %(default)s)')
+    parser.add_argument('--duration', type=float, default=4.0, metavar='S',
+                        help='trial length, s of sim time (default: %(default)s)')
+    parser.add_argument('--rate', type=float, default=1000.0, metavar='HZ',
+                        help='sample and control rate, Hz (default: %(default)s)')
+    parser.add_argument('--reference', choices=REFERENCE_KINDS, default='flex',
+                        help='reference trajectory of the elbow (default: %(default)s)')
+    parser.add_argument('--estimator', choices=ESTIMATOR_KINDS, default='least_squares',
+                        help="the controller's parameter estimator (default: %(default)s)")
     parser.add_argument('--human-gravity', choices=('auto', 'on', 'off'), default='auto',
                         help='whether the simulated human also carries gravity '
-                        '(auto: only when unassisted)')
+                        '(auto: only when unassisted) (default: %(default)s)')
     parser.add_argument('--payload-step', type=_payload_step, metavar='T:KG',
-                        help='the payload becomes KG at sim time T s (GC is told, AGC is not)')
-    parser.add_argument('--executor', choices=('events', 'single'), default='events')
+                        help='the payload becomes KG at sim time T s (GC is told, AGC is not) '
+                        '(default: no change)')
+    parser.add_argument('--executor', choices=('events', 'single'), default='events',
+                        help='rclpy executor of the node processes and of the trial '
+                        '(default: %(default)s)')
     add_deployment_arguments(parser)
     parser.add_argument('--compare', action='store_true',
                         help="run none, gc and agc and print the paper's reductions")
-    parser.add_argument('--summary-json', type=Path, metavar='PATH')
+    parser.add_argument('--summary-json', type=Path, metavar='PATH',
+                        help='also write the summary (with --compare: the comparison) as JSON '
+                        'into PATH')
     parser.add_argument('--bag', type=Path, metavar='PATH',
-                        help='record the trial into this bag directory (with --compare: one '
-                        'bag per controller in it)')
+                        help='record the trial into this bag directory, which must not exist '
+                        '(with --compare: one bag per controller in it)')
     parser.add_argument('--storage', choices=STORAGES, default='mcap',
-                        help='bag storage plugin')
+                        help='bag storage plugin (default: %(default)s)')
     return parser
 
 
@@ -72,18 +84,23 @@ def _payload_step(text: str) -> tuple[float, float]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    if args.payload < 0 or args.duration <= 0 or args.rate <= 0:
-        print('error: --payload must be >= 0, --duration and --rate > 0', file=sys.stderr)
-        return 2
-    if bad_deployment(args.deployment):
-        return 2
-    interrupts.install()
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    check_deployment(parser, args.deployment)
     config = TrialConfig(controller=args.controller, payload_kg=args.payload,
                          duration_s=args.duration, rate_hz=args.rate, reference=args.reference,
                          estimator=args.estimator, gravity_feedforward=args.human_gravity,
                          executor=args.executor, deployment=args.deployment,
                          payload_step=args.payload_step)
+    check_node_parameters(parser, node_parameters(config), TRIAL_OPTIONS)
+    check_positive(parser, '--duration', args.duration)
+    if args.bag is not None:
+        bags = [args.bag / c for c in MODES] if args.compare else [args.bag]
+        taken = [str(b) for b in bags if b.exists()]
+        if taken:
+            parser.error(f'argument --bag: {", ".join(taken)} exists; a bag is never '
+                         'overwritten: choose another path or delete it')
+    interrupts.install()
 
     def work() -> TrialSummary | Comparison:
         if args.compare:

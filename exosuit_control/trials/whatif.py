@@ -61,7 +61,7 @@ def parse_override(text: str, tables: Mapping[str, Sequence[Param]]) -> tuple[st
         if reason:
             raise ValueError(reason)
         return node, name, value
-    known = ', '.join(sorted(p.name for table in tables.values() for p in table))
+    known = ', '.join(sorted({p.name for table in tables.values() for p in table}))
     raise ValueError(f'no node of the replay has a parameter {name!r} (known: {known})')
 
 
@@ -110,9 +110,13 @@ def compare_outputs(recorded: Bag, replayed: Bag, sigma_true: float | None = Non
     """Per output topic and field, how the replayed commands differ from the recorded ones.
 
     ``window_s`` limits the comparison to samples stamped before it (e.g. the learning phase).
-    With ``sigma_true``, also |σ̂ − σ|/σ of both at the last compared sample.
+    With ``sigma_true``, also |σ̂ − σ|/σ of both at the last compared sample. ``samples``
+    counts the recorded sample stamps compared, ``differing_samples`` those at which a command
+    of any output topic is not the recorded one's bytes (or is missing).
     """
     report: dict[str, Any] = {'topics': {}, 'note': OPEN_LOOP_NOTE}
+    compared: set[int] = set()
+    differing: set[int] = set()
     for topic in OUTPUT_TOPICS:
         if topic not in recorded.topics:
             continue
@@ -124,6 +128,8 @@ def compare_outputs(recorded: Bag, replayed: Bag, sigma_true: float | None = Non
         old_values = [_values(topic, msgtype, old[s]) for s in common]
         new_values = [_values(topic, msgtype, new[s]) for s in common]
         identical = sum(old[s] == new[s] for s in common)
+        compared.update(stamps)
+        differing.update(s for s in stamps if new.get(s) != old[s])
         fields = {}
         for name in (old_values[0] if old_values else {}):
             fields[name] = asdict(_difference([v[name] for v in old_values],
@@ -140,10 +146,14 @@ def compare_outputs(recorded: Bag, replayed: Bag, sigma_true: float | None = Non
                 'replayed': relative_error(new_values[-1]['sigma'], sigma_true)}
     report['identical'] = bool(report['topics']) and all(
         t['identical'] for t in report['topics'].values())
+    report['samples'] = len(compared)
+    report['differing_samples'] = len(differing)
     return report
 
 
-def format_report(report: dict[str, Any]) -> str:
+def format_report(report: dict[str, Any], changes: Sequence[str] = ()) -> str:
+    """The report as text; ``changes`` are what the replay changed (``--param`` overrides...):
+    with none, a difference is not what a replay should give."""
     lines = []
     for topic, t in report['topics'].items():
         state = ('identical' if t['identical']
@@ -160,5 +170,15 @@ def format_report(report: dict[str, Any]) -> str:
         e = report['sigma_error']
         lines.append(f"sigma^ error at {e['at_stamp_ns'] * 1e-9:g} s: recorded "
                      f"{100 * e['recorded']:.3g} %, replayed {100 * e['replayed']:.3g} %")
-    lines.append(f"{'IDENTICAL' if report['identical'] else 'DIFFERENT'}; {report['note']}")
+    samples, differing = report['samples'], report['differing_samples']
+    if report['identical']:
+        lines.append(f'IDENTICAL: the commands of all {samples} samples reproduce the recording '
+                     'exactly')
+    elif changes:
+        lines.append(f'commands differ from the recording in {differing} of {samples} samples '
+                     f'(expected: the replay changed {", ".join(changes)})')
+    else:
+        lines.append(f'commands differ from the recording in {differing} of {samples} samples, '
+                     'with the recorded parameters: they should have reproduced it exactly')
+    lines.append(report['note'])
     return '\n'.join(lines)

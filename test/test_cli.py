@@ -1,0 +1,136 @@
+"""The command lines: every option described with its default, and every value that becomes a
+node parameter checked against that node's table before any process starts (exit 2, argparse's
+usage and error naming the option and the value), as are paths that would be overwritten.
+
+The executables run as installed (scripts/bootstrap); none of these gets as far as a node.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from exosuit_control.trials import replay, report, sweep, trial
+from exosuit_control.trials.graph import package_prefix
+
+PARSERS = {'exosuit-trial': trial.build_parser, 'exosuit-sweep': sweep.build_parser,
+           'exosuit-replay': replay.build_parser, 'exosuit-report': report.build_parser}
+
+
+def _run(*cmd: str) -> subprocess.CompletedProcess[str]:
+    prefix = package_prefix()
+    assert prefix is not None, 'package not installed in the ROS layout (run scripts/bootstrap)'
+    env = os.environ.copy()
+    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)  # see graph.ros_environment
+    return subprocess.run([str(prefix / 'lib' / 'exosuit_control' / cmd[0]), *cmd[1:]], env=env,
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize('name', PARSERS)
+def test_help_describes_every_option_and_says_its_default_once(name):
+    parser = PARSERS[name]()
+    assert parser.prog == name
+    for action in parser._actions:
+        if action.dest == 'help':
+            continue
+        what = action.option_strings or [action.dest]
+        assert action.help, f'{name} {what}: no description'
+        assert action.help.count('(default:') <= 1, f'{name} {what}: {action.help}'
+        takes_a_value = action.nargs != 0
+        if takes_a_value and action.default not in (None, [], False) and not action.required:
+            assert '(default: ' in action.help, f'{name} {what}: default not shown'
+    text = parser.format_help()
+    assert '(default: None)' not in text and '(default: [])' not in text
+
+
+@pytest.mark.parametrize('name', PARSERS)
+def test_help_runs_without_loading_rclpy(name):
+    result = _run(name, '--help')
+    assert result.returncode == 0 and result.stdout.startswith('usage: ' + name), result.stderr
+    imported = subprocess.run(
+        [sys.executable, '-c', 'import sys; from exosuit_control.trials import '
+         f'{name.removeprefix("exosuit-")}; print(sorted(m for m in sys.modules '
+         "if m == 'rclpy' or m.startswith('exosuit_control.ros.nodes.')))"],
+        capture_output=True, text=True, check=True)
+    assert imported.stdout.strip() == '[]'
+
+
+@pytest.mark.parametrize('args, error', [
+    (['--payload', '30'], 'argument --payload: payload_mass must be within [0, 25] kg, got 30.0'),
+    (['--payload', 'nan'], 'argument --payload: payload_mass must be finite, got nan'),
+    (['--rate', '0'], 'argument --rate: rate_hz must be within [1, 10000] Hz, got 0.0'),
+    (['--duration', '0'], 'argument --duration: must be > 0 s, got 0.0'),
+    (['--duration', 'inf'], 'argument --duration: duration must be finite, got inf'),
+    (['--payload-step', '1:30'],
+     'argument --payload-step: payload_step_mass must be within [0, 25] kg, got 30.0'),
+    (['--payload-step', 'nan:3'],
+     'argument --payload-step: payload_step_time must be finite, got nan'),
+    (['--deployment', 'plant,brain'], "argument --deployment: unknown node 'brain'"),
+])
+def test_trial_refuses_what_a_node_would_refuse_before_starting_one(args, error):
+    result = _run('exosuit-trial', *args)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr.startswith('usage: exosuit-trial')
+    assert result.stderr.splitlines()[-1].startswith(f'exosuit-trial: error: {error}')
+    assert result.stdout == ''
+
+
+def test_trial_refuses_a_bag_that_exists(tmp_path):
+    result = _run('exosuit-trial', '--bag', str(tmp_path))
+    assert result.returncode == 2
+    assert result.stderr.splitlines()[-1] == (
+        f'exosuit-trial: error: argument --bag: {tmp_path} exists; a bag is never overwritten: '
+        'choose another path or delete it')
+    (tmp_path / 'gc').mkdir()
+    result = _run('exosuit-trial', '--compare', '--bag', str(tmp_path))
+    assert result.returncode == 2 and f'{tmp_path / "gc"} exists' in result.stderr
+
+
+def test_sweep_refuses_a_bad_payload_and_says_what_to_do_with_an_out_that_holds_its_bags(
+        tmp_path):
+    result = _run('exosuit-sweep', '--payloads', '3', '30', '--out', str(tmp_path / 'new'))
+    assert result.returncode == 2
+    assert result.stderr.splitlines()[-1] == ('exosuit-sweep: error: argument --payloads: '
+                                              'payload_mass must be within [0, 25] kg, got 30.0')
+    assert not (tmp_path / 'new').exists()
+    (tmp_path / 'bags' / 'gc_3kg').mkdir(parents=True)
+    result = _run('exosuit-sweep', '--payloads', '3', '--out', str(tmp_path))
+    assert result.returncode == 2 and result.stdout == ''
+    assert result.stderr.splitlines()[-1] == (
+        f'exosuit-sweep: error: argument --out: {tmp_path / "bags"} already holds gc_3kg and a '
+        'bag is never overwritten: choose another --out, or delete those bags (or all of '
+        f'{tmp_path}) to run them again')
+
+
+@pytest.mark.parametrize('args, error', [
+    (['--param', 'estimator.gain_weight=-1'],
+     'argument --param: estimator.gain_weight must be within [1e-06, 1000], got -1.0'),
+    (['--param', 'estimator.gain_weight=nan'],
+     'argument --param: estimator.gain_weight must be finite, got nan'),
+    (['--param', 'gain=2'], "argument --param: no node of the replay has a parameter 'gain'"),
+    (['--window', '0'], 'argument --window: must be > 0 s, got 0.0'),
+    ([], 'argument BAG: '),
+])
+def test_replay_refuses_bad_values_before_reading_the_bag(tmp_path, args, error):
+    result = _run('exosuit-replay', str(tmp_path / 'no-bag'), *args)
+    assert result.returncode == 2
+    assert result.stderr.splitlines()[-1].startswith(f'exosuit-replay: error: {error}')
+
+
+def test_replay_refuses_an_out_that_exists(tmp_path):
+    result = _run('exosuit-replay', str(tmp_path / 'no-bag'), '--out', str(tmp_path))
+    assert result.returncode == 2
+    assert result.stderr.splitlines()[-1] == (
+        f'exosuit-replay: error: argument --out: {tmp_path} exists; a bag is never overwritten: '
+        'choose another path or delete it')
+
+
+def test_report_needs_out_for_a_bag(tmp_path):
+    (tmp_path / 'metadata.yaml').touch()
+    result = _run('exosuit-report', str(tmp_path))
+    assert result.returncode == 2
+    assert result.stderr.splitlines()[-1] == (
+        'exosuit-report: error: argument --out: needed unless one sweep directory is given')
