@@ -119,7 +119,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     base = TrialConfig(duration_s=args.duration, rate_hz=args.rate, reference=args.reference,
                        deployment=args.deployment)
     configs = conditions(args.payloads, args.controllers, args.estimators, base)
-    options = {**TRIAL_OPTIONS, 'payload_mass': '--payloads', 'gc.payload_mass': '--payloads'}
+    options = {**TRIAL_OPTIONS, 'payload_mass': '--payloads', 'gc.payload_mass': '--payloads',
+               'mode': '--controllers', 'estimator.kind': '--estimators'}
     for config in configs:
         check_node_parameters(parser, node_parameters(config), options)
     check_positive(parser, '--duration', args.duration)
