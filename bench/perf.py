@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 import contextlib
+from dataclasses import asdict
 import json
 import math
 import os
@@ -42,11 +43,13 @@ from typing import Any
 
 import pure  # bench/pure.py, next to this script
 
+from exosuit_control.trials.config import node_parameters, TrialConfig
+
 # exosuit_control is the installed package (scripts/bootstrap), as in the node processes.
 from exosuit_control.trials.deployment import parse_deployment
-from exosuit_control.trials.graph import isolated_domain, NodeGraph, ros_environment
+from exosuit_control.trials.graph import isolated_domain, NodeGraph
+from exosuit_control.trials.live import ros_context, run_trial, set_parameters
 from exosuit_control.trials.procstat import cpu_seconds, peak_rss_mb
-from exosuit_control.trials.trial import node_parameters, run_trial, set_parameters, TrialConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 BARE = str(ROOT / 'bench' / 'bare.py')
@@ -101,10 +104,6 @@ class CpuSampler:
         return {n: 100.0 * (c1[n] - c0[n]) / (t1 - t0) for n in self.pids}
 
 
-def _ros_env(domain: int) -> None:
-    os.environ.update({k: v for k, v in ros_environment(domain).items() if k.startswith('ROS_')})
-
-
 def _wait_file(path: Path, graph: NodeGraph, timeout: float) -> dict[str, Any]:
     deadline = time.monotonic() + timeout
     while not path.exists():
@@ -140,8 +139,10 @@ def bare_run(layout: str, timing: str, steps: int, rate: float = 1000.0,
 def project_lockstep(deployment: str, steps: int, executor: str = 'events') -> dict[str, Any]:
     summary = run_trial(TrialConfig(controller='agc', payload_kg=3.0, duration_s=steps / 1000.0,
                                     deployment=deployment, executor=executor))
-    return {'steps_per_s': summary['lockstep_steps_per_s'], 'processes': summary['processes'],
-            'missed': summary['missed_commands']}
+    assert summary.run is not None
+    return {'steps_per_s': summary.lockstep_steps_per_s,
+            'processes': {name: asdict(usage) for name, usage in summary.run.processes.items()},
+            'missed': summary.missed_commands}
 
 
 def project_realtime(deployment: str, rate: float, duration: float,
@@ -151,11 +152,9 @@ def project_realtime(deployment: str, rate: float, duration: float,
     ``deployment``: a spec of ``exosuit_control.trials.deployment``, optionally followed by
     ``MONITOR_NICE`` (the monitor's own process started with ``--nice``)."""
     from diagnostic_msgs.msg import DiagnosticArray
-    import rclpy
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
-    from rclpy.signals import SignalHandlerOptions
 
     from exosuit_control.ros import qos
     from exosuit_control.ros.nodes.runner import make_executor
@@ -173,13 +172,9 @@ def project_realtime(deployment: str, rate: float, duration: float,
             alone = group == ('metabolic_monitor',)
             graph.start_group({name: parameters[name] for name in group},
                               node_args=['--nice', '10'] if niced and alone else ())
-        _ros_env(domain)
         pids = {p.name: p.pid for p in graph.processes}
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
         plant: dict[str, str] = {}
-        try:
+        with ros_context(domain) as context:
             watcher = Node('bench_watcher', context=context)
 
             def on_diagnostics(msg: DiagnosticArray) -> None:
@@ -221,8 +216,6 @@ def project_realtime(deployment: str, rate: float, duration: float,
             result['processes'] = {n: {'pid': pid, 'cpu_pct': cpu[n],
                                        'peak_rss_mb': peak_rss_mb(pid)}
                                    for n, pid in pids.items()}
-        finally:
-            rclpy.try_shutdown(context=context)
         graph.stop()
     return result
 
@@ -249,7 +242,7 @@ def sweep_wall() -> float:
     for controller, payload in SWEEP:
         summary = run_trial(TrialConfig(controller=controller, payload_kg=payload,
                                         deployment='in-process'))
-        if summary['missed_commands'] != 0:
+        if summary.missed_commands != 0:
             raise RuntimeError(f'sweep trial {controller} {payload} kg missed commands')
     return time.monotonic() - start
 

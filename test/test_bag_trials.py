@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import asdict
 import json
+import math
 import os
 from pathlib import Path
 import signal
@@ -23,8 +24,10 @@ from rosbags.rosbag2 import Reader
 
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import decode, read_bag, recover
+from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.delivery import reported_counts
-from exosuit_control.trials.graph import package_prefix
+from exosuit_control.trials.graph import isolated_domain, package_prefix
+from exosuit_control.trials.live import LiveTrial, record_trial, ros_context
 from exosuit_control.trials.recording import (
     RECORDER_METADATA_KEY,
     recording_from_bag,
@@ -32,7 +35,7 @@ from exosuit_control.trials.recording import (
     TRIAL_TOPICS,
 )
 from exosuit_control.trials.replay import replay_parameters, run_replay
-from exosuit_control.trials.trial import LiveTrial, record_trial, summarise, TrialConfig
+from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_control.trials.whatif import compare_outputs, first_by_stamp, OUTPUT_TOPICS
 
 CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=1.0)
@@ -58,6 +61,7 @@ def _exe(name: str) -> str:
 def recorded(tmp_path_factory):
     """The trial, recorded; the recorder stopped with SIGINT before anything else."""
     path = tmp_path_factory.mktemp('recorded') / 'agc_3kg'
+    environment = dict(os.environ)
     with LiveTrial(CONFIG, path) as trial:
         trial.start()
         trial.wait_finished()
@@ -67,7 +71,22 @@ def recorded(tmp_path_factory):
         os.kill(recorder.pid, signal.SIGINT)
         assert recorder.popen.wait(timeout=30) == 0, recorder.log_tail()
         trial.stop()
+    assert dict(os.environ) == environment  # the next test's nodes use the session's domain
     return trial.recording, path
+
+
+def test_a_trial_context_leaves_the_environment_as_it_was(monkeypatch):
+    """rcl reads the discovery range from the environment in rcl_init only: it is set for that
+    call and put back, whatever the caller had (here a domain and the deprecated variable that
+    conflicts with the range)."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', '0')
+    monkeypatch.setenv('ROS_LOCALHOST_ONLY', '1')
+    monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
+    before = dict(os.environ)
+    with isolated_domain() as domain, ros_context(domain) as context:
+        assert context.get_domain_id() == domain and context.ok()
+        assert dict(os.environ) == before
+    assert not context.ok() and dict(os.environ) == before
 
 
 def test_sigint_leaves_a_complete_bag_with_every_sample_exactly(recorded):
@@ -78,7 +97,8 @@ def test_sigint_leaves_a_complete_bag_with_every_sample_exactly(recorded):
     for stream in STREAMS:
         assert getattr(from_bag, stream) == getattr(live, stream), stream
     assert sorted(live.joints) == list(range(0, FINAL + 1, CONFIG.dt_ns))
-    assert summarise(TrialConfig(**trial_metadata(bag)), from_bag) == summarise(CONFIG, live)
+    assert summarise(TrialConfig.from_json(trial_metadata(bag)), from_bag) == summarise(CONFIG,
+                                                                                      live)
     for topic in (*TRIAL_TOPICS, '/clock'):
         stamps = sorted({cdr_stamp(m.data) for m in bag.on(topic)})
         assert stamps == list(range(0, FINAL + 1, CONFIG.dt_ns)), topic
@@ -151,7 +171,7 @@ def test_mcap_library_reads_the_same_messages(recorded):
 def test_sqlite3_storage_round_trips(tmp_path):
     config = TrialConfig(controller='gc', payload_kg=3.0, duration_s=1.0)
     result = record_trial(config, tmp_path / 'gc_3kg', storage='sqlite3')
-    assert result.bag is not None and result.bag['complete'] and result.bag['lost'] == 0
+    assert result.bag is not None and result.bag.complete and result.bag.lost == 0
     bag = read_bag(tmp_path / 'gc_3kg')
     assert bag.storage == 'sqlite3' and bag.complete
     from_bag = recording_from_bag(bag)
@@ -247,6 +267,25 @@ def test_sweep_shows_progress_and_writes_summary_and_figures(sweep):
     for name in ('fig6_3kg.png', 'fig7_parameter_error.png', 'fig8_metabolic_reduction.png',
                  'fig9_metabolic_cost.png'):
         assert (out / name).read_bytes().startswith(b'\x89PNG'), name
+    for entry in doc['trials']:  # summary.json reads back as the summaries of the bags
+        bag = read_bag(out / 'bags' / entry['bag'])
+        config = TrialConfig.from_json(entry['config'])
+        assert config == TrialConfig.from_json(trial_metadata(bag))
+        from_bag = summarise(config, recording_from_bag(bag))
+        assert _nan_as_null(from_bag.to_json()) == entry['summary'], entry['name']
+        read_back = TrialSummary.from_json(entry['summary'])
+        assert _nan_as_null(read_back.to_json()) == entry['summary'], entry['name']
+
+
+def _nan_as_null(value):
+    """As summary.json writes it: JSON has no NaN."""
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _nan_as_null(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_nan_as_null(v) for v in value]
+    return value
 
 
 def test_report_regenerates_the_sweep_identically_from_its_bags(sweep):
@@ -305,6 +344,7 @@ def test_what_if_replay_with_a_higher_adaptation_gain_learns_faster(recorded, tm
                          env=_env(), capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
     assert 'open loop' in run.stdout
+    assert '(expected: the replay changed estimator.gain_weight=0.01)' in run.stdout
     report = json.loads(summary.read_text())
     assert not report['identical']
     assert report['sigma_error']['replayed'] < report['sigma_error']['recorded']

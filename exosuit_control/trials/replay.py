@@ -10,28 +10,28 @@ again: a different command cannot change the samples that follow it.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
-from dataclasses import asdict, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
 import json
 from pathlib import Path
-import sys
 import tempfile
 import time
-from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import Bag, read_bag, STORAGES
-from exosuit_control.trials.graph import isolated_domain, NodeGraph
-from exosuit_control.trials.recording import trial_metadata, TRIAL_METADATA_KEY
-from exosuit_control.trials.trial import (
+from exosuit_control.trials.cli import check_positive, run_guarded, write_json
+from exosuit_control.trials.config import (
     node_parameters,
-    run_guarded,
-    set_parameters,
+    NodeParameters,
+    ParameterValue,
     TrialConfig,
     TrialError,
 )
+from exosuit_control.trials.graph import isolated_domain, NodeGraph
+from exosuit_control.trials.live import ros_context, set_parameters
+from exosuit_control.trials.recording import trial_metadata, TRIAL_METADATA_KEY
 from exosuit_control.trials.whatif import (
     compare_outputs,
     format_report,
@@ -43,21 +43,21 @@ from exosuit_sim.arm import ArmParams
 
 REPLAY_METADATA_KEY = 'exosuit.replay'
 """Bag custom data of a replay's bag: the source bag and the overrides (JSON)."""
+REPLAYED_NODES = ('agc_controller', 'cable_transmission')
+"""The nodes a replay starts afresh (and whose parameters ``--param`` may change)."""
 
 
 def replay_parameters(bag: Bag, controller: str | None,
-                      overrides: Sequence[str]) -> tuple[TrialConfig, dict[str, dict[str, Any]]]:
+                      overrides: Sequence[str]) -> tuple[TrialConfig, NodeParameters]:
     """The recorded trial's configuration and the replay's controller and cable parameters."""
-    from exosuit_control.ros.nodes import agc_controller, cable_transmission
+    from exosuit_control.trials.tables import TABLES
 
-    config = TrialConfig(**trial_metadata(bag))
+    config = TrialConfig.from_json(trial_metadata(bag))
     if controller is not None:
         config = replace(config, controller=controller)
     params = node_parameters(config)
-    nodes = {'agc_controller': dict(params['agc_controller']),
-             'cable_transmission': dict(params['cable_transmission'])}
-    tables = {'agc_controller': agc_controller.PARAMETERS,
-              'cable_transmission': cable_transmission.PARAMETERS}
+    nodes = {name: dict(params[name]) for name in REPLAYED_NODES}
+    tables = {name: TABLES[name] for name in REPLAYED_NODES}
     for text in overrides:
         node, name, value = parse_override(text, tables)
         nodes[node][name] = value
@@ -70,21 +70,19 @@ def replay_parameters(bag: Bag, controller: str | None,
     return config, nodes
 
 
-def _changed(before: dict[str, Any], after: dict[str, Any]) -> dict[str, Any]:
+def _changed(before: Mapping[str, ParameterValue],
+             after: Mapping[str, ParameterValue]) -> dict[str, ParameterValue]:
     return {k: v for k, v in after.items() if before.get(k) != v}
 
 
-def run_replay(source: Path, out: Path, config: TrialConfig,
-               nodes: dict[str, dict[str, Any]], storage: str = 'mcap',
-               log: Any = print) -> dict[str, str]:
+def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParameters,
+               storage: str = 'mcap', log: Callable[[str], object] = print) -> dict[str, str]:
     """Play ``source``'s plant samples to the nodes; record their commands into ``out``.
 
     Returns the player's last status (``missed``, ``resends``, ``stale`` answers).
     """
-    import rclpy
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
-    from rclpy.signals import SignalHandlerOptions
 
     from exosuit_control.ros.nodes.observer import TrialObserver
     from exosuit_control.ros.nodes.runner import make_executor
@@ -94,7 +92,7 @@ def run_replay(source: Path, out: Path, config: TrialConfig,
     last = max((s for m in bag.on('/joint_states') if (s := cdr_stamp(m.data)) is not None),
                default=0)
     timeout = 60.0 + 30.0 * max(config.duration_s, last * 1e-9)
-    custom = {TRIAL_METADATA_KEY: json.dumps(asdict(config)),
+    custom = {TRIAL_METADATA_KEY: json.dumps(config.to_json()),
               REPLAY_METADATA_KEY: json.dumps({'source': str(source), 'open_loop': True})}
     with isolated_domain() as domain, NodeGraph(
             domain, extra_args=['--executor', config.executor]) as graph:
@@ -107,17 +105,15 @@ def run_replay(source: Path, out: Path, config: TrialConfig,
         graph.start('trial_player', {'bag': str(source), 'mode': 'lockstep',
                                      'topics': ' '.join(inputs), 'autostart': False,
                                      'lockstep_topic': '/motor_torque_cmd'})
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        try:
+        with ros_context(domain) as context:
             watcher = TrialObserver(context=context)
             executor = make_executor(config.executor, context)
             executor.add_node(watcher)
             deadline = time.monotonic() + timeout
             status = watcher.recording.diagnostics
 
-            def spin_until(condition: Any, what: str, limit: float | None = None) -> bool:
+            def spin_until(condition: Callable[[], bool], what: str,
+                           limit: float | None = None) -> bool:
                 end = deadline if limit is None else min(deadline, time.monotonic() + limit)
                 while not condition():
                     graph.check_alive()
@@ -149,43 +145,53 @@ def run_replay(source: Path, out: Path, config: TrialConfig,
             player = dict(status.get('trial_player', {}))
             if player.get('missed', '0') != '0':
                 log(f"  warning: {player['missed']} samples got no answer in time")
-        finally:
-            rclpy.try_shutdown(context=context)
         graph.stop(last=('trial_recorder',))
     return player
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog='exosuit-replay', description=__doc__.split('\n\n')[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser = argparse.ArgumentParser(prog='exosuit-replay', description=__doc__.split('\n\n')[0])
     parser.add_argument('bag', type=Path, metavar='BAG', help='a bag exosuit-trial recorded')
     parser.add_argument('--controller', choices=MODES, default=None,
-                        help='assistance law of the fresh controller (default: the recorded)')
+                        help='assistance law of the fresh controller (default: the recorded one)')
     parser.add_argument('--param', action='append', default=[], metavar='NAME=VALUE',
                         help='override a parameter of agc_controller or cable_transmission '
-                        '(repeatable)')
+                        '(repeatable; default: the recorded values)')
     parser.add_argument('--out', type=Path, metavar='BAG2',
                         help='record the replay here (default: a temporary bag, deleted)')
-    parser.add_argument('--storage', choices=STORAGES, default='mcap')
+    parser.add_argument('--storage', choices=STORAGES, default='mcap',
+                        help="storage plugin of the replay's bag (default: %(default)s)")
     parser.add_argument('--window', type=float, default=None, metavar='S',
-                        help='compare only samples stamped before S seconds')
-    parser.add_argument('--summary-json', type=Path, metavar='PATH')
+                        help='compare only samples stamped before S seconds (default: the '
+                        'whole trial)')
+    parser.add_argument('--summary-json', type=Path, metavar='PATH',
+                        help='also write the comparison as JSON into PATH')
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    interrupts.install()
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from exosuit_control.trials.tables import TABLES  # after parsing: --help stays fast
+
+    tables = {name: TABLES[name] for name in REPLAYED_NODES}
+    for text in args.param:  # before the bag is read: a typo is told at once
+        try:
+            parse_override(text, tables)
+        except ValueError as exc:
+            parser.error(f'argument --param: {exc}')
+    if args.window is not None:
+        check_positive(parser, '--window', args.window)
+    if args.out is not None and args.out.exists():
+        parser.error(f'argument --out: {args.out} exists; a bag is never overwritten: choose '
+                     'another path or delete it')
     try:
         source = read_bag(args.bag)
+        recorded = TrialConfig.from_json(trial_metadata(source))
         config, nodes = replay_parameters(source, args.controller, args.param)
     except (OSError, ValueError) as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    if args.out is not None and args.out.exists():
-        print(f'error: {args.out} exists; a bag is never overwritten', file=sys.stderr)
-        return 2
+        parser.error(f'argument BAG: {exc}')
+    interrupts.install()
     with tempfile.TemporaryDirectory(prefix='exosuit-replay-') as tmp:
         out = args.out or Path(tmp) / 'replay'
         player, status = run_guarded(
@@ -198,10 +204,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     report['overrides'] = list(args.param)
     report['controller'] = config.controller
     report['player'] = {k: player.get(k) for k in ('missed', 'resends', 'stale')}
-    print(format_report(report))
+    changes = ([f'--controller {config.controller}'] if config.controller != recorded.controller
+               else []) + list(args.param)
+    print(format_report(report, changes))
     if args.summary_json:
-        args.summary_json.parent.mkdir(parents=True, exist_ok=True)
-        args.summary_json.write_text(json.dumps(report, indent=2) + '\n')
+        write_json(args.summary_json, report)
     return 0
 
 

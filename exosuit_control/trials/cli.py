@@ -1,0 +1,144 @@
+"""What the trial tooling's command lines share: options, checks, guarded runs, output.
+
+``exosuit-trial``, ``exosuit-sweep``, ``exosuit-replay`` and ``exosuit-report`` take from here
+their deployment options, the check of every value that becomes a node parameter against that
+node's table (before any process starts: argparse's usage and error, exit 2), their way of
+stopping on Ctrl-C or an error, and their text and JSON output. Nothing here loads rclpy at
+import: ``--help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Mapping
+import json
+from pathlib import Path
+import sys
+from typing import Any, TypeVar
+
+from exosuit_control.trials.config import NodeParameters, TrialError
+from exosuit_control.trials.deployment import IN_PROCESS, NAMED, parse_deployment
+from exosuit_control.trials.summary import BagInfo, Comparison, TrialSummary
+
+TRIAL_OPTIONS = {
+    'mode': '--controller', 'payload_mass': '--payload', 'gc.payload_mass': '--payload',
+    'duration': '--duration', 'rate_hz': '--rate', 'reference.kind': '--reference',
+    'estimator.kind': '--estimator', 'human.gravity_feedforward': '--human-gravity',
+    'payload_step_time': '--payload-step', 'payload_step_mass': '--payload-step',
+    'gc.payload_step_time': '--payload-step', 'gc.payload_step_mass': '--payload-step',
+}
+"""Parameter (of ``config.node_parameters``) → the option of exosuit-trial it comes from."""
+
+
+def add_deployment_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--deployment SPEC`` and ``--in-process`` (checked by ``check_deployment``)."""
+    parser.add_argument('--deployment', default='separate', metavar='SPEC',
+                        help='which nodes share a process: '
+                        f'{", ".join(NAMED)}, {IN_PROCESS} or a list such as '
+                        "'plant,controller+cable,monitor' (see exosuit_control.trials.deployment)"
+                        ' (default: %(default)s)')
+    parser.add_argument('--in-process', dest='deployment', action='store_const',
+                        const=IN_PROCESS, help='run every node inside this process '
+                        '(same as --deployment in-process)')
+
+
+def check_deployment(parser: argparse.ArgumentParser, spec: str) -> None:
+    """Refuse (argparse's way, exit 2) a ``--deployment`` that is not one."""
+    if spec == IN_PROCESS:
+        return
+    try:
+        parse_deployment(spec)
+    except ValueError as exc:
+        parser.error(f'argument --deployment: {exc}')
+
+
+def check_node_parameters(parser: argparse.ArgumentParser, parameters: NodeParameters,
+                          options: Mapping[str, str]) -> None:
+    """Refuse (argparse's way, exit 2) the first value a node's parameter table refuses.
+
+    ``options`` names the command-line option each parameter comes from (by parameter name),
+    so the error names what to change: ``argument --payload: payload_mass must be within
+    [0, 25] kg, got 30.0``. A node would refuse the same value at start-up, after the other
+    processes had started.
+    """
+    from exosuit_control.trials.tables import TABLES  # the node modules, hence rclpy
+
+    for node, values in parameters.items():
+        rows = {p.name: p for p in TABLES[node]}
+        for name, value in values.items():
+            row = rows.get(name)
+            reason = None if row is None else row.check(value)
+            if reason:
+                where = options.get(name)
+                parser.error(f'argument {where}: {reason}' if where
+                             else f'{node} refuses its parameter {reason}')
+
+
+def check_positive(parser: argparse.ArgumentParser, option: str, value: float,
+                   unit: str = 's') -> None:
+    if not value > 0:
+        parser.error(f'argument {option}: must be > 0 {unit}, got {value}')
+
+
+Result = TypeVar('Result')
+
+
+def run_guarded(work: Callable[[], Result]) -> tuple[Result | None, int]:
+    """A command's graph work: (its result, 0); on Ctrl-C/SIGTERM (None, 130), on a
+    ``TrialError`` (None, 1), each said on stderr. The graph is stopped either way."""
+    try:
+        return work(), 0
+    except KeyboardInterrupt:
+        print('interrupted; all nodes stopped', file=sys.stderr)
+        return None, 130
+    except TrialError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return None, 1
+
+
+def write_json(path: Path, doc: Mapping[str, Any]) -> None:
+    """``doc`` as indented JSON (NaN written as ``NaN``, as Python's json does) into ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=2) + '\n')
+
+
+def format_trial(s: TrialSummary) -> str:
+    text = (f'{s.controller:>4} {s.payload_kg:>5g} kg'
+            f'  RMS tau_h {s.rms_human_torque_nm:7.3f} N·m'
+            f'  peak {s.peak_human_torque_nm:7.3f}'
+            f'  RMS e {s.rms_tracking_error_rad:.4f} rad'
+            f'  sigma^ {s.sigma_hat_final:.4f}/{s.sigma_true:.4f}'
+            f'  E {s.metabolic_energy_j:7.2f} J  missed {s.missed_commands}'
+            f'  {s.lockstep_steps_per_s:.0f} steps/s')
+    step = s.payload_step
+    if step is not None:
+        text += (f'\n      payload -> {step.payload_kg:g} kg at {step.time_s:g} s: sigma^ error '
+                 f'1 s later {100 * step.sigma_error_1s_after:.2f} %, within 5 % after '
+                 f'{step.sigma_settle_time_s:.3f} s, human torque in that second peak '
+                 f'{step.peak_human_torque_1s_after_nm:.2f} N·m, RMS '
+                 f'{step.rms_human_torque_1s_after_nm:.2f} N·m')
+    return text
+
+
+def format_bag(info: BagInfo) -> str:
+    loss = ('every message its publishers reported is in it' if info.complete
+            else f'INCOMPLETE: {info.lost} messages lost')
+    return (f'bag {info.path} ({info.storage}): {info.messages} messages, '
+            f'{info.size_bytes / 1e6:.1f} MB; {loss}')
+
+
+def format_comparison(c: Comparison) -> str:
+    lines = [format_trial(t) for t in c.trials.values()]
+    paper = c.paper_table_5_pct
+    lines.append('')
+    lines.append(f'Reduction vs unassisted at {c.payload_kg:g} kg '
+                 '(paper: Table 5 for RMS human torque, Fig. 8 for metabolic cost)')
+    lines.append('       RMS human torque          metabolic energy')
+    lines.append('       ours      paper           ours      paper (high payloads)')
+    for ctrl in ('gc', 'agc'):
+        r = c.reduction[ctrl]
+        p = f'{paper[ctrl]:5.0f} %' if paper else '    -  '
+        fig8 = c.paper_fig_8_high_payload_pct[ctrl]
+        lines.append(f'  {ctrl:>3}  {r.human_torque_rms_pct:6.1f} %  {p}        '
+                     f'{r.metabolic_pct:6.1f} %  {fig8:5.0f} %')
+    return '\n'.join(lines)
