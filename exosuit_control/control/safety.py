@@ -225,6 +225,7 @@ class StampGate:
         self.reason = ''
         """Why the last stamp was refused."""
         self._candidate: int | None = None
+        self._step = rules.step_ns or 0  # lockstep's step; 0: another rule
 
     def reset(self) -> None:
         self.newest = None
@@ -239,6 +240,9 @@ class StampGate:
 
     def check(self, stamp: int, clock_ns: int = 0) -> str:
         newest, rules = self.newest, self.rules
+        if self._step and newest is not None and stamp == newest + self._step:  # the usual
+            self.newest, self._candidate = stamp, None
+            return NEW
         if rules.clock_tolerance_ns is not None:
             if not abs(stamp - clock_ns) <= rules.clock_tolerance_ns:
                 self.reason = (f'stamp {stamp * 1e-9:.6f} s is {(stamp - clock_ns) * 1e-9:+.3g} s '

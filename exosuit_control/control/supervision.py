@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 import math
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from exosuit_control.control.controllers import AssistController, ControlOutput, Measurement
 from exosuit_control.control.drive import CableDrive
@@ -91,9 +91,9 @@ class WatchdogSettings:
     recovery_hold: float = 0.2
 
 
-@dataclass(frozen=True)
-class Command:
-    """A command to publish: the stamp of the sample it answers and the torque (N·m)."""
+class Command(NamedTuple):
+    """A command to publish: the stamp of the sample it answers and the torque (N·m); a
+    NamedTuple, made once per message, cheaper than a frozen dataclass."""
 
     stamp: int
     torque: float
@@ -149,6 +149,8 @@ class _Supervisor:
         s = self.streams[stream]
         previous = s.stamps.newest
         verdict = s.stamps.check(stamp, clock_ns)
+        if verdict == NEW:
+            return verdict
         if verdict == REJECTED:
             self._count('bad_stamps')
             self.watchdog.feed(self.now(previous, wall),

@@ -9,6 +9,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 
 from exosuit_control.control.controllers import AssistController, MODES
@@ -173,15 +174,15 @@ class AgcControllerNode(CountingNode):
         self._pub_est = self.create_publisher(JointState, '/agc/estimate', qos.OUTPUT)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
         self._matches = Matches()
+        self._subs: dict[str, Subscription] = {}
         for msg_type, topic, parse, stream in (
                 (JointState, '/joint_states', stamped_joint_sample, 'joint'),
                 (AccelStamped, '/elbow/acceleration', acceleration_from_msg, 'accel'),
                 (WrenchStamped, '/human_torque', torque_from_msg, 'human')):
             read, raw = reader(parse)
-            sub = self.create_subscription(
+            self._subs[stream] = self.create_subscription(
                 msg_type, topic, self._on_message(stream, topic, read), qos.LOOP_INPUT,
                 raw=raw, event_callbacks=self._matches.events(topic))
-            setattr(self, f'_sub_{stream}', sub)
         self._msg_cmd, self._msg_est = WrenchStamped(), JointState()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
@@ -244,20 +245,19 @@ class AgcControllerNode(CountingNode):
 
     def _on_message(self, stream: str, topic: str,
                     read: Callable[[Any], tuple[int, Any]]) -> Callable[[Any], None]:
-        supervisor, matches = self.supervisor, self._matches.total
+        supervisor, matches, subs = self.supervisor, self._matches.total, self._subs
+        monotonic, clock_ns, emit = time.monotonic, self._clock_ns, self._emit
 
         def callback(msg: Any) -> None:
-            wall = time.monotonic()
+            wall = monotonic()
             try:
                 stamp, value = read(msg)
             except MalformedMessage as exc:
-                self._emit(supervisor.malformed(stream, str(exc), exc.stamp_ns, wall,
-                                                self._clock_ns()))
+                emit(supervisor.malformed(stream, str(exc), exc.stamp_ns, wall, clock_ns()))
                 return
             self._handling = stamp
-            sub = getattr(self, f'_sub_{stream}')
-            self._emit(supervisor.offer(stream, stamp, value, wall, self._clock_ns(),
-                                        (sub.get_publisher_count(), matches[topic])))
+            emit(supervisor.offer(stream, stamp, value, wall, clock_ns(),
+                                  (subs[stream].get_publisher_count(), matches[topic])))
         return callback
 
     def _watch(self) -> None:
