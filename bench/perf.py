@@ -34,6 +34,7 @@ import math
 import os
 from pathlib import Path
 import platform
+import re
 import statistics
 import sys
 import tempfile
@@ -286,8 +287,9 @@ def main(argv: list[str] | None = None) -> int:
                         help='report saved runs instead of measuring (several: their repeats '
                         'pooled, each still paired within its own repeat)')
     parser.add_argument('--verbose', action='store_true', help='CPU and RSS of every run')
-    parser.add_argument('--write-readme', action='store_true',
-                        help="replace the README's performance tables with this report")
+    parser.add_argument('--write-docs', action='store_true',
+                        help="replace docs/performance.md's tables with this report (needs its "
+                        'raw results in the repository: --json or --from-json under bench/)')
     args = parser.parse_args(argv)
     if args.from_json:
         raw = pool([json.loads(path.read_text()) for path in args.from_json])
@@ -298,16 +300,22 @@ def main(argv: list[str] | None = None) -> int:
     text = report(raw, verbose=args.verbose)
     print()
     print(text)
-    if args.write_readme:
-        readme = ROOT / 'README.md'
-        content = readme.read_text()
-        begin, end = '<!-- performance:begin -->', '<!-- performance:end -->'
-        if begin not in content or end not in content:
-            print(f'README.md has no {begin} … {end} section', file=sys.stderr)
+    if args.write_docs:
+        sources = list(args.from_json or ([args.json] if args.json else []))
+        try:
+            names = [str(Path(source).resolve().relative_to(ROOT)) for source in sources]
+        except ValueError:
+            names = []
+        if not names:
+            print('--write-docs needs the raw results inside the repository (--json bench/...)',
+                  file=sys.stderr)
             return 1
-        head, rest = content.split(begin, 1)
-        _, tail = rest.split(end, 1)
-        readme.write_text(f'{head}{begin}\n{text}\n{end}{tail}')
+        docs = ROOT / 'docs' / 'performance.md'
+        content = docs.read_text()
+        begin = f'<!-- performance:begin sources={",".join(names)} -->'
+        head, rest = re.split(r'<!-- performance:begin[^>]*-->', content, maxsplit=1)
+        _, tail = rest.split('<!-- performance:end -->', 1)
+        docs.write_text(f'{head}{begin}\n{text}\n<!-- performance:end -->{tail}')
     return 0
 
 

@@ -27,11 +27,11 @@ FAULTS: dict[str, tuple[int, int]] = {}
 
 CATALOGUE = ROOT / 'build' / 'fault_catalogue.json'
 """Where a run leaves the catalogue's counts; ``tools/generate_docs.py --faults`` takes them into
-docs/results/ and the README's table."""
+docs/results/ and the table in docs/safety.md."""
 
 
 def pytest_terminal_summary(terminalreporter: Any) -> None:
-    """Print the fault catalogue's tried/survived counts and write them for the README."""
+    """Print the fault catalogue's tried/survived counts and write them for docs/safety.md."""
     if not FAULTS:
         return
     tried = sum(t for t, _ in FAULTS.values())

@@ -5,7 +5,7 @@ the nodes receive, or add a second publisher beside it. A fault is *tried* when 
 *survived* when the motor torque went to zero within the watchdog time (the node's own zero
 answers: a step the node left unanswered does not count as its zero), no node process died,
 and a diagnostic named the fault; the run prints the catalogue's tried/survived counts and
-writes them for the README (`conftest.pytest_terminal_summary`).
+writes them for docs/safety.md (`conftest.pytest_terminal_summary`).
 """
 
 from __future__ import annotations

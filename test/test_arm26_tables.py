@@ -31,9 +31,15 @@ def osim_elbow(arm26_model):
 
 
 def test_packaged_tables_are_what_the_tool_regenerates(arm26_model):
+    """The packaged tables were derived from arm26 as the opensim-models collection ships it
+    (OpenSim 4.0 format; its sha256 is recorded in the table). osim-rl ships the same model in
+    the 3.3 format: OpenSim computes its paths equal to the last bits (≤ 2e-14 relative, seen
+    here), so the tables are regenerated from it and compared at 1e-12 — not swapped for it,
+    which would move every published metabolic figure in its last digit."""
     regenerated = _derive_tool().derive(arm26_model)
     packaged = json.loads((ROOT / 'exosuit_sim' / 'data' / ARM26_DATA).read_text())
-    assert regenerated['source']['sha256'] == packaged['source']['sha256']
+    assert {k: v for k, v in regenerated['source'].items() if k != 'sha256'} == {
+        k: v for k, v in packaged['source'].items() if k != 'sha256'}
     assert regenerated['model_mass'] == pytest.approx(packaged['model_mass'], rel=1e-12)
     assert [m['name'] for m in regenerated['muscles']] == list(MUSCLE_NAMES)
     for new, old in zip(regenerated['muscles'], packaged['muscles']):

@@ -42,7 +42,7 @@ CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=1.0)
 FINAL = CONFIG.steps * CONFIG.dt_ns
 STREAMS = ('joints', 'human_torque', 'reference', 'estimates', 'energy')
 WALL_CLOCK_TOPICS = ('/diagnostics', '/parameter_events')
-"""Topics whose content depends on wall time (see the README's Bags section)."""
+"""Topics whose content depends on wall time (see docs/bags.md, Determinism)."""
 
 
 def _env() -> dict[str, str]:

@@ -1,9 +1,13 @@
-"""Regenerate config/<node>.yaml and the README's generated tables.
+"""Regenerate config/<node>.yaml and every generated table in docs/, from committed sources.
 
-* the parameter tables, from the nodes' parameter tables;
-* the fault catalogue in docs/safety.md, from ``docs/results/fault_catalogue.json``: the
+* docs/parameters.md: the nodes' parameter tables (and config/*.yaml);
+* docs/safety.md: the fault catalogue, from ``docs/results/fault_catalogue.json``, the
   tried/survived counts a full test run wrote to ``build/fault_catalogue.json`` (``--faults``
-  takes them over).
+  takes them over);
+* docs/results.md: the results and payload-step tables, from ``docs/results/sweep.csv`` and
+  ``payload_step.json`` (``tools/run_results.py`` writes them);
+* docs/performance.md: the bench tables, rendered by ``bench/perf.py`` from the raw results its
+  section names (``bench/perf.py --write-docs`` writes the section and names them).
 
     python tools/generate_docs.py          # rewrite the files
     python tools/generate_docs.py --faults build/fault_catalogue.json   # after ./scripts/test
@@ -13,11 +17,14 @@
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import json
 from pathlib import Path
 import re
 import shutil
 import sys
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -42,7 +49,8 @@ TABLES = {
     'trial_player': trial_player.PARAMETERS,
 }
 BEGIN, END = '<!-- parameters:begin -->', '<!-- parameters:end -->'
-CATALOGUE = ROOT / 'docs' / 'results' / 'fault_catalogue.json'
+RESULTS = ROOT / 'docs' / 'results'
+CATALOGUE = RESULTS / 'fault_catalogue.json'
 
 
 def fault_table(counts: dict[str, dict[str, int]]) -> str:
@@ -55,6 +63,74 @@ def fault_table(counts: dict[str, dict[str, int]]) -> str:
     return '\n'.join(lines)
 
 
+def _g(value: str, digits: int = 2) -> str:
+    return f'{float(value):.{digits}g}'
+
+
+def results_table(csv_text: str) -> str:
+    """The results table (docs/results.md), from the sweep's own summary.csv."""
+    rows = list(csv.DictReader(io.StringIO(csv_text)))
+    order = {'least_squares': 0, 'gradient': 1}
+    rows.sort(key=lambda r: (order.get(r['estimator'], 2), float(r['payload_kg'])))
+    lines = ['| payload | estimator | RMS τ_h none / GC / AGC (N·m) | RMS τ_h reduction GC / AGC '
+             '(paper, Table 5) | AGC σ̂ error at 1 s / at 4 s | σ̂ within 5 % from | metabolic '
+             'energy none / GC / AGC (J) | metabolic reduction GC / AGC |',
+             '|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        converged = (f'{float(r["sigma_convergence_time_s"]):.3f} s'
+                     if r['sigma_convergence_time_s'] else 'never')
+        lines.append(
+            f'| {float(r["payload_kg"]):g} kg | {r["estimator"]} | '
+            f'{float(r["rms_human_torque_none_nm"]):.3f} / '
+            f'{float(r["rms_human_torque_gc_nm"]):.3f} / '
+            f'{float(r["rms_human_torque_agc_nm"]):.3f} | '
+            f'{float(r["human_torque_reduction_gc_pct"]):.1f} / '
+            f'{float(r["human_torque_reduction_agc_pct"]):.1f} % '
+            f'({float(r["paper_table5_gc_pct"]):g} / {float(r["paper_table5_agc_pct"]):g} %) | '
+            f'{_g(r["sigma_error_at_1s_pct"])} / {_g(r["sigma_error_final_pct"])} % | '
+            f'{converged} | '
+            f'{float(r["metabolic_energy_none_j"]):.1f} / '
+            f'{float(r["metabolic_energy_gc_j"]):.1f} / '
+            f'{float(r["metabolic_energy_agc_j"]):.1f} | '
+            f'{float(r["metabolic_reduction_gc_pct"]):.1f} / '
+            f'{float(r["metabolic_reduction_agc_pct"]):.1f} % |')
+    missed = sum(int(r['missed_commands']) for r in rows)
+    lines += ['', f'Every trial ran 4 s at 1 kHz in lockstep ({missed} missed commands in all); '
+              'metabolic energy from the default muscle-level model (Umberger 2010). The '
+              "paper's Fig. 8 levels off at 67 % (GC) and 63 % (AGC) metabolic reduction at "
+              'high payloads.']
+    return '\n'.join(lines)
+
+
+def payload_step_table(summaries: list[dict[str, Any]]) -> str:
+    """The payload-step table (docs/results.md), from the trials' summaries."""
+    lines = ['| controller | payload | σ̂ error 1 s after the step | σ̂ within 5 % after | '
+             'human torque in the second after: peak / RMS (N·m) |', '|---|---|---|---|---|']
+    for s in summaries:
+        step = s['payload_step']
+        lines.append(
+            f'| {s["controller"]} | {s["payload_kg"]:g} → {step["payload_kg"]:g} kg at '
+            f'{step["time_s"]:g} s | {100.0 * step["sigma_error_1s_after"]:.2g} % | '
+            f'{step["sigma_settle_time_s"]:.3f} s | {step["peak_human_torque_1s_after_nm"]:.2f} '
+            f'/ {step["rms_human_torque_1s_after_nm"]:.2f} |')
+    return '\n'.join(lines)
+
+
+def performance_section(text: str) -> str:
+    """The performance tables (docs/performance.md), rendered again by bench/perf.py from the
+    raw results each section names (``<!-- performance:begin sources=A,B -->``)."""
+    sys.path.insert(0, str(ROOT / 'bench'))
+    import perf  # bench/perf.py: its own renderer, so the check cannot drift from it
+
+    def render(match: re.Match[str]) -> str:
+        sources = match.group(1).split(',')
+        raw = perf.pool([json.loads((ROOT / source).read_text()) for source in sources])
+        return f'{match.group(0).split("-->")[0]}-->\n{perf.report(raw)}\n<!-- performance:end -->'
+
+    return re.sub(r'<!-- performance:begin sources=(\S+) -->.*?<!-- performance:end -->',
+                  render, text, flags=re.S)
+
+
 def replace_between(text: str, name: str, content: str) -> str:
     begin, end = f'<!-- {name}:begin -->', f'<!-- {name}:end -->'
     return re.sub(f'{re.escape(begin)}.*?{re.escape(end)}',
@@ -62,22 +138,29 @@ def replace_between(text: str, name: str, content: str) -> str:
 
 
 def expected() -> dict[Path, str]:
-    files = {}
+    files: dict[Path, str] = {}
     for node, table in TABLES.items():
         header = (f'# Default parameters of {node}, generated by tools/generate_docs.py from\n'
                   f'# exosuit_control/ros/nodes/{node}.py. Use: ros2 run exosuit_control {node} '
                   f'--ros-args --params-file <this file>\n')
         files[ROOT / 'config' / f'{node}.yaml'] = header + parameter_yaml(
             node, {p.name: p.default for p in table})
-    readme = ROOT / 'README.md'
-    text = readme.read_text()
+    docs = ROOT / 'docs'
     tables = '\n\n'.join(markdown_table(node, table) for node, table in TABLES.items())
-    text = re.sub(f'{re.escape(BEGIN)}.*?{re.escape(END)}',
-                  lambda _: f'{BEGIN}\n{tables}\n{END}', text, flags=re.S)
-    files[readme] = text
-    safety = ROOT / 'docs' / 'safety.md'
+    parameters = docs / 'parameters.md'
+    files[parameters] = re.sub(f'{re.escape(BEGIN)}.*?{re.escape(END)}',
+                               lambda _: f'{BEGIN}\n{tables}\n{END}', parameters.read_text(),
+                               flags=re.S)
+    safety = docs / 'safety.md'
     files[safety] = replace_between(safety.read_text(), 'faults',
                                     fault_table(json.loads(CATALOGUE.read_text())))
+    results = docs / 'results.md'
+    text = replace_between(results.read_text(), 'results',
+                           results_table((RESULTS / 'sweep.csv').read_text()))
+    files[results] = replace_between(text, 'payload-step', payload_step_table(
+        json.loads((RESULTS / 'payload_step.json').read_text())))
+    performance = docs / 'performance.md'
+    files[performance] = performance_section(performance.read_text())
     return files
 
 

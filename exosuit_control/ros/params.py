@@ -127,7 +127,7 @@ def validate(table: Sequence[Param], parameters: Iterable[Parameter],
 
 
 def markdown_table(node_name: str, table: Sequence[Param]) -> str:
-    """The README's parameter table for one node, from the same rows."""
+    """docs/parameters.md's table for one node, from the same rows."""
     lines = [f'**{node_name}**', '', '| name | default | unit | range | live | description |',
              '|---|---|---|---|---|---|']
     for p in table:

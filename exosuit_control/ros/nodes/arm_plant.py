@@ -155,7 +155,7 @@ class ArmPlantNode(CountingNode):
     ``motor.command_node`` and has not changed; a second publisher, a changed one or one of
     another node gets zero (``refused_commands``) until a single trusted publisher has been
     seen for ``motor.source_hold``. Which node a publisher belongs to comes from the ROS
-    graph, which any participant can claim without DDS Security (see the README).
+    graph, which any participant can claim without DDS Security (see docs/safety.md).
 
     Bad input: a malformed or non-finite command is counted and dropped; a command whose stamp
     is not the current sample's is counted stale and dropped.
@@ -163,7 +163,7 @@ class ArmPlantNode(CountingNode):
     Payload: ``payload_mass`` is live (a ``set_parameters`` applies between two steps);
     ``payload_step_time``/``payload_step_mass`` schedule a change at an exact step.
 
-    Parameters: see ``PARAMETERS`` (and the README's table generated from it).
+    Parameters: see ``PARAMETERS`` (and the table in docs/parameters.md generated from it).
     """
 
     def __init__(self, **node_options: Any) -> None:
