@@ -34,6 +34,7 @@ arm_plant:
       kind: "flex"
       amplitude: 1.5707963267948966
       frequency: 1.5707963267948966
+      rest: 2.0
     fault:
       stream: "none"
       kind: "nan"

@@ -77,6 +77,18 @@ def test_flex_goes_zero_to_ninety_to_zero_in_four_seconds():
     assert ref.sample(4.0).angle == pytest.approx(0.0, abs=1e-12)
 
 
+def test_lifts_repeat_the_flex_cycle_with_rests_between():
+    ref, flex = Reference('lifts', rest=2.0), Reference('flex')
+    for t in (0.0, 1.0, 2.0, 3.9):
+        assert ref.sample(t) == flex.sample(t)  # the first lift is flex itself
+        assert ref.sample(t + 6.0).angle == pytest.approx(flex.sample(t).angle, abs=1e-9)
+        assert ref.sample(t + 36.0).velocity == pytest.approx(flex.sample(t).velocity,
+                                                             abs=1e-8)
+    for t in (4.0, 4.7, 5.99, 10.5, 58.0):  # at rest, the arm hanging
+        assert (ref.sample(t).angle, ref.sample(t).velocity) == (0.0, 0.0)
+    assert ref.sample(8.0).angle == pytest.approx(math.pi / 2)  # the second lift's top
+
+
 def test_paper_sine_hyperextends():
     ref = Reference('paper_sine')
     assert ref.sample(3.0).angle == pytest.approx(-math.pi / 2)

@@ -94,6 +94,8 @@ PARAMETERS = (
           'Reference trajectory', choices=REFERENCE_KINDS, live=True),
     Param('reference.amplitude', Reference.amplitude, 'θ_max', 'rad', 0.0, 2.4, live=True),
     Param('reference.frequency', Reference.frequency, 'ω', 'rad/s', 0.0, 20.0, live=True),
+    Param('reference.rest', Reference.rest, 'lifts: time at rest (arm hanging) after each lift',
+          's', 0.0, 3600.0, live=True),
     Param('fault.stream', SensorFault.stream, 'Inject a sensor fault into this stream (a test '
           'of the safety chain): none, joint (elbow angle), acceleration or human (torque)',
           choices=FAULT_STREAMS),
@@ -239,7 +241,7 @@ class ArmPlantNode(CountingNode):
         human = HumanParams(kp=p['human.kp'], kd=p['human.kd'],
                             gravity_feedforward=p['human.gravity_feedforward'])
         reference = Reference(p['reference.kind'], p['reference.amplitude'],
-                              p['reference.frequency'])
+                              p['reference.frequency'], p['reference.rest'])
         at = p['payload_step_time']
         return PlantModel(arm, cable, human, reference,
                           None if at < 0.0 else (at, p['payload_step_mass']))
@@ -255,7 +257,8 @@ class ArmPlantNode(CountingNode):
         self._handshake.resend_period = self.params['resend_period']
         self._handshake.timeout = self.params['command_timeout']
         self._model = self._make_model()
-        if changed & {'reference.kind', 'reference.amplitude', 'reference.frequency'}:
+        if changed & {'reference.kind', 'reference.amplitude', 'reference.frequency',
+                      'reference.rest'}:
             self._sample = replace(self._sample,
                                    reference=self._model.reference.sample(self._sample.time))
 
