@@ -207,6 +207,12 @@ class StampRules:
                              f'{self.step_ns}, {self.clock_tolerance_ns}, {self.max_jump_ns}')
 
 
+def _seconds(stamp_ns: int) -> str:
+    """A stamp in seconds, to the nanosecond when it is not a whole microsecond."""
+    sec, ns = divmod(stamp_ns, 1_000_000_000)
+    return f'{sec}.{ns:09d}' if ns % 1000 else f'{sec}.{ns // 1000:06d}'
+
+
 class StampGate:
     """One stream's stamps: which sample is new, a repeat, stale or to be refused.
 
@@ -267,10 +273,10 @@ class StampGate:
             self.newest, self._candidate = stamp, None
             return RESYNC
         self._candidate = stamp
-        expected = (f'{(newest + rules.step_ns) * 1e-9:.6f} s' if rules.step_ns is not None
+        expected = (f'{_seconds(newest + rules.step_ns)} s' if rules.step_ns is not None
                     else f'within {rules.max_jump_ns * 1e-9:g} s after '  # type: ignore[operator]
-                    f'{newest * 1e-9:.6f} s')
-        self.reason = f'stamp {stamp * 1e-9:.6f} s is not the next sample (expected {expected})'
+                    f'{_seconds(newest)} s')
+        self.reason = f'stamp {_seconds(stamp)} s is not the next sample (expected {expected})'
         return REJECTED
 
 

@@ -376,6 +376,8 @@ class CableSupervisor(_Supervisor):
         """Lockstep: the newest command stamp taken."""
         self._zero_due: int | None = None
         """Lockstep: a refused sample whose zero answer waits for its command."""
+        self._commanded: float | None = None
+        """Lockstep: the step of the newest sample the controller answered (validly or not)."""
         self.configure_watchdog(watch)
 
     def configure_watchdog(self, watch: WatchdogSettings) -> None:
@@ -392,7 +394,7 @@ class CableSupervisor(_Supervisor):
     def restarted(self, stamp: int, wall: float) -> None:
         super().restarted(stamp, wall)
         self.joint = self.assist = None
-        self.answered = self._command_newest = self._zero_due = None
+        self.answered = self._command_newest = self._zero_due = self._commanded = None
         self._pending, self._silent = None, False
 
     # -- inputs ---------------------------------------------------------------------------------
@@ -418,19 +420,24 @@ class CableSupervisor(_Supervisor):
         self._seen(stamp, wall)
         now = self.now(stamp, wall)
         self.watchdog.start(now)
+        if self._commanded is None:
+            self._commanded = now  # watching the controller from the first sample on
         if self.assist is not None and self.assist[0] == stamp:
             return self._try_answer(wall)  # its command came first: a valid step either way
-        # Lockstep, the commands stale (the previous ``watchdog_steps`` samples got none; this
-        # one's may still come) and the watchdog staying tripped whatever this sample's command
-        # will be: answer zero now, so the plant need not time out waiting for a controller
-        # that is gone. While the controller answers (tripped for another reason, or not),
-        # wait for its command: the plant then never runs ahead of the controller, and the
-        # answer never depends on which of the two messages of a sample came first.
-        if self._lockstep and self.watchdog.stale(now - 1):
+        # Lockstep, the controller silent (no command at all for the previous
+        # ``watchdog_steps`` samples) and the watchdog staying tripped whatever this sample's
+        # command will be: answer zero now, so the plant need not time out waiting for a
+        # controller that is gone. While the controller answers (even with zeros, tripped
+        # itself), wait for its command: the plant then never runs ahead of the controller,
+        # and the answer never depends on which of the two messages of a sample came first.
+        if self._lockstep and self._controller_silent(now - 1):
             self.watchdog.check(now - 1)
             if not self.watchdog.would_recover(now):
                 return self._send(stamp, 0.0)
         return self._try_answer(wall)
+
+    def _controller_silent(self, step: float) -> bool:
+        return self._commanded is not None and step - self._commanded > self.watch.watchdog_steps
 
     def _command_stamp(self, stamp: int, clock_ns: int, wall: float) -> str:
         """A command's stamp. In real time the clock rule, as for the samples. In lockstep it
@@ -464,6 +471,12 @@ class CableSupervisor(_Supervisor):
     def on_assist(self, stamp: int, assist: float, wall: float, clock_ns: int = 0,
                   source: Source = SOLE) -> Command | None:
         verdict = self._command_stamp(stamp, clock_ns, wall)
+        joint = self.streams['joint'].stamps.newest
+        if self._lockstep and verdict != STALE_STAMP and joint is not None:
+            # The controller is alive: it answered (a sample the plant sent, or its next).
+            ahead = joint + self.watch.watchdog_steps * self.timing.step_ns
+            step = self.now(min(stamp, ahead), wall)
+            self._commanded = step if self._commanded is None else max(self._commanded, step)
         if verdict == REJECTED and self._lockstep:
             # Beyond the joint states this node has: its sample's joint state is lost (or the
             # stamp is forged). Zero is the one safe answer whatever it is for.
@@ -516,7 +529,7 @@ class CableSupervisor(_Supervisor):
         now = self.now(stamp, wall)
         self.watchdog.feed(now, fault)
         commanded = self.assist is not None and self.assist[0] == stamp
-        if commanded or self.watchdog.stale(now - 1):
+        if commanded or self._controller_silent(now - 1):
             return self._send(stamp, 0.0)
         self._zero_due = stamp
         return None

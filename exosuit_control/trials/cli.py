@@ -74,6 +74,37 @@ def check_node_parameters(parser: argparse.ArgumentParser, parameters: NodeParam
                              else f'{node} refuses its parameter {reason}')
 
 
+def add_gc_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--gc-error`` and ``--gc-payload``: what GC is told differs from the plant."""
+    parser.add_argument('--gc-error', type=_gc_error, default=0.0, metavar='FRACTION',
+                        help="GC's nominal forearm mass m_e and centre-of-mass distance l_c are "
+                        'off by this fraction, e.g. 0.2 = 20 %% high (AGC is told nothing) '
+                        '(default: %(default)s)')
+    parser.add_argument('--gc-payload', type=_gc_payload, metavar='KG',
+                        help='the payload GC is told, for the whole trial (default: the true '
+                        'one, and its step)')
+
+
+def _gc_error(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected a fraction, e.g. 0.2, got {text!r}') from None
+    if not -0.9 <= value <= 5.0:
+        raise argparse.ArgumentTypeError(f'must be within [-0.9, 5], got {value}')
+    return value
+
+
+def _gc_payload(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected kg, got {text!r}') from None
+    if not 0.0 <= value <= 25.0:
+        raise argparse.ArgumentTypeError(f'must be within [0, 25] kg, got {value}')
+    return value
+
+
 def check_positive(parser: argparse.ArgumentParser, option: str, value: float,
                    unit: str = 's') -> None:
     if not value > 0:

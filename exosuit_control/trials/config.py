@@ -13,6 +13,8 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from exosuit_sim.arm import ArmParams
+
 ParameterValue = bool | int | float | str
 """A node parameter's value (``ros.params.Value``, without importing rclpy)."""
 NodeParameters = dict[str, dict[str, ParameterValue]]
@@ -47,7 +49,13 @@ class TrialConfig:
     timeout_s: float = 0.0
     """Give up after this wall time (0: 60 s + 30 × duration)."""
     payload_step: tuple[float, float] | None = None
-    """(time s, kg): the payload changes then; GC is told, AGC is not."""
+    """(time s, kg): the payload changes then; GC is told (unless ``gc_payload`` is set), AGC is
+    not."""
+    gc_error: float = 0.0
+    """GC's nominal forearm mass m_e and centre-of-mass distance l_c are off by this fraction
+    (0.2: 20 % high); the plant's are the true ones. AGC is told nothing."""
+    gc_payload: float | None = None
+    """The payload GC is told (kg), for the whole trial; None: the true one (and its step)."""
 
     @property
     def human_gravity(self) -> bool:
@@ -99,6 +107,13 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
         at, mass = float(config.payload_step[0]), float(config.payload_step[1])
         step = {'arm_plant': {'payload_step_time': at, 'payload_step_mass': mass},
                 'agc_controller': {'gc.payload_step_time': at, 'gc.payload_step_mass': mass}}
+    told: dict[str, ParameterValue] = {'gc.payload_mass': float(config.payload_kg)}
+    if config.gc_payload is not None:  # GC is told this, and nothing of a step
+        told = {'gc.payload_mass': float(config.gc_payload)}
+        step['agc_controller'] = {}
+    if config.gc_error:
+        told['gc.forearm_mass'] = ArmParams.forearm_mass * (1.0 + config.gc_error)
+        told['gc.com_distance'] = ArmParams.com_distance * (1.0 + config.gc_error)
     return {
         'arm_plant': {
             'timing': 'lockstep', 'rate_hz': float(config.rate_hz),
@@ -111,7 +126,7 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
             **config.plant},
         'agc_controller': {
             'mode': config.controller, 'rate_hz': float(config.rate_hz),
-            'estimator.kind': config.estimator, 'gc.payload_mass': float(config.payload_kg),
+            'estimator.kind': config.estimator, **told,
             **step['agc_controller'], **config.controller_params},
         'cable_transmission': dict(config.cable),
         'metabolic_monitor': {'publish_rate_hz': 0.0, **config.monitor},
