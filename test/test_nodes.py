@@ -27,6 +27,7 @@ from exosuit_control.ros.nodes.agc_controller import AgcControllerNode, ESTIMATE
 from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
 from exosuit_control.ros.nodes.cable_transmission import CableTransmissionNode
 from exosuit_control.ros.nodes.metabolic_monitor import MetabolicMonitorNode
+from exosuit_control.ros.params import ParameterError
 from exosuit_sim.arm import ArmParams, GRAVITY
 from exosuit_sim.cable import CableParams, gain, motor_velocity
 from exosuit_sim.energy import ENERGY_NAMES
@@ -382,6 +383,22 @@ def test_bad_parameters_are_refused_with_a_reason(context, executor):
     assert set_(ctrl_client, 'mode', 'gc').successful and ctrl.controller.mode == 'gc'
 
 
+def test_an_integer_for_a_double_at_start_up_and_choices_in_the_descriptor(context):
+    # `ros2 run ... --ros-args -p rate_hz:=200` passes an integer: accepted as at runtime.
+    node = AgcControllerNode(context=context, cli_args=[
+        '--ros-args', '-p', 'rate_hz:=200', '-p', 'estimator.gain_weight:=1'])
+    try:
+        assert node.params['rate_hz'] == 200.0 and isinstance(node.params['rate_hz'], float)
+        assert node.get_parameter('rate_hz').type_ == Parameter.Type.DOUBLE
+        assert node.get_parameter('estimator.gain_weight').value == 1.0
+        # What `ros2 param describe` shows as the constraints of a parameter with choices.
+        assert node.describe_parameter('mode').additional_constraints == 'one of: none, gc, agc'
+    finally:
+        node.destroy_node()
+    with pytest.raises(ParameterError, match='rate_hz must be within'):
+        AgcControllerNode(context=context, cli_args=['--ros-args', '-p', 'rate_hz:=0'])
+
+
 # -- the whole loop in one process --------------------------------------------------------------
 def test_nodes_in_one_process_reproduce_the_offline_loop(context, executor):
     payload = 5.0
@@ -417,13 +434,18 @@ def test_realtime_watchdog_zeroes_a_silent_input_and_says_why(context, executor)
     probe.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, qos.COMMAND)
     connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
 
+    last = [0]
+
     def feed():
-        # Valid input at ~100 Hz, stamped with the clock (real time): the watchdog (tripped
+        # Valid input at ≤ 100 Hz, stamped with the clock (real time): the watchdog (tripped
         # while nothing came at start-up) re-arms after recovery_hold of it, then the request
-        # goes through.
+        # goes through. (Unthrottled, the spin loop would publish faster than the node reads,
+        # and its queue would age the samples beyond the clock tolerance.)
         stamp = probe.get_clock().now().nanoseconds
-        probe.sample(stamp, angle=1.0, motor_velocity_=1.0)
-        probe.assist.publish(fill_torque(WrenchStamped(), stamp, 5.0))
+        if stamp - last[0] >= 10 * MS:
+            last[0] = stamp
+            probe.sample(stamp, angle=1.0, motor_velocity_=1.0)
+            probe.assist.publish(fill_torque(WrenchStamped(), stamp, 5.0))
         return any(m.wrench.torque.z > 0 for m in probe.received['/motor_torque_cmd'])
 
     spin_until(executor, feed, what='torque')

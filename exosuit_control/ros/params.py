@@ -67,6 +67,8 @@ class Param:
         live = '' if self.live else ' Read-only at runtime.'
         d = ParameterDescriptor(name=self.name, description=f'{self.description}{unit}.{extra}'
                                 f'{live}', read_only=not self.live)
+        if self.choices:  # what `ros2 param describe` shows as "Constraints"
+            d.additional_constraints = f'one of: {", ".join(self.choices)}'
         if isinstance(self.default, float) and self.low is not None and self.high is not None:
             d.floating_point_range = [FloatingPointRange(
                 from_value=float(self.low), to_value=float(self.high), step=0.0)]
@@ -88,7 +90,16 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
     bad YAML value instead of running with something nobody asked for.
     """
     values: dict[str, Value] = {}
+    overrides = node._parameter_overrides  # rclpy keeps --ros-args -p values here until declared
     for p in table:
+        given = overrides.get(p.name)
+        if (given is not None and isinstance(p.default, float)
+                and given.type_ == Parameter.Type.INTEGER):
+            # `-p rate_hz:=200` is an integer to the command line: a double to us, as at runtime.
+            overrides[p.name] = Parameter(p.name, Parameter.Type.DOUBLE, float(given.value))
+        reason = p.check(given.value) if given is not None else None
+        if reason:  # before rclpy's descriptor check, whose reason is terser
+            raise ParameterError(f'{node.get_name()}: {reason}')
         try:
             value = node.declare_parameter(p.name, p.default, p.descriptor()).value
         except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
