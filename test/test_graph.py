@@ -220,6 +220,7 @@ def trial_under_way() -> Iterator[tuple[subprocess.Popen, dict[int, int]]]:
     exe = prefix / 'lib' / 'exosuit_control' / 'exosuit-trial'
     env = os.environ.copy()
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)  # see graph.ros_environment
+    env.pop('ROS_DOMAIN_ID', None)  # a free domain of its own, not this session's
     proc = subprocess.Popen([str(exe), '--controller', 'agc', '--payload', '3',
                              '--duration', '600'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
@@ -241,6 +242,41 @@ def trial_under_way() -> Iterator[tuple[subprocess.Popen, dict[int, int]]]:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(pid, signal.SIGKILL)
             os.close(fd)
+
+
+def test_trial_runs_on_ros_domain_id_when_it_is_set(context, executor, ros_domain):
+    """What a user watching with `ros2 topic echo /joint_states` on ROS_DOMAIN_ID sees."""
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from exosuit_control.ros import qos
+
+    watcher = Node('watcher', context=context)
+    executor.add_node(watcher)
+    seen: list[JointState] = []
+    watcher.create_subscription(JointState, '/joint_states', seen.append, qos.OBSERVE)
+    exe = package_prefix() / 'lib' / 'exosuit_control' / 'exosuit-trial'
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_domain)}
+    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
+    proc = subprocess.Popen([str(exe), '--duration', '600'], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env, process_group=0)
+    try:
+        deadline = time.monotonic() + 60
+        while not seen:
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, 'no sample of the trial on ROS_DOMAIN_ID'
+            executor.spin_once(timeout_sec=0.05)
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=60)
+        assert proc.returncode == 130
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    bad = subprocess.run([str(exe)], env={**env, 'ROS_DOMAIN_ID': '300'}, capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2
+    assert 'ROS_DOMAIN_ID must be an integer within [0, 232], got' in bad.stderr
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Mapping
 import json
+import os
 from pathlib import Path
 import sys
 from typing import Any, TypeVar
@@ -103,6 +104,22 @@ def _gc_payload(text: str) -> float:
     if not 0.0 <= value <= 25.0:
         raise argparse.ArgumentTypeError(f'must be within [0, 25] kg, got {value}')
     return value
+
+
+MAX_DOMAIN_ID = 232
+"""The largest ROS_DOMAIN_ID (Fast DDS's port arithmetic; see the ROS 2 docs on domain ids)."""
+
+
+def domain_from_environment(parser: argparse.ArgumentParser) -> int | None:
+    """``ROS_DOMAIN_ID`` when it is set (so ``ros2 topic echo`` on it sees the trial), else
+    None: the trial then runs on a free domain of its own."""
+    text = os.environ.get('ROS_DOMAIN_ID', '').strip()
+    if not text:
+        return None
+    if not text.isdigit() or int(text) > MAX_DOMAIN_ID:
+        parser.error(f'ROS_DOMAIN_ID must be an integer within [0, {MAX_DOMAIN_ID}], got '
+                     f'{text!r}; unset it to run on a free domain')
+    return int(text)
 
 
 def check_positive(parser: argparse.ArgumentParser, option: str, value: float,

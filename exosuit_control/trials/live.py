@@ -78,8 +78,10 @@ class LiveTrial:
     """
 
     def __init__(self, config: TrialConfig, bag: Path | str | None = None,
-                 storage: str = 'mcap') -> None:
+                 storage: str = 'mcap', domain: int | None = None) -> None:
         self.config = config
+        self.domain = domain
+        """The ROS domain to run on; None: a free one (``graph.isolated_domain``)."""
         self.bag_path = Path(bag) if bag is not None else None
         self.storage = storage
         self.timeout = config.timeout_s or 60.0 + 30.0 * config.duration_s
@@ -107,7 +109,8 @@ class LiveTrial:
 
         stack = self._stack
         try:
-            domain = stack.enter_context(isolated_domain())
+            domain = (self.domain if self.domain is not None
+                      else stack.enter_context(isolated_domain()))
             self.graph = stack.enter_context(NodeGraph(
                 domain, extra_args=['--executor', self.config.executor]))
             if self.bag_path is not None:
@@ -286,9 +289,9 @@ def recorder_parameters(config: TrialConfig, bag: Path,
 
 
 def record_trial(config: TrialConfig, bag: Path | str | None = None,
-                 storage: str = 'mcap') -> TrialResult:
+                 storage: str = 'mcap', domain: int | None = None) -> TrialResult:
     """Run one trial through the node graph (recording it into ``bag``); summary and data."""
-    with LiveTrial(config, bag, storage) as trial:
+    with LiveTrial(config, bag, storage, domain) as trial:
         trial.start()
         trial.wait_finished()
         if bag is not None:
@@ -302,18 +305,20 @@ def record_trial(config: TrialConfig, bag: Path | str | None = None,
 
 
 def run_trial(config: TrialConfig, bag: Path | str | None = None,
-              storage: str = 'mcap') -> TrialSummary:
+              storage: str = 'mcap', domain: int | None = None) -> TrialSummary:
     """Run one trial through the node graph; return its summary."""
-    return record_trial(config, bag, storage).summary
+    return record_trial(config, bag, storage, domain).summary
 
 
 def compare(base: TrialConfig, log: Callable[[str], object] = print,
-            bag_dir: Path | None = None, storage: str = 'mcap') -> Comparison:
+            bag_dir: Path | None = None, storage: str = 'mcap',
+            domain: int | None = None) -> Comparison:
     """Run unassisted, GC and AGC at one payload; the paper's Table 5 and Fig. 8 measures."""
     trials = {}
     for controller in MODES:
         log(f'  running {controller} at {base.payload_kg:g} kg ...')
         trials[controller] = run_trial(
             replace(base, controller=controller),
-            bag=None if bag_dir is None else bag_dir / controller, storage=storage)
+            bag=None if bag_dir is None else bag_dir / controller, storage=storage,
+            domain=domain)
     return comparison(base.payload_kg, trials)

@@ -1,10 +1,11 @@
 """exosuit-trial: run a paper trial through the real node graph and summarise it.
 
-The four nodes start as separate processes (the way ``ros2 run`` starts them) on a ROS domain
-of their own with discovery kept on this host; the trial runs in lockstep, then every process is
-stopped, also on Ctrl-C or an error. ``--deployment`` groups nodes into shared processes
-(``exosuit_suit``), ``--in-process`` runs them all inside the trial's own process; lockstep
-makes every figure the same whatever the deployment.
+The four nodes start as separate processes (the way ``ros2 run`` starts them) on
+``ROS_DOMAIN_ID`` when it is set (so ``ros2 topic echo`` there watches the trial), else on a
+free domain of their own, with discovery kept on this host; the trial runs in lockstep, then
+every process is stopped, also on Ctrl-C or an error. ``--deployment`` groups nodes into
+shared processes (``exosuit_suit``), ``--in-process`` runs them all inside the trial's own
+process; lockstep makes every figure the same whatever the deployment.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from exosuit_control.trials.cli import (
     check_deployment,
     check_node_parameters,
     check_positive,
+    domain_from_environment,
     format_bag,
     format_comparison,
     format_trial,
@@ -37,7 +39,10 @@ from exosuit_sim.reference import REFERENCE_KINDS
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog='exosuit-trial', description=__doc__.split('\n\n')[0])
+    parser = argparse.ArgumentParser(
+        prog='exosuit-trial', description=__doc__.split('\n\n')[0],
+        epilog='The trial runs on ROS_DOMAIN_ID when it is set (watch it with ros2 topic echo '
+        'there; nothing else should publish the trial topics on it), else on a free domain.')
     parser.add_argument('--controller', choices=MODES, default='agc',
                         help='assistance law: none (unassisted), gc (gravity compensation, told '
                         'the payload) or agc (adaptive: learns it) (default: %(default)s)')
@@ -97,6 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                          gc_payload=args.gc_payload)
     check_node_parameters(parser, node_parameters(config), TRIAL_OPTIONS)
     check_positive(parser, '--duration', args.duration)
+    domain = domain_from_environment(parser)
     if args.bag is not None:
         bags = [args.bag / c for c in MODES] if args.compare else [args.bag]
         taken = [str(b) for b in bags if b.exists()]
@@ -109,10 +115,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.compare:
             print(f'exosuit-trial --compare at {args.payload:g} kg '
                   f'({args.duration:g} s at {args.rate:g} Hz, {args.estimator})')
-            comparison = compare(config, bag_dir=args.bag, storage=args.storage)
+            comparison = compare(config, bag_dir=args.bag, storage=args.storage, domain=domain)
             print(format_comparison(comparison))
             return comparison
-        summary = run_trial(config, bag=args.bag, storage=args.storage)
+        summary = run_trial(config, bag=args.bag, storage=args.storage, domain=domain)
         print(format_trial(summary))
         if summary.run is not None and summary.run.bag is not None:
             print(format_bag(summary.run.bag))
