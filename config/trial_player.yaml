@@ -13,3 +13,5 @@ trial_player:
     resend_period: 0.05
     autostart: true
     min_subscribers: 0
+    exit_when_done: true
+    exit_grace: 0.5

@@ -7,6 +7,7 @@ import json
 import os
 import signal
 import subprocess
+import time
 
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray
@@ -14,6 +15,7 @@ from geometry_msgs.msg import WrenchStamped
 import pytest
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 from test_bags import wrench
 
@@ -245,3 +247,48 @@ def test_player_resends_the_first_sample_until_answered(context, executor, tmp_p
     spin_until(executor, lambda: node.finished, timeout=30, what='the lockstep play')
     assert node.counts['missed'] == 0 and copies.count(0) > 5
     assert sorted(set(copies)) == [0, MS, 2 * MS]
+
+
+def test_player_process_exits_when_done_and_stays_with_exit_when_done_false(
+        context, executor, tmp_path):
+    bag = bag_with(tmp_path / 'bag', [('/a', k * MS, wrench(k * MS, float(k))) for k in range(50)])
+    got, finished = [], []
+    probe = CountingNode('probe', context=context)
+    probe.create_subscription(WrenchStamped, '/a', got.append, qos.COMMAND)
+    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda m: finished.extend(
+        s for s in m.status if s.name == 'trial_player' and s.message == 'finished'),
+        qos.COMMAND)
+    client = AsyncParameterClient(probe, 'trial_player')
+    executor.add_node(probe)
+    env = ros_environment(int(os.environ['ROS_DOMAIN_ID']))
+    for exit_when_done in (True, False):
+        got.clear()
+        finished.clear()
+        cmd = [*executable('trial_player', env), '--ros-args', '-p', f'bag:={bag}',
+               '-p', 'min_subscribers:=1', '-p', 'exit_grace:=0.0',
+               '-p', f'exit_when_done:={str(exit_when_done).lower()}']
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        try:
+            if exit_when_done:
+                deadline = time.monotonic() + 30
+                while proc.poll() is None:
+                    assert time.monotonic() < deadline, 'the player did not exit'
+                    executor.spin_once(timeout_sec=0.05)
+                out, _ = proc.communicate(timeout=30)
+                assert proc.returncode == 0, out
+                assert b'exiting: the play has finished' in out
+            else:
+                spin_until(executor, lambda: bool(finished), timeout=30, what='the finish')
+                # Still serving after it finished: its parameter service answers.
+                spin_until(executor, client.services_are_ready, what='its parameter service')
+                future = client.get_parameters(['exit_when_done'])
+                spin_until(executor, future.done, what='an answer')
+                assert future.result().values[0].bool_value is False
+                assert proc.poll() is None
+                proc.send_signal(signal.SIGINT)
+                proc.communicate(timeout=30)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        spin_until(executor, lambda: len(got) == 50, what='all 50 messages')

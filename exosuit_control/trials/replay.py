@@ -104,7 +104,8 @@ def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParamete
         graph.start('cable_transmission', nodes['cable_transmission'])
         graph.start('trial_player', {'bag': str(source), 'mode': 'lockstep',
                                      'topics': ' '.join(inputs), 'autostart': False,
-                                     'lockstep_topic': '/motor_torque_cmd'})
+                                     'lockstep_topic': '/motor_torque_cmd',
+                                     'exit_when_done': False})  # stopped with the rest
         with ros_context(domain) as context:
             watcher = TrialObserver(context=context)
             executor = make_executor(config.executor, context)

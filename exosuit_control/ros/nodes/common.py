@@ -17,6 +17,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rclpy.service import Service
 from rclpy.subscription import Subscription
+from rclpy.task import Future
 from rclpy.timer import Timer
 
 from exosuit_control.control.safety import Fault
@@ -64,12 +65,20 @@ class CountingNode(Node):
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        self.exit_requested = Future()
+        """Done when the node asks its process to end (``request_exit``); ``runner.spin``
+        then stops spinning, as on SIGINT."""
         # Services made while Node.__init__ ran (parameters, type description) went through
         # create_service below already, except those rclpy builds by hand: guard those too.
         for service in self.services:
             if not getattr(service.callback, 'guarded', False):
                 service.callback = self._guard_service(service.callback,
                                                        f'service {service.srv_name}')
+
+    def request_exit(self) -> None:
+        """End the process this node runs in once the current callback returns."""
+        if not self.exit_requested.done():
+            self.exit_requested.set_result(None)
 
     def create_publisher(self, *args: Any, **kwargs: Any) -> Publisher:
         kwargs.setdefault('publisher_class', CountingPublisher)

@@ -57,7 +57,8 @@ def spin(executor: Executor, context: Context, nodes: Sequence[Node] = ()) -> No
 
     An exception that still escapes the executor (the nodes guard their own callbacks; this is
     for whatever rclpy runs outside them) is handed to the nodes as a failed callback and the
-    spin goes on: nothing but a signal or a shutdown ends a node process.
+    spin goes on: nothing but a signal, a shutdown or a node's ``request_exit`` (a player that
+    has played its bag) ends a node process.
 
     Not ``executor.spin()``: with rclpy 7.1.6's EventsExecutor an unbounded wait never fires
     timers (checked here), while a wait with a timeout fires them on time. Not ``spin_once``
@@ -66,7 +67,16 @@ def spin(executor: Executor, context: Context, nodes: Sequence[Node] = ()) -> No
     (``exosuit_control.ros.interrupts``): then the loop ends between two callbacks.
     """
     stop = Future()
-    with interrupts.deferred(wake=lambda: stop.set_result(None)):
+
+    def end(_: object = None) -> None:
+        if not stop.done():
+            stop.set_result(None)
+
+    for node in nodes:  # a node that has done its work (trial_player) ends the process
+        requested = getattr(node, 'exit_requested', None)
+        if isinstance(requested, Future):
+            requested.add_done_callback(end)
+    with interrupts.deferred(wake=end):
         while context.ok() and not stop.done():
             try:
                 executor.spin_until_future_complete(stop, timeout_sec=1.0)

@@ -51,6 +51,11 @@ PARAMETERS = (
           'runtime to start a player launched with autostart false', live=True),
     Param('min_subscribers', 0, 'Also wait for at least this many matched subscribers on every '
           'played topic', '', 0, 64),
+    Param('exit_when_done', True, 'End the process once the play has finished (after a grace '
+          'of exit_grace for the last messages to be delivered); false: keep the node up, '
+          'e.g. for a tool that watches its diagnostics and stops it itself', live=True),
+    Param('exit_grace', 0.5, 'exit_when_done: wall time between finishing and exiting', 's',
+          0.0, 60.0, live=True),
 )
 
 
@@ -263,6 +268,15 @@ class TrialPlayerNode(CountingNode):
             self._tick.cancel()
         self.get_logger().info(f'finished: {self.position} of {self.total}, counts {self.counts}')
         self._publish_diagnostics()
+        if self.params['exit_when_done']:
+            self._exit_timer = self.create_timer(self.params['exit_grace'], self._exit,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _exit(self) -> None:
+        self._exit_timer.cancel()
+        if self.params['exit_when_done']:  # unless turned off during the grace
+            self.get_logger().info('exiting: the play has finished (exit_when_done)')
+            self.request_exit()
 
     def _publish_diagnostics(self) -> None:
         state = 'finished' if self.finished else ('playing' if self.started else 'waiting')
