@@ -24,6 +24,9 @@
   <!-- The mcap Python package (requirements.txt pins it). rosdistro has no key for it alone;
        mcap-ros2-support, the same project's ROS 2 layer, is the key that installs it. -->
   <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- launch/exosuit.launch.py, for ros2 launch on a full ROS install. -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

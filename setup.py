@@ -16,6 +16,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
     ],
     # rclpy, the message packages, numpy, scipy, rosbags and mcap come from the ROS install
     # (package.xml, through rosdep) or requirements.txt in a plain venv: see README, "Set-up".

@@ -15,7 +15,8 @@ def run(*cmd):
 
 
 def test_ruff():
-    run(sys.executable, '-m', 'ruff', 'check', 'exosuit_control', 'exosuit_sim', 'test', 'tools')
+    run(sys.executable, '-m', 'ruff', 'check', 'exosuit_control', 'exosuit_sim', 'test', 'tools',
+        'launch')
 
 
 def test_mypy_strict_on_every_pure_module():
