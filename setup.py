@@ -22,7 +22,10 @@ setup(
     # (package.xml, through rosdep) or requirements.txt in a plain venv: see README, "Set-up".
     install_requires=[],
     # opensim: tools/derive_arm26.py and the cross-check against OpenSim's metabolic probes.
-    extras_require={'plots': ['matplotlib'], 'opensim': ['opensim==4.6']},
+    extras_require={'plots': ['matplotlib'], 'opensim': ['opensim==4.6'], 'test': ['pytest']},
+    # colcon test picks its runner from tests_require: pytest, which runs test/ (setup.cfg),
+    # not unittest, which finds nothing. (setuptools itself no longer knows the option.)
+    tests_require=['pytest'],
     zip_safe=False,
     maintainer='exosuit_control developers',
     maintainer_email='exosuit-control@example.org',

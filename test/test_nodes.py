@@ -8,6 +8,7 @@ from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 import pytest
+from rcl_interfaces.msg import Log
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -196,7 +197,11 @@ def test_cable_never_pushes_and_respects_its_limit(context, executor):
     node = CableTransmissionNode(context=context, parameter_overrides=[
         Parameter('max_motor_torque', value=0.05), Parameter('max_torque_rate', value=1e5)])
     probe = Probe(context, motor=False)  # the cable would rightly see a rival
+    console = []  # what a person running it reads on the terminal, as /rosout carries it
+    probe.create_subscription(Log, '/rosout', lambda m: console.append(m)
+                              if m.name == 'cable_transmission' else None, 100)
     connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
+    spin_until(executor, lambda: probe.count_publishers('/rosout') >= 2, what='its /rosout')
     for k, assist in enumerate((50.0, -5.0), start=1):
         probe.sample(k * MS, angle=1.0, motor_velocity_=1.0)
         probe.assist.publish(fill_torque(WrenchStamped(), k * MS, assist))
@@ -204,6 +209,10 @@ def test_cable_never_pushes_and_respects_its_limit(context, executor):
                what='two commands')
     assert [m.wrench.torque.z for m in probe.received['/motor_torque_cmd']] == [0.05, 0.0]
     assert node.counts['negative_tension'] == 1 and node.watchdog.tripped
+    spin_until(executor, lambda: any(
+        m.level == Log.WARN and 'held at max_motor_torque 0.05 N·m' in m.msg for m in console)
+        and any(m.level == Log.ERROR and 'zero torque: negative tension' in m.msg
+                for m in console), what='the limit and the trip on the console')
     probe.sample(3 * MS, angle=1.0, motor_velocity_=1.0)
     probe.assist.publish(fill_torque(WrenchStamped(), 3 * MS, float('inf')))
     spin_until(executor, lambda: node.counts['malformed'] == 1, what='a drop')

@@ -135,6 +135,8 @@ class CableTransmissionNode(CountingNode):
         self.counts = self.supervisor.counts
         self.counts['watchdog_trips'] = 0
         self._reported = False
+        self._limited_seen = (0, 0)
+        """(limited, rate_limited) when the console last heard of them."""
         self._handling: int | None = None
         """The stamp of the message being handled (a failure answers it with zero)."""
         self._next_rival_check = 0.0
@@ -235,6 +237,22 @@ class CableTransmissionNode(CountingNode):
             self._pub.publish(torque_out(self._msg, command.stamp, command.torque))
         if self.supervisor.watchdog.tripped != self._reported:
             self._state_changed()
+        counts = self.counts
+        if (counts['limited'], counts['rate_limited']) != self._limited_seen:
+            self._limits_hit()
+
+    def _limits_hit(self) -> None:
+        """Say on the console (at most once a second each) that a limit cut a command."""
+        counts, (limited, rate_limited) = self.counts, self._limited_seen
+        logger, p = self.get_logger(), self.params
+        if counts['limited'] > limited:
+            logger.warning(f'motor torque held at max_motor_torque {p["max_motor_torque"]:g} N·m '
+                           f'({counts["limited"]} commands so far)', throttle_duration_sec=1.0)
+        if counts['rate_limited'] > rate_limited:
+            logger.warning(f'motor torque rise held at max_torque_rate {p["max_torque_rate"]:g} '
+                           f'N·m/s ({counts["rate_limited"]} commands so far)',
+                           throttle_duration_sec=1.0)
+        self._limited_seen = (counts['limited'], counts['rate_limited'])
 
     def _state_changed(self) -> None:
         watchdog = self.supervisor.watchdog
