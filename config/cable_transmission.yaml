@@ -19,3 +19,4 @@ cable_transmission:
     gear_ratio: 25.0
     friction: 0.07
     sheath_curvature: 3.141592653589793
+    autostart: true

@@ -16,8 +16,19 @@ import signal
 import time
 
 from conftest import FAULTS, spin_until
-from faultkit import FakePlant, graph_and_context, LOOP, MS, survived, WATCHDOG_STEPS
+from faultkit import (
+    FakePlant,
+    graph_and_context,
+    LOOP,
+    MS,
+    resumes,
+    survived,
+    tried,
+    WATCHDOG_STEPS,
+)
 from geometry_msgs.msg import WrenchStamped
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -241,3 +252,30 @@ def test_negative_commanded_tension():
                  'cable_transmission', ('negative tension',))
         executor.remove_node(plant)
         plant.destroy_node()
+
+
+def test_hostile_lifecycle_requests(loop):
+    """Any process may call the cable's ~/change_state: nonsense is refused and ends nothing; a
+    deactivate is a fault like any other (zero at once), and assistance resumes on activate."""
+    graph, plant, executor = loop
+    client = plant.create_client(ChangeState, '/cable_transmission/change_state')
+    spin_until(executor, client.service_is_ready, timeout=30, what='the lifecycle service')
+
+    def call(transition):
+        future = client.call_async(ChangeState.Request(transition=transition))
+        spin_until(executor, future.done, timeout=10, what='an answer')
+        return future.result().success
+
+    for what, transition in (('unknown transition id 200', Transition(id=200)),
+                             ('a 10 000-character label', Transition(label='x' * 10_000)),
+                             ('configure while active', Transition(label='configure'))):
+        with tried(f'lifecycle request: {what}'):
+            assert not call(transition)
+            graph.check_alive()
+            assert (plant.run(executor, 5)[-1] or 0.0) > 0.0  # refused: nothing changed
+    assert call(Transition(label='deactivate'))
+    survived('rogue lifecycle deactivate of the cable', graph, plant, executor,
+             plant.run(executor, 5), 'cable_transmission', ('not active',))
+    assert call(Transition(label='activate'))
+    with tried('rogue lifecycle deactivate: assistance resumes on activate'):
+        resumes(plant, executor)

@@ -7,11 +7,14 @@ import math
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, WrenchStamped
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 import pytest
 from rcl_interfaces.msg import Log
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from exosuit_control.control.offline import LoopConfig, run_loop
@@ -193,15 +196,19 @@ def test_cable_maps_assist_to_motor_torque(context, executor, speed):
     assert cmd.wrench.torque.z == pytest.approx(10.0 / gain(angle, speed, CableParams()))
 
 
+ROSOUT = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""rcl's /rosout profile: a reader that matched late still gets what was logged before."""
+
+
 def test_cable_never_pushes_and_respects_its_limit(context, executor):
     node = CableTransmissionNode(context=context, parameter_overrides=[
         Parameter('max_motor_torque', value=0.05), Parameter('max_torque_rate', value=1e5)])
     probe = Probe(context, motor=False)  # the cable would rightly see a rival
     console = []  # what a person running it reads on the terminal, as /rosout carries it
     probe.create_subscription(Log, '/rosout', lambda m: console.append(m)
-                              if m.name == 'cable_transmission' else None, 100)
+                              if m.name == 'cable_transmission' else None, ROSOUT)
     connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
-    spin_until(executor, lambda: probe.count_publishers('/rosout') >= 2, what='its /rosout')
     for k, assist in enumerate((50.0, -5.0), start=1):
         probe.sample(k * MS, angle=1.0, motor_velocity_=1.0)
         probe.assist.publish(fill_torque(WrenchStamped(), k * MS, assist))
@@ -219,6 +226,55 @@ def test_cable_never_pushes_and_respects_its_limit(context, executor):
     spin_until(executor, lambda: len(probe.received['/motor_torque_cmd']) == 3, what='a zero')
     assert probe.received['/motor_torque_cmd'][-1].wrench.torque.z == 0.0
 
+
+
+def test_cable_lifecycle_through_the_standard_services(context, executor):
+    """What `ros2 lifecycle set /cable_transmission ...` does: zero torque unless active."""
+    node = CableTransmissionNode(context=context, parameter_overrides=[
+        Parameter('max_torque_rate', value=1e5), Parameter('recovery_steps', value=3),
+        Parameter('autostart', value=False)])
+    probe = Probe(context, motor=False)
+    connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
+    change = probe.create_client(ChangeState, '/cable_transmission/change_state')
+    get = probe.create_client(GetState, '/cable_transmission/get_state')
+    spin_until(executor, lambda: change.service_is_ready() and get.service_is_ready(),
+               what='the lifecycle services')
+    step = [0]
+
+    def answer():  # the next sample with a request of 5 N·m; the torque it gets
+        step[0] += 1
+        k = step[0]
+        probe.sample(k * MS, angle=1.0, motor_velocity_=1.0)
+        probe.assist.publish(fill_torque(WrenchStamped(), k * MS, 5.0))
+        spin_until(executor, lambda: k * MS in probe.stamps('/motor_torque_cmd'),
+                   what=f'the answer to sample {k}')
+        return probe.received['/motor_torque_cmd'][-1].wrench.torque.z
+
+    def call(client, request):
+        future = client.call_async(request)
+        spin_until(executor, future.done, what='a lifecycle service')
+        return future.result()
+
+    def state():
+        return call(get, GetState.Request()).current_state.label
+
+    def transition(label):
+        return call(change, ChangeState.Request(transition=Transition(label=label))).success
+
+    assert state() == 'unconfigured'
+    assert [answer() for _ in range(5)] == [0.0] * 5
+    assert transition('configure') and state() == 'inactive'
+    assert [answer() for _ in range(5)] == [0.0] * 5
+    assert 'not active' in node.watchdog.reason
+    assert transition('activate') and state() == 'active'
+    torques = [answer() for _ in range(6)]
+    assert torques[:3] == [0.0] * 3 and all(t > 0.0 for t in torques[3:])  # after recovery
+    assert transition('deactivate') and state() == 'inactive'
+    assert answer() == 0.0
+    assert not transition('deactivate')  # not a transition of inactive: refused, no change
+    assert transition('activate') and [answer() for _ in range(6)][-1] > 0.0
+    assert transition('shutdown') and state() == 'finalized'
+    assert answer() == 0.0
 
 
 def test_cable_zeroes_a_sample_left_unanswered_by_a_silent_plant(context, executor):
@@ -414,7 +470,9 @@ def test_nodes_in_one_process_reproduce_the_offline_loop(context, executor):
     nodes = [
         ArmPlantNode(context=context, parameter_overrides=[
             Parameter('duration', value=0.5), Parameter('payload_mass', value=payload),
-            Parameter('min_subscribers', value=3)]),
+            Parameter('min_subscribers', value=3),
+            # Lockstep: a command late on a loaded machine is late, never missed.
+            Parameter('command_timeout', value=60.0)]),
         AgcControllerNode(context=context),
         CableTransmissionNode(context=context),
     ]

@@ -28,10 +28,11 @@ from exosuit_control.ros.conversions import (
     torque_out,
 )
 from exosuit_control.ros.nodes.common import (
+    AUTOSTART,
     CABLE_PARAMETERS,
     cable_params,
-    CountingNode,
     diagnostics,
+    ManagedNode,
     Matches,
 )
 from exosuit_control.ros.nodes.runner import run
@@ -73,10 +74,13 @@ PARAMETERS = (
           "Realtime: input stamped farther than this from the node's "
           'clock is refused', 's', 1e-3, 10.0),
     *CABLE_PARAMETERS,
+    AUTOSTART,
 )
 
+INACTIVE = Fault('inactive', 'not active (lifecycle state)')
 
-class CableTransmissionNode(CountingNode):
+
+class CableTransmissionNode(ManagedNode):
     """Cable drive: the last node before the motor, and the last line of defence.
 
     Subscribes:
@@ -115,6 +119,9 @@ class CableTransmissionNode(CountingNode):
     * the cable is slack (tension commanded while the motor pays out faster than the elbow
       explains);
     * a callback failed (the node boundary, ``nodes.common.CountingNode``).
+
+    * the node is not in the lifecycle state ``active`` (``nodes.common.ManagedNode``; with
+      ``autostart`` it configures and activates itself at start-up).
 
     After a trip, torque resumes only after ``recovery_steps`` valid steps (``recovery_hold``
     seconds in real time), ramping up from zero at ``max_torque_rate``. Every trip and recovery
@@ -158,6 +165,7 @@ class CableTransmissionNode(CountingNode):
         period = 0.02 if self._lockstep else watch_period(p['watchdog_timeout'])
         self.watch_timer = self.create_timer(period, self._watch, clock=steady)
         self.supervisor.start(time.monotonic())
+        self.start_lifecycle(p['autostart'])
 
     @property
     def watchdog(self) -> Watchdog:
@@ -234,7 +242,12 @@ class CableTransmissionNode(CountingNode):
     # -- outputs --------------------------------------------------------------------------------
     def _emit(self, command: Command | None) -> None:
         if command is not None:
-            self._pub.publish(torque_out(self._msg, command.stamp, command.torque))
+            torque = command.torque
+            if not self.active:  # every answer zero; the watchdog then recovers as after a fault
+                torque = 0.0
+                sup = self.supervisor
+                sup.watchdog.feed(sup.now(command.stamp, time.monotonic()), INACTIVE)
+            self._pub.publish(torque_out(self._msg, command.stamp, torque))
         if self.supervisor.watchdog.tripped != self._reported:
             self._state_changed()
         counts = self.counts
@@ -254,6 +267,13 @@ class CableTransmissionNode(CountingNode):
                            throttle_duration_sec=1.0)
         self._limited_seen = (counts['limited'], counts['rate_limited'])
 
+    def lifecycle_changed(self, was_active: bool) -> None:
+        if was_active and not self.active:  # at once, not at the next sample
+            sup = self.supervisor
+            sup.watchdog.feed(sup.now(sup.newest(), time.monotonic()), INACTIVE)
+        self._emit(None)  # logs a trip
+        self._publish_diagnostics()
+
     def _state_changed(self) -> None:
         watchdog = self.supervisor.watchdog
         self._reported = watchdog.tripped
@@ -269,8 +289,8 @@ class CableTransmissionNode(CountingNode):
         message = f'zero torque: {watchdog.reason}' if tripped else 'ok'
         level = DiagnosticStatus.ERROR if tripped else DiagnosticStatus.OK
         self.counts['watchdog_trips'] = watchdog.trips
-        self._pub_diag.publish(diagnostics(self, message,
-                                           {**self.counts, **later_faults(watchdog)}, level))
+        self._pub_diag.publish(diagnostics(self, message, {
+            'lifecycle': self.lifecycle_state, **self.counts, **later_faults(watchdog)}, level))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -12,6 +12,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
@@ -149,6 +150,96 @@ class CountingNode(Node):
     @property
     def internal_errors(self) -> int:
         return sum(self.__dict__.get('callback_failures', {}).values())
+
+
+AUTOSTART = Param(
+    'autostart', True, 'Configure and activate at start-up, as an unmanaged node would (what '
+    '`ros2 run` users expect); false: wait unconfigured, commanding zero, for a lifecycle '
+    'manager (`ros2 lifecycle set <node> configure`, then `activate`)')
+
+
+class ManagedNode(CountingNode, LifecycleNode):
+    """A ``CountingNode`` with the standard lifecycle (``rclpy.lifecycle``): the
+    ``~/change_state``, ``~/get_state``, … services that ``ros2 lifecycle`` uses.
+
+    Its subscriptions and publishers exist in every state, so the loop never stalls on it: in
+    any state but ``active`` the node still answers every sample, with zero torque
+    (``active``), and a node that becomes active again resumes through its watchdog's recovery,
+    as after any fault. A transition callback that fails leaves the node inactive (rclpy turns
+    the exception into ERROR, then ``on_error`` → unconfigured).
+    """
+
+    active = False
+    """In the ``active`` state: only then is a non-zero torque commanded."""
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        # Any process may call ~/change_state: a transition the current state does not have is
+        # refused here, with a reason in the log (rclpy would raise, and the node boundary
+        # would count an internal error).
+        service = self._service_change_state
+        change = service.callback
+
+        def checked(request: Any, response: Any) -> Any:
+            wanted = request.transition
+            offered = self._state_machine.available_transitions
+            if not any(wanted.label == label if wanted.label else wanted.id == tid
+                       for tid, label, *_ in offered):
+                self.get_logger().warning(
+                    f'refused lifecycle transition {wanted.label[:64] or wanted.id!r} in state '
+                    f'{self.lifecycle_state}: it offers {", ".join(t[1] for t in offered)}')
+                response.success = False
+                return response
+            return change(request, response)
+
+        service.callback = self._guard_service(checked, f'service {service.srv_name}')
+
+    _starting = False
+
+    def start_lifecycle(self, autostart: bool) -> None:
+        """Call at the end of ``__init__``: with ``autostart``, configure and activate now
+        (quietly: ``lifecycle_changed`` is for transitions of a running node)."""
+        if autostart:
+            self._starting = True
+            try:
+                self.trigger_configure()
+                self.trigger_activate()
+            finally:
+                self._starting = False
+
+    def _transition(self, to_active: bool, what: str) -> TransitionCallbackReturn:
+        was_active, self.active = self.active, to_active
+        self.get_logger().info(f'lifecycle: {what}')
+        if not self._starting:
+            self.lifecycle_changed(was_active)
+        return TransitionCallbackReturn.SUCCESS
+
+    # rclpy calls one method per transition; each says what the node now does.
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition(False, 'configured (inactive: zero torque)')
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition(True, 'active (torque resumes after the watchdog recovery)')
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition(False, 'inactive: zero torque')
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition(False, 'cleaned up (unconfigured: zero torque)')
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition(False, 'shut down: zero torque until the process ends')
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition(False, 'error: zero torque (unconfigured)')
+
+    @property
+    def lifecycle_state(self) -> str:
+        """The current state's label (``unconfigured``, ``inactive``, ``active``, …)."""
+        return str(self._state_machine.current_state[1])
+
+    def lifecycle_changed(self, was_active: bool) -> None:
+        """After every transition (override: e.g. report it in /diagnostics)."""
 
 
 def publication_counts(node: Node) -> dict[str, int]:
