@@ -237,6 +237,8 @@ def test_player_resends_the_first_sample_until_answered(context, executor, tmp_p
         copies.append(stamp)
         # Ignore sample 0 for five copies: longer than lockstep_timeout.
         if stamp > 0 or copies.count(0) > 5:
+            if stamp == 0:  # the rest may take long on a loaded machine: not what is tested
+                node.set_parameters([Parameter('lockstep_timeout', value=30.0)])
             answer.publish(fill_torque(WrenchStamped(), stamp, 0.0))
 
     probe.create_subscription(WrenchStamped, '/s', on_sample, qos.COMMAND)
