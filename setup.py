@@ -41,10 +41,11 @@ setup(
             'trial_recorder = exosuit_control.ros.nodes.trial_recorder:main',
             'trial_player = exosuit_control.ros.nodes.trial_player:main',
             'exosuit_suit = exosuit_control.ros.nodes.suit:main',
-            'exosuit-trial = exosuit_control.trials.trial:main',
-            'exosuit-replay = exosuit_control.trials.replay:main',
-            'exosuit-sweep = exosuit_control.trials.sweep:main',
-            'exosuit-report = exosuit_control.trials.report:main',
+            # The tools, by the ROS convention (`ros2 run exosuit_control exosuit_trial`) and by
+            # the names they have had since the start (exosuit-trial, ...): the same programs.
+            *(f'{name}{sep}{tool} = exosuit_control.trials.{tool}:main'
+              for tool in ('trial', 'replay', 'sweep', 'report')
+              for name, sep in (('exosuit', '_'), ('exosuit', '-'))),
         ],
     },
 )

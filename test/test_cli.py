@@ -134,3 +134,10 @@ def test_report_needs_out_for_a_bag(tmp_path):
     assert result.returncode == 2
     assert result.stderr.splitlines()[-1] == (
         'exosuit-report: error: argument --out: needed unless one sweep directory is given')
+
+
+@pytest.mark.parametrize('tool', ['trial', 'sweep', 'replay', 'report'])
+def test_each_tool_runs_by_its_ros_style_name_too(tool):
+    dashed, snake = _run(f'exosuit-{tool}', '--help'), _run(f'exosuit_{tool}', '--help')
+    assert dashed.returncode == snake.returncode == 0, snake.stderr
+    assert snake.stdout == dashed.stdout
