@@ -18,9 +18,11 @@ from exosuit_control.control.estimators import (
     COVARIANCE_LIMIT,
     ESTIMATOR_KINDS,
     EstimatorParams,
+    FilteredEstimator,
     GradientEstimator,
     LeastSquaresEstimator,
     make_estimator,
+    NEEDS_ACCELERATION,
 )
 from exosuit_sim.arm import ArmParams
 
@@ -58,7 +60,11 @@ def estimator_params(draw):
         forgetting_time=draw(st.one_of(st.just(0.5), POSITIVE)),
         covariance_max=p_max, covariance_min=p_min,
         reset_error=draw(st.one_of(st.just(0.0), st.floats(0.0, 1e3), st.just(math.inf))),
-        max_dt=draw(st.one_of(st.just(0.1), POSITIVE)))
+        max_dt=draw(st.one_of(st.just(0.1), POSITIVE)),
+        filter_cutoff=draw(st.one_of(st.just(2.0), POSITIVE)),
+        noise_level=draw(st.one_of(st.just(0.0), st.floats(0.0, 10.0), POSITIVE)),
+        excitation_time=draw(st.one_of(st.just(1.0), POSITIVE)),
+        excitation_threshold=draw(st.one_of(st.just(1e-4), st.just(0.0), POSITIVE)))
 
 
 def in_box(estimate, params):
@@ -98,8 +104,18 @@ def test_any_samples_leave_a_finite_state_inside_the_box(kind, params, samples):
         assert in_box(est.estimate, params)
         # White box: RLS reports the projection of its state, which hides an infinite one.
         assert all(math.isfinite(v) for v in est._theta)
-        if kind == 'least_squares':
+        if kind != 'gradient':
             assert_sane_covariance(est.covariance, params)
+        if kind == 'filtered':
+            # The internal state is held in the box widened by its width (no wind-up), and
+            # the information matrix stays finite and positive semidefinite on its diagonal.
+            width = [hi - lo for lo, hi in zip(params.lower, params.upper)]
+            assert all(lo - w <= v <= hi + w for v, lo, hi, w in zip(
+                est._theta, params.lower, params.upper, width))
+            r = est.information
+            assert all(math.isfinite(v) for row in r for v in row)
+            assert all(r[i][i] >= 0.0 for i in range(3))
+            assert math.isfinite(est.excitation) and 0 <= est.excited_directions <= 3
         assert est.faults >= faults
         faults = est.faults
 
@@ -143,6 +159,8 @@ def test_the_review_attack_is_one_step_of_max_dt(kind):
         # Nothing to learn from, so P only forgets, as over one step of max_dt = 0.1 s.
         lam = math.exp(-params.max_dt / params.forgetting_time)
         assert est.covariance[0][0] == pytest.approx(20.0 / lam, rel=1e-15)
+    if kind not in NEEDS_ACCELERATION:
+        return  # its learning from consistent data: test_filtered_estimator
     # ... and the estimator goes on learning.
     truth = (0.0201, 0.0, 1.2385)
     for k in range(2000):
@@ -192,7 +210,19 @@ def test_an_infinite_state_is_a_fault_even_in_the_widest_box():
     assert est.faults == 1 and est.estimate == params.initial
 
 
-@pytest.mark.parametrize('kind', ESTIMATOR_KINDS)
+def test_a_filtered_sample_that_overflows_is_skipped_not_a_fault():
+    """θ̇ = 10²⁰⁰: the filtered a·θ̇ is finite but |Z_f|² is not: skipped, the filters start
+    again, the estimate and covariance untouched; θ̈ is never read, so 10²⁰⁰ there is nothing."""
+    est = FilteredEstimator(EstimatorParams())
+    for k in range(50):
+        est.update((1e200, 0.5 * math.cos(0.1 * k), 2.0 * math.sin(0.1 * k)), 0.3, 1e-3)
+    state = est.estimate, est.covariance
+    assert est.update((0.0, 1e200, 0.0), 0.0, 1e-3) == 0.0
+    assert (est.estimate, est.covariance, est.faults) == (*state, 0)
+    assert est.filtered is None
+
+
+@pytest.mark.parametrize('kind', NEEDS_ACCELERATION)
 def test_a_sample_that_overflows_the_step_is_skipped_not_a_fault(kind):
     """Z = 10²⁰⁰: Z·Θ̂ is finite but |Z|² (gradient) and Z·P·Zᵀ (RLS) are not."""
     est = make_estimator(kind, EstimatorParams())

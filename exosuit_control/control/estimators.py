@@ -1,7 +1,7 @@
 """Online estimators of Θ = [I, b, σ] from the prediction error (the paper's adaptation law).
 
 The arm obeys Z·Θ = τ_h + τ_a with the regressor Z = [θ̈, θ̇, g·sin θ]. Given the measured
-torque y = τ_h + τ_a, the prediction error is ξ = y − Z·Θ̂. Two estimators share one interface
+torque y = τ_h + τ_a, the prediction error is ξ = y − Z·Θ̂. Three estimators share one interface
 (``update(regressor, torque, dt) -> ξ``):
 
 ``gradient``: the paper's law Θ̂' = Λ⁻¹·Zᵀ·ξ. Explicit Euler, Θ̂ += dt·Λ⁻¹·Zᵀ·ξ, is stable only
@@ -22,7 +22,37 @@ diagonal entries are floored at p_min (adaptation never switches off). A predict
 ``reset_error`` resets P to P(0) (covariance resetting): the arm has changed — a payload picked
 up or put down — and old data would only slow the re-learning.
 
-Both report Θ̂ inside a box of physically plausible values. The gradient law clips its state
+``filtered``: real suits measure no clean θ̈, so both sides of the model go through the stable
+low-pass H(s) = a/(s + a), a = 2π·f_c. Since s·H = a·(1 − H), H(θ̈) = a·(θ̇ − H·θ̇), and
+
+    Z_f = [a·(θ̇ − H·θ̇), H·θ̇, H·(g·sin θ)],   y_f = H·(τ_h + τ_a),   Z_f·Θ = y_f,
+
+with no θ̈ anywhere (Z[0] is never read; it may be NaN). Each filter is discretised exactly for
+how its input behaves between samples: τ_h + τ_a are held over the step that ends at the
+sample (the plant's convention), so y_k = p·y_{k−1} + (1 − p)·τ_k (zero-order hold, exact);
+θ̇ and g·sin θ are continuous, taken linear between samples (first-order hold, exact for
+ramps): x_k = p·x_{k−1} + β·u_k + (1 − p − β)·u_{k−1}, p = e^(−a·dt), β = 1 − (1 − p)/(a·dt).
+On the simulated arm the filtered regression then holds to O(dt²) (3.6e-5 N·m at 10 kg, 1 kHz).
+The filters start at the first sample in their steady state (x = u): no a·θ̇(0) start-up
+transient; what is left of a start in motion is I·θ̈(0)·e^(−a·t) in the regression.
+
+RLS on (Z_f, y_f) as ``least_squares`` (forgetting time T_f, bounded covariance, p_min floor,
+covariance resetting, box), with three things for noisy data:
+
+* a dead zone: no update while |ξ_f| ≤ 3·σ_n·√((1 − p)/(1 + p)), three standard deviations
+  of white noise of ``noise_level`` σ_n (per sample) after H;
+* an excitation monitor: R̄ ← μ·R̄ + (1 − μ)·Z_f·Z_fᵀ, μ = e^(−dt/T_w), the information of
+  the last T_w seconds (weights summing to 1, so rate-independent), decomposed every
+  ``EXCITATION_INTERVAL`` samples in closed form (trigonometric eigenvalues, an eigenvector
+  from a cross product of rows of R̄ − λ·I). Its smallest eigenvalue is ``excitation``.
+  Directions whose eigenvalue is at most ``excitation_threshold`` are frozen: Θ̂ moves by
+  Π·K·ξ_f (Π the projector onto the excited directions), and P forgets only there,
+  P ← P − K·Zᵀ·P + (1/λ − 1)·Π·P·Π, so a still arm neither drives Θ̂ with noise nor inflates
+  P. With no direction excited (the arm hanging still) nothing is updated;
+* no wind-up: the unconstrained state is held in the box widened by its own width on each
+  side (the estimate reported is its projection onto the box, as for RLS).
+
+All three report Θ̂ inside a box of physically plausible values. The gradient law clips its state
 after each step: with diagonal Λ that is the projection in the Λ-norm onto a convex set that
 contains Θ, so it never increases V. Clipping the RLS state would leave P describing data the
 state no longer fits (a clipped early step then lingers for several T_f), so RLS keeps its
@@ -43,6 +73,11 @@ never raises; on ordinary samples the guards below change no bit of the laws abo
   ``COVARIANCE_LIMIT`` times max(P(0), 3·p_max) and a non-negative diagonal. A state that fails
   goes back to the prior Θ̂(0), P(0), and ``faults`` counts it; RLS's ``resets`` counts only
   covariance resets on large prediction errors.
+* ``filtered`` reads only θ̇, g·sin θ and y: a non-finite one skips the sample (returning 0.0),
+  as does a dt that is not a positive finite number; the filters then step over the gap with
+  the next sample's dt (clamped). A sample whose filtered values overflow restarts the filters
+  from the next sample; an information matrix that overflows starts again from zero (frozen);
+  R̄'s decomposition works on R̄ scaled to entries ≤ 1. Its state check is RLS's.
 """
 
 from __future__ import annotations
@@ -50,10 +85,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 import sys
-from typing import Literal, Protocol
+from typing import Literal, NamedTuple, Protocol
 
-EstimatorKind = Literal['gradient', 'least_squares']
-ESTIMATOR_KINDS: tuple[str, ...] = ('gradient', 'least_squares')
+EstimatorKind = Literal['gradient', 'least_squares', 'filtered']
+ESTIMATOR_KINDS: tuple[str, ...] = ('gradient', 'least_squares', 'filtered')
+NEEDS_ACCELERATION: tuple[str, ...] = ('gradient', 'least_squares')
+"""The estimators whose regressor uses θ̈; ``filtered`` never reads it."""
 
 Vector3 = tuple[float, float, float]
 
@@ -92,6 +129,16 @@ class EstimatorParams:
     speed; 0 turns it off."""
     max_dt: float = 0.1
     """Longest step (s) one update uses; a longer dt is clamped to it (100 steps at 1 kHz)."""
+    filter_cutoff: float = 2.0
+    """``filtered``: cutoff f_c (Hz) of H(s) = a/(s + a), a = 2π·f_c."""
+    noise_level: float = 0.0
+    """``filtered``: standard deviation (N·m) of the per-sample noise in τ_h + τ_a − Z·Θ; the
+    dead zone is ``DEAD_ZONE_SIGMAS`` times what is left of it after H. 0: no dead zone."""
+    excitation_time: float = 1.0
+    """``filtered``: T_w (s), the window of the information matrix R (weights exp(−t/T_w))."""
+    excitation_threshold: float = 1e-4
+    """``filtered``: eigenvalue of R (units of Z_f², per sample of unit weight) above which a
+    direction counts as excited; the others are frozen (no update, no forgetting)."""
 
 
 class Estimator(Protocol):
@@ -132,6 +179,29 @@ def _check_shared(params: EstimatorParams) -> None:
                          f'{params.lower} and {params.upper}')
     if not all(lo <= hi for lo, hi in zip(params.lower, params.upper)):
         raise ValueError(f'lower must not exceed upper, got {params.lower} and {params.upper}')
+
+
+def _check_least_squares(params: EstimatorParams) -> None:
+    """The settings RLS needs (``least_squares`` and ``filtered``)."""
+    _check_shared(params)
+    if not 0.0 < params.forgetting_time < math.inf:
+        raise ValueError(
+            f'forgetting_time must be > 0 s and finite, got {params.forgetting_time}')
+    if not params.reset_error >= 0.0:
+        raise ValueError(f'reset_error must be >= 0 N·m, got {params.reset_error}')
+    if not 0.0 < params.covariance_min <= params.covariance_max < math.inf:
+        raise ValueError(
+            'covariance bounds need 0 < covariance_min <= covariance_max < inf, got '
+            f'{params.covariance_min} and {params.covariance_max}')
+
+
+def _sane_covariance(p: list[list[float]], bound: float) -> bool:
+    """P finite, its entries within ``bound``, its diagonal non-negative."""
+    limit = (bound, bound, bound)
+    return (_within((p[0][0], p[0][1], p[0][2]), limit)
+            and _within((p[1][0], p[1][1], p[1][2]), limit)
+            and _within((p[2][0], p[2][1], p[2][2]), limit)
+            and p[0][0] >= 0.0 and p[1][1] >= 0.0 and p[2][2] >= 0.0)
 
 
 def _finite_limit(value: float) -> float:
@@ -232,16 +302,7 @@ class LeastSquaresEstimator:
         self.reset()
 
     def configure(self, params: EstimatorParams) -> None:
-        _check_shared(params)
-        if not 0.0 < params.forgetting_time < math.inf:
-            raise ValueError(
-                f'forgetting_time must be > 0 s and finite, got {params.forgetting_time}')
-        if not params.reset_error >= 0.0:
-            raise ValueError(f'reset_error must be >= 0 N·m, got {params.reset_error}')
-        if not 0.0 < params.covariance_min <= params.covariance_max < math.inf:
-            raise ValueError(
-                'covariance bounds need 0 < covariance_min <= covariance_max < inf, got '
-                f'{params.covariance_min} and {params.covariance_max}')
+        _check_least_squares(params)
         self._params = params
         self._limit = _estimate_limit(params)
         self._covariance_limit = _finite_limit(
@@ -318,12 +379,400 @@ class LeastSquaresEstimator:
 
     def _healthy(self) -> bool:
         """Θ̂ finite and within its limit; P finite, bounded, with a non-negative diagonal."""
-        p, limit = self._p, (self._covariance_limit,) * 3
-        return (_within(self._theta, self._limit)
-                and _within((p[0][0], p[0][1], p[0][2]), limit)
-                and _within((p[1][0], p[1][1], p[1][2]), limit)
-                and _within((p[2][0], p[2][1], p[2][2]), limit)
-                and p[0][0] >= 0.0 and p[1][1] >= 0.0 and p[2][2] >= 0.0)
+        return _within(self._theta, self._limit) and _sane_covariance(
+            self._p, self._covariance_limit)
+
+
+DEAD_ZONE_SIGMAS = 3.0
+"""The dead zone is this many standard deviations of the filtered noise wide."""
+EXCITATION_INTERVAL = 10
+"""``filtered`` decomposes R every this many samples (and at the first): R moves on the scale
+of T_w, so a projector 10 ms old at 1 kHz is current; the decomposition is most of an update's
+cost."""
+_SERIES_BELOW = 1e-3
+"""h = a·dt below which β(h) = (h + expm1(−h))/h is summed as its series (no cancellation)."""
+
+Matrix3 = tuple[Vector3, Vector3, Vector3]
+_ZERO3: Matrix3 = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+_IDENTITY3: Matrix3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+def filter_coefficients(a: float, dt: float) -> tuple[float, float]:
+    """(p, β) of the first-order hold discretisation of H(s) = a/(s + a) over a step dt.
+
+    With u linear between samples, x(t_k) = p·x(t_{k−1}) + β·u_k + (1 − p − β)·u_{k−1}
+    exactly, p = e^(−a·dt), β = 1 − (1 − p)/(a·dt). A piecewise-constant u held over the step
+    that ends at t_k (the plant's torques) filters exactly as x_k = p·x_{k−1} + (1 − p)·u_k.
+    """
+    h = a * dt
+    p = math.exp(-h)
+    if h < _SERIES_BELOW:
+        beta = h * (0.5 - h * (1.0 / 6.0 - h * (1.0 / 24.0 - h / 120.0)))
+    else:
+        beta = (h + math.expm1(-h)) / h
+    return p, beta
+
+
+def symmetric_eigenvalues(m: Matrix3) -> Vector3:
+    """Eigenvalues of a symmetric 3×3 matrix, largest first (closed form, trigonometric),
+    computed on m scaled to entries ≤ 1 (so that squares neither overflow nor underflow)."""
+    scale = max(abs(v) for row in m for v in row)
+    if not 0.0 < scale < math.inf:
+        return (scale, scale, scale) if scale == 0.0 else (math.nan,) * 3
+    a00, a01, a02 = m[0][0] / scale, m[0][1] / scale, m[0][2] / scale
+    a11, a12, a22 = m[1][1] / scale, m[1][2] / scale, m[2][2] / scale
+    off = a01 * a01 + a02 * a02 + a12 * a12
+    q = (a00 + a11 + a22) / 3.0
+    if off == 0.0:
+        e = sorted((a00, a11, a22), reverse=True)
+        return (e[0] * scale, e[1] * scale, e[2] * scale)
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p = math.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * off) / 6.0)
+    if p == 0.0:
+        return (q * scale, q * scale, q * scale)
+    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+           + a02 * (a01 * a12 - b11 * a02))
+    r = min(max(det / (2.0 * p * p * p), -1.0), 1.0)
+    phi = math.acos(r) / 3.0
+    largest = q + 2.0 * p * math.cos(phi)
+    smallest = q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
+    return (largest * scale, (3.0 * q - largest - smallest) * scale, smallest * scale)
+
+
+def _eigenvector(m: Matrix3, value: float) -> Vector3 | None:
+    """A unit eigenvector of symmetric ``m`` for its (simple) eigenvalue ``value``: the widest
+    cross product of two rows of m − value·I; None when they are all (nearly) parallel."""
+    r0 = (m[0][0] - value, m[0][1], m[0][2])
+    r1 = (m[1][0], m[1][1] - value, m[1][2])
+    r2 = (m[2][0], m[2][1], m[2][2] - value)
+    best, norm = (0.0, 0.0, 0.0), 0.0
+    for u, v in ((r0, r1), (r0, r2), (r1, r2)):
+        c = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+        n = _dot(c, c)
+        if n > norm:
+            best, norm = c, n
+    scale = max(_dot(r0, r0), _dot(r1, r1), _dot(r2, r2))
+    if not (norm > 1e-20 * scale * scale and math.isfinite(norm)):
+        return None
+    length = math.sqrt(norm)
+    return (best[0] / length, best[1] / length, best[2] / length)
+
+
+def _outer(v: Vector3) -> Matrix3:
+    return ((v[0] * v[0], v[0] * v[1], v[0] * v[2]), (v[1] * v[0], v[1] * v[1], v[1] * v[2]),
+            (v[2] * v[0], v[2] * v[1], v[2] * v[2]))
+
+
+def excited_projector(information: Matrix3, threshold: float) -> tuple[Matrix3, int, float]:
+    """(Π, n, λ_min): the orthogonal projector onto the eigen-directions of R above
+    ``threshold``, how many there are, and R's smallest eigenvalue (0.0 for a zero or
+    non-finite R). An excited direction whose eigenvector is ill-defined (a nearly double
+    eigenvalue straddling the threshold) is counted as not excited: freezing is the safe
+    side."""
+    scale = max(abs(v) for row in information for v in row)
+    if not 0.0 < scale < math.inf:
+        return _ZERO3, 0, 0.0
+    # The eigenvectors from the matrix scaled to entries ≤ 1: its rows' cross products
+    # neither overflow nor underflow.
+    r0, r1, r2 = information
+    information = ((r0[0] / scale, r0[1] / scale, r0[2] / scale),
+                   (r1[0] / scale, r1[1] / scale, r1[2] / scale),
+                   (r2[0] / scale, r2[1] / scale, r2[2] / scale))
+    values = symmetric_eigenvalues(information)
+    smallest = values[2] * scale
+    n = sum(1 for v in values if v * scale > threshold)
+    if n == 0:
+        return _ZERO3, 0, smallest
+    if n == 3:
+        return _IDENTITY3, 3, smallest
+    if n == 1:
+        v = _eigenvector(information, values[0])
+        return (_ZERO3, 0, smallest) if v is None else (_outer(v), 1, smallest)
+    v = _eigenvector(information, values[2])
+    if v is None:
+        return _ZERO3, 0, smallest
+    o = _outer(v)
+    return ((1.0 - o[0][0], -o[0][1], -o[0][2]), (-o[1][0], 1.0 - o[1][1], -o[1][2]),
+            (-o[2][0], -o[2][1], 1.0 - o[2][2])), 2, smallest
+
+
+def _widened(lower: Vector3, upper: Vector3) -> tuple[Vector3, Vector3]:
+    """The box widened by its own width on either side, within the finite floats."""
+    big = sys.float_info.max
+    lo = tuple(max(lo - (hi - lo), -big) for lo, hi in zip(lower, upper))
+    hi = tuple(min(hi + (hi - lo), big) for lo, hi in zip(lower, upper))
+    return (lo[0], lo[1], lo[2]), (hi[0], hi[1], hi[2])
+
+
+def _matvec(m: Matrix3, v: Vector3) -> Vector3:
+    return (_dot(m[0], v), _dot(m[1], v), _dot(m[2], v))
+
+
+class _StepConstants(NamedTuple):
+    p: float
+    """e^(−a·dt)"""
+    beta: float
+    gamma: float
+    """1 − p − β"""
+    zoh: float
+    """1 − p"""
+    keep: float
+    """μ = e^(−dt/T_w)"""
+    new: float
+    """1 − μ"""
+    dead_zone: float
+    forgetting: float
+    """λ = e^(−dt/T_f), floored"""
+
+
+class FilteredEstimator:
+    """RLS on the regression filtered by H(s) = a/(s + a): no θ̈ needed (see module).
+
+    ``update`` reads θ̇ = Z[1] and g·sin θ = Z[2] only; Z[0] (θ̈) may be anything, NaN too.
+    """
+
+    resets: int
+    """Covariance resets on a filtered prediction error above ``reset_error``."""
+    faults: int
+    """States put back to the prior because they went non-finite or out of bounds."""
+    frozen: int
+    """Samples at which some direction of Θ̂ was frozen (not excited): all of them, or the
+    others outside the dead zone."""
+    dead_zone_samples: int
+    """Samples whose filtered prediction error was inside the dead zone (no update)."""
+    _theta: Vector3
+
+    def __init__(self, params: EstimatorParams) -> None:
+        self.configure(params)
+        self.reset()
+
+    def configure(self, params: EstimatorParams) -> None:
+        _check_least_squares(params)
+        if not 0.0 < params.filter_cutoff < math.inf:
+            raise ValueError(f'filter_cutoff must be > 0 Hz and finite, got '
+                             f'{params.filter_cutoff}')
+        if not 0.0 <= params.noise_level < math.inf:
+            raise ValueError(f'noise_level must be >= 0 N·m and finite, got '
+                             f'{params.noise_level}')
+        if not 0.0 < params.excitation_time < math.inf:
+            raise ValueError(f'excitation_time must be > 0 s and finite, got '
+                             f'{params.excitation_time}')
+        if not 0.0 <= params.excitation_threshold < math.inf:
+            raise ValueError(f'excitation_threshold must be >= 0 and finite, got '
+                             f'{params.excitation_threshold}')
+        self._params = params
+        self._a = _finite_limit(2.0 * math.pi * params.filter_cutoff)
+        self._wide_lower, self._wide_upper = _widened(params.lower, params.upper)
+        self._limit = _estimate_limit(params)
+        self._covariance_limit = _finite_limit(
+            COVARIANCE_LIMIT * max(1.0 / params.gain_weight, 3.0 * params.covariance_max))
+        self._coefficients: _StepConstants | None = None
+        self._coefficients_dt = math.nan
+
+    @property
+    def estimate(self) -> Vector3:
+        return _clip(self._theta, self._params.lower, self._params.upper)
+
+    @property
+    def covariance(self) -> Matrix3:
+        """P, the (scaled) parameter covariance of the filtered regression."""
+        p = self._p
+        return ((p[0][0], p[0][1], p[0][2]), (p[1][0], p[1][1], p[1][2]),
+                (p[2][0], p[2][1], p[2][2]))
+
+    @property
+    def information(self) -> Matrix3:
+        """R̄ = Σ w_k·Z_f·Z_fᵀ / Σ w_k over the window T_w: the recent data's information."""
+        r = self._r
+        return ((r[0][0], r[0][1], r[0][2]), (r[1][0], r[1][1], r[1][2]),
+                (r[2][0], r[2][1], r[2][2]))
+
+    @property
+    def excitation(self) -> float:
+        """The smallest eigenvalue of R̄ at its last decomposition (0 before any data)."""
+        return self._excitation
+
+    @property
+    def excited_directions(self) -> int:
+        """How many eigen-directions of R̄ are above the threshold (the others are frozen)."""
+        return self._excited
+
+    @property
+    def filtered(self) -> tuple[Vector3, float] | None:
+        """(Z_f, y_f) of the last sample taken, None before the first."""
+        if self._state is None:
+            return None
+        v, xv, xg, y = self._state
+        return (self._a * (v - xv), xv, xg), y
+
+    def reset(self) -> None:
+        self._restore_prior()
+        self.resets = 0
+        self.faults = 0
+        self.frozen = 0
+        self.dead_zone_samples = 0
+
+    def _restore_prior(self) -> None:
+        self._reset_covariance()
+        self._theta = _clip(self._params.initial, self._params.lower, self._params.upper)
+        self._state: tuple[float, float, float, float] | None = None
+        self._previous_gravity = 0.0
+        self._r = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+        self._projector, self._excited, self._excitation = _ZERO3, 0, 0.0
+        self._since_decomposition = 0
+
+    def _reset_covariance(self) -> None:
+        p0 = 1.0 / self._params.gain_weight
+        self._p = [[p0, 0.0, 0.0], [0.0, p0, 0.0], [0.0, 0.0, p0]]
+
+    def _step_coefficients(self, dt: float) -> _StepConstants:
+        """What a step of ``dt`` needs, kept while dt repeats (every sample at a fixed rate)."""
+        cached = self._coefficients
+        if cached is not None and self._coefficients_dt == dt:
+            return cached
+        params = self._params
+        p, beta = filter_coefficients(self._a, dt)
+        window = dt / params.excitation_time
+        dead_zone = (DEAD_ZONE_SIGMAS * params.noise_level * math.sqrt((1.0 - p) / (1.0 + p))
+                     if params.noise_level > 0.0 else 0.0)
+        self._coefficients = _StepConstants(
+            p, beta, 1.0 - p - beta, 1.0 - p, math.exp(-window), -math.expm1(-window),
+            dead_zone, max(math.exp(-dt / params.forgetting_time), FORGETTING_FLOOR))
+        self._coefficients_dt = dt
+        return self._coefficients
+
+    def update(self, regressor: Vector3, torque: float, dt: float) -> float:
+        """Filter θ̇, g·sin θ and y = τ_h + τ_a; one RLS step on (Z_f, y_f); return ξ_f.
+
+        ξ_f = y_f − Z_f·Θ̂ before this sample's update; 0.0 for a skipped sample.
+        """
+        velocity, gravity = regressor[1], regressor[2]
+        if not (math.isfinite(velocity) and math.isfinite(gravity) and math.isfinite(torque)
+                and 0.0 < dt < math.inf):
+            return 0.0
+        params = self._params
+        dt = min(dt, params.max_dt)
+        state, c = self._state, self._step_coefficients(dt)
+        if state is None:
+            # At rest this is the filters' steady state; a start in motion leaves I·θ̈(0)
+            # decaying as e^(−a·t) in the filtered regression (see module).
+            xv, xg, y = velocity, gravity, torque
+        else:
+            p, beta, gamma = c.p, c.beta, c.gamma
+            v0, xv, xg, y = state
+            xv = p * xv + beta * velocity + gamma * v0
+            xg = p * xg + beta * gravity + gamma * self._previous_gravity
+            y = p * y + c.zoh * torque
+        z = (self._a * (velocity - xv), xv, xg)
+        error = y - _dot(z, self._theta)
+        if not (math.isfinite(error) and math.isfinite(_dot(z, z))):
+            # Overflow (|θ̇| or |τ| ≳ 1e150): the filters start again from this sample's
+            # successor, the estimate untouched.
+            self._state = None
+            return 0.0
+        self._state, self._previous_gravity = (velocity, xv, xg, y), gravity
+        self._observe(z, c)
+        if state is None:
+            return error
+        if self._excited == 0:
+            self.frozen += 1
+            return error
+        # The dead zone: DEAD_ZONE_SIGMAS standard deviations of white noise of
+        # ``noise_level`` after H, whose variance is (1 − p)/(1 + p) times the noise's.
+        if abs(error) <= c.dead_zone:
+            self.dead_zone_samples += 1
+            return error
+        self.frozen += self._excited < 3
+        self._learn(z, error, c.forgetting)
+        return error
+
+    def _observe(self, z: Vector3, c: _StepConstants) -> None:
+        """R̄ ← μ·R̄ + (1 − μ)·Z_f·Z_fᵀ, μ = e^(−dt/T_w); its eigen-directions every
+        ``EXCITATION_INTERVAL`` samples."""
+        keep, new = c.keep, c.new
+        r0, r1, r2 = self._r
+        z0, z1, z2 = z
+        w0, w1 = new * z0, new * z1
+        r0[0] = keep * r0[0] + w0 * z0
+        r0[1] = r1[0] = keep * r0[1] + w0 * z1
+        r0[2] = r2[0] = keep * r0[2] + w0 * z2
+        r1[1] = keep * r1[1] + w1 * z1
+        r1[2] = r2[1] = keep * r1[2] + w1 * z2
+        r2[2] = keep * r2[2] + new * z2 * z2
+        if not math.isfinite(r0[0] + r0[1] + r0[2] + r1[1] + r1[2] + r2[2]):
+            # Only samples near the float range's end get here (|Z_f|² ~ 1e308): that
+            # window's information is unknown, so the monitor starts again, frozen.
+            self._r = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+            self._since_decomposition = 0
+        self._since_decomposition -= 1
+        if self._since_decomposition <= 0:
+            self._since_decomposition = EXCITATION_INTERVAL
+            information = self.information
+            self._projector, self._excited, smallest = excited_projector(
+                information, self._params.excitation_threshold)
+            self._excitation = max(smallest, 0.0)  # R̄ ⪰ 0: below 0 is rounding
+
+    def _learn(self, z: Vector3, error: float, forgetting: float) -> None:
+        """RLS step with Θ̂ moved and P forgotten only in the excited directions Π:
+        K = P·Z/(1 + Z·P·Z), Θ̂ += Π·K·ξ, P ← P − K·Zᵀ·P + (1/λ − 1)·Π·P·Π."""
+        params, projector = self._params, self._projector
+        if 0.0 < params.reset_error < abs(error):
+            self.resets += 1
+            self._reset_covariance()
+        p = self._p
+        pz = (p[0][0] * z[0] + p[0][1] * z[1] + p[0][2] * z[2],
+              p[1][0] * z[0] + p[1][1] * z[1] + p[1][2] * z[2],
+              p[2][0] * z[0] + p[2][1] * z[1] + p[2][2] * z[2])
+        zpz = _dot(z, pz)
+        if not math.isfinite(zpz):
+            return
+        denominator = max(1.0 + zpz, 1.0)
+        gain = (pz[0] / denominator, pz[1] / denominator, pz[2] / denominator)
+        if self._excited < 3:
+            gain = _matvec(projector, gain)  # frozen directions do not move
+        th = self._theta
+        # As for RLS, the state is the unconstrained fit (a true value on the box's edge,
+        # b = 0, is fitted as it is), but held within the box widened by its own width on
+        # either side: noise can push it there and no further (no wind-up).
+        self._theta = _clip((th[0] + gain[0] * error, th[1] + gain[1] * error,
+                             th[2] + gain[2] * error), self._wide_lower, self._wide_upper)
+        for i in range(3):
+            row, k = p[i], pz[i] / denominator
+            row[0] -= k * pz[0]
+            row[1] -= k * pz[1]
+            row[2] -= k * pz[2]
+        trace = p[0][0] + p[1][1] + p[2][2]
+        if trace <= 3.0 * params.covariance_max * forgetting:
+            # Only the excited directions forget: P is not inflated where data say nothing.
+            inflate = 1.0 / forgetting - 1.0
+            if self._excited == 3:
+                for row in p:
+                    row[0] += inflate * row[0]
+                    row[1] += inflate * row[1]
+                    row[2] += inflate * row[2]
+            else:
+                current = self.covariance
+                pp = (_matvec(current, projector[0]), _matvec(current, projector[1]),
+                      _matvec(current, projector[2]))  # (P·Π)ᵀ = Π·P
+                for i in range(3):
+                    for j in range(3):
+                        p[i][j] += inflate * _dot(projector[i], (pp[0][j], pp[1][j],
+                                                                 pp[2][j]))
+        for i in range(3):
+            if p[i][i] < params.covariance_min:
+                p[i][i] = params.covariance_min
+        # Symmetric by construction up to rounding; kept exactly so.
+        for i, j in ((0, 1), (0, 2), (1, 2)):
+            mean = 0.5 * (p[i][j] + p[j][i])
+            p[i][j] = p[j][i] = mean
+        if not self._healthy():
+            self.faults += 1
+            self._restore_prior()
+
+    def _healthy(self) -> bool:
+        """Θ̂ finite and within its limit; P finite, bounded, with a non-negative diagonal."""
+        return _within(self._theta, self._limit) and _sane_covariance(
+            self._p, self._covariance_limit)
 
 
 def make_estimator(kind: str, params: EstimatorParams) -> Estimator:
@@ -332,4 +781,6 @@ def make_estimator(kind: str, params: EstimatorParams) -> Estimator:
         return GradientEstimator(params)
     if kind == 'least_squares':
         return LeastSquaresEstimator(params)
+    if kind == 'filtered':
+        return FilteredEstimator(params)
     raise ValueError(f'estimator must be one of {ESTIMATOR_KINDS}, got {kind!r}')
