@@ -10,7 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from exosuit_control.control.controllers import AssistController
+from exosuit_control.control.controllers import (
+    acceleration_joined,
+    AssistController,
+    delay_steps,
+)
 from exosuit_control.control.drive import CableDrive, DriveLimits
 from exosuit_control.control.estimators import EstimatorParams, Vector3
 from exosuit_control.control.motor import MotorGuard, MotorLimits
@@ -59,6 +63,11 @@ class LoopConfig:
     """(time s, new payload kg): the payload changes at that time; GC is told, AGC is not."""
     sensor_fault: SensorFault = SensorFault()
     """A sensor fault, as the plant's ``fault.*`` parameters inject it."""
+    acceleration_input: str = 'topic'
+    """``topic``: the controller joins /elbow/acceleration; ``none``: it does not (the
+    plant's θ̈ goes unread; only the ``filtered`` estimator learns without it)."""
+    estimator_delay: float = 0.0
+    """The controller's ``estimator.delay`` (s): τ_h paired with Z, τ_a this much earlier."""
 
 
 @dataclass
@@ -81,10 +90,12 @@ def run_loop(config: LoopConfig) -> LoopRecord:
     steps = round(config.duration * 1e9 / dt_ns)
     plant = PlantModel(config.arm, config.cable, config.human, config.reference,
                        config.payload_step)
+    acceleration = acceleration_joined(config.acceleration_input, config.estimator)
     controller = ControllerSupervisor(
         AssistController(config.controller, config.arm, config.estimator,
-                         config.estimator_params, config.max_assist_torque),
-        timing, WatchdogSettings())
+                         config.estimator_params, config.max_assist_torque,
+                         delay_steps(config.estimator_delay, config.rate_hz)),
+        timing, WatchdogSettings(), acceleration)
     controller.payload_step = config.payload_step
     cable = CableSupervisor(CableDrive(config.cable, config.drive), timing, WatchdogSettings())
     motor = MotorGuard(config.motor)
@@ -104,6 +115,8 @@ def run_loop(config: LoopConfig) -> LoopRecord:
         for stream, name, value in (('human', 'human', sample.human_torque),
                                     ('accel', 'acceleration', sample.acceleration),
                                     ('joint', 'joint', joint)):
+            if stream not in controller.topics:
+                continue  # not subscribed: whatever the plant publishes there goes unread
             if fault.affects(name, k, dt):
                 if fault.kind == 'nan':
                     requests.append(controller.malformed(stream, f'{name} is not finite',

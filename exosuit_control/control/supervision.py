@@ -182,10 +182,17 @@ class ControllerSupervisor(_Supervisor):
               'human': '/human_torque'}
 
     def __init__(self, controller: AssistController, timing: LoopTiming,
-                 watch: WatchdogSettings) -> None:
-        super().__init__(timing, watch, self.TOPICS)
+                 watch: WatchdogSettings, acceleration: bool = True) -> None:
+        topics = dict(self.TOPICS)
+        if not acceleration:
+            del topics['accel']
+        super().__init__(timing, watch, topics)
+        self.topics = topics
+        """The streams joined: without ``acceleration`` only joint states and human torque,
+        θ̈ then NaN in every ``Measurement`` (only ``filtered`` can learn from such samples)."""
+        self._acceleration = acceleration
         self.controller = controller
-        self._join = StampJoin(tuple(self.TOPICS))
+        self._join = StampJoin(tuple(topics))
         self._stamp_gates = [s.stamps for s in self.streams.values()]
         self._dropped = 0
         self._incomplete_run = 0
@@ -222,7 +229,8 @@ class ControllerSupervisor(_Supervisor):
 
     def offer(self, stream: str, stamp: int, value: Any, wall: float, clock_ns: int = 0,
               source: Source = SOLE) -> Command | None:
-        """One parsed message of ``stream`` (``joint``, ``accel``, ``human``)."""
+        """One parsed message of ``stream`` (``joint``, ``accel``, ``human``; ``accel`` only
+        when the supervisor joins it)."""
         verdict = self._gate(stream, stamp, clock_ns, wall)
         if verdict == REJECTED or verdict == STALE_STAMP:
             return None
@@ -259,10 +267,14 @@ class ControllerSupervisor(_Supervisor):
         if stamp == self.last_stamp and self.last_output is not None:
             self.counts['repeated'] += 1
             return self._answer(stamp, self.answer, self.last_output)
-        joint, accel, human = joined
+        if self._acceleration:
+            joint, accel, human = joined
+        else:
+            (joint, human), accel = joined, math.nan
         lim = self.limits
         reason = (lim.angle(joint.angle) or lim.velocity(joint.velocity)
-                  or lim.acceleration(accel) or lim.torque(human, 'human torque')
+                  or (lim.acceleration(accel) if self._acceleration else None)
+                  or lim.torque(human, 'human torque')
                   or lim.torque(joint.assist_torque, 'assist torque'))
         if reason:
             # Dropped: the estimator never sees it (it freezes), the sample gets zero.
@@ -299,7 +311,7 @@ class ControllerSupervisor(_Supervisor):
         stamps: list[int] = newest  # type: ignore[assignment]
         lag = (max(stamps) - min(stamps)) * 1e-9 / self._dt
         if lag > self.watch.watchdog_steps:
-            lagging = tuple(self.TOPICS.values())[stamps.index(min(stamps))]
+            lagging = tuple(self.topics.values())[stamps.index(min(stamps))]
             return Fault('stale', f'{lagging} stale ({lag:.0f} steps behind)')
         return None
 
