@@ -21,6 +21,12 @@ agc_controller:
       covariance_max: 1000.0
       covariance_min: 0.001
       reset_error: 1.0
+      filter_cutoff: 2.0
+      noise_level: 0.0
+      excitation_time: 1.0
+      excitation_threshold: 0.0001
+      delay: 0.0
+    acceleration_input: "topic"
     gc:
       payload_mass: 0.0
       payload_step_time: -1.0

@@ -27,6 +27,8 @@ from exosuit_control.ros.nodes.agc_controller import AgcControllerNode, ESTIMATE
 from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
 from exosuit_control.ros.nodes.cable_transmission import CableTransmissionNode
 from exosuit_control.ros.nodes.metabolic_monitor import MetabolicMonitorNode
+from exosuit_control.ros.params import ParameterError
+from exosuit_control.trials.recording import record_sample, Recording
 from exosuit_sim.arm import ArmParams, GRAVITY
 from exosuit_sim.cable import CableParams, gain, motor_velocity
 from exosuit_sim.energy import ENERGY_NAMES
@@ -38,11 +40,14 @@ MS = 1_000_000
 class Probe(Node):
     """Publishes the plant's topics by hand and records what the node under test answers."""
 
-    def __init__(self, context, commands=True, motor=True, sensors=True):
+    def __init__(self, context, commands=True, motor=True, sensors=True, acceleration=True):
         super().__init__('probe', context=context)
+        self.accel = None
         if sensors:  # a plant under test: the nodes would rightly see rivals on these
             self.joint = self.create_publisher(JointState, '/joint_states', qos.STATE)
-            self.accel = self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
+            if acceleration:
+                self.accel = self.create_publisher(AccelStamped, '/elbow/acceleration',
+                                                   qos.STATE)
             self.human = self.create_publisher(WrenchStamped, '/human_torque', qos.STATE)
         if commands:  # a node under test may rightly treat these as rival publishers
             self.assist = self.create_publisher(WrenchStamped, '/assist_torque_cmd',
@@ -64,7 +69,8 @@ class Probe(Node):
     def sample(self, stamp, angle=0.5, velocity=0.0, accel=0.0, human=0.0, assist=0.0,
                motor_velocity_=0.0):
         self.human.publish(fill_torque(WrenchStamped(), stamp, human))
-        self.accel.publish(fill_acceleration(AccelStamped(), stamp, accel))
+        if self.accel is not None:
+            self.accel.publish(fill_acceleration(AccelStamped(), stamp, accel))
         self.joint.publish(fill_joint_state(JointState(), JointSample(
             stamp, angle, velocity, assist, 0.0, motor_velocity_, 0.0)))
 
@@ -99,7 +105,42 @@ def test_controller_answers_each_sample_with_its_own_stamp(context, executor):
         ArmParams(payload_mass=3.0).sigma * GRAVITY * math.sin(0.5), rel=1e-12)
     spin_until(executor, lambda: probe.received['/agc/estimate'], what='an estimate')
     stamp, values = named_values_from_msg(probe.received['/agc/estimate'][0], ESTIMATE_NAMES)
-    assert stamp == 5 * MS and len(values) == 4
+    assert stamp == 5 * MS and len(values) == len(ESTIMATE_NAMES)
+
+
+def test_controller_without_acceleration_runs_filtered(context, executor):
+    """``acceleration_input`` none and ``filtered``: no /elbow/acceleration publisher exists
+    and the node does not subscribe to it; every sample of joint state and human torque is
+    answered with a command and an estimate carrying the excitation, which grows with
+    motion."""
+    node = AgcControllerNode(context=context, parameter_overrides=[
+        Parameter('estimator.kind', value='filtered'),
+        Parameter('acceleration_input', value='none')])
+    probe = Probe(context, acceleration=False)
+    connect(executor, probe, node, ['/joint_states', '/human_torque'])
+    assert probe.count_publishers('/elbow/acceleration') == 0
+    assert node.count_subscribers('/elbow/acceleration') == 0
+    sigma, steps = 1.2385, 500
+    for k in range(steps):
+        t = k * 1e-3
+        angle, velocity = 0.5 + 0.4 * math.sin(6.0 * t), 2.4 * math.cos(6.0 * t)
+        probe.sample(k * MS, angle=angle, velocity=velocity,
+                     human=sigma * GRAVITY * math.sin(angle))
+        spin_until(executor, lambda k=k: len(probe.received['/agc/estimate']) > k,
+                   what=f'the estimate of sample {k}')
+    assert probe.stamps('/assist_torque_cmd') == [k * MS for k in range(steps)]
+    assert node.counts['samples'] == steps and node.counts['zero_commands'] == 0
+    names = (*ESTIMATE_NAMES[:4], 'excitation')
+    assert ESTIMATE_NAMES == names
+    excitation = [named_values_from_msg(m, names)[1][4]
+                  for m in probe.received['/agc/estimate']]
+    assert excitation[0] < 1e-12 and excitation[-1] > 1e3 * excitation[100] > 0.0
+    assert node.controller.estimator.excited_directions == 3
+    assert node.controller.estimator.frozen > 0  # the first samples, before R̄ had data
+    # The trial recording reads the estimates by name: the new entry is simply not taken.
+    rec = Recording()
+    record_sample(rec, '/agc/estimate', probe.received['/agc/estimate'][-1])
+    assert len(rec.estimates[(steps - 1) * MS]) == 4
 
 
 def test_controller_drops_malformed_input_and_keeps_running(context, executor):
@@ -379,7 +420,35 @@ def test_bad_parameters_are_refused_with_a_reason(context, executor):
     assert set_(plant_client, 'use_sim_time', True).successful  # not ours: never refused
     combo = set_(ctrl_client, 'estimator.covariance_min', 1e4)
     assert not combo.successful and 'covariance_max' in combo.reason
+    # The filtered estimator's and the alignment's settings (issue 11).
+    for name, value, words in (
+            ('estimator.filter_cutoff', 0.0, 'within [0.001, 1000] Hz'),
+            ('estimator.filter_cutoff', float('nan'), 'filter_cutoff'),
+            ('estimator.noise_level', -0.5, 'within [0, 1000] N·m'),
+            ('estimator.noise_level', float('inf'), 'noise_level'),
+            ('estimator.excitation_time', 0.0, 'excitation_time'),
+            ('estimator.excitation_threshold', -1.0, 'excitation_threshold'),
+            ('estimator.delay', 0.02, 'read-only'),
+            ('acceleration_input', 'none', 'read-only')):
+        refused = set_(ctrl_client, name, value)
+        assert not refused.successful and words in refused.reason, (name, refused.reason)
+    assert set_(ctrl_client, 'estimator.noise_level', 0.5).successful
+    assert ctrl.controller.estimator._params.noise_level == 0.5
     assert set_(ctrl_client, 'mode', 'gc').successful and ctrl.controller.mode == 'gc'
+
+
+@pytest.mark.parametrize('overrides,words', [
+    ({'acceleration_input': 'none'}, "'least_squares' regresses on θ̈"),
+    ({'acceleration_input': 'none', 'estimator.kind': 'gradient'}, "'gradient' regresses"),
+    ({'acceleration_input': 'sometimes'}, 'acceleration_input must be one of'),
+    ({'estimator.delay': -0.01}, 'estimator.delay out of range'),
+    ({'estimator.delay': 11.0}, 'estimator.delay out of range'),
+    ({'estimator.kind': 'kalman'}, 'estimator.kind must be one of'),
+])
+def test_controller_refuses_to_start_with_bad_new_settings(context, overrides, words):
+    with pytest.raises(ParameterError, match=words):
+        AgcControllerNode(context=context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in overrides.items()])
 
 
 # -- the whole loop in one process --------------------------------------------------------------

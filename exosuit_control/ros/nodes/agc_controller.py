@@ -12,8 +12,19 @@ from rclpy.clock import Clock, ClockType
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 
-from exosuit_control.control.controllers import AssistController, MODES
-from exosuit_control.control.estimators import ESTIMATOR_KINDS, EstimatorParams
+from exosuit_control.control.controllers import (
+    ACCELERATION_INPUTS,
+    acceleration_joined,
+    AssistController,
+    delay_steps,
+    MAX_DELAY_STEPS,
+    MODES,
+)
+from exosuit_control.control.estimators import (
+    ESTIMATOR_KINDS,
+    EstimatorParams,
+    NEEDS_ACCELERATION,
+)
 from exosuit_control.control.safety import Fault, watch_period
 from exosuit_control.control.supervision import (
     Command,
@@ -37,8 +48,9 @@ from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterSet, Value
 from exosuit_sim.arm import ArmParams
 
-ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error')
-"""Entries of /agc/estimate: Θ̂ = [I (kg·m²), b (N·m·s/rad), σ (kg·m)] and ξ (N·m)."""
+ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error', 'excitation')
+"""Entries of /agc/estimate: Θ̂ = [I (kg·m²), b (N·m·s/rad), σ (kg·m)], ξ (N·m) and the
+excitation (``filtered``: smallest eigenvalue of R̄; −1: the estimator has no monitor)."""
 
 PARAMETERS = (
     Param('mode', 'agc', 'Assistance law', choices=MODES, live=True),
@@ -85,6 +97,24 @@ PARAMETERS = (
           'RLS covariance reset when |ξ| exceeds this (the arm '
           'changed, e.g. a new payload); 0 turns it off. Keep it above the noise of τ_h + τ_a',
           'N·m', 0.0, 1e3, live=True),
+    Param('estimator.filter_cutoff', EstimatorParams.filter_cutoff,
+          'filtered: cutoff f_c of the regression filter H(s) = a/(s + a), a = 2π·f_c', 'Hz',
+          1e-3, 1e3, live=True),
+    Param('estimator.noise_level', EstimatorParams.noise_level,
+          'filtered: standard deviation of the per-sample noise in τ_h + τ_a; no update while '
+          '|ξ_f| is within 3 of its standard deviations after the filter; 0: no dead zone',
+          'N·m', 0.0, 1e3, live=True),
+    Param('estimator.excitation_time', EstimatorParams.excitation_time,
+          'filtered: window T_w of the excitation monitor (information matrix R̄)', 's',
+          1e-3, 1e4, live=True),
+    Param('estimator.excitation_threshold', EstimatorParams.excitation_threshold,
+          'filtered: eigenvalue of R̄ at or below which a direction of Θ̂ is frozen', '',
+          0.0, 1e6, live=True),
+    Param('estimator.delay', 0.0, "The τ_h estimate's known delay: the regression pairs "
+          'each τ_h with Z and τ_a of this much earlier (rounded to samples at rate_hz); '
+          '0: no alignment', 's', 0.0, MAX_DELAY_STEPS / 10000.0),
+    Param('acceleration_input', 'topic', 'topic: join /elbow/acceleration (θ̈); none: do not '
+          "subscribe to it (estimator.kind 'filtered' only)", choices=ACCELERATION_INPUTS),
     Param('gc.payload_mass', 0.0, 'Payload GC is told about', 'kg', 0.0, 25.0, live=True),
     Param('gc.payload_step_time', -1.0, 'Sim time at which GC is told the payload becomes '
           "gc.payload_step_mass (the plant's payload_step_time); < 0: never", 's', -1.0, 1e6,
@@ -103,7 +133,23 @@ def _check_combination(values: dict[str, Value]) -> str | None:
     if low > high:  # type: ignore[operator]
         return (f'estimator.covariance_min ({low}) must not exceed '
                 f'estimator.covariance_max ({high})')
+    kind = values['estimator.kind']
+    if values['acceleration_input'] == 'none' and kind in NEEDS_ACCELERATION:
+        return (f"estimator.kind {kind!r} regresses on θ̈ and needs acceleration_input "
+                "'topic'; with acceleration_input 'none' use estimator.kind 'filtered'")
     return None
+
+
+def _excitation_report(estimator: Any) -> dict[str, str]:
+    """Diagnostic values of an estimator with an excitation monitor (``filtered``)."""
+    if not hasattr(estimator, 'excitation'):
+        return {}
+    directions = estimator.excited_directions
+    state = ('frozen' if directions == 0 else 'active' if directions == 3
+             else f'frozen in {3 - directions} of 3 directions')
+    return {'excitation': f'{estimator.excitation:.6g}', 'adaptation': state,
+            'frozen_samples': str(estimator.frozen),
+            'dead_zone_samples': str(estimator.dead_zone_samples)}
 
 
 class AgcControllerNode(CountingNode):
@@ -112,7 +158,10 @@ class AgcControllerNode(CountingNode):
     Subscribes (all ``qos.LOOP_INPUT``; joined by header stamp, one update per plant sample):
 
     * ``/joint_states`` sensor_msgs/JointState: elbow θ (rad), θ̇ (rad/s), applied τ_a (N·m).
-    * ``/elbow/acceleration`` geometry_msgs/AccelStamped: angular.z = θ̈ (rad/s²).
+    * ``/elbow/acceleration`` geometry_msgs/AccelStamped: angular.z = θ̈ (rad/s²); only with
+      ``acceleration_input`` ``topic`` (with ``none`` the node does not subscribe, joins joint
+      states and human torque alone, and refuses to start unless ``estimator.kind`` is
+      ``filtered``, the one estimator that needs no θ̈).
     * ``/human_torque`` geometry_msgs/WrenchStamped: torque.z = τ_h (N·m).
 
     Publishes, stamped with the sample they answer:
@@ -121,9 +170,19 @@ class AgcControllerNode(CountingNode):
       τ_a ≥ 0 (N·m): 0 (``none``), σ·g·sin θ (``gc``), σ̂·g·sin θ (``agc``).
     * ``/agc/estimate`` sensor_msgs/JointState, ``qos.OUTPUT``: named values (``position``) —
       ``inertia`` I (kg·m²), ``damping`` b (N·m·s/rad), ``sigma`` σ (kg·m), ``prediction_error``
-      ξ (N·m). JointState is used as a stamped, named array of doubles; no joint is implied.
+      ξ (N·m; ``filtered``: ξ_f), ``excitation`` (``filtered``: the smallest eigenvalue of the
+      windowed information matrix R̄, units of Z_f²; −1 for an estimator without a monitor).
+      JointState is used as a stamped, named array of doubles; no joint is implied; readers
+      take the entries by name (a bag recorded before ``excitation`` still reads).
     * ``/diagnostics`` at 1 Hz and on every change of state: counts, the estimate, and while
-      tripped the first fault's reason and the kinds of fault that followed.
+      tripped the first fault's reason and the kinds of fault that followed; with
+      ``filtered`` also ``excitation``, ``adaptation`` (``active``, ``frozen``, or frozen in
+      some directions), ``frozen_samples`` and ``dead_zone_samples``.
+
+    ``estimator.delay`` > 0 (any estimator): τ_h is known to come that late (an estimate from
+    EMG or a torque observer), so each sample's τ_h is regressed with the Z and τ_a of
+    round(delay·rate_hz) samples earlier (a ring buffer); the assistance itself uses the
+    current θ. 0 is the plain law, bit for bit.
 
     The estimator runs in every mode; only ``agc`` feeds σ̂ back. A sample seen again (the plant
     resends while waiting) is answered with the same command without a second estimator update.
@@ -161,9 +220,12 @@ class AgcControllerNode(CountingNode):
         p = self.params
         self._lockstep = p['timing'] == 'lockstep'
         controller = AssistController(p['mode'], self._known_arm(), p['estimator.kind'],
-                                      self._estimator_params(), p['max_assist_torque'])
+                                      self._estimator_params(), p['max_assist_torque'],
+                                      delay_steps(p['estimator.delay'], p['rate_hz']))
         timing = LoopTiming(self._lockstep, p['rate_hz'], p['stamp_tolerance'])
-        self.supervisor = ControllerSupervisor(controller, timing, self._watchdog_settings())
+        acceleration = acceleration_joined(p['acceleration_input'], p['estimator.kind'])
+        self.supervisor = ControllerSupervisor(controller, timing, self._watchdog_settings(),
+                                               acceleration)
         self.supervisor.payload_step = self._payload_step()
         self.counts = self.supervisor.counts
         self._reported: tuple[bool, str] = (False, '')
@@ -179,6 +241,8 @@ class AgcControllerNode(CountingNode):
                 (JointState, '/joint_states', stamped_joint_sample, 'joint'),
                 (AccelStamped, '/elbow/acceleration', acceleration_from_msg, 'accel'),
                 (WrenchStamped, '/human_torque', torque_from_msg, 'human')):
+            if stream not in self.supervisor.topics:
+                continue  # acceleration_input none: not subscribed at all
             read, raw = reader(parse)
             self._subs[stream] = self.create_subscription(
                 msg_type, topic, self._on_message(stream, topic, read), qos.LOOP_INPUT,
@@ -218,7 +282,11 @@ class AgcControllerNode(CountingNode):
             forgetting_time=p['estimator.forgetting_time'],
             covariance_max=p['estimator.covariance_max'],
             covariance_min=p['estimator.covariance_min'],
-            reset_error=p['estimator.reset_error'])
+            reset_error=p['estimator.reset_error'],
+            filter_cutoff=p['estimator.filter_cutoff'],
+            noise_level=p['estimator.noise_level'],
+            excitation_time=p['estimator.excitation_time'],
+            excitation_threshold=p['estimator.excitation_threshold'])
 
     def _watchdog_settings(self) -> WatchdogSettings:
         p = self.params
@@ -277,7 +345,7 @@ class AgcControllerNode(CountingNode):
                 est = out.estimate
                 self._pub_est.publish(named_values_out(
                     self._msg_est, command.stamp, ESTIMATE_NAMES,
-                    (est[0], est[1], est[2], out.prediction_error)))
+                    (est[0], est[1], est[2], out.prediction_error, out.excitation)))
         watchdog = self.supervisor.watchdog
         if watchdog.tripped != self._reported[0]:
             self._state_changed()
@@ -299,7 +367,8 @@ class AgcControllerNode(CountingNode):
         last = self.supervisor.last_output
         health = {'estimator_resets': getattr(c.estimator, 'resets', 0),
                   'estimator_faults': getattr(c.estimator, 'faults', 0),
-                  'last_prediction_error': f'{last.prediction_error:.3g}' if last else 'none'}
+                  'last_prediction_error': f'{last.prediction_error:.3g}' if last else 'none',
+                  **_excitation_report(c.estimator)}
         if watchdog.tripped:
             message, level = f'zero assistance: {watchdog.reason}', DiagnosticStatus.ERROR
         else:
