@@ -159,7 +159,15 @@ LOOP = {'agc_controller': {'gc.payload_mass': 3.0}, 'cable_transmission': {}}
 @pytest.fixture
 def loop() -> Iterator[tuple[NodeGraph, FakePlant, SingleThreadedExecutor]]:
     """Real controller and cable processes, the fake plant, 200 healthy steps already run."""
-    with graph_and_context(LOOP) as (graph, ctx):
+    with running_loop(LOOP) as running:
+        yield running
+
+
+@contextlib.contextmanager
+def running_loop(nodes: dict[str, dict]) -> Iterator[
+        tuple[NodeGraph, FakePlant, SingleThreadedExecutor]]:
+    """``loop`` with these nodes and parameters."""
+    with graph_and_context(nodes) as (graph, ctx):
         plant = FakePlant(ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(plant)

@@ -16,7 +16,16 @@ import signal
 import time
 
 from conftest import FAULTS, spin_until
-from faultkit import FakePlant, graph_and_context, LOOP, MS, survived, WATCHDOG_STEPS
+from faultkit import (
+    FakePlant,
+    graph_and_context,
+    LOOP,
+    MS,
+    running_loop,
+    survived,
+    tried,
+    WATCHDOG_STEPS,
+)
 from geometry_msgs.msg import WrenchStamped
 import pytest
 from rclpy.executors import SingleThreadedExecutor
@@ -183,7 +192,13 @@ BAD_VALUES = {
                   ('reference.frequency', True), ('rate_hz', 10.0)],
     'agc_controller': [('mode', 'pid'), ('mode', 1), ('estimator.gain_weight', 0.0),
                        ('estimator.covariance_min', 1e4), ('max_assist_torque', -1.0),
-                       ('estimator.kind', 'gradient'), ('recovery_steps', 2.5)],
+                       ('estimator.kind', 'gradient'), ('recovery_steps', 2.5),
+                       # issue 11: the filtered estimator, the delay, the acceleration input
+                       ('estimator.kind', 'filtered'), ('estimator.filter_cutoff', 0.0),
+                       ('estimator.filter_cutoff', math.nan), ('estimator.noise_level', -1.0),
+                       ('estimator.noise_level', math.inf), ('estimator.excitation_time', 0.0),
+                       ('estimator.excitation_threshold', -1.0), ('estimator.delay', 0.02),
+                       ('acceleration_input', 'none'), ('acceleration_input', 3)],
     'cable_transmission': [('max_motor_torque', 50.0), ('max_motor_torque', 'x'),
                            ('watchdog_steps', 0), ('watchdog_steps', 1.5),
                            ('slack_tolerance', -1.0), ('gear_ratio', 30.0)],
@@ -221,6 +236,23 @@ def test_invalid_parameters_are_refused_and_nodes_keep_their_values():
         graph.check_alive()
         executor.remove_node(probe)
         probe.destroy_node()
+
+
+@pytest.mark.parametrize('value', [math.nan, 1e9], ids=['nan', 'implausible'])
+def test_acceleration_not_subscribed_is_not_read(value):
+    """acceleration_input none (with ``filtered``): the controller has no subscription on
+    /elbow/acceleration, so whatever is published there — non-finite, implausible, a
+    rival's — cannot trip it or reach its estimator: assistance goes on, nothing counted."""
+    nodes = {'agc_controller': {'gc.payload_mass': 3.0, 'estimator.kind': 'filtered',
+                                'acceleration_input': 'none'}, 'cable_transmission': {}}
+    with running_loop(nodes) as (graph, plant, executor):
+        with tried(f'acceleration = {value:g} while not subscribed: assistance goes on'):
+            assert plant.count_subscribers('/elbow/acceleration') == 0
+            torques = plant.run(executor, 50, timeout=5, mutate=lambda m: FIELDS[
+                'acceleration'](m, value))
+            assert plant.missed == 0
+            assert all((t or 0.0) > 0.0 for t in torques), torques
+            graph.check_alive()
 
 
 def test_negative_commanded_tension():
