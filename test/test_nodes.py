@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 
+from exosuit_control.control.estimators import EstimatorParams
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
@@ -452,13 +453,23 @@ def test_controller_refuses_to_start_with_bad_new_settings(context, overrides, w
 
 
 # -- the whole loop in one process --------------------------------------------------------------
-def test_nodes_in_one_process_reproduce_the_offline_loop(context, executor):
+@pytest.mark.parametrize('controller,offline', [
+    ({}, {}),
+    # issue 11: no acceleration input, the filtered estimator, τ_h aligned 5 samples back
+    ({'estimator.kind': 'filtered', 'acceleration_input': 'none', 'estimator.delay': 0.005,
+      'estimator.noise_level': 0.01},
+     {'estimator': 'filtered', 'acceleration_input': 'none', 'estimator_delay': 0.005,
+      'estimator_params': EstimatorParams(noise_level=0.01)}),
+], ids=['least_squares', 'filtered_without_acceleration'])
+def test_nodes_in_one_process_reproduce_the_offline_loop(context, executor, controller,
+                                                         offline):
     payload = 5.0
     nodes = [
         ArmPlantNode(context=context, parameter_overrides=[
             Parameter('duration', value=0.5), Parameter('payload_mass', value=payload),
             Parameter('min_subscribers', value=3)]),
-        AgcControllerNode(context=context),
+        AgcControllerNode(context=context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in controller.items()]),
         CableTransmissionNode(context=context),
     ]
     probe = Probe(context, commands=False, sensors=False)
@@ -467,13 +478,20 @@ def test_nodes_in_one_process_reproduce_the_offline_loop(context, executor):
     spin_until(executor, lambda: 500 * MS in probe.stamps('/joint_states'), timeout=60,
                what='the trial')
     expected = run_loop(LoopConfig(controller='agc', arm=ArmParams(payload_mass=payload),
-                                   human=HumanParams(), duration=0.5))
+                                   human=HumanParams(), duration=0.5, **offline))
     joints = {stamp_to_ns(m.header.stamp): m for m in probe.received['/joint_states']}
     assert len(joints) == len(expected.samples) == 501
     for k, sample in enumerate(expected.samples):
         msg = joints[k * MS]
         assert (msg.position[0], msg.velocity[0], msg.effort[0], msg.effort[1]) == (
             sample.angle, sample.velocity, sample.assist_torque, sample.motor_torque)
+    estimates = {stamp: values for stamp, values in (
+        named_values_from_msg(m, ESTIMATE_NAMES) for m in probe.received['/agc/estimate'])}
+    assert len(estimates) > 450
+    for stamp, values in estimates.items():
+        k = stamp // MS
+        assert (*values[:3], values[3]) == (*expected.estimates[k],
+                                            expected.prediction_errors[k])
     assert motor_velocity(1.0, 1.0, CableParams()) > 0
 
 
