@@ -33,6 +33,8 @@ from exosuit_sim.energy import ENERGY_NAMES
 from exosuit_sim.human import HumanParams
 
 MS = 1_000_000
+TRUTH = ['/ground_truth/joint_states', '/ground_truth/human_torque']
+"""What the metabolic monitor reads."""
 
 
 class Probe(Node):
@@ -44,6 +46,10 @@ class Probe(Node):
             self.joint = self.create_publisher(JointState, '/joint_states', qos.STATE)
             self.accel = self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
             self.human = self.create_publisher(WrenchStamped, '/human_torque', qos.STATE)
+            self.true_joint = self.create_publisher(JointState, '/ground_truth/joint_states',
+                                                    qos.STATE)
+            self.true_human = self.create_publisher(WrenchStamped, '/ground_truth/human_torque',
+                                                    qos.STATE)
         if commands:  # a node under test may rightly treat these as rival publishers
             self.assist = self.create_publisher(WrenchStamped, '/assist_torque_cmd',
                                                 qos.COMMAND)
@@ -57,16 +63,21 @@ class Probe(Node):
                 ('/agc/estimate', JointState, qos.OUTPUT),
                 ('/metabolic/energy', JointState, qos.OUTPUT),
                 ('/joint_states', JointState, qos.STATE),
-                ('/human_torque', WrenchStamped, qos.STATE)):
+                ('/human_torque', WrenchStamped, qos.STATE),
+                ('/ground_truth/joint_states', JointState, qos.STATE),
+                ('/ground_truth/human_torque', WrenchStamped, qos.STATE)):
             self.received[topic] = []
             self.create_subscription(kind, topic, self.received[topic].append, profile)
 
     def sample(self, stamp, angle=0.5, velocity=0.0, accel=0.0, human=0.0, assist=0.0,
                motor_velocity_=0.0):
+        joint = JointSample(stamp, angle, velocity, assist, 0.0, motor_velocity_, 0.0)
         self.human.publish(fill_torque(WrenchStamped(), stamp, human))
         self.accel.publish(fill_acceleration(AccelStamped(), stamp, accel))
-        self.joint.publish(fill_joint_state(JointState(), JointSample(
-            stamp, angle, velocity, assist, 0.0, motor_velocity_, 0.0)))
+        self.joint.publish(fill_joint_state(JointState(), joint))
+        # The truth, as ideal sensors give it: the same values.
+        self.true_human.publish(fill_torque(WrenchStamped(), stamp, human))
+        self.true_joint.publish(fill_joint_state(JointState(), joint))
 
     def stamps(self, topic):
         return [stamp_to_ns(m.header.stamp) for m in self.received[topic]]
@@ -82,6 +93,8 @@ def connect(executor, probe, node, topics):
         getattr(probe, attr).get_subscription_count() >= 1
         for attr, t in (('joint', '/joint_states'), ('accel', '/elbow/acceleration'),
                         ('human', '/human_torque'), ('assist', '/assist_torque_cmd'),
+                        ('true_joint', '/ground_truth/joint_states'),
+                        ('true_human', '/ground_truth/human_torque'),
                         ('motor', '/motor_torque_cmd')) if t in topics), what='matching')
 
 
@@ -301,7 +314,7 @@ def test_plant_realtime_never_reuses_an_old_command(context, executor):
 def test_monitor_integrates_each_sample_once(context, executor):
     node = MetabolicMonitorNode(context=context)
     probe = Probe(context)
-    connect(executor, probe, node, ['/joint_states', '/human_torque'])
+    connect(executor, probe, node, TRUTH)
     model = node.model
     torques = [0.0, 2.0, 5.0, -1.0]
     for k, torque in enumerate(torques):
@@ -325,13 +338,13 @@ def test_monitor_result_does_not_depend_on_how_samples_are_batched(context, exec
         # A fresh publisher each time: the state topics are transient-local, and a second monitor
         # would otherwise be handed the first run's samples from history.
         probe, node = Probe(context), MetabolicMonitorNode(context=context)
-        connect(executor, probe, node, ['/joint_states', '/human_torque'])
+        connect(executor, probe, node, TRUTH)
         if batched:  # all joint states first, then all torques
             for stamp, angle, velocity, _ in samples:
-                probe.joint.publish(fill_joint_state(JointState(), JointSample(
+                probe.true_joint.publish(fill_joint_state(JointState(), JointSample(
                     stamp, angle, velocity, 0.0, 0.0, 0.0, 0.0)))
             for stamp, _, _, torque in samples:
-                probe.human.publish(fill_torque(WrenchStamped(), stamp, torque))
+                probe.true_human.publish(fill_torque(WrenchStamped(), stamp, torque))
         else:
             for stamp, angle, velocity, torque in samples:
                 probe.sample(stamp, angle=angle, velocity=velocity, human=torque)
@@ -377,6 +390,21 @@ def test_bad_parameters_are_refused_with_a_reason(context, executor):
     assert node.params['payload_mass'] == 4.0
     assert node._model.arm.payload_mass == 4.0
     assert set_(plant_client, 'use_sim_time', True).successful  # not ours: never refused
+    # The sensor models' parameters: ranges, choices, read-only structure, live levels.
+    noise = set_(plant_client, 'sensors.gyro.noise', -0.1)
+    assert noise.reason == 'sensors.gyro.noise must be within [0, 10] rad/s, got -0.1'
+    assert set_(plant_client, 'sensors.human_torque.noise', float('inf')).reason == (
+        'sensors.human_torque.noise must be finite, got inf')
+    assert set_(plant_client, 'sensors.preset', 'realistic').reason.startswith(
+        'sensors.preset is read-only while the node runs')
+    assert set_(plant_client, 'sensors.human_torque.delay', 0.02).reason.startswith(
+        'sensors.human_torque.delay is read-only')
+    assert set_(plant_client, 'sensors.elbow_encoder.bits', 33).reason == (
+        'sensors.elbow_encoder.bits must be within [0, 32] bit, got 33')
+    assert set_(plant_client, 'sensors.load_cell.offset', 'a lot').reason == (
+        "sensors.load_cell.offset must be a float, got str 'a lot'")
+    assert set_(plant_client, 'sensors.gyro.noise', 0.02).successful
+    assert node.sensors.params.gyro_noise == 0.02
     combo = set_(ctrl_client, 'estimator.covariance_min', 1e4)
     assert not combo.successful and 'covariance_max' in combo.reason
     assert set_(ctrl_client, 'mode', 'gc').successful and ctrl.controller.mode == 'gc'

@@ -13,7 +13,7 @@ answers with its own terse reason; ``ParameterSet`` checks the table first, so a
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 import math
 from typing import Any
@@ -42,6 +42,9 @@ class Param:
     choices: tuple[str, ...] = ()
     live: bool = False
     """May change while the node runs; otherwise read-only after start-up."""
+    default_from: Callable[[Mapping[str, Value]], Value] | None = None
+    """The default as a function of the parameters declared before this one (e.g. a preset's
+    value for it); ``default`` is then what the table documents, the default of the default."""
 
     def check(self, value: Any) -> str | None:
         """Why ``value`` is not acceptable, or None."""
@@ -89,8 +92,9 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
     """
     values: dict[str, Value] = {}
     for p in table:
+        default = p.default if p.default_from is None else p.default_from(values)
         try:
-            value = node.declare_parameter(p.name, p.default, p.descriptor()).value
+            value = node.declare_parameter(p.name, default, p.descriptor()).value
         except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
             raise ParameterError(f'{node.get_name()}: {exc}') from None
         reason = p.check(value)

@@ -56,6 +56,11 @@ class TrialConfig:
     (0.2: 20 % high); the plant's are the true ones. AGC is told nothing."""
     gc_payload: float | None = None
     """The payload GC is told (kg), for the whole trial; None: the true one (and its step)."""
+    sensors: str = 'ideal'
+    """The plant's sensor preset (``exosuit_sim.sensors.SENSOR_PRESETS``): what the controller
+    measures; every figure is of the truth."""
+    seed: int = 0
+    """The sensor noise's seed: the same seed, the same trial."""
 
     @property
     def human_gravity(self) -> bool:
@@ -99,8 +104,9 @@ class TrialConfig:
 def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParameters:
     """Parameters of each node for a trial; explicit overrides win.
 
-    The plant waits for its /joint_states readers: controller, cable, monitor, the trial's
-    observer and, when the trial is recorded, the recorder.
+    The plant waits for its state readers (``/joint_states`` and ``/ground_truth/joint_states``
+    together): controller and cable read the one, monitor and the trial's observer the other,
+    and a recorder both.
     """
     step: NodeParameters = {'arm_plant': {}, 'agc_controller': {}}
     if config.payload_step is not None:
@@ -118,11 +124,13 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
         'arm_plant': {
             'timing': 'lockstep', 'rate_hz': float(config.rate_hz),
             'duration': float(config.duration_s), 'autostart': False,
-            'min_subscribers': 5 if recorder else 4,
+            'min_subscribers': 6 if recorder else 4,
             # Lockstep: a command that takes long on a loaded machine is late, not missing.
             'command_timeout': 5.0,
             'payload_mass': float(config.payload_kg), 'reference.kind': config.reference,
-            'human.gravity_feedforward': config.human_gravity, **step['arm_plant'],
+            'human.gravity_feedforward': config.human_gravity,
+            'sensors.preset': config.sensors, 'sensors.seed': int(config.seed),
+            **step['arm_plant'],
             **config.plant},
         'agc_controller': {
             'mode': config.controller, 'rate_hz': float(config.rate_hz),

@@ -4,6 +4,11 @@
 observer node receives; ``recording_from_bag`` fills it from a bag's messages, decoded by
 ``rosbags``. Both go through ``record_message`` and the same parsers (``conversions``), so a bag
 that holds every message bit-exactly gives the same ``Recording`` and so the same summary.
+
+The joints and the human torque are the truth (``/ground_truth/*``), whatever the sensors: every
+figure is of what happened, not of what the controller measured. A bag recorded before the plant
+published the truth has only the measured topics, which were the truth then; it is read from
+those (``LEGACY_TOPICS``).
 """
 
 from __future__ import annotations
@@ -28,7 +33,8 @@ from exosuit_sim.energy import ENERGY_NAMES
 ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error')
 """Entries of /agc/estimate: Θ̂ = [I (kg·m²), b (N·m·s/rad), σ (kg·m)] and ξ (N·m)."""
 TRIAL_TOPICS = (
-    '/joint_states', '/elbow/acceleration', '/human_torque', '/human/reference',
+    '/joint_states', '/elbow/acceleration', '/human_torque',
+    '/ground_truth/joint_states', '/ground_truth/human_torque', '/human/reference',
     '/assist_torque_cmd', '/agc/estimate', '/motor_torque_cmd',
     '/metabolic/energy', '/metabolic/activation', '/metabolic/reserve_torque',
 )
@@ -64,8 +70,9 @@ class Recording:
 
 
 STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
-    ('/joint_states', 'sensor_msgs/msg/JointState', stamped_joint_sample, 'joints'),
-    ('/human_torque', 'geometry_msgs/msg/WrenchStamped', torque_from_msg, 'human_torque'),
+    ('/ground_truth/joint_states', 'sensor_msgs/msg/JointState', stamped_joint_sample, 'joints'),
+    ('/ground_truth/human_torque', 'geometry_msgs/msg/WrenchStamped', torque_from_msg,
+     'human_torque'),
     ('/human/reference', 'sensor_msgs/msg/JointState', named_value_parser(ELBOW), 'reference'),
     ('/agc/estimate', 'sensor_msgs/msg/JointState', named_values_parser(ESTIMATE_NAMES),
      'estimates'),
@@ -74,6 +81,9 @@ STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
 )
 """(topic, type, parser, ``Recording`` field) of every sample stream a recording keeps."""
 _PARSERS = {topic: (parse, attr) for topic, _, parse, attr in STREAMS}
+LEGACY_TOPICS = {'/ground_truth/joint_states': '/joint_states',
+                 '/ground_truth/human_torque': '/human_torque'}
+"""Truth topic → the measured topic that held the truth in bags recorded before it existed."""
 
 
 def record_sample(rec: Recording, topic: str, msg: Any) -> None:
@@ -105,9 +115,16 @@ def record_message(rec: Recording, topic: str, msg: Any) -> None:
 def recording_from_bag(bag: Bag) -> Recording:
     """The ``Recording`` a live observer would have made of the trial in ``bag``."""
     rec = Recording()
+    # Where each stream is read from: a bag without the truth topics predates them.
+    source = {topic: topic for topic in _PARSERS}
+    for truth, measured in LEGACY_TOPICS.items():
+        if truth not in bag.topics and measured in bag.topics:
+            source[measured] = source.pop(truth)
     for m in bag.messages:
-        if m.topic == '/diagnostics' or m.topic in _PARSERS:
-            record_message(rec, m.topic, decode(bag.topics[m.topic].msgtype, m.data))
+        if m.topic == '/diagnostics':
+            record_diagnostics(rec, decode(bag.topics[m.topic].msgtype, m.data))
+        elif m.topic in source:
+            record_sample(rec, source[m.topic], decode(bag.topics[m.topic].msgtype, m.data))
     return rec
 
 

@@ -45,8 +45,81 @@ from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel
 from exosuit_sim.reference import Reference, REFERENCE_KINDS
+from exosuit_sim.sensors import (
+    ACCELERATION_MODES,
+    Measurement,
+    SENSOR_PRESET_NAMES,
+    SENSOR_PRESETS,
+    SensorParams,
+    Sensors,
+    VELOCITY_SOURCES,
+)
 
 TIMING = ('lockstep', 'realtime')
+IDEAL = SENSOR_PRESETS['ideal']
+SENSOR_FIELDS: dict[str, str] = {}
+"""Parameter name → ``SensorParams`` field, of every sensor model's parameter."""
+
+
+def _sensor(name: str, field: str, description: str, unit: str = '', low: float | None = None,
+            high: float | None = None, choices: tuple[str, ...] = (),
+            live: bool = True) -> Param:
+    """A sensor model's parameter: its default is the value of ``sensors.preset``."""
+    SENSOR_FIELDS[f'sensors.{name}'] = field
+    return Param(f'sensors.{name}', getattr(IDEAL, field),
+                 f"{description} (default: the value of the preset; the table shows ideal's)",
+                 unit, low, high, choices, live,
+                 default_from=lambda values: getattr(SENSOR_PRESETS[str(values['sensors.preset'])],
+                                                     field))
+
+
+SENSOR_PARAMETERS = (
+    Param('sensors.preset', 'ideal', 'Sensor models the control topics are measured with '
+          '(docs/sensors.md): ideal (the truth, exactly), realistic or harsh; the sensors.* '
+          'parameters below default to its values', choices=SENSOR_PRESET_NAMES),
+    Param('sensors.seed', 0, 'Seed of the sensor noise (same seed, same measurements)', '', 0,
+          2**31 - 1),
+    _sensor('elbow_encoder.bits', 'elbow_encoder_bits', 'Elbow encoder resolution per turn; '
+            '0: exact', 'bit', 0, 32),
+    _sensor('motor_encoder.bits', 'motor_encoder_bits', 'Motor encoder resolution per turn; '
+            '0: exact', 'bit', 0, 32),
+    _sensor('velocity.source', 'velocity_source', 'Elbow velocity from the rate gyro or the '
+            'differentiated elbow encoder', choices=VELOCITY_SOURCES, live=False),
+    _sensor('velocity.cutoff', 'velocity_cutoff', 'Low-pass cutoff of the differentiated '
+            'encoder (velocity.source encoder); 0: none', 'Hz', 0.0, 5000.0),
+    _sensor('gyro.noise', 'gyro_noise', 'Gyro white noise σ per sample', 'rad/s', 0.0, 10.0),
+    _sensor('gyro.bias', 'gyro_bias', 'Gyro constant bias', 'rad/s', -10.0, 10.0),
+    _sensor('gyro.bias_walk', 'gyro_bias_walk', 'Gyro bias random walk', 'rad/s/√s', 0.0, 1.0),
+    _sensor('acceleration.mode', 'acceleration', 'Elbow acceleration on /elbow/acceleration: '
+            'exact (ideal only), finite_difference of the measured velocity (low-passed), or '
+            'none (not published)', choices=ACCELERATION_MODES, live=False),
+    _sensor('acceleration.cutoff', 'acceleration_cutoff', 'Low-pass cutoff of the finite '
+            'difference; 0: none', 'Hz', 0.0, 5000.0),
+    _sensor('human_torque.gain_noise', 'human_torque_gain_noise', 'Multiplicative white noise '
+            'of the human-torque estimate (1σ fraction)', '', 0.0, 2.0),
+    _sensor('human_torque.noise', 'human_torque_noise', 'Additive white noise σ of the '
+            'human-torque estimate', 'N·m', 0.0, 50.0),
+    _sensor('human_torque.bias', 'human_torque_bias', 'Bias of the human-torque estimate',
+            'N·m', -50.0, 50.0),
+    _sensor('human_torque.cutoff', 'human_torque_cutoff', 'Low-pass cutoff of the human-torque '
+            'estimate; 0: none', 'Hz', 0.0, 5000.0),
+    _sensor('human_torque.delay', 'human_torque_delay', 'Delay of the human-torque estimate '
+            '(whole samples)', 's', 0.0, 1.0, live=False),
+    _sensor('load_cell.noise', 'load_cell_noise', 'Cable load cell white noise σ on τ_a '
+            '(/joint_states elbow effort)', 'N·m', 0.0, 50.0),
+    _sensor('load_cell.offset', 'load_cell_offset', 'Cable load cell offset on τ_a', 'N·m',
+            -50.0, 50.0),
+    _sensor('motor_command.delay', 'command_delay', 'Motor command transport delay: the '
+            'command for sample k is applied this much later (whole steps; zero before the '
+            'first)', 's', 0.0, 0.1, live=False),
+)
+"""The sensor layer's parameters (``exosuit_sim.sensors``); each model's defaults to the
+preset's value."""
+
+
+def sensor_params_of(values: dict[str, Any]) -> SensorParams:
+    """The sensor models the parameters ``values`` describe."""
+    return SensorParams(**{field: values[name] for name, field in SENSOR_FIELDS.items()})
 
 PARAMETERS = (
     Param('timing', 'lockstep', 'lockstep: advance when the motor command for the current step '
@@ -57,8 +130,9 @@ PARAMETERS = (
     Param('autostart', True, 'Start stepping as soon as the graph is connected (its readers '
           'matched, and one motor command publisher, of motor.command_node); set it true at '
           'runtime to start a node launched with autostart false', live=True),
-    Param('min_subscribers', 1, 'Wait for at least this many matched /joint_states subscribers '
-          'before the first step', '', 0, 64),
+    Param('min_subscribers', 1, 'Wait for at least this many matched subscribers of '
+          '/joint_states and /ground_truth/joint_states together before the first step', '', 0,
+          64),
     Param('command_timeout', 1.0, "Lockstep: wall time to wait for a step's motor command "
           'before counting it missed and stepping with zero torque', 's', 0.001, 60.0, live=True),
     Param('resend_period', 0.05, 'Lockstep: republish the current sample if its command has not '
@@ -115,6 +189,7 @@ PARAMETERS = (
           60.0),
     Param('motor.command_node', 'cable_transmission', 'The only node (in this namespace) whose '
           'motor commands are followed; empty: any single publisher'),
+    *SENSOR_PARAMETERS,
 )
 
 
@@ -122,12 +197,21 @@ class ArmPlantNode(CountingNode):
     """Simulated arm plant: forearm (Eq. 1), simulated human and cable, at ``rate_hz``.
 
     Publishes (stamp = the sample's sim time; all torques are those held over the step that
-    ended at the stamp, the acceleration is the one they produced):
+    ended at the stamp, the acceleration is the one they produced). The control topics carry
+    what the sensors measure (``sensors.*``, ``exosuit_sim.sensors``; ``ideal``: the truth,
+    bit for bit), ``/ground_truth/*`` the truth, whatever the sensors:
 
     * ``/joint_states`` sensor_msgs/JointState, ``qos.STATE``: names ``elbow``, ``motor``;
-      position θ, θ_m (rad); velocity θ̇, θ̇_m (rad/s); effort τ_a (elbow, N·m), τ_m (motor, N·m).
-    * ``/elbow/acceleration`` geometry_msgs/AccelStamped, ``qos.STATE``: angular.z = θ̈ (rad/s²).
-    * ``/human_torque`` geometry_msgs/WrenchStamped, ``qos.STATE``: torque.z = τ_h (N·m).
+      position θ, θ_m (rad, encoders); velocity θ̇ (rad/s, gyro or differentiated encoder),
+      θ̇_m (rad/s); effort τ_a (elbow, N·m, cable load cell), τ_m (motor, N·m, applied).
+    * ``/elbow/acceleration`` geometry_msgs/AccelStamped, ``qos.STATE``: angular.z = θ̈ (rad/s²),
+      exact or a finite difference of the measured velocity; not published (no publisher) with
+      ``sensors.acceleration.mode`` ``none``.
+    * ``/human_torque`` geometry_msgs/WrenchStamped, ``qos.STATE``: torque.z = τ̂_h (N·m), the
+      human-torque estimate (noise, bias, low-pass, delay).
+    * ``/ground_truth/joint_states`` sensor_msgs/JointState, ``qos.STATE``: the layout of
+      ``/joint_states`` with the true θ, θ̇, τ_a, θ_m, θ̇_m, τ_m.
+    * ``/ground_truth/human_torque`` geometry_msgs/WrenchStamped, ``qos.STATE``: the true τ_h.
     * ``/human/reference`` sensor_msgs/JointState, ``qos.STATE``: ``elbow`` position θ^r (rad),
       velocity θ̇^r (rad/s) — what the simulated human is tracking.
     * ``/clock`` rosgraph_msgs/Clock (lockstep only): sim time, one tick per sample.
@@ -159,6 +243,12 @@ class ArmPlantNode(CountingNode):
     seen for ``motor.source_hold``. Which node a publisher belongs to comes from the ROS
     graph, which any participant can claim without DDS Security (see docs/safety.md).
 
+    Sensors: a sample is measured once, when it is made (a resend repeats the same
+    measurement); a motor command goes through the transport delay
+    (``sensors.motor_command.delay``) before the motor guard. Injected faults (``fault.*``)
+    act on the measured streams. The noise levels, biases, offsets, cut-offs and resolutions
+    are live; the preset, seed, velocity source, acceleration mode and delays read-only.
+
     Bad input: a malformed or non-finite command is counted and dropped; a command whose stamp
     is not the current sample's is counted stale and dropped.
 
@@ -180,10 +270,17 @@ class ArmPlantNode(CountingNode):
         self._sample = self._model.initial(0.0, ArmState(p['initial_angle'], 0.0))
         self._fault = SensorFault(p['fault.stream'], p['fault.kind'], p['fault.start'],
                                   p['fault.duration'])
+        self.sensors = Sensors(sensor_params_of(p.values), p['sensors.seed'], self._dt)
+        self._measured: Measurement = self.sensors.measure(self._sample)
 
         self._pub_joint = self.create_publisher(JointState, '/joint_states', qos.STATE)
-        self._pub_accel = self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
+        self._pub_accel = (None if p['sensors.acceleration.mode'] == 'none' else
+                           self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE))
         self._pub_human = self.create_publisher(WrenchStamped, '/human_torque', qos.STATE)
+        self._pub_true_joint = self.create_publisher(JointState, '/ground_truth/joint_states',
+                                                     qos.STATE)
+        self._pub_true_human = self.create_publisher(WrenchStamped, '/ground_truth/human_torque',
+                                                     qos.STATE)
         self._pub_ref = self.create_publisher(JointState, '/human/reference', qos.STATE)
         self._pub_clock = (self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
                            if self._lockstep else None)
@@ -195,6 +292,7 @@ class ArmPlantNode(CountingNode):
                 '/motor_torque_cmd', on_change=self._check_command_source))
         self._msg_joint, self._msg_accel = JointState(), AccelStamped()
         self._msg_human, self._msg_ref, self._msg_clock = WrenchStamped(), JointState(), ClockMsg()
+        self._msg_true_joint, self._msg_true_human = JointState(), WrenchStamped()
 
         self.step = 0
         self.started = False
@@ -257,6 +355,8 @@ class ArmPlantNode(CountingNode):
         self._handshake.resend_period = self.params['resend_period']
         self._handshake.timeout = self.params['command_timeout']
         self._model = self._make_model()
+        if any(name.startswith('sensors.') for name in changed):
+            self.sensors.update(sensor_params_of(self.params.values))
         if changed & {'reference.kind', 'reference.amplitude', 'reference.frequency',
                       'reference.rest'}:
             self._sample = replace(self._sample,
@@ -264,17 +364,19 @@ class ArmPlantNode(CountingNode):
 
     # -- start-up -------------------------------------------------------------------------------
     def _connected(self) -> bool:
-        """Every subscriber the graph knows of has matched, and at least ``min_subscribers``;
-        and the motor command publisher has matched and is the one the motor side follows
-        (else the first commands would be refused while discovery catches up, and a lockstep
-        trial would depend on how fast it did)."""
-        if self._pub_joint.get_subscription_count() < self.params['min_subscribers']:
+        """Every subscriber the graph knows of has matched, and at least ``min_subscribers``
+        on ``/joint_states`` and ``/ground_truth/joint_states`` together (the loop reads the
+        one, observers the other); and the motor command publisher has matched and is the one
+        the motor side follows (else the first commands would be refused while discovery
+        catches up, and a lockstep trial would depend on how fast it did)."""
+        if (self._pub_joint.get_subscription_count()
+                + self._pub_true_joint.get_subscription_count()
+                < self.params['min_subscribers']):
             return False
-        for pub, topic in ((self._pub_joint, '/joint_states'),
-                           (self._pub_accel, '/elbow/acceleration'),
-                           (self._pub_human, '/human_torque'),
-                           (self._pub_ref, '/human/reference')):
-            if pub.get_subscription_count() < self.count_subscribers(topic):
+        for pub in (self._pub_joint, self._pub_accel, self._pub_human, self._pub_true_joint,
+                    self._pub_true_human, self._pub_ref):
+            if pub is not None and (pub.get_subscription_count()
+                                    < self.count_subscribers(pub.topic_name)):
                 return False
         if self._cmd_sub.get_publisher_count() != 1:
             return False
@@ -331,7 +433,7 @@ class ArmPlantNode(CountingNode):
         self._command_source = (trusted, f'node {who}')
 
     def _publish_sample(self, resend: bool = False) -> None:
-        s, stamp = self._sample, self._stamp_ns()
+        s, m, stamp = self._sample, self._measured, self._stamp_ns()
         if self._pub_clock is not None:
             self._pub_clock.publish(clock_out(self._msg_clock, stamp))
         # An injected sensor fault (fault.*): that stream's value is NaN, or it is not sent.
@@ -340,15 +442,20 @@ class ArmPlantNode(CountingNode):
         drop, nan = self._fault.kind == 'drop', math.nan
         if not (faulty == 'human' and drop):
             self._pub_human.publish(torque_out(
-                self._msg_human, stamp, nan if faulty == 'human' else s.human_torque))
-        if not (faulty == 'acceleration' and drop):
+                self._msg_human, stamp, nan if faulty == 'human' else m.human_torque))
+        if self._pub_accel is not None and not (faulty == 'acceleration' and drop):
             self._pub_accel.publish(acceleration_out(
-                self._msg_accel, stamp, nan if faulty == 'acceleration' else s.acceleration))
+                self._msg_accel, stamp,
+                nan if faulty == 'acceleration' or m.acceleration is None else m.acceleration))
         if not (faulty == 'joint' and drop):
             self._pub_joint.publish(joint_state_out(self._msg_joint, JointSample(
-                stamp, nan if faulty == 'joint' else s.angle, s.velocity, s.assist_torque,
-                s.motor_angle, s.motor_velocity, s.motor_torque)))
-        # After the loop's inputs: only observers read the reference.
+                stamp, nan if faulty == 'joint' else m.angle, m.velocity, m.assist_torque,
+                m.motor_angle, m.motor_velocity, m.motor_torque)))
+        # After the loop's inputs: only observers read the truth and the reference.
+        self._pub_true_human.publish(torque_out(self._msg_true_human, stamp, s.human_torque))
+        self._pub_true_joint.publish(joint_state_out(self._msg_true_joint, JointSample(
+            stamp, s.angle, s.velocity, s.assist_torque, s.motor_angle, s.motor_velocity,
+            s.motor_torque)))
         self._pub_ref.publish(named_values_out(self._msg_ref, stamp, (ELBOW,),
                                                (s.reference.angle,), (s.reference.velocity,)))
         now = time.perf_counter()
@@ -365,11 +472,13 @@ class ArmPlantNode(CountingNode):
         # motor's time alike (its rate limit is then exact against the stamps).
         stamp = 0 if self._lockstep else self.get_clock().now().nanoseconds
         now = self.step * self._dt if self._lockstep else (stamp - self._clock0) * 1e-9
-        motor_torque = self.motor.apply(command, now)
+        # The command travels to the driver (sensors.motor_command.delay) before its guard.
+        motor_torque = self.motor.apply(self.sensors.delay_command(command), now)
         self.step += 1
         self._stamp = self.step * self._dt_ns if self._lockstep else self._clock_stamp(stamp)
         self._sample = self._model.step(self._sample, motor_torque, self._dt,
                                         time=self.step * self._dt)
+        self._measured = self.sensors.measure(self._sample)
         self._pending = None
         self._publish_sample()
         if self._steps and self.step >= self._steps:

@@ -55,8 +55,9 @@ class MetabolicMonitorNode(CountingNode):
     Hill-type force–length–velocity, rigid tendon, Umberger 2010 or Bhargava 2004 heat and work
     rates. ``lumped`` is the first, joint-level model (``exosuit_sim.metabolic_lumped``).
 
-    Subscribes (``qos.OBSERVE``, joined by stamp): ``/joint_states`` (elbow θ, θ̇) and
-    ``/human_torque`` (τ_h, N·m).
+    Subscribes (``qos.OBSERVE``, joined by stamp): ``/ground_truth/joint_states`` (elbow θ, θ̇)
+    and ``/ground_truth/human_torque`` (τ_h, N·m): the human's true effort, whatever the
+    sensors the controller works with (``arm_plant``'s ``sensors.*``).
 
     Publishes (``qos.OUTPUT``):
 
@@ -103,9 +104,11 @@ class MetabolicMonitorNode(CountingNode):
         self._pub_act = self.create_publisher(JointState, '/metabolic/activation', qos.OUTPUT)
         self._pub_reserve = self.create_publisher(WrenchStamped, '/metabolic/reserve_torque',
                                                   qos.OUTPUT)
-        subscribe_parsed(self, JointState, '/joint_states', qos.OBSERVE, stamped_joint_sample,
+        subscribe_parsed(self, JointState, '/ground_truth/joint_states', qos.OBSERVE,
+                         stamped_joint_sample,
                          lambda stamp, value: self._offer('joint', stamp, value), self.counts)
-        subscribe_parsed(self, WrenchStamped, '/human_torque', qos.OBSERVE, torque_from_msg,
+        subscribe_parsed(self, WrenchStamped, '/ground_truth/human_torque', qos.OBSERVE,
+                         torque_from_msg,
                          lambda stamp, value: self._offer('human', stamp, value), self.counts)
         self._msgs = (JointState(), JointState(), WrenchStamped())
         self._timer: Timer | None = None
