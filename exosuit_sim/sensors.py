@@ -32,6 +32,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, fields, replace
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -131,9 +132,11 @@ SENSOR_PRESETS: dict[str, SensorParams] = {
 SENSOR_PRESET_NAMES = tuple(SENSOR_PRESETS)
 
 
-@dataclass(frozen=True, slots=True)
-class Measurement:
-    """What the sensors report for one sample (SI); ``acceleration`` None: not measured."""
+class Measurement(NamedTuple):
+    """What the sensors report for one sample (SI); ``acceleration`` None: not measured.
+
+    A named tuple, not a frozen dataclass: it is made once per sample, on the hot path, and a
+    tuple is made several times faster."""
 
     angle: float
     velocity: float

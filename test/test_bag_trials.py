@@ -7,7 +7,7 @@ Trials are 1 s at 1 kHz to keep the suite short; each holds its own ROS domain.
 
 from __future__ import annotations
 
-from dataclasses import asdict
+from dataclasses import asdict, replace
 import json
 import math
 import os
@@ -129,6 +129,7 @@ def test_bag_counts_equal_what_the_nodes_report_publishing(recorded):
             reports.setdefault(status.name, []).append(
                 reported_counts({kv.key: kv.value for kv in status.values}))
     publisher = {'arm_plant': ('/joint_states', '/elbow/acceleration', '/human_torque',
+                               '/ground_truth/joint_states', '/ground_truth/human_torque',
                                '/human/reference', '/clock'),
                  'agc_controller': ('/assist_torque_cmd', '/agc/estimate'),
                  'cable_transmission': ('/motor_torque_cmd',),
@@ -307,7 +308,12 @@ def test_two_lockstep_trials_record_identical_messages(recorded, sweep):
     compared = set(first.topics) - set(WALL_CLOCK_TOPICS)
     assert compared == set(second.topics) - set(WALL_CLOCK_TOPICS)
     assert compared >= {*TRIAL_TOPICS, '/clock'}
-    for topic in sorted(compared):
+    assert_same_messages(first, second, compared)
+
+
+def assert_same_messages(first, second, topics):
+    """Each topic's messages in both bags are the same bytes, stamp for stamp."""
+    for topic in sorted(topics):
         # Resends (wall-clock driven) repeat a sample: compare each stamp's content, and that
         # every repeat is the same bytes.
         for bag in (first, second):
@@ -319,6 +325,27 @@ def test_two_lockstep_trials_record_identical_messages(recorded, sweep):
             assert all(m.data == by_stamp[cdr_stamp(m.data)] for m in bag.on(topic)
                        if not (topic == '/motor_torque_cmd' and cdr_stamp(m.data) == last)), topic
         assert first_by_stamp(first, topic) == first_by_stamp(second, topic), topic
+
+
+def test_two_lockstep_trials_with_realistic_sensors_and_one_seed_record_identical_messages(
+        tmp_path):
+    """Noise, filters and delays are the seed's alone: separate processes and in-process give
+    the same bytes on every trial topic. GC: AGC does not stay stable with realistic sensors
+    (test_graph.py)."""
+    config = TrialConfig(controller='gc', payload_kg=3.0, duration_s=1.0, sensors='realistic',
+                         seed=3)
+    first = record_trial(config, tmp_path / 'separate')
+    second = record_trial(replace(config, deployment='in-process'), tmp_path / 'in_process')
+    assert first.summary.missed_commands == second.summary.missed_commands == 0
+    bags = read_bag(tmp_path / 'separate'), read_bag(tmp_path / 'in_process')
+    assert trial_metadata(bags[0])['sensors'] == 'realistic'
+    compared = set(bags[0].topics) - set(WALL_CLOCK_TOPICS)
+    assert compared == set(bags[1].topics) - set(WALL_CLOCK_TOPICS) >= {*TRIAL_TOPICS, '/clock'}
+    assert_same_messages(*bags, compared)
+    # The control topics carry measurements: not the truth.
+    measured, truth = (first_by_stamp(bags[0], t) for t in ('/joint_states',
+                                                            '/ground_truth/joint_states'))
+    assert sum(measured[k] != truth[k] for k in truth) > len(truth) // 2
 
 
 def test_what_if_replay_with_the_recorded_parameters_reproduces_every_command(recorded,

@@ -356,3 +356,37 @@ def test_the_replay_report_says_what_differs_and_whether_that_was_expected(tmp_p
     assert unchanged[-2] == ('commands differ from the recording in 2 of 3 samples, with the '
                              'recorded parameters: they should have reproduced it exactly')
     assert not any('DIFFERENT' in line for line in changed + unchanged)
+
+
+def _bag_of(messages: dict[str, list[bytes]]) -> bags.Bag:
+    types = {'joint_states': 'sensor_msgs/msg/JointState'}
+    topics = {t: bags.Topic(t, types.get(t.rsplit('/', 1)[-1], 'geometry_msgs/msg/WrenchStamped'))
+              for t in messages}
+    return bags.Bag(Path('mem'), 'mcap', topics,
+                    [bags.BagMessage(t, 0, d) for t, ds in messages.items() for d in ds])
+
+
+def test_a_recording_reads_the_truth_and_an_old_bag_its_measured_topics():
+    """Bags recorded before the plant published /ground_truth/* hold the truth on the measured
+    topics; newer ones are read from the truth topics, whatever the measured ones say."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from exosuit_control.ros.conversions import fill_joint_state, fill_torque, JointSample
+    from exosuit_control.trials.recording import recording_from_bag
+
+    def joint(angle: float) -> bytes:
+        return serialize_message(fill_joint_state(JointState(), JointSample(
+            1000, angle, 0.1, 0.2, 0.3, 0.4, 0.5)))
+
+    def torque(value: float) -> bytes:
+        return serialize_message(fill_torque(WrenchStamped(), 1000, value))
+
+    old = recording_from_bag(_bag_of({'/joint_states': [joint(0.5)],
+                                      '/human_torque': [torque(2.0)]}))
+    assert old.joints[1000].angle == 0.5 and old.human_torque[1000] == 2.0
+    new = recording_from_bag(_bag_of({
+        '/joint_states': [joint(0.49)], '/human_torque': [torque(2.5)],
+        '/ground_truth/joint_states': [joint(0.5)], '/ground_truth/human_torque': [torque(2.0)]}))
+    assert new.joints[1000].angle == 0.5 and new.human_torque[1000] == 2.0

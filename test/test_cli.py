@@ -69,6 +69,9 @@ def test_help_runs_without_loading_rclpy(name):
     (['--payload-step', 'nan:3'],
      'argument --payload-step: payload_step_time must be finite, got nan'),
     (['--deployment', 'plant,brain'], "argument --deployment: unknown node 'brain'"),
+    (['--sensors', 'perfect'], "argument --sensors: invalid choice: 'perfect'"),
+    (['--seed', '-1'], 'argument --seed: sensors.seed must be within [0, 2147483647], got -1'),
+    (['--seed', '1.5'], "argument --seed: invalid int value: '1.5'"),
 ])
 def test_trial_refuses_what_a_node_would_refuse_before_starting_one(args, error):
     result = _run('exosuit-trial', *args)

@@ -31,11 +31,12 @@ from exosuit_control.trials.graph import (
     NodeGraph,
     package_prefix,
 )
-from exosuit_control.trials.live import run_trial
+from exosuit_control.trials.live import record_trial, run_trial
 from exosuit_control.trials.metrics import rms
 from exosuit_control.trials.summary import TrialSummary
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.human import HumanParams
+from exosuit_sim.sensors import SENSOR_PRESETS
 
 PAYLOADS = (0.0, 3.0, 5.0, 10.0)
 _trials: dict[tuple[str, float, str], TrialSummary] = {}
@@ -96,6 +97,40 @@ def test_graph_trial_equals_the_offline_loop_exactly():
     assert s.sigma_hat_final == expected.estimates[-1][2]
     human = [x.human_torque for x in expected.samples[1:]]
     assert s.rms_human_torque_nm == rms(human)
+
+
+@pytest.mark.parametrize('controller, duration', [('agc', 0.4), ('gc', 2.0)])
+def test_graph_trial_with_realistic_sensors_equals_the_offline_loop_exactly(controller, duration):
+    """The sensor layer too: the same seed gives the same noise, filters and delays in the plant
+    node as in the offline loop, so every estimate and every true sample is the same bits.
+
+    AGC for 0.4 s only: with realistic sensors the least-squares estimator is driven unstable
+    by the human-torque noise within about half a second (the arm then exceeds the monitor's
+    plausible speed and the trial has samples it refused): an estimator's problem, not this
+    test's.
+    """
+    config = TrialConfig(controller=controller, payload_kg=3.0, duration_s=duration,
+                         sensors='realistic', seed=11)
+    result = record_trial(config)
+    expected = run_loop(LoopConfig(controller=controller, arm=ArmParams(payload_mass=3.0),
+                                   human=HumanParams(gravity_feedforward=False),
+                                   duration=duration, sensors=SENSOR_PRESETS['realistic'],
+                                   seed=11))
+    rec, dt_ns = result.recording, config.dt_ns
+    assert result.summary.missed_commands == 0
+    assert (result.summary.sensors, result.summary.sensor_seed) == ('realistic', 11)
+    assert len(rec.joints) == len(expected.samples)
+    for k, sample in enumerate(expected.samples):
+        joint = rec.joints[k * dt_ns]  # the truth
+        assert (joint.angle, joint.velocity, joint.assist_torque, joint.motor_torque) == (
+            sample.angle, sample.velocity, sample.assist_torque, sample.motor_torque), k
+        assert rec.human_torque[k * dt_ns] == sample.human_torque, k
+        assert tuple(rec.estimates[k * dt_ns][:3]) == expected.estimates[k], k
+    # The controller did see measurements, not the truth.
+    assert sum(m.velocity != s.velocity for m, s in zip(expected.measurements,
+                                                        expected.samples)) > len(rec.joints) // 2
+    human = [x.human_torque for x in expected.samples[1:]]
+    assert result.summary.rms_human_torque_nm == rms(human)
 
 
 def _figures(summary: TrialSummary) -> TrialSummary:

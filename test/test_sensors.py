@@ -200,3 +200,16 @@ def test_realistic_and_harsh_are_at_least_as_hard_as_the_brief():
     assert h.human_torque_gain_noise >= 0.25 and h.human_torque_noise >= 2.0
     assert h.human_torque_delay >= 0.050 and h.human_torque_bias >= 1.0
     assert h.gyro_bias_walk > 0.0
+
+
+def test_a_trial_knows_whether_its_plant_publishes_the_acceleration():
+    from exosuit_control.trials.config import node_parameters, TrialConfig
+
+    assert TrialConfig().acceleration_published
+    assert TrialConfig(sensors='harsh').acceleration_published
+    config = TrialConfig(sensors='realistic', seed=4,
+                         plant={'sensors.acceleration.mode': 'none'})
+    assert not config.acceleration_published
+    plant = node_parameters(config)['arm_plant']
+    assert (plant['sensors.preset'], plant['sensors.seed']) == ('realistic', 4)
+    assert plant['sensors.acceleration.mode'] == 'none'

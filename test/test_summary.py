@@ -33,8 +33,9 @@ FIGURES = [
     'peak_human_torque_nm', 'rms_tracking_error_rad', 'max_tracking_error_rad', 'sigma_true',
     'sigma_hat_final', 'sigma_error_final', 'sigma_error_at_1s', 'sigma_convergence_time_s',
     'theta_true', 'theta_hat_final', 'missed_commands', 'stale_commands', 'resends',
-    'metabolic_energy_j', 'metabolic_terms_j', 'lockstep_steps_per_s']
-"""The keys of a summary before it was typed, in their order (exosuit-trial --summary-json)."""
+    'metabolic_energy_j', 'metabolic_terms_j', 'lockstep_steps_per_s', 'sensors', 'sensor_seed']
+"""The keys of a summary before it was typed, in their order (exosuit-trial --summary-json),
+and the sensors it ran with (added after)."""
 RUN = ['deployment', 'exit_codes', 'failure_logs', 'pids', 'processes']
 
 
@@ -75,6 +76,10 @@ def test_summary_figures():
 def test_json_keys_are_those_of_the_untyped_summary_in_their_order():
     s = summarise(CONFIG, recording(CONFIG, SIGMA))
     assert list(s.to_json()) == FIGURES
+    sensed = summarise(replace(CONFIG, sensors='harsh', seed=3), recording(CONFIG, SIGMA))
+    assert (sensed.to_json()['sensors'], sensed.to_json()['sensor_seed']) == ('harsh', 3)
+    old = {k: v for k, v in sensed.to_json().items() if k not in ('sensors', 'sensor_seed')}
+    assert TrialSummary.from_json(old) == replace(sensed, sensors='ideal', sensor_seed=0)
     assert list(replace(s, run=RUN_FACTS).to_json()) == [*FIGURES, *RUN, 'bag']
     stepped = replace(CONFIG, payload_step=(1.0, 5.0))
     s = summarise(stepped, recording(stepped, SIGMA))

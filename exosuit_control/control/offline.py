@@ -4,6 +4,10 @@ Each step does exactly what the nodes do in lockstep, with the same pure pieces 
 plant's sample k goes to the controller's supervisor (gates, estimate, request τ_a) and the
 cable's (gates, τ_m = G⁻¹·τ_a, limits), and the plant steps with what the motor guard applies
 of that τ_m. The graph test compares the nodes' trial with this, sample by sample.
+
+The sensors are the plant's (``exosuit_sim.sensors``): the controller and the cable get the
+measurements of each sample, the motor the command through the same transport delay; the record
+keeps both the truth (``samples``) and what was measured (``measurements``).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from exosuit_sim.faults import SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel, PlantSample
 from exosuit_sim.reference import Reference
+from exosuit_sim.sensors import Measurement, SENSOR_PRESETS, SensorParams, Sensors
 
 
 @dataclass(frozen=True)
@@ -59,6 +64,10 @@ class LoopConfig:
     """(time s, new payload kg): the payload changes at that time; GC is told, AGC is not."""
     sensor_fault: SensorFault = SensorFault()
     """A sensor fault, as the plant's ``fault.*`` parameters inject it."""
+    sensors: SensorParams = SENSOR_PRESETS['ideal']
+    """The sensor models, as the plant's ``sensors.*`` parameters give them."""
+    seed: int = 0
+    """The sensor noise's seed (the plant's ``sensors.seed``)."""
 
 
 @dataclass
@@ -66,6 +75,9 @@ class LoopRecord:
     """Per-sample history; index k is sample k (k = 0 … steps)."""
 
     samples: list[PlantSample] = field(default_factory=list)
+    """The truth."""
+    measurements: list[Measurement] = field(default_factory=list)
+    """What the sensors reported of each sample (the control topics)."""
     estimates: list[Vector3] = field(default_factory=list)
     prediction_errors: list[float] = field(default_factory=list)
     assist_requests: list[float] = field(default_factory=list)
@@ -89,21 +101,25 @@ def run_loop(config: LoopConfig) -> LoopRecord:
     cable = CableSupervisor(CableDrive(config.cable, config.drive), timing, WatchdogSettings())
     motor = MotorGuard(config.motor)
     motor.reset(-dt)
+    sensors = Sensors(config.sensors, config.seed, dt)
     record = LoopRecord()
 
     fault = config.sensor_fault
     sample = plant.initial()
     for k in range(steps + 1):
         stamp = k * dt_ns
-        angle = sample.angle
-        joint = JointValues(stamp, angle, sample.velocity, sample.assist_torque,
-                            sample.motor_angle, sample.motor_velocity, sample.motor_torque)
+        m = sensors.measure(sample)
+        joint = JointValues(stamp, m.angle, m.velocity, m.assist_torque, m.motor_angle,
+                            m.motor_velocity, m.motor_torque)
         # What the sensors publish, in the plant's order (a faulty stream: NaN, which the
-        # nodes' parsers refuse as malformed, or nothing), and what the controller answers.
+        # nodes' parsers refuse as malformed, or nothing; no acceleration when it is not
+        # measured), and what the controller answers.
         requests = []
-        for stream, name, value in (('human', 'human', sample.human_torque),
-                                    ('accel', 'acceleration', sample.acceleration),
+        for stream, name, value in (('human', 'human', m.human_torque),
+                                    ('accel', 'acceleration', m.acceleration),
                                     ('joint', 'joint', joint)):
+            if value is None:
+                continue
             if fault.affects(name, k, dt):
                 if fault.kind == 'nan':
                     requests.append(controller.malformed(stream, f'{name} is not finite',
@@ -127,6 +143,7 @@ def run_loop(config: LoopConfig) -> LoopRecord:
         out = controller.last_output
         answered = [r for r in requests if r is not None and r.stamp == stamp]
         record.samples.append(sample)
+        record.measurements.append(m)
         prior = config.estimator_params.initial
         record.estimates.append(out.estimate if out is not None else prior)
         record.prediction_errors.append(out.prediction_error if out is not None else 0.0)
@@ -134,6 +151,6 @@ def run_loop(config: LoopConfig) -> LoopRecord:
         record.motor_commands.append(tau_m if tau_m is not None else 0.0)
         record.answered.append(tau_m is not None)
         if k < steps:
-            applied = motor.apply(tau_m, k * dt)
+            applied = motor.apply(sensors.delay_command(tau_m), k * dt)
             sample = plant.step(sample, applied, dt, time=(k + 1) * dt)
     return record

@@ -59,7 +59,8 @@ class Param:
             return f'{self.name} must be finite, got {value}'
         if (isinstance(value, (int, float)) and self.low is not None and self.high is not None
                 and not self.low <= value <= self.high):
-            return f'{self.name} must be within [{self.low:g}, {self.high:g}]{unit}, got {value}'
+            return (f'{self.name} must be within [{_number(self.low)}, {_number(self.high)}]'
+                    f'{unit}, got {value}')
         if self.choices and value not in self.choices:
             return f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}'
         return None
@@ -78,6 +79,11 @@ class Param:
             d.integer_range = [IntegerRange(
                 from_value=int(self.low), to_value=int(self.high), step=1)]
         return d
+
+
+def _number(x: float) -> str:
+    """A bound as a person reads it: 0.001, 1e+06, and an integer's every digit."""
+    return str(x) if isinstance(x, int) else f'{x:g}'
 
 
 class ParameterError(ValueError):
@@ -138,7 +144,7 @@ def markdown_table(node_name: str, table: Sequence[Param]) -> str:
         if p.choices:
             allowed = ', '.join(p.choices)
         elif p.low is not None and p.high is not None:
-            allowed = f'[{p.low:g}, {p.high:g}]'
+            allowed = f'[{_number(p.low)}, {_number(p.high)}]'
         else:
             allowed = ''
         lines.append(f'| `{p.name}` | `{p.default}` | {p.unit} | {allowed} | '

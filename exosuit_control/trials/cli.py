@@ -26,6 +26,7 @@ TRIAL_OPTIONS = {
     'estimator.kind': '--estimator', 'human.gravity_feedforward': '--human-gravity',
     'payload_step_time': '--payload-step', 'payload_step_mass': '--payload-step',
     'gc.payload_step_time': '--payload-step', 'gc.payload_step_mass': '--payload-step',
+    'sensors.preset': '--sensors', 'sensors.seed': '--seed',
 }
 """Parameter (of ``config.node_parameters``) → the option of exosuit-trial it comes from."""
 
@@ -85,6 +86,20 @@ def add_gc_arguments(parser: argparse.ArgumentParser) -> None:
                         'one, and its step)')
 
 
+def add_sensor_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--sensors PRESET`` and ``--seed N``: what the controller measures (the figures are
+    always of the truth)."""
+    from exosuit_sim.sensors import SENSOR_PRESET_NAMES  # pure, numpy only
+
+    parser.add_argument('--sensors', choices=SENSOR_PRESET_NAMES, default='ideal',
+                        help='sensor models the controller sees the plant through '
+                        '(docs/sensors.md): ideal (the truth), realistic or harsh '
+                        '(default: %(default)s)')
+    parser.add_argument('--seed', type=int, default=0, metavar='N',
+                        help='seed of the sensor noise: the same seed, the same trial '
+                        '(default: %(default)s)')
+
+
 def _gc_error(text: str) -> float:
     try:
         value = float(text)
@@ -141,6 +156,8 @@ def format_trial(s: TrialSummary) -> str:
             f'  sigma^ {s.sigma_hat_final:.4f}/{s.sigma_true:.4f}'
             f'  E {s.metabolic_energy_j:7.2f} J  missed {s.missed_commands}'
             f'  {s.lockstep_steps_per_s:.0f} steps/s')
+    if s.sensors != 'ideal':
+        text += f'  sensors {s.sensors} (seed {s.sensor_seed})'
     step = s.payload_step
     if step is not None:
         text += (f'\n      payload -> {step.payload_kg:g} kg at {step.time_s:g} s: sigma^ error '

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from exosuit_sim.arm import ArmParams
+from exosuit_sim.sensors import SENSOR_PRESETS
 
 ParameterValue = bool | int | float | str
 """A node parameter's value (``ros.params.Value``, without importing rclpy)."""
@@ -67,6 +68,13 @@ class TrialConfig:
         if self.gravity_feedforward == 'auto':
             return self.controller == 'none'
         return self.gravity_feedforward == 'on'
+
+    @property
+    def acceleration_published(self) -> bool:
+        """Whether the plant publishes /elbow/acceleration (its sensors measure it)."""
+        mode = self.plant.get('sensors.acceleration.mode',
+                              SENSOR_PRESETS[self.sensors].acceleration)
+        return mode != 'none'
 
     @property
     def dt_ns(self) -> int:

@@ -206,7 +206,8 @@ class LiveTrial:
         status = self.status('trial_recorder')
         return status.get('complete') == 'true' and all(
             int(status.get(f'newest {topic}', -1)) >= self.final_stamp
-            for topic in RECORDED_STREAMS)
+            for topic in RECORDED_STREAMS
+            if topic != '/elbow/acceleration' or self.config.acceleration_published)
 
     def wait_recorded(self, timeout: float = 10.0) -> bool:
         """Wait (at most ``timeout``) for ``recorded``; False if it did not happen: loss."""

@@ -145,6 +145,11 @@ class TrialSummary:
     """The monitor's energy terms (``exosuit_sim.energy.ENERGY_NAMES``), ``total`` included."""
     lockstep_steps_per_s: float
     """Wall-clock speed of the plant's stepping loop (NaN: not reported)."""
+    sensors: str = 'ideal'
+    """The plant's sensor preset (what the controller measured; the figures are of the
+    truth)."""
+    sensor_seed: int = 0
+    """The seed of the sensor noise."""
     payload_step: PayloadStepTransient | None = None
     run: TrialRun | None = None
     """How it ran; None for a summary of a recording alone (``summarise``)."""
@@ -168,8 +173,8 @@ class TrialSummary:
         """The summary ``to_json`` gave, or a sweep's ``summary.json`` holds (NaN as null)."""
         values: dict[str, Any] = {}
         for f in fields(cls):
-            if f.name in _NESTED:
-                continue
+            if f.name in _NESTED or (f.name not in doc and f.name in _ADDED):
+                continue  # a summary written before the field existed: its default
             value = doc[f.name]
             if f.type == 'float':
                 value = _float(value)
@@ -188,6 +193,8 @@ class TrialSummary:
 
 
 _NESTED = ('payload_step', 'run')
+_ADDED = ('sensors', 'sensor_seed')
+"""Fields summaries written before them lack (they ran with the defaults)."""
 
 
 def _float(value: Any) -> float:
@@ -238,6 +245,8 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
         reference=config.reference,
         estimator=config.estimator,
         human_gravity_feedforward=config.human_gravity,
+        sensors=config.sensors,
+        sensor_seed=config.seed,
         steps=config.steps,
         samples_observed=len(stamps),
         rms_human_torque_nm=rms(human),

@@ -22,6 +22,7 @@ from exosuit_control.trials.bags import STORAGES
 from exosuit_control.trials.cli import (
     add_deployment_arguments,
     add_gc_arguments,
+    add_sensor_arguments,
     check_deployment,
     check_node_parameters,
     check_positive,
@@ -105,6 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--reference', choices=REFERENCE_KINDS, default='flex',
                         help='reference trajectory of the elbow (default: %(default)s)')
     add_gc_arguments(parser)
+    add_sensor_arguments(parser)
     parser.add_argument('--storage', choices=STORAGES, default='mcap',
                         help='bag storage plugin (default: %(default)s)')
     add_deployment_arguments(parser)
@@ -120,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     check_deployment(parser, args.deployment)
     base = TrialConfig(duration_s=args.duration, rate_hz=args.rate, reference=args.reference,
                        deployment=args.deployment, gc_error=args.gc_error,
-                       gc_payload=args.gc_payload)
+                       gc_payload=args.gc_payload, sensors=args.sensors, seed=args.seed)
     configs = conditions(args.payloads, args.controllers, args.estimators, base)
     options = {**TRIAL_OPTIONS, 'payload_mass': '--payloads', 'gc.payload_mass': '--payloads',
                'mode': '--controllers', 'estimator.kind': '--estimators'}
