@@ -180,7 +180,13 @@ def test_plant_killed():
 BAD_VALUES = {
     'arm_plant': [('payload_mass', -3.0), ('payload_mass', 'heavy'), ('payload_mass', 99.0),
                   ('human.kp', math.nan), ('autostart', 3), ('reference.kind', 'square'),
-                  ('reference.frequency', True), ('rate_hz', 10.0)],
+                  ('reference.frequency', True), ('rate_hz', 10.0),
+                  # The sensor models (issue 11): ranges, choices, types, read-only structure.
+                  ('sensors.preset', 'perfect'), ('sensors.preset', 'harsh'),
+                  ('sensors.seed', 7), ('sensors.gyro.noise', -0.1),
+                  ('sensors.human_torque.gain_noise', math.inf),
+                  ('sensors.human_torque.delay', 0.05), ('sensors.acceleration.mode', 'guess'),
+                  ('sensors.load_cell.offset', 'x'), ('sensors.elbow_encoder.bits', 64)],
     'agc_controller': [('mode', 'pid'), ('mode', 1), ('estimator.gain_weight', 0.0),
                        ('estimator.covariance_min', 1e4), ('max_assist_torque', -1.0),
                        ('estimator.kind', 'gradient'), ('recovery_steps', 2.5)],
