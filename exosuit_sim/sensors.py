@@ -224,6 +224,11 @@ class Sensors:
         self._commands: deque[float | None] = deque(
             [None] * self.command_delay_steps, maxlen=self.command_delay_steps + 1)
 
+    @property
+    def exact(self) -> bool:
+        """Whether every measurement is the truth itself (the ideal pass-through)."""
+        return self._ideal
+
     def _draws(self) -> int:
         """The index of this sample's draws in the current block (a new block when used up)."""
         if self._index >= BLOCK:

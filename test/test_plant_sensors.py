@@ -7,6 +7,7 @@ that truth: both are checked bit for bit.
 
 from __future__ import annotations
 
+import math
 import struct
 
 from conftest import spin_until
@@ -107,3 +108,30 @@ def test_measurements_on_the_control_topics_truth_on_ground_truth(context, execu
 def test_a_plant_with_a_bad_sensor_parameter_refuses_to_start(context, name, value, reason):
     with pytest.raises(ParameterError, match=reason):
         ArmPlantNode(context=context, parameter_overrides=[Parameter(name, value=value)])
+
+
+def test_an_injected_fault_acts_on_the_measurement_never_on_the_truth(context, executor):
+    """Ideal sensors: the truth is the measured message itself, except where a fault is
+    injected (fault.*), which only the measured stream carries."""
+    steps = 60
+    node = ArmPlantNode(context=context, parameter_overrides=[
+        Parameter('duration', value=steps * 1e-3), Parameter('min_subscribers', value=2),
+        Parameter('motor.command_node', value='probe'), Parameter('fault.stream', value='human'),
+        Parameter('fault.kind', value='nan'), Parameter('fault.start', value=0.02),
+        Parameter('fault.duration', value=0.01)])
+    probe = ZeroCable(context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    spin_until(executor, lambda: all(steps * MS in probe.received[t] for t in TOPICS),
+               timeout=60, what='the trial')
+    measured, truth = probe.received['/human_torque'], probe.received['/ground_truth/human_torque']
+    faulty = {k * MS for k in range(20, 30)}
+    for stamp, msg in truth.items():
+        value = msg.wrench.torque.z
+        assert math.isfinite(value), stamp
+        if stamp in faulty:
+            assert math.isnan(measured[stamp].wrench.torque.z), stamp
+        else:
+            assert bits(measured[stamp].wrench.torque.z) == bits(value), stamp
+    for stamp, msg in probe.received['/ground_truth/joint_states'].items():
+        assert list(msg.position) == list(probe.received['/joint_states'][stamp].position)

@@ -440,22 +440,31 @@ class ArmPlantNode(CountingNode):
         faulty = self._fault.stream if self._fault.affects(self._fault.stream, self.step,
                                                            self._dt) else ''
         drop, nan = self._fault.kind == 'drop', math.nan
+        human = joint = None
         if not (faulty == 'human' and drop):
-            self._pub_human.publish(torque_out(
-                self._msg_human, stamp, nan if faulty == 'human' else m.human_torque))
+            human = torque_out(self._msg_human, stamp,
+                               nan if faulty == 'human' else m.human_torque)
+            self._pub_human.publish(human)
         if self._pub_accel is not None and not (faulty == 'acceleration' and drop):
             self._pub_accel.publish(acceleration_out(
                 self._msg_accel, stamp,
                 nan if faulty == 'acceleration' or m.acceleration is None else m.acceleration))
         if not (faulty == 'joint' and drop):
-            self._pub_joint.publish(joint_state_out(self._msg_joint, JointSample(
+            joint = joint_state_out(self._msg_joint, JointSample(
                 stamp, nan if faulty == 'joint' else m.angle, m.velocity, m.assist_torque,
-                m.motor_angle, m.motor_velocity, m.motor_torque)))
-        # After the loop's inputs: only observers read the truth and the reference.
-        self._pub_true_human.publish(torque_out(self._msg_true_human, stamp, s.human_torque))
-        self._pub_true_joint.publish(joint_state_out(self._msg_true_joint, JointSample(
-            stamp, s.angle, s.velocity, s.assist_torque, s.motor_angle, s.motor_velocity,
-            s.motor_torque)))
+                m.motor_angle, m.motor_velocity, m.motor_torque))
+            self._pub_joint.publish(joint)
+        # After the loop's inputs: only observers read the truth and the reference. With ideal
+        # sensors and no fault the truth is the measured message itself: not made twice.
+        exact = self.sensors.exact
+        if not exact or human is None or faulty == 'human':
+            human = torque_out(self._msg_true_human, stamp, s.human_torque)
+        self._pub_true_human.publish(human)
+        if not exact or joint is None or faulty == 'joint':
+            joint = joint_state_out(self._msg_true_joint, JointSample(
+                stamp, s.angle, s.velocity, s.assist_torque, s.motor_angle, s.motor_velocity,
+                s.motor_torque))
+        self._pub_true_joint.publish(joint)
         self._pub_ref.publish(named_values_out(self._msg_ref, stamp, (ELBOW,),
                                                (s.reference.angle,), (s.reference.velocity,)))
         now = time.perf_counter()
