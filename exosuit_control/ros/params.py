@@ -13,7 +13,7 @@ answers with its own terse reason; ``ParameterSet`` checks the table first, so a
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 import math
 from typing import Any
@@ -42,6 +42,9 @@ class Param:
     choices: tuple[str, ...] = ()
     live: bool = False
     """May change while the node runs; otherwise read-only after start-up."""
+    default_from: Callable[[Mapping[str, Value]], Value] | None = None
+    """The default as a function of the parameters declared before this one (e.g. a preset's
+    value for it); ``default`` is then what the table documents, the default of the default."""
 
     def check(self, value: Any) -> str | None:
         """Why ``value`` is not acceptable, or None."""
@@ -56,7 +59,8 @@ class Param:
             return f'{self.name} must be finite, got {value}'
         if (isinstance(value, (int, float)) and self.low is not None and self.high is not None
                 and not self.low <= value <= self.high):
-            return f'{self.name} must be within [{self.low:g}, {self.high:g}]{unit}, got {value}'
+            return (f'{self.name} must be within [{_number(self.low)}, {_number(self.high)}]'
+                    f'{unit}, got {value}')
         if self.choices and value not in self.choices:
             return f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}'
         return None
@@ -79,6 +83,11 @@ class Param:
         return d
 
 
+def _number(x: float) -> str:
+    """A bound as a person reads it: 0.001, 1e+06, and an integer's every digit."""
+    return str(x) if isinstance(x, int) else f'{x:g}'
+
+
 class ParameterError(ValueError):
     """A start-up parameter value that the node refuses."""
 
@@ -92,6 +101,7 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
     values: dict[str, Value] = {}
     overrides = node._parameter_overrides  # rclpy keeps --ros-args -p values here until declared
     for p in table:
+        default = p.default if p.default_from is None else p.default_from(values)
         given = overrides.get(p.name)
         if (given is not None and isinstance(p.default, float)
                 and given.type_ == Parameter.Type.INTEGER):
@@ -101,7 +111,7 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
         if reason:  # before rclpy's descriptor check, whose reason is terser
             raise ParameterError(f'{node.get_name()}: {reason}')
         try:
-            value = node.declare_parameter(p.name, p.default, p.descriptor()).value
+            value = node.declare_parameter(p.name, default, p.descriptor()).value
         except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
             raise ParameterError(f'{node.get_name()}: {exc}') from None
         reason = p.check(value)
@@ -145,7 +155,7 @@ def markdown_table(node_name: str, table: Sequence[Param]) -> str:
         if p.choices:
             allowed = ', '.join(p.choices)
         elif p.low is not None and p.high is not None:
-            allowed = f'[{p.low:g}, {p.high:g}]'
+            allowed = f'[{_number(p.low)}, {_number(p.high)}]'
         else:
             allowed = ''
         lines.append(f'| `{p.name}` | `{p.default}` | {p.unit} | {allowed} | '
