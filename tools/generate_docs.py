@@ -116,6 +116,29 @@ def payload_step_table(summaries: list[dict[str, Any]]) -> str:
     return '\n'.join(lines)
 
 
+def sensors_table(study: list[dict[str, Any]]) -> str:
+    """The sensor-preset table (docs/results.md), from docs/results/sensors.json: RMS human
+    torque and metabolic energy of each controller, their reductions against unassisted at the
+    same payload and sensors, and AGC's σ̂ error at the end."""
+    unassisted = {(r['payload_kg'], r['sensors']): r['summary'] for r in study
+                  if r['label'] == 'unassisted' and 'summary' in r}
+    lines = ['| payload | sensors | controller | RMS τ_h (N·m) | τ_h reduction | metabolic '
+             'reduction | σ̂ error at 4 s |', '|---|---|---|---|---|---|---|']
+    for r in study:
+        head = f'| {r["payload_kg"]:g} kg | {r["sensors"]} | {r["label"]} |'
+        if 'summary' not in r:
+            lines.append(f'{head} failed: {r["failed"].split(" (")[0]} | | | |')
+            continue
+        s, base = r['summary'], unassisted.get((r['payload_kg'], r['sensors']))
+        cut = ('' if base is None or r['label'] == 'unassisted' else
+               f'{100.0 * (1.0 - s["rms_human_torque_nm"] / base["rms_human_torque_nm"]):.1f} %')
+        energy = ('' if base is None or r['label'] == 'unassisted' else
+                  f'{100.0 * (1.0 - s["metabolic_energy_j"] / base["metabolic_energy_j"]):.1f} %')
+        sigma = (f'{100.0 * s["sigma_error_final"]:.2g} %' if s['controller'] == 'agc' else '')
+        lines.append(f'{head} {s["rms_human_torque_nm"]:.3f} | {cut} | {energy} | {sigma} |')
+    return '\n'.join(lines)
+
+
 def performance_section(text: str) -> str:
     """The performance tables (docs/performance.md), rendered again by bench/perf.py from the
     raw results each section names (``<!-- performance:begin sources=A,B -->``)."""
@@ -161,8 +184,10 @@ def expected() -> dict[Path, str]:
     results = docs / 'results.md'
     text = replace_between(results.read_text(), 'results',
                            results_table((RESULTS / 'sweep.csv').read_text()))
-    files[results] = replace_between(text, 'payload-step', payload_step_table(
+    text = replace_between(text, 'payload-step', payload_step_table(
         json.loads((RESULTS / 'payload_step.json').read_text())))
+    files[results] = replace_between(text, 'sensors', sensors_table(
+        json.loads((RESULTS / 'sensors.json').read_text())))
     performance = docs / 'performance.md'
     files[performance] = performance_section(performance.read_text())
     return files
