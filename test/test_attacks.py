@@ -460,7 +460,13 @@ def test_the_motor_rate_limit_holds_in_wall_time():
 # -- 5: huge but finite values at the metabolic monitor ---------------------------------------
 def test_the_monitor_survives_huge_finite_values():
     with graph_and_context({'metabolic_monitor': {}}) as (graph, ctx):
-        plant = FakePlant(ctx)
+        plant = FakePlant(ctx, sensors=False)
+        # The monitor reads the truth, as the plant publishes it beside the measurements.
+        plant.pub_joint = plant.create_publisher(JointState, '/ground_truth/joint_states',
+                                                 qos.STATE)
+        plant.pub_human = plant.create_publisher(WrenchStamped, '/ground_truth/human_torque',
+                                                 qos.STATE)
+        plant.pub_accel = plant.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
         energy: list[JointState] = []
         plant.create_subscription(JointState, '/metabolic/energy', energy.append, qos.STATE)
         executor = SingleThreadedExecutor(context=ctx)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 import contextlib
 from dataclasses import replace
+import json
 import os
 from pathlib import Path
 import select
@@ -115,7 +116,9 @@ def test_graph_trial_with_realistic_sensors_equals_the_offline_loop_exactly(cont
     expected = run_loop(LoopConfig(controller=controller, arm=ArmParams(payload_mass=3.0),
                                    human=HumanParams(gravity_feedforward=False),
                                    duration=duration, sensors=SENSOR_PRESETS['realistic'],
-                                   seed=11))
+                                   seed=11,
+                                   # what the trial tells the controller of its sensors
+                                   estimator_delay=SENSOR_PRESETS['realistic'].human_torque_delay))
     rec, dt_ns = result.recording, config.dt_ns
     assert result.summary.missed_commands == 0
     assert (result.summary.sensors, result.summary.sensor_seed) == ('realistic', 11)
@@ -400,3 +403,31 @@ def test_payload_change_mid_trial(start, end):
             assert step.sigma_error_1s_after < 0.05
         else:  # told: nothing for the human to absorb
             assert step.peak_human_torque_1s_after_nm < 0.1
+
+
+def test_two_arms_side_by_side_on_one_domain(ros_domain, tmp_path):
+    """A bilateral suit: two complete graphs under /left_arm and /right_arm on one domain, each
+    with its own payload; no crosstalk (each learns its own σ, no rival trips, no step lost)."""
+    exe = package_prefix() / 'lib' / 'exosuit_control' / 'exosuit-trial'
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_domain)}
+    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
+    arms = {'left_arm': 3.0, 'right_arm': 10.0}
+    procs = {arm: subprocess.Popen(
+        [str(exe), '--namespace', f'/{arm}', '--payload', str(payload), '--duration', '2',
+         '--summary-json', str(tmp_path / f'{arm}.json')],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, process_group=0)
+        for arm, payload in arms.items()}
+    try:
+        for arm, proc in procs.items():
+            out, err = proc.communicate(timeout=300)
+            assert proc.returncode == 0, (arm, err[-3000:])
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    for arm, payload in arms.items():
+        summary = TrialSummary.from_json(json.loads((tmp_path / f'{arm}.json').read_text()))
+        assert summary.sigma_true == ArmParams(payload_mass=payload).sigma
+        assert summary.sigma_error_final < 0.02, (arm, summary.sigma_hat_final)
+        assert summary.missed_commands == 0 and summary.rms_human_torque_nm < 0.5, arm

@@ -76,6 +76,24 @@ def check_node_parameters(parser: argparse.ArgumentParser, parameters: NodeParam
                              else f'{node} refuses its parameter {reason}')
 
 
+def add_namespace_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--namespace', type=_namespace, default='', metavar='NS',
+                        help='run the graph under this ROS namespace, e.g. /left_arm: a second '
+                        'arm on the same domain uses another (default: the root)')
+
+
+def _namespace(text: str) -> str:
+    """A ROS namespace: absolute, tokens of letters, digits and _ not starting with a digit."""
+    name = text.rstrip('/') if text != '/' else ''
+    tokens = name.split('/')[1:] if name.startswith('/') else None
+    if name and (tokens is None or not all(
+            t and (t[0].isalpha() or t[0] == '_') and all(c.isalnum() or c == '_' for c in t)
+            and t.isascii() for t in tokens)):
+        raise argparse.ArgumentTypeError(f'expected an absolute ROS namespace such as '
+                                         f'/left_arm, got {text!r}')
+    return name
+
+
 def add_gc_arguments(parser: argparse.ArgumentParser) -> None:
     """``--gc-error`` and ``--gc-payload``: what GC is told differs from the plant."""
     parser.add_argument('--gc-error', type=_gc_error, default=0.0, metavar='FRACTION',

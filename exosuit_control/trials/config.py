@@ -62,6 +62,9 @@ class TrialConfig:
     measures; every figure is of the truth."""
     seed: int = 0
     """The sensor noise's seed: the same seed, the same trial."""
+    namespace: str = ''
+    """The graph's ROS namespace ('' : the root), e.g. ``/left_arm``: every node and topic
+    under it, so two arms can run side by side on one domain."""
 
     @property
     def human_gravity(self) -> bool:
@@ -128,6 +131,15 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
     if config.gc_error:
         told['gc.forearm_mass'] = ArmParams.forearm_mass * (1.0 + config.gc_error)
         told['gc.com_distance'] = ArmParams.com_distance * (1.0 + config.gc_error)
+    # What the suit's builder knows of the sensors and tells the controller: whether there is
+    # an acceleration to read, and how late the human-torque estimate comes (its delay).
+    sensing: dict[str, ParameterValue] = {}
+    if not config.acceleration_published:
+        sensing['acceleration_input'] = 'none'
+    delay = float(config.plant.get('sensors.human_torque.delay',
+                                   SENSOR_PRESETS[config.sensors].human_torque_delay))
+    if delay:
+        sensing['estimator.delay'] = delay
     return {
         'arm_plant': {
             'timing': 'lockstep', 'rate_hz': float(config.rate_hz),
@@ -142,7 +154,7 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
             **config.plant},
         'agc_controller': {
             'mode': config.controller, 'rate_hz': float(config.rate_hz),
-            'estimator.kind': config.estimator, **told,
+            'estimator.kind': config.estimator, **told, **sensing,
             **step['agc_controller'], **config.controller_params},
         'cable_transmission': dict(config.cable),
         'metabolic_monitor': {'publish_rate_hz': 0.0, **config.monitor},

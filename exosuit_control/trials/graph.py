@@ -154,7 +154,8 @@ def _yaml_scalar(value: Any) -> str:
 
 
 def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
-    """A ``--params-file`` document for ``node``; dotted names become nested maps."""
+    """A ``--params-file`` document for ``node`` in any namespace (``/**/node``: a plain
+    ``node`` would match only ``/node``); dotted names become nested maps."""
     tree: dict[str, Any] = {}
     for name, value in values.items():
         *parents, leaf = name.split('.')
@@ -173,7 +174,7 @@ def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
                 lines.append(' ' * indent + f'{key}: {_yaml_scalar(value)}')
         return lines
 
-    return '\n'.join([f'{node}:', '  ros__parameters:', *emit(tree, 4)]) + '\n'
+    return '\n'.join([f'/**/{node}:', '  ros__parameters:', *emit(tree, 4)]) + '\n'
 
 
 def parameter_args(name: str, parameters: Mapping[str, Any] | None, workdir: Path,
@@ -234,8 +235,10 @@ class NodeGraph:
     """Processes of one graph; a context manager that always stops them all."""
 
     def __init__(self, domain: int, workdir: Path | None = None,
-                 extra_args: Sequence[str] = ()) -> None:
+                 extra_args: Sequence[str] = (), namespace: str = '') -> None:
         self.domain = domain
+        self.namespace = namespace
+        """Every node's namespace ('' : the root), as ``-r __ns:=`` gives it."""
         self.env = ros_environment(domain)
         self._tmp = None if workdir else tempfile.TemporaryDirectory(prefix='exosuit-graph-')
         self.workdir = workdir or Path(self._tmp.name)  # type: ignore[union-attr]
@@ -246,11 +249,16 @@ class NodeGraph:
         """The end of the log of each process that stopped with a status other than 0."""
 
     def start(self, name: str, parameters: Mapping[str, Any] | None = None,
-              node_args: Sequence[str] = ()) -> NodeProcess:
-        """Start executable ``name`` with its default config overlaid by ``parameters``."""
+              node_args: Sequence[str] = (), remaps: Sequence[str] = ()) -> NodeProcess:
+        """Start executable ``name`` with its default config overlaid by ``parameters``
+        (and ``remaps``: ``FROM:=TO`` rules)."""
         cmd = [*executable(name, self.env), *self.extra_args, *node_args, '--ros-args',
+               *self._namespace_args(), *(a for rule in remaps for a in ('-r', rule)),
                *parameter_args(name, parameters, self.workdir, self.env)]
         return self.start_command(name, cmd)
+
+    def _namespace_args(self) -> list[str]:
+        return ['-r', f'__ns:={self.namespace}'] if self.namespace else []
 
     def start_group(self, nodes: Mapping[str, Mapping[str, Any] | None],
                     node_args: Sequence[str] = ()) -> NodeProcess:
@@ -260,7 +268,7 @@ class NodeGraph:
             ((name, parameters),) = nodes.items()
             return self.start(name, parameters, node_args)
         cmd = [*executable('exosuit_suit', self.env), '--nodes', ','.join(nodes),
-               *self.extra_args, *node_args, '--ros-args']
+               *self.extra_args, *node_args, '--ros-args', *self._namespace_args()]
         for name, parameters in nodes.items():
             cmd += parameter_args(name, parameters, self.workdir, self.env)
         return self.start_command('+'.join(nodes), cmd)

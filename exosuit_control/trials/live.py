@@ -33,7 +33,12 @@ from exosuit_control.trials.graph import (
     ros_environment,
 )
 from exosuit_control.trials.procstat import CpuWindow, ProcessUsage
-from exosuit_control.trials.recording import Recording, TRIAL_METADATA_KEY, TRIAL_TOPICS
+from exosuit_control.trials.recording import (
+    DEFAULT_TOPICS,
+    Recording,
+    TRIAL_METADATA_KEY,
+    TRIAL_TOPICS,
+)
 from exosuit_control.trials.summary import (
     bag_info,
     BagInfo,
@@ -111,13 +116,16 @@ class LiveTrial:
         try:
             domain = (self.domain if self.domain is not None
                       else stack.enter_context(isolated_domain()))
+            ns = self.config.namespace
             self.graph = stack.enter_context(NodeGraph(
-                domain, extra_args=['--executor', self.config.executor]))
+                domain, extra_args=['--executor', self.config.executor], namespace=ns))
             if self.bag_path is not None:
                 if self.bag_path.exists():
                     raise TrialError(f'{self.bag_path} exists; a bag is never overwritten')
+                # Sim time from this graph's plant (its clock is in the namespace too).
                 self.graph.start('trial_recorder', recorder_parameters(
-                    self.config, self.bag_path, self.storage))
+                    self.config, self.bag_path, self.storage),
+                    remaps=[f'/clock:={ns}/clock'] if ns else [])
             parameters = node_parameters(self.config, recorder=self.bag_path is not None)
             for group in self.processes:
                 self.graph.start_group({name: parameters[name] for name in group})
@@ -126,8 +134,9 @@ class LiveTrial:
             for name in (NODES if self.in_process else ()):
                 # The same parameter files a node process would get.
                 self.nodes += make_nodes([name], context=self.context, cli_args=[
-                    '--ros-args', *parameter_args(name, parameters[name], self.graph.workdir)])
-            self.observer = TrialObserver(context=self.context)
+                    '--ros-args', *(['-r', f'__ns:={ns}'] if ns else []),
+                    *parameter_args(name, parameters[name], self.graph.workdir)])
+            self.observer = TrialObserver(context=self.context, namespace=ns)
             self.executor = make_executor(self.config.executor, self.context)
             for node in (*self.nodes, self.observer):
                 self.executor.add_node(node)
@@ -285,7 +294,10 @@ def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],
 def recorder_parameters(config: TrialConfig, bag: Path,
                         storage: str = 'mcap') -> dict[str, ParameterValue]:
     """The trial recorder's parameters: sim time stamps, the trial description as metadata."""
-    return {'path': str(bag), 'storage': storage, 'use_sim_time': True,
+    topics = {} if not config.namespace else {'topics': ' '.join(
+        t if t in ('/parameter_events', '/diagnostics') else f'{config.namespace}{t}'
+        for t in DEFAULT_TOPICS)}
+    return {'path': str(bag), 'storage': storage, 'use_sim_time': True, **topics,
             'custom_data': json.dumps({TRIAL_METADATA_KEY: json.dumps(config.to_json())})}
 
 

@@ -96,9 +96,17 @@ def record_sample(rec: Recording, topic: str, msg: Any) -> None:
     getattr(rec, attr)[stamp] = value
 
 
-def record_diagnostics(rec: Recording, msg: Any) -> None:
-    """A DiagnosticArray's statuses into ``rec.diagnostics`` (values, message, stamp)."""
+def record_diagnostics(rec: Recording, msg: Any, prefix: str = '') -> None:
+    """A DiagnosticArray's statuses into ``rec.diagnostics`` (values, message, stamp).
+
+    With ``prefix`` (a graph in a namespace: ``left_arm/``), only the statuses of that graph's
+    nodes, by their names without it; another graph on the domain is not this trial's.
+    """
     for status in msg.status:
+        if prefix:
+            if not status.name.startswith(prefix):
+                continue
+            status.name = status.name[len(prefix):]
         values = {kv.key: kv.value for kv in status.values}
         values['_message'] = status.message
         values['_stamp'] = str(stamp_to_ns(msg.header.stamp))
@@ -115,14 +123,18 @@ def record_message(rec: Recording, topic: str, msg: Any) -> None:
 def recording_from_bag(bag: Bag) -> Recording:
     """The ``Recording`` a live observer would have made of the trial in ``bag``."""
     rec = Recording()
+    # A graph in a namespace (the trial's description says which): its topics under it.
+    text = bag.custom_data.get(TRIAL_METADATA_KEY)
+    ns = str(json.loads(text).get('namespace', '')) if text else ''
     # Where each stream is read from: a bag without the truth topics predates them.
-    source = {topic: topic for topic in _PARSERS}
+    source = {f'{ns}{topic}': topic for topic in _PARSERS}
     for truth, measured in LEGACY_TOPICS.items():
-        if truth not in bag.topics and measured in bag.topics:
-            source[measured] = source.pop(truth)
+        if f'{ns}{truth}' not in bag.topics and f'{ns}{measured}' in bag.topics:
+            source[f'{ns}{measured}'] = source.pop(f'{ns}{truth}')
+    prefix = f'{ns.strip("/")}/' if ns else ''
     for m in bag.messages:
         if m.topic == '/diagnostics':
-            record_diagnostics(rec, decode(bag.topics[m.topic].msgtype, m.data))
+            record_diagnostics(rec, decode(bag.topics[m.topic].msgtype, m.data), prefix)
         elif m.topic in source:
             record_sample(rec, source[m.topic], decode(bag.topics[m.topic].msgtype, m.data))
     return rec

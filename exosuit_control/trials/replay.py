@@ -53,6 +53,9 @@ def replay_parameters(bag: Bag, controller: str | None,
     from exosuit_control.trials.tables import TABLES
 
     config = TrialConfig.from_json(trial_metadata(bag))
+    if config.namespace:
+        raise TrialError(f'{bag.path} is a trial under {config.namespace}: replaying a '
+                         'namespaced trial is not supported yet (exosuit-report reads it)')
     if controller is not None:
         config = replace(config, controller=controller)
     params = node_parameters(config)

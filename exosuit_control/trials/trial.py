@@ -21,6 +21,7 @@ from exosuit_control.trials.bags import STORAGES
 from exosuit_control.trials.cli import (
     add_deployment_arguments,
     add_gc_arguments,
+    add_namespace_argument,
     add_sensor_arguments,
     check_deployment,
     check_node_parameters,
@@ -64,6 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help='the payload becomes KG at sim time T s (GC is told, AGC is not) '
                         '(default: no change)')
     add_gc_arguments(parser)
+    add_namespace_argument(parser)
     add_sensor_arguments(parser)
     parser.add_argument('--executor', choices=('events', 'single'), default='events',
                         help='rclpy executor of the node processes and of the trial '
@@ -101,7 +103,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                          estimator=args.estimator, gravity_feedforward=args.human_gravity,
                          executor=args.executor, deployment=args.deployment,
                          payload_step=args.payload_step, gc_error=args.gc_error,
-                         gc_payload=args.gc_payload, sensors=args.sensors, seed=args.seed)
+                         gc_payload=args.gc_payload, sensors=args.sensors, seed=args.seed,
+                         namespace=args.namespace)
     check_node_parameters(parser, node_parameters(config), TRIAL_OPTIONS)
     check_positive(parser, '--duration', args.duration)
     domain = domain_from_environment(parser)

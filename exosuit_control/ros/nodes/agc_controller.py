@@ -232,15 +232,15 @@ class AgcControllerNode(CountingNode):
         self._handling: int | None = None
         """The stamp of the message being handled (a failure answers it with zero)."""
 
-        self._pub_cmd = self.create_publisher(WrenchStamped, '/assist_torque_cmd', qos.COMMAND)
-        self._pub_est = self.create_publisher(JointState, '/agc/estimate', qos.OUTPUT)
+        self._pub_cmd = self.create_publisher(WrenchStamped, 'assist_torque_cmd', qos.COMMAND)
+        self._pub_est = self.create_publisher(JointState, 'agc/estimate', qos.OUTPUT)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
         self._matches = Matches()
         self._subs: dict[str, Subscription] = {}
         for msg_type, topic, parse, stream in (
-                (JointState, '/joint_states', stamped_joint_sample, 'joint'),
-                (AccelStamped, '/elbow/acceleration', acceleration_from_msg, 'accel'),
-                (WrenchStamped, '/human_torque', torque_from_msg, 'human')):
+                (JointState, 'joint_states', stamped_joint_sample, 'joint'),
+                (AccelStamped, 'elbow/acceleration', acceleration_from_msg, 'accel'),
+                (WrenchStamped, 'human_torque', torque_from_msg, 'human')):
             if stream not in self.supervisor.topics:
                 continue  # acceleration_input none: not subscribed at all
             read, raw = reader(parse)

@@ -273,23 +273,23 @@ class ArmPlantNode(CountingNode):
         self.sensors = Sensors(sensor_params_of(p.values), p['sensors.seed'], self._dt)
         self._measured: Measurement = self.sensors.measure(self._sample)
 
-        self._pub_joint = self.create_publisher(JointState, '/joint_states', qos.STATE)
+        self._pub_joint = self.create_publisher(JointState, 'joint_states', qos.STATE)
         self._pub_accel = (None if p['sensors.acceleration.mode'] == 'none' else
-                           self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE))
-        self._pub_human = self.create_publisher(WrenchStamped, '/human_torque', qos.STATE)
-        self._pub_true_joint = self.create_publisher(JointState, '/ground_truth/joint_states',
+                           self.create_publisher(AccelStamped, 'elbow/acceleration', qos.STATE))
+        self._pub_human = self.create_publisher(WrenchStamped, 'human_torque', qos.STATE)
+        self._pub_true_joint = self.create_publisher(JointState, 'ground_truth/joint_states',
                                                      qos.STATE)
-        self._pub_true_human = self.create_publisher(WrenchStamped, '/ground_truth/human_torque',
+        self._pub_true_human = self.create_publisher(WrenchStamped, 'ground_truth/human_torque',
                                                      qos.STATE)
-        self._pub_ref = self.create_publisher(JointState, '/human/reference', qos.STATE)
-        self._pub_clock = (self.create_publisher(ClockMsg, '/clock', qos.CLOCK)
+        self._pub_ref = self.create_publisher(JointState, 'human/reference', qos.STATE)
+        self._pub_clock = (self.create_publisher(ClockMsg, 'clock', qos.CLOCK)
                            if self._lockstep else None)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
         self._matches = Matches()
         self._cmd_sub = self.create_subscription(  # bytes on the wire path: see conversions
-            WrenchStamped, '/motor_torque_cmd', self._on_command, qos.COMMAND,
+            WrenchStamped, 'motor_torque_cmd', self._on_command, qos.COMMAND,
             raw=wire_enabled(), event_callbacks=self._matches.events(
-                '/motor_torque_cmd', on_change=self._check_command_source))
+                'motor_torque_cmd', on_change=self._check_command_source))
         self._msg_joint, self._msg_accel = JointState(), AccelStamped()
         self._msg_human, self._msg_ref, self._msg_clock = WrenchStamped(), JointState(), ClockMsg()
         self._msg_true_joint, self._msg_true_human = JointState(), WrenchStamped()
@@ -519,7 +519,7 @@ class ArmPlantNode(CountingNode):
             self._check_command_source()
             trusted, who = self._command_source
         refused = self.motor.source(self._cmd_sub.get_publisher_count(),
-                                    self._matches.total['/motor_torque_cmd'], trusted,
+                                    self._matches.total['motor_torque_cmd'], trusted,
                                     self._motor_now(), who)
         self._note_refusal(refused)
         # A refused command still answers the step: it runs with zero, at once.

@@ -147,18 +147,18 @@ class CableTransmissionNode(ManagedNode):
         self._handling: int | None = None
         """The stamp of the message being handled (a failure answers it with zero)."""
         self._next_rival_check = 0.0
-        self._pub = self.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
+        self._pub = self.create_publisher(WrenchStamped, 'motor_torque_cmd', qos.COMMAND)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
         # Raw subscriptions where the wire path reads the bytes (conversions.reader).
         self._matches = Matches()
         self._read_assist, raw = reader(torque_from_msg)
         self._assist_sub = self.create_subscription(
-            WrenchStamped, '/assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw,
-            event_callbacks=self._matches.events('/assist_torque_cmd'))
+            WrenchStamped, 'assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw,
+            event_callbacks=self._matches.events('assist_torque_cmd'))
         self._read_joint, raw = reader(stamped_joint_sample)
         self._joint_sub = self.create_subscription(
-            JointState, '/joint_states', self._on_joint, qos.LOOP_INPUT, raw=raw,
-            event_callbacks=self._matches.events('/joint_states'))
+            JointState, 'joint_states', self._on_joint, qos.LOOP_INPUT, raw=raw,
+            event_callbacks=self._matches.events('joint_states'))
         self._msg = WrenchStamped()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
@@ -210,7 +210,7 @@ class CableTransmissionNode(ManagedNode):
         self._handling = stamp
         self._emit(self.supervisor.on_joint(
             stamp, joint, wall, self._clock_ns(),
-            (self._joint_sub.get_publisher_count(), self._matches.total['/joint_states'])))
+            (self._joint_sub.get_publisher_count(), self._matches.total['joint_states'])))
 
     def _on_assist(self, msg: WrenchStamped | bytes) -> None:
         wall = time.monotonic()
@@ -224,14 +224,14 @@ class CableTransmissionNode(ManagedNode):
         self._emit(self.supervisor.on_assist(
             stamp, assist, wall, self._clock_ns(),
             (self._assist_sub.get_publisher_count(),
-             self._matches.total['/assist_torque_cmd'])))
+             self._matches.total['assist_torque_cmd'])))
 
     def _watch(self) -> None:
         """Timer: another publisher on the output; a silent plant; zero while tripped."""
         now = time.monotonic()
         if now >= self._next_rival_check:
             self._next_rival_check = now + 0.02  # a graph query: 50 Hz is plenty
-            if self.count_publishers('/motor_torque_cmd') > 1:
+            if self.count_publishers('motor_torque_cmd') > 1:
                 self._emit(self.supervisor.rival_on_output(now))
         self._emit(self.supervisor.tick(now, self._clock_ns()))
 

@@ -12,6 +12,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
+from rclpy.expand_topic_name import expand_topic_name
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -88,10 +89,11 @@ class CountingNode(Node):
     def create_subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
                             qos_profile: QoSProfile | int, **kwargs: Any) -> Subscription:
         events = kwargs.get('event_callbacks')
+        name = expand_topic_name(topic, self.get_name(), self.get_namespace())  # as ROS shows it
         if events is not None and events.matched is not None:
-            events.matched = self.guarded(events.matched, f'matched event of {topic}')
+            events.matched = self.guarded(events.matched, f'matched event of {name}')
         return super().create_subscription(
-            msg_type, topic, self.guarded(callback, f'subscription {topic}'), qos_profile,
+            msg_type, topic, self.guarded(callback, f'subscription {name}'), qos_profile,
             **kwargs)
 
     def create_timer(self, timer_period_sec: float, callback: Callable[[], Any],
@@ -318,6 +320,12 @@ def subscribe_parsed(node: Node, msg_type: Any, topic: str, profile: QoSProfile,
                                     raw=from_wire is not None)
 
 
+def status_name(node: Node) -> str:
+    """The name of ``node``'s status in /diagnostics: its namespace and name without the
+    leading slash (``cable_transmission``; ``left_arm/cable_transmission`` beside another arm)."""
+    return node.get_fully_qualified_name().lstrip('/')
+
+
 def diagnostics(node: Node, message: str, values: Mapping[str, object],
                 level: bytes = DiagnosticStatus.OK) -> DiagnosticArray:
     """A one-status DiagnosticArray named after ``node``, with its publication counts.
@@ -328,7 +336,7 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
     if 'published /diagnostics' in counts:
         counts['published /diagnostics'] += 1
     status = DiagnosticStatus(
-        level=level, name=node.get_name(), hardware_id='exosuit', message=message,
+        level=level, name=status_name(node), hardware_id='exosuit', message=message,
         values=[KeyValue(key=k, value=str(v)) for k, v in {**values, **counts}.items()])
     array = DiagnosticArray(status=[status])
     array.header.stamp = node.get_clock().now().to_msg()

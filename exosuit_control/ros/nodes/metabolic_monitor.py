@@ -100,14 +100,14 @@ class MetabolicMonitorNode(CountingNode):
         self.limits = InputLimits()
         self.counts = {'samples': 0, 'malformed': 0, 'stale': 0, 'implausible': 0,
                        'rejected_stamps': 0, 'restarts': 0}
-        self._pub_energy = self.create_publisher(JointState, '/metabolic/energy', qos.OUTPUT)
-        self._pub_act = self.create_publisher(JointState, '/metabolic/activation', qos.OUTPUT)
-        self._pub_reserve = self.create_publisher(WrenchStamped, '/metabolic/reserve_torque',
+        self._pub_energy = self.create_publisher(JointState, 'metabolic/energy', qos.OUTPUT)
+        self._pub_act = self.create_publisher(JointState, 'metabolic/activation', qos.OUTPUT)
+        self._pub_reserve = self.create_publisher(WrenchStamped, 'metabolic/reserve_torque',
                                                   qos.OUTPUT)
-        subscribe_parsed(self, JointState, '/ground_truth/joint_states', qos.OBSERVE,
+        subscribe_parsed(self, JointState, 'ground_truth/joint_states', qos.OBSERVE,
                          stamped_joint_sample,
                          lambda stamp, value: self._offer('joint', stamp, value), self.counts)
-        subscribe_parsed(self, WrenchStamped, '/ground_truth/human_torque', qos.OBSERVE,
+        subscribe_parsed(self, WrenchStamped, 'ground_truth/human_torque', qos.OBSERVE,
                          torque_from_msg,
                          lambda stamp, value: self._offer('human', stamp, value), self.counts)
         self._msgs = (JointState(), JointState(), WrenchStamped())

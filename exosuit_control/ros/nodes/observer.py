@@ -26,12 +26,16 @@ class TrialObserver(Node):
     A malformed message is counted in ``counts['malformed']`` and dropped.
     """
 
-    def __init__(self, context: Context | None = None) -> None:
-        super().__init__('trial_observer', context=context)
+    def __init__(self, context: Context | None = None, namespace: str = '') -> None:
+        super().__init__('trial_observer', context=context, namespace=namespace or None)
         self.recording = Recording()
         self.counts = {'malformed': 0}
-        # Raw subscriptions where conversions reads the stream's bytes (the wire fast path).
-        self.subs = [subscribe_parsed(self, _MESSAGE_CLASSES[msgtype], topic, qos.OBSERVE,
+        self._prefix = f'{self.get_namespace().strip("/")}/' if namespace else ''
+        """Statuses of this graph's nodes in /diagnostics start with it; others are not ours."""
+        # Raw subscriptions where conversions reads the stream's bytes (the wire fast path);
+        # the topics relative, so in this node's namespace, as the graph's nodes name them.
+        self.subs = [subscribe_parsed(self, _MESSAGE_CLASSES[msgtype], topic.lstrip('/'),
+                                      qos.OBSERVE,
                                       parse, getattr(self.recording, attr).__setitem__,
                                       self.counts)
                      for topic, msgtype, parse, attr in STREAMS]
@@ -43,4 +47,4 @@ class TrialObserver(Node):
         return all(sub.get_publisher_count() > 0 for sub in self.subs)
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        record_diagnostics(self.recording, msg)
+        record_diagnostics(self.recording, msg, self._prefix)

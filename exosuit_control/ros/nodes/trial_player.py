@@ -39,7 +39,7 @@ PARAMETERS = (
     Param('rate', 1.0, 'timed: playback speed factor', '', 0.01, 100.0),
     Param('start_offset', 0.0, 'Skip what the bag holds before its start plus this (timed: bag '
           'time; lockstep: sample stamps)', 's', 0.0, 1e6),
-    Param('lockstep_topic', '/motor_torque_cmd', 'lockstep: the answer that lets the next sample '
+    Param('lockstep_topic', 'motor_torque_cmd', 'lockstep: the answer that lets the next sample '
           'go (a stamped message carrying the current sample stamp)'),
     Param('lockstep_timeout', 1.0, 'lockstep: wall time to wait for an answer before counting it '
           'missed and going on (the first sample waits until answered)', 's', 0.001, 60.0,
