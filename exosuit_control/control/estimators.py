@@ -288,7 +288,42 @@ class GradientEstimator:
         self.faults = 0
 
 
-class LeastSquaresEstimator:
+class _RecursiveLeastSquares:
+    """What both RLS estimators keep alike: Θ̂ reported in the box, the covariance P (reset to
+    P(0) = Λ⁻¹), and the bounds their health check holds them to."""
+
+    _params: EstimatorParams
+    _theta: Vector3
+    _p: list[list[float]]
+
+    def _set_limits(self, params: EstimatorParams) -> None:
+        self._params = params
+        self._limit = _estimate_limit(params)
+        self._covariance_limit = _finite_limit(
+            COVARIANCE_LIMIT * max(1.0 / params.gain_weight, 3.0 * params.covariance_max))
+
+    @property
+    def estimate(self) -> Vector3:
+        return _clip(self._theta, self._params.lower, self._params.upper)
+
+    @property
+    def covariance(self) -> tuple[Vector3, Vector3, Vector3]:
+        """P, the (scaled) parameter covariance (for ``filtered``: of the filtered regression)."""
+        p = self._p
+        return ((p[0][0], p[0][1], p[0][2]), (p[1][0], p[1][1], p[1][2]),
+                (p[2][0], p[2][1], p[2][2]))
+
+    def _reset_covariance(self) -> None:
+        p0 = 1.0 / self._params.gain_weight
+        self._p = [[p0, 0.0, 0.0], [0.0, p0, 0.0], [0.0, 0.0, p0]]
+
+    def _healthy(self) -> bool:
+        """Θ̂ finite and within its limit; P finite, bounded, with a non-negative diagonal."""
+        return _within(self._theta, self._limit) and _sane_covariance(
+            self._p, self._covariance_limit)
+
+
+class LeastSquaresEstimator(_RecursiveLeastSquares):
     """Recursive least squares with forgetting and a bounded covariance (see module)."""
 
     resets: int
@@ -303,21 +338,7 @@ class LeastSquaresEstimator:
 
     def configure(self, params: EstimatorParams) -> None:
         _check_least_squares(params)
-        self._params = params
-        self._limit = _estimate_limit(params)
-        self._covariance_limit = _finite_limit(
-            COVARIANCE_LIMIT * max(1.0 / params.gain_weight, 3.0 * params.covariance_max))
-
-    @property
-    def estimate(self) -> Vector3:
-        return _clip(self._theta, self._params.lower, self._params.upper)
-
-    @property
-    def covariance(self) -> tuple[Vector3, Vector3, Vector3]:
-        """P, the (scaled) parameter covariance."""
-        p = self._p
-        return ((p[0][0], p[0][1], p[0][2]), (p[1][0], p[1][1], p[1][2]),
-                (p[2][0], p[2][1], p[2][2]))
+        self._set_limits(params)
 
     def reset(self) -> None:
         self._restore_prior()
@@ -327,10 +348,6 @@ class LeastSquaresEstimator:
     def _restore_prior(self) -> None:
         self._reset_covariance()
         self._theta = self._params.initial
-
-    def _reset_covariance(self) -> None:
-        p0 = 1.0 / self._params.gain_weight
-        self._p = [[p0, 0.0, 0.0], [0.0, p0, 0.0], [0.0, 0.0, p0]]
 
     def update(self, regressor: Vector3, torque: float, dt: float) -> float:
         params, p, z = self._params, self._p, regressor
@@ -377,10 +394,6 @@ class LeastSquaresEstimator:
             self._restore_prior()
         return prediction_error
 
-    def _healthy(self) -> bool:
-        """Θ̂ finite and within its limit; P finite, bounded, with a non-negative diagonal."""
-        return _within(self._theta, self._limit) and _sane_covariance(
-            self._p, self._covariance_limit)
 
 
 DEAD_ZONE_SIGMAS = 3.0
@@ -525,7 +538,7 @@ class _StepConstants(NamedTuple):
     """λ = e^(−dt/T_f), floored"""
 
 
-class FilteredEstimator:
+class FilteredEstimator(_RecursiveLeastSquares):
     """RLS on the regression filtered by H(s) = a/(s + a): no θ̈ needed (see module).
 
     ``update`` reads θ̇ = Z[1] and g·sin θ = Z[2] only; Z[0] (θ̈) may be anything, NaN too.
@@ -560,25 +573,11 @@ class FilteredEstimator:
         if not 0.0 <= params.excitation_threshold < math.inf:
             raise ValueError(f'excitation_threshold must be >= 0 and finite, got '
                              f'{params.excitation_threshold}')
-        self._params = params
+        self._set_limits(params)
         self._a = _finite_limit(2.0 * math.pi * params.filter_cutoff)
         self._wide_lower, self._wide_upper = _widened(params.lower, params.upper)
-        self._limit = _estimate_limit(params)
-        self._covariance_limit = _finite_limit(
-            COVARIANCE_LIMIT * max(1.0 / params.gain_weight, 3.0 * params.covariance_max))
         self._coefficients: _StepConstants | None = None
         self._coefficients_dt = math.nan
-
-    @property
-    def estimate(self) -> Vector3:
-        return _clip(self._theta, self._params.lower, self._params.upper)
-
-    @property
-    def covariance(self) -> Matrix3:
-        """P, the (scaled) parameter covariance of the filtered regression."""
-        p = self._p
-        return ((p[0][0], p[0][1], p[0][2]), (p[1][0], p[1][1], p[1][2]),
-                (p[2][0], p[2][1], p[2][2]))
 
     @property
     def information(self) -> Matrix3:
@@ -620,10 +619,6 @@ class FilteredEstimator:
         self._r = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
         self._projector, self._excited, self._excitation = _ZERO3, 0, 0.0
         self._since_decomposition = 0
-
-    def _reset_covariance(self) -> None:
-        p0 = 1.0 / self._params.gain_weight
-        self._p = [[p0, 0.0, 0.0], [0.0, p0, 0.0], [0.0, 0.0, p0]]
 
     def _step_coefficients(self, dt: float) -> _StepConstants:
         """What a step of ``dt`` needs, kept while dt repeats (every sample at a fixed rate)."""
@@ -769,10 +764,6 @@ class FilteredEstimator:
             self.faults += 1
             self._restore_prior()
 
-    def _healthy(self) -> bool:
-        """Θ̂ finite and within its limit; P finite, bounded, with a non-negative diagonal."""
-        return _within(self._theta, self._limit) and _sane_covariance(
-            self._p, self._covariance_limit)
 
 
 def make_estimator(kind: str, params: EstimatorParams) -> Estimator:
