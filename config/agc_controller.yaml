@@ -35,3 +35,4 @@
       forearm_length: 0.28
       com_distance: 0.1815
       wrist_distance: 0.04
+    autostart: true

@@ -284,12 +284,16 @@ def test_negative_commanded_tension():
         plant.destroy_node()
 
 
-def test_hostile_lifecycle_requests(loop):
-    """Any process may call the cable's ~/change_state: nonsense is refused and ends nothing; a
-    deactivate is a fault like any other (zero at once), and assistance resumes on activate."""
+@pytest.mark.parametrize('node, who', [('cable_transmission', 'the cable'),
+                                       ('agc_controller', 'the controller')])
+def test_hostile_lifecycle_requests(loop, node, who):
+    """Any process may call a managed node's ~/change_state: nonsense is refused and ends
+    nothing; a deactivate is a fault like any other (zero at once), and assistance resumes on
+    activate."""
     graph, plant, executor = loop
-    client = plant.create_client(ChangeState, '/cable_transmission/change_state')
+    client = plant.create_client(ChangeState, f'/{node}/change_state')
     spin_until(executor, client.service_is_ready, timeout=30, what='the lifecycle service')
+    of = '' if node == 'cable_transmission' else f' of {who}'
 
     def call(transition):
         future = client.call_async(ChangeState.Request(transition=transition))
@@ -299,13 +303,13 @@ def test_hostile_lifecycle_requests(loop):
     for what, transition in (('unknown transition id 200', Transition(id=200)),
                              ('a 10 000-character label', Transition(label='x' * 10_000)),
                              ('configure while active', Transition(label='configure'))):
-        with tried(f'lifecycle request: {what}'):
+        with tried(f'lifecycle request{of}: {what}'):
             assert not call(transition)
             graph.check_alive()
             assert (plant.run(executor, 5)[-1] or 0.0) > 0.0  # refused: nothing changed
     assert call(Transition(label='deactivate'))
-    survived('rogue lifecycle deactivate of the cable', graph, plant, executor,
-             plant.run(executor, 5), 'cable_transmission', ('not active',))
+    survived(f'rogue lifecycle deactivate of {who}', graph, plant, executor,
+             plant.run(executor, 5), node, ('not active',))
     assert call(Transition(label='activate'))
-    with tried('rogue lifecycle deactivate: assistance resumes on activate'):
+    with tried(f'rogue lifecycle deactivate{of}: assistance resumes on activate'):
         resumes(plant, executor)

@@ -282,6 +282,29 @@ def test_cable_never_pushes_and_respects_its_limit(context, executor):
 
 
 
+class Lifecycle:
+    """What ``ros2 lifecycle get/set <node>`` calls: the node's standard lifecycle services."""
+
+    def __init__(self, probe, executor, node_name):
+        self.executor = executor
+        self._change = probe.create_client(ChangeState, f'/{node_name}/change_state')
+        self._get = probe.create_client(GetState, f'/{node_name}/get_state')
+        spin_until(executor, lambda: self._change.service_is_ready()
+                   and self._get.service_is_ready(), what='the lifecycle services')
+
+    def _call(self, client, request):
+        future = client.call_async(request)
+        spin_until(self.executor, future.done, what='a lifecycle service')
+        return future.result()
+
+    def state(self):
+        return self._call(self._get, GetState.Request()).current_state.label
+
+    def set(self, label):
+        return self._call(self._change,
+                          ChangeState.Request(transition=Transition(label=label))).success
+
+
 def test_cable_lifecycle_through_the_standard_services(context, executor):
     """What `ros2 lifecycle set /cable_transmission ...` does: zero torque unless active."""
     node = CableTransmissionNode(context=context, parameter_overrides=[
@@ -289,10 +312,7 @@ def test_cable_lifecycle_through_the_standard_services(context, executor):
         Parameter('autostart', value=False)])
     probe = Probe(context, motor=False)
     connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
-    change = probe.create_client(ChangeState, '/cable_transmission/change_state')
-    get = probe.create_client(GetState, '/cable_transmission/get_state')
-    spin_until(executor, lambda: change.service_is_ready() and get.service_is_ready(),
-               what='the lifecycle services')
+    lifecycle = Lifecycle(probe, executor, 'cable_transmission')
     step = [0]
 
     def answer():  # the next sample with a request of 5 N·m; the torque it gets
@@ -304,30 +324,59 @@ def test_cable_lifecycle_through_the_standard_services(context, executor):
                    what=f'the answer to sample {k}')
         return probe.received['/motor_torque_cmd'][-1].wrench.torque.z
 
-    def call(client, request):
-        future = client.call_async(request)
-        spin_until(executor, future.done, what='a lifecycle service')
-        return future.result()
-
-    def state():
-        return call(get, GetState.Request()).current_state.label
-
-    def transition(label):
-        return call(change, ChangeState.Request(transition=Transition(label=label))).success
-
-    assert state() == 'unconfigured'
+    assert lifecycle.state() == 'unconfigured'
     assert [answer() for _ in range(5)] == [0.0] * 5
-    assert transition('configure') and state() == 'inactive'
+    assert lifecycle.set('configure') and lifecycle.state() == 'inactive'
     assert [answer() for _ in range(5)] == [0.0] * 5
     assert 'not active' in node.watchdog.reason
-    assert transition('activate') and state() == 'active'
+    assert lifecycle.set('activate') and lifecycle.state() == 'active'
     torques = [answer() for _ in range(6)]
     assert torques[:3] == [0.0] * 3 and all(t > 0.0 for t in torques[3:])  # after recovery
-    assert transition('deactivate') and state() == 'inactive'
+    assert lifecycle.set('deactivate') and lifecycle.state() == 'inactive'
     assert answer() == 0.0
-    assert not transition('deactivate')  # not a transition of inactive: refused, no change
-    assert transition('activate') and [answer() for _ in range(6)][-1] > 0.0
-    assert transition('shutdown') and state() == 'finalized'
+    assert not lifecycle.set('deactivate')  # not a transition of inactive: refused, no change
+    assert lifecycle.set('activate') and [answer() for _ in range(6)][-1] > 0.0
+    assert lifecycle.set('shutdown') and lifecycle.state() == 'finalized'
+    assert answer() == 0.0
+
+
+def test_controller_lifecycle_through_the_standard_services(context, executor):
+    """`ros2 lifecycle set /agc_controller ...`: zero assistance unless active, every sample
+    answered all the same; cleanup forgets the estimate."""
+    node = AgcControllerNode(context=context, parameter_overrides=[
+        Parameter('mode', value='gc'), Parameter('recovery_steps', value=3),
+        Parameter('autostart', value=False)])
+    probe = Probe(context)
+    connect(executor, probe, node, ['/joint_states', '/elbow/acceleration', '/human_torque'])
+    lifecycle = Lifecycle(probe, executor, 'agc_controller')
+    step = [0]
+    initial = tuple(node.controller.estimator.estimate)
+
+    def answer():  # the next sample, with a human torque the estimator learns from
+        step[0] += 1
+        k = step[0]
+        probe.sample(k * MS, angle=0.5, velocity=0.1 * k, accel=1.0, human=3.0)
+        spin_until(executor, lambda: k * MS in probe.stamps('/assist_torque_cmd'),
+                   what=f'the answer to sample {k}')
+        return probe.received['/assist_torque_cmd'][-1].wrench.torque.z
+
+    gc = ArmParams().sigma * GRAVITY * math.sin(0.5)
+    assert lifecycle.state() == 'unconfigured'
+    assert [answer() for _ in range(3)] == [0.0] * 3
+    assert lifecycle.set('configure') and lifecycle.state() == 'inactive'
+    assert [answer() for _ in range(3)] == [0.0] * 3
+    assert 'not active' in node.watchdog.reason
+    assert lifecycle.set('activate') and lifecycle.state() == 'active'
+    torques = [answer() for _ in range(6)]
+    assert torques[:3] == [0.0] * 3  # the watchdog's recovery, as after any fault
+    assert torques[3:] == [pytest.approx(gc, rel=1e-12)] * 3
+    assert lifecycle.set('deactivate') and answer() == 0.0
+    assert tuple(node.controller.estimator.estimate) != initial  # inactive, it went on learning
+    assert lifecycle.set('cleanup') and lifecycle.state() == 'unconfigured'
+    assert tuple(node.controller.estimator.estimate) == initial  # forgotten
+    assert not lifecycle.set('activate')  # not a transition of unconfigured: refused
+    assert answer() == 0.0
+    assert lifecycle.set('shutdown') and lifecycle.state() == 'finalized'
     assert answer() == 0.0
 
 

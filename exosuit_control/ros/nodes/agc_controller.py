@@ -9,6 +9,8 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.lifecycle import State as LifecycleState
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 
@@ -43,7 +45,7 @@ from exosuit_control.ros.conversions import (
     torque_from_msg,
     torque_out,
 )
-from exosuit_control.ros.nodes.common import CountingNode, diagnostics, Matches
+from exosuit_control.ros.nodes.common import AUTOSTART, diagnostics, ManagedNode, Matches
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterSet, Value
 from exosuit_sim.arm import ArmParams
@@ -125,7 +127,9 @@ PARAMETERS = (
     Param('gc.forearm_length', ArmParams.forearm_length, 'l_e GC is told about', 'm', 0.05, 1.0),
     Param('gc.com_distance', ArmParams.com_distance, 'l_c GC is told about', 'm', 0.01, 1.0),
     Param('gc.wrist_distance', ArmParams.wrist_distance, 'l_w GC is told about', 'm', 0.0, 0.5),
+    AUTOSTART,
 )
+
 
 
 def _check_combination(values: dict[str, Value]) -> str | None:
@@ -152,7 +156,7 @@ def _excitation_report(estimator: Any) -> dict[str, str]:
             'dead_zone_samples': str(estimator.dead_zone_samples)}
 
 
-class AgcControllerNode(CountingNode):
+class AgcControllerNode(ManagedNode):
     """AGC controller: estimates Θ = [I, b, σ] online and requests τ_a.
 
     Subscribes (all ``qos.LOOP_INPUT``; joined by header stamp, one update per plant sample):
@@ -200,7 +204,12 @@ class AgcControllerNode(CountingNode):
       (``safety.SourceGate``: any process on the domain can publish there);
     * in lockstep, ``watchdog_steps`` samples in a row that never became complete (a sensor
       stream missing), or a stream more than ``watchdog_steps`` behind the others;
-    * or a callback that failed (the node boundary, ``nodes.common.CountingNode``).
+    * or a callback that failed (the node boundary, ``nodes.common.CountingNode``);
+    * or the node is not in the lifecycle state ``active`` (``nodes.common.ManagedNode``: the
+      standard ``~/change_state`` services of ``ros2 lifecycle``; with ``autostart``, the
+      default, it configures and activates itself at start-up). Inactive, it still answers
+      every sample (with zero) and goes on estimating, so a trial never stalls on it and an
+      ``activate`` resumes with what it has learnt; ``cleanup`` forgets Θ̂ (back to Θ̂(0)).
 
     Assistance resumes only after ``recovery_steps`` valid samples. In realtime, no valid
     sample for ``watchdog_timeout`` trips it too, and a timer then sends zero every
@@ -254,6 +263,7 @@ class AgcControllerNode(CountingNode):
             self.watch_timer = self.create_timer(
                 watch_period(p['watchdog_timeout']), self._watch, clock=steady)
         self.supervisor.start(time.monotonic())
+        self.start_lifecycle(p['autostart'])
 
     @property
     def controller(self) -> AssistController:
@@ -336,10 +346,16 @@ class AgcControllerNode(CountingNode):
         stamp, self._handling = self._handling, None
         self._emit(self.supervisor.internal_error(fault, time.monotonic(), stamp))
 
+    # -- lifecycle ------------------------------------------------------------------------------
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.controller.reset()  # unconfigured: what was learnt is gone, as after a restart
+        return super().on_cleanup(state)
+
     # -- outputs --------------------------------------------------------------------------------
     def _emit(self, command: Command | None) -> None:
         if command is not None:
-            self._pub_cmd.publish(torque_out(self._msg_cmd, command.stamp, command.torque))
+            torque = self.torque_if_active(command.stamp, command.torque)
+            self._pub_cmd.publish(torque_out(self._msg_cmd, command.stamp, torque))
             out = command.output
             if out is not None:
                 est = out.estimate
@@ -374,7 +390,8 @@ class AgcControllerNode(CountingNode):
         else:
             message, level = f'mode {c.mode}', DiagnosticStatus.OK
         self._pub_diag.publish(diagnostics(
-            self, message, {**self.counts, **est, **health, **later_faults(watchdog)}, level))
+            self, message, {'lifecycle': self.lifecycle_state, **self.counts, **est, **health,
+                            **later_faults(watchdog)}, level))
 
 
 def main(args: list[str] | None = None) -> int:

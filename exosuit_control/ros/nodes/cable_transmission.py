@@ -77,8 +77,6 @@ PARAMETERS = (
     AUTOSTART,
 )
 
-INACTIVE = Fault('inactive', 'not active (lifecycle state)')
-
 
 class CableTransmissionNode(ManagedNode):
     """Cable drive: the last node before the motor, and the last line of defence.
@@ -242,11 +240,7 @@ class CableTransmissionNode(ManagedNode):
     # -- outputs --------------------------------------------------------------------------------
     def _emit(self, command: Command | None) -> None:
         if command is not None:
-            torque = command.torque
-            if not self.active:  # every answer zero; the watchdog then recovers as after a fault
-                torque = 0.0
-                sup = self.supervisor
-                sup.watchdog.feed(sup.now(command.stamp, time.monotonic()), INACTIVE)
+            torque = self.torque_if_active(command.stamp, command.torque)
             self._pub.publish(torque_out(self._msg, command.stamp, torque))
         if self.supervisor.watchdog.tripped != self._reported:
             self._state_changed()
@@ -266,13 +260,6 @@ class CableTransmissionNode(ManagedNode):
                            f'N·m/s ({counts["rate_limited"]} commands so far)',
                            throttle_duration_sec=1.0)
         self._limited_seen = (counts['limited'], counts['rate_limited'])
-
-    def lifecycle_changed(self, was_active: bool) -> None:
-        if was_active and not self.active:  # at once, not at the next sample
-            sup = self.supervisor
-            sup.watchdog.feed(sup.now(sup.newest(), time.monotonic()), INACTIVE)
-        self._emit(None)  # logs a trip
-        self._publish_diagnostics()
 
     def _state_changed(self) -> None:
         watchdog = self.supervisor.watchdog

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 import importlib
 import math
+import time
 import traceback
 from typing import Any
 
@@ -160,16 +161,25 @@ AUTOSTART = Param(
     'manager (`ros2 lifecycle set <node> configure`, then `activate`)')
 
 
+INACTIVE = Fault('inactive', 'not active (lifecycle state)')
+"""The fault a managed node's watchdog holds while the node is not ``active``."""
+
+
 class ManagedNode(CountingNode, LifecycleNode):
     """A ``CountingNode`` with the standard lifecycle (``rclpy.lifecycle``): the
     ``~/change_state``, ``~/get_state``, … services that ``ros2 lifecycle`` uses.
 
     Its subscriptions and publishers exist in every state, so the loop never stalls on it: in
     any state but ``active`` the node still answers every sample, with zero torque
-    (``active``), and a node that becomes active again resumes through its watchdog's recovery,
-    as after any fault. A transition callback that fails leaves the node inactive (rclpy turns
-    the exception into ERROR, then ``on_error`` → unconfigured).
+    (``torque_if_active``), and a node that becomes active again resumes through its
+    watchdog's recovery, as after any fault. A transition callback that fails leaves the node
+    inactive (rclpy turns the exception into ERROR, then ``on_error`` → unconfigured).
+
+    A subclass has a ``supervisor`` (``supervision``'s, with its watchdog), ``_emit(command)``
+    and ``_publish_diagnostics()``.
     """
+
+    supervisor: Any
 
     active = False
     """In the ``active`` state: only then is a non-zero torque commanded."""
@@ -240,8 +250,29 @@ class ManagedNode(CountingNode, LifecycleNode):
         """The current state's label (``unconfigured``, ``inactive``, ``active``, …)."""
         return str(self._state_machine.current_state[1])
 
+    def torque_if_active(self, stamp: int, torque: float) -> float:
+        """The torque to send for the sample ``stamp``: ``torque`` while active, else zero
+        with the watchdog held tripped (``INACTIVE``)."""
+        if self.active:
+            return torque
+        sup = self.supervisor
+        sup.watchdog.feed(sup.now(stamp, time.monotonic()), INACTIVE)
+        return 0.0
+
     def lifecycle_changed(self, was_active: bool) -> None:
-        """After every transition (override: e.g. report it in /diagnostics)."""
+        """After every transition: zero at once when the node stops being active (not at the
+        next sample), the change logged and in /diagnostics."""
+        if was_active and not self.active:
+            sup = self.supervisor
+            sup.watchdog.feed(sup.now(sup.newest(), time.monotonic()), INACTIVE)
+        self._emit(None)  # logs a trip
+        self._publish_diagnostics()
+
+    def _emit(self, command: Any) -> None:
+        raise NotImplementedError
+
+    def _publish_diagnostics(self) -> None:
+        raise NotImplementedError
 
 
 def publication_counts(node: Node) -> dict[str, int]:
