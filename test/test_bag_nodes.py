@@ -84,7 +84,7 @@ def test_recorder_records_wire_bytes_and_checks_counts(context, executor, tmp_pa
     assert [decode(WRENCH, m.data).wrench.torque.z for m in bag.on('/x')] == [
         0.25 * k for k in range(100)]
     assert [m.data for m in bag.on('/x')] == [wrench(k * MS, 0.25 * k) for k in range(100)]
-    assert bag.topics['/s'].qos[0].durability.name == 'TRANSIENT_LOCAL'
+    assert bag.topics['/s'].qos[0].durability.name == talker.s.qos_profile.durability.name
     stamps = [m.timestamp for m in bag.messages]
     assert stamps == sorted(stamps)
     report = json.loads(bag.custom_data[RECORDER_METADATA_KEY])

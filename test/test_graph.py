@@ -282,12 +282,31 @@ def trial_under_way() -> Iterator[tuple[subprocess.Popen, dict[int, int]]]:
             os.close(fd)
 
 
+def echo_profile(node, topic: str):
+    """The QoS `ros2 topic echo <topic>` subscribes with by default (ros2cli's ``choose_qos``):
+    the sensor-data preset, reliable and transient-local only where every publisher offers it."""
+    from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+
+    infos = node.get_publishers_info_by_topic(topic)
+    profile = QoSProfile(**{k: getattr(qos_profile_sensor_data, k)
+                            for k in ('history', 'depth', 'reliability', 'durability')})
+    if infos and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos):
+        profile.reliability = ReliabilityPolicy.RELIABLE
+    if infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                     for i in infos):
+        profile.durability = DurabilityPolicy.TRANSIENT_LOCAL
+    return profile
+
+
 def test_trial_runs_on_ros_domain_id_when_it_is_set(context, executor, ros_domain):
-    """What a user watching with `ros2 topic echo /joint_states` on ROS_DOMAIN_ID sees."""
+    """What a user watching with `ros2 topic echo /joint_states` on ROS_DOMAIN_ID sees: the
+    trial's current samples, none of its history, and no "message was lost" (issue 12)."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
     from exosuit_control.ros import qos
+    from exosuit_control.ros.conversions import stamp_to_ns
 
     watcher = Node('watcher', context=context)
     executor.add_node(watcher)
@@ -298,12 +317,30 @@ def test_trial_runs_on_ros_domain_id_when_it_is_set(context, executor, ros_domai
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
     proc = subprocess.Popen([str(exe), '--duration', '600'], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, env=env, process_group=0)
-    try:
+
+    def spin_while(condition, what: str) -> None:
         deadline = time.monotonic() + 60
-        while not seen:
+        while condition():
             assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, 'no sample of the trial on ROS_DOMAIN_ID'
+            assert time.monotonic() < deadline, what
             executor.spin_once(timeout_sec=0.05)
+
+    try:
+        spin_while(lambda: not seen, 'no sample of the trial on ROS_DOMAIN_ID')
+        # More samples gone by than a writer's history holds: a writer keeping history would
+        # now hand a new reader old samples, and report the first ones, gone, as lost.
+        spin_while(lambda: stamp_to_ns(seen[-1].header.stamp) < 3 * qos.OBSERVER_DEPTH * 10**6
+                   // 2, 'the trial')
+        newest_then = stamp_to_ns(seen[-1].header.stamp)
+        echoed: list[JointState] = []
+        lost: list[int] = []
+        watcher.create_subscription(
+            JointState, '/joint_states', echoed.append, echo_profile(watcher, '/joint_states'),
+            event_callbacks=SubscriptionEventCallbacks(
+                message_lost=lambda info: lost.append(info.total_count_change)))
+        spin_while(lambda: len(echoed) < 50, 'ros2 topic echo to print 50 samples')
+        assert not lost, f'{sum(lost)} messages reported lost to a new echo'
+        assert stamp_to_ns(echoed[0].header.stamp) >= newest_then  # current, not history
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=60)
         assert proc.returncode == 130

@@ -3,9 +3,13 @@
 * ``STATE``: plant samples (joint state, acceleration, human torque, reference) and derived
   streams (estimate, metabolic state), for their publishers and for passive observers (metabolic
   monitor, trial observer, recorder). Reliable, so nothing is lost; ``OBSERVER_DEPTH`` samples of
-  history, so an observer can fall behind for a while; transient-local, so an observer whose
-  reader matched a moment after the first samples went out still gets them (start-up races
-  between discovery and the first step cannot drop data).
+  history, so a reliable writer can still resend to an observer that fell behind for a while.
+  Volatile: a reader that joins a running trial (``ros2 topic echo /joint_states``) gets the
+  current samples, not seconds-old history, and no "message was lost" for history the writer
+  no longer holds. So nothing is missed at the start of a trial, the plant starts stepping only
+  once every subscriber the graph shows has matched (``arm_plant``'s ``autostart``,
+  ``min_subscribers``), and a trial starts it only once its observer and recorder are matched
+  (``trials.live``).
 * ``OBSERVE``: what passive observers (metabolic monitor, trial observer) read with: the same,
   but KEEP_ALL, so a reader starved of CPU for a while still loses nothing — Fast DDS's own
   threads take samples into the reader's history whatever the Python side is doing, and
@@ -19,8 +23,7 @@
 * ``CLOCK``: /clock, reliable, ``RECORD_DEPTH`` deep for the same reason; it also matches
   rclpy's own best-effort /clock subscription that ``use_sim_time`` creates.
 
-A transient-local writer serves volatile readers too, so ``LOOP_INPUT`` and ``STATE`` readers
-can share one publisher.
+``LOOP_INPUT`` and ``STATE`` readers share one publisher.
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -30,11 +33,11 @@ RECORD_DEPTH = OBSERVER_DEPTH
 
 STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=OBSERVER_DEPTH,
                    reliability=ReliabilityPolicy.RELIABLE,
-                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                   durability=DurabilityPolicy.VOLATILE)
 OUTPUT = STATE
 OBSERVE = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=OBSERVER_DEPTH,
                      reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                     durability=DurabilityPolicy.VOLATILE)
 LOOP_INPUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)

@@ -389,9 +389,16 @@ class ArmPlantNode(CountingNode):
         self._start_timer.cancel()
         self.started = True
         self.wall_start = time.perf_counter()
-        self.motor.reset(self._motor_now() - self._dt)
-        if not self._lockstep:
-            self._stamp = self._clock_stamp()
+        if self._lockstep:  # zero applied until t = 0, where step 0 applies the first command
+            self.motor.reset(-self._dt)
+        else:
+            # Zero applied as of the first sample's stamp, the same reading of the clock: the
+            # first rise is then limited against the time since that sample, however late the
+            # first tick comes (with one step before it, a late first tick could rise by
+            # max_torque_rate·dt more than the stamps allow).
+            stamp = self.get_clock().now().nanoseconds
+            self._stamp = self._clock_stamp(stamp)
+            self.motor.reset((stamp - self._clock0) * 1e-9)
             self.create_timer(self._dt, self._realtime_tick, clock=self._steady)
         self.get_logger().info(
             f'started: {self.params["timing"]} at {self.params["rate_hz"]:g} Hz, '

@@ -104,12 +104,15 @@ class MetabolicMonitorNode(CountingNode):
         self._pub_act = self.create_publisher(JointState, 'metabolic/activation', qos.OUTPUT)
         self._pub_reserve = self.create_publisher(WrenchStamped, 'metabolic/reserve_torque',
                                                   qos.OUTPUT)
-        subscribe_parsed(self, JointState, 'ground_truth/joint_states', qos.OBSERVE,
-                         stamped_joint_sample,
-                         lambda stamp, value: self._offer('joint', stamp, value), self.counts)
+        # The human torque first: discovery announces a participant's readers in order, so a
+        # plant that has matched this node's joint-state reader (its ``min_subscribers``) has
+        # seen the torque reader too, and waits for it (the topics are volatile).
         subscribe_parsed(self, WrenchStamped, 'ground_truth/human_torque', qos.OBSERVE,
                          torque_from_msg,
                          lambda stamp, value: self._offer('human', stamp, value), self.counts)
+        subscribe_parsed(self, JointState, 'ground_truth/joint_states', qos.OBSERVE,
+                         stamped_joint_sample,
+                         lambda stamp, value: self._offer('joint', stamp, value), self.counts)
         self._msgs = (JointState(), JointState(), WrenchStamped())
         self._timer: Timer | None = None
         self._retime(set())
