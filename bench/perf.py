@@ -191,11 +191,7 @@ def project_realtime(deployment: str, rate: float, duration: float,
             deadline = time.monotonic() + 60.0 + 10.0 * duration
 
             def spin_until(condition: Callable[[], bool], what: str) -> None:
-                while not condition():
-                    graph.check_alive()
-                    if time.monotonic() > deadline:
-                        raise RuntimeError(f'timed out waiting for {what}')
-                    spinner.spin_once(timeout_sec=0.05)
+                graph.spin_until(spinner, condition, what, deadline)
 
             client = AsyncParameterClient(watcher, 'arm_plant')
             spin_until(lambda: client.services_are_ready()

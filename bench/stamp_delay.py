@@ -105,11 +105,7 @@ def measure(seconds: float, rate_hz: float = 1000.0) -> dict[str, Any]:
             deadline = time.monotonic() + 120.0 + 3.0 * seconds
 
             def spin_until(condition: Callable[[], bool], what: str) -> None:
-                while not condition():
-                    graph.check_alive()
-                    if time.monotonic() > deadline:
-                        raise RuntimeError(f'timed out waiting for {what}')
-                    spinner.spin_once(timeout_sec=0.05)
+                graph.spin_until(spinner, condition, what, deadline)
 
             client = AsyncParameterClient(watcher, 'arm_plant')
             spin_until(client.services_are_ready, 'the plant')

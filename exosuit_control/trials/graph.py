@@ -15,7 +15,7 @@ Used by ``exosuit-trial`` and by the tests; no ``launch`` needed.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 import contextlib
 import fcntl
 import json
@@ -287,6 +287,16 @@ class NodeGraph:
         proc = NodeProcess(name, popen, log_path, log)
         self.processes.append(proc)
         return proc
+
+    def spin_until(self, executor: Any, condition: Callable[[], bool], what: str,
+                   deadline: float) -> None:
+        """Spin ``executor`` until ``condition`` holds; raise if a node process exits first or
+        ``time.monotonic()`` passes ``deadline``."""
+        while not condition():
+            self.check_alive()
+            if time.monotonic() > deadline:
+                raise RuntimeError(f'timed out waiting for {what}')
+            executor.spin_once(timeout_sec=0.05)
 
     def check_alive(self) -> None:
         """Raise if a node process has exited, with the end of its log."""
