@@ -235,13 +235,18 @@ def test_sigkill_leaves_what_was_flushed_readable(tmp_path):
         assert reader.message_count == len(bag.messages)
 
 
+SWEEP_NAMESPACE = '/left_arm'
+
+
 @pytest.fixture(scope='module')
 def sweep(tmp_path_factory):
     """exosuit-sweep at one payload, 1 s trials, its nodes in its own process, then
     exosuit-report from its bags alone."""
     root = tmp_path_factory.mktemp('sweep')
+    # Under a namespace: the sweep, the report and a replay of its bags follow it.
     run = subprocess.run([_exe('exosuit-sweep'), '--payloads', '3', '--duration', '1',
-                          '--in-process', '--out', str(root / 'sweep')], env=_env(),
+                          '--in-process', '--namespace', SWEEP_NAMESPACE,
+                          '--out', str(root / 'sweep')], env=_env(),
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stdout + run.stderr
     report = subprocess.run([_exe('exosuit-report'), str(root / 'sweep'), '--out',
@@ -358,6 +363,21 @@ def test_what_if_replay_with_the_recorded_parameters_reproduces_every_command(re
     assert report['identical'], (player, report)
     for topic in OUTPUT_TOPICS:
         assert report['topics'][topic]['identical_samples'] == CONFIG.steps + 1
+
+
+def test_a_trial_recorded_under_a_namespace_replays_under_it(sweep, tmp_path):
+    """A sweep's AGC bag (recorded under /left_arm): every command reproduced under it."""
+    root, _ = sweep
+    path = root / 'sweep' / 'bags' / 'agc_least_squares_3kg'
+    bag = read_bag(path)
+    assert f'{SWEEP_NAMESPACE}/joint_states' in bag.topics and '/joint_states' not in bag.topics
+    config, nodes = replay_parameters(bag, None, [])
+    assert config.namespace == SWEEP_NAMESPACE
+    run_replay(path, tmp_path / 'replay', config, nodes, log=lambda *a, **k: None)
+    replayed = read_bag(tmp_path / 'replay')
+    report = compare_outputs(bag, replayed, namespace=SWEEP_NAMESPACE)
+    assert report['identical'] and set(report['topics']) == set(OUTPUT_TOPICS), report
+    assert report['samples'] == config.steps + 1
 
 
 def test_what_if_replay_with_a_higher_adaptation_gain_learns_faster(recorded, tmp_path):

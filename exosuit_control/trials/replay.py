@@ -53,9 +53,6 @@ def replay_parameters(bag: Bag, controller: str | None,
     from exosuit_control.trials.tables import TABLES
 
     config = TrialConfig.from_json(trial_metadata(bag))
-    if config.namespace:
-        raise TrialError(f'{bag.path} is a trial under {config.namespace}: replaying a '
-                         'namespaced trial is not supported yet (exosuit-report reads it)')
     if controller is not None:
         config = replace(config, controller=controller)
     params = node_parameters(config)
@@ -83,6 +80,9 @@ def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParamete
     """Play ``source``'s plant samples to the nodes; record their commands into ``out``.
 
     Returns the player's last status (``missed``, ``resends``, ``stale`` answers).
+
+    A trial recorded under a namespace (``config.namespace``) is replayed under it: the fresh
+    nodes, the player and the recorder in that namespace, its topics as recorded.
     """
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
@@ -91,26 +91,28 @@ def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParamete
     from exosuit_control.ros.nodes.runner import make_executor
 
     bag = read_bag(source)
-    inputs = [t for t in INPUT_TOPICS if t in bag.topics]
-    last = max((s for m in bag.on('/joint_states') if (s := cdr_stamp(m.data)) is not None),
+    ns = config.namespace
+    inputs = [ns + t for t in INPUT_TOPICS if ns + t in bag.topics]
+    outputs = [ns + t for t in OUTPUT_TOPICS]
+    last = max((s for m in bag.on(f'{ns}/joint_states') if (s := cdr_stamp(m.data)) is not None),
                default=0)
     timeout = 60.0 + 30.0 * max(config.duration_s, last * 1e-9)
     custom = {TRIAL_METADATA_KEY: json.dumps(config.to_json()),
               REPLAY_METADATA_KEY: json.dumps({'source': str(source), 'open_loop': True})}
     with isolated_domain() as domain, NodeGraph(
-            domain, extra_args=['--executor', config.executor]) as graph:
+            domain, extra_args=['--executor', config.executor], namespace=ns) as graph:
         graph.start('trial_recorder', {
             'path': str(out), 'storage': storage, 'use_sim_time': True,
-            'topics': ' '.join((*inputs, *OUTPUT_TOPICS, '/diagnostics')),
-            'custom_data': json.dumps(custom)})
+            'topics': ' '.join((*inputs, *outputs, '/diagnostics')),
+            'custom_data': json.dumps(custom)}, remaps=[f'/clock:={ns}/clock'] if ns else [])
         graph.start('agc_controller', nodes['agc_controller'])
         graph.start('cable_transmission', nodes['cable_transmission'])
         graph.start('trial_player', {'bag': str(source), 'mode': 'lockstep',
                                      'topics': ' '.join(inputs), 'autostart': False,
-                                     'lockstep_topic': '/motor_torque_cmd',
+                                     'lockstep_topic': f'{ns}/motor_torque_cmd',
                                      'exit_when_done': False})  # stopped with the rest
         with ros_context(domain) as context:
-            watcher = TrialObserver(context=context)
+            watcher = TrialObserver(context=context, namespace=ns)
             executor = make_executor(config.executor, context)
             executor.add_node(watcher)
             deadline = time.monotonic() + timeout
@@ -142,7 +144,7 @@ def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParamete
             def recorded() -> bool:
                 rec = status.get('trial_recorder', {})
                 return rec.get('complete') == 'true' and all(
-                    int(rec.get(f'newest {t}', -1)) >= last for t in OUTPUT_TOPICS)
+                    int(rec.get(f'newest {t}', -1)) >= last for t in outputs)
 
             if not spin_until(recorded, 'the recorder', limit=10.0):
                 log('  warning: the recorder did not get every command the nodes report')
@@ -203,7 +205,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if player is None:
             return status
         report = compare_outputs(source, read_bag(out), ArmParams(
-            payload_mass=config.payload_kg).sigma, args.window)
+            payload_mass=config.payload_kg).sigma, args.window, config.namespace)
     report['bag'] = str(args.out) if args.out else None
     report['overrides'] = list(args.param)
     report['controller'] = config.controller

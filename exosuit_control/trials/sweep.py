@@ -22,6 +22,7 @@ from exosuit_control.trials.bags import STORAGES
 from exosuit_control.trials.cli import (
     add_deployment_arguments,
     add_gc_arguments,
+    add_namespace_argument,
     add_sensor_arguments,
     check_deployment,
     check_node_parameters,
@@ -110,6 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--storage', choices=STORAGES, default='mcap',
                         help='bag storage plugin (default: %(default)s)')
     add_deployment_arguments(parser)
+    add_namespace_argument(parser)
     parser.add_argument('--out', type=Path, required=True, metavar='DIR',
                         help='where to write: DIR/bags/<trial>, DIR/summary.json, '
                         'DIR/summary.csv and the figures (required)')
@@ -122,7 +124,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     check_deployment(parser, args.deployment)
     base = TrialConfig(duration_s=args.duration, rate_hz=args.rate, reference=args.reference,
                        deployment=args.deployment, gc_error=args.gc_error,
-                       gc_payload=args.gc_payload, sensors=args.sensors, seed=args.seed)
+                       gc_payload=args.gc_payload, sensors=args.sensors, seed=args.seed,
+                       namespace=args.namespace)
     configs = conditions(args.payloads, args.controllers, args.estimators, base)
     options = {**TRIAL_OPTIONS, 'payload_mass': '--payloads', 'gc.payload_mass': '--payloads',
                'mode': '--controllers', 'estimator.kind': '--estimators'}

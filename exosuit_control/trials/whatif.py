@@ -106,10 +106,11 @@ def _difference(old: Sequence[float], new: Sequence[float]) -> SeriesDifference:
 
 
 def compare_outputs(recorded: Bag, replayed: Bag, sigma_true: float | None = None,
-                    window_s: float | None = None) -> dict[str, Any]:
+                    window_s: float | None = None, namespace: str = '') -> dict[str, Any]:
     """Per output topic and field, how the replayed commands differ from the recorded ones.
 
     ``window_s`` limits the comparison to samples stamped before it (e.g. the learning phase).
+    ``namespace``: the trial's (its topics are under it; the report names them without).
     With ``sigma_true``, also |σ̂ − σ|/σ of both at the last compared sample. ``samples``
     counts the recorded sample stamps compared, ``differing_samples`` those at which a command
     of any output topic is not the recorded one's bytes (or is missing).
@@ -118,13 +119,14 @@ def compare_outputs(recorded: Bag, replayed: Bag, sigma_true: float | None = Non
     compared: set[int] = set()
     differing: set[int] = set()
     for topic in OUTPUT_TOPICS:
-        if topic not in recorded.topics:
+        full = namespace + topic
+        if full not in recorded.topics:
             continue
-        old, new = first_by_stamp(recorded, topic), first_by_stamp(replayed, topic)
+        old, new = first_by_stamp(recorded, full), first_by_stamp(replayed, full)
         stamps = sorted(s for s in old if window_s is None or s < window_s * 1e9)
         missing = [s for s in stamps if s not in new]
         common = [s for s in stamps if s in new]
-        msgtype = recorded.topics[topic].msgtype
+        msgtype = recorded.topics[full].msgtype
         old_values = [_values(topic, msgtype, old[s]) for s in common]
         new_values = [_values(topic, msgtype, new[s]) for s in common]
         identical = sum(old[s] == new[s] for s in common)

@@ -152,9 +152,11 @@ class TrialRecorderNode(CountingNode):
             if not infos:
                 continue
             # Until a participant's node names arrive, rmw calls its endpoints' node unknown.
-            known = {i.node_name for i in infos} - {UNKNOWN_NODE, ''}
+            # Publishers by the name their /diagnostics status has (namespace/node).
+            named = [i for i in infos if i.node_name not in (UNKNOWN_NODE, '')]
+            known = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'.lstrip('/') for i in named}
             self.check.on_publishers(topic, known)
-            if len(known) < len({i.node_name for i in infos}):
+            if len(named) < len(infos):
                 self._unnamed.add(topic)
             else:
                 self._unnamed.discard(topic)
