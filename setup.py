@@ -11,7 +11,8 @@ setup(
     version='0.1.0',
     packages=['exosuit_control', 'exosuit_control.control', 'exosuit_control.ros',
               'exosuit_control.ros.nodes', 'exosuit_control.trials', 'exosuit_sim'],
-    package_data={'exosuit_control': ['py.typed'], 'exosuit_sim': ['py.typed', 'data/*']},
+    package_data={'exosuit_control': ['py.typed', 'ros/fastdds_profile.xml'],
+                  'exosuit_sim': ['py.typed', 'data/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),

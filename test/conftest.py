@@ -30,6 +30,22 @@ CATALOGUE = ROOT / 'build' / 'fault_catalogue.json'
 docs/results/ and the table in docs/safety.md."""
 
 
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    """In a pytest-xdist worker: hand this worker's catalogue counts to the controller."""
+    workeroutput = getattr(session.config, 'workeroutput', None)
+    if workeroutput is not None:
+        workeroutput['faults'] = json.dumps(FAULTS)
+
+
+@pytest.hookimpl(optionalhook=True)  # an xdist hook: only called where xdist runs the suite
+def pytest_testnodedown(node: Any, error: Any) -> None:
+    """In the xdist controller: add up a finished worker's catalogue counts."""
+    for name, (tried, survived) in json.loads(
+            getattr(node, 'workeroutput', {}).get('faults', '{}')).items():
+        before = FAULTS.get(name, (0, 0))
+        FAULTS[name] = (before[0] + tried, before[1] + survived)
+
+
 def pytest_terminal_summary(terminalreporter: Any) -> None:
     """Print the fault catalogue's tried/survived counts and write them for docs/safety.md."""
     if not FAULTS:

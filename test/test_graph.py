@@ -412,6 +412,33 @@ def test_nodes_are_installed_where_ros2_run_looks():
     assert Path(get_package_prefix('exosuit_control')) == prefix
 
 
+def test_every_node_process_gets_the_suits_dds_profile_unless_the_user_names_one(tmp_path):
+    """The packaged Fast DDS profile (a 5 s participant lease: a killed node's endpoints go
+    in seconds, not 20 s) reaches every node process; a user's own profile wins."""
+    import xml.etree.ElementTree as ElementTree
+
+    from exosuit_control.ros import dds
+    from exosuit_control.trials.graph import ros_environment
+
+    env = ros_environment(7, base={})
+    profile = Path(env['FASTRTPS_DEFAULT_PROFILES_FILE'])
+    assert profile == dds.PROFILE and profile.is_file()
+    ns = {'f': 'http://www.eprosima.com'}
+    lease = ElementTree.parse(profile).find('.//f:leaseDuration/f:sec', ns)
+    assert lease is not None and int(lease.text or 0) == 5
+    own = str(tmp_path / 'mine.xml')
+    for name in dds.PROFILE_VARIABLES:
+        env = ros_environment(7, base={name: own})
+        assert [v for v in dds.PROFILE_VARIABLES if v in env] == [name] and env[name] == own
+    result = subprocess.run(  # an installed node process sets it for itself too
+        [sys.executable, '-c', 'import os; from exosuit_control.ros.nodes.runner import init; '
+         'init([]); print(os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"])'],
+        env={k: v for k, v in ros_environment(7).items() if k not in dds.PROFILE_VARIABLES},
+        capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert Path(result.stdout.strip()) == dds.PROFILE
+
+
 def test_the_suite_puts_a_prefix_holding_the_package_first_and_keeps_the_others(tmp_path):
     venv, other = tmp_path / 'venv', tmp_path / 'other'
     index = venv / 'share' / 'ament_index' / 'resource_index' / 'packages'

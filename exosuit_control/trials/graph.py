@@ -29,6 +29,8 @@ import tempfile
 import time
 from typing import Any, IO
 
+from exosuit_control.ros.dds import use_suit_profile
+
 PACKAGE = 'exosuit_control'
 NODE_MODULES = {
     'arm_plant': 'exosuit_control.ros.nodes.arm_plant',
@@ -106,6 +108,7 @@ def ros_environment(domain: int, base: Mapping[str, str] | None = None) -> dict[
     env.pop('ROS_LOCALHOST_ONLY', None)  # deprecated in Jazzy; conflicts with the above
     env['PYTHONUNBUFFERED'] = '1'
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    use_suit_profile(env)
     # The ROS wheels' bootstrapper sets LD_LIBRARY_PATH once and marks it done for every child.
     # Something imported since (the opensim wheel does) may have rewritten LD_LIBRARY_PATH, so
     # let each node process compute its own again.

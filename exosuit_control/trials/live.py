@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
+from exosuit_control.ros.dds import use_suit_profile
 from exosuit_control.trials.config import (
     node_parameters,
     ParameterValue,
@@ -249,6 +250,7 @@ def ros_context(domain: int) -> Iterator[Context]:
     wanted = {k: v for k, v in ros_environment(domain).items() if k.startswith('ROS_')}
     saved = {k: v for k, v in os.environ.items() if k.startswith('ROS_')}
     context = rclpy.Context()
+    use_suit_profile(os.environ)  # kept: Fast DDS reads it at its first participant only
     try:
         for key in saved.keys() - wanted.keys():
             del os.environ[key]

@@ -27,6 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from exosuit_control.ros import interrupts
+from exosuit_control.ros.dds import use_suit_profile
 from exosuit_control.ros.params import ParameterError
 
 EXECUTORS = ('events', 'single')
@@ -120,6 +121,7 @@ def init(argv: Sequence[str]) -> None:
     (``spin``); the nodes are destroyed, then the context is shut down.
     """
     interrupts.install()
+    use_suit_profile(os.environ)  # before the first participant: Fast DDS reads it once
     rclpy.init(args=list(argv), signal_handler_options=SignalHandlerOptions.NO)
 
 
