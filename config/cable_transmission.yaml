@@ -11,7 +11,7 @@
     recovery_hold: 0.2
     watchdog_steps: 2
     recovery_steps: 100
-    silence_timeout: 1.0
+    silence_timeout: 5.0
     stamp_tolerance: 0.1
     strap_half_width: 0.05
     strap_distance: 0.1

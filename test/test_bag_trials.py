@@ -304,32 +304,35 @@ def test_report_regenerates_the_sweep_identically_from_its_bags(sweep):
 
 def test_two_lockstep_trials_record_identical_messages(recorded, sweep):
     """The fixture's trial (four node processes) and the sweep's AGC trial (every node in the
-    sweep's process) have the same configuration but for the deployment."""
+    sweep's process, under /left_arm) have the same configuration but for the deployment and
+    the namespace: the same bytes on every topic, the namespace's topics under it."""
     _, path = recorded
     root, _ = sweep
     first, second = read_bag(path), read_bag(root / 'sweep' / 'bags' / 'agc_least_squares_3kg')
     assert trial_metadata(first) == asdict(CONFIG)
-    assert trial_metadata(second) == {**asdict(CONFIG), 'deployment': 'in-process'}
+    assert trial_metadata(second) == {**asdict(CONFIG), 'deployment': 'in-process',
+                                      'namespace': SWEEP_NAMESPACE}
     compared = set(first.topics) - set(WALL_CLOCK_TOPICS)
-    assert compared == set(second.topics) - set(WALL_CLOCK_TOPICS)
+    assert {SWEEP_NAMESPACE + t for t in compared} == set(second.topics) - set(WALL_CLOCK_TOPICS)
     assert compared >= {*TRIAL_TOPICS, '/clock'}
-    assert_same_messages(first, second, compared)
+    assert_same_messages(first, second, compared, SWEEP_NAMESPACE)
 
 
-def assert_same_messages(first, second, topics):
-    """Each topic's messages in both bags are the same bytes, stamp for stamp."""
+def assert_same_messages(first, second, topics, namespace=''):
+    """Each topic's messages in both bags are the same bytes, stamp for stamp (in ``second``
+    under ``namespace``)."""
     for topic in sorted(topics):
         # Resends (wall-clock driven) repeat a sample: compare each stamp's content, and that
         # every repeat is the same bytes.
-        for bag in (first, second):
-            by_stamp = first_by_stamp(bag, topic)
+        for bag, name in ((first, topic), (second, namespace + topic)):
+            by_stamp = first_by_stamp(bag, name)
             last = max(by_stamp)
             # One wall-clock exception: once the finished plant has been silent for
             # silence_timeout, cable_transmission takes its last command back (zero torque,
             # same stamp) — safety, so whether the bag holds it depends on when it closed.
-            assert all(m.data == by_stamp[cdr_stamp(m.data)] for m in bag.on(topic)
-                       if not (topic == '/motor_torque_cmd' and cdr_stamp(m.data) == last)), topic
-        assert first_by_stamp(first, topic) == first_by_stamp(second, topic), topic
+            assert all(m.data == by_stamp[cdr_stamp(m.data)] for m in bag.on(name)
+                       if not (topic == '/motor_torque_cmd' and cdr_stamp(m.data) == last)), name
+        assert first_by_stamp(first, topic) == first_by_stamp(second, namespace + topic), topic
 
 
 def test_two_lockstep_trials_with_realistic_sensors_and_one_seed_record_identical_messages(

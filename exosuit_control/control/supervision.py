@@ -360,6 +360,13 @@ class ControllerSupervisor(_Supervisor):
         return None
 
 
+SILENCE_TIMEOUT = 5.0
+"""Lockstep: how long a running plant may be silent (no sample, no resend) before the cable
+takes its last command back, s of wall time. Long, because a lockstep plant is a simulation
+(whatever the cable answers, nothing pulls on an arm) and one starved of CPU on a loaded
+machine is late, not dead: at 1 s a load of 15 made trials differ from the offline loop."""
+
+
 class CableSupervisor(_Supervisor):
     """The cable node's decisions: answers each plant sample with a motor torque, zero on any
     fault (see ``nodes.cable_transmission`` for the behaviour in full)."""
@@ -367,7 +374,7 @@ class CableSupervisor(_Supervisor):
     TOPICS = {'joint': '/joint_states', 'assist': '/assist_torque_cmd'}
 
     def __init__(self, drive: CableDrive, timing: LoopTiming, watch: WatchdogSettings,
-                 silence_timeout: float = 1.0) -> None:
+                 silence_timeout: float = SILENCE_TIMEOUT) -> None:
         super().__init__(timing, watch, self.TOPICS)
         self.drive = drive
         self.silence_timeout = silence_timeout

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
-from exosuit_control.ros.dds import use_suit_profile
+from exosuit_control.ros.dds import PROFILE_VARIABLES
 from exosuit_control.trials.config import (
     node_parameters,
     ParameterValue,
@@ -241,16 +241,20 @@ def ros_context(domain: int) -> Iterator[Context]:
     exit.
 
     rcl reads the discovery range and static peers from the environment, and only in
-    ``rcl_init``: the ``ROS_`` variables of ``graph.ros_environment`` are set for that call and
-    put back right after, so the caller's environment (another test's domain) stays as it was.
+    ``rcl_init``, and Fast DDS its profile file at the process's first participant (made in
+    there): the ``ROS_`` variables and the DDS profile of ``graph.ros_environment`` are set for
+    that call and put back right after, so the caller's environment (another test's domain)
+    stays as it was.
     """
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    wanted = {k: v for k, v in ros_environment(domain).items() if k.startswith('ROS_')}
-    saved = {k: v for k, v in os.environ.items() if k.startswith('ROS_')}
+    def ours(key: str) -> bool:  # what rcl and Fast DDS read at init (the DDS profile too)
+        return key.startswith('ROS_') or key in PROFILE_VARIABLES
+
+    wanted = {k: v for k, v in ros_environment(domain).items() if ours(k)}
+    saved = {k: v for k, v in os.environ.items() if ours(k)}
     context = rclpy.Context()
-    use_suit_profile(os.environ)  # kept: Fast DDS reads it at its first participant only
     try:
         for key in saved.keys() - wanted.keys():
             del os.environ[key]

@@ -17,6 +17,7 @@ from exosuit_control.control.supervision import (
     Command,
     later_faults,
     LoopTiming,
+    SILENCE_TIMEOUT,
     WatchdogSettings,
 )
 from exosuit_control.ros import qos
@@ -67,9 +68,9 @@ PARAMETERS = (
     Param('recovery_steps', WatchdogSettings.recovery_steps,
           'Lockstep: valid steps needed before torque resumes', '', 0,
           100000, live=True),
-    Param('silence_timeout', 1.0, 'Lockstep: a running plant silent this long (wall time, '
-          'no sample or resend) trips the watchdog and takes the last command back', 's',
-          1e-3, 60.0, live=True),
+    Param('silence_timeout', SILENCE_TIMEOUT, 'Lockstep: a running plant silent this long '
+          '(wall time, no sample or resend) trips the watchdog and takes the last command back',
+          's', 1e-3, 60.0, live=True),
     Param('stamp_tolerance', LoopTiming.stamp_tolerance,
           "Realtime: input stamped farther than this from the node's "
           'clock is refused', 's', 1e-3, 10.0),
