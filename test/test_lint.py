@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Code quality gates that CI enforces: ruff, mypy (strict on the pure modules), generated docs."""
 
 from pathlib import Path
@@ -5,6 +7,7 @@ import subprocess
 import sys
 
 from importgraph import module_path, pure_modules
+from lint_scope import PENDING
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -16,12 +19,17 @@ def run(*cmd):
 
 def test_ruff():
     run(sys.executable, '-m', 'ruff', 'check', 'exosuit_control', 'exosuit_sim', 'test', 'tools',
-        'launch')
+        'bench', 'launch', 'setup.py', '--extend-exclude', ','.join(PENDING))
+    # The files still waiting for the lint pass (lint_scope.PENDING): every rule but the import
+    # order, docstring, comprehension and builtin-shadowing rules that pass brought in.
+    run(sys.executable, '-m', 'ruff', 'check', '--extend-ignore', 'I,D,C4,A', *PENDING)
 
 
 def test_mypy_strict_on_every_pure_module():
-    """Strict typing wherever the import graph finds no ROS: exosuit_sim, exosuit_control.control
-    and the pure modules of the other layers (wire codec, bags, results, ...)."""
+    """
+    Strict typing wherever the import graph finds no ROS: exosuit_sim, exosuit_control.control
+    and the pure modules of the other layers (wire codec, bags, results, ...).
+    """
     paths = [str(module_path(m).relative_to(ROOT)) for m in pure_modules()]
     assert 'exosuit_control/control/supervision.py' in paths and 'exosuit_sim/plant.py' in paths
     run(sys.executable, '-m', 'mypy', '--strict', *paths)
