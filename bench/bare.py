@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Bare rclpy baseline: the graph's control loop with nothing but rclpy in it.
 
 Three nodes with the graph's loop topics, message types and QoS profiles

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The project's control loop against bare rclpy, measured in the same run: prints the figures.
 
     .venv/bin/python bench/perf.py [--repeat 3] [--duration 4] [--only lockstep,realtime,...]

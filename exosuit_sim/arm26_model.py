@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Where OpenSim's arm26 model file is: the one osim-rl ships, or an explicit override.
 
 ``exosuit_sim`` never reads the ``.osim`` at run time (its figures are packaged in

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The cable as physics: a single flexor cable through a Bowden sheath, motor torque τ_m → elbow
 torque τ_a (the plant's side; the drive that computes τ_m is ``exosuit_control.control.drive``).
 

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Muscle heat and work rates: Umberger et al. 2003/Umberger 2010, and Bhargava et al. 2004.
 
 Both give a muscle's metabolic power as heat rates plus the contractile element's mechanical

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Metabolic energy of a trial: a model per sample, integrated over sample time (no ROS).
 
 ``make_energy_model`` names the models the monitor can run; ``EnergyAccumulator`` adds up the

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Static optimisation of one joint torque over muscles whose torque is linear in activation.
 
 With the muscle model of ``exosuit_sim.muscles`` each muscle's torque at a given instant is

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """First metabolic model: two lumped elbow muscles with Bhargava et al. (2004) heat rates.
 
 What it is, plainly: the human torque τ_h is produced by *one* lumped flexor (standing for

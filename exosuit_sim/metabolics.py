@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Metabolic power of the elbow muscles from elbow kinematics and the human's elbow torque.
 
 The paper's Eq. mct, Ė = Ḃ + Ȧ + Ṁ + Ṡ + Ẇ, for arm26's six elbow muscles, per sample:

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The six elbow muscles of OpenSim's arm26: parameters, path geometry and Hill-type force.
 
 Data come from ``exosuit_sim/data/arm26_elbow.json``, which ``tools/derive_arm26.py``

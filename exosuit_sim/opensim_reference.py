@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """OpenSim's own metabolic probes on arm26, fed the kinematics and activations we use.
 
 Needs the ``opensim`` extra (``pip install .[opensim]``). Builds from an arm26 ``.osim`` file:

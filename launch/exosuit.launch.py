@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The exosuit graph (arm plant, AGC controller, cable transmission, metabolic monitor).
 
     ros2 launch exosuit_control exosuit.launch.py [namespace:=/left_arm] [controller:=agc]

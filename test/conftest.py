@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Shared fixtures: every test process gets its own ROS domain, kept on localhost."""
 
 from __future__ import annotations

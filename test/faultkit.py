@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The fault harness: real node processes on a domain of their own, a fake plant in this process.
 
 `FakePlant` plays the plant in lockstep from the pure model, so a test can corrupt exactly what

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """A watcher for test_two_hosts.py, run inside a network namespace: one line per sample.
 
     hostprobe.py        prints "<stamp ns> <motor torque N·m>" for every /joint_states sample

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Arm dynamics (Eq. 1), reference trajectories and the simulated human."""
 
 import math

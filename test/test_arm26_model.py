@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Finding the arm26 model: osim-rl's installed copy, or an explicit override (no OpenSim)."""
 
 import hashlib

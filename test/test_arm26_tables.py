@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The packaged arm26 figures against the model they come from (needs the opensim extra)."""
 
 import importlib.util

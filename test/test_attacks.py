@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The safety chain under attack: crafted messages and requests from other processes on the
 domain, against the real node processes.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Trials recorded through trial_recorder (separate processes, lockstep): round trips through
 rosbags and the mcap library, sqlite3, SIGINT and SIGKILL of the recorder, determinism,
 what-if replay, and the sweep regenerated from its bags by exosuit-report.

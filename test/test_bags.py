@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The pure bag layer: write, flush, read closed and unfinished bags, recover; the loss check;
 what-if comparisons. No ROS graph: messages are serialised with the rosbags typestore."""
 

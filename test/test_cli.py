@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The command lines: every option described with its default, and every value that becomes a
 node parameter checked against that node's table before any process starts (exit 2, argparse's
 usage and error naming the option and the value), as are paths that would be overwritten.

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Umberger 2010 and Bhargava 2004 heat and work rates against hand-computed values."""
 
 import math

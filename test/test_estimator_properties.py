@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Estimator guards, property-based: any floats in, a finite and bounded state out.
 
 The properties hold for any sequence of samples (regressor, torque, dt) drawn from all floats,

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Estimators: the discrete laws against hand-computed steps, stability and convergence."""
 
 import math

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Property-based tests of the safety gates and the nodes' decisions: any input, no escape.
 
 Whatever stamps, floats, publisher counts and times come in, in any order: no exception

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The safety gates and the nodes' decision logic, without ROS: hand-made cases.
 
 ``test_gate_properties.py`` throws arbitrary input at the same pieces; the fault catalogue

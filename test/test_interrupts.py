@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Ctrl-C and SIGTERM in the command-line tools: KeyboardInterrupt, but never mid-spin."""
 
 from __future__ import annotations

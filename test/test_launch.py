@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """launch/exosuit.launch.py against a minimal stand-in for ``launch`` and ``launch_ros``.
 
 Neither is on the package index, so this runs the file's own logic with stand-ins that record

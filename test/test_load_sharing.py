@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Static optimisation: exact torque when feasible, optimal against SLSQP, reserve if not."""
 
 import random

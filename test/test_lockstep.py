@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The lockstep handshake the plant and the trial player share (``ros.lockstep``)."""
 
 from exosuit_control.ros.lockstep import Handshake, MISSED, RESEND

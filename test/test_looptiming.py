@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """LoopTiming and deployment specs: the bookkeeping behind the performance figures (no ROS)."""
 
 import math

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """MuscleMetabolicModel: interface, torque balance, reserve, determinism, robustness, trials."""
 
 import dataclasses

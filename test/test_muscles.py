@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Hill-type muscle curves at known points, rigid-tendon fibre kinematics, the path tables."""
 
 import math

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The same sensor fault offline and through the node graph gives the same commands.
 
 The offline loop (``control.offline.run_loop``) runs the nodes' own decisions

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Our trial energy against OpenSim's own metabolic probes on the same inputs (opensim extra).
 
 Same kinematics (the unassisted trial of ``run_loop``) and the same activations (our load

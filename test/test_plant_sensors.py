@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """arm_plant with sensor models: measurements on the control topics, the truth beside them.
 
 In-process (one executor, lockstep): a probe answers every sample with a zero motor command, so

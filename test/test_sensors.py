@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The sensor models (``exosuit_sim.sensors``) against their own parameters, no ROS.
 
 Statistics use a fixed seed and 20 000 samples: a sample σ's relative standard error is then

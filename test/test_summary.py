@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The trial summary's typed form and its JSON: the keys and their order stay those every
 ``summary.json`` and ``--summary-json`` file has; ``from_json`` reads back what ``to_json`` wrote.
 

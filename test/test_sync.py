@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """StampJoin: one joined sample per publication, whatever the arrival order."""
 
 from exosuit_control.control.sync import StampJoin

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Cable transmission against hand-derived values (Table 2: a = 0.05, b = 0.1, R_m = 0.03)."""
 
 import math

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Two hosts over DDS: the plant on one, controller + cable drive on the other, in real time.
 
 The hosts are two network namespaces joined by a veth pair, each with nothing but its loopback

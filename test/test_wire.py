@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The wire codec against rclpy's own serialiser, both ways, and the wire parsers against the
 message parsers: same values, same refusals (no ROS graph needed)."""
 

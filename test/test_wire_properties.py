@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Properties of the wire codec, with hypothesis: whatever bytes arrive, the readers and the
 conversions wire parsers refuse them with ``WireFormatError``/``MalformedMessage`` or read them,
 never anything else; what ``wire`` writes it reads back bit for bit; what rclpy's serialiser

@@ -1,4 +1,6 @@
 #!/usr/bin/env python3
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Derive the elbow-muscle figures that ``exosuit_sim`` ships from an OpenSim arm26 model.
 
 Reads an ``.osim`` file with the ``opensim`` wheel (``pip install .[opensim]``) and writes

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The cable drive: the requested elbow torque τ_a → a motor torque τ_m = G⁻¹·τ_a, within limits.
 
 The cable's physics (h(θ), r(θ), G(θ, θ̇_m), the sign convention) is ``exosuit_sim.cable``; this

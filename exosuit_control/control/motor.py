@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The motor driver's own stage: limits that hold whatever the nodes before it send (no ROS).
 
 A real driver enforces these in firmware; here the simulated plant stands in for the driver and

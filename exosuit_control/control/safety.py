@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Safety gates shared by the controller, the cable drive and the monitor (no ROS, no clocks).
 
 Every fault ends in zero motor torque: these pieces decide *when*; the nodes only wire ROS to

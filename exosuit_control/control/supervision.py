@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """What the controller and the cable node decide, message by message (no ROS, time passed in).
 
 The nodes only wire ROS to these: each subscription callback hands its parsed message (or the

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Join several stamped streams into one sample per stamp (no ROS, no threads)."""
 
 from __future__ import annotations

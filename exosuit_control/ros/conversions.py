@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Messages ↔ plain values. The only module besides the nodes that knows message layouts.
 
 Every ``*_from_msg`` raises ``MalformedMessage`` (a ``ValueError``) for a message the graph

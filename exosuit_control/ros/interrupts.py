@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Ctrl-C and SIGTERM for the command-line tools: ``KeyboardInterrupt``, never inside rclpy.
 
 Python runs a signal handler at the next bytecode of the main thread. While an rclpy executor

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The lockstep handshake, written once for the plant and the trial player (no ROS).
 
 A lockstep publisher sends one sample at a time and goes on only when the answer stamped with

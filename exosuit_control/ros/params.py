@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Declarative parameter tables: one row per parameter, descriptors and validation from it.
 
 Each node lists its parameters once (name, default, unit, range or choices, description, live

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The graph's message types in their wire format, read and written without message objects.
 
 ROS 2's DDS middlewares (rmw_fastrtps here) send a message as its CDR serialisation (OMG XCDR

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """rosbag2 bags (Jazzy, metadata version 9) written with ``rosbags``' Writer; no ROS needed.
 
 * ``BagWriter`` writes wire bytes as they came (nothing is re-serialised) to ``mcap`` (default)

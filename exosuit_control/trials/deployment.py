@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Which of the graph's nodes share a process: deployment specs (no ROS).
 
 A spec lists processes separated by ``,``, the nodes of one process joined by ``+``; nodes may

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Start the node graph as separate processes on an isolated ROS domain, and always stop it.
 
 Used by ``exosuit-trial`` and by the tests; no ``launch`` needed.

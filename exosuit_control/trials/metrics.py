@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Trial metrics: human effort, tracking, estimation error, and the paper's % reductions."""
 
 from __future__ import annotations

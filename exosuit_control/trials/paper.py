@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The paper's figures our trials are compared with (no ROS)."""
 
 from __future__ import annotations

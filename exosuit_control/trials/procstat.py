@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """CPU time and peak memory of a process, from Linux ``/proc`` (no ROS).
 
 ``cpu_seconds`` is user + system time of all the process's threads (DDS threads included);

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """What a trial's summary and plots are computed from, filled the same way live and from a bag.
 
 ``Recording`` holds the trial's samples by stamp. The live trial fills it from the messages its

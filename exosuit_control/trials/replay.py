@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """exosuit-replay: feed a recorded trial's plant samples to a fresh controller and cable.
 
 What-if replay, open loop: the recorded plant samples are played in lockstep (``trial_player``)

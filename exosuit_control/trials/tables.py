@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The nodes' parameter tables, for the trial tooling to check values before a node starts.
 
 A node's table lives in the node's own module, beside the class whose datasheet it is

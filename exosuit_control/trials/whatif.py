@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """What-if replay, the pure part: parameter overrides and how new commands differ from old ones.
 
 The replay is open loop: the recorded plant samples (which carry the torques the *recorded*

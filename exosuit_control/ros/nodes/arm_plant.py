@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """arm_plant: the simulated forearm, human and cable; owns sim time in lockstep."""
 
 from __future__ import annotations

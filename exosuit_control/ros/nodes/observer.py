@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The trial's observer: records what the graph publishes, for the summary (not an executable)."""
 
 from __future__ import annotations

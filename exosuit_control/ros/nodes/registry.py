@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The graph's four nodes by name: their classes, imported on demand, and built together.
 
 ``exosuit_suit`` builds the nodes it is told to run with ``make_nodes``, and so does a trial that

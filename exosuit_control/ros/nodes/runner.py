@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The Jazzy ``main()`` idiom shared by every node executable.
 
 ``rclpy.init`` → build the node → spin → on Ctrl-C, SIGTERM or external shutdown destroy the

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """exosuit_suit: several of the graph's nodes in one process, on one executor.
 
 A real suit runs its controller and cable drive on one board; this executable deploys any

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """trial_player: publishes a bag's topics again, at recorded timing or in lockstep."""
 
 from __future__ import annotations

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """trial_recorder: records topics of the graph into a rosbag2 bag, wire bytes as received."""
 
 from __future__ import annotations
