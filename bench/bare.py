@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Bare rclpy baseline: the graph's control loop with nothing but rclpy in it.
+"""
+Bare rclpy baseline: the graph's control loop with nothing but rclpy in it.
 
 Three nodes with the graph's loop topics, message types and QoS profiles
 (``exosuit_control.ros.qos``; the only other project module used is ``looptiming``, which
@@ -37,6 +38,8 @@ import struct
 import sys
 import time
 
+from exosuit_control.ros import qos, wire
+from exosuit_control.ros.looptiming import LoopTiming
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -46,9 +49,6 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
-
-from exosuit_control.ros import qos, wire
-from exosuit_control.ros.looptiming import LoopTiming
 
 ROLES = ('plant', 'controller', 'transmission')
 NS = 1_000_000_000

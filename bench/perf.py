@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The project's control loop against bare rclpy, measured in the same run: prints the figures.
+"""
+The project's control loop against bare rclpy, measured in the same run: prints the figures.
 
     .venv/bin/python bench/perf.py [--repeat 3] [--duration 4] [--only lockstep,realtime,...]
         [--json PATH] [--markdown]
@@ -44,8 +45,6 @@ import threading
 import time
 from typing import Any
 
-import pure  # bench/pure.py, next to this script
-
 from exosuit_control.trials.config import node_parameters, TrialConfig
 
 # exosuit_control is the installed package (scripts/bootstrap), as in the node processes.
@@ -53,6 +52,7 @@ from exosuit_control.trials.deployment import parse_deployment
 from exosuit_control.trials.graph import isolated_domain, NodeGraph
 from exosuit_control.trials.live import ros_context, run_trial, set_parameters
 from exosuit_control.trials.procstat import cpu_seconds, peak_rss_mb
+import pure  # bench/pure.py, next to this script
 
 ROOT = Path(__file__).resolve().parent.parent
 BARE = str(ROOT / 'bench' / 'bare.py')
@@ -75,9 +75,11 @@ project's wire fast path, and a one-message-per-hop ping loop without and with i
 
 
 class CpuSampler:
-    """Samples the CPU time of some processes every 10 ms on a thread, so that the CPU used
+    """
+    Samples the CPU time of some processes every 10 ms on a thread, so that the CPU used
     in any window of wall time (``time.monotonic``, the same clock in every process) can be
-    read afterwards."""
+    read afterwards.
+    """
 
     def __init__(self, pids: dict[str, int]) -> None:
         self.pids = pids
@@ -102,7 +104,7 @@ class CpuSampler:
     def cpu_pct(self, start: float, end: float) -> dict[str, float]:
         inside = [s for s in self.samples if start <= s[0] <= end]
         if len(inside) < 2:
-            return {n: math.nan for n in self.pids}
+            return dict.fromkeys(self.pids, math.nan)
         (t0, c0), (t1, c1) = inside[0], inside[-1]
         return {n: 100.0 * (c1[n] - c0[n]) / (t1 - t0) for n in self.pids}
 
@@ -150,17 +152,18 @@ def project_lockstep(deployment: str, steps: int, executor: str = 'events') -> d
 
 def project_realtime(deployment: str, rate: float, duration: float,
                      executor: str = 'events', settle: float = 0.5) -> dict[str, Any]:
-    """The graph with the plant on a wall timer; the plant's timing figures, CPU, RSS.
+    """
+    The graph with the plant on a wall timer; the plant's timing figures, CPU, RSS.
 
     ``deployment``: a spec of ``exosuit_control.trials.deployment``, optionally followed by
-    ``MONITOR_NICE`` (the monitor's own process started with ``--nice``)."""
+    ``MONITOR_NICE`` (the monitor's own process started with ``--nice``).
+    """
     from diagnostic_msgs.msg import DiagnosticArray
+    from exosuit_control.ros import qos
+    from exosuit_control.ros.nodes.runner import make_executor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
-
-    from exosuit_control.ros import qos
-    from exosuit_control.ros.nodes.runner import make_executor
 
     # Every node in real-time mode: the safety watchdogs then run on wall time, as on a suit.
     config = TrialConfig(controller='agc', payload_kg=3.0, duration_s=duration, rate_hz=rate,

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""µs per call of the pure layer, one loop of each on this machine (no ROS).
+"""
+µs per call of the pure layer, one loop of each on this machine (no ROS).
 
     .venv/bin/python bench/pure.py [--samples N]     # the installed package (scripts/bootstrap)
 

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""One-degree-of-freedom forearm with a payload in the hand (the paper's Eq. 1).
+"""
+One-degree-of-freedom forearm with a payload in the hand (the paper's Eq. 1).
 
     I_e·θ̈ + b_e·θ̇ + σ·g·sin θ = τ_h + τ_a,    σ = m_e·l_c + M·(l_e + l_w)
 

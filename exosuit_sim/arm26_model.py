@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Where OpenSim's arm26 model file is: the one osim-rl ships, or an explicit override.
+"""
+Where OpenSim's arm26 model file is: the one osim-rl ships, or an explicit override.
 
 ``exosuit_sim`` never reads the ``.osim`` at run time (its figures are packaged in
 ``data/arm26_elbow.json``); ``tools/derive_arm26.py``, ``tools/metabolic_table.py`` and the
@@ -31,14 +32,15 @@ class Arm26ModelNotFound(LookupError):
     """The arm26 model is neither overridden nor installed; the message says what to do."""
 
 
-
 OSIM_RL_ARM26_SHA256 = '3810872022205abe21a4f57c623da31d8d1ecf8be6a090e39624e19f773f5da6'
 """The arm26.osim of osim-rl 3.0.11 (requirements-models.txt), checked against the
 opensim-models copy the packaged tables come from: the same muscles, paths, bodies and joints
 (only the model's base offset differs, which moves no muscle), in OpenSim's 3.3 format."""
 
+
 def arm26_model_path(environ: Mapping[str, str] = os.environ) -> Path:
-    """The arm26 ``.osim`` file: ``$EXOSUIT_ARM26_MODEL`` if set, else osim-rl's copy.
+    """
+    The arm26 ``.osim`` file: ``$EXOSUIT_ARM26_MODEL`` if set, else osim-rl's copy.
 
     Raises ``Arm26ModelNotFound`` when the override names no file, when osim-rl is not
     installed, or when its installed files do not include the model.

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The cable as physics: a single flexor cable through a Bowden sheath, motor torque τ_m → elbow
+"""
+The cable as physics: a single flexor cable through a Bowden sheath, motor torque τ_m → elbow
 torque τ_a (the plant's side; the drive that computes τ_m is ``exosuit_control.control.drive``).
 
 Sign convention (all of it follows from "flexion is positive"):
@@ -78,7 +79,8 @@ def gain(angle: float, motor_speed: float, cable: CableParams) -> float:
 
 def assist_torque(motor_torque: float, angle: float, motor_speed: float,
                   cable: CableParams) -> float:
-    """Elbow torque τ_a = G·τ_m delivered by a motor torque (N·m); zero if the cable is slack.
+    """
+    Elbow torque τ_a = G·τ_m delivered by a motor torque (N·m); zero if the cable is slack.
 
     A negative motor torque would push on a cable, which cannot happen: it delivers nothing. So
     does a cable whose moment arm has turned negative (far outside the elbow's range).

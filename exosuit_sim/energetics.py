@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Muscle heat and work rates: Umberger et al. 2003/Umberger 2010, and Bhargava et al. 2004.
+"""
+Muscle heat and work rates: Umberger et al. 2003/Umberger 2010, and Bhargava et al. 2004.
 
 Both give a muscle's metabolic power as heat rates plus the contractile element's mechanical
 work rate, Ė = Ȧ + Ṁ + Ṡ + Ẇ (the paper's Eq. mct, with the basal rate Ḃ added once for the
@@ -111,7 +112,8 @@ def basal_rate(body_mass: float, coefficient: float = BASAL_COEFFICIENT,
 
 
 def recruited_fibres(excitation: float, slow_twitch_ratio: float) -> tuple[float, float]:
-    """Slow- and fast-twitch excitations (Bhargava et al. 2004).
+    """
+    Slow- and fast-twitch excitations (Bhargava et al. 2004).
 
     u_ST = f_ST·sin(π/2·u), u_FT = (1 − f_ST)·(1 − cos(π/2·u)): slow fibres are recruited
     first.
@@ -135,7 +137,8 @@ def _finish(activation: float, maintenance: float, shortening: float, work: floa
 
 
 def umberger2010(m: MuscleInstant, options: HeatOptions = HeatOptions()) -> HeatRates:
-    """Heat and work rates (W) of Umberger et al. (2003, CMBBE 6:99-111), revised by Umberger
+    """
+    Heat and work rates (W) of Umberger et al. (2003, CMBBE 6:99-111), revised by Umberger
     (2010, J R Soc Interface 7:1329-40).
 
     Per kilogram of muscle, with S the aerobic factor, f_ST the slow-twitch share, v_max in l_o/s
@@ -197,7 +200,8 @@ def _length_dependence(norm_length: float) -> float:
 
 
 def bhargava2004(m: MuscleInstant, options: HeatOptions = HeatOptions()) -> HeatRates:
-    """Heat and work rates (W) of Bhargava, Pandy & Anderson (2004, J Biomech 37:81-88).
+    """
+    Heat and work rates (W) of Bhargava, Pandy & Anderson (2004, J Biomech 37:81-88).
 
     With u_ST, u_FT from ``recruited_fibres`` and m the muscle mass:
 

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Metabolic energy of a trial: a model per sample, integrated over sample time (no ROS).
+"""
+Metabolic energy of a trial: a model per sample, integrated over sample time (no ROS).
 
 ``make_energy_model`` names the models the monitor can run; ``EnergyAccumulator`` adds up the
 paper's five terms sample by sample: the power of sample k is held over the step that ended at
@@ -108,8 +109,10 @@ class EnergyAccumulator:
         self.reserve_torque = r.reserve_torque
 
     def restart(self) -> None:
-        """The samples start again (a new run): the next one integrates nothing, energy counts
-        on from there."""
+        """
+        The samples start again (a new run): the next one integrates nothing, energy counts
+        on from there.
+        """
         self.stamp_ns = None
 
     @property

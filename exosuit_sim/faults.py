@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Sensor faults the simulated plant can inject (no ROS): a test of the chain from outside.
+"""
+Sensor faults the simulated plant can inject (no ROS): a test of the chain from outside.
 
 A real suit's sensors fail: a cable comes loose (the stream stops) or an amplifier saturates
 (the value is garbage). ``SensorFault`` names one stream, what happens to it and when, in plant

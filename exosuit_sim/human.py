@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The simulated human ("brain"): computed-torque tracking, the paper's Eq. (fb_law).
+"""
+The simulated human ("brain"): computed-torque tracking, the paper's Eq. (fb_law).
 
     τ_h = I_e·θ̈^r + b_e·θ̇ − I_e·(k_p·e + k_d·ė) [+ σ·g·sin θ],    e = θ − θ^r
 

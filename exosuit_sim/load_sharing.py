@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Static optimisation of one joint torque over muscles whose torque is linear in activation.
+"""
+Static optimisation of one joint torque over muscles whose torque is linear in activation.
 
 With the muscle model of ``exosuit_sim.muscles`` each muscle's torque at a given instant is
 τ_i = g_i·a_i + p_i: g_i = r_i·F_max·f_L·f_V·cos α (the torque per unit activation, negative for
@@ -49,7 +50,8 @@ def _torque(multiplier: float, gains: Sequence[float], lower: Sequence[float],
 
 def share_torque(gains: Sequence[float], target: float, lower: Sequence[float],
                  upper: Sequence[float]) -> LoadShare:
-    """Minimum-Σa² activations with Σ g_i·a_i = ``target`` and lower ≤ a ≤ upper.
+    """
+    Minimum-Σa² activations with Σ g_i·a_i = ``target`` and lower ≤ a ≤ upper.
 
     ``target`` is the torque the activations must add to the passive torque (N·m). Bounds must
     satisfy 0 ≤ lower_i ≤ upper_i (a muscle with g_i = 0 stays at its lower bound).

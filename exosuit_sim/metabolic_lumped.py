@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""First metabolic model: two lumped elbow muscles with Bhargava et al. (2004) heat rates.
+"""
+First metabolic model: two lumped elbow muscles with Bhargava et al. (2004) heat rates.
 
 What it is, plainly: the human torque τ_h is produced by *one* lumped flexor (standing for
 BIClong + BICshort + BRA of arm26) when τ_h > 0 and *one* lumped extensor (TRIlong + TRIlat +

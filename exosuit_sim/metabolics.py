@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Metabolic power of the elbow muscles from elbow kinematics and the human's elbow torque.
+"""
+Metabolic power of the elbow muscles from elbow kinematics and the human's elbow torque.
 
 The paper's Eq. mct, Ė = Ḃ + Ȧ + Ṁ + Ṡ + Ẇ, for arm26's six elbow muscles, per sample:
 
@@ -62,7 +63,8 @@ ARM26_MINIMUM_ACTIVATION: float = min(m.minimum_activation for m in ARM26.muscle
 
 @dataclass(frozen=True)
 class MetabolicParams:
-    """Settings of the metabolic model; the defaults are those of OpenSim 4.6's probes on arm26.
+    """
+    Settings of the metabolic model; the defaults are those of OpenSim 4.6's probes on arm26.
 
     Basal rate: Ḃ = basal_coefficient·body_mass^basal_exponent. ``body_mass`` defaults to the
     arm26 model's own mass (3.40 kg, upper arm and forearm), not a whole body, and leaves the
@@ -210,7 +212,8 @@ class MuscleMetabolicModel:
                               tuple(instants), tuple(rates))
 
     def sample(self, angle: float, velocity: float, human_torque: float) -> MetabolicSample:
-        """Metabolic power (W) at elbow angle (rad), velocity (rad/s) and human torque (N·m).
+        """
+        Metabolic power (W) at elbow angle (rad), velocity (rad/s) and human torque (N·m).
 
         Raises ValueError for a non-finite input and never raises for a finite one; an
         impossible torque shows up as ``reserve_torque``. The sample is finite for any finite
@@ -231,13 +234,14 @@ ENERGY_TERMS: tuple[str, ...] = ('basal', 'activation', 'maintenance', 'shorteni
 
 def trial_energy(samples_of_angle_velocity_torque: Iterable[tuple[float, float, float]],
                  dt: float, params: MetabolicParams = MetabolicParams()) -> dict[str, float]:
-    """Metabolic energy of a trial (J), Σ power·dt over its samples, term by term.
+    """
+    Metabolic energy of a trial (J), Σ power·dt over its samples, term by term.
 
     Also: ``duration`` (s), ``samples``, ``reserve_impulse`` (Σ|reserve|·dt, N·m·s) and
     ``reserve_peak`` (max |reserve|, N·m).
     """
     model = MuscleMetabolicModel(params)
-    sums = {name: 0.0 for name in ENERGY_TERMS}
+    sums = dict.fromkeys(ENERGY_TERMS, 0.0)
     count = 0
     reserve_impulse = 0.0
     reserve_peak = 0.0

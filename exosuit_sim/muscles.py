@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The six elbow muscles of OpenSim's arm26: parameters, path geometry and Hill-type force.
+"""
+The six elbow muscles of OpenSim's arm26: parameters, path geometry and Hill-type force.
 
 Data come from ``exosuit_sim/data/arm26_elbow.json``, which ``tools/derive_arm26.py``
 regenerates from an arm26 ``.osim`` file: per muscle the model's parameters and, on a 1° grid
@@ -127,7 +128,8 @@ def passive_force_length(norm_length: float, shape: float, strain_at_max: float)
 
 
 def force_velocity(norm_velocity: float, shape: float, max_lengthening: float) -> float:
-    """f_V(ṽ), Thelen's (2003) force–velocity relation solved for the force at a = f_L = 1.
+    """
+    f_V(ṽ), Thelen's (2003) force–velocity relation solved for the force at a = f_L = 1.
 
     ṽ is the fibre velocity in maximum contraction velocities, negative when shortening.
     """
@@ -152,7 +154,8 @@ class FibreState(NamedTuple):
 
 
 def fibre_state(muscle: MuscleParams, mt_length: float, mt_velocity: float) -> FibreState:
-    """Fibre length, velocity and pennation from the musculotendon's (rigid tendon).
+    """
+    Fibre length, velocity and pennation from the musculotendon's (rigid tendon).
 
     A path shorter than the shortest fibre plus the tendon holds the fibre at its minimum
     length, where it cannot shorten further (as OpenSim clamps it).

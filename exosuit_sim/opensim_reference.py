@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""OpenSim's own metabolic probes on arm26, fed the kinematics and activations we use.
+"""
+OpenSim's own metabolic probes on arm26, fed the kinematics and activations we use.
 
 Needs the ``opensim`` extra (``pip install .[opensim]``). Builds from an arm26 ``.osim`` file:
 
@@ -35,7 +36,8 @@ from exosuit_sim.metabolics import MetabolicParams, MUSCLE_NAMES, MuscleMetaboli
 
 
 def _import_opensim() -> Any:
-    """``import opensim``, leaving this process's environment as it was.
+    """
+    ``import opensim``, leaving this process's environment as it was.
 
     The wheel's import rewrites LD_LIBRARY_PATH (dropping the ROS wheels' library paths) and
     PATH; every process started afterwards, ROS nodes included, would inherit that.
@@ -169,7 +171,8 @@ class OpenSimMetabolics:
 
     def sample(self, angle: float, velocity: float,
                activations: Sequence[float]) -> dict[str, dict[str, float]]:
-        """Probe outputs (W) by model and term at one instant.
+        """
+        Probe outputs (W) by model and term at one instant.
 
         For Umberger the 'activation' entry is activation + maintenance (OpenSim lumps them)
         and 'maintenance' is 0. 'total' is the complete probe: it also holds each muscle's

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Reference elbow trajectories θ^r(t) that the simulated human tracks.
+"""
+Reference elbow trajectories θ^r(t) that the simulated human tracks.
 
 ``flex`` (default): θ^r = (θ_max/2)·(1 − cos ωt), a 0 → θ_max → 0 flexion-extension that starts
 at rest with the arm hanging; one full cycle takes 2π/ω (4 s at ω = π/2 rad/s).

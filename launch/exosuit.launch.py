@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The exosuit graph (arm plant, AGC controller, cable transmission, metabolic monitor).
+"""
+The exosuit graph (arm plant, AGC controller, cable transmission, metabolic monitor).
 
     ros2 launch exosuit_control exosuit.launch.py [namespace:=/left_arm] [controller:=agc]
         [payload:=3.0] [timing:=realtime] [deployment:=board]
@@ -14,12 +15,11 @@ stopped (``duration`` 0) and the plant starts stepping as soon as its graph is c
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
+from exosuit_control.trials.deployment import NAMED, parse_deployment
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
-
-from exosuit_control.trials.deployment import NAMED, parse_deployment
 
 PACKAGE = 'exosuit_control'
 ARGUMENTS = {

@@ -12,14 +12,13 @@ import sys
 import time
 from typing import Any
 
+from exosuit_control.trials.graph import isolated_domain, PACKAGE
+from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
-
-from exosuit_control.trials.graph import isolated_domain, PACKAGE
-from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,9 +47,11 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
 
 
 def ament_prefix_path(current: str | None, prefix: str = sys.prefix) -> str | None:
-    """``AMENT_PREFIX_PATH`` with ``prefix`` first if the package is installed there (a venv
+    """
+    ``AMENT_PREFIX_PATH`` with ``prefix`` first if the package is installed there (a venv
     from ``scripts/bootstrap``); else ``current`` as it is (a sourced colcon workspace already
-    names the prefix that holds it)."""
+    names the prefix that holds it).
+    """
     if not Path(prefix, 'share', 'ament_index', 'resource_index', 'packages',
                 PACKAGE).is_file():
         return current
@@ -117,4 +118,4 @@ def arm26_model() -> Path:
 
 # The fault harness's fixture, for every test module that runs faults (faultkit imports from
 # this module, so it comes last).
-from faultkit import loop  # noqa: E402, F401
+from faultkit import loop  # noqa: E402, F401, I100

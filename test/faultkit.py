@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The fault harness: real node processes on a domain of their own, a fake plant in this process.
+"""
+The fault harness: real node processes on a domain of their own, a fake plant in this process.
 
 `FakePlant` plays the plant in lockstep from the pure model, so a test can corrupt exactly what
 the nodes receive, or add a second publisher beside it. A fault is *tried* when injected and
@@ -18,15 +19,6 @@ import time
 
 from conftest import FAULTS, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, WrenchStamped
-import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
-
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     fill_acceleration,
@@ -38,6 +30,14 @@ from exosuit_control.ros.conversions import (
 from exosuit_control.trials.graph import isolated_domain, NodeGraph
 from exosuit_sim.arm import ArmParams, gravity_torque
 from exosuit_sim.plant import PlantModel
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
 
 MS = 1_000_000
 WATCHDOG_STEPS = 2  # cable_transmission's default watchdog_steps
@@ -89,8 +89,10 @@ class FakePlant(Node):
         return reports[-1][2] if reports else {}
 
     def restart(self) -> None:
-        """Start again from the initial state at stamp 0, as a restarted plant does (the
-        commands of the first run are forgotten: their stamps come again)."""
+        """
+        Start again from the initial state at stamp 0, as a restarted plant does (the
+        commands of the first run are forgotten: their stamps come again).
+        """
         self.sample, self.step = self.model.initial(), 0
         self.commands.clear()
 
@@ -116,9 +118,11 @@ class FakePlant(Node):
 
     def run(self, executor, steps: int, mutate=None, timeout: float = 0.5,
             before: Callable[[int], None] | None = None) -> list[float | None]:
-        """Step ``steps`` times in lockstep; return the motor torque of each step (None: no
+        """
+        Step ``steps`` times in lockstep; return the motor torque of each step (None: no
         command came within ``timeout``, and the step ran with zero, as a motor driver would).
-        ``before(stamp)`` runs before each step's sample goes out (a rival's turn)."""
+        ``before(stamp)`` runs before each step's sample goes out (a rival's turn).
+        """
         torques: list[float | None] = []
         for _ in range(steps):
             if before is not None:
@@ -199,7 +203,8 @@ def tried(name: str) -> Iterator[None]:
 
 
 def zero_within_watchdog(torques: list[float | None]) -> None:
-    """Zero at the motor within the watchdog time and nothing else after it, and the node's own
+    """
+    Zero at the motor within the watchdog time and nothing else after it, and the node's own
     zero answer within one step more.
 
     A step left unanswered (None) runs with zero at the motor (its own command timeout, as a
@@ -232,8 +237,10 @@ def survived(name: str, graph: NodeGraph, plant: FakePlant, executor,
 
 
 def resumes(plant: FakePlant, executor, within: int = 400) -> list[float | None]:
-    """Assistance comes back once the fault is gone (the watchdog's recovery): run until it
-    does, at most ``within`` steps; the torques on the way."""
+    """
+    Assistance comes back once the fault is gone (the watchdog's recovery): run until it
+    does, at most ``within`` steps; the torques on the way.
+    """
     torques: list[float | None] = []
     while not torques or not (torques[-1] or 0.0) > 0.0:
         if len(torques) >= within:
@@ -243,5 +250,3 @@ def resumes(plant: FakePlant, executor, within: int = 400) -> list[float | None]
                                  f'reported: {last}')
         torques += plant.run(executor, 10, timeout=2.0)
     return torques
-
-

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""A watcher for test_two_hosts.py, run inside a network namespace: one line per sample.
+"""
+A watcher for test_two_hosts.py, run inside a network namespace: one line per sample.
 
     hostprobe.py        prints "<stamp ns> <motor torque N·m>" for every /joint_states sample
 
@@ -11,12 +12,11 @@ from __future__ import annotations
 
 import sys
 
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import stamp_to_ns
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from sensor_msgs.msg import JointState
-
-from exosuit_control.ros import qos
-from exosuit_control.ros.conversions import stamp_to_ns
 
 
 def main() -> int:

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The project's import graph, read from the source (``ast``), never from a hand-kept list.
+"""
+The project's import graph, read from the source (``ast``), never from a hand-kept list.
 
 ``imports(module)`` is what a module imports: at load time only (statements in the module's
 body, also under ``if``/``try``), or everything (``lazy=True``: imports inside functions too).

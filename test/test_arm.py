@@ -4,14 +4,13 @@
 
 import math
 
-import pytest
-
 from exosuit_control.control.drive import motor_torque_for
 from exosuit_sim.arm import acceleration, ArmParams, ArmState, GRAVITY, gravity_torque, rk4_step
 from exosuit_sim.cable import CableParams
 from exosuit_sim.human import human_torque, HumanParams
 from exosuit_sim.plant import PlantModel
 from exosuit_sim.reference import Reference, ReferenceSample
+import pytest
 
 
 def test_sigma_from_table_2():
@@ -84,8 +83,8 @@ def test_lifts_repeat_the_flex_cycle_with_rests_between():
     for t in (0.0, 1.0, 2.0, 3.9):
         assert ref.sample(t) == flex.sample(t)  # the first lift is flex itself
         assert ref.sample(t + 6.0).angle == pytest.approx(flex.sample(t).angle, abs=1e-9)
-        assert ref.sample(t + 36.0).velocity == pytest.approx(flex.sample(t).velocity,
-                                                             abs=1e-8)
+        assert ref.sample(t + 36.0).velocity == pytest.approx(
+            flex.sample(t).velocity, abs=1e-8)
     for t in (4.0, 4.7, 5.99, 10.5, 58.0):  # at rest, the arm hanging
         assert (ref.sample(t).angle, ref.sample(t).velocity) == (0.0, 0.0)
     assert ref.sample(8.0).angle == pytest.approx(math.pi / 2)  # the second lift's top

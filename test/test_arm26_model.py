@@ -7,8 +7,6 @@ from importlib.metadata import PackageNotFoundError
 import json
 
 from conftest import ROOT
-import pytest
-
 from exosuit_sim import arm26_model
 from exosuit_sim.arm26_model import (
     arm26_model_path,
@@ -17,6 +15,7 @@ from exosuit_sim.arm26_model import (
     OVERRIDE_VARIABLE,
 )
 from exosuit_sim.muscles import ARM26_DATA
+import pytest
 
 
 def test_installed_model_is_the_one_checked_against_the_packaged_figures():

@@ -7,11 +7,10 @@ import json
 import math
 
 from conftest import ROOT
-import pytest
-
 from exosuit_sim.metabolics import MetabolicParams, MUSCLE_NAMES, MuscleMetabolicModel
 from exosuit_sim.muscles import ARM26_DATA, load_arm26
 from exosuit_sim.opensim_reference import opensim, OpenSimMetabolics
+import pytest
 
 ARM26 = load_arm26()
 
@@ -33,11 +32,13 @@ def osim_elbow(arm26_model):
 
 
 def test_packaged_tables_are_what_the_tool_regenerates(arm26_model):
-    """The packaged tables were derived from arm26 as the opensim-models collection ships it
+    """
+    The packaged tables were derived from arm26 as the opensim-models collection ships it
     (OpenSim 4.0 format; its sha256 is recorded in the table). osim-rl ships the same model in
     the 3.3 format: OpenSim computes its paths equal to the last bits (≤ 2e-14 relative, seen
     here), so the tables are regenerated from it and compared at 1e-12 — not swapped for it,
-    which would move every published metabolic figure in its last digit."""
+    which would move every published metabolic figure in its last digit.
+    """
     regenerated = _derive_tool().derive(arm26_model)
     packaged = json.loads((ROOT / 'exosuit_sim' / 'data' / ARM26_DATA).read_text())
     assert {k: v for k, v in regenerated['source'].items() if k != 'sha256'} == {
@@ -50,6 +51,7 @@ def test_packaged_tables_are_what_the_tool_regenerates(arm26_model):
                 assert value == old[key]
             else:
                 assert value == pytest.approx(old[key], rel=1e-12, abs=1e-12), (new['name'], key)
+
 
 @pytest.mark.parametrize('angle_deg', [0.45, 7.3, 22.0, 44.75, 58.5, 71.15, 90.0, 112.6, 129.55])
 def test_interpolated_paths_match_opensim_between_grid_points(osim_elbow, angle_deg):

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The safety chain under attack: crafted messages and requests from other processes on the
+"""
+The safety chain under attack: crafted messages and requests from other processes on the
 domain, against the real node processes.
 
 Every attack here once broke the chain (the numbers are the review's); each is now part of the
@@ -18,6 +19,15 @@ import time
 
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import (
+    fill_acceleration,
+    fill_joint_state,
+    fill_torque,
+    JointSample,
+    stamp_to_ns,
+)
+from exosuit_control.trials.graph import NodeGraph
 from faultkit import (
     FakePlant,
     graph_and_context,
@@ -44,16 +54,6 @@ from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 
-from exosuit_control.ros import qos
-from exosuit_control.ros.conversions import (
-    fill_acceleration,
-    fill_joint_state,
-    fill_torque,
-    JointSample,
-    stamp_to_ns,
-)
-from exosuit_control.trials.graph import NodeGraph
-
 SECOND = 1_000_000_000
 
 
@@ -78,8 +78,10 @@ def alive_and_answering(graph: NodeGraph, plant: FakePlant, executor) -> None:
     (10**6 * SECOND, 'plausible sample 1e6 s ahead'),
 ])
 def test_a_far_future_sample_neither_crashes_nor_locks_out(loop, ahead, what):
-    """Once: RLS divided by λ + Z·P·Z = 0 (the forgetting factor underflowed, Z = 0) and the
-    controller died; or the stamp became the newest and every real sample after it was stale."""
+    """
+    Once: RLS divided by λ + Z·P·Z = 0 (the forgetting factor underflowed, Z = 0) and the
+    controller died; or the stamp became the newest and every real sample after it was stale.
+    """
     graph, plant, executor = loop
     publish_triple(plant, plant.step * MS + ahead, angle=0.0 if ahead < 10**5 * SECOND else 0.8)
     attack = plant.run(executor, 3)
@@ -349,8 +351,8 @@ PLANT = {'duration': 0.0, 'min_subscribers': 3, 'payload_mass': 3.0,
 
 
 @contextlib.contextmanager
-def running_suit(plant: dict | None = None) -> Iterator[tuple[NodeGraph, Observer,
-                                                            SingleThreadedExecutor]]:
+def running_suit(
+        plant: dict | None = None) -> Iterator[tuple[NodeGraph, Observer, SingleThreadedExecutor]]:
     with graph_and_context({'arm_plant': {**PLANT, **(plant or {})}, **LOOP}) as (graph, ctx):
         observer = Observer(ctx)
         executor = SingleThreadedExecutor(context=ctx)
@@ -374,8 +376,10 @@ def stop(graph: NodeGraph, name: str, sig: int) -> None:
 
 
 def samples_after(observer: Observer, executor, stamp: int, count: int):
-    """``count`` samples stamped after ``stamp`` (the observer may still be reading older
-    ones when the attack begins)."""
+    """
+    ``count`` samples stamped after ``stamp`` (the observer may still be reading older
+    ones when the attack begins).
+    """
     def later():
         return [s for s in observer.samples if s[0] > stamp]
     spin_until(executor, lambda: len(later()) >= count, timeout=60,
@@ -412,8 +416,10 @@ def test_no_other_process_can_drive_the_motor_once_the_cable_is_gone(sig):
 
 
 def test_an_impersonated_cable_node_is_held_and_then_limited_by_the_motor_itself():
-    """Without DDS Security a process can call itself cable_transmission: the motor side then
-    holds it for motor.source_hold and never applies more, or faster, than its own limits."""
+    """
+    Without DDS Security a process can call itself cable_transmission: the motor side then
+    holds it for motor.source_hold and never applies more, or faster, than its own limits.
+    """
     with running_suit() as (graph, observer, executor):
         stop(graph, 'cable_transmission', signal.SIGINT)
         rogue = Rogue(observer.context, name='cable_transmission', torque=50.0)
@@ -433,8 +439,10 @@ def test_an_impersonated_cable_node_is_held_and_then_limited_by_the_motor_itself
 
 
 def test_the_motor_rate_limit_holds_in_wall_time():
-    """Real time, one tick's command from the impersonator each tick: the applied torque rises
-    by at most motor.max_torque_rate per second of wall time between two ticks."""
+    """
+    Real time, one tick's command from the impersonator each tick: the applied torque rises
+    by at most motor.max_torque_rate per second of wall time between two ticks.
+    """
     rate = 20.0
     plant = {'timing': 'realtime', 'rate_hz': 200.0, 'motor.max_torque_rate': rate,
              'motor.source_hold': 0.0}

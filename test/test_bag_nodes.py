@@ -1,7 +1,9 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""trial_recorder and trial_player at node level: in this process on one executor (and the
-recorder once as its own process, for SIGTERM). Waits are conditions with deadlines."""
+"""
+trial_recorder and trial_player at node level: in this process on one executor (and the
+recorder once as its own process, for SIGTERM). Waits are conditions with deadlines.
+"""
 
 from __future__ import annotations
 
@@ -13,14 +15,6 @@ import time
 
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-import pytest
-from rclpy.clock import Clock, ClockType
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-from sensor_msgs.msg import JointState
-from test_bags import wrench
-
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import fill_torque, stamp_to_ns
 from exosuit_control.ros.nodes.common import CountingNode, diagnostics
@@ -30,6 +24,13 @@ from exosuit_control.ros.params import ParameterError
 from exosuit_control.trials.bags import BagWriter, decode, qos_profile, read_bag, Topic
 from exosuit_control.trials.graph import executable, ros_environment
 from exosuit_control.trials.recording import RECORDER_METADATA_KEY
+from geometry_msgs.msg import WrenchStamped
+import pytest
+from rclpy.clock import Clock, ClockType
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
+from test_bags import wrench
 
 MS = 1_000_000
 WRENCH = 'geometry_msgs/msg/WrenchStamped'

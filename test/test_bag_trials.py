@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Trials recorded through trial_recorder (separate processes, lockstep): round trips through
+"""
+Trials recorded through trial_recorder (separate processes, lockstep): round trips through
 rosbags and the mcap library, sqlite3, SIGINT and SIGKILL of the recorder, determinism,
 what-if replay, and the sweep regenerated from its bags by exosuit-report.
 
@@ -18,12 +19,6 @@ import signal
 import sqlite3
 import subprocess
 
-from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
-from mcap_ros2.decoder import DecoderFactory
-import pytest
-from rosbags.rosbag2 import Reader
-
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import decode, read_bag, recover
 from exosuit_control.trials.config import TrialConfig
@@ -39,6 +34,11 @@ from exosuit_control.trials.recording import (
 from exosuit_control.trials.replay import replay_parameters, run_replay
 from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_control.trials.whatif import compare_outputs, first_by_stamp, OUTPUT_TOPICS
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+import pytest
+from rosbags.rosbag2 import Reader
 
 CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=1.0)
 FINAL = CONFIG.steps * CONFIG.dt_ns
@@ -78,9 +78,11 @@ def recorded(tmp_path_factory):
 
 
 def test_a_trial_context_leaves_the_environment_as_it_was(monkeypatch):
-    """rcl reads the discovery range from the environment in rcl_init only: it is set for that
+    """
+    rcl reads the discovery range from the environment in rcl_init only: it is set for that
     call and put back, whatever the caller had (here a domain and the deprecated variable that
-    conflicts with the range)."""
+    conflicts with the range).
+    """
     monkeypatch.setenv('ROS_DOMAIN_ID', '0')
     monkeypatch.setenv('ROS_LOCALHOST_ONLY', '1')
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
@@ -99,8 +101,8 @@ def test_sigint_leaves_a_complete_bag_with_every_sample_exactly(recorded):
     for stream in STREAMS:
         assert getattr(from_bag, stream) == getattr(live, stream), stream
     assert sorted(live.joints) == list(range(0, FINAL + 1, CONFIG.dt_ns))
-    assert summarise(TrialConfig.from_json(trial_metadata(bag)), from_bag) == summarise(CONFIG,
-                                                                                      live)
+    recorded_config = TrialConfig.from_json(trial_metadata(bag))
+    assert summarise(recorded_config, from_bag) == summarise(CONFIG, live)
     for topic in (*TRIAL_TOPICS, '/clock'):
         stamps = sorted({cdr_stamp(m.data) for m in bag.on(topic)})
         assert stamps == list(range(0, FINAL + 1, CONFIG.dt_ns)), topic
@@ -239,8 +241,10 @@ def test_sigkill_leaves_what_was_flushed_readable(tmp_path):
 
 @pytest.fixture(scope='module')
 def sweep(tmp_path_factory):
-    """exosuit-sweep at one payload, 1 s trials, its nodes in its own process, then
-    exosuit-report from its bags alone."""
+    """
+    exosuit-sweep at one payload, 1 s trials, its nodes in its own process, then
+    exosuit-report from its bags alone.
+    """
     root = tmp_path_factory.mktemp('sweep')
     run = subprocess.run([_exe('exosuit-sweep'), '--payloads', '3', '--duration', '1',
                           '--in-process', '--out', str(root / 'sweep')], env=_env(),
@@ -300,8 +304,10 @@ def test_report_regenerates_the_sweep_identically_from_its_bags(sweep):
 
 
 def test_two_lockstep_trials_record_identical_messages(recorded, sweep):
-    """The fixture's trial (four node processes) and the sweep's AGC trial (every node in the
-    sweep's process) have the same configuration but for the deployment."""
+    """
+    The fixture's trial (four node processes) and the sweep's AGC trial (every node in the
+    sweep's process) have the same configuration but for the deployment.
+    """
     _, path = recorded
     root, _ = sweep
     first, second = read_bag(path), read_bag(root / 'sweep' / 'bags' / 'agc_least_squares_3kg')
@@ -331,9 +337,11 @@ def assert_same_messages(first, second, topics):
 
 def test_two_lockstep_trials_with_realistic_sensors_and_one_seed_record_identical_messages(
         tmp_path):
-    """Noise, filters and delays are the seed's alone: separate processes and in-process give
+    """
+    Noise, filters and delays are the seed's alone: separate processes and in-process give
     the same bytes on every trial topic. GC: AGC does not stay stable with realistic sensors
-    (test_graph.py)."""
+    (test_graph.py).
+    """
     config = TrialConfig(controller='gc', payload_kg=3.0, duration_s=1.0, sensors='realistic',
                          seed=3)
     first = record_trial(config, tmp_path / 'separate')
@@ -350,8 +358,8 @@ def test_two_lockstep_trials_with_realistic_sensors_and_one_seed_record_identica
     assert sum(measured[k] != truth[k] for k in truth) > len(truth) // 2
 
 
-def test_what_if_replay_with_the_recorded_parameters_reproduces_every_command(recorded,
-                                                                             tmp_path):
+def test_what_if_replay_with_the_recorded_parameters_reproduces_every_command(
+        recorded, tmp_path):
     _, path = recorded
     bag = read_bag(path)
     config, nodes = replay_parameters(bag, None, [])
@@ -363,8 +371,10 @@ def test_what_if_replay_with_the_recorded_parameters_reproduces_every_command(re
 
 
 def test_what_if_replay_with_a_higher_adaptation_gain_learns_faster(recorded, tmp_path):
-    """Λ⁻¹ five times larger (gain_weight 0.05 → 0.01): in the learning phase (first 0.5 s)
-    σ̂ gets closer to σ and the controller asks for more of the gravity torque it lacked."""
+    """
+    Λ⁻¹ five times larger (gain_weight 0.05 → 0.01): in the learning phase (first 0.5 s)
+    σ̂ gets closer to σ and the controller asks for more of the gravity torque it lacked.
+    """
     _, path = recorded
     summary = tmp_path / 'whatif.json'
     run = subprocess.run([_exe('exosuit-replay'), str(path), '--param',

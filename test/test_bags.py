@@ -1,7 +1,9 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The pure bag layer: write, flush, read closed and unfinished bags, recover; the loss check;
-what-if comparisons. No ROS graph: messages are serialised with the rosbags typestore."""
+"""
+The pure bag layer: write, flush, read closed and unfinished bags, recover; the loss check;
+what-if comparisons. No ROS graph: messages are serialised with the rosbags typestore.
+"""
 
 from __future__ import annotations
 
@@ -9,13 +11,6 @@ import json
 import os
 from pathlib import Path
 import shutil
-
-from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
-from mcap_ros2.decoder import DecoderFactory
-import pytest
-from rosbags.interfaces import QosDurability, QosReliability
-from rosbags.rosbag2 import Reader, Writer
 
 from exosuit_control.ros.nodes import agc_controller, cable_transmission
 from exosuit_control.ros.wire import cdr_stamp
@@ -35,6 +30,12 @@ from exosuit_control.trials.bags import (
 from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
 from exosuit_control.trials.recording import ESTIMATE_NAMES
 from exosuit_control.trials.whatif import compare_outputs, format_report, parse_override
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+import pytest
+from rosbags.interfaces import QosDurability, QosReliability
+from rosbags.rosbag2 import Reader, Writer
 
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
 JOINTS = 'sensor_msgs/msg/JointState'
@@ -127,8 +128,10 @@ def test_a_topic_without_messages_is_kept(tmp_path, storage):
 
 
 def test_the_writer_refuses_a_storage_it_cannot_flush(tmp_path, monkeypatch):
-    """Should rosbags' Writer stop taking its storages from STORAGE_PLUGINS, it would open its
-    own, which cannot be flushed: the bag writer says so instead of losing what it promised."""
+    """
+    Should rosbags' Writer stop taking its storages from STORAGE_PLUGINS, it would open its
+    own, which cannot be flushed: the bag writer says so instead of losing what it promised.
+    """
     monkeypatch.setattr(bags._Writer, 'STORAGE_PLUGINS', Writer.STORAGE_PLUGINS)
     for storage in STORAGES:
         with pytest.raises(TypeError, match='flushing storage'):
@@ -152,8 +155,10 @@ def test_a_killed_writer_leaves_what_it_flushed(tmp_path, storage):
 
 
 def test_a_killed_sqlite3_writer_leaves_its_commits_readable_after_a_long_transaction(tmp_path):
-    """More than sqlite's page cache (2 MB) written since the last flush must not reach the .db3
-    file: a reader of the killed bag would first have to roll it back, read-only it cannot."""
+    """
+    More than sqlite's page cache (2 MB) written since the last flush must not reach the .db3
+    file: a reader of the killed bag would first have to roll it back, read-only it cannot.
+    """
     writer = write_sample_bag(tmp_path / 'live', 'sqlite3', 25, flush_at=25, close=False)
     for k in range(25, 25 + 30_000):
         writer.write(TOPIC.name, k * MS, wrench(k * MS, 0.5 * k))
@@ -191,8 +196,10 @@ def clock(stamp_ns: int) -> bytes:
 
 
 def test_an_mcap_cut_at_any_byte_keeps_every_chunk_before_the_cut(tmp_path):
-    """Every length a killed writer can leave, from an empty file to the closed one: our reader
-    keeps the messages (and topics) of the chunks that end before the cut, nothing else."""
+    """
+    Every length a killed writer can leave, from an empty file to the closed one: our reader
+    keeps the messages (and topics) of the chunks that end before the cut, nothing else.
+    """
     late = Topic('/clock', 'rosgraph_msgs/msg/Clock', (qos_profile(False, False, depth=1),))
     writer = BagWriter(tmp_path / 'live')
     writer.add_topic(TOPIC)
@@ -369,14 +376,15 @@ def _bag_of(messages: dict[str, list[bytes]]) -> bags.Bag:
 
 
 def test_a_recording_reads_the_truth_and_an_old_bag_its_measured_topics():
-    """Bags recorded before the plant published /ground_truth/* hold the truth on the measured
-    topics; newer ones are read from the truth topics, whatever the measured ones say."""
+    """
+    Bags recorded before the plant published /ground_truth/* hold the truth on the measured
+    topics; newer ones are read from the truth topics, whatever the measured ones say.
+    """
+    from exosuit_control.ros.conversions import fill_joint_state, fill_torque, JointSample
+    from exosuit_control.trials.recording import recording_from_bag
     from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
-
-    from exosuit_control.ros.conversions import fill_joint_state, fill_torque, JointSample
-    from exosuit_control.trials.recording import recording_from_bag
 
     def joint(angle: float) -> bytes:
         return serialize_message(fill_joint_state(JointState(), JointSample(

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The command lines: every option described with its default, and every value that becomes a
+"""
+The command lines: every option described with its default, and every value that becomes a
 node parameter checked against that node's table before any process starts (exit 2, argparse's
 usage and error naming the option and the value), as are paths that would be overwritten.
 
@@ -13,10 +14,9 @@ import os
 import subprocess
 import sys
 
-import pytest
-
 from exosuit_control.trials import replay, report, sweep, trial
 from exosuit_control.trials.graph import package_prefix
+import pytest
 
 PARSERS = {'exosuit-trial': trial.build_parser, 'exosuit-sweep': sweep.build_parser,
            'exosuit-replay': replay.build_parser, 'exosuit-report': report.build_parser}

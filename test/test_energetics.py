@@ -4,8 +4,6 @@
 
 import math
 
-import pytest
-
 from exosuit_sim.energetics import (
     basal_rate,
     bhargava2004,
@@ -15,6 +13,7 @@ from exosuit_sim.energetics import (
     recruited_fibres,
     umberger2010,
 )
+import pytest
 
 MASS = 0.3          # kg
 L_OPT = 0.1         # m
@@ -24,10 +23,10 @@ PLAIN = HeatOptions(use_bhargava_recruitment=False, enforce_minimum_heat_rate=Fa
 
 
 def instant(**changes):
-    values = dict(excitation=1.0, activation=1.0, norm_fibre_length=0.9, fibre_velocity=0.0,
-                  active_fibre_force=100.0, total_fibre_force=100.0, active_force_length=0.98,
-                  mass=MASS, slow_twitch_ratio=0.5, optimal_fibre_length=L_OPT,
-                  max_contraction_velocity=V_MAX)
+    values = {'excitation': 1.0, 'activation': 1.0, 'norm_fibre_length': 0.9,
+              'fibre_velocity': 0.0, 'active_fibre_force': 100.0, 'total_fibre_force': 100.0,
+              'active_force_length': 0.98, 'mass': MASS, 'slow_twitch_ratio': 0.5,
+              'optimal_fibre_length': L_OPT, 'max_contraction_velocity': V_MAX}
     values.update(changes)
     return MuscleInstant(**values)
 

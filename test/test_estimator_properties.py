@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Estimator guards, property-based: any floats in, a finite and bounded state out.
+"""
+Estimator guards, property-based: any floats in, a finite and bounded state out.
 
 The properties hold for any sequence of samples (regressor, torque, dt) drawn from all floats,
 NaN, ±inf, subnormals and ±1.8e308 included, and any settings ``configure`` accepts. The
@@ -10,10 +11,6 @@ examples every run, no example database written) and without deadlines, for a lo
 
 import math
 import sys
-
-from hypothesis import given, HealthCheck, settings
-from hypothesis import strategies as st
-import pytest
 
 from exosuit_control.control.controllers import AssistController, Measurement, MODES
 from exosuit_control.control.estimators import (
@@ -27,6 +24,9 @@ from exosuit_control.control.estimators import (
     NEEDS_ACCELERATION,
 )
 from exosuit_sim.arm import ArmParams
+from hypothesis import given, HealthCheck, settings
+from hypothesis import strategies as st
+import pytest
 
 PROPERTY = settings(derandomize=True, database=None, deadline=None, max_examples=150,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -49,8 +49,10 @@ POSITIVE = st.one_of(st.floats(1e-3, 1e3), st.floats(1e-300, 1e300))
 
 @st.composite
 def estimator_params(draw):
-    """Any settings the estimators accept: finite box (Θ̂(0) may lie outside it, as the node
-    allows), positive finite weights, times and covariance bounds."""
+    """
+    Any settings the estimators accept: finite box (Θ̂(0) may lie outside it, as the node
+    allows), positive finite weights, times and covariance bounds.
+    """
     finite = st.one_of(st.floats(-10.0, 10.0), st.floats(allow_nan=False, allow_infinity=False))
     box = [sorted((draw(finite), draw(finite))) for _ in range(3)]
     p_min, p_max = sorted((draw(POSITIVE), draw(POSITIVE)))
@@ -79,10 +81,12 @@ def prior_estimate(params):
 
 
 def assert_sane_covariance(p, params):
-    """Finite, symmetric, non-negative diagonal, and within the fault limit
+    """
+    Finite, symmetric, non-negative diagonal, and within the fault limit
     (``COVARIANCE_LIMIT`` times max(P(0), 3·p_max)). The law itself stays within the plain
     bound for ordinary settings; with extreme ones (a forgetting time of 1e-285 s, λ at its
-    floor) rounding takes P past it (2× was found), which is what the fault limit is for."""
+    floor) rounding takes P past it (2× was found), which is what the fault limit is for.
+    """
     bound = COVARIANCE_LIMIT * max(1.0 / params.gain_weight, 3.0 * params.covariance_max)
     for i in range(3):
         assert p[i][i] >= 0.0
@@ -151,8 +155,10 @@ def test_a_sample_without_a_usable_step_changes_nothing(params, regressor, torqu
 
 @pytest.mark.parametrize('kind', ESTIMATOR_KINDS)
 def test_the_review_attack_is_one_step_of_max_dt(kind):
-    """A sample stamped 400 s ahead with the arm at rest: exp(−400/T_f) underflows to 0, so the
-    unguarded RLS divided by λ + Z·P·Zᵀ = 0 and the controller process ended."""
+    """
+    A sample stamped 400 s ahead with the arm at rest: exp(−400/T_f) underflows to 0, so the
+    unguarded RLS divided by λ + Z·P·Zᵀ = 0 and the controller process ended.
+    """
     params = EstimatorParams()
     est = make_estimator(kind, params)
     assert est.update((0.0, 0.0, 0.0), 0.0, 400.0) == 0.0
@@ -203,8 +209,10 @@ def test_a_state_gone_bad_is_reset_to_the_prior_and_counted(make):
 
 
 def test_an_infinite_state_is_a_fault_even_in_the_widest_box():
-    """With |upper| ~ 10³⁰³ the state limit, 10⁶ times that, would overflow to inf and let an
-    infinite state pass; it is capped at the largest float."""
+    """
+    With |upper| ~ 10³⁰³ the state limit, 10⁶ times that, would overflow to inf and let an
+    infinite state pass; it is capped at the largest float.
+    """
     params = EstimatorParams(lower=(-1e303, 0.0, 0.0), upper=(1e303, 5.0, 10.0))
     est = LeastSquaresEstimator(params)
     z = math.sqrt(math.exp(-1e-3 / params.forgetting_time) / 20.0)  # largest gain, ≈ 2.24
@@ -213,8 +221,10 @@ def test_an_infinite_state_is_a_fault_even_in_the_widest_box():
 
 
 def test_a_filtered_sample_that_overflows_is_skipped_not_a_fault():
-    """θ̇ = 10²⁰⁰: the filtered a·θ̇ is finite but |Z_f|² is not: skipped, the filters start
-    again, the estimate and covariance untouched; θ̈ is never read, so 10²⁰⁰ there is nothing."""
+    """
+    θ̇ = 10²⁰⁰: the filtered a·θ̇ is finite but |Z_f|² is not: skipped, the filters start
+    again, the estimate and covariance untouched; θ̈ is never read, so 10²⁰⁰ there is nothing.
+    """
     est = FilteredEstimator(EstimatorParams())
     for k in range(50):
         est.update((1e200, 0.5 * math.cos(0.1 * k), 2.0 * math.sin(0.1 * k)), 0.3, 1e-3)
@@ -235,9 +245,11 @@ def test_a_sample_that_overflows_the_step_is_skipped_not_a_fault(kind):
 
 
 def test_the_rls_denominator_never_reaches_zero():
-    """λ + Z·P·Zᵀ ≥ λ holds while P is positive semidefinite; rounding can break that, so the
+    """
+    λ + Z·P·Zᵀ ≥ λ holds while P is positive semidefinite; rounding can break that, so the
     denominator is floored at λ. No sample sequence found here gets there, so P is set by hand
-    to the case: Z·P·Zᵀ = −λ, which the unguarded law divided by."""
+    to the case: Z·P·Zᵀ = −λ, which the unguarded law divided by.
+    """
     params = EstimatorParams()
     est = LeastSquaresEstimator(params)
     lam = math.exp(-1e-3 / params.forgetting_time)

@@ -5,8 +5,6 @@
 import math
 import random
 
-import pytest
-
 from exosuit_control.control.controllers import AssistController, Measurement
 from exosuit_control.control.estimators import (
     EstimatorParams,
@@ -16,6 +14,7 @@ from exosuit_control.control.estimators import (
 )
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams, GRAVITY
+import pytest
 
 TRUE = (0.0201, 0.0, 1.2385)
 
@@ -133,7 +132,8 @@ ZGS = GRAVITY * math.sin(0.5)
 
 
 def sigma_after_one_step(estimator):
-    """σ̂ after the sample (θ = 0.5, at rest, y = 0) from Θ̂(0) = 0.1, by the laws' formulas.
+    """
+    σ̂ after the sample (θ = 0.5, at rest, y = 0) from Θ̂(0) = 0.1, by the laws' formulas.
 
     Z = [0, 0, g·sin θ] and ξ = −0.1·g·sin θ. Gradient (implicit Euler, Γ = 1/0.05 = 20):
     σ̂⁺ = σ̂ + dt·Γ·Z₃·ξ/(1 + dt·Γ·Z₃²). RLS from P(0) = Γ·I: σ̂⁺ = σ̂ + Γ·Z₃·ξ/(λ + Γ·Z₃²).

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Property-based tests of the safety gates and the nodes' decisions: any input, no escape.
+"""
+Property-based tests of the safety gates and the nodes' decisions: any input, no escape.
 
 Whatever stamps, floats, publisher counts and times come in, in any order: no exception
 escapes, every torque sent is within its limits, zero while a fault holds, and the state stays
@@ -10,9 +11,6 @@ bounded. Deterministic (``derandomize``): CI tries exactly the examples a local 
 from __future__ import annotations
 
 import math
-
-from hypothesis import given, HealthCheck, settings
-from hypothesis import strategies as st
 
 from exosuit_control.control.controllers import AssistController
 from exosuit_control.control.drive import CableDrive, DriveLimits
@@ -39,6 +37,8 @@ from exosuit_control.control.supervision import (
 )
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.cable import CableParams
+from hypothesis import given, HealthCheck, settings
+from hypothesis import strategies as st
 
 MS = 1_000_000
 SETTINGS = settings(derandomize=True, deadline=None, max_examples=300,
@@ -69,16 +69,18 @@ def test_stamp_gate_takes_any_stamps(sequence, rules):
 @SETTINGS
 @given(st.integers(0, 40), st.lists(stamps, min_size=1, max_size=1), st.integers(1, 40))
 def test_one_forged_stamp_never_refuses_a_real_sample(start, forged, after):
-    """The real plant's samples, one forged stamp in between: no real sample is refused; a
-    forgery before the first real sample (nothing to compare it with yet) costs one."""
+    """
+    The real plant's samples, one forged stamp in between: no real sample is refused; a
+    forgery before the first real sample (nothing to compare it with yet) costs one.
+    """
     gate = StampGate(StampRules(step_ns=MS))
     real = [k * MS for k in range(start + after)]
     verdicts = [gate.check(s) for s in real[:start]]
     gate.check(forged[0])
     verdicts += [gate.check(s) for s in real[start:]]
     if start == 0:
-        assert set(verdicts[2:]) <= {NEW} and set(verdicts[:2]) <= {NEW, REPEAT, REJECTED,
-                                                                   RESYNC}
+        assert set(verdicts[2:]) <= {NEW}
+        assert set(verdicts[:2]) <= {NEW, REPEAT, REJECTED, RESYNC}
     else:
         assert set(verdicts) <= {NEW, REPEAT}  # REPEAT: the forgery guessed the next stamp
 
@@ -203,8 +205,10 @@ def test_cable_supervisor_never_sends_more_than_its_limit(events, max_motor, loc
                 min_size=1, max_size=150),
        st.integers(0, 20))
 def test_cable_answers_do_not_depend_on_which_message_of_a_sample_came_first(steps, hold):
-    """Lockstep: a sample's joint state and its command may reach the cable in either order;
-    the first command for each sample (what the motor applies) must be the same."""
+    """
+    Lockstep: a sample's joint state and its command may reach the cable in either order;
+    the first command for each sample (what the motor applies) must be the same.
+    """
     def run(command_first: bool) -> list[float | None]:
         sup = CableSupervisor(CableDrive(CableParams(), DriveLimits()), LoopTiming(),
                               WatchdogSettings(recovery_steps=hold))

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The safety gates and the nodes' decision logic, without ROS: hand-made cases.
+"""
+The safety gates and the nodes' decision logic, without ROS: hand-made cases.
 
 ``test_gate_properties.py`` throws arbitrary input at the same pieces; the fault catalogue
 (``test_attacks.py``, ``test_faults.py``) checks them inside the real node processes.
@@ -9,8 +10,6 @@
 from __future__ import annotations
 
 import math
-
-import pytest
 
 from exosuit_control.control.controllers import AssistController
 from exosuit_control.control.drive import CableDrive, DriveLimits
@@ -37,6 +36,7 @@ from exosuit_control.control.supervision import (
 )
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.cable import CableParams
+import pytest
 
 MS = 1_000_000
 RIVAL = Fault('rival_publisher', '2 publishers on /assist_torque_cmd')
@@ -122,7 +122,7 @@ def test_without_timing_a_bounded_jump_is_taken_at_once():
     assert gate.check(10**13) == REJECTED and gate.check(910 * MS) == NEW
 
 
-@pytest.mark.parametrize('rules', [dict(), dict(step_ns=1, max_jump_ns=1), dict(step_ns=0)])
+@pytest.mark.parametrize('rules', [{}, {'step_ns': 1, 'max_jump_ns': 1}, {'step_ns': 0}])
 def test_stamp_rules_need_exactly_one_positive_rule(rules):
     with pytest.raises(ValueError):
         StampRules(**rules)
@@ -230,8 +230,10 @@ def test_cable_follows_a_restarted_plant():
 
 
 def test_cable_recovers_when_the_commands_come_before_their_samples():
-    """While tripped, a sample whose command came first is still a valid step (the command
-    and the sample of one stamp may arrive in either order)."""
+    """
+    While tripped, a sample whose command came first is still a valid step (the command
+    and the sample of one stamp may arrive in either order).
+    """
     sup = CableSupervisor(CableDrive(CableParams(), DriveLimits()), LoopTiming(),
                           WatchdogSettings(recovery_steps=5))
     sup.on_joint(0, joint(0, motor_velocity=1.0), 0.0)

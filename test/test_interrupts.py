@@ -7,9 +7,8 @@ from __future__ import annotations
 import os
 import signal
 
-import pytest
-
 from exosuit_control.ros import interrupts
+import pytest
 
 
 @pytest.fixture

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""launch/exosuit.launch.py against a minimal stand-in for ``launch`` and ``launch_ros``.
+"""
+launch/exosuit.launch.py against a minimal stand-in for ``launch`` and ``launch_ros``.
 
 Neither is on the package index, so this runs the file's own logic with stand-ins that record
 what it asks for: the arguments it declares, and for each combination of them the processes
@@ -18,9 +19,8 @@ from pathlib import Path
 import sys
 import types
 
-import pytest
-
 from exosuit_control.trials.tables import TABLES
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = ROOT / 'launch' / 'exosuit.launch.py'
@@ -41,8 +41,10 @@ class _Configuration:
 
 @pytest.fixture
 def launch_file(monkeypatch, tmp_path):
-    """The launch file's module, imported with the stand-ins; its share directory is the
-    source tree (config/ as installed)."""
+    """
+    The launch file's module, imported with the stand-ins; its share directory is the
+    source tree (config/ as installed).
+    """
     stand_ins = {
         'launch': {'LaunchDescription': _Recorded},
         'launch.actions': {'DeclareLaunchArgument': _Recorded, 'OpaqueFunction': _Recorded},

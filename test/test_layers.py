@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The layers, checked on the import graph the source really has (``importgraph``).
+"""
+The layers, checked on the import graph the source really has (``importgraph``).
 
 * ``exosuit_sim`` (the plant's physics: arm, human, reference, cable, muscles, metabolics) and
   ``exosuit_control.control`` (laws, estimators, drive, motor guard, gates, the nodes'

@@ -4,11 +4,10 @@
 
 import random
 
+from exosuit_sim.load_sharing import share_torque
 import numpy as np
 import pytest
 from scipy.optimize import minimize
-
-from exosuit_sim.load_sharing import share_torque
 
 # Elbow-like problems: three extensors (negative gains) and three flexors, N·m per activation.
 GAINS = (-16.0, -14.5, -13.7, 12.0, 9.0, 20.0)

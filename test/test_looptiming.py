@@ -4,17 +4,18 @@
 
 import math
 
-import pytest
-
 from exosuit_control.ros.looptiming import LoopTiming
 from exosuit_control.trials.deployment import describe, IN_PROCESS, NODES, parse_deployment
+import pytest
 
 MS = 1e-3
 
 
 def run_loop(latencies_ms, ticks_ms=None, capacity=100):
-    """Tick k at ticks_ms[k] (default k ms), publish at the tick, answer after latencies_ms[k]
-    (None: never answered)."""
+    """
+    Tick k at ticks_ms[k] (default k ms), publish at the tick, answer after latencies_ms[k]
+    (None: never answered).
+    """
     timing = LoopTiming(MS, capacity)
     ticks = ticks_ms or [float(k) for k in range(len(latencies_ms))]
     for k, (tick, latency) in enumerate(zip(ticks, latencies_ms)):

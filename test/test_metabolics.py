@@ -6,8 +6,6 @@ import dataclasses
 import math
 import random
 
-import pytest
-
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.trials.metrics import reduction_percent
 from exosuit_sim.arm import ArmParams
@@ -22,6 +20,7 @@ from exosuit_sim.metabolics import (
     MuscleMetabolicModel,
     trial_energy,
 )
+import pytest
 
 MODELS = {name: MuscleMetabolicModel(MetabolicParams(model=name)) for name in ENERGY_MODELS}
 

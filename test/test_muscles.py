@@ -4,8 +4,6 @@
 
 import math
 
-import pytest
-
 from exosuit_sim.muscles import (
     active_force_length,
     ElbowPathTable,
@@ -14,6 +12,7 @@ from exosuit_sim.muscles import (
     load_arm26,
     passive_force_length,
 )
+import pytest
 
 ARM26 = load_arm26()
 WIDTH, SHAPE, STRAIN, AF, FLEN = 0.5, 4.0, 0.6, 0.3, 1.8  # arm26's Thelen2003Muscle values

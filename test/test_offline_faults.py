@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The same sensor fault offline and through the node graph gives the same commands.
+"""
+The same sensor fault offline and through the node graph gives the same commands.
 
 The offline loop (``control.offline.run_loop``) runs the nodes' own decisions
 (``control.supervision``) and the motor guard; the plant's ``fault.*`` parameters inject the
@@ -15,6 +16,11 @@ import math
 
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray
+from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import stamp_to_ns
+from exosuit_sim.arm import ArmParams
+from exosuit_sim.faults import SensorFault
 from faultkit import graph_and_context
 from geometry_msgs.msg import WrenchStamped
 import pytest
@@ -23,12 +29,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
-
-from exosuit_control.control.offline import LoopConfig, run_loop
-from exosuit_control.ros import qos
-from exosuit_control.ros.conversions import stamp_to_ns
-from exosuit_sim.arm import ArmParams
-from exosuit_sim.faults import SensorFault
 
 MS = 1_000_000
 DURATION = 0.5

@@ -1,14 +1,13 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Our trial energy against OpenSim's own metabolic probes on the same inputs (opensim extra).
+"""
+Our trial energy against OpenSim's own metabolic probes on the same inputs (opensim extra).
 
 Same kinematics (the unassisted trial of ``run_loop``) and the same activations (our load
 sharing) go to arm26 in OpenSim, with rigid-tendon muscles and the payload welded to the hand;
 its Umberger2010 and Bhargava2004 probes give the energy. The basal rate uses OpenSim's system
 mass (arm26 plus payload) on both sides.
 """
-
-import pytest
 
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.trials.metrics import rms
@@ -22,6 +21,7 @@ from exosuit_sim.metabolics import (
     trial_energy,
 )
 from exosuit_sim.opensim_reference import opensim_trial_energy, OpenSimMetabolics
+import pytest
 
 DT = 1e-3
 TOLERANCE = 0.10

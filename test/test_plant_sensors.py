@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""arm_plant with sensor models: measurements on the control topics, the truth beside them.
+"""
+arm_plant with sensor models: measurements on the control topics, the truth beside them.
 
 In-process (one executor, lockstep): a probe answers every sample with a zero motor command, so
 the truth is the plant model stepped with zero torque and the measurements are ``Sensors`` fed
@@ -13,12 +14,6 @@ import math
 import struct
 
 from conftest import spin_until
-from geometry_msgs.msg import WrenchStamped
-import pytest
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import fill_torque, stamp_to_ns
 from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
@@ -26,6 +21,11 @@ from exosuit_control.ros.params import ParameterError
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.plant import PlantModel
 from exosuit_sim.sensors import sensor_params, Sensors
+from geometry_msgs.msg import WrenchStamped
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 
 MS = 1_000_000
 TOPICS = ('/joint_states', '/human_torque', '/ground_truth/joint_states',
@@ -113,8 +113,10 @@ def test_a_plant_with_a_bad_sensor_parameter_refuses_to_start(context, name, val
 
 
 def test_an_injected_fault_acts_on_the_measurement_never_on_the_truth(context, executor):
-    """Ideal sensors: the truth is the measured message itself, except where a fault is
-    injected (fault.*), which only the measured stream carries."""
+    """
+    Ideal sensors: the truth is the measured message itself, except where a fault is
+    injected (fault.*), which only the measured stream carries.
+    """
     steps = 60
     node = ArmPlantNode(context=context, parameter_overrides=[
         Parameter('duration', value=steps * 1e-3), Parameter('min_subscribers', value=2),

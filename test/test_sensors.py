@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The sensor models (``exosuit_sim.sensors``) against their own parameters, no ROS.
+"""
+The sensor models (``exosuit_sim.sensors``) against their own parameters, no ROS.
 
 Statistics use a fixed seed and 20 000 samples: a sample σ's relative standard error is then
 1/√(2N) = 0.5 %, so the 3 % tolerances below fail only on a wrong model, not on chance.
@@ -12,8 +13,6 @@ from dataclasses import replace
 import math
 import statistics
 import struct
-
-import pytest
 
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams
@@ -27,6 +26,7 @@ from exosuit_sim.sensors import (
     SensorParams,
     Sensors,
 )
+import pytest
 
 DT = 1e-3
 N = 20000
@@ -186,9 +186,9 @@ def test_a_noise_level_change_scales_its_channel_and_keeps_the_sequence():
         sensors.update(replace(high, human_torque_delay=0.01))
 
 
-@pytest.mark.parametrize('bad', [dict(gyro_noise=-1.0), dict(velocity_source='magic'),
-                                 dict(acceleration='guess'), dict(human_torque_delay=math.nan),
-                                 dict(elbow_encoder_bits=40)])
+@pytest.mark.parametrize('bad', [{'gyro_noise': -1.0}, {'velocity_source': 'magic'},
+                                 {'acceleration': 'guess'}, {'human_torque_delay': math.nan},
+                                 {'elbow_encoder_bits': 40}])
 def test_bad_parameters_are_refused(bad):
     with pytest.raises(ValueError):
         SensorParams(**bad)

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The trial summary's typed form and its JSON: the keys and their order stay those every
+"""
+The trial summary's typed form and its JSON: the keys and their order stay those every
 ``summary.json`` and ``--summary-json`` file has; ``from_json`` reads back what ``to_json`` wrote.
 
 A short synthetic recording (no nodes): the figures themselves are checked against the offline
@@ -12,8 +13,6 @@ from __future__ import annotations
 from dataclasses import replace
 import json
 import math
-
-import pytest
 
 from exosuit_control.ros.conversions import JointSample
 from exosuit_control.trials.config import TrialConfig, TrialError
@@ -28,6 +27,7 @@ from exosuit_control.trials.summary import (
 )
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.energy import ENERGY_NAMES
+import pytest
 
 FIGURES = [
     'controller', 'payload_kg', 'duration_s', 'rate_hz', 'reference', 'estimator',

@@ -4,8 +4,6 @@
 
 import math
 
-import pytest
-
 from exosuit_control.control.drive import CableDrive, DriveLimits, motor_torque_for
 from exosuit_sim.cable import (
     assist_torque,
@@ -16,6 +14,7 @@ from exosuit_sim.cable import (
     motor_angle,
     motor_velocity,
 )
+import pytest
 
 CABLE = CableParams()
 A, B = 0.05, 0.1

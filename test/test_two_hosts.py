@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Two hosts over DDS: the plant on one, controller + cable drive on the other, in real time.
+"""
+Two hosts over DDS: the plant on one, controller + cable drive on the other, in real time.
 
 The hosts are two network namespaces joined by a veth pair, each with nothing but its loopback
 and its end of the pair, so no DDS packet can leave them. Discovery stays off multicast
@@ -20,9 +21,8 @@ import subprocess
 import sys
 import time
 
-import pytest
-
 from exosuit_control.trials.graph import executable, isolated_domain, NodeGraph, parameter_args
+import pytest
 
 RATE_HZ = 200.0
 HERE = Path(__file__).resolve().parent

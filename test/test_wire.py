@@ -1,7 +1,9 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The wire codec against rclpy's own serialiser, both ways, and the wire parsers against the
-message parsers: same values, same refusals (no ROS graph needed)."""
+"""
+The wire codec against rclpy's own serialiser, both ways, and the wire parsers against the
+message parsers: same values, same refusals (no ROS graph needed).
+"""
 
 from __future__ import annotations
 
@@ -9,12 +11,6 @@ import math
 import random
 import re
 import struct
-
-from geometry_msgs.msg import AccelStamped, WrenchStamped
-import pytest
-from rclpy.serialization import deserialize_message, serialize_message
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 
 from exosuit_control.ros import conversions, wire
 from exosuit_control.ros.conversions import (
@@ -33,6 +29,11 @@ from exosuit_control.ros.conversions import (
     torque_out,
     wire_parser,
 )
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
 NAMES = [(), ('elbow',), ('elbow', 'motor'), ('inertia', 'damping', 'sigma', 'prediction_error'),
          ('a', 'bb', 'ccc', 'dddd', 'eeeee', 'ffffff', 'ggggggg'), ('ü', 'Δθ')]
@@ -99,8 +100,10 @@ def test_stamped_vectors_both_ways(msg_type, frame):
     msg.header.frame_id = frame
     conversions.set_stamp(msg.header.stamp, 1_234_567_890_123)
     pair = msg.wrench if msg_type is WrenchStamped else msg.accel
-    first, second = (pair.force, pair.torque) if msg_type is WrenchStamped else (pair.linear,
-                                                                                  pair.angular)
+    if msg_type is WrenchStamped:
+        first, second = pair.force, pair.torque
+    else:
+        first, second = pair.linear, pair.angular
     first.x, first.y, first.z, second.x, second.y, second.z = 1.5, -2.0, 3.25, 4.0, -5.5, 6.75
     data = serialize_message(msg)
     assert wire.read_stamped_6d(data) == (1_234_567_890_123, (1.5, -2.0, 3.25, 4.0, -5.5, 6.75))
@@ -365,8 +368,10 @@ def _caches_within_bounds():
 
 
 def test_20000_distinct_name_sets_leave_every_cache_within_its_bound():
-    """A remote party sending a new name set per message (it used to cost a node ~75 MB, kept
-    for ever): every cache stays within its bound, and so does the memory the reads keep."""
+    """
+    A remote party sending a new name set per message (it used to cost a node ~75 MB, kept
+    for ever): every cache stays within its bound, and so does the memory the reads keep.
+    """
     import gc
     import tracemalloc
     flood = []
@@ -398,12 +403,14 @@ def test_20000_distinct_name_sets_leave_every_cache_within_its_bound():
 
 
 def test_the_graphs_own_layouts_stay_cache_hits_through_a_flood(monkeypatch):
-    """One plant sample per 8 flood messages (the plant at 500 Hz against a 4 kHz flood, all
+    """
+    One plant sample per 8 flood messages (the plant at 500 Hz against a 4 kHz flood, all
     in one process that also writes the plant's samples): never decoded or built again.
 
     (The flood's arrays are never as long in all as the plant's: a tail of the same length but
     other counts shares its cache key and takes it over, costing the plant a rebuild per such
-    message; bounded, as any message's cost, but not what this test is about.)"""
+    message; bounded, as any message's cost, but not what this test is about.)
+    """
     def plant_sample(k):
         return wire.joint_state(k, PLANT_NAMES, (0.1, k), (0.3, 0.4), (0.5, 0.6))
 

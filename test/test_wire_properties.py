@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Properties of the wire codec, with hypothesis: whatever bytes arrive, the readers and the
+"""
+Properties of the wire codec, with hypothesis: whatever bytes arrive, the readers and the
 conversions wire parsers refuse them with ``WireFormatError``/``MalformedMessage`` or read them,
 never anything else; what ``wire`` writes it reads back bit for bit; what rclpy's serialiser
 writes it reads as rclpy's deserialiser does; a message and its bytes get the same value or the
@@ -15,12 +16,6 @@ from __future__ import annotations
 
 import struct
 
-from geometry_msgs.msg import AccelStamped, WrenchStamped
-from hypothesis import event, given, HealthCheck, settings
-from hypothesis import strategies as st
-from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import JointState
-
 from exosuit_control.ros import conversions, wire
 from exosuit_control.ros.conversions import (
     acceleration_from_msg,
@@ -30,6 +25,11 @@ from exosuit_control.ros.conversions import (
     torque_from_msg,
     wire_parser,
 )
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+from hypothesis import event, given, HealthCheck, settings
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 
 
 def properties(max_examples: int) -> settings:
@@ -185,8 +185,8 @@ def test_a_joint_state_and_its_bytes_give_the_same_value_or_refusal(
 
 @properties(200)
 @given(any_sec, any_nanosec, st.sampled_from(['', 'base_link']), doubles)
-def test_a_stamped_vector_and_its_bytes_give_the_same_value_or_refusal(sec, nanosec, frame,
-                                                                      value):
+def test_a_stamped_vector_and_its_bytes_give_the_same_value_or_refusal(
+        sec, nanosec, frame, value):
     wrench, accel = WrenchStamped(), AccelStamped()
     for msg in (wrench, accel):
         msg.header.frame_id = frame

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Derive the elbow-muscle figures that ``exosuit_sim`` ships from an OpenSim arm26 model.
+"""
+Derive the elbow-muscle figures that ``exosuit_sim`` ships from an OpenSim arm26 model.
 
 Reads an ``.osim`` file with the ``opensim`` wheel (``pip install .[opensim]``) and writes
 ``exosuit_sim/data/arm26_elbow.json``:
@@ -33,9 +34,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-import opensim  # type: ignore[import-untyped]
-
 from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
+import opensim  # type: ignore[import-untyped]
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUTPUT = ROOT / 'exosuit_sim' / 'data' / 'arm26_elbow.json'

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Trial metabolic energy for unassisted/GC/AGC at 0/3/5/10 kg, as docs/metabolic_model.md shows.
+"""
+Trial metabolic energy for unassisted/GC/AGC at 0/3/5/10 kg, as docs/metabolic_model.md shows.
 
 Runs ``exosuit_control.control.offline.run_loop`` (4 s at 1 kHz, least-squares estimator, the
 human's gravity feedforward only when unassisted), integrates ``exosuit_sim.metabolics`` over

@@ -1,4 +1,6 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Pure control: the assistance laws, estimators, the cable drive, the motor guard, the safety
-gates and the nodes' decisions (no ROS)."""
+"""
+Pure control: the assistance laws, estimators, the cable drive, the motor guard, the safety
+gates and the nodes' decisions (no ROS).
+"""

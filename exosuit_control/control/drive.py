@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The cable drive: the requested elbow torque τ_a → a motor torque τ_m = G⁻¹·τ_a, within limits.
+"""
+The cable drive: the requested elbow torque τ_a → a motor torque τ_m = G⁻¹·τ_a, within limits.
 
 The cable's physics (h(θ), r(θ), G(θ, θ̇_m), the sign convention) is ``exosuit_sim.cable``; this
 is what the drive computes from it: the inverse map, tension only, the rate and torque limits
@@ -50,7 +51,8 @@ class DriveOutput:
 
 
 class CableDrive:
-    """τ_a request → τ_m: inverse map, tension only, rate limit, torque limit, slack check.
+    """
+    τ_a request → τ_m: inverse map, tension only, rate limit, torque limit, slack check.
 
     The rate limit holds back rises only: less tension is the safe direction, and a request
     for zero (a controller that tripped) must reach the motor at once. It starts from the torque
@@ -66,8 +68,10 @@ class CableDrive:
 
     def command(self, assist: float, angle: float, velocity: float, motor_speed: float,
                 dt: float, applied: float) -> DriveOutput:
-        """τ_m for the request ``assist`` (N·m at the elbow) at the joint state (θ, θ̇, θ̇_m)
-        whose motor torque over the last step was ``applied``; ``dt`` the step (s)."""
+        """
+        τ_m for the request ``assist`` (N·m at the elbow) at the joint state (θ, θ̇, θ̇_m)
+        whose motor torque over the last step was ``applied``; ``dt`` the step (s).
+        """
         lim = self.limits
         # A reading: trusted no further than the limits (and a non-number as zero).
         previous = (min(applied, lim.max_motor_torque) if applied > 0.0 else 0.0)

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The motor driver's own stage: limits that hold whatever the nodes before it send (no ROS).
+"""
+The motor driver's own stage: limits that hold whatever the nodes before it send (no ROS).
 
 A real driver enforces these in firmware; here the simulated plant stands in for the driver and
 applies every motor command through ``MotorGuard``. It trusts nobody: not the cable node's
@@ -58,7 +59,8 @@ class MotorGuard:
 
     def source(self, publishers: int, matches: int, trusted: bool, now: float,
                who: str = '') -> Fault | None:
-        """Check the command stream's publisher at ``now`` (before each command); the fault
+        """
+        Check the command stream's publisher at ``now`` (before each command); the fault
         while its commands must not be followed, else None.
 
         ``publishers``: publishers matched now; ``matches``: matches ever (DDS matched status

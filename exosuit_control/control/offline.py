@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The whole closed loop in one Python function, no ROS: the reference the node graph must match.
+"""
+The whole closed loop in one Python function, no ROS: the reference the node graph must match.
 
 Each step does exactly what the nodes do in lockstep, with the same pure pieces they run: the
 plant's sample k goes to the controller's supervisor (gates, estimate, request τ_a) and the

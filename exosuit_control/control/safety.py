@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Safety gates shared by the controller, the cable drive and the monitor (no ROS, no clocks).
+"""
+Safety gates shared by the controller, the cable drive and the monitor (no ROS, no clocks).
 
 Every fault ends in zero motor torque: these pieces decide *when*; the nodes only wire ROS to
 them. Each is a small state machine with time passed in (steps in lockstep, seconds in real
@@ -28,7 +29,8 @@ from dataclasses import dataclass
 
 
 def watch_period(timeout: float) -> float:
-    """How often a real-time watchdog looks: a quarter of its timeout.
+    """
+    How often a real-time watchdog looks: a quarter of its timeout.
 
     A silent input is then noticed within 1.25 × ``timeout``, with one timer callback per
     ``timeout / 4`` whatever the loop rate (at 1 kHz and 20 ms, 200 a second instead of 1000).
@@ -48,7 +50,8 @@ STALE = Fault('stale', 'input stale')
 
 
 class Watchdog:
-    """Trips on a fault or after ``timeout`` without valid input; recovers after ``hold`` of
+    """
+    Trips on a fault or after ``timeout`` without valid input; recovers after ``hold`` of
     valid input.
 
     ``feed(now, None)`` records one valid input at time ``now``, ``feed(now, fault)`` a fault;
@@ -108,8 +111,10 @@ class Watchdog:
         return self._last_valid is not None and now - self._last_valid > self.timeout
 
     def would_recover(self, now: float) -> bool:
-        """Whether a valid input at ``now`` would re-arm it (it is tripped and the hold has
-        passed, or would pass with this input)."""
+        """
+        Whether a valid input at ``now`` would re-arm it (it is tripped and the hold has
+        passed, or would pass with this input).
+        """
         since = self._valid_since if self._valid_since is not None else now
         return self.tripped and now - since >= self.hold
 
@@ -189,7 +194,8 @@ REJECTED = 'rejected'
 
 @dataclass(frozen=True)
 class StampRules:
-    """How a stream's stamps must advance. Exactly one of the three is set.
+    """
+    How a stream's stamps must advance. Exactly one of the three is set.
 
     * ``step_ns`` (lockstep, the rate known): each new stamp is the newest plus one step.
     * ``clock_tolerance_ns`` (real time): a stamp within this of the node's own clock.
@@ -216,7 +222,8 @@ def _seconds(stamp_ns: int) -> str:
 
 
 class StampGate:
-    """One stream's stamps: which sample is new, a repeat, stale or to be refused.
+    """
+    One stream's stamps: which sample is new, a repeat, stale or to be refused.
 
     ``check(stamp, clock_ns)`` classifies a stamp (``clock_ns``: the node's clock, only read
     under ``clock_tolerance_ns``) and, if the sample is taken (new or resync), makes it the
@@ -283,7 +290,8 @@ class StampGate:
 
 
 class SourceGate:
-    """A stream followed from exactly one publisher, the same one.
+    """
+    A stream followed from exactly one publisher, the same one.
 
     ``check(publishers, matches)`` takes, at each message, the number of publishers the
     subscription is matched with now and the number of matches it has ever had (``matches``,
@@ -314,4 +322,3 @@ class SourceGate:
             self.faults += 1
             return Fault('publisher_changed', f'the publisher of {self.topic} changed')
         return None
-

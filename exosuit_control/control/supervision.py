@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""What the controller and the cable node decide, message by message (no ROS, time passed in).
+"""
+What the controller and the cable node decide, message by message (no ROS, time passed in).
 
 The nodes only wire ROS to these: each subscription callback hands its parsed message (or the
 reason it could not be parsed) with the time it arrived, the node's clock and what the graph
@@ -94,8 +95,10 @@ class WatchdogSettings:
 
 
 class Command(NamedTuple):
-    """A command to publish: the stamp of the sample it answers and the torque (N·m); a
-    NamedTuple, made once per message, cheaper than a frozen dataclass."""
+    """
+    A command to publish: the stamp of the sample it answers and the torque (N·m); a
+    NamedTuple, made once per message, cheaper than a frozen dataclass.
+    """
 
     stamp: int
     torque: float
@@ -170,7 +173,8 @@ class _Supervisor:
 
 
 class ControllerSupervisor(_Supervisor):
-    """The controller node's decisions: joins the three sensor streams by stamp, gates them,
+    """
+    The controller node's decisions: joins the three sensor streams by stamp, gates them,
     updates the assistance law once per plant sample, answers every sample.
 
     See ``nodes.agc_controller`` for the behaviour in full; in short: a sample that is
@@ -231,8 +235,10 @@ class ControllerSupervisor(_Supervisor):
 
     def offer(self, stream: str, stamp: int, value: Any, wall: float, clock_ns: int = 0,
               source: Source = SOLE) -> Command | None:
-        """One parsed message of ``stream`` (``joint``, ``accel``, ``human``; ``accel`` only
-        when the supervisor joins it)."""
+        """
+        One parsed message of ``stream`` (``joint``, ``accel``, ``human``; ``accel`` only
+        when the supervisor joins it).
+        """
         verdict = self._gate(stream, stamp, clock_ns, wall)
         if verdict == REJECTED or verdict == STALE_STAMP:
             return None
@@ -322,8 +328,8 @@ class ControllerSupervisor(_Supervisor):
         """A message of ``stream`` that could not be parsed (``stamp`` if it could be read)."""
         self.counts['malformed'] += 1
         fault = Fault('malformed', reason)
-        if stamp is not None and self._gate(stream, stamp, clock_ns, wall) in (NEW, REPEAT,
-                                                                                RESYNC):
+        if (stamp is not None
+                and self._gate(stream, stamp, clock_ns, wall) in (NEW, REPEAT, RESYNC)):
             return self._reject(None, fault, stamp, wall)
         return self._reject(None, fault, None, wall)
 
@@ -340,8 +346,10 @@ class ControllerSupervisor(_Supervisor):
 
     def internal_error(self, fault: Fault, wall: float,
                        stamp: int | None = None) -> Command | None:
-        """A callback failed (handling the sample ``stamp``, if known): the watchdog trips and
-        that sample, else the newest, is answered with zero."""
+        """
+        A callback failed (handling the sample ``stamp``, if known): the watchdog trips and
+        that sample, else the newest, is answered with zero.
+        """
         self.counts['internal_errors'] += 1
         self.watchdog.feed(self.now(self.last_stamp, wall), fault)
         target = stamp if stamp is not None else self.newest()
@@ -363,8 +371,10 @@ class ControllerSupervisor(_Supervisor):
 
 
 class CableSupervisor(_Supervisor):
-    """The cable node's decisions: answers each plant sample with a motor torque, zero on any
-    fault (see ``nodes.cable_transmission`` for the behaviour in full)."""
+    """
+    The cable node's decisions: answers each plant sample with a motor torque, zero on any
+    fault (see ``nodes.cable_transmission`` for the behaviour in full).
+    """
 
     TOPICS = {'joint': '/joint_states', 'assist': '/assist_torque_cmd'}
 
@@ -454,12 +464,14 @@ class CableSupervisor(_Supervisor):
         return self._commanded is not None and step - self._commanded > self.watch.watchdog_steps
 
     def _command_stamp(self, stamp: int, clock_ns: int, wall: float) -> str:
-        """A command's stamp. In real time the clock rule, as for the samples. In lockstep it
+        """
+        A command's stamp. In real time the clock rule, as for the samples. In lockstep it
         must answer a sample the plant has sent, give or take ``watchdog_steps`` (its joint
         state may still be on its way): one beyond that is refused without becoming the
         newest (and answered with zero); one older than the newest command is stale (dropped,
         no fault: the controller answers only complete samples, so it may skip stamps, never
-        go back)."""
+        go back).
+        """
         if not self._lockstep:
             return self._gate('assist', stamp, clock_ns, wall)
         joint = self.streams['joint'].stamps.newest
@@ -532,11 +544,13 @@ class CableSupervisor(_Supervisor):
 
     def _reject_sample(self, count: str, fault: Fault, stamp: int,
                        wall: float) -> Command | None:
-        """A plant sample this node cannot use: the watchdog trips and the sample is answered
+        """
+        A plant sample this node cannot use: the watchdog trips and the sample is answered
         with zero. In lockstep the zero waits for the controller's command for the sample,
         unless that has come already or the commands are stale (the controller gone): the
         plant then steps only once the controller has seen the sample too, whatever the
-        fault, and a trial stays the same to the last bit however the messages interleave."""
+        fault, and a trial stays the same to the last bit however the messages interleave.
+        """
         if not self._lockstep:
             return self._reject(count, fault, stamp, wall)
         self.counts[count] += 1
@@ -589,8 +603,10 @@ class CableSupervisor(_Supervisor):
 
     def internal_error(self, fault: Fault, wall: float,
                        stamp: int | None = None) -> Command | None:
-        """A callback failed (handling the sample ``stamp``, if known): the watchdog trips and
-        that sample, else the newest, is answered with zero."""
+        """
+        A callback failed (handling the sample ``stamp``, if known): the watchdog trips and
+        that sample, else the newest, is answered with zero.
+        """
         self.counts['internal_errors'] += 1
         target = stamp if stamp is not None else self.newest()
         self.watchdog.feed(self.now(target, wall), fault)
@@ -609,8 +625,10 @@ class CableSupervisor(_Supervisor):
             'rival_publisher', 'another publisher on /motor_torque_cmd'), None, wall)
 
     def tick(self, wall: float, clock_ns: int) -> Command | None:
-        """Timer: zero for a sample whose plant went silent (lockstep); zero while tripped
-        (real time, stamped with the clock)."""
+        """
+        Timer: zero for a sample whose plant went silent (lockstep); zero while tripped
+        (real time, stamped with the clock).
+        """
         if self._lockstep:
             pending = self._pending
             if (pending is not None and not self._silent and wall - max(

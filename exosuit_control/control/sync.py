@@ -11,7 +11,8 @@ _MISSING = object()
 
 
 class StampJoin:
-    """Collects the messages of several streams by stamp; a stamp is complete when all have it.
+    """
+    Collects the messages of several streams by stamp; a stamp is complete when all have it.
 
     ``put`` returns the values (in ``names`` order) when its message completes a stamp, else
     None. Messages may arrive in any order and in per-stream batches (an executor may hand over
@@ -47,7 +48,9 @@ class StampJoin:
         return tuple(entry)
 
     def discard_after(self, stamp: int) -> None:
-        """Forget every partial stamp newer than ``stamp`` (its source started again from
-        there: what is pending beyond it belongs to the old run). Not counted as dropped."""
+        """
+        Forget every partial stamp newer than ``stamp`` (its source started again from
+        there: what is pending beyond it belongs to the old run). Not counted as dropped.
+        """
         for s in [s for s in self._pending if s > stamp]:
             del self._pending[s]

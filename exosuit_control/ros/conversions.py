@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Messages ↔ plain values. The only module besides the nodes that knows message layouts.
+"""
+Messages ↔ plain values. The only module besides the nodes that knows message layouts.
 
 Every ``*_from_msg`` raises ``MalformedMessage`` (a ``ValueError``) for a message the graph
 cannot use: a stamp with a negative sec (sim time starts at 0) or a nanosec ≥ 10⁹, missing
@@ -24,11 +25,10 @@ import os
 from typing import Any, TypeVar
 
 from builtin_interfaces.msg import Time
+from exosuit_control.ros import wire
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-
-from exosuit_control.ros import wire
 
 ELBOW = 'elbow'
 MOTOR = 'motor'
@@ -37,7 +37,8 @@ NS_PER_S = 1_000_000_000
 
 
 class MalformedMessage(ValueError):
-    """A message that cannot be used; the text says why.
+    """
+    A message that cannot be used; the text says why.
 
     ``stamp_ns`` is the message's stamp when it could be read, so that a node can still answer
     that sample (with zero torque).
@@ -54,9 +55,11 @@ def stamp_to_ns(stamp: Time) -> int:
 
 
 def valid_stamp_ns(stamp: Time) -> int:
-    """The stamp in ns, or ``MalformedMessage`` if the graph cannot use it: sec < 0 (sim time
+    """
+    The stamp in ns, or ``MalformedMessage`` if the graph cannot use it: sec < 0 (sim time
     starts at 0) or nanosec outside [0, 10⁹) — the wire path's refusals, in its words
-    (``wire.stamp_problem``). No stamp ns to answer with then (``stamp_ns`` is None)."""
+    (``wire.stamp_problem``). No stamp ns to answer with then (``stamp_ns`` is None).
+    """
     sec, nanosec = stamp.sec, stamp.nanosec
     if sec < 0 or not 0 <= nanosec < NS_PER_S:
         raise MalformedMessage(str(wire.stamp_problem(sec, nanosec)))
@@ -283,8 +286,10 @@ def wire_parser(parse: Callable[[Any], Parsed]) -> Callable[[bytes], Parsed] | N
 
 
 def reader(parse: Callable[[Any], Parsed]) -> tuple[Callable[[Any], Parsed], bool]:
-    """(what reads a subscription's messages, whether the subscription is raw): the wire
-    counterpart of ``parse`` where there is one and the wire path is on, else ``parse``."""
+    """
+    (what reads a subscription's messages, whether the subscription is raw): the wire
+    counterpart of ``parse`` where there is one and the wire path is on, else ``parse``.
+    """
     from_wire = wire_parser(parse)
     return (parse, False) if from_wire is None else (from_wire, True)
 
@@ -297,8 +302,10 @@ def torque_from_data(data: WrenchStamped | bytes) -> tuple[int, float]:
 
 
 def torque_out(msg: WrenchStamped, stamp_ns: int, torque: float) -> WrenchStamped | bytes:
-    """What to publish for ``fill_torque(msg, stamp_ns, torque)``: its bytes (``msg`` is only
-    filled when the wire path is off)."""
+    """
+    What to publish for ``fill_torque(msg, stamp_ns, torque)``: its bytes (``msg`` is only
+    filled when the wire path is off).
+    """
     if USE_WIRE:
         return wire.stamped_z(stamp_ns, torque)
     return fill_torque(msg, stamp_ns, torque)
@@ -318,8 +325,6 @@ def joint_state_out(msg: JointState, s: JointSample) -> JointState | bytes:
             s.stamp_ns, _ELBOW_MOTOR, (s.angle, s.motor_angle), (s.velocity, s.motor_velocity),
             (s.assist_torque, s.motor_torque))
     return fill_joint_state(msg, s)
-
-
 
 
 def named_values_out(msg: JointState, stamp_ns: int, names: Sequence[str],

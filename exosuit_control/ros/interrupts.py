@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Ctrl-C and SIGTERM for the command-line tools: ``KeyboardInterrupt``, never inside rclpy.
+"""
+Ctrl-C and SIGTERM for the command-line tools: ``KeyboardInterrupt``, never inside rclpy.
 
 Python runs a signal handler at the next bytecode of the main thread. While an rclpy executor
 waits, that is inside whichever subscription callback the executor calls next from C++, and a
@@ -41,7 +42,8 @@ def install() -> None:
 
 @contextlib.contextmanager
 def deferred(wake: Callable[[], None] | None = None) -> Iterator[None]:
-    """A block (an executor's spin) that a signal does not interrupt midway.
+    """
+    A block (an executor's spin) that a signal does not interrupt midway.
 
     ``wake``, if given, is called (from the handler) when a signal arrives inside the block,
     e.g. to complete the future an executor spins on.

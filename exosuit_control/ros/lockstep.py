@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The lockstep handshake, written once for the plant and the trial player (no ROS).
+"""
+The lockstep handshake, written once for the plant and the trial player (no ROS).
 
 A lockstep publisher sends one sample at a time and goes on only when the answer stamped with
 it comes back. Meanwhile it sends the sample again every ``resend_period`` (a subscriber that
@@ -39,8 +40,10 @@ class Handshake:
         self.resent_at = now
 
     def due(self, now: float) -> str | None:
-        """What the current sample needs at ``now``: ``MISSED`` (give up on its answer),
-        ``RESEND``, or nothing yet."""
+        """
+        What the current sample needs at ``now``: ``MISSED`` (give up on its answer),
+        ``RESEND``, or nothing yet.
+        """
         patient = self.first_waits and self.samples <= 1
         if not patient and now - self.sent_at >= self.timeout:
             return MISSED

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Wall-clock figures of a free-running control loop (no ROS): on-time share, latency, jitter.
+"""
+Wall-clock figures of a free-running control loop (no ROS): on-time share, latency, jitter.
 
 A plant that steps on a wall timer publishes sample k right after tick k and needs the command
 answering sample k before tick k + 1. ``LoopTiming`` records, per sample, when its tick fired,

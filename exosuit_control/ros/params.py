@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Declarative parameter tables: one row per parameter, descriptors and validation from it.
+"""
+Declarative parameter tables: one row per parameter, descriptors and validation from it.
 
 Each node lists its parameters once (name, default, unit, range or choices, description, live
 or read-only). ``declare`` declares them all with ``ParameterDescriptor``s carrying the
@@ -95,7 +96,8 @@ class ParameterError(ValueError):
 
 
 def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
-    """Declare every parameter of ``table`` on ``node``; return their values.
+    """
+    Declare every parameter of ``table`` on ``node``; return their values.
 
     Raises ``ParameterError`` naming the first bad override, so a node refuses to start on a
     bad YAML value instead of running with something nobody asked for.
@@ -126,7 +128,8 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
 def validate(table: Sequence[Param], parameters: Iterable[Parameter],
              combined: Callable[[dict[str, Value]], str | None] | None = None,
              current: dict[str, Value] | None = None) -> SetParametersResult:
-    """Check a set-parameters request: the first bad value is refused with its reason.
+    """
+    Check a set-parameters request: the first bad value is refused with its reason.
 
     ``combined`` checks the values together (e.g. a lower bound above an upper one) on
     ``current`` updated with the request.
@@ -166,7 +169,8 @@ def markdown_table(node_name: str, table: Sequence[Param]) -> str:
 
 
 class ParameterSet:
-    """A node's declared parameters, kept current: validated before and applied after a set.
+    """
+    A node's declared parameters, kept current: validated before and applied after a set.
 
     ``on_change(names)`` runs after a successful set, in the executor's thread, i.e. between two
     callbacks and so always at a step boundary, never in the middle of one.

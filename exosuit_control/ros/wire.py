@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The graph's message types in their wire format, read and written without message objects.
+"""
+The graph's message types in their wire format, read and written without message objects.
 
 ROS 2's DDS middlewares (rmw_fastrtps here) send a message as its CDR serialisation (OMG XCDR
 version 1, plain, host byte order) behind a 4-byte encapsulation header. rclpy hands a raw
@@ -68,7 +69,8 @@ _Value = TypeVar('_Value')
 
 
 class BoundedCache(dict[_Key, _Value]):
-    """A cache of at most ``2 * capacity`` entries that keeps the entries in use.
+    """
+    A cache of at most ``2 * capacity`` entries that keeps the entries in use.
 
     Two generations: this dict, the recent one (read with the dict's own ``get``), and
     the one before it. When the recent one is full, it becomes the older one and the one before
@@ -115,9 +117,11 @@ _Item = TypeVar('_Item')
 
 
 class BoundedScan(list[_Item]):
-    """``BoundedCache`` for entries found by scanning rather than by key: this list (iterated
+    """
+    ``BoundedCache`` for entries found by scanning rather than by key: this list (iterated
     at a plain list's speed) is the recent generation, ``older`` the one before it, with the
-    same bound (``2 * capacity``) and the same promise to the entries in use."""
+    same bound (``2 * capacity``) and the same promise to the entries in use.
+    """
 
     def __init__(self, capacity: int) -> None:
         super().__init__()
@@ -172,7 +176,8 @@ def _struct(fmt: str) -> struct.Struct:
 
 
 def stamp_problem(sec: int, nanosec: int) -> str | None:
-    """Why ``(sec, nanosec)`` is not a stamp the graph can use, or None if it is one.
+    """
+    Why ``(sec, nanosec)`` is not a stamp the graph can use, or None if it is one.
 
     ``sec`` must be ≥ 0 (sim time starts at 0: no stamp of the graph is before it) and
     ``nanosec`` within [0, 10⁹) (the wire holds any uint32, and 0xFFFFFFFF would move the stamp
@@ -198,7 +203,8 @@ def _split_stamp(stamp_ns: int) -> tuple[int, int]:
 
 
 def cdr_stamp(data: bytes) -> int | None:
-    """The time a CDR message starts with (a ``std_msgs/Header``'s stamp, a ``Clock``'s clock).
+    """
+    The time a CDR message starts with (a ``std_msgs/Header``'s stamp, a ``Clock``'s clock).
 
     Reads the two words after the 4-byte encapsulation header (``int32 sec``, ``uint32
     nanosec``, in the byte order the header names) without deserialising the rest; None if the
@@ -404,9 +410,11 @@ _NAME_SECTIONS: BoundedCache[tuple[str, ...], tuple[bytes, int]] = BoundedCache(
 
 
 def _name_section(names: tuple[str, ...]) -> tuple[bytes, int]:
-    """The empty-frame_id header's tail and the name sequence, and the offset after them; the
+    """
+    The empty-frame_id header's tail and the name sequence, and the offset after them; the
     same for every message with these names, so built once (if at most ``MAX_CACHED_SECTION``
-    bytes)."""
+    bytes).
+    """
     cached = _NAME_SECTIONS.get(names)
     if cached is None:
         cached = _NAME_SECTIONS.recall(names)
@@ -433,8 +441,10 @@ _cached_layout = _LAYOUTS.get  # bound once, as ``_tail``
 
 
 def _layout(names: tuple[str, ...], counts: tuple[int, int, int]) -> tuple[struct.Struct, bytes]:
-    """The struct that packs a JointState with these names and array lengths in one call:
-    encapsulation, sec, nanosec, the constant name section (as a byte string), the arrays."""
+    """
+    The struct that packs a JointState with these names and array lengths in one call:
+    encapsulation, sec, nanosec, the constant name section (as a byte string), the arrays.
+    """
     key = (names, *counts)
     cached = _cached_layout(key)
     if cached is None:

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""rosbag2 bags (Jazzy, metadata version 9) written with ``rosbags``' Writer; no ROS needed.
+"""
+rosbag2 bags (Jazzy, metadata version 9) written with ``rosbags``' Writer; no ROS needed.
 
 * ``BagWriter`` writes wire bytes as they came (nothing is re-serialised) to ``mcap`` (default)
   or ``sqlite3`` storage, and ``flush()`` makes everything written so far durable: an MCAP chunk
@@ -348,7 +349,8 @@ def _read_closed(path: Path) -> Bag:
 
 
 def scan_mcap(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
-    """Topics and messages of every complete record of an MCAP file, truncated or not.
+    """
+    Topics and messages of every complete record of an MCAP file, truncated or not.
 
     A file whose writer was killed has no summary and may end inside a record; what precedes
     the cut is read with the ``mcap`` library's stream reader, chunks checked against their CRC.

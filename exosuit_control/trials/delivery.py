@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Did a subscriber get every message that was published? The recorder's loss check (no ROS).
+"""
+Did a subscriber get every message that was published? The recorder's loss check (no ROS).
 
 Publishers that count (``nodes.common.CountingNode``) report ``published <topic>`` in their
 diagnostics. ``DeliveryCheck`` compares those reports with what was received:

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Which of the graph's nodes share a process: deployment specs (no ROS).
+"""
+Which of the graph's nodes share a process: deployment specs (no ROS).
 
 A spec lists processes separated by ``,``, the nodes of one process joined by ``+``; nodes may
 be named by their short names. On a real suit the controller and the cable drive sit on one
@@ -34,7 +35,8 @@ Deployment = tuple[tuple[str, ...], ...]
 
 
 def parse_deployment(spec: str, required: tuple[str, ...] = NODES) -> Deployment:
-    """The processes of ``spec`` (a name of ``NAMED`` or a ``,``/``+`` list), full node names.
+    """
+    The processes of ``spec`` (a name of ``NAMED`` or a ``,``/``+`` list), full node names.
 
     Every node of ``required`` must appear, and no node twice; raises ValueError otherwise.
     """

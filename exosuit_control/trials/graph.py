@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Start the node graph as separate processes on an isolated ROS domain, and always stop it.
+"""
+Start the node graph as separate processes on an isolated ROS domain, and always stop it.
 
 Used by ``exosuit-trial`` and by the tests; no ``launch`` needed.
 
@@ -49,7 +50,8 @@ _HELD = 'held'  # what a lock file says while its id is taken; then, when it was
 
 @contextlib.contextmanager
 def isolated_domain() -> Iterator[int]:
-    """Hold a ROS domain id for the duration of the ``with`` block.
+    """
+    Hold a ROS domain id for the duration of the ``with`` block.
 
     An id released less than ``_COOLDOWN`` seconds ago is skipped while others are free: a
     participant that died without saying goodbye (SIGKILL) stays in Fast DDS's discovery data
@@ -156,8 +158,10 @@ def _yaml_scalar(value: Any) -> str:
 
 
 def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
-    """A ``--params-file`` document for ``node`` in any namespace (``/**/node``: a plain
-    ``node`` would match only ``/node``); dotted names become nested maps."""
+    """
+    A ``--params-file`` document for ``node`` in any namespace (``/**/node``: a plain
+    ``node`` would match only ``/node``); dotted names become nested maps.
+    """
     tree: dict[str, Any] = {}
     for name, value in values.items():
         *parents, leaf = name.split('.')
@@ -181,8 +185,10 @@ def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
 
 def parameter_args(name: str, parameters: Mapping[str, Any] | None, workdir: Path,
                    env: Mapping[str, str] | None = None) -> list[str]:
-    """``--params-file`` arguments for node ``name``: its installed default config, then
-    ``parameters`` (written to ``workdir``), the same for a process or a node in this one."""
+    """
+    ``--params-file`` arguments for node ``name``: its installed default config, then
+    ``parameters`` (written to ``workdir``), the same for a process or a node in this one.
+    """
     args = []
     default = config_file(name, env)
     if default is not None:
@@ -198,7 +204,8 @@ _ORPHAN_GUARD = Path(__file__).resolve().with_name('orphan_guard.py')
 
 
 def dying_with_this_process(cmd: Sequence[str]) -> list[str]:
-    """``cmd`` run so that it gets SIGTERM when the calling thread ends (``orphan_guard``).
+    """
+    ``cmd`` run so that it gets SIGTERM when the calling thread ends (``orphan_guard``).
 
     Not a ``preexec_fn``: rclpy's threads may be running in this process, and Python code
     between fork and exec can then deadlock the child.
@@ -252,8 +259,10 @@ class NodeGraph:
 
     def start(self, name: str, parameters: Mapping[str, Any] | None = None,
               node_args: Sequence[str] = (), remaps: Sequence[str] = ()) -> NodeProcess:
-        """Start executable ``name`` with its default config overlaid by ``parameters``
-        (and ``remaps``: ``FROM:=TO`` rules)."""
+        """
+        Start executable ``name`` with its default config overlaid by ``parameters``
+        (and ``remaps``: ``FROM:=TO`` rules).
+        """
         cmd = [*executable(name, self.env), *self.extra_args, *node_args, '--ros-args',
                *self._namespace_args(), *(a for rule in remaps for a in ('-r', rule)),
                *parameter_args(name, parameters, self.workdir, self.env)]
@@ -264,8 +273,10 @@ class NodeGraph:
 
     def start_group(self, nodes: Mapping[str, Mapping[str, Any] | None],
                     node_args: Sequence[str] = ()) -> NodeProcess:
-        """Start several nodes in one ``exosuit_suit`` process (one executor), each with its
-        default config overlaid by its parameters; a single node starts its own executable."""
+        """
+        Start several nodes in one ``exosuit_suit`` process (one executor), each with its
+        default config overlaid by its parameters; a single node starts its own executable.
+        """
         if len(nodes) == 1:
             ((name, parameters),) = nodes.items()
             return self.start(name, parameters, node_args)
@@ -276,7 +287,8 @@ class NodeGraph:
         return self.start_command('+'.join(nodes), cmd)
 
     def start_command(self, name: str, cmd: Sequence[str]) -> NodeProcess:
-        """Start ``cmd`` (any program) in this graph's environment, stopped with the graph.
+        """
+        Start ``cmd`` (any program) in this graph's environment, stopped with the graph.
 
         In its own process group; it gets SIGTERM if the thread calling this ends first (this
         process SIGKILLed, say), so call it from the thread that owns the graph.
@@ -298,7 +310,8 @@ class NodeGraph:
                                    f'{proc.log_tail()}')
 
     def stop(self, timeout: float = 5.0, last: Sequence[str] = ()) -> dict[str, int | None]:
-        """Stop every process (SIGINT, then SIGTERM, then SIGKILL); return exit codes.
+        """
+        Stop every process (SIGINT, then SIGTERM, then SIGKILL); return exit codes.
 
         The processes named in ``last`` (a recorder) are stopped once the others have gone, so
         that they still take in what the others sent while stopping.

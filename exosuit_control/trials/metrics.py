@@ -35,7 +35,8 @@ def relative_error(estimate: float, truth: float) -> float:
 
 def convergence_time(times: Sequence[float], estimates: Sequence[float], truth: float,
                      tolerance: float) -> float:
-    """First time after which the estimate stays within ``tolerance`` (relative) of the truth.
+    """
+    First time after which the estimate stays within ``tolerance`` (relative) of the truth.
 
     NaN if it never settles within the record.
     """

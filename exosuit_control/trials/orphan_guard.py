@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Run a command that dies with the process that started it.
+"""
+Run a command that dies with the process that started it.
 
 ``python -S orphan_guard.py PARENT_PID -- CMD [ARG...]`` asks the kernel for SIGTERM when the
 parent goes (``prctl(PR_SET_PDEATHSIG)``), then checks that its parent is still ``PARENT_PID``

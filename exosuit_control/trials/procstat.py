@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""CPU time and peak memory of a process, from Linux ``/proc`` (no ROS).
+"""
+CPU time and peak memory of a process, from Linux ``/proc`` (no ROS).
 
 ``cpu_seconds`` is user + system time of all the process's threads (DDS threads included);
 ``peak_rss_mb`` is ``VmHWM``, the resident set's high-water mark. Both return NaN when the

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""What a trial's summary and plots are computed from, filled the same way live and from a bag.
+"""
+What a trial's summary and plots are computed from, filled the same way live and from a bag.
 
 ``Recording`` holds the trial's samples by stamp. The live trial fills it from the messages its
 observer node receives; ``recording_from_bag`` fills it from a bag's messages, decoded by
@@ -61,7 +62,8 @@ class Recording:
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def add_diagnostics(self, name: str, values: dict[str, str]) -> None:
-        """Keep each node's latest report, except that a report of a finished trial stays.
+        """
+        Keep each node's latest report, except that a report of a finished trial stays.
 
         The plant reports once when it finishes and at 1 Hz after; later reports can count a
         late command as stale, so the summary reads the one made at the end, whoever observes.
@@ -89,7 +91,8 @@ LEGACY_TOPICS = {'/ground_truth/joint_states': '/joint_states',
 
 
 def record_sample(rec: Recording, topic: str, msg: Any) -> None:
-    """Parse one sample message (an rclpy or a rosbags message) into ``rec``.
+    """
+    Parse one sample message (an rclpy or a rosbags message) into ``rec``.
 
     Raises ``MalformedMessage`` like the parsers do.
     """
@@ -99,7 +102,8 @@ def record_sample(rec: Recording, topic: str, msg: Any) -> None:
 
 
 def record_diagnostics(rec: Recording, msg: Any, prefix: str = '') -> None:
-    """A DiagnosticArray's statuses into ``rec.diagnostics`` (values, message, stamp).
+    """
+    A DiagnosticArray's statuses into ``rec.diagnostics`` (values, message, stamp).
 
     With ``prefix`` (a graph in a namespace: ``left_arm/``), only the statuses of that graph's
     nodes, by their names without it; another graph on the domain is not this trial's.

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""exosuit-replay: feed a recorded trial's plant samples to a fresh controller and cable.
+"""
+exosuit-replay: feed a recorded trial's plant samples to a fresh controller and cable.
 
 What-if replay, open loop: the recorded plant samples are played in lockstep (``trial_player``)
 to a new ``agc_controller`` and ``cable_transmission``, with the recorded trial's parameters
@@ -66,12 +67,11 @@ def replay_parameters(bag: Bag, controller: str | None,
     for text in overrides:
         node, name, value = parse_override(text, tables)
         nodes[node][name] = value
+    controller_changes = _changed(params['agc_controller'], nodes['agc_controller'])
+    cable_changes = _changed(params['cable_transmission'], nodes['cable_transmission'])
     config = replace(config, controller=str(nodes['agc_controller']['mode']),
-                     controller_params={**config.controller_params,
-                                        **_changed(params['agc_controller'],
-                                                   nodes['agc_controller'])},
-                     cable={**config.cable, **_changed(params['cable_transmission'],
-                                                      nodes['cable_transmission'])})
+                     controller_params={**config.controller_params, **controller_changes},
+                     cable={**config.cable, **cable_changes})
     return config, nodes
 
 
@@ -82,15 +82,15 @@ def _changed(before: Mapping[str, ParameterValue],
 
 def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParameters,
                storage: str = 'mcap', log: Callable[[str], object] = print) -> dict[str, str]:
-    """Play ``source``'s plant samples to the nodes; record their commands into ``out``.
+    """
+    Play ``source``'s plant samples to the nodes; record their commands into ``out``.
 
     Returns the player's last status (``missed``, ``resends``, ``stale`` answers).
     """
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
-
     from exosuit_control.ros.nodes.observer import TrialObserver
     from exosuit_control.ros.nodes.runner import make_executor
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
 
     bag = read_bag(source)
     inputs = [t for t in INPUT_TOPICS if t in bag.topics]

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""exosuit-report: rebuild a sweep's summary and figures from its bags alone (no node runs).
+"""
+exosuit-report: rebuild a sweep's summary and figures from its bags alone (no node runs).
 
 Each bag gives back its trial's configuration (the bag's custom data) and the recording a live
 observer made of it (``recording.recording_from_bag``); ``results.write_results`` does the rest,

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""A trial's summary: its figures, from what its observer recorded (live or from a bag).
+"""
+A trial's summary: its figures, from what its observer recorded (live or from a bag).
 
 ``summarise`` gives a ``TrialSummary`` from a ``Recording``; a live trial adds how it ran
 (``TrialRun``: deployment, exit codes, processes, bag) once its processes have stopped. The

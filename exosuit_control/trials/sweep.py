@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""exosuit-sweep: the paper's sweep through the node graph, one bag per trial, summary and plots.
+"""
+exosuit-sweep: the paper's sweep through the node graph, one bag per trial, summary and plots.
 
 Runs every condition (payload × controller, and × estimator for AGC; unassisted and GC do not
 depend on the estimator and run once per payload) as a lockstep trial through the node

@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The nodes' parameter tables, for the trial tooling to check values before a node starts.
+"""
+The nodes' parameter tables, for the trial tooling to check values before a node starts.
 
 A node's table lives in the node's own module, beside the class whose datasheet it is
 (``ros.params``); this is the one module of the tooling that imports node modules, for nothing

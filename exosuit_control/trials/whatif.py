@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""What-if replay, the pure part: parameter overrides and how new commands differ from old ones.
+"""
+What-if replay, the pure part: parameter overrides and how new commands differ from old ones.
 
 The replay is open loop: the recorded plant samples (which carry the torques the *recorded*
 commands produced) go to a fresh controller and cable; the plant is not simulated again, so a
@@ -34,7 +35,8 @@ OPEN_LOOP_NOTE = ('open loop: the recorded plant samples were fed to a fresh con
 
 
 def parse_override(text: str, tables: Mapping[str, Sequence[Param]]) -> tuple[str, str, Value]:
-    """``NAME=VALUE`` → (node, name, typed value), the node being whichever table has NAME.
+    """
+    ``NAME=VALUE`` → (node, name, typed value), the node being whichever table has NAME.
 
     Raises ValueError with a reason a person can act on.
     """
@@ -109,7 +111,8 @@ def _difference(old: Sequence[float], new: Sequence[float]) -> SeriesDifference:
 
 def compare_outputs(recorded: Bag, replayed: Bag, sigma_true: float | None = None,
                     window_s: float | None = None) -> dict[str, Any]:
-    """Per output topic and field, how the replayed commands differ from the recorded ones.
+    """
+    Per output topic and field, how the replayed commands differ from the recorded ones.
 
     ``window_s`` limits the comparison to samples stamped before it (e.g. the learning phase).
     With ``sigma_true``, also |σ̂ − σ|/σ of both at the last compared sample. ``samples``
@@ -154,8 +157,10 @@ def compare_outputs(recorded: Bag, replayed: Bag, sigma_true: float | None = Non
 
 
 def format_report(report: dict[str, Any], changes: Sequence[str] = ()) -> str:
-    """The report as text; ``changes`` are what the replay changed (``--param`` overrides...):
-    with none, a difference is not what a replay should give."""
+    """
+    The report as text; ``changes`` are what the replay changed (``--param`` overrides...):
+    with none, a difference is not what a replay should give.
+    """
     lines = []
     for topic, t in report['topics'].items():
         state = ('identical' if t['identical']

@@ -11,11 +11,6 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, WrenchStamped
-from rclpy.clock import Clock, ClockType
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
-
 from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.control.safety import Fault
 from exosuit_control.ros import qos
@@ -56,6 +51,10 @@ from exosuit_sim.sensors import (
     Sensors,
     VELOCITY_SOURCES,
 )
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
 
 TIMING = ('lockstep', 'realtime')
 IDEAL = SENSOR_PRESETS['ideal']
@@ -122,6 +121,7 @@ preset's value."""
 def sensor_params_of(values: dict[str, Any]) -> SensorParams:
     """The sensor models the parameters ``values`` describe."""
     return SensorParams(**{field: values[name] for name, field in SENSOR_FIELDS.items()})
+
 
 PARAMETERS = (
     Param('timing', 'lockstep', 'lockstep: advance when the motor command for the current step '
@@ -196,7 +196,8 @@ PARAMETERS = (
 
 
 class ArmPlantNode(CountingNode):
-    """Simulated arm plant: forearm (Eq. 1), simulated human and cable, at ``rate_hz``.
+    """
+    Simulated arm plant: forearm (Eq. 1), simulated human and cable, at ``rate_hz``.
 
     Publishes (stamp = the sample's sim time; all torques are those held over the step that
     ended at the stamp, the acceleration is the one they produced). The control topics carry
@@ -366,11 +367,13 @@ class ArmPlantNode(CountingNode):
 
     # -- start-up -------------------------------------------------------------------------------
     def _connected(self) -> bool:
-        """Every subscriber the graph knows of has matched, and at least ``min_subscribers``
+        """
+        Every subscriber the graph knows of has matched, and at least ``min_subscribers``
         on ``/joint_states`` and ``/ground_truth/joint_states`` together (the loop reads the
         one, observers the other); and the motor command publisher has matched and is the one
         the motor side follows (else the first commands would be refused while discovery
-        catches up, and a lockstep trial would depend on how fast it did)."""
+        catches up, and a lockstep trial would depend on how fast it did).
+        """
         if (self._pub_joint.get_subscription_count()
                 + self._pub_true_joint.get_subscription_count()
                 < self.params['min_subscribers']):
@@ -405,8 +408,10 @@ class ArmPlantNode(CountingNode):
         return self._stamp
 
     def _clock_stamp(self, stamp: int | None = None) -> int:
-        """Realtime: the stamp of a sample taken now (this node's clock, or ``stamp`` read from
-        it), remembered by step."""
+        """
+        Realtime: the stamp of a sample taken now (this node's clock, or ``stamp`` read from
+        it), remembered by step.
+        """
         if stamp is None:
             stamp = self.get_clock().now().nanoseconds
         self._steps_by_stamp[stamp] = self.step
@@ -415,8 +420,10 @@ class ArmPlantNode(CountingNode):
         return stamp
 
     def _motor_now(self) -> float:
-        """The motor guard's time: sim seconds in lockstep; in real time seconds of this node's
-        clock since it started (small numbers: exact differences)."""
+        """
+        The motor guard's time: sim seconds in lockstep; in real time seconds of this node's
+        clock since it started (small numbers: exact differences).
+        """
         if self._lockstep:
             return self.step * self._dt
         return (self.get_clock().now().nanoseconds - self._clock0) * 1e-9

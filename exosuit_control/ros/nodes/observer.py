@@ -5,14 +5,13 @@
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
+from exosuit_control.ros import qos
+from exosuit_control.ros.nodes.common import subscribe_parsed
+from exosuit_control.trials.recording import record_diagnostics, Recording, STREAMS
 from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-
-from exosuit_control.ros import qos
-from exosuit_control.ros.nodes.common import subscribe_parsed
-from exosuit_control.trials.recording import record_diagnostics, Recording, STREAMS
 
 __all__ = ['Recording', 'TrialObserver']
 _MESSAGE_CLASSES = {'sensor_msgs/msg/JointState': JointState,
@@ -20,7 +19,8 @@ _MESSAGE_CLASSES = {'sensor_msgs/msg/JointState': JointState,
 
 
 class TrialObserver(Node):
-    """Subscribes to the plant's samples, the controller's estimate, the monitor's energy and
+    """
+    Subscribes to the plant's samples, the controller's estimate, the monitor's energy and
     ``/diagnostics`` (all reliable, observer depth) and records them in ``recording``.
 
     The streams and their parsing are ``exosuit_control.trials.recording``'s, the same that

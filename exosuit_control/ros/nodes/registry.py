@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The graph's four nodes by name: their classes, imported on demand, and built together.
+"""
+The graph's four nodes by name: their classes, imported on demand, and built together.
 
 ``exosuit_suit`` builds the nodes it is told to run with ``make_nodes``, and so does a trial that
 runs every node inside its own process (``exosuit_control.trials.live``). A node's module is
@@ -14,9 +15,8 @@ from collections.abc import Sequence
 import importlib
 from typing import Any
 
-from rclpy.node import Node
-
 from exosuit_control.trials.deployment import SHORT_NAMES
+from rclpy.node import Node
 
 NODE_CLASSES = {
     'arm_plant': ('exosuit_control.ros.nodes.arm_plant', 'ArmPlantNode'),

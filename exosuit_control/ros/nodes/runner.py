@@ -1,6 +1,7 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""The Jazzy ``main()`` idiom shared by every node executable.
+"""
+The Jazzy ``main()`` idiom shared by every node executable.
 
 ``rclpy.init`` → build the node → spin → on Ctrl-C, SIGTERM or external shutdown destroy the
 node and ``try_shutdown``. The executor is chosen with ``--executor events|single`` before
@@ -20,6 +21,8 @@ import os
 import sys
 import time
 
+from exosuit_control.ros import interrupts
+from exosuit_control.ros.params import ParameterError
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -27,9 +30,6 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
-
-from exosuit_control.ros import interrupts
-from exosuit_control.ros.params import ParameterError
 
 EXECUTORS = ('events', 'single')
 
@@ -43,7 +43,8 @@ def make_executor(kind: str, context: Context | None = None) -> Executor:
 
 
 def freeze_start_up_objects() -> None:
-    """Move everything allocated so far to the collector's permanent generation.
+    """
+    Move everything allocated so far to the collector's permanent generation.
 
     A node process holds some 40 000 tracked objects after start-up (rclpy, messages, the
     models); a full collection walks them all, 7 ms here, i.e. seven missed ticks at 1 kHz
@@ -55,7 +56,8 @@ def freeze_start_up_objects() -> None:
 
 
 def spin(executor: Executor, context: Context, nodes: Sequence[Node] = ()) -> None:
-    """Spin until the context shuts down, or SIGINT/SIGTERM (``KeyboardInterrupt``).
+    """
+    Spin until the context shuts down, or SIGINT/SIGTERM (``KeyboardInterrupt``).
 
     An exception that still escapes the executor (the nodes guard their own callbacks; this is
     for whatever rclpy runs outside them) is handed to the nodes as a failed callback and the
@@ -94,8 +96,10 @@ def spin(executor: Executor, context: Context, nodes: Sequence[Node] = ()) -> No
 
 
 def drain(executor: Executor, quiet: float = 0.05, limit: float = 1.0) -> None:
-    """Run what is still queued or on its way: spin until nothing came for ``quiet`` seconds
-    (at most ``limit``). A signal meanwhile is deferred like in ``spin``."""
+    """
+    Run what is still queued or on its way: spin until nothing came for ``quiet`` seconds
+    (at most ``limit``). A signal meanwhile is deferred like in ``spin``.
+    """
     end = time.monotonic() + limit
     with interrupts.deferred():
         while time.monotonic() < end:
@@ -115,7 +119,8 @@ def add_process_options(parser: argparse.ArgumentParser) -> None:
 
 
 def init(argv: Sequence[str]) -> None:
-    """``rclpy.init`` with our signal handlers instead of rclpy's.
+    """
+    ``rclpy.init`` with our signal handlers instead of rclpy's.
 
     rclpy's shut the context down at once, and a callback still running (a node working
     through queued samples) then fails to publish. Ours end the spin loop between callbacks
@@ -139,7 +144,8 @@ def run(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int
 
 def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
               parser: argparse.ArgumentParser, argv: list[str]) -> int:
-    """Parse the process options (and ``parser``'s own), init, build the nodes, spin them on
+    """
+    Parse the process options (and ``parser``'s own), init, build the nodes, spin them on
     one executor until Ctrl-C, SIGTERM or shutdown, destroy them; the exit status.
 
     ``build`` gets the parsed options and, if it fails midway, destroys what it built.

@@ -1,11 +1,12 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""exosuit_suit: several of the graph's nodes in one process, on one executor.
+r"""
+exosuit_suit: several of the graph's nodes in one process, on one executor.
 
 A real suit runs its controller and cable drive on one board; this executable deploys any
 selection of the four nodes that way, e.g. ::
 
-    exosuit_suit --nodes agc_controller,cable_transmission --ros-args \\
+    exosuit_suit --nodes agc_controller,cable_transmission --ros-args \
         --params-file agc_controller.yaml --params-file cable_transmission.yaml
 
 Every node reads its own section (its name) of each ``--params-file``, exactly as when it runs

@@ -8,11 +8,6 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock, ClockType
-from rclpy.publisher import Publisher
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosbags.interfaces import QosDurability, QosReliability
-
 from exosuit_control.ros import qos
 from exosuit_control.ros.lockstep import Handshake, MISSED, RESEND
 from exosuit_control.ros.nodes.common import (
@@ -25,6 +20,10 @@ from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterError, ParameterSet
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import Bag, BagMessage, read_bag, Topic
+from rclpy.clock import Clock, ClockType
+from rclpy.publisher import Publisher
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import QosDurability, QosReliability
 
 MODES = ('timed', 'lockstep')
 NOT_REPLAYED = ('/parameter_events', '/diagnostics', '/rosout')
@@ -78,8 +77,10 @@ def _replay_qos(topic: Topic) -> QoSProfile:
 
 def lockstep_steps(bag: Bag, topics: list[str],
                    start_offset_ns: int = 0) -> list[tuple[int, list[BagMessage]]]:
-    """The messages of ``topics`` grouped by sample stamp, in stamp order, each (topic, stamp)
-    once (a resent sample is played once), recorded order within a stamp."""
+    """
+    The messages of ``topics`` grouped by sample stamp, in stamp order, each (topic, stamp)
+    once (a resent sample is played once), recorded order within a stamp.
+    """
     groups: dict[int, list[BagMessage]] = {}
     seen: set[tuple[str, int]] = set()
     for m in bag.messages:
@@ -95,7 +96,8 @@ def lockstep_steps(bag: Bag, topics: list[str],
 
 
 class TrialPlayerNode(CountingNode):
-    """Trial player: publishes a bag's messages again, wire bytes as recorded.
+    """
+    Trial player: publishes a bag's messages again, wire bytes as recorded.
 
     Publishes each played topic (renamed by ``remap``) with its recorded type, and the QoS its
     recorded publishers offered (reliable / transient-local where all of them did), depth

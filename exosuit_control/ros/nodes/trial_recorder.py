@@ -11,12 +11,6 @@ import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock, ClockType
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
-from rclpy.subscription import Subscription
-from rclpy.topic_endpoint_info import TopicEndpointInfo
-
 from exosuit_control.ros import qos
 from exosuit_control.ros.nodes.common import (
     CountingNode,
@@ -30,6 +24,11 @@ from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import BagWriter, qos_profile, STORAGES, Topic
 from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
 from exosuit_control.trials.recording import DEFAULT_TOPICS, RECORDER_METADATA_KEY
+from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 PARAMETERS = (
     Param('path', '', 'Bag directory to create (it must not exist); empty: '
@@ -70,7 +69,8 @@ def _can_match(info: TopicEndpointInfo, reader: QoSProfile) -> bool:
 
 
 class TrialRecorderNode(CountingNode):
-    """Trial recorder: writes the chosen topics to a rosbag2 bag (``rosbags``, version 9).
+    """
+    Trial recorder: writes the chosen topics to a rosbag2 bag (``rosbags``, version 9).
 
     Subscribes to each topic of ``topics`` once a publisher of it appears in the graph, raw
     (the bag holds the CDR bytes as they arrived, nothing re-serialised), with the type the
