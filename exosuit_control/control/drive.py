@@ -69,6 +69,8 @@ class CableDrive:
     def command(self, assist: float, angle: float, velocity: float, motor_speed: float,
                 dt: float, applied: float) -> DriveOutput:
         """
+        Return the motor torque τ_m that delivers ``assist``, within the drive limits.
+
         τ_m for the request ``assist`` (N·m at the elbow) at the joint state (θ, θ̇, θ̇_m)
         whose motor torque over the last step was ``applied``; ``dt`` the step (s).
         """

@@ -54,12 +54,14 @@ class MotorGuard:
         """Why commands are refused now (None: followed)."""
 
     def reset(self, now: float) -> None:
-        """The motor has applied zero until ``now`` (the start of a trial)."""
+        """Record that the motor has applied zero until ``now`` (the start of a trial)."""
         self.applied, self._applied_at = 0.0, now
 
     def source(self, publishers: int, matches: int, trusted: bool, now: float,
                who: str = '') -> Fault | None:
         """
+        Check the command stream's publisher; return the fault while it must not be followed.
+
         Check the command stream's publisher at ``now`` (before each command); the fault
         while its commands must not be followed, else None.
 
@@ -92,7 +94,7 @@ class MotorGuard:
         return fault
 
     def apply(self, command: float | None, now: float) -> float:
-        """The torque the motor applies from ``now`` on for ``command`` (None: no command)."""
+        """Return the torque applied from ``now`` on for ``command`` (None: no command)."""
         lim = self.limits
         target = 0.0
         if command is not None and self.fault is None and command > 0.0:

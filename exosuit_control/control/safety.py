@@ -51,6 +51,8 @@ STALE = Fault('stale', 'input stale')
 
 class Watchdog:
     """
+    Watchdog of an input: zero output on a fault or silence, until valid input has held.
+
     Trips on a fault or after ``timeout`` without valid input; recovers after ``hold`` of
     valid input.
 
@@ -73,7 +75,7 @@ class Watchdog:
 
     @property
     def reason(self) -> str:
-        """The message of the fault that tripped the watchdog ('' while armed)."""
+        """Return the message of the fault that tripped the watchdog ('' while armed)."""
         return self.first.message if self.first is not None else ''
 
     def configure(self, timeout: float, hold: float) -> None:
@@ -98,7 +100,7 @@ class Watchdog:
             self.later = {}
 
     def check(self, now: float) -> bool:
-        """True while the output must be held at zero."""
+        """Return True while the output must be held at zero."""
         if self._last_valid is not None and now - self._last_valid > self.timeout:
             self._valid_since = None
             if not self._stale:  # becoming stale is a fault; staying stale is the same one
@@ -112,6 +114,8 @@ class Watchdog:
 
     def would_recover(self, now: float) -> bool:
         """
+        Return whether a valid input at ``now`` would re-arm the watchdog.
+
         Whether a valid input at ``now`` would re-arm it (it is tripped and the hold has
         passed, or would pass with this input).
         """
@@ -119,7 +123,7 @@ class Watchdog:
         return self.tripped and now - since >= self.hold
 
     def restart(self, now: float) -> None:
-        """The input's time base started again (a restarted plant): measure from ``now``."""
+        """Measure from ``now``: the input's time base started again (a restarted plant)."""
         self._last_valid = now
         self._valid_since = None
 
@@ -216,7 +220,7 @@ class StampRules:
 
 
 def _seconds(stamp_ns: int) -> str:
-    """A stamp in seconds, to the nanosecond when it is not a whole microsecond."""
+    """Format a stamp in seconds, to the nanosecond when it is not a whole microsecond."""
     sec, ns = divmod(stamp_ns, 1_000_000_000)
     return f'{sec}.{ns:09d}' if ns % 1000 else f'{sec}.{ns // 1000:06d}'
 

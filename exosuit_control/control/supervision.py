@@ -77,7 +77,7 @@ class LoopTiming:
 
     @property
     def dt(self) -> float:
-        """The nominal step (s), exactly as the plant's stamps advance."""
+        """Return the nominal step (s), exactly as the plant's stamps advance."""
         return self.step_ns * 1e-9
 
     def stamp_rules(self) -> StampRules:
@@ -96,8 +96,9 @@ class WatchdogSettings:
 
 class Command(NamedTuple):
     """
-    A command to publish: the stamp of the sample it answers and the torque (N·m); a
-    NamedTuple, made once per message, cheaper than a frozen dataclass.
+    A command to publish: the stamp of the sample it answers and the torque.
+
+    The torque is in N·m. A NamedTuple, made once per message, cheaper than a frozen dataclass.
     """
 
     stamp: int
@@ -142,7 +143,7 @@ class _Supervisor:
         return wall
 
     def newest(self) -> int | None:
-        """The newest stamp any stream has taken."""
+        """Return the newest stamp any stream has taken."""
         stamps = [s.stamps.newest for s in self.streams.values() if s.stamps.newest is not None]
         return max(stamps) if stamps else None
 
@@ -150,7 +151,7 @@ class _Supervisor:
         self.counts[key] = self.counts.get(key, 0) + 1
 
     def _gate(self, stream: str, stamp: int, clock_ns: int, wall: float) -> str:
-        """The stamp verdict; a refused stamp is counted and trips the watchdog."""
+        """Return the stamp verdict; a refused stamp is counted and trips the watchdog."""
         s = self.streams[stream]
         previous = s.stamps.newest
         verdict = s.stamps.check(stamp, clock_ns)
@@ -168,14 +169,16 @@ class _Supervisor:
         return verdict
 
     def restarted(self, stamp: int, wall: float) -> None:
-        """A stream went back to an earlier stamp (the plant restarted)."""
+        """Restart the watchdog: a stream went back to an earlier stamp (the plant restarted)."""
         self.watchdog.restart(self.now(stamp, wall))
 
 
 class ControllerSupervisor(_Supervisor):
     """
-    The controller node's decisions: joins the three sensor streams by stamp, gates them,
-    updates the assistance law once per plant sample, answers every sample.
+    The controller node's decisions, free of ROS.
+
+    It joins the three sensor streams by stamp, gates them, updates the assistance law once per
+    plant sample, answers every sample.
 
     See ``nodes.agc_controller`` for the behaviour in full; in short: a sample that is
     malformed, implausible, badly stamped or from a second or changed publisher trips the
@@ -236,8 +239,10 @@ class ControllerSupervisor(_Supervisor):
     def offer(self, stream: str, stamp: int, value: Any, wall: float, clock_ns: int = 0,
               source: Source = SOLE) -> Command | None:
         """
-        One parsed message of ``stream`` (``joint``, ``accel``, ``human``; ``accel`` only
-        when the supervisor joins it).
+        Take one parsed message; return the command it completes, if any.
+
+        The message is of ``stream``: ``joint``, ``accel``, ``human`` (``accel`` only when
+        the supervisor joins it).
         """
         verdict = self._gate(stream, stamp, clock_ns, wall)
         if verdict == REJECTED or verdict == STALE_STAMP:
@@ -325,7 +330,7 @@ class ControllerSupervisor(_Supervisor):
 
     def malformed(self, stream: str, reason: str, stamp: int | None, wall: float,
                   clock_ns: int = 0) -> Command | None:
-        """A message of ``stream`` that could not be parsed (``stamp`` if it could be read)."""
+        """Refuse a message of ``stream`` that could not be parsed (``stamp`` if readable)."""
         self.counts['malformed'] += 1
         fault = Fault('malformed', reason)
         if (stamp is not None
@@ -347,8 +352,10 @@ class ControllerSupervisor(_Supervisor):
     def internal_error(self, fault: Fault, wall: float,
                        stamp: int | None = None) -> Command | None:
         """
-        A callback failed (handling the sample ``stamp``, if known): the watchdog trips and
-        that sample, else the newest, is answered with zero.
+        Trip the watchdog after a callback failed, and answer with zero.
+
+        The callback was handling the sample ``stamp``, if known: that sample, else the newest,
+        is answered with zero.
         """
         self.counts['internal_errors'] += 1
         self.watchdog.feed(self.now(self.last_stamp, wall), fault)
@@ -372,8 +379,10 @@ class ControllerSupervisor(_Supervisor):
 
 class CableSupervisor(_Supervisor):
     """
-    The cable node's decisions: answers each plant sample with a motor torque, zero on any
-    fault (see ``nodes.cable_transmission`` for the behaviour in full).
+    The cable node's decisions, free of ROS.
+
+    It answers each plant sample with a motor torque, zero on any fault (see
+    ``nodes.cable_transmission`` for the behaviour in full).
     """
 
     TOPICS = {'joint': '/joint_states', 'assist': '/assist_torque_cmd'}
@@ -465,7 +474,9 @@ class CableSupervisor(_Supervisor):
 
     def _command_stamp(self, stamp: int, clock_ns: int, wall: float) -> str:
         """
-        A command's stamp. In real time the clock rule, as for the samples. In lockstep it
+        Return the verdict on a command's stamp.
+
+        In real time the clock rule, as for the samples. In lockstep it
         must answer a sample the plant has sent, give or take ``watchdog_steps`` (its joint
         state may still be on its way): one beyond that is refused without becoming the
         newest (and answered with zero); one older than the newest command is stale (dropped,
@@ -545,6 +556,8 @@ class CableSupervisor(_Supervisor):
     def _reject_sample(self, count: str, fault: Fault, stamp: int,
                        wall: float) -> Command | None:
         """
+        Refuse a plant sample this node cannot use: trip the watchdog, answer with zero.
+
         A plant sample this node cannot use: the watchdog trips and the sample is answered
         with zero. In lockstep the zero waits for the controller's command for the sample,
         unless that has come already or the commands are stale (the controller gone): the
@@ -604,8 +617,10 @@ class CableSupervisor(_Supervisor):
     def internal_error(self, fault: Fault, wall: float,
                        stamp: int | None = None) -> Command | None:
         """
-        A callback failed (handling the sample ``stamp``, if known): the watchdog trips and
-        that sample, else the newest, is answered with zero.
+        Trip the watchdog after a callback failed, and answer with zero.
+
+        The callback was handling the sample ``stamp``, if known: that sample, else the newest,
+        is answered with zero.
         """
         self.counts['internal_errors'] += 1
         target = stamp if stamp is not None else self.newest()
@@ -626,7 +641,9 @@ class CableSupervisor(_Supervisor):
 
     def tick(self, wall: float, clock_ns: int) -> Command | None:
         """
-        Timer: zero for a sample whose plant went silent (lockstep); zero while tripped
+        Answer the timer: the zero commands a silent plant or a tripped watchdog calls for.
+
+        Zero for a sample whose plant went silent (lockstep); zero while tripped
         (real time, stamped with the clock).
         """
         if self._lockstep:

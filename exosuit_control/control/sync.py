@@ -49,8 +49,10 @@ class StampJoin:
 
     def discard_after(self, stamp: int) -> None:
         """
-        Forget every partial stamp newer than ``stamp`` (its source started again from
-        there: what is pending beyond it belongs to the old run). Not counted as dropped.
+        Forget every partial stamp newer than ``stamp``.
+
+        Its source started again from there: what is pending beyond it belongs to the old run.
+        Not counted as dropped.
         """
         for s in [s for s in self._pending if s > stamp]:
             del self._pending[s]
