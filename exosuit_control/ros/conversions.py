@@ -50,15 +50,17 @@ class MalformedMessage(ValueError):
 
 
 def stamp_to_ns(stamp: Time) -> int:
-    """The stamp in ns as it is, unchecked (the parsers below use ``valid_stamp_ns``)."""
+    """Return the stamp in ns as it is, unchecked (the parsers below use ``valid_stamp_ns``)."""
     return stamp.sec * NS_PER_S + stamp.nanosec
 
 
 def valid_stamp_ns(stamp: Time) -> int:
     """
-    The stamp in ns, or ``MalformedMessage`` if the graph cannot use it: sec < 0 (sim time
-    starts at 0) or nanosec outside [0, 10⁹) — the wire path's refusals, in its words
-    (``wire.stamp_problem``). No stamp ns to answer with then (``stamp_ns`` is None).
+    Return the stamp in ns; raise ``MalformedMessage`` if the graph cannot use it.
+
+    It cannot when sec < 0 (sim time starts at 0) or nanosec is outside [0, 10⁹) — the wire path's
+    refusals, in its words (``wire.stamp_problem``). No stamp ns to answer with then (``stamp_ns``
+    is None).
     """
     sec, nanosec = stamp.sec, stamp.nanosec
     if sec < 0 or not 0 <= nanosec < NS_PER_S:
@@ -260,7 +262,7 @@ def named_values_parser(names: Sequence[str]) -> Callable[[JointState], tuple[in
 
 
 def named_value_parser(name: str) -> Callable[[JointState], tuple[int, float]]:
-    """The single value ``name`` of a named-values JointState, with a wire counterpart."""
+    """Return a parser of the value ``name`` of a named-values JointState, and its wire twin."""
     names = (name,)
 
     def one(stamp_ns: int, values: list[float]) -> tuple[int, float]:
@@ -281,14 +283,16 @@ def wire_enabled() -> bool:
 
 
 def wire_parser(parse: Callable[[Any], Parsed]) -> Callable[[bytes], Parsed] | None:
-    """The wire counterpart of a message parser of this module, or None (or if switched off)."""
+    """Return the wire twin of this module's message parser, or None (also if switched off)."""
     return _WIRE_PARSERS.get(parse) if USE_WIRE else None
 
 
 def reader(parse: Callable[[Any], Parsed]) -> tuple[Callable[[Any], Parsed], bool]:
     """
-    (what reads a subscription's messages, whether the subscription is raw): the wire
-    counterpart of ``parse`` where there is one and the wire path is on, else ``parse``.
+    Return what reads a subscription's messages, and whether the subscription is raw.
+
+    The reader is the wire counterpart of ``parse`` where there is one and the wire path is on,
+    else ``parse``.
     """
     from_wire = wire_parser(parse)
     return (parse, False) if from_wire is None else (from_wire, True)
@@ -303,8 +307,9 @@ def torque_from_data(data: WrenchStamped | bytes) -> tuple[int, float]:
 
 def torque_out(msg: WrenchStamped, stamp_ns: int, torque: float) -> WrenchStamped | bytes:
     """
-    What to publish for ``fill_torque(msg, stamp_ns, torque)``: its bytes (``msg`` is only
-    filled when the wire path is off).
+    Return what to publish for ``fill_torque(msg, stamp_ns, torque)``.
+
+    That is its bytes (``msg`` is only filled when the wire path is off).
     """
     if USE_WIRE:
         return wire.stamped_z(stamp_ns, torque)
@@ -312,14 +317,14 @@ def torque_out(msg: WrenchStamped, stamp_ns: int, torque: float) -> WrenchStampe
 
 
 def acceleration_out(msg: AccelStamped, stamp_ns: int, value: float) -> AccelStamped | bytes:
-    """What to publish for ``fill_acceleration``."""
+    """Return what to publish for ``fill_acceleration``."""
     if USE_WIRE:
         return wire.stamped_z(stamp_ns, value)
     return fill_acceleration(msg, stamp_ns, value)
 
 
 def joint_state_out(msg: JointState, s: JointSample) -> JointState | bytes:
-    """What to publish for ``fill_joint_state``."""
+    """Return what to publish for ``fill_joint_state``."""
     if USE_WIRE:
         return wire.joint_state(
             s.stamp_ns, _ELBOW_MOTOR, (s.angle, s.motor_angle), (s.velocity, s.motor_velocity),
@@ -330,7 +335,7 @@ def joint_state_out(msg: JointState, s: JointSample) -> JointState | bytes:
 def named_values_out(msg: JointState, stamp_ns: int, names: Sequence[str],
                      position: Sequence[float],
                      velocity: Sequence[float] = ()) -> JointState | bytes:
-    """What to publish for ``fill_named_values``."""
+    """Return what to publish for ``fill_named_values``."""
     if USE_WIRE:
         return wire.joint_state(stamp_ns, names if type(names) is tuple else tuple(names),
                                 position, velocity)
@@ -338,7 +343,7 @@ def named_values_out(msg: JointState, stamp_ns: int, names: Sequence[str],
 
 
 def clock_out(msg: Clock, stamp_ns: int) -> Clock | bytes:
-    """What to publish on /clock for sim time ``stamp_ns``."""
+    """Return what to publish on /clock for sim time ``stamp_ns``."""
     if USE_WIRE:
         return wire.clock(stamp_ns)
     set_stamp(msg.clock, stamp_ns)

@@ -43,7 +43,7 @@ def install() -> None:
 @contextlib.contextmanager
 def deferred(wake: Callable[[], None] | None = None) -> Iterator[None]:
     """
-    A block (an executor's spin) that a signal does not interrupt midway.
+    Defer signals to the end of a block (an executor's spin), not to interrupt it midway.
 
     ``wake``, if given, is called (from the handler) when a signal arrives inside the block,
     e.g. to complete the future an executor spins on.

@@ -32,7 +32,7 @@ class Handshake:
     """Samples sent so far (resends not counted)."""
 
     def sent(self, now: float) -> None:
-        """A new sample went out at ``now``."""
+        """Note that a new sample went out at ``now``."""
         self.sent_at = self.resent_at = now
         self.samples += 1
 
@@ -41,8 +41,9 @@ class Handshake:
 
     def due(self, now: float) -> str | None:
         """
-        What the current sample needs at ``now``: ``MISSED`` (give up on its answer),
-        ``RESEND``, or nothing yet.
+        Return what the current sample needs at ``now``.
+
+        ``MISSED`` (give up on its answer), ``RESEND``, or nothing yet.
         """
         patient = self.first_waits and self.samples <= 1
         if not patient and now - self.sent_at >= self.timeout:

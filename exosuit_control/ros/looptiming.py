@@ -57,7 +57,7 @@ class LoopTiming:
         self.samples = max(self.samples, sample + 1)
 
     def answered(self, sample: int, now: float) -> None:
-        """The command for ``sample`` arrived; only the first arrival counts."""
+        """Note that the command for ``sample`` arrived; only the first arrival counts."""
         if not 0 <= self.samples - 1 - sample < self.capacity:
             return
         slot = sample % self.capacity

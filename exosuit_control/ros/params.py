@@ -87,7 +87,7 @@ class Param:
 
 
 def _number(x: float) -> str:
-    """A bound as a person reads it: 0.001, 1e+06, and an integer's every digit."""
+    """Format a bound as a person reads it: 0.001, 1e+06, and an integer's every digit."""
     return str(x) if isinstance(x, int) else f'{x:g}'
 
 

@@ -95,7 +95,7 @@ class BoundedCache(dict[_Key, _Value]):
         return 2 * self.capacity
 
     def recall(self, key: _Key) -> _Value | None:
-        """The entry for ``key`` if the older generation still has it (then recent again)."""
+        """Return the entry for ``key`` if the older generation has it (then recent again)."""
         value = self._older.pop(key, None)
         if value is not None:
             self._store(key, value)
@@ -118,9 +118,10 @@ _Item = TypeVar('_Item')
 
 class BoundedScan(list[_Item]):
     """
-    ``BoundedCache`` for entries found by scanning rather than by key: this list (iterated
-    at a plain list's speed) is the recent generation, ``older`` the one before it, with the
-    same bound (``2 * capacity``) and the same promise to the entries in use.
+    ``BoundedCache`` for entries found by scanning rather than by key.
+
+    This list (iterated at a plain list's speed) is the recent generation, ``older`` the one before
+    it, with the same bound (``2 * capacity``) and the same promise to the entries in use.
     """
 
     def __init__(self, capacity: int) -> None:
@@ -138,7 +139,7 @@ class BoundedScan(list[_Item]):
         return 2 * self.capacity
 
     def older(self) -> Sequence[_Item]:
-        """The older generation (to scan when the recent one has nothing; then ``add``)."""
+        """Return the older generation (to scan when the recent one has nothing; then ``add``)."""
         return self._older
 
     def add(self, item: _Item) -> _Item:
@@ -191,7 +192,7 @@ def stamp_problem(sec: int, nanosec: int) -> str | None:
 
 
 def _stamp_ns(sec: int, nanosec: int) -> int:
-    """The stamp in ns; ``WireFormatError`` if ``stamp_problem`` finds one."""
+    """Return the stamp in ns; raise ``WireFormatError`` if ``stamp_problem`` finds one."""
     if sec < 0 or nanosec >= NS_PER_S:
         raise WireFormatError(stamp_problem(sec, nanosec))
     return sec * NS_PER_S + nanosec
@@ -204,7 +205,7 @@ def _split_stamp(stamp_ns: int) -> tuple[int, int]:
 
 def cdr_stamp(data: bytes) -> int | None:
     """
-    The time a CDR message starts with (a ``std_msgs/Header``'s stamp, a ``Clock``'s clock).
+    Return the time a CDR message starts with (a ``std_msgs/Header``'s stamp, a ``Clock``'s clock).
 
     Reads the two words after the 4-byte encapsulation header (``int32 sec``, ``uint32
     nanosec``, in the byte order the header names) without deserialising the rest; None if the
@@ -274,7 +275,7 @@ small: a process reads a handful of name sets (the whole graph in one process, f
 
 
 def _names(buf: bytes, order: str, offset: int) -> tuple[tuple[str, ...], int]:
-    """The name sequence at ``offset`` and the offset after it."""
+    """Read the name sequence at ``offset``; return it and the offset after it."""
     size = len(buf)
     uint32 = _struct(order + 'I')
     offset = _align(offset, 4)
@@ -388,19 +389,19 @@ def _arrays(buf: bytes, order: str, offset: int) -> tuple[tuple[float, ...], ...
 
 # -- writing ------------------------------------------------------------------------------------
 def stamped_6d(stamp_ns: int, values: Sequence[float]) -> bytes:
-    """A WrenchStamped/AccelStamped: force/linear x y z, torque/angular x y z."""
+    """Encode a WrenchStamped/AccelStamped: force/linear x y z, torque/angular x y z."""
     sec, nanosec = _split_stamp(stamp_ns)
     return CDR_LE + _LE_STAMPED_6D.pack(sec, nanosec, 1, *values)
 
 
 def stamped_z(stamp_ns: int, value: float) -> bytes:
-    """A WrenchStamped with only torque.z (an AccelStamped with only angular.z) set."""
+    """Encode a WrenchStamped with only torque.z (an AccelStamped with only angular.z) set."""
     sec, nanosec = _split_stamp(stamp_ns)
     return CDR_LE + _LE_STAMPED_6D.pack(sec, nanosec, 1, 0.0, 0.0, 0.0, 0.0, 0.0, value)
 
 
 def clock(stamp_ns: int) -> bytes:
-    """A rosgraph_msgs/Clock."""
+    """Encode a rosgraph_msgs/Clock."""
     sec, nanosec = _split_stamp(stamp_ns)
     return CDR_LE + _LE_CLOCK.pack(sec, nanosec)
 
@@ -411,8 +412,9 @@ _NAME_SECTIONS: BoundedCache[tuple[str, ...], tuple[bytes, int]] = BoundedCache(
 
 def _name_section(names: tuple[str, ...]) -> tuple[bytes, int]:
     """
-    The empty-frame_id header's tail and the name sequence, and the offset after them; the
-    same for every message with these names, so built once (if at most ``MAX_CACHED_SECTION``
+    Return the empty-frame_id header's tail and the name sequence, and the offset after them.
+
+    The same for every message with these names, so built once (if at most ``MAX_CACHED_SECTION``
     bytes).
     """
     cached = _NAME_SECTIONS.get(names)
@@ -442,8 +444,10 @@ _cached_layout = _LAYOUTS.get  # bound once, as ``_tail``
 
 def _layout(names: tuple[str, ...], counts: tuple[int, int, int]) -> tuple[struct.Struct, bytes]:
     """
-    The struct that packs a JointState with these names and array lengths in one call:
-    encapsulation, sec, nanosec, the constant name section (as a byte string), the arrays.
+    Return the struct that packs a JointState with these names and array lengths in one call.
+
+    Its fields: encapsulation, sec, nanosec, the constant name section (as a byte string), the
+    arrays.
     """
     key = (names, *counts)
     cached = _cached_layout(key)
@@ -474,7 +478,7 @@ CACHES: dict[str, BoundedCache[Any, Any] | BoundedScan[Any]] = {
 
 def joint_state(stamp_ns: int, names: tuple[str, ...], position: Sequence[float],
                 velocity: Sequence[float] = (), effort: Sequence[float] = ()) -> bytes:
-    """A sensor_msgs/JointState (empty frame_id)."""
+    """Encode a sensor_msgs/JointState (empty frame_id)."""
     n_pos, n_vel, n_eff = len(position), len(velocity), len(effort)
     packer, section = _layout(names, (n_pos, n_vel, n_eff))
     sec, nanosec = divmod(stamp_ns, NS_PER_S)

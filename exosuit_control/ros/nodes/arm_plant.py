@@ -65,7 +65,7 @@ SENSOR_FIELDS: dict[str, str] = {}
 def _sensor(name: str, field: str, description: str, unit: str = '', low: float | None = None,
             high: float | None = None, choices: tuple[str, ...] = (),
             live: bool = True) -> Param:
-    """A sensor model's parameter: its default is the value of ``sensors.preset``."""
+    """Declare a sensor model's parameter: its default is the value of ``sensors.preset``."""
     SENSOR_FIELDS[f'sensors.{name}'] = field
     return Param(f'sensors.{name}', getattr(IDEAL, field),
                  f"{description} (default: the value of the preset; the table shows ideal's)",
@@ -119,7 +119,7 @@ preset's value."""
 
 
 def sensor_params_of(values: dict[str, Any]) -> SensorParams:
-    """The sensor models the parameters ``values`` describe."""
+    """Return the sensor models the parameters ``values`` describe."""
     return SensorParams(**{field: values[name] for name, field in SENSOR_FIELDS.items()})
 
 
@@ -368,10 +368,12 @@ class ArmPlantNode(CountingNode):
     # -- start-up -------------------------------------------------------------------------------
     def _connected(self) -> bool:
         """
-        Every subscriber the graph knows of has matched, and at least ``min_subscribers``
-        on ``/joint_states`` and ``/ground_truth/joint_states`` together (the loop reads the
-        one, observers the other); and the motor command publisher has matched and is the one
-        the motor side follows (else the first commands would be refused while discovery
+        Return whether the graph is connected enough to start the trial.
+
+        It is when every subscriber the graph knows of has matched, and at least
+        ``min_subscribers`` on ``/joint_states`` and ``/ground_truth/joint_states`` together (the
+        loop reads the one, observers the other); and the motor command publisher has matched and
+        is the one the motor side follows (else the first commands would be refused while discovery
         catches up, and a lockstep trial would depend on how fast it did).
         """
         if (self._pub_joint.get_subscription_count()
@@ -409,8 +411,9 @@ class ArmPlantNode(CountingNode):
 
     def _clock_stamp(self, stamp: int | None = None) -> int:
         """
-        Realtime: the stamp of a sample taken now (this node's clock, or ``stamp`` read from
-        it), remembered by step.
+        Return the stamp of a sample taken now, in real time, remembered by step.
+
+        The stamp is this node's clock, or ``stamp`` read from it.
         """
         if stamp is None:
             stamp = self.get_clock().now().nanoseconds
@@ -421,8 +424,10 @@ class ArmPlantNode(CountingNode):
 
     def _motor_now(self) -> float:
         """
-        The motor guard's time: sim seconds in lockstep; in real time seconds of this node's
-        clock since it started (small numbers: exact differences).
+        Return the motor guard's time.
+
+        Sim seconds in lockstep; in real time seconds of this node's clock since it started (small
+        numbers: exact differences).
         """
         if self._lockstep:
             return self.step * self._dt

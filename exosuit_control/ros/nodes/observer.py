@@ -20,7 +20,9 @@ _MESSAGE_CLASSES = {'sensor_msgs/msg/JointState': JointState,
 
 class TrialObserver(Node):
     """
-    Subscribes to the plant's samples, the controller's estimate, the monitor's energy and
+    Observer of a trial: what the nodes publish, recorded in ``recording``.
+
+    It subscribes to the plant's samples, the controller's estimate, the monitor's energy and
     ``/diagnostics`` (all reliable, observer depth) and records them in ``recording``.
 
     The streams and their parsing are ``exosuit_control.trials.recording``'s, the same that

@@ -97,8 +97,10 @@ def spin(executor: Executor, context: Context, nodes: Sequence[Node] = ()) -> No
 
 def drain(executor: Executor, quiet: float = 0.05, limit: float = 1.0) -> None:
     """
-    Run what is still queued or on its way: spin until nothing came for ``quiet`` seconds
-    (at most ``limit``). A signal meanwhile is deferred like in ``spin``.
+    Run what is still queued or on its way.
+
+    Spin until nothing came for ``quiet`` seconds (at most ``limit``). A signal meanwhile is
+    deferred like in ``spin``.
     """
     end = time.monotonic() + limit
     with interrupts.deferred():
@@ -136,7 +138,7 @@ def apply_process_options(options: argparse.Namespace) -> None:
 
 
 def run(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """A single-node executable's ``main``."""
+    """Run a single-node executable: its ``main``."""
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(prog=argv[0] if argv else None)
     return run_nodes(lambda options: [make_node()], parser, argv)
@@ -145,8 +147,10 @@ def run(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int
 def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
               parser: argparse.ArgumentParser, argv: list[str]) -> int:
     """
-    Parse the process options (and ``parser``'s own), init, build the nodes, spin them on
-    one executor until Ctrl-C, SIGTERM or shutdown, destroy them; the exit status.
+    Run the nodes of one process on one executor; return the exit status.
+
+    Parse the process options (and ``parser``'s own), init, build the nodes, spin them on one
+    executor until Ctrl-C, SIGTERM or shutdown, destroy them.
 
     ``build`` gets the parsed options and, if it fails midway, destroys what it built.
     """

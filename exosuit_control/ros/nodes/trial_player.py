@@ -65,7 +65,7 @@ def _split(text: str) -> list[str]:
 
 
 def _replay_qos(topic: Topic) -> QoSProfile:
-    """What the recorded publishers offered: reliable / transient-local where all did."""
+    """Return what the recorded publishers offered: reliable / transient-local where all did."""
     reliable = all(q.reliability == QosReliability.RELIABLE for q in topic.qos)
     latched = bool(topic.qos) and all(q.durability == QosDurability.TRANSIENT_LOCAL
                                       for q in topic.qos)
@@ -78,8 +78,9 @@ def _replay_qos(topic: Topic) -> QoSProfile:
 def lockstep_steps(bag: Bag, topics: list[str],
                    start_offset_ns: int = 0) -> list[tuple[int, list[BagMessage]]]:
     """
-    The messages of ``topics`` grouped by sample stamp, in stamp order, each (topic, stamp)
-    once (a resent sample is played once), recorded order within a stamp.
+    Return the messages of ``topics`` grouped by sample stamp, in stamp order.
+
+    Each (topic, stamp) once (a resent sample is played once), recorded order within a stamp.
     """
     groups: dict[int, list[BagMessage]] = {}
     seen: set[tuple[str, int]] = set()

@@ -214,7 +214,7 @@ class TrialRecorderNode(CountingNode):
         return True
 
     def ready(self) -> bool:
-        """Connected, and every single-publisher topic's publisher has reported once."""
+        """Return whether connected and every single-publisher topic's publisher reported once."""
         return self.connected() and not self.check.awaiting_reports(self.topics)
 
     # -- messages -------------------------------------------------------------------------------
