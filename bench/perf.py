@@ -76,9 +76,10 @@ project's wire fast path, and a one-message-per-hop ping loop without and with i
 
 class CpuSampler:
     """
-    Samples the CPU time of some processes every 10 ms on a thread, so that the CPU used
-    in any window of wall time (``time.monotonic``, the same clock in every process) can be
-    read afterwards.
+    Sampler of some processes' CPU time, every 10 ms on a thread.
+
+    It samples so that the CPU used in any window of wall time (``time.monotonic``, the same clock
+    in every process) can be read afterwards.
     """
 
     def __init__(self, pids: dict[str, int]) -> None:
@@ -153,7 +154,7 @@ def project_lockstep(deployment: str, steps: int, executor: str = 'events') -> d
 def project_realtime(deployment: str, rate: float, duration: float,
                      executor: str = 'events', settle: float = 0.5) -> dict[str, Any]:
     """
-    The graph with the plant on a wall timer; the plant's timing figures, CPU, RSS.
+    Run the graph with the plant on a wall timer; return the plant's timing figures, CPU, RSS.
 
     ``deployment``: a spec of ``exosuit_control.trials.deployment``, optionally followed by
     ``MONITOR_NICE`` (the monitor's own process started with ``--nice``).

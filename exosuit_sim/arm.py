@@ -61,7 +61,7 @@ class ArmParams:
 
     @property
     def theta(self) -> tuple[float, float, float]:
-        """The true parameter vector Θ = [I, b, σ] that the AGC estimator looks for."""
+        """Return the true parameter vector Θ = [I, b, σ] that the AGC estimator looks for."""
         return (self.total_inertia, self.damping, self.sigma)
 
 

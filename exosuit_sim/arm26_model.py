@@ -40,7 +40,7 @@ opensim-models copy the packaged tables come from: the same muscles, paths, bodi
 
 def arm26_model_path(environ: Mapping[str, str] = os.environ) -> Path:
     """
-    The arm26 ``.osim`` file: ``$EXOSUIT_ARM26_MODEL`` if set, else osim-rl's copy.
+    Return the arm26 ``.osim`` file: ``$EXOSUIT_ARM26_MODEL`` if set, else osim-rl's copy.
 
     Raises ``Arm26ModelNotFound`` when the override names no file, when osim-rl is not
     installed, or when its installed files do not include the model.

@@ -1,8 +1,10 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The cable as physics: a single flexor cable through a Bowden sheath, motor torque τ_m → elbow
-torque τ_a (the plant's side; the drive that computes τ_m is ``exosuit_control.control.drive``).
+The cable as physics: motor torque τ_m → elbow torque τ_a through a Bowden sheath.
+
+A single flexor cable through a Bowden sheath (the plant's side; the drive that computes τ_m is
+``exosuit_control.control.drive``).
 
 Sign convention (all of it follows from "flexion is positive"):
 
@@ -72,7 +74,11 @@ def motor_velocity(angle: float, velocity: float, cable: CableParams) -> float:
 
 
 def gain(angle: float, motor_speed: float, cable: CableParams) -> float:
-    """G(θ, θ̇_m) = N·r(θ)/R_m · e^(−μφ) if θ̇_m ≥ 0 else · e^(+μφ)  (N·m of τ_a per N·m of τ_m)."""
+    """
+    Return the cable's gain G: N·m of τ_a per N·m of τ_m.
+
+    G(θ, θ̇_m) = N·r(θ)/R_m · e^(−μφ) if θ̇_m ≥ 0 else · e^(+μφ).
+    """
     base = cable.gear_ratio * moment_arm(angle, cable) / cable.spool_radius
     return base / cable.friction_factor if motor_speed >= 0.0 else base * cable.friction_factor
 

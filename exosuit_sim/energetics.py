@@ -138,8 +138,10 @@ def _finish(activation: float, maintenance: float, shortening: float, work: floa
 
 def umberger2010(m: MuscleInstant, options: HeatOptions = HeatOptions()) -> HeatRates:
     """
-    Heat and work rates (W) of Umberger et al. (2003, CMBBE 6:99-111), revised by Umberger
-    (2010, J R Soc Interface 7:1329-40).
+    Return the heat and work rates (W) of Umberger et al. (2003), revised by Umberger (2010).
+
+    Umberger et al. (2003, CMBBE 6:99-111), revised by Umberger (2010, J R Soc Interface
+    7:1329-40).
 
     Per kilogram of muscle, with S the aerobic factor, f_ST the slow-twitch share, v_max in l_o/s
     and ṽ = v_M/l_o (Umberger normalises by l_o, not by v_max):

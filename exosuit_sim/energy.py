@@ -77,7 +77,7 @@ class MuscleEnergyModel:
 
 def make_energy_model(kind: str, body_mass: float = DEFAULT_BODY_MASS,
                       minimum_activation: float = ARM26_MINIMUM_ACTIVATION) -> EnergyModel:
-    """The metabolic model named ``kind`` (one of ``MODELS``)."""
+    """Return the metabolic model named ``kind`` (one of ``MODELS``)."""
     if kind == 'lumped':
         return LumpedEnergyModel(body_mass)
     if kind in ENERGY_MODELS:
@@ -110,8 +110,9 @@ class EnergyAccumulator:
 
     def restart(self) -> None:
         """
-        The samples start again (a new run): the next one integrates nothing, energy counts
-        on from there.
+        Start again (a new run): the next sample integrates nothing.
+
+        Energy counts on from there.
         """
         self.stamp_ns = None
 

@@ -255,7 +255,7 @@ def arm26_from_dict(data: Mapping[str, Any]) -> Arm26Muscles:
 
 
 def load_arm26(path: str | Path | None = None) -> Arm26Muscles:
-    """The packaged arm26 figures, or those in the JSON file at ``path``."""
+    """Return the packaged arm26 figures, or those in the JSON file at ``path``."""
     if path is None:
         text = (resources.files('exosuit_sim') / 'data' / ARM26_DATA).read_text()
     else:

@@ -156,7 +156,7 @@ class OpenSimMetabolics:
         return probe
 
     def muscle_mass(self, name: str) -> float:
-        """The muscle mass OpenSim's Umberger probe uses (kg)."""
+        """Return the muscle mass OpenSim's Umberger probe uses (kg)."""
         return float(self._probes['umberger2010']['total'].getMuscleMass(name))
 
     def _set(self, angle: float, velocity: float, activations: Sequence[float]) -> None:

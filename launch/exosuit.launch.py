@@ -33,7 +33,7 @@ ARGUMENTS = {
 
 
 def node_overrides(controller: str, payload: float, timing: str) -> dict[str, dict[str, object]]:
-    """What the launch arguments set on each node, over its installed config."""
+    """Return what the launch arguments set on each node, over its installed config."""
     return {
         'arm_plant': {'timing': timing, 'payload_mass': payload},
         'agc_controller': {'timing': timing, 'mode': controller, 'gc.payload_mass': payload},

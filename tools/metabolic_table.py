@@ -52,7 +52,7 @@ def kinematics(mode: str, payload: float,
 
 
 def print_parameters() -> None:
-    """The packaged muscle parameters and the masses the heat models use."""
+    """Print the packaged muscle parameters and the masses the heat models use."""
     masses = MuscleMetabolicModel(MetabolicParams()).muscle_masses
     print('| muscle | F_max (N) | l_o (m) | l_s (m) | α_o (°) | v_max (l_o/s) | mass (kg) '
           '| r(0°), r(90°) (mm) |')

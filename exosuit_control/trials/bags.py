@@ -107,7 +107,7 @@ class Bag:
 
 def qos_profile(reliable: bool, transient_local: bool, depth: int = 0,
                 keep_all: bool = False) -> Qos:
-    """A rosbags ``Qos`` from the policies that matter here; the rest as rosbag2 writes it."""
+    """Make a rosbags ``Qos`` of the policies that matter here; the rest as rosbag2 writes it."""
     return Qos(
         history=QosHistory.KEEP_ALL if keep_all else (
             QosHistory.KEEP_LAST if depth else QosHistory.UNKNOWN),
@@ -323,7 +323,7 @@ def read_bag(path: Path | str) -> Bag:
 
 
 def read_metadata(path: Path | str) -> dict[str, Any]:
-    """A closed bag's ``metadata.yaml``: storage, message counts per topic, custom data."""
+    """Read a closed bag's ``metadata.yaml``: storage, message counts per topic, custom data."""
     info = YAML(typ='safe').load(Path(path) / 'metadata.yaml')['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: int(t['message_count'])
               for t in info['topics_with_message_count']}
@@ -377,7 +377,7 @@ def scan_mcap(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
 
 @lru_cache(maxsize=256)
 def _offered_qos(text: str) -> tuple[Qos, ...]:
-    """A storage's ``offered_qos_profiles`` (YAML, slow to parse; a bag's topics share few)."""
+    """Parse a storage's ``offered_qos_profiles`` (YAML, slow; a bag's topics share few)."""
     return tuple(parse_qos(text))
 
 
@@ -387,7 +387,7 @@ string read short."""
 
 
 def _complete_records(f: BinaryIO) -> Iterator[McapRecord]:
-    """The stream reader's records up to the end of the file or the record the end cuts."""
+    """Return the stream reader's records up to the end of the file or the record the end cuts."""
     size = os.fstat(f.fileno()).st_size
     records = StreamReader(f, validate_crcs=True).records
     while True:
@@ -403,7 +403,7 @@ def _complete_records(f: BinaryIO) -> Iterator[McapRecord]:
 
 
 def _scan_sqlite3(path: Path) -> tuple[dict[str, Topic], list[BagMessage]]:
-    """The committed rows of an sqlite3 bag whose writer never closed it."""
+    """Read the committed rows of an sqlite3 bag whose writer never closed it."""
     conn = sqlite3.connect(f'file:{path}?mode=ro', uri=True)
     try:
         topics, by_id = {}, {}
@@ -439,7 +439,7 @@ def write_bag(bag: Bag, dst: Path | str, storage: str = 'mcap',
 
 # -- decoding -----------------------------------------------------------------------------------
 def decode(msgtype: str, data: bytes) -> Any:
-    """A message object (the rosbags typestore's class for ``msgtype``)."""
+    """Decode a message object (the rosbags typestore's class for ``msgtype``)."""
     return TYPESTORE.deserialize_cdr(data, msgtype)
 
 

@@ -53,7 +53,7 @@ class Delivery:
 
 
 def reported_counts(values: Mapping[str, str]) -> dict[str, int]:
-    """``published <topic>`` entries of a diagnostics status, as {topic: count}."""
+    """Return the ``published <topic>`` entries of a diagnostics status, as {topic: count}."""
     counts = {}
     for key, value in values.items():
         if key.startswith(PUBLISHED_PREFIX):
@@ -82,11 +82,11 @@ class DeliveryCheck:
         self.received[topic] = self.received.get(topic, 0) + 1
 
     def on_publishers(self, topic: str, nodes: Iterable[str]) -> None:
-        """The nodes the graph shows publishing ``topic`` (accumulated: nodes come and go)."""
+        """Note the nodes the graph shows publishing ``topic`` (accumulated: they come and go)."""
         self.publishers.setdefault(topic, set()).update(nodes)
 
     def on_report(self, node: str, counts: Mapping[str, int]) -> None:
-        """A diagnostics array from ``node`` arrived (after ``on_message('/diagnostics')``)."""
+        """Count a diagnostics array from ``node`` (after ``on_message('/diagnostics')``)."""
         self.diagnostics_received[node] = self.diagnostics_received.get(node, 0) + 1
         for topic, count in counts.items():
             received = (self.diagnostics_received[node] if topic == DIAGNOSTICS

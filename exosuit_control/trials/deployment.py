@@ -36,7 +36,7 @@ Deployment = tuple[tuple[str, ...], ...]
 
 def parse_deployment(spec: str, required: tuple[str, ...] = NODES) -> Deployment:
     """
-    The processes of ``spec`` (a name of ``NAMED`` or a ``,``/``+`` list), full node names.
+    Return the processes of ``spec`` (a name of ``NAMED`` or a ``,``/``+`` list), full names.
 
     Every node of ``required`` must appear, and no node twice; raises ValueError otherwise.
     """

@@ -118,7 +118,7 @@ def ros_environment(domain: int, base: Mapping[str, str] | None = None) -> dict[
 
 
 def package_prefix(env: Mapping[str, str] | None = None) -> Path | None:
-    """The install prefix of this package in the ament index, or None."""
+    """Return the install prefix of this package in the ament index, or None."""
     paths = (env or os.environ).get('AMENT_PREFIX_PATH', sys.prefix).split(os.pathsep)
     for prefix in [*paths, sys.prefix]:
         marker = Path(prefix, 'share', 'ament_index', 'resource_index', 'packages', PACKAGE)
@@ -139,7 +139,7 @@ def executable(name: str, env: Mapping[str, str] | None = None) -> list[str]:
 
 
 def config_file(node: str, env: Mapping[str, str] | None = None) -> Path | None:
-    """The installed default parameter file of ``node``."""
+    """Return the installed default parameter file of ``node``."""
     prefix = package_prefix(env)
     candidates = [Path(__file__).resolve().parent.parent / 'config' / f'{node}.yaml']
     if prefix is not None:
@@ -159,8 +159,10 @@ def _yaml_scalar(value: Any) -> str:
 
 def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
     """
-    A ``--params-file`` document for ``node`` in any namespace (``/**/node``: a plain
-    ``node`` would match only ``/node``); dotted names become nested maps.
+    Return a ``--params-file`` document for ``node`` in any namespace.
+
+    It is keyed ``/**/node``: a plain ``node`` would match only ``/node``; dotted names become
+    nested maps.
     """
     tree: dict[str, Any] = {}
     for name, value in values.items():
@@ -186,8 +188,10 @@ def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
 def parameter_args(name: str, parameters: Mapping[str, Any] | None, workdir: Path,
                    env: Mapping[str, str] | None = None) -> list[str]:
     """
-    ``--params-file`` arguments for node ``name``: its installed default config, then
-    ``parameters`` (written to ``workdir``), the same for a process or a node in this one.
+    Return the ``--params-file`` arguments for node ``name``.
+
+    Its installed default config, then ``parameters`` (written to ``workdir``), the same for a
+    process or a node in this one.
     """
     args = []
     default = config_file(name, env)
@@ -260,8 +264,9 @@ class NodeGraph:
     def start(self, name: str, parameters: Mapping[str, Any] | None = None,
               node_args: Sequence[str] = (), remaps: Sequence[str] = ()) -> NodeProcess:
         """
-        Start executable ``name`` with its default config overlaid by ``parameters``
-        (and ``remaps``: ``FROM:=TO`` rules).
+        Start executable ``name`` with its default config overlaid by ``parameters``.
+
+        And ``remaps``: ``FROM:=TO`` rules.
         """
         cmd = [*executable(name, self.env), *self.extra_args, *node_args, '--ros-args',
                *self._namespace_args(), *(a for rule in remaps for a in ('-r', rule)),
@@ -274,8 +279,10 @@ class NodeGraph:
     def start_group(self, nodes: Mapping[str, Mapping[str, Any] | None],
                     node_args: Sequence[str] = ()) -> NodeProcess:
         """
-        Start several nodes in one ``exosuit_suit`` process (one executor), each with its
-        default config overlaid by its parameters; a single node starts its own executable.
+        Start several nodes in one ``exosuit_suit`` process (one executor).
+
+        Each with its default config overlaid by its parameters; a single node starts its own
+        executable.
         """
         if len(nodes) == 1:
             ((name, parameters),) = nodes.items()

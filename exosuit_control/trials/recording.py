@@ -103,7 +103,7 @@ def record_sample(rec: Recording, topic: str, msg: Any) -> None:
 
 def record_diagnostics(rec: Recording, msg: Any, prefix: str = '') -> None:
     """
-    A DiagnosticArray's statuses into ``rec.diagnostics`` (values, message, stamp).
+    Record a DiagnosticArray's statuses into ``rec.diagnostics`` (values, message, stamp).
 
     With ``prefix`` (a graph in a namespace: ``left_arm/``), only the statuses of that graph's
     nodes, by their names without it; another graph on the domain is not this trial's.
@@ -127,7 +127,7 @@ def record_message(rec: Recording, topic: str, msg: Any) -> None:
 
 
 def recording_from_bag(bag: Bag) -> Recording:
-    """The ``Recording`` a live observer would have made of the trial in ``bag``."""
+    """Return the ``Recording`` a live observer would have made of the trial in ``bag``."""
     rec = Recording()
     # A graph in a namespace (the trial's description says which): its topics under it.
     text = bag.custom_data.get(TRIAL_METADATA_KEY)
@@ -147,7 +147,7 @@ def recording_from_bag(bag: Bag) -> Recording:
 
 
 def trial_metadata(bag: Bag) -> dict[str, Any]:
-    """The trial configuration stored in ``bag`` (``TrialConfig`` fields)."""
+    """Return the trial configuration stored in ``bag`` (``TrialConfig`` fields)."""
     text = bag.custom_data.get(TRIAL_METADATA_KEY)
     if text is None:
         raise ValueError(f'{bag.path} holds no trial description ({TRIAL_METADATA_KEY}); '

@@ -52,7 +52,7 @@ REPLAYED_NODES = ('agc_controller', 'cable_transmission')
 
 def replay_parameters(bag: Bag, controller: str | None,
                       overrides: Sequence[str]) -> tuple[TrialConfig, NodeParameters]:
-    """The recorded trial's configuration and the replay's controller and cable parameters."""
+    """Return the recorded trial's config and the replay's controller and cable parameters."""
     from exosuit_control.trials.tables import TABLES
 
     config = TrialConfig.from_json(trial_metadata(bag))

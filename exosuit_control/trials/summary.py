@@ -70,7 +70,7 @@ class BagInfo:
 
 
 def bag_info(path: Path) -> BagInfo:
-    """What the trial reports about its bag, from the bag's metadata alone."""
+    """Return what the trial reports about its bag, from the bag's metadata alone."""
     meta = read_metadata(path)
     check = json.loads(meta['custom_data'].get(RECORDER_METADATA_KEY, '{}') or '{}')
     return BagInfo(path=str(path), storage=str(meta['storage']), messages=int(meta['messages']),
@@ -158,7 +158,7 @@ class TrialSummary:
     """How it ran; None for a summary of a recording alone (``summarise``)."""
 
     def to_json(self) -> dict[str, Any]:
-        """The flat JSON form (key order: the transient, the figures, the run's facts)."""
+        """Return the flat JSON form (key order: the transient, the figures, the run's facts)."""
         doc: dict[str, Any] = {}
         if self.payload_step is not None:
             doc['payload_step'] = asdict(self.payload_step)
@@ -173,7 +173,7 @@ class TrialSummary:
 
     @classmethod
     def from_json(cls, doc: Mapping[str, Any]) -> TrialSummary:
-        """The summary ``to_json`` gave, or a sweep's ``summary.json`` holds (NaN as null)."""
+        """Read the summary ``to_json`` gave, or a sweep's ``summary.json`` holds (NaN as null)."""
         values: dict[str, Any] = {}
         for f in fields(cls):
             if f.name in _NESTED or (f.name not in doc and f.name in _ADDED):
@@ -205,7 +205,7 @@ def _float(value: Any) -> float:
 
 
 def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
-    """The trial's figures, from what the observer recorded."""
+    """Return the trial's figures, from what the observer recorded."""
     stamps = sorted(rec.joints)
     expected = config.steps + 1
     missing = [s for s in range(0, config.steps * config.dt_ns + 1, config.dt_ns)
@@ -305,7 +305,7 @@ class Comparison:
 
 
 def comparison(payload_kg: float, trials: Mapping[str, TrialSummary]) -> Comparison:
-    """The reductions of GC and AGC against unassisted (``trials`` holds all three)."""
+    """Return the reductions of GC and AGC against unassisted (``trials`` holds all three)."""
     none = trials['none']
     reductions = {
         c: Reduction(human_torque_rms_pct=reduction_percent(trials[c].rms_human_torque_nm,

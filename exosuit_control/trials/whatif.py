@@ -158,8 +158,10 @@ def compare_outputs(recorded: Bag, replayed: Bag, sigma_true: float | None = Non
 
 def format_report(report: dict[str, Any], changes: Sequence[str] = ()) -> str:
     """
-    The report as text; ``changes`` are what the replay changed (``--param`` overrides...):
-    with none, a difference is not what a replay should give.
+    Return the report as text.
+
+    ``changes`` are what the replay changed (``--param`` overrides...): with none, a difference is
+    not what a replay should give.
     """
     lines = []
     for topic, t in report['topics'].items():
