@@ -48,9 +48,10 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
 
 def ament_prefix_path(current: str | None, prefix: str = sys.prefix) -> str | None:
     """
-    ``AMENT_PREFIX_PATH`` with ``prefix`` first if the package is installed there (a venv
-    from ``scripts/bootstrap``); else ``current`` as it is (a sourced colcon workspace already
-    names the prefix that holds it).
+    Return ``AMENT_PREFIX_PATH`` with ``prefix`` first if the package is installed there.
+
+    That is a venv from ``scripts/bootstrap``; else ``current`` as it is (a sourced colcon
+    workspace already names the prefix that holds it).
     """
     if not Path(prefix, 'share', 'ament_index', 'resource_index', 'packages',
                 PACKAGE).is_file():
@@ -61,7 +62,7 @@ def ament_prefix_path(current: str | None, prefix: str = sys.prefix) -> str | No
 
 @pytest.fixture(scope='session', autouse=True)
 def ros_domain() -> Iterator[int]:
-    """A ROS_DOMAIN_ID no other process using ``trials.graph`` holds, for this session."""
+    """Return a ROS_DOMAIN_ID no other process using ``trials.graph`` holds, for this session."""
     with isolated_domain() as domain, pytest.MonkeyPatch.context() as mp:
         mp.setenv('ROS_DOMAIN_ID', str(domain))
         mp.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -74,7 +75,7 @@ def ros_domain() -> Iterator[int]:
 
 @pytest.fixture
 def context(ros_domain: int) -> Iterator[Context]:
-    """A private rclpy context, shut down after the test whatever happens."""
+    """Yield a private rclpy context, shut down after the test whatever happens."""
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain,
                signal_handler_options=SignalHandlerOptions.NO)
@@ -108,7 +109,11 @@ def spin_until(executor: Executor, condition: Callable[[], bool], timeout: float
 
 @pytest.fixture(scope='session')
 def arm26_model() -> Path:
-    """OpenSim's arm26 model as osim-rl ships it, or ``$EXOSUIT_ARM26_MODEL`` (never copied in)."""
+    """
+    Return the path of the arm26 model, or fail the test saying how to install it.
+
+    OpenSim's arm26 model as osim-rl ships it, or ``$EXOSUIT_ARM26_MODEL`` (never copied in).
+    """
     try:
         return arm26_model_path()
     except Arm26ModelNotFound as error:

@@ -90,8 +90,9 @@ class FakePlant(Node):
 
     def restart(self) -> None:
         """
-        Start again from the initial state at stamp 0, as a restarted plant does (the
-        commands of the first run are forgotten: their stamps come again).
+        Start again from the initial state at stamp 0, as a restarted plant does.
+
+        The commands of the first run are forgotten: their stamps come again.
         """
         self.sample, self.step = self.model.initial(), 0
         self.commands.clear()
@@ -119,9 +120,10 @@ class FakePlant(Node):
     def run(self, executor, steps: int, mutate=None, timeout: float = 0.5,
             before: Callable[[int], None] | None = None) -> list[float | None]:
         """
-        Step ``steps`` times in lockstep; return the motor torque of each step (None: no
-        command came within ``timeout``, and the step ran with zero, as a motor driver would).
-        ``before(stamp)`` runs before each step's sample goes out (a rival's turn).
+        Step ``steps`` times in lockstep; return the motor torque of each step.
+
+        None: no command came within ``timeout``, and the step ran with zero, as a motor driver
+        would. ``before(stamp)`` runs before each step's sample goes out (a rival's turn).
         """
         torques: list[float | None] = []
         for _ in range(steps):
@@ -204,8 +206,9 @@ def tried(name: str) -> Iterator[None]:
 
 def zero_within_watchdog(torques: list[float | None]) -> None:
     """
-    Zero at the motor within the watchdog time and nothing else after it, and the node's own
-    zero answer within one step more.
+    Assert zero at the motor within the watchdog time and nothing else after it.
+
+    And the node's own zero answer within one step more.
 
     A step left unanswered (None) runs with zero at the motor (its own command timeout, as a
     driver's firmware does); that is zero at the motor, but not the node noticing the fault:
@@ -221,7 +224,7 @@ def zero_within_watchdog(torques: list[float | None]) -> None:
 
 
 def named(executor, plant: FakePlant, node: str, words: tuple[str, ...]) -> None:
-    """An ERROR diagnostic of ``node`` names the fault."""
+    """Wait until an ERROR diagnostic of ``node`` names the fault."""
     spin_until(executor, lambda: any(all(w in m for w in words) for m in plant.errors(node)),
                timeout=5.0,
                what=f'an ERROR diagnostic of {node} naming {words}: {plant.diagnostics}')
@@ -238,8 +241,10 @@ def survived(name: str, graph: NodeGraph, plant: FakePlant, executor,
 
 def resumes(plant: FakePlant, executor, within: int = 400) -> list[float | None]:
     """
-    Assistance comes back once the fault is gone (the watchdog's recovery): run until it
-    does, at most ``within`` steps; the torques on the way.
+    Run until assistance comes back, the fault gone; return the torques on the way.
+
+    Assistance comes back once the fault is gone (the watchdog's recovery): run until it does, at
+    most ``within`` steps.
     """
     torques: list[float | None] = []
     while not torques or not (torques[-1] or 0.0) > 0.0:

@@ -82,13 +82,13 @@ def _load_time(body: list[ast.stmt]):
 
 
 def _parents(module: str) -> list[str]:
-    """Importing a.b.c runs a/__init__ and a/b/__init__ first."""
+    """Return the parent packages: importing a.b.c runs a/__init__ and a/b/__init__ first."""
     parts = module.split('.')
     return ['.'.join(parts[:i]) for i in range(1, len(parts))]
 
 
 def reaches(module: str, prefixes: tuple[str, ...], lazy: bool = False) -> list[str] | None:
-    """The first import chain from ``module`` to a module under one of ``prefixes``, or None."""
+    """Return the first import chain from ``module`` to a module under ``prefixes``, or None."""
     seen: set[str] = set()
     stack: list[list[str]] = [[module]]
     while stack:

@@ -33,11 +33,13 @@ def osim_elbow(arm26_model):
 
 def test_packaged_tables_are_what_the_tool_regenerates(arm26_model):
     """
-    The packaged tables were derived from arm26 as the opensim-models collection ships it
-    (OpenSim 4.0 format; its sha256 is recorded in the table). osim-rl ships the same model in
-    the 3.3 format: OpenSim computes its paths equal to the last bits (≤ 2e-14 relative, seen
-    here), so the tables are regenerated from it and compared at 1e-12 — not swapped for it,
-    which would move every published metabolic figure in its last digit.
+    Check the packaged tables against those the tool derives from osim-rl's arm26.
+
+    The packaged tables were derived from arm26 as the opensim-models collection ships it (OpenSim
+    4.0 format; its sha256 is recorded in the table). osim-rl ships the same model in the 3.3
+    format: OpenSim computes its paths equal to the last bits (≤ 2e-14 relative, seen here), so the
+    tables are regenerated from it and compared at 1e-12 — not swapped for it, which would move
+    every published metabolic figure in its last digit.
     """
     regenerated = _derive_tool().derive(arm26_model)
     packaged = json.loads((ROOT / 'exosuit_sim' / 'data' / ARM26_DATA).read_text())

@@ -1,8 +1,9 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The safety chain under attack: crafted messages and requests from other processes on the
-domain, against the real node processes.
+The safety chain under attack, against the real node processes.
+
+Crafted messages and requests from other processes on the domain.
 
 Every attack here once broke the chain (the numbers are the review's); each is now part of the
 fault catalogue: the node survives, the torque at the motor stays within its limits and goes to
@@ -79,6 +80,8 @@ def alive_and_answering(graph: NodeGraph, plant: FakePlant, executor) -> None:
 ])
 def test_a_far_future_sample_neither_crashes_nor_locks_out(loop, ahead, what):
     """
+    Check that a far-future sample neither crashes the controller nor locks it out.
+
     Once: RLS divided by λ + Z·P·Z = 0 (the forgetting factor underflowed, Z = 0) and the
     controller died; or the stamp became the newest and every real sample after it was stale.
     """
@@ -141,7 +144,7 @@ SPOOFED = {
 
 
 def spoof(topic: str, pub, stamp: int) -> None:
-    """The next sample, before the plant sends it, with values that would teach AGC σ̂ ≈ 10."""
+    """Publish the next sample, before the plant does, with values that would teach AGC σ̂ ≈ 10."""
     if topic == '/joint_states':
         pub.publish(fill_joint_state(JointState(), JointSample(stamp, 1.2, 0.0, 0.0, 0.0, 0.0,
                                                                0.0)))
@@ -377,8 +380,9 @@ def stop(graph: NodeGraph, name: str, sig: int) -> None:
 
 def samples_after(observer: Observer, executor, stamp: int, count: int):
     """
-    ``count`` samples stamped after ``stamp`` (the observer may still be reading older
-    ones when the attack begins).
+    Return ``count`` samples stamped after ``stamp``.
+
+    The observer may still be reading older ones when the attack begins.
     """
     def later():
         return [s for s in observer.samples if s[0] > stamp]
@@ -417,8 +421,10 @@ def test_no_other_process_can_drive_the_motor_once_the_cable_is_gone(sig):
 
 def test_an_impersonated_cable_node_is_held_and_then_limited_by_the_motor_itself():
     """
-    Without DDS Security a process can call itself cable_transmission: the motor side then
-    holds it for motor.source_hold and never applies more, or faster, than its own limits.
+    Check that the motor holds, then limits, an impersonated cable node.
+
+    Without DDS Security a process can call itself cable_transmission: the motor side then holds it
+    for motor.source_hold and never applies more, or faster, than its own limits.
     """
     with running_suit() as (graph, observer, executor):
         stop(graph, 'cable_transmission', signal.SIGINT)
@@ -440,8 +446,10 @@ def test_an_impersonated_cable_node_is_held_and_then_limited_by_the_motor_itself
 
 def test_the_motor_rate_limit_holds_in_wall_time():
     """
-    Real time, one tick's command from the impersonator each tick: the applied torque rises
-    by at most motor.max_torque_rate per second of wall time between two ticks.
+    Check that the motor rate limit holds in wall time.
+
+    Real time, one tick's command from the impersonator each tick: the applied torque rises by at
+    most motor.max_torque_rate per second of wall time between two ticks.
     """
     rate = 20.0
     plant = {'timing': 'realtime', 'rate_hz': 200.0, 'motor.max_torque_rate': rate,

@@ -1,8 +1,10 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-trial_recorder and trial_player at node level: in this process on one executor (and the
-recorder once as its own process, for SIGTERM). Waits are conditions with deadlines.
+Tests of trial_recorder and trial_player at node level.
+
+In this process on one executor (and the recorder once as its own process, for SIGTERM). Waits are
+conditions with deadlines.
 """
 
 from __future__ import annotations

@@ -1,9 +1,10 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Trials recorded through trial_recorder (separate processes, lockstep): round trips through
-rosbags and the mcap library, sqlite3, SIGINT and SIGKILL of the recorder, determinism,
-what-if replay, and the sweep regenerated from its bags by exosuit-report.
+Trials recorded through trial_recorder (separate processes, lockstep).
+
+Round trips through rosbags and the mcap library, sqlite3, SIGINT and SIGKILL of the recorder,
+determinism, what-if replay, and the sweep regenerated from its bags by exosuit-report.
 
 Trials are 1 s at 1 kHz to keep the suite short; each holds its own ROS domain.
 """
@@ -61,7 +62,7 @@ def _exe(name: str) -> str:
 
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
-    """The trial, recorded; the recorder stopped with SIGINT before anything else."""
+    """Record the trial; the recorder is stopped with SIGINT before anything else."""
     path = tmp_path_factory.mktemp('recorded') / 'agc_3kg'
     environment = dict(os.environ)
     with LiveTrial(CONFIG, path) as trial:
@@ -79,9 +80,11 @@ def recorded(tmp_path_factory):
 
 def test_a_trial_context_leaves_the_environment_as_it_was(monkeypatch):
     """
-    rcl reads the discovery range from the environment in rcl_init only: it is set for that
-    call and put back, whatever the caller had (here a domain and the deprecated variable that
-    conflicts with the range).
+    Check that a trial context leaves the environment as it was.
+
+    rcl reads the discovery range from the environment in rcl_init only: it is set for that call
+    and put back, whatever the caller had (here a domain and the deprecated variable that conflicts
+    with the range).
     """
     monkeypatch.setenv('ROS_DOMAIN_ID', '0')
     monkeypatch.setenv('ROS_LOCALHOST_ONLY', '1')
@@ -242,8 +245,9 @@ def test_sigkill_leaves_what_was_flushed_readable(tmp_path):
 @pytest.fixture(scope='module')
 def sweep(tmp_path_factory):
     """
-    exosuit-sweep at one payload, 1 s trials, its nodes in its own process, then
-    exosuit-report from its bags alone.
+    Run exosuit-sweep at one payload, then exosuit-report from its bags alone.
+
+    The sweep: 1 s trials, its nodes in its own process.
     """
     root = tmp_path_factory.mktemp('sweep')
     run = subprocess.run([_exe('exosuit-sweep'), '--payloads', '3', '--duration', '1',
@@ -305,8 +309,10 @@ def test_report_regenerates_the_sweep_identically_from_its_bags(sweep):
 
 def test_two_lockstep_trials_record_identical_messages(recorded, sweep):
     """
-    The fixture's trial (four node processes) and the sweep's AGC trial (every node in the
-    sweep's process) have the same configuration but for the deployment.
+    Check that two lockstep trials of one configuration record identical messages.
+
+    The fixture's trial (four node processes) and the sweep's AGC trial (every node in the sweep's
+    process) have the same configuration but for the deployment.
     """
     _, path = recorded
     root, _ = sweep
@@ -338,8 +344,10 @@ def assert_same_messages(first, second, topics):
 def test_two_lockstep_trials_with_realistic_sensors_and_one_seed_record_identical_messages(
         tmp_path):
     """
-    Noise, filters and delays are the seed's alone: separate processes and in-process give
-    the same bytes on every trial topic. GC: AGC does not stay stable with realistic sensors
+    Check that lockstep trials with realistic sensors and one seed record the same messages.
+
+    Noise, filters and delays are the seed's alone: separate processes and in-process give the same
+    bytes on every trial topic. GC: AGC does not stay stable with realistic sensors
     (test_graph.py).
     """
     config = TrialConfig(controller='gc', payload_kg=3.0, duration_s=1.0, sensors='realistic',
@@ -372,8 +380,10 @@ def test_what_if_replay_with_the_recorded_parameters_reproduces_every_command(
 
 def test_what_if_replay_with_a_higher_adaptation_gain_learns_faster(recorded, tmp_path):
     """
-    Λ⁻¹ five times larger (gain_weight 0.05 → 0.01): in the learning phase (first 0.5 s)
-    σ̂ gets closer to σ and the controller asks for more of the gravity torque it lacked.
+    Check that a what-if replay with a higher adaptation gain learns faster.
+
+    Λ⁻¹ five times larger (gain_weight 0.05 → 0.01): in the learning phase (first 0.5 s) σ̂ gets
+    closer to σ and the controller asks for more of the gravity torque it lacked.
     """
     _, path = recorded
     summary = tmp_path / 'whatif.json'

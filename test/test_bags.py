@@ -1,8 +1,10 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The pure bag layer: write, flush, read closed and unfinished bags, recover; the loss check;
-what-if comparisons. No ROS graph: messages are serialised with the rosbags typestore.
+Tests of the pure bag layer, without a ROS graph.
+
+Write, flush, read closed and unfinished bags, recover; the loss check; what-if comparisons. No ROS
+graph: messages are serialised with the rosbags typestore.
 """
 
 from __future__ import annotations
@@ -129,8 +131,10 @@ def test_a_topic_without_messages_is_kept(tmp_path, storage):
 
 def test_the_writer_refuses_a_storage_it_cannot_flush(tmp_path, monkeypatch):
     """
-    Should rosbags' Writer stop taking its storages from STORAGE_PLUGINS, it would open its
-    own, which cannot be flushed: the bag writer says so instead of losing what it promised.
+    Check that the writer refuses a storage it cannot flush.
+
+    Should rosbags' Writer stop taking its storages from STORAGE_PLUGINS, it would open its own,
+    which cannot be flushed: the bag writer says so instead of losing what it promised.
     """
     monkeypatch.setattr(bags._Writer, 'STORAGE_PLUGINS', Writer.STORAGE_PLUGINS)
     for storage in STORAGES:
@@ -156,8 +160,10 @@ def test_a_killed_writer_leaves_what_it_flushed(tmp_path, storage):
 
 def test_a_killed_sqlite3_writer_leaves_its_commits_readable_after_a_long_transaction(tmp_path):
     """
-    More than sqlite's page cache (2 MB) written since the last flush must not reach the .db3
-    file: a reader of the killed bag would first have to roll it back, read-only it cannot.
+    Check that a killed sqlite3 writer's commits stay readable after a long transaction.
+
+    More than sqlite's page cache (2 MB) written since the last flush must not reach the .db3 file:
+    a reader of the killed bag would first have to roll it back, read-only it cannot.
     """
     writer = write_sample_bag(tmp_path / 'live', 'sqlite3', 25, flush_at=25, close=False)
     for k in range(25, 25 + 30_000):
@@ -197,8 +203,10 @@ def clock(stamp_ns: int) -> bytes:
 
 def test_an_mcap_cut_at_any_byte_keeps_every_chunk_before_the_cut(tmp_path):
     """
-    Every length a killed writer can leave, from an empty file to the closed one: our reader
-    keeps the messages (and topics) of the chunks that end before the cut, nothing else.
+    Check that an MCAP cut at any byte keeps every chunk before the cut.
+
+    Every length a killed writer can leave, from an empty file to the closed one: our reader keeps
+    the messages (and topics) of the chunks that end before the cut, nothing else.
     """
     late = Topic('/clock', 'rosgraph_msgs/msg/Clock', (qos_profile(False, False, depth=1),))
     writer = BagWriter(tmp_path / 'live')
@@ -377,8 +385,10 @@ def _bag_of(messages: dict[str, list[bytes]]) -> bags.Bag:
 
 def test_a_recording_reads_the_truth_and_an_old_bag_its_measured_topics():
     """
-    Bags recorded before the plant published /ground_truth/* hold the truth on the measured
-    topics; newer ones are read from the truth topics, whatever the measured ones say.
+    Check that a recording reads the truth, and an old bag its measured topics.
+
+    Bags recorded before the plant published /ground_truth/* hold the truth on the measured topics;
+    newer ones are read from the truth topics, whatever the measured ones say.
     """
     from exosuit_control.ros.conversions import fill_joint_state, fill_torque, JointSample
     from exosuit_control.trials.recording import recording_from_bag

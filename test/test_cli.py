@@ -1,9 +1,11 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The command lines: every option described with its default, and every value that becomes a
-node parameter checked against that node's table before any process starts (exit 2, argparse's
-usage and error naming the option and the value), as are paths that would be overwritten.
+Tests of the command lines: options, their defaults and the values they refuse.
+
+Every option described with its default, and every value that becomes a node parameter checked
+against that node's table before any process starts (exit 2, argparse's usage and error naming the
+option and the value), as are paths that would be overwritten.
 
 The executables run as installed (scripts/bootstrap); none of these gets as far as a node.
 """

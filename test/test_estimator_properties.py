@@ -50,8 +50,10 @@ POSITIVE = st.one_of(st.floats(1e-3, 1e3), st.floats(1e-300, 1e300))
 @st.composite
 def estimator_params(draw):
     """
-    Any settings the estimators accept: finite box (Θ̂(0) may lie outside it, as the node
-    allows), positive finite weights, times and covariance bounds.
+    Draw any settings the estimators accept.
+
+    A finite box (Θ̂(0) may lie outside it, as the node allows), positive finite weights, times and
+    covariance bounds.
     """
     finite = st.one_of(st.floats(-10.0, 10.0), st.floats(allow_nan=False, allow_infinity=False))
     box = [sorted((draw(finite), draw(finite))) for _ in range(3)]
@@ -82,10 +84,12 @@ def prior_estimate(params):
 
 def assert_sane_covariance(p, params):
     """
-    Finite, symmetric, non-negative diagonal, and within the fault limit
-    (``COVARIANCE_LIMIT`` times max(P(0), 3·p_max)). The law itself stays within the plain
-    bound for ordinary settings; with extreme ones (a forgetting time of 1e-285 s, λ at its
-    floor) rounding takes P past it (2× was found), which is what the fault limit is for.
+    Assert a covariance finite, symmetric, non-negative on its diagonal, within the limit.
+
+    Finite, symmetric, non-negative diagonal, and within the fault limit (``COVARIANCE_LIMIT``
+    times max(P(0), 3·p_max)). The law itself stays within the plain bound for ordinary settings;
+    with extreme ones (a forgetting time of 1e-285 s, λ at its floor) rounding takes P past it (2×
+    was found), which is what the fault limit is for.
     """
     bound = COVARIANCE_LIMIT * max(1.0 / params.gain_weight, 3.0 * params.covariance_max)
     for i in range(3):
@@ -144,7 +148,7 @@ def test_a_fault_puts_the_estimator_back_at_its_prior(params, samples):
 @given(params=estimator_params(), regressor=st.tuples(VALUE, VALUE, VALUE), torque=VALUE,
        dt=st.one_of(st.floats(max_value=0.0), st.sampled_from([math.nan, math.inf])))
 def test_a_sample_without_a_usable_step_changes_nothing(params, regressor, torque, dt):
-    """dt ≤ 0 or not finite: skipped, whatever the sample (no update, no fault)."""
+    """Check that any sample with dt ≤ 0 or not finite is skipped: no update, no fault."""
     for kind in ESTIMATOR_KINDS:
         est = make_estimator(kind, params)
         est.update((1.0, 0.5, 2.0), 0.3, 1e-3)  # leave the prior first
@@ -156,6 +160,8 @@ def test_a_sample_without_a_usable_step_changes_nothing(params, regressor, torqu
 @pytest.mark.parametrize('kind', ESTIMATOR_KINDS)
 def test_the_review_attack_is_one_step_of_max_dt(kind):
     """
+    Check that the review attack is one step of max_dt.
+
     A sample stamped 400 s ahead with the arm at rest: exp(−400/T_f) underflows to 0, so the
     unguarded RLS divided by λ + Z·P·Zᵀ = 0 and the controller process ended.
     """
@@ -210,8 +216,10 @@ def test_a_state_gone_bad_is_reset_to_the_prior_and_counted(make):
 
 def test_an_infinite_state_is_a_fault_even_in_the_widest_box():
     """
-    With |upper| ~ 10³⁰³ the state limit, 10⁶ times that, would overflow to inf and let an
-    infinite state pass; it is capped at the largest float.
+    Check that an infinite state is a fault even in the widest box.
+
+    With |upper| ~ 10³⁰³ the state limit, 10⁶ times that, would overflow to inf and let an infinite
+    state pass; it is capped at the largest float.
     """
     params = EstimatorParams(lower=(-1e303, 0.0, 0.0), upper=(1e303, 5.0, 10.0))
     est = LeastSquaresEstimator(params)
@@ -222,8 +230,10 @@ def test_an_infinite_state_is_a_fault_even_in_the_widest_box():
 
 def test_a_filtered_sample_that_overflows_is_skipped_not_a_fault():
     """
-    θ̇ = 10²⁰⁰: the filtered a·θ̇ is finite but |Z_f|² is not: skipped, the filters start
-    again, the estimate and covariance untouched; θ̈ is never read, so 10²⁰⁰ there is nothing.
+    Check that a filtered sample that overflows is skipped, not a fault.
+
+    θ̇ = 10²⁰⁰: the filtered a·θ̇ is finite but |Z_f|² is not: skipped, the filters start again,
+    the estimate and covariance untouched; θ̈ is never read, so 10²⁰⁰ there is nothing.
     """
     est = FilteredEstimator(EstimatorParams())
     for k in range(50):
@@ -246,9 +256,11 @@ def test_a_sample_that_overflows_the_step_is_skipped_not_a_fault(kind):
 
 def test_the_rls_denominator_never_reaches_zero():
     """
+    Check that the RLS denominator never reaches zero.
+
     λ + Z·P·Zᵀ ≥ λ holds while P is positive semidefinite; rounding can break that, so the
-    denominator is floored at λ. No sample sequence found here gets there, so P is set by hand
-    to the case: Z·P·Zᵀ = −λ, which the unguarded law divided by.
+    denominator is floored at λ. No sample sequence found here gets there, so P is set by hand to
+    the case: Z·P·Zᵀ = −λ, which the unguarded law divided by.
     """
     params = EstimatorParams()
     est = LeastSquaresEstimator(params)

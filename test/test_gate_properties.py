@@ -70,8 +70,10 @@ def test_stamp_gate_takes_any_stamps(sequence, rules):
 @given(st.integers(0, 40), st.lists(stamps, min_size=1, max_size=1), st.integers(1, 40))
 def test_one_forged_stamp_never_refuses_a_real_sample(start, forged, after):
     """
-    The real plant's samples, one forged stamp in between: no real sample is refused; a
-    forgery before the first real sample (nothing to compare it with yet) costs one.
+    Check that one forged stamp never refuses a real sample.
+
+    The real plant's samples, one forged stamp in between: no real sample is refused; a forgery
+    before the first real sample (nothing to compare it with yet) costs one.
     """
     gate = StampGate(StampRules(step_ns=MS))
     real = [k * MS for k in range(start + after)]
@@ -206,8 +208,10 @@ def test_cable_supervisor_never_sends_more_than_its_limit(events, max_motor, loc
        st.integers(0, 20))
 def test_cable_answers_do_not_depend_on_which_message_of_a_sample_came_first(steps, hold):
     """
-    Lockstep: a sample's joint state and its command may reach the cable in either order;
-    the first command for each sample (what the motor applies) must be the same.
+    Check that the cable answers do not depend on which message of a sample came first.
+
+    Lockstep: a sample's joint state and its command may reach the cable in either order; the first
+    command for each sample (what the motor applies) must be the same.
     """
     def run(command_first: bool) -> list[float | None]:
         sup = CableSupervisor(CableDrive(CableParams(), DriveLimits()), LoopTiming(),

@@ -231,8 +231,10 @@ def test_cable_follows_a_restarted_plant():
 
 def test_cable_recovers_when_the_commands_come_before_their_samples():
     """
-    While tripped, a sample whose command came first is still a valid step (the command
-    and the sample of one stamp may arrive in either order).
+    Check that the cable recovers when the commands come before their samples.
+
+    While tripped, a sample whose command came first is still a valid step (the command and the
+    sample of one stamp may arrive in either order).
     """
     sup = CableSupervisor(CableDrive(CableParams(), DriveLimits()), LoopTiming(),
                           WatchdogSettings(recovery_steps=5))

@@ -42,8 +42,9 @@ class _Configuration:
 @pytest.fixture
 def launch_file(monkeypatch, tmp_path):
     """
-    The launch file's module, imported with the stand-ins; its share directory is the
-    source tree (config/ as installed).
+    Import the launch file's module with the stand-ins.
+
+    Its share directory is the source tree (config/ as installed).
     """
     stand_ins = {
         'launch': {'LaunchDescription': _Recorded},

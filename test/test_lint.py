@@ -27,8 +27,10 @@ def test_ruff():
 
 def test_mypy_strict_on_every_pure_module():
     """
-    Strict typing wherever the import graph finds no ROS: exosuit_sim, exosuit_control.control
-    and the pure modules of the other layers (wire codec, bags, results, ...).
+    Check strict typing wherever the import graph finds no ROS.
+
+    That is exosuit_sim, exosuit_control.control and the pure modules of the other layers (wire
+    codec, bags, results, ...).
     """
     paths = [str(module_path(m).relative_to(ROOT)) for m in pure_modules()]
     assert 'exosuit_control/control/supervision.py' in paths and 'exosuit_sim/plant.py' in paths

@@ -13,8 +13,10 @@ MS = 1e-3
 
 def run_loop(latencies_ms, ticks_ms=None, capacity=100):
     """
-    Tick k at ticks_ms[k] (default k ms), publish at the tick, answer after latencies_ms[k]
-    (None: never answered).
+    Run a loop of ticks, publishing at each, answering after a latency; return the timing.
+
+    Tick k at ticks_ms[k] (default k ms), publish at the tick, answer after latencies_ms[k] (None:
+    never answered).
     """
     timing = LoopTiming(MS, capacity)
     ticks = ticks_ms or [float(k) for k in range(len(latencies_ms))]

@@ -114,8 +114,10 @@ def test_a_plant_with_a_bad_sensor_parameter_refuses_to_start(context, name, val
 
 def test_an_injected_fault_acts_on_the_measurement_never_on_the_truth(context, executor):
     """
-    Ideal sensors: the truth is the measured message itself, except where a fault is
-    injected (fault.*), which only the measured stream carries.
+    Check that an injected fault acts on the measurement, never on the truth.
+
+    Ideal sensors: the truth is the measured message itself, except where a fault is injected
+    (fault.*), which only the measured stream carries.
     """
     steps = 60
     node = ArmPlantNode(context=context, parameter_overrides=[

@@ -1,8 +1,10 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The trial summary's typed form and its JSON: the keys and their order stay those every
-``summary.json`` and ``--summary-json`` file has; ``from_json`` reads back what ``to_json`` wrote.
+Tests of the trial summary's typed form and its JSON.
+
+The keys and their order stay those every ``summary.json`` and ``--summary-json`` file has;
+``from_json`` reads back what ``to_json`` wrote.
 
 A short synthetic recording (no nodes): the figures themselves are checked against the offline
 loop and the paper in test_graph.py.

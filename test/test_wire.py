@@ -1,8 +1,9 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The wire codec against rclpy's own serialiser, both ways, and the wire parsers against the
-message parsers: same values, same refusals (no ROS graph needed).
+The wire codec against rclpy's own serialiser, both ways.
+
+And the wire parsers against the message parsers: same values, same refusals (no ROS graph needed).
 """
 
 from __future__ import annotations
@@ -123,7 +124,7 @@ def test_clock_and_single_values(stamp):
 
 
 def _big_endian_joint_state(stamp, frame, names, arrays):
-    """An independent, plain CDR_BE writer (explicit offsets) for the byte-order path."""
+    """Write an independent, plain CDR_BE message (explicit offsets) for the byte-order path."""
     out = bytearray(b'\x00\x00\x00\x00')
 
     def align(n):
@@ -270,7 +271,7 @@ ELBOW_VALUE = named_values_parser(('elbow',))
 
 
 def _stamped_messages(sec, nanosec, frame):
-    """A JointState (the plant's names), WrenchStamped and AccelStamped with this stamp."""
+    """Return a JointState (the plant's names), WrenchStamped and AccelStamped of this stamp."""
     msgs = (JointState(name=list(PLANT_NAMES), position=[0.1, 0.2], velocity=[0.3, 0.4],
                        effort=[0.5, 0.6]), WrenchStamped(), AccelStamped())
     for msg in msgs:
@@ -369,8 +370,10 @@ def _caches_within_bounds():
 
 def test_20000_distinct_name_sets_leave_every_cache_within_its_bound():
     """
-    A remote party sending a new name set per message (it used to cost a node ~75 MB, kept
-    for ever): every cache stays within its bound, and so does the memory the reads keep.
+    Check that 20 000 distinct name sets leave every cache within its bound.
+
+    A remote party sending a new name set per message (it used to cost a node ~75 MB, kept for
+    ever): every cache stays within its bound, and so does the memory the reads keep.
     """
     import gc
     import tracemalloc
@@ -404,8 +407,10 @@ def test_20000_distinct_name_sets_leave_every_cache_within_its_bound():
 
 def test_the_graphs_own_layouts_stay_cache_hits_through_a_flood(monkeypatch):
     """
-    One plant sample per 8 flood messages (the plant at 500 Hz against a 4 kHz flood, all
-    in one process that also writes the plant's samples): never decoded or built again.
+    Check that the graph's own layouts stay cache hits through a flood.
+
+    One plant sample per 8 flood messages (the plant at 500 Hz against a 4 kHz flood, all in one
+    process that also writes the plant's samples): never decoded or built again.
 
     (The flood's arrays are never as long in all as the plant's: a tail of the same length but
     other counts shares its cache key and takes it over, costing the plant a rebuild per such

@@ -1,11 +1,13 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Properties of the wire codec, with hypothesis: whatever bytes arrive, the readers and the
-conversions wire parsers refuse them with ``WireFormatError``/``MalformedMessage`` or read them,
-never anything else; what ``wire`` writes it reads back bit for bit; what rclpy's serialiser
-writes it reads as rclpy's deserialiser does; a message and its bytes get the same value or the
-same refusal; and its caches stay within their bounds.
+Properties of the wire codec, with hypothesis.
+
+Whatever bytes arrive, the readers and the conversions wire parsers refuse them with
+``WireFormatError``/``MalformedMessage`` or read them, never anything else; what ``wire`` writes it
+reads back bit for bit; what rclpy's serialiser writes it reads as rclpy's deserialiser does; a
+message and its bytes get the same value or the same refusal; and its caches stay within their
+bounds.
 
 Deterministic: every test runs with ``derandomize=True`` (its examples follow from a hash of
 the test, the same on every machine and run) and no example database, so CI tries exactly the
@@ -56,7 +58,7 @@ ros_names = st.lists(st.one_of(st.sampled_from(['elbow', 'motor', 'inertia', 'si
 
 
 def bits(value):
-    """What to compare: floats by their 64 bits (NaN == NaN, payload and all)."""
+    """Return what to compare, floats as their 64-bit patterns (NaN == NaN, payload and all)."""
     if isinstance(value, float):
         return struct.pack('<d', value)
     if isinstance(value, (tuple, list)):
@@ -229,7 +231,7 @@ huge = st.one_of(st.sampled_from([0xFFFFFFFF, 0x80000000, 0x7FFFFFFF, 0x10000]),
 
 @st.composite
 def damaged(draw):
-    """(a valid message, the same damaged: cut short, bytes flipped, a word made huge)."""
+    """Draw a valid message and the same damaged: cut short, bytes flipped, a word made huge."""
     original = draw(valid_messages)
     data = bytearray(original)
     for _ in range(draw(st.integers(1, 3))):
