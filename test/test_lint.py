@@ -18,11 +18,13 @@ def run(*cmd):
 
 
 def test_ruff():
+    pending = ['--extend-exclude', ','.join(PENDING)] if PENDING else []
     run(sys.executable, '-m', 'ruff', 'check', 'exosuit_control', 'exosuit_sim', 'test', 'tools',
-        'bench', 'launch', 'setup.py', '--extend-exclude', ','.join(PENDING))
+        'bench', 'launch', 'setup.py', *pending)
     # The files still waiting for the lint pass (lint_scope.PENDING): every rule but the import
     # order, docstring, comprehension and builtin-shadowing rules that pass brought in.
-    run(sys.executable, '-m', 'ruff', 'check', '--extend-ignore', 'I,D,C4,A', *PENDING)
+    if PENDING:
+        run(sys.executable, '-m', 'ruff', 'check', '--ignore', 'I,D,C4,A', *PENDING)
 
 
 def test_mypy_strict_on_every_pure_module():

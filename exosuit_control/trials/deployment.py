@@ -36,7 +36,7 @@ Deployment = tuple[tuple[str, ...], ...]
 
 def parse_deployment(spec: str, required: tuple[str, ...] = NODES) -> Deployment:
     """
-    Return the processes of ``spec`` (a name of ``NAMED`` or a ``,``/``+`` list), full names.
+    Return the processes of ``spec`` (a ``NAMED`` name or a ``,``/``+`` list), full node names.
 
     Every node of ``required`` must appear, and no node twice; raises ValueError otherwise.
     """
