@@ -239,7 +239,7 @@ class ControllerSupervisor(_Supervisor):
     def offer(self, stream: str, stamp: int, value: Any, wall: float, clock_ns: int = 0,
               source: Source = SOLE) -> Command | None:
         """
-        Take one parsed message; return the command it completes, if any.
+        Take one parsed message; return the command to publish, if any.
 
         The message is of ``stream``: ``joint``, ``accel``, ``human`` (``accel`` only when
         the supervisor joins it).
