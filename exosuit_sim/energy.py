@@ -1,4 +1,7 @@
-"""Metabolic energy of a trial: a model per sample, integrated over sample time (no ROS).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Metabolic energy of a trial: a model per sample, integrated over sample time (no ROS).
 
 ``make_energy_model`` names the models the monitor can run; ``EnergyAccumulator`` adds up the
 paper's five terms sample by sample: the power of sample k is held over the step that ended at
@@ -74,7 +77,7 @@ class MuscleEnergyModel:
 
 def make_energy_model(kind: str, body_mass: float = DEFAULT_BODY_MASS,
                       minimum_activation: float = ARM26_MINIMUM_ACTIVATION) -> EnergyModel:
-    """The metabolic model named ``kind`` (one of ``MODELS``)."""
+    """Return the metabolic model named ``kind`` (one of ``MODELS``)."""
     if kind == 'lumped':
         return LumpedEnergyModel(body_mass)
     if kind in ENERGY_MODELS:
@@ -106,8 +109,11 @@ class EnergyAccumulator:
         self.reserve_torque = r.reserve_torque
 
     def restart(self) -> None:
-        """The samples start again (a new run): the next one integrates nothing, energy counts
-        on from there."""
+        """
+        Start again (a new run): the next sample integrates nothing.
+
+        Energy counts on from there.
+        """
         self.stamp_ns = None
 
     @property

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Shared fixtures: every test process gets its own ROS domain, kept on localhost."""
 
 from __future__ import annotations
@@ -10,14 +12,13 @@ import sys
 import time
 from typing import Any
 
+from exosuit_control.trials.graph import isolated_domain, PACKAGE
+from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
-
-from exosuit_control.trials.graph import isolated_domain, PACKAGE
-from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -62,9 +63,12 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
 
 
 def ament_prefix_path(current: str | None, prefix: str = sys.prefix) -> str | None:
-    """``AMENT_PREFIX_PATH`` with ``prefix`` first if the package is installed there (a venv
-    from ``scripts/bootstrap``); else ``current`` as it is (a sourced colcon workspace already
-    names the prefix that holds it)."""
+    """
+    Return ``AMENT_PREFIX_PATH`` with ``prefix`` first if the package is installed there.
+
+    That is a venv from ``scripts/bootstrap``; else ``current`` as it is (a sourced colcon
+    workspace already names the prefix that holds it).
+    """
     if not Path(prefix, 'share', 'ament_index', 'resource_index', 'packages',
                 PACKAGE).is_file():
         return current
@@ -74,7 +78,7 @@ def ament_prefix_path(current: str | None, prefix: str = sys.prefix) -> str | No
 
 @pytest.fixture(scope='session', autouse=True)
 def ros_domain() -> Iterator[int]:
-    """A ROS_DOMAIN_ID no other process using ``trials.graph`` holds, for this session."""
+    """Return a ROS_DOMAIN_ID no other process using ``trials.graph`` holds, for this session."""
     with isolated_domain() as domain, pytest.MonkeyPatch.context() as mp:
         mp.setenv('ROS_DOMAIN_ID', str(domain))
         mp.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -87,7 +91,7 @@ def ros_domain() -> Iterator[int]:
 
 @pytest.fixture
 def context(ros_domain: int) -> Iterator[Context]:
-    """A private rclpy context, shut down after the test whatever happens."""
+    """Yield a private rclpy context, shut down after the test whatever happens."""
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain,
                signal_handler_options=SignalHandlerOptions.NO)
@@ -121,7 +125,11 @@ def spin_until(executor: Executor, condition: Callable[[], bool], timeout: float
 
 @pytest.fixture(scope='session')
 def arm26_model() -> Path:
-    """OpenSim's arm26 model as osim-rl ships it, or ``$EXOSUIT_ARM26_MODEL`` (never copied in)."""
+    """
+    Return the path of the arm26 model, or fail the test saying how to install it.
+
+    OpenSim's arm26 model as osim-rl ships it, or ``$EXOSUIT_ARM26_MODEL`` (never copied in).
+    """
     try:
         return arm26_model_path()
     except Arm26ModelNotFound as error:
@@ -131,4 +139,4 @@ def arm26_model() -> Path:
 
 # The fault harness's fixture, for every test module that runs faults (faultkit imports from
 # this module, so it comes last).
-from faultkit import loop  # noqa: E402, F401
+from faultkit import loop  # noqa: E402, F401, I100

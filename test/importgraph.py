@@ -1,4 +1,7 @@
-"""The project's import graph, read from the source (``ast``), never from a hand-kept list.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The project's import graph, read from the source (``ast``), never from a hand-kept list.
 
 ``imports(module)`` is what a module imports: at load time only (statements in the module's
 body, also under ``if``/``try``), or everything (``lazy=True``: imports inside functions too).
@@ -79,13 +82,13 @@ def _load_time(body: list[ast.stmt]):
 
 
 def _parents(module: str) -> list[str]:
-    """Importing a.b.c runs a/__init__ and a/b/__init__ first."""
+    """Return the parent packages: importing a.b.c runs a/__init__ and a/b/__init__ first."""
     parts = module.split('.')
     return ['.'.join(parts[:i]) for i in range(1, len(parts))]
 
 
 def reaches(module: str, prefixes: tuple[str, ...], lazy: bool = False) -> list[str] | None:
-    """The first import chain from ``module`` to a module under one of ``prefixes``, or None."""
+    """Return the first import chain from ``module`` to a module under ``prefixes``, or None."""
     seen: set[str] = set()
     stack: list[list[str]] = [[module]]
     while stack:

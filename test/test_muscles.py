@@ -1,8 +1,8 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Hill-type muscle curves at known points, rigid-tendon fibre kinematics, the path tables."""
 
 import math
-
-import pytest
 
 from exosuit_sim.muscles import (
     active_force_length,
@@ -12,6 +12,7 @@ from exosuit_sim.muscles import (
     load_arm26,
     passive_force_length,
 )
+import pytest
 
 ARM26 = load_arm26()
 WIDTH, SHAPE, STRAIN, AF, FLEN = 0.5, 4.0, 0.6, 0.3, 1.8  # arm26's Thelen2003Muscle values

@@ -1,4 +1,7 @@
-"""Wall-clock figures of a free-running control loop (no ROS): on-time share, latency, jitter.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Wall-clock figures of a free-running control loop (no ROS): on-time share, latency, jitter.
 
 A plant that steps on a wall timer publishes sample k right after tick k and needs the command
 answering sample k before tick k + 1. ``LoopTiming`` records, per sample, when its tick fired,
@@ -54,7 +57,7 @@ class LoopTiming:
         self.samples = max(self.samples, sample + 1)
 
     def answered(self, sample: int, now: float) -> None:
-        """The command for ``sample`` arrived; only the first arrival counts."""
+        """Note that the command for ``sample`` arrived; only the first arrival counts."""
         if not 0 <= self.samples - 1 - sample < self.capacity:
             return
         slot = sample % self.capacity
