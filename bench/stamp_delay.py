@@ -1,5 +1,9 @@
-"""Real-time stamps against the clock over a long run: what `ros2 topic delay /joint_states`
-shows, measured without its own lag. Prints the figures.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Real-time stamps against the clock over a long run: prints the figures.
+
+What `ros2 topic delay /joint_states` shows, measured without its own lag.
 
     .venv/bin/python bench/stamp_delay.py [--seconds 300] [--rate 1000] [--json PATH]
 
@@ -60,14 +64,13 @@ def delay_figures(pairs: list[tuple[int, int]]) -> dict[str, float]:
 def measure(seconds: float, rate_hz: float = 1000.0) -> dict[str, Any]:
     """Run the real-time loop until ``seconds`` of stamps have been received; the figures."""
     from diagnostic_msgs.msg import DiagnosticArray
+    from exosuit_control.ros import qos
+    from exosuit_control.ros.nodes.runner import make_executor
+    from exosuit_control.ros.wire import cdr_stamp
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
     from sensor_msgs.msg import JointState
-
-    from exosuit_control.ros import qos
-    from exosuit_control.ros.nodes.runner import make_executor
-    from exosuit_control.ros.wire import cdr_stamp
 
     realtime = {'timing': 'realtime'}
     config = TrialConfig(controller='gc', payload_kg=3.0, duration_s=1.0, rate_hz=rate_hz,

@@ -1,4 +1,7 @@
-"""The four nodes as separate processes, in lockstep at 1 kHz for 4 s, the way the trial runs them.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The four nodes as separate processes, in lockstep at 1 kHz for 4 s, the way the trial runs them.
 
 Each trial holds its own ROS domain; lockstep makes every figure deterministic, so these are
 exact checks, not timing-dependent ones.
@@ -20,8 +23,6 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 from conftest import ament_prefix_path
-import pytest
-
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.trials import graph as trials_graph
 from exosuit_control.trials import orphan_guard
@@ -38,6 +39,7 @@ from exosuit_control.trials.summary import TrialSummary
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.human import HumanParams
 from exosuit_sim.sensors import SENSOR_PRESETS
+import pytest
 
 PAYLOADS = (0.0, 3.0, 5.0, 10.0)
 _trials: dict[tuple[str, float, str], TrialSummary] = {}
@@ -102,7 +104,10 @@ def test_graph_trial_equals_the_offline_loop_exactly():
 
 @pytest.mark.parametrize('controller, duration', [('agc', 0.4), ('gc', 2.0)])
 def test_graph_trial_with_realistic_sensors_equals_the_offline_loop_exactly(controller, duration):
-    """The sensor layer too: the same seed gives the same noise, filters and delays in the plant
+    """
+    Check that a graph trial with realistic sensors equals the offline loop exactly.
+
+    The sensor layer too: the same seed gives the same noise, filters and delays in the plant
     node as in the offline loop, so every estimate and every true sample is the same bits.
 
     AGC for 0.4 s only: with realistic sensors the least-squares estimator is driven unstable
@@ -137,8 +142,12 @@ def test_graph_trial_with_realistic_sensors_equals_the_offline_loop_exactly(cont
 
 
 def _figures(summary: TrialSummary) -> TrialSummary:
-    """Without what depends on wall time or start-up (discovery races cost resends): how it ran,
-    the loop's speed, resent and stale commands."""
+    """
+    Return ``summary`` without what depends on wall time or start-up.
+
+    That is how it ran, the loop's speed, resent and stale commands (discovery races cost
+    resends).
+    """
     return replace(summary, run=None, lockstep_steps_per_s=0.0, resends=0, stale_commands=0)
 
 
@@ -174,8 +183,12 @@ def test_nice_lowers_the_priority_of_a_node_process():
 
 
 def test_a_domain_whose_holder_was_killed_cools_down_like_a_released_one(tmp_path, monkeypatch):
-    """Its processes' participants may still be in discovery data: not handed out while
-    another id is free, and not lost either."""
+    """
+    Check that a domain whose holder was killed cools down like a released one.
+
+    Its processes' participants may still be in discovery data: not handed out while another id
+    is free, and not lost either.
+    """
     monkeypatch.setattr(trials_graph, '_LOCK_DIR', tmp_path)
     monkeypatch.setattr(trials_graph, '_MAX_DOMAIN', 2)
     (tmp_path / '1.lock').write_text('held by 12345\n')  # its holder died holding it
@@ -200,7 +213,8 @@ def _children(pid: int) -> list[int]:
 
 def wait_while_running(proc: subprocess.Popen, condition: Callable[[], bool], timeout: float,
                        what: str, details: Callable[[], object] = lambda: '') -> None:
-    """Until ``condition()`` holds; fail if ``proc`` exits first, or after ``timeout`` s.
+    """
+    Wait until ``condition()`` holds; fail if ``proc`` exits first, or after ``timeout`` s.
 
     Between two checks it waits on the process (which ends the wait as soon as it exits).
     """
@@ -214,8 +228,12 @@ def wait_while_running(proc: subprocess.Popen, condition: Callable[[], bool], ti
 
 
 def wait_gone(pidfds: dict[int, int], timeout: float) -> set[int]:
-    """Wait for the processes behind ``pidfds`` (pid -> pidfd) to end; the pids still running
-    after ``timeout`` s. A pidfd turns readable when its process ends, reaped or not."""
+    """
+    Wait up to ``timeout`` s for the processes behind ``pidfds`` to end; return those still alive.
+
+    ``pidfds`` maps pid -> pidfd; the pids still running after ``timeout`` s are returned. A pidfd
+    turns readable when its process ends, reaped or not.
+    """
     poller = select.poll()
     running = {fd: pid for pid, fd in pidfds.items()}
     for fd in running:
@@ -232,8 +250,11 @@ def wait_gone(pidfds: dict[int, int], timeout: float) -> set[int]:
 
 
 def _log(pid: int, node: str) -> bytes:
-    """What process ``pid`` wrote so far if it is ``node`` (``NodeGraph`` names each process's
-    log after it), else nothing."""
+    """
+    Return what process ``pid`` wrote so far if it is ``node``, else nothing.
+
+    ``NodeGraph`` names each process's log after it.
+    """
     with contextlib.suppress(OSError):
         log = Path(os.readlink(f'/proc/{pid}/fd/1'))
         if log.name == f'{node}.log':
@@ -242,7 +263,7 @@ def _log(pid: int, node: str) -> bytes:
 
 
 def _output(proc: subprocess.Popen) -> tuple[bytes, bytes]:
-    """What ``proc`` wrote, once stopped (killed if it still runs)."""
+    """Return what ``proc`` wrote, once stopped (killed if it still runs)."""
     if proc.poll() is None:
         proc.kill()
     return proc.communicate(timeout=30)
@@ -250,9 +271,13 @@ def _output(proc: subprocess.Popen) -> tuple[bytes, bytes]:
 
 @contextlib.contextmanager
 def trial_under_way() -> Iterator[tuple[subprocess.Popen, dict[int, int]]]:
-    """An ``exosuit-trial`` of 600 s, once its plant has started stepping; the trial process
-    and a pidfd of each of its four node processes (pid -> pidfd), opened while they are its
-    unreaped children, so that they stay the same processes whatever happens to it."""
+    """
+    Start an ``exosuit-trial`` of 600 s; yield it and its nodes once its plant is stepping.
+
+    Yields the trial process and a pidfd of each of its four node processes (pid -> pidfd),
+    opened while they are its unreaped children, so that they stay the same processes whatever
+    happens to it.
+    """
     prefix = package_prefix()
     assert prefix is not None, 'package not installed in the ROS layout (run scripts/bootstrap)'
     exe = prefix / 'lib' / 'exosuit_control' / 'exosuit-trial'
@@ -283,8 +308,12 @@ def trial_under_way() -> Iterator[tuple[subprocess.Popen, dict[int, int]]]:
 
 
 def echo_profile(node, topic: str):
-    """The QoS `ros2 topic echo <topic>` subscribes with by default (ros2cli's ``choose_qos``):
-    the sensor-data preset, reliable and transient-local only where every publisher offers it."""
+    """
+    Return the QoS `ros2 topic echo <topic>` subscribes with by default.
+
+    That is ros2cli's ``choose_qos``: the sensor-data preset, reliable and transient-local only
+    where every publisher offers it.
+    """
     from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 
     infos = node.get_publishers_info_by_topic(topic)
@@ -299,14 +328,17 @@ def echo_profile(node, topic: str):
 
 
 def test_trial_runs_on_ros_domain_id_when_it_is_set(context, executor, ros_domain):
-    """What a user watching with `ros2 topic echo /joint_states` on ROS_DOMAIN_ID sees: the
-    trial's current samples, none of its history, and no "message was lost" (issue 12)."""
+    """
+    Check that a trial runs on ROS_DOMAIN_ID when it is set.
+
+    What a user watching with `ros2 topic echo /joint_states` on ROS_DOMAIN_ID sees: the trial's
+    current samples, none of its history, and no "message was lost" (issue 12).
+    """
+    from exosuit_control.ros import qos
+    from exosuit_control.ros.conversions import stamp_to_ns
     from rclpy.event_handler import SubscriptionEventCallbacks
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
-
-    from exosuit_control.ros import qos
-    from exosuit_control.ros.conversions import stamp_to_ns
 
     watcher = Node('watcher', context=context)
     executor.add_node(watcher)
@@ -386,8 +418,12 @@ def test_a_guarded_command_runs_with_the_death_signal_asked_for():
 
 
 def test_a_guarded_command_does_not_start_once_its_parent_is_gone(tmp_path):
-    """The race with a parent that died before the request: the guard's parent is no longer
-    the one it was given (here it never was), so it exits without running the command."""
+    """
+    Check that a guarded command does not start once its parent is gone.
+
+    The race with a parent that died before the request: the guard's parent is no longer the one
+    it was given (here it never was), so it exits without running the command.
+    """
     marker = tmp_path / 'ran'
     cmd = [sys.executable, '-S', orphan_guard.__file__, str(os.getppid()), '--',
            'touch', str(marker)]
@@ -413,8 +449,12 @@ def test_nodes_are_installed_where_ros2_run_looks():
 
 
 def test_every_node_process_gets_the_suits_dds_profile_unless_the_user_names_one(tmp_path):
-    """The packaged Fast DDS profile (a 5 s participant lease: a killed node's endpoints go
-    in seconds, not 20 s) reaches every node process; a user's own profile wins."""
+    """
+    Check that every node process gets the suit's DDS profile unless the user names one.
+
+    The packaged Fast DDS profile (a 5 s participant lease: a killed node's endpoints go in
+    seconds, not 20 s) reaches every node process; a user's own profile wins.
+    """
     import xml.etree.ElementTree as ElementTree
 
     from exosuit_control.ros import dds
@@ -470,8 +510,12 @@ def test_payload_change_mid_trial(start, end):
 
 
 def test_two_arms_side_by_side_on_one_domain(ros_domain, tmp_path):
-    """A bilateral suit: two complete graphs under /left_arm and /right_arm on one domain, each
-    with its own payload; no crosstalk (each learns its own σ, no rival trips, no step lost)."""
+    """
+    Check that two arms run side by side on one domain.
+
+    A bilateral suit: two complete graphs under /left_arm and /right_arm on one domain, each with
+    its own payload; no crosstalk (each learns its own σ, no rival trips, no step lost).
+    """
     exe = package_prefix() / 'lib' / 'exosuit_control' / 'exosuit-trial'
     env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_domain)}
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Each node's topic behaviour, with the nodes in this process on one executor (no launch)."""
 
 from __future__ import annotations
@@ -6,17 +8,6 @@ import math
 
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, WrenchStamped
-from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetState
-import pytest
-from rcl_interfaces.msg import Log
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
-
 from exosuit_control.control.estimators import EstimatorParams
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.ros import qos
@@ -38,6 +29,16 @@ from exosuit_sim.arm import ArmParams, GRAVITY
 from exosuit_sim.cable import CableParams, gain, motor_velocity
 from exosuit_sim.energy import ENERGY_NAMES
 from exosuit_sim.human import HumanParams
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+import pytest
+from rcl_interfaces.msg import Log
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 
 MS = 1_000_000
 TRUTH = ['/ground_truth/joint_states', '/ground_truth/human_torque']
@@ -127,10 +128,13 @@ def test_controller_answers_each_sample_with_its_own_stamp(context, executor):
 
 
 def test_controller_without_acceleration_runs_filtered(context, executor):
-    """``acceleration_input`` none and ``filtered``: no /elbow/acceleration publisher exists
-    and the node does not subscribe to it; every sample of joint state and human torque is
-    answered with a command and an estimate carrying the excitation, which grows with
-    motion."""
+    """
+    Check that the controller without acceleration runs the filtered estimator.
+
+    ``acceleration_input`` none and ``filtered``: no /elbow/acceleration publisher exists and the
+    node does not subscribe to it; every sample of joint state and human torque is answered with a
+    command and an estimate carrying the excitation, which grows with motion.
+    """
     node = AgcControllerNode(context=context, parameter_overrides=[
         Parameter('estimator.kind', value='filtered'),
         Parameter('acceleration_input', value='none')])
@@ -281,7 +285,6 @@ def test_cable_never_pushes_and_respects_its_limit(context, executor):
     assert probe.received['/motor_torque_cmd'][-1].wrench.torque.z == 0.0
 
 
-
 class Lifecycle:
     """What ``ros2 lifecycle get/set <node>`` calls: the node's standard lifecycle services."""
 
@@ -300,7 +303,7 @@ class Lifecycle:
     def state(self):
         return self._call(self._get, GetState.Request()).current_state.label
 
-    def set(self, label):
+    def change(self, label):
         return self._call(self._change,
                           ChangeState.Request(transition=Transition(label=label))).success
 
@@ -326,23 +329,27 @@ def test_cable_lifecycle_through_the_standard_services(context, executor):
 
     assert lifecycle.state() == 'unconfigured'
     assert [answer() for _ in range(5)] == [0.0] * 5
-    assert lifecycle.set('configure') and lifecycle.state() == 'inactive'
+    assert lifecycle.change('configure') and lifecycle.state() == 'inactive'
     assert [answer() for _ in range(5)] == [0.0] * 5
     assert 'not active' in node.watchdog.reason
-    assert lifecycle.set('activate') and lifecycle.state() == 'active'
+    assert lifecycle.change('activate') and lifecycle.state() == 'active'
     torques = [answer() for _ in range(6)]
     assert torques[:3] == [0.0] * 3 and all(t > 0.0 for t in torques[3:])  # after recovery
-    assert lifecycle.set('deactivate') and lifecycle.state() == 'inactive'
+    assert lifecycle.change('deactivate') and lifecycle.state() == 'inactive'
     assert answer() == 0.0
-    assert not lifecycle.set('deactivate')  # not a transition of inactive: refused, no change
-    assert lifecycle.set('activate') and [answer() for _ in range(6)][-1] > 0.0
-    assert lifecycle.set('shutdown') and lifecycle.state() == 'finalized'
+    assert not lifecycle.change('deactivate')  # not a transition of inactive: refused, no change
+    assert lifecycle.change('activate') and [answer() for _ in range(6)][-1] > 0.0
+    assert lifecycle.change('shutdown') and lifecycle.state() == 'finalized'
     assert answer() == 0.0
 
 
 def test_controller_lifecycle_through_the_standard_services(context, executor):
-    """`ros2 lifecycle set /agc_controller ...`: zero assistance unless active, every sample
-    answered all the same; cleanup forgets the estimate."""
+    """
+    Check the controller's lifecycle through the standard services.
+
+    `ros2 lifecycle set /agc_controller ...`: zero assistance unless active, every sample answered
+    all the same; cleanup forgets the estimate.
+    """
     node = AgcControllerNode(context=context, parameter_overrides=[
         Parameter('mode', value='gc'), Parameter('recovery_steps', value=3),
         Parameter('autostart', value=False)])
@@ -363,20 +370,20 @@ def test_controller_lifecycle_through_the_standard_services(context, executor):
     gc = ArmParams().sigma * GRAVITY * math.sin(0.5)
     assert lifecycle.state() == 'unconfigured'
     assert [answer() for _ in range(3)] == [0.0] * 3
-    assert lifecycle.set('configure') and lifecycle.state() == 'inactive'
+    assert lifecycle.change('configure') and lifecycle.state() == 'inactive'
     assert [answer() for _ in range(3)] == [0.0] * 3
     assert 'not active' in node.watchdog.reason
-    assert lifecycle.set('activate') and lifecycle.state() == 'active'
+    assert lifecycle.change('activate') and lifecycle.state() == 'active'
     torques = [answer() for _ in range(6)]
     assert torques[:3] == [0.0] * 3  # the watchdog's recovery, as after any fault
     assert torques[3:] == [pytest.approx(gc, rel=1e-12)] * 3
-    assert lifecycle.set('deactivate') and answer() == 0.0
+    assert lifecycle.change('deactivate') and answer() == 0.0
     assert tuple(node.controller.estimator.estimate) != initial  # inactive, it went on learning
-    assert lifecycle.set('cleanup') and lifecycle.state() == 'unconfigured'
+    assert lifecycle.change('cleanup') and lifecycle.state() == 'unconfigured'
     assert tuple(node.controller.estimator.estimate) == initial  # forgotten
-    assert not lifecycle.set('activate')  # not a transition of unconfigured: refused
+    assert not lifecycle.change('activate')  # not a transition of unconfigured: refused
     assert answer() == 0.0
-    assert lifecycle.set('shutdown') and lifecycle.state() == 'finalized'
+    assert lifecycle.change('shutdown') and lifecycle.state() == 'finalized'
     assert answer() == 0.0
 
 
@@ -397,6 +404,7 @@ def test_cable_zeroes_a_sample_left_unanswered_by_a_silent_plant(context, execut
     last = probe.received['/motor_torque_cmd'][-1]
     assert (stamp_to_ns(last.header.stamp), last.wrench.torque.z) == (2 * MS, 0.0)
     assert 'plant silent' in node.watchdog.reason
+
 
 # -- arm_plant ----------------------------------------------------------------------------------
 # The probe plays the cable node, so the plant's motor side follows it.
@@ -645,8 +653,8 @@ def test_nodes_in_one_process_reproduce_the_offline_loop(context, executor, cont
         msg = joints[k * MS]
         assert (msg.position[0], msg.velocity[0], msg.effort[0], msg.effort[1]) == (
             sample.angle, sample.velocity, sample.assist_torque, sample.motor_torque)
-    estimates = {stamp: values for stamp, values in (
-        named_values_from_msg(m, ESTIMATE_NAMES) for m in probe.received['/agc/estimate'])}
+    estimates = dict(
+        named_values_from_msg(m, ESTIMATE_NAMES) for m in probe.received['/agc/estimate'])
     assert len(estimates) > 450
     for stamp, values in estimates.items():
         k = stamp // MS

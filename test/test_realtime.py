@@ -1,4 +1,7 @@
-"""Real-time stamps stay on the clock (issue 12): what `ros2 topic delay /joint_states` shows.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Real-time stamps stay on the clock (issue 12): what `ros2 topic delay /joint_states` shows.
 
 The plant stamps each real-time sample with its clock at the tick, so the delay (receipt −
 stamp) stays near zero however many ticks the timer skips on a loaded machine; stamps counted

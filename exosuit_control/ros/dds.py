@@ -1,4 +1,7 @@
-"""The suit's DDS settings: the Fast DDS participant profile every node process uses.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The suit's DDS settings: the Fast DDS participant profile every node process uses.
 
 Fast DDS reads ``FASTRTPS_DEFAULT_PROFILES_FILE`` (the 2.x name Jazzy's rmw_fastrtps uses) once,
 when a process creates its first participant, so this is set before ``rclpy.init``. A profile

@@ -1,4 +1,7 @@
-"""Named QoS profiles for every topic of the graph, in one place.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Named QoS profiles for every topic of the graph, in one place.
 
 * ``STATE``: plant samples (joint state, acceleration, human torque, reference) and derived
   streams (estimate, metabolic state), for their publishers and for passive observers (metabolic

@@ -314,8 +314,11 @@ class NodeGraph:
 
     def spin_until(self, executor: Any, condition: Callable[[], bool], what: str,
                    deadline: float) -> None:
-        """Spin ``executor`` until ``condition`` holds; raise if a node process exits first or
-        ``time.monotonic()`` passes ``deadline``."""
+        """
+        Spin ``executor`` until ``condition`` holds; raise if a node exits or time runs out first.
+
+        That is, if a node process exits first or ``time.monotonic()`` passes ``deadline``.
+        """
         while not condition():
             self.check_alive()
             if time.monotonic() > deadline:

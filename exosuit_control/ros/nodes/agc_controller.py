@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """agc_controller: requests the assistive elbow torque (none / GC / AGC)."""
 
 from __future__ import annotations
@@ -7,13 +9,6 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, WrenchStamped
-from rclpy.clock import Clock, ClockType
-from rclpy.lifecycle import State as LifecycleState
-from rclpy.lifecycle import TransitionCallbackReturn
-from rclpy.subscription import Subscription
-from sensor_msgs.msg import JointState
-
 from exosuit_control.control.controllers import (
     ACCELERATION_INPUTS,
     acceleration_joined,
@@ -49,6 +44,12 @@ from exosuit_control.ros.nodes.common import AUTOSTART, diagnostics, ManagedNode
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterSet, Value
 from exosuit_sim.arm import ArmParams
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.lifecycle import State as LifecycleState
+from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.subscription import Subscription
+from sensor_msgs.msg import JointState
 
 ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error', 'excitation')
 """Entries of /agc/estimate: Θ̂ = [I (kg·m²), b (N·m·s/rad), σ (kg·m)], ξ (N·m) and the
@@ -131,7 +132,6 @@ PARAMETERS = (
 )
 
 
-
 def _check_combination(values: dict[str, Value]) -> str | None:
     low, high = values['estimator.covariance_min'], values['estimator.covariance_max']
     if low > high:  # type: ignore[operator]
@@ -139,7 +139,7 @@ def _check_combination(values: dict[str, Value]) -> str | None:
                 f'estimator.covariance_max ({high})')
     kind = values['estimator.kind']
     if values['acceleration_input'] == 'none' and kind in NEEDS_ACCELERATION:
-        return (f"estimator.kind {kind!r} regresses on θ̈ and needs acceleration_input "
+        return (f'estimator.kind {kind!r} regresses on θ̈ and needs acceleration_input '
                 "'topic'; with acceleration_input 'none' use estimator.kind 'filtered'")
     return None
 
@@ -157,7 +157,8 @@ def _excitation_report(estimator: Any) -> dict[str, str]:
 
 
 class AgcControllerNode(ManagedNode):
-    """AGC controller: estimates Θ = [I, b, σ] online and requests τ_a.
+    """
+    AGC controller: estimates Θ = [I, b, σ] online and requests τ_a.
 
     Subscribes (all ``qos.LOOP_INPUT``; joined by header stamp, one update per plant sample):
 
@@ -318,7 +319,11 @@ class AgcControllerNode(ManagedNode):
 
     # -- inputs ---------------------------------------------------------------------------------
     def _clock_ns(self) -> int:
-        """This node's clock, which real-time stamps must be near (lockstep: not read)."""
+        """
+        Return this node's clock in ns, which real-time stamps must be near.
+
+        Lockstep: the clock is not read (0).
+        """
         return 0 if self._lockstep else self.get_clock().now().nanoseconds
 
     def _on_message(self, stream: str, topic: str,

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """metabolic_monitor: the human's metabolic power and energy, live from the graph."""
 
 from __future__ import annotations
@@ -5,11 +7,6 @@ from __future__ import annotations
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-from rclpy.clock import Clock, ClockType
-from rclpy.timer import Timer
-from sensor_msgs.msg import JointState
-
 from exosuit_control.control.safety import InputLimits, REJECTED, RESYNC, StampGate, StampRules
 from exosuit_control.control.sync import StampJoin
 from exosuit_control.ros import qos
@@ -30,6 +27,10 @@ from exosuit_sim.energy import (
     MODELS,
 )
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
+from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.timer import Timer
+from sensor_msgs.msg import JointState
 
 PARAMETERS = (
     Param('model', 'umberger2010', 'Metabolic energy model: the six-muscle arm26 model with '
@@ -48,7 +49,8 @@ PARAMETERS = (
 
 
 class MetabolicMonitorNode(CountingNode):
-    """Metabolic monitor: Ė = Ḃ + Ȧ + Ṁ + Ṡ + Ẇ of the human's elbow muscles, per sample.
+    """
+    Metabolic monitor: Ė = Ḃ + Ȧ + Ṁ + Ṡ + Ẇ of the human's elbow muscles, per sample.
 
     Default model (``exosuit_sim.metabolics``): the six arm26 elbow muscles share τ_h by static
     optimisation (min Σa², exact closed form, a reserve torque takes what they cannot produce),
