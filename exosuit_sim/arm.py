@@ -1,4 +1,7 @@
-"""One-degree-of-freedom forearm with a payload in the hand (the paper's Eq. 1).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+One-degree-of-freedom forearm with a payload in the hand (the paper's Eq. 1).
 
     I_e·θ̈ + b_e·θ̇ + σ·g·sin θ = τ_h + τ_a,    σ = m_e·l_c + M·(l_e + l_w)
 
@@ -58,7 +61,7 @@ class ArmParams:
 
     @property
     def theta(self) -> tuple[float, float, float]:
-        """The true parameter vector Θ = [I, b, σ] that the AGC estimator looks for."""
+        """Return the true parameter vector Θ = [I, b, σ] that the AGC estimator looks for."""
         return (self.total_inertia, self.damping, self.sigma)
 
 

@@ -1,6 +1,11 @@
-"""The command lines: every option described with its default, and every value that becomes a
-node parameter checked against that node's table before any process starts (exit 2, argparse's
-usage and error naming the option and the value), as are paths that would be overwritten.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Tests of the command lines: options, their defaults and the values they refuse.
+
+Every option described with its default, and every value that becomes a node parameter checked
+against that node's table before any process starts (exit 2, argparse's usage and error naming the
+option and the value), as are paths that would be overwritten.
 
 The executables run as installed (scripts/bootstrap); none of these gets as far as a node.
 """
@@ -11,10 +16,9 @@ import os
 import subprocess
 import sys
 
-import pytest
-
 from exosuit_control.trials import replay, report, sweep, trial
 from exosuit_control.trials.graph import package_prefix
+import pytest
 
 PARSERS = {'exosuit-trial': trial.build_parser, 'exosuit-sweep': sweep.build_parser,
            'exosuit-replay': replay.build_parser, 'exosuit-report': report.build_parser}

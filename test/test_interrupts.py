@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Ctrl-C and SIGTERM in the command-line tools: KeyboardInterrupt, but never mid-spin."""
 
 from __future__ import annotations
@@ -5,9 +7,8 @@ from __future__ import annotations
 import os
 import signal
 
-import pytest
-
 from exosuit_control.ros import interrupts
+import pytest
 
 
 @pytest.fixture

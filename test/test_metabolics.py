@@ -1,10 +1,10 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """MuscleMetabolicModel: interface, torque balance, reserve, determinism, robustness, trials."""
 
 import dataclasses
 import math
 import random
-
-import pytest
 
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.trials.metrics import reduction_percent
@@ -20,6 +20,7 @@ from exosuit_sim.metabolics import (
     MuscleMetabolicModel,
     trial_energy,
 )
+import pytest
 
 MODELS = {name: MuscleMetabolicModel(MetabolicParams(model=name)) for name in ENERGY_MODELS}
 

@@ -1,5 +1,10 @@
-"""The trial summary's typed form and its JSON: the keys and their order stay those every
-``summary.json`` and ``--summary-json`` file has; ``from_json`` reads back what ``to_json`` wrote.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Tests of the trial summary's typed form and its JSON.
+
+The keys and their order stay those every ``summary.json`` and ``--summary-json`` file has;
+``from_json`` reads back what ``to_json`` wrote.
 
 A short synthetic recording (no nodes): the figures themselves are checked against the offline
 loop and the paper in test_graph.py.
@@ -10,8 +15,6 @@ from __future__ import annotations
 from dataclasses import replace
 import json
 import math
-
-import pytest
 
 from exosuit_control.ros.conversions import JointSample
 from exosuit_control.trials.config import TrialConfig, TrialError
@@ -26,6 +29,7 @@ from exosuit_control.trials.summary import (
 )
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.energy import ENERGY_NAMES
+import pytest
 
 FIGURES = [
     'controller', 'payload_kg', 'duration_s', 'rate_hz', 'reference', 'estimator',

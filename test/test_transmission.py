@@ -1,8 +1,8 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """Cable transmission against hand-derived values (Table 2: a = 0.05, b = 0.1, R_m = 0.03)."""
 
 import math
-
-import pytest
 
 from exosuit_control.control.drive import CableDrive, DriveLimits, motor_torque_for
 from exosuit_sim.cable import (
@@ -14,6 +14,7 @@ from exosuit_sim.cable import (
     motor_angle,
     motor_velocity,
 )
+import pytest
 
 CABLE = CableParams()
 A, B = 0.05, 0.1

@@ -1,8 +1,13 @@
-"""Properties of the wire codec, with hypothesis: whatever bytes arrive, the readers and the
-conversions wire parsers refuse them with ``WireFormatError``/``MalformedMessage`` or read them,
-never anything else; what ``wire`` writes it reads back bit for bit; what rclpy's serialiser
-writes it reads as rclpy's deserialiser does; a message and its bytes get the same value or the
-same refusal; and its caches stay within their bounds.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Properties of the wire codec, with hypothesis.
+
+Whatever bytes arrive, the readers and the conversions wire parsers refuse them with
+``WireFormatError``/``MalformedMessage`` or read them, never anything else; what ``wire`` writes it
+reads back bit for bit; what rclpy's serialiser writes it reads as rclpy's deserialiser does; a
+message and its bytes get the same value or the same refusal; and its caches stay within their
+bounds.
 
 Deterministic: every test runs with ``derandomize=True`` (its examples follow from a hash of
 the test, the same on every machine and run) and no example database, so CI tries exactly the
@@ -13,12 +18,6 @@ from __future__ import annotations
 
 import struct
 
-from geometry_msgs.msg import AccelStamped, WrenchStamped
-from hypothesis import event, given, HealthCheck, settings
-from hypothesis import strategies as st
-from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import JointState
-
 from exosuit_control.ros import conversions, wire
 from exosuit_control.ros.conversions import (
     acceleration_from_msg,
@@ -28,6 +27,11 @@ from exosuit_control.ros.conversions import (
     torque_from_msg,
     wire_parser,
 )
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+from hypothesis import event, given, HealthCheck, settings
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 
 
 def properties(max_examples: int) -> settings:
@@ -54,7 +58,7 @@ ros_names = st.lists(st.one_of(st.sampled_from(['elbow', 'motor', 'inertia', 'si
 
 
 def bits(value):
-    """What to compare: floats by their 64 bits (NaN == NaN, payload and all)."""
+    """Return what to compare, floats as their 64-bit patterns (NaN == NaN, payload and all)."""
     if isinstance(value, float):
         return struct.pack('<d', value)
     if isinstance(value, (tuple, list)):
@@ -183,8 +187,8 @@ def test_a_joint_state_and_its_bytes_give_the_same_value_or_refusal(
 
 @properties(200)
 @given(any_sec, any_nanosec, st.sampled_from(['', 'base_link']), doubles)
-def test_a_stamped_vector_and_its_bytes_give_the_same_value_or_refusal(sec, nanosec, frame,
-                                                                      value):
+def test_a_stamped_vector_and_its_bytes_give_the_same_value_or_refusal(
+        sec, nanosec, frame, value):
     wrench, accel = WrenchStamped(), AccelStamped()
     for msg in (wrench, accel):
         msg.header.frame_id = frame
@@ -227,7 +231,7 @@ huge = st.one_of(st.sampled_from([0xFFFFFFFF, 0x80000000, 0x7FFFFFFF, 0x10000]),
 
 @st.composite
 def damaged(draw):
-    """(a valid message, the same damaged: cut short, bytes flipped, a word made huge)."""
+    """Draw a valid message and the same damaged: cut short, bytes flipped, a word made huge."""
     original = draw(valid_messages)
     data = bytearray(original)
     for _ in range(draw(st.integers(1, 3))):

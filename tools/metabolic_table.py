@@ -1,5 +1,8 @@
 #!/usr/bin/env python3
-"""Trial metabolic energy for unassisted/GC/AGC at 0/3/5/10 kg, as docs/metabolic_model.md shows.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Trial metabolic energy for unassisted/GC/AGC at 0/3/5/10 kg, as docs/metabolic_model.md shows.
 
 Runs ``exosuit_control.control.offline.run_loop`` (4 s at 1 kHz, least-squares estimator, the
 human's gravity feedforward only when unassisted), integrates ``exosuit_sim.metabolics`` over
@@ -49,7 +52,7 @@ def kinematics(mode: str, payload: float,
 
 
 def print_parameters() -> None:
-    """The packaged muscle parameters and the masses the heat models use."""
+    """Print the packaged muscle parameters and the masses the heat models use."""
     masses = MuscleMetabolicModel(MetabolicParams()).muscle_masses
     print('| muscle | F_max (N) | l_o (m) | l_s (m) | α_o (°) | v_max (l_o/s) | mass (kg) '
           '| r(0°), r(90°) (mm) |')

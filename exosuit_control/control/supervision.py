@@ -1,4 +1,7 @@
-"""What the controller and the cable node decide, message by message (no ROS, time passed in).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+What the controller and the cable node decide, message by message (no ROS, time passed in).
 
 The nodes only wire ROS to these: each subscription callback hands its parsed message (or the
 reason it could not be parsed) with the time it arrived, the node's clock and what the graph
@@ -74,7 +77,7 @@ class LoopTiming:
 
     @property
     def dt(self) -> float:
-        """The nominal step (s), exactly as the plant's stamps advance."""
+        """Return the nominal step (s), exactly as the plant's stamps advance."""
         return self.step_ns * 1e-9
 
     def stamp_rules(self) -> StampRules:
@@ -92,8 +95,11 @@ class WatchdogSettings:
 
 
 class Command(NamedTuple):
-    """A command to publish: the stamp of the sample it answers and the torque (N·m); a
-    NamedTuple, made once per message, cheaper than a frozen dataclass."""
+    """
+    A command to publish: the stamp of the sample it answers and the torque.
+
+    The torque is in N·m. A NamedTuple, made once per message, cheaper than a frozen dataclass.
+    """
 
     stamp: int
     torque: float
@@ -137,7 +143,7 @@ class _Supervisor:
         return wall
 
     def newest(self) -> int | None:
-        """The newest stamp any stream has taken."""
+        """Return the newest stamp any stream has taken."""
         stamps = [s.stamps.newest for s in self.streams.values() if s.stamps.newest is not None]
         return max(stamps) if stamps else None
 
@@ -145,7 +151,7 @@ class _Supervisor:
         self.counts[key] = self.counts.get(key, 0) + 1
 
     def _gate(self, stream: str, stamp: int, clock_ns: int, wall: float) -> str:
-        """The stamp verdict; a refused stamp is counted and trips the watchdog."""
+        """Return the stamp verdict; a refused stamp is counted and trips the watchdog."""
         s = self.streams[stream]
         previous = s.stamps.newest
         verdict = s.stamps.check(stamp, clock_ns)
@@ -163,13 +169,16 @@ class _Supervisor:
         return verdict
 
     def restarted(self, stamp: int, wall: float) -> None:
-        """A stream went back to an earlier stamp (the plant restarted)."""
+        """Restart the watchdog: a stream went back to an earlier stamp (the plant restarted)."""
         self.watchdog.restart(self.now(stamp, wall))
 
 
 class ControllerSupervisor(_Supervisor):
-    """The controller node's decisions: joins the three sensor streams by stamp, gates them,
-    updates the assistance law once per plant sample, answers every sample.
+    """
+    The controller node's decisions, free of ROS.
+
+    It joins the three sensor streams by stamp, gates them, updates the assistance law once per
+    plant sample, answers every sample.
 
     See ``nodes.agc_controller`` for the behaviour in full; in short: a sample that is
     malformed, implausible, badly stamped or from a second or changed publisher trips the
@@ -229,8 +238,12 @@ class ControllerSupervisor(_Supervisor):
 
     def offer(self, stream: str, stamp: int, value: Any, wall: float, clock_ns: int = 0,
               source: Source = SOLE) -> Command | None:
-        """One parsed message of ``stream`` (``joint``, ``accel``, ``human``; ``accel`` only
-        when the supervisor joins it)."""
+        """
+        Take one parsed message; return the command to publish, if any.
+
+        The message is of ``stream``: ``joint``, ``accel``, ``human`` (``accel`` only when
+        the supervisor joins it).
+        """
         verdict = self._gate(stream, stamp, clock_ns, wall)
         if verdict == REJECTED or verdict == STALE_STAMP:
             return None
@@ -317,11 +330,11 @@ class ControllerSupervisor(_Supervisor):
 
     def malformed(self, stream: str, reason: str, stamp: int | None, wall: float,
                   clock_ns: int = 0) -> Command | None:
-        """A message of ``stream`` that could not be parsed (``stamp`` if it could be read)."""
+        """Refuse a message of ``stream`` that could not be parsed (``stamp`` if readable)."""
         self.counts['malformed'] += 1
         fault = Fault('malformed', reason)
-        if stamp is not None and self._gate(stream, stamp, clock_ns, wall) in (NEW, REPEAT,
-                                                                                RESYNC):
+        if (stamp is not None
+                and self._gate(stream, stamp, clock_ns, wall) in (NEW, REPEAT, RESYNC)):
             return self._reject(None, fault, stamp, wall)
         return self._reject(None, fault, None, wall)
 
@@ -338,8 +351,12 @@ class ControllerSupervisor(_Supervisor):
 
     def internal_error(self, fault: Fault, wall: float,
                        stamp: int | None = None) -> Command | None:
-        """A callback failed (handling the sample ``stamp``, if known): the watchdog trips and
-        that sample, else the newest, is answered with zero."""
+        """
+        Trip the watchdog after a callback failed, and answer with zero.
+
+        The callback was handling the sample ``stamp``, if known: that sample, else the newest,
+        is answered with zero.
+        """
         self.counts['internal_errors'] += 1
         self.watchdog.feed(self.now(self.last_stamp, wall), fault)
         target = stamp if stamp is not None else self.newest()
@@ -368,8 +385,12 @@ machine is late, not dead: at 1 s a load of 15 made trials differ from the offli
 
 
 class CableSupervisor(_Supervisor):
-    """The cable node's decisions: answers each plant sample with a motor torque, zero on any
-    fault (see ``nodes.cable_transmission`` for the behaviour in full)."""
+    """
+    The cable node's decisions, free of ROS.
+
+    It answers each plant sample with a motor torque, zero on any fault (see
+    ``nodes.cable_transmission`` for the behaviour in full).
+    """
 
     TOPICS = {'joint': '/joint_states', 'assist': '/assist_torque_cmd'}
 
@@ -459,12 +480,16 @@ class CableSupervisor(_Supervisor):
         return self._commanded is not None and step - self._commanded > self.watch.watchdog_steps
 
     def _command_stamp(self, stamp: int, clock_ns: int, wall: float) -> str:
-        """A command's stamp. In real time the clock rule, as for the samples. In lockstep it
+        """
+        Return the verdict on a command's stamp.
+
+        In real time the clock rule, as for the samples. In lockstep it
         must answer a sample the plant has sent, give or take ``watchdog_steps`` (its joint
         state may still be on its way): one beyond that is refused without becoming the
         newest (and answered with zero); one older than the newest command is stale (dropped,
         no fault: the controller answers only complete samples, so it may skip stamps, never
-        go back)."""
+        go back).
+        """
         if not self._lockstep:
             return self._gate('assist', stamp, clock_ns, wall)
         joint = self.streams['joint'].stamps.newest
@@ -537,11 +562,15 @@ class CableSupervisor(_Supervisor):
 
     def _reject_sample(self, count: str, fault: Fault, stamp: int,
                        wall: float) -> Command | None:
-        """A plant sample this node cannot use: the watchdog trips and the sample is answered
+        """
+        Refuse a plant sample this node cannot use: trip the watchdog, answer with zero.
+
+        A plant sample this node cannot use: the watchdog trips and the sample is answered
         with zero. In lockstep the zero waits for the controller's command for the sample,
         unless that has come already or the commands are stale (the controller gone): the
         plant then steps only once the controller has seen the sample too, whatever the
-        fault, and a trial stays the same to the last bit however the messages interleave."""
+        fault, and a trial stays the same to the last bit however the messages interleave.
+        """
         if not self._lockstep:
             return self._reject(count, fault, stamp, wall)
         self.counts[count] += 1
@@ -594,8 +623,12 @@ class CableSupervisor(_Supervisor):
 
     def internal_error(self, fault: Fault, wall: float,
                        stamp: int | None = None) -> Command | None:
-        """A callback failed (handling the sample ``stamp``, if known): the watchdog trips and
-        that sample, else the newest, is answered with zero."""
+        """
+        Trip the watchdog after a callback failed, and answer with zero.
+
+        The callback was handling the sample ``stamp``, if known: that sample, else the newest,
+        is answered with zero.
+        """
         self.counts['internal_errors'] += 1
         target = stamp if stamp is not None else self.newest()
         self.watchdog.feed(self.now(target, wall), fault)
@@ -614,8 +647,12 @@ class CableSupervisor(_Supervisor):
             'rival_publisher', 'another publisher on /motor_torque_cmd'), None, wall)
 
     def tick(self, wall: float, clock_ns: int) -> Command | None:
-        """Timer: zero for a sample whose plant went silent (lockstep); zero while tripped
-        (real time, stamped with the clock)."""
+        """
+        Answer the timer: the zero commands a silent plant or a tripped watchdog calls for.
+
+        Zero for a sample whose plant went silent (lockstep); zero while tripped
+        (real time, stamped with the clock).
+        """
         if self._lockstep:
             pending = self._pending
             if (pending is not None and not self._silent and wall - max(

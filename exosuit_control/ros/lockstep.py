@@ -1,4 +1,7 @@
-"""The lockstep handshake, written once for the plant and the trial player (no ROS).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The lockstep handshake, written once for the plant and the trial player (no ROS).
 
 A lockstep publisher sends one sample at a time and goes on only when the answer stamped with
 it comes back. Meanwhile it sends the sample again every ``resend_period`` (a subscriber that
@@ -29,7 +32,7 @@ class Handshake:
     """Samples sent so far (resends not counted)."""
 
     def sent(self, now: float) -> None:
-        """A new sample went out at ``now``."""
+        """Note that a new sample went out at ``now``."""
         self.sent_at = self.resent_at = now
         self.samples += 1
 
@@ -37,8 +40,11 @@ class Handshake:
         self.resent_at = now
 
     def due(self, now: float) -> str | None:
-        """What the current sample needs at ``now``: ``MISSED`` (give up on its answer),
-        ``RESEND``, or nothing yet."""
+        """
+        Return what the current sample needs at ``now``.
+
+        ``MISSED`` (give up on its answer), ``RESEND``, or nothing yet.
+        """
         patient = self.first_waits and self.samples <= 1
         if not patient and now - self.sent_at >= self.timeout:
             return MISSED

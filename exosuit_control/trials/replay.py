@@ -1,4 +1,7 @@
-"""exosuit-replay: feed a recorded trial's plant samples to a fresh controller and cable.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+exosuit-replay: feed a recorded trial's plant samples to a fresh controller and cable.
 
 What-if replay, open loop: the recorded plant samples are played in lockstep (``trial_player``)
 to a new ``agc_controller`` and ``cable_transmission``, with the recorded trial's parameters
@@ -49,7 +52,7 @@ REPLAYED_NODES = ('agc_controller', 'cable_transmission')
 
 def replay_parameters(bag: Bag, controller: str | None,
                       overrides: Sequence[str]) -> tuple[TrialConfig, NodeParameters]:
-    """The recorded trial's configuration and the replay's controller and cable parameters."""
+    """Return the recorded trial's config and the replay's controller and cable parameters."""
     from exosuit_control.trials.tables import TABLES
 
     config = TrialConfig.from_json(trial_metadata(bag))
@@ -61,12 +64,11 @@ def replay_parameters(bag: Bag, controller: str | None,
     for text in overrides:
         node, name, value = parse_override(text, tables)
         nodes[node][name] = value
+    controller_changes = _changed(params['agc_controller'], nodes['agc_controller'])
+    cable_changes = _changed(params['cable_transmission'], nodes['cable_transmission'])
     config = replace(config, controller=str(nodes['agc_controller']['mode']),
-                     controller_params={**config.controller_params,
-                                        **_changed(params['agc_controller'],
-                                                   nodes['agc_controller'])},
-                     cable={**config.cable, **_changed(params['cable_transmission'],
-                                                      nodes['cable_transmission'])})
+                     controller_params={**config.controller_params, **controller_changes},
+                     cable={**config.cable, **cable_changes})
     return config, nodes
 
 
@@ -77,18 +79,18 @@ def _changed(before: Mapping[str, ParameterValue],
 
 def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParameters,
                storage: str = 'mcap', log: Callable[[str], object] = print) -> dict[str, str]:
-    """Play ``source``'s plant samples to the nodes; record their commands into ``out``.
+    """
+    Play ``source``'s plant samples to the nodes; record their commands into ``out``.
 
     Returns the player's last status (``missed``, ``resends``, ``stale`` answers).
 
     A trial recorded under a namespace (``config.namespace``) is replayed under it: the fresh
     nodes, the player and the recorder in that namespace, its topics as recorded.
     """
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
-
     from exosuit_control.ros.nodes.observer import TrialObserver
     from exosuit_control.ros.nodes.runner import make_executor
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
 
     bag = read_bag(source)
     ns = config.namespace

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """arm_plant: the simulated forearm, human and cable; owns sim time in lockstep."""
 
 from __future__ import annotations
@@ -9,11 +11,6 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import AccelStamped, WrenchStamped
-from rclpy.clock import Clock, ClockType
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
-
 from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.control.safety import Fault
 from exosuit_control.ros import qos
@@ -54,6 +51,10 @@ from exosuit_sim.sensors import (
     Sensors,
     VELOCITY_SOURCES,
 )
+from geometry_msgs.msg import AccelStamped, WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
 
 TIMING = ('lockstep', 'realtime')
 IDEAL = SENSOR_PRESETS['ideal']
@@ -64,7 +65,7 @@ SENSOR_FIELDS: dict[str, str] = {}
 def _sensor(name: str, field: str, description: str, unit: str = '', low: float | None = None,
             high: float | None = None, choices: tuple[str, ...] = (),
             live: bool = True) -> Param:
-    """A sensor model's parameter: its default is the value of ``sensors.preset``."""
+    """Declare a sensor model's parameter: its default is the value of ``sensors.preset``."""
     SENSOR_FIELDS[f'sensors.{name}'] = field
     return Param(f'sensors.{name}', getattr(IDEAL, field),
                  f"{description} (default: the value of the preset; the table shows ideal's)",
@@ -118,8 +119,9 @@ preset's value."""
 
 
 def sensor_params_of(values: dict[str, Any]) -> SensorParams:
-    """The sensor models the parameters ``values`` describe."""
+    """Return the sensor models the parameters ``values`` describe."""
     return SensorParams(**{field: values[name] for name, field in SENSOR_FIELDS.items()})
+
 
 PARAMETERS = (
     Param('timing', 'lockstep', 'lockstep: advance when the motor command for the current step '
@@ -194,7 +196,8 @@ PARAMETERS = (
 
 
 class ArmPlantNode(CountingNode):
-    """Simulated arm plant: forearm (Eq. 1), simulated human and cable, at ``rate_hz``.
+    """
+    Simulated arm plant: forearm (Eq. 1), simulated human and cable, at ``rate_hz``.
 
     Publishes (stamp = the sample's sim time; all torques are those held over the step that
     ended at the stamp, the acceleration is the one they produced). The control topics carry
@@ -364,11 +367,15 @@ class ArmPlantNode(CountingNode):
 
     # -- start-up -------------------------------------------------------------------------------
     def _connected(self) -> bool:
-        """Every subscriber the graph knows of has matched, and at least ``min_subscribers``
-        on ``/joint_states`` and ``/ground_truth/joint_states`` together (the loop reads the
-        one, observers the other); and the motor command publisher has matched and is the one
-        the motor side follows (else the first commands would be refused while discovery
-        catches up, and a lockstep trial would depend on how fast it did)."""
+        """
+        Return whether the graph is connected enough to start the trial.
+
+        It is when every subscriber the graph knows of has matched, and at least
+        ``min_subscribers`` on ``/joint_states`` and ``/ground_truth/joint_states`` together (the
+        loop reads the one, observers the other); and the motor command publisher has matched and
+        is the one the motor side follows (else the first commands would be refused while discovery
+        catches up, and a lockstep trial would depend on how fast it did).
+        """
         if (self._pub_joint.get_subscription_count()
                 + self._pub_true_joint.get_subscription_count()
                 < self.params['min_subscribers']):
@@ -410,8 +417,11 @@ class ArmPlantNode(CountingNode):
         return self._stamp
 
     def _clock_stamp(self, stamp: int | None = None) -> int:
-        """Realtime: the stamp of a sample taken now (this node's clock, or ``stamp`` read from
-        it), remembered by step."""
+        """
+        Return the stamp of a sample taken now, in real time, remembered by step.
+
+        The stamp is this node's clock, or ``stamp`` read from it.
+        """
         if stamp is None:
             stamp = self.get_clock().now().nanoseconds
         self._steps_by_stamp[stamp] = self.step
@@ -420,8 +430,12 @@ class ArmPlantNode(CountingNode):
         return stamp
 
     def _motor_now(self) -> float:
-        """The motor guard's time: sim seconds in lockstep; in real time seconds of this node's
-        clock since it started (small numbers: exact differences)."""
+        """
+        Return the motor guard's time.
+
+        Sim seconds in lockstep; in real time seconds of this node's clock since it started (small
+        numbers: exact differences).
+        """
         if self._lockstep:
             return self.step * self._dt
         return (self.get_clock().now().nanoseconds - self._clock0) * 1e-9

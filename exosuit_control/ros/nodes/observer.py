@@ -1,16 +1,17 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """The trial's observer: records what the graph publishes, for the summary (not an executable)."""
 
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
+from exosuit_control.ros import qos
+from exosuit_control.ros.nodes.common import subscribe_parsed
+from exosuit_control.trials.recording import record_diagnostics, Recording, STREAMS
 from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-
-from exosuit_control.ros import qos
-from exosuit_control.ros.nodes.common import subscribe_parsed
-from exosuit_control.trials.recording import record_diagnostics, Recording, STREAMS
 
 __all__ = ['Recording', 'TrialObserver']
 _MESSAGE_CLASSES = {'sensor_msgs/msg/JointState': JointState,
@@ -18,7 +19,10 @@ _MESSAGE_CLASSES = {'sensor_msgs/msg/JointState': JointState,
 
 
 class TrialObserver(Node):
-    """Subscribes to the plant's samples, the controller's estimate, the monitor's energy and
+    """
+    Observer of a trial: what the nodes publish, recorded in ``recording``.
+
+    It subscribes to the plant's samples, the controller's estimate, the monitor's energy and
     ``/diagnostics`` (all reliable, observer depth) and records them in ``recording``.
 
     The streams and their parsing are ``exosuit_control.trials.recording``'s, the same that

@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """trial_player: publishes a bag's topics again, at recorded timing or in lockstep."""
 
 from __future__ import annotations
@@ -6,11 +8,6 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock, ClockType
-from rclpy.publisher import Publisher
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosbags.interfaces import QosDurability, QosReliability
-
 from exosuit_control.ros import qos
 from exosuit_control.ros.lockstep import Handshake, MISSED, RESEND
 from exosuit_control.ros.nodes.common import (
@@ -23,6 +20,10 @@ from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterError, ParameterSet
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import Bag, BagMessage, read_bag, Topic
+from rclpy.clock import Clock, ClockType
+from rclpy.publisher import Publisher
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import QosDurability, QosReliability
 
 MODES = ('timed', 'lockstep')
 NOT_REPLAYED = ('/parameter_events', '/diagnostics', '/rosout')
@@ -64,7 +65,7 @@ def _split(text: str) -> list[str]:
 
 
 def _replay_qos(topic: Topic) -> QoSProfile:
-    """What the recorded publishers offered: reliable / transient-local where all did."""
+    """Return what the recorded publishers offered: reliable / transient-local where all did."""
     reliable = all(q.reliability == QosReliability.RELIABLE for q in topic.qos)
     latched = bool(topic.qos) and all(q.durability == QosDurability.TRANSIENT_LOCAL
                                       for q in topic.qos)
@@ -76,8 +77,11 @@ def _replay_qos(topic: Topic) -> QoSProfile:
 
 def lockstep_steps(bag: Bag, topics: list[str],
                    start_offset_ns: int = 0) -> list[tuple[int, list[BagMessage]]]:
-    """The messages of ``topics`` grouped by sample stamp, in stamp order, each (topic, stamp)
-    once (a resent sample is played once), recorded order within a stamp."""
+    """
+    Return the messages of ``topics`` grouped by sample stamp, in stamp order.
+
+    Each (topic, stamp) once (a resent sample is played once), recorded order within a stamp.
+    """
     groups: dict[int, list[BagMessage]] = {}
     seen: set[tuple[str, int]] = set()
     for m in bag.messages:
@@ -93,7 +97,8 @@ def lockstep_steps(bag: Bag, topics: list[str],
 
 
 class TrialPlayerNode(CountingNode):
-    """Trial player: publishes a bag's messages again, wire bytes as recorded.
+    """
+    Trial player: publishes a bag's messages again, wire bytes as recorded.
 
     Publishes each played topic (renamed by ``remap``) with its recorded type, and the QoS its
     recorded publishers offered (reliable / transient-local where all of them did), depth
