@@ -333,8 +333,11 @@ def test_two_lockstep_trials_record_identical_messages(recorded, sweep):
 
 
 def assert_same_messages(first, second, topics, namespace=''):
-    """Each topic's messages in both bags are the same bytes, stamp for stamp (in ``second``
-    under ``namespace``)."""
+    """
+    Assert each topic's messages in both bags are the same bytes, stamp for stamp.
+
+    In ``second`` the topics are under ``namespace``.
+    """
     for topic in sorted(topics):
         # Resends (wall-clock driven) repeat a sample: compare each stamp's content, and that
         # every repeat is the same bytes.
