@@ -1,4 +1,7 @@
-"""The simulated suit: forearm (Eq. 1) + simulated human + cable, stepped at a fixed rate.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The simulated suit: forearm (Eq. 1) + simulated human + cable, stepped at a fixed rate.
 
 Timing convention, which makes the AGC regression exact: a sample at t_k carries the state
 (θ_k, θ̇_k), the torques τ_h, τ_a, τ_m that were *held over the step ending at t_k*, and the
@@ -47,19 +50,20 @@ class PlantModel:
     up or put down); ``arm.payload_mass`` before it."""
 
     def arm_at(self, time: float, dt: float) -> ArmParams:
-        """The arm over the step that starts at ``time`` (the payload step applied)."""
+        """Return the arm over the step that starts at ``time`` (the payload step applied)."""
         step = self.payload_step
         if step is not None and time >= step[0] - 0.5 * dt:
             return self.arm.with_payload(step[1])
         return self.arm
 
     def initial(self, time: float = 0.0, state: ArmState | None = None) -> PlantSample:
-        """The sample at ``time`` with the arm at ``state`` and no torque applied yet."""
+        """Return the sample at ``time`` with the arm at ``state`` and no torque applied yet."""
         return self._sample(time, state or ArmState(), 0.0, 0.0, 0.0)
 
     def step(self, sample: PlantSample, motor_torque: float, dt: float,
              time: float | None = None) -> PlantSample:
-        """Hold ``motor_torque`` (N·m) and the human's torque for ``dt`` s; return the next sample.
+        """
+        Hold ``motor_torque`` (N·m) and the human's torque for ``dt`` s; return the next sample.
 
         ``time`` is the next sample's time (default ``sample.time + dt``); a caller that counts
         steps passes k·dt so that time does not drift by accumulated rounding.

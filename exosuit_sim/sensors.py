@@ -1,4 +1,7 @@
-"""What the suit's sensors make of the plant's true state (no ROS): encoders, gyro, EMG, load cell.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+What the suit's sensors make of the plant's true state (no ROS): encoders, gyro, EMG, load cell.
 
 The plant (``exosuit_sim.plant``) computes the truth; a real suit's controller sees only
 measurements. ``Sensors`` turns each true ``PlantSample`` into the ``Measurement`` the plant
@@ -34,9 +37,8 @@ from dataclasses import dataclass, fields, replace
 import math
 from typing import NamedTuple
 
-import numpy as np
-
 from exosuit_sim.plant import PlantSample
+import numpy as np
 
 VELOCITY_SOURCES = ('gyro', 'encoder')
 ACCELERATION_MODES = ('exact', 'finite_difference', 'none')
@@ -105,7 +107,7 @@ class SensorParams:
 
     @property
     def noisy(self) -> bool:
-        """Whether any term draws random numbers."""
+        """Return whether any term draws random numbers."""
         return bool(self.gyro_noise or self.gyro_bias_walk or self.human_torque_gain_noise
                     or self.human_torque_noise or self.load_cell_noise)
 
@@ -133,10 +135,12 @@ SENSOR_PRESET_NAMES = tuple(SENSOR_PRESETS)
 
 
 class Measurement(NamedTuple):
-    """What the sensors report for one sample (SI); ``acceleration`` None: not measured.
+    """
+    What the sensors report for one sample (SI); ``acceleration`` None: not measured.
 
     A named tuple, not a frozen dataclass: it is made once per sample, on the hot path, and a
-    tuple is made several times faster."""
+    tuple is made several times faster.
+    """
 
     angle: float
     velocity: float
@@ -149,17 +153,17 @@ class Measurement(NamedTuple):
 
 
 def delay_steps(delay: float, dt: float) -> int:
-    """A delay in whole steps of ``dt``."""
+    """Return a delay in whole steps of ``dt``."""
     return max(0, round(delay / dt))
 
 
 def low_pass_gain(cutoff: float, dt: float) -> float:
-    """α of the first-order low-pass with cutoff ``cutoff`` Hz at step ``dt`` (1: none)."""
+    """Return α of the first-order low-pass with cutoff ``cutoff`` Hz at step ``dt`` (1: none)."""
     return 1.0 if cutoff <= 0.0 else 1.0 - math.exp(-2.0 * math.pi * cutoff * dt)
 
 
 def quantise(angle: float, bits: int) -> float:
-    """An absolute encoder's reading of ``angle`` with ``bits`` per turn (0: exact)."""
+    """Return an absolute encoder's reading of ``angle`` with ``bits`` per turn (0: exact)."""
     if bits <= 0:
         return angle
     step = 2.0 * math.pi / (1 << bits)
@@ -167,7 +171,8 @@ def quantise(angle: float, bits: int) -> float:
 
 
 class Sensors:
-    """Stateful sensor layer: ``measure(sample)`` once per sample, in order; ``reset()``.
+    """
+    Stateful sensor layer: ``measure(sample)`` once per sample, in order; ``reset()``.
 
     ``update(params)`` changes the noise levels, biases, offsets, cut-offs and resolutions
     between two samples (the filters, the bias walk and the noise sequence carry on); the
@@ -188,7 +193,7 @@ class Sensors:
         self.reset()
 
     def update(self, params: SensorParams) -> None:
-        """New levels from the next sample on; refuses a change of the fixed structure."""
+        """Take new levels from the next sample on; refuse a change of the fixed structure."""
         structure = (params.velocity_source, params.acceleration, params.human_torque_delay,
                      params.command_delay)
         if structure != self._structure:
@@ -211,7 +216,7 @@ class Sensors:
         self._ideal = p == SensorParams()
 
     def reset(self) -> None:
-        """Back to the state before the first sample (same seed: the same noise again)."""
+        """Go back to the state before the first sample (same seed: the same noise again)."""
         self._rng = np.random.Generator(np.random.PCG64(self.seed))
         self._noise: list[list[float]] = []
         self._index = BLOCK
@@ -226,11 +231,15 @@ class Sensors:
 
     @property
     def exact(self) -> bool:
-        """Whether every measurement is the truth itself (the ideal pass-through)."""
+        """Return whether every measurement is the truth itself (the ideal pass-through)."""
         return self._ideal
 
     def _draws(self) -> int:
-        """The index of this sample's draws in the current block (a new block when used up)."""
+        """
+        Return the index of this sample's draws in the current block.
+
+        A new block is drawn when the current one is used up.
+        """
         if self._index >= BLOCK:
             self._noise = self._rng.standard_normal((_CHANNELS, BLOCK)).tolist()
             self._index = 0
@@ -239,7 +248,7 @@ class Sensors:
         return i
 
     def measure(self, s: PlantSample) -> Measurement:
-        """The measurements of sample ``s`` (the next one in time after the last)."""
+        """Return the measurements of sample ``s`` (the next one in time after the last)."""
         if self._ideal:
             return Measurement(s.angle, s.velocity, s.acceleration, s.motor_angle,
                                s.motor_velocity, s.human_torque, s.assist_torque, s.motor_torque)
@@ -299,8 +308,11 @@ class Sensors:
                            assist, s.motor_torque)
 
     def delay_command(self, command: float | None) -> float | None:
-        """The command to apply now, given the one that answered the current sample (None:
-        none came): the one from ``command_delay`` steps ago, None before any."""
+        """
+        Return the command to apply now: the one from ``command_delay`` steps ago, None before any.
+
+        ``command`` is the one that answered the current sample (None: none came).
+        """
         if not self.command_delay_steps:
             return command
         line = self._commands
@@ -309,7 +321,7 @@ class Sensors:
 
 
 def sensor_params(preset: str, **overrides: float | int | str) -> SensorParams:
-    """The preset's parameters with some replaced (``SensorParams`` field names)."""
+    """Return the preset's parameters with some replaced (``SensorParams`` field names)."""
     if preset not in SENSOR_PRESETS:
         raise ValueError(f'sensor preset must be one of {", ".join(SENSOR_PRESETS)}, '
                          f'got {preset!r}')

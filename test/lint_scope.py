@@ -15,18 +15,12 @@ LINTED = ['exosuit_control', 'exosuit_sim', 'test', 'tools', 'bench', 'launch', 
 # branches, fix the files (and any new file they bring, e.g. new console tools), then delete
 # their lines here.
 PENDING = [
-    'exosuit_control/control/controllers.py',
     'exosuit_control/control/estimators.py',
     'exosuit_control/ros/nodes/cable_transmission.py',
-    'exosuit_control/ros/nodes/common.py',
-    'exosuit_control/trials/cli.py',
-    'exosuit_control/trials/config.py',
     'exosuit_control/trials/live.py',
     'exosuit_control/trials/plots.py',
     'exosuit_control/trials/results.py',
     'exosuit_control/trials/trial.py',
-    'exosuit_sim/plant.py',
-    'exosuit_sim/sensors.py',
     'setup.py',
     'test/test_faults.py',
     'test/test_filtered_estimator.py',

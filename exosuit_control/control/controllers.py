@@ -1,4 +1,7 @@
-"""Assistive torque laws: none, gravity compensation (GC) and adaptive GC (AGC).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Assistive torque laws: none, gravity compensation (GC) and adaptive GC (AGC).
 
 GC (paper Eq. gc_law) knows σ = m_e·l_c + M·(l_e + l_w) and asks for τ_a = σ·g·sin θ; AGC (Eq.
 grav_cont) asks for τ_a = σ̂·g·sin θ with σ̂ the third entry of the online estimate Θ̂. The
@@ -45,10 +48,13 @@ ACCELERATION_INPUTS: tuple[str, ...] = ('topic', 'none')
 
 
 def acceleration_joined(acceleration_input: str, estimator: str) -> bool:
-    """Whether the controller joins an acceleration stream; refuses (ValueError) an estimator
-    that needs θ̈ without one. Differentiating θ̇ instead would feed the θ̈-based laws a
-    noise-amplified derivative they were never tuned for: ``filtered`` is the estimator for
-    that case, and asking for it is a deliberate choice."""
+    """
+    Return whether the controller joins an acceleration stream.
+
+    Refuses (ValueError) an estimator that needs θ̈ without one. Differentiating θ̇ instead would
+    feed the θ̈-based laws a noise-amplified derivative they were never tuned for: ``filtered`` is
+    the estimator for that case, and asking for it is a deliberate choice.
+    """
     if acceleration_input not in ACCELERATION_INPUTS:
         raise ValueError(f'acceleration_input must be one of {ACCELERATION_INPUTS}, '
                          f'got {acceleration_input!r}')
@@ -59,7 +65,7 @@ def acceleration_joined(acceleration_input: str, estimator: str) -> bool:
 
 
 def delay_steps(delay: float, rate_hz: float) -> int:
-    """The delay alignment in samples: ``delay`` (s) at ``rate_hz``, rounded."""
+    """Return the delay alignment in samples: ``delay`` (s) at ``rate_hz``, rounded."""
     if not (0.0 <= delay < math.inf and 0.0 < rate_hz < math.inf):
         raise ValueError(f'delay must be >= 0 s and the rate > 0 Hz, got {delay} and {rate_hz}')
     steps = round(delay * rate_hz)
@@ -71,7 +77,8 @@ def delay_steps(delay: float, rate_hz: float) -> int:
 
 @dataclass(frozen=True)
 class Measurement:
-    """One synchronised sample of the arm, as the controller sees it.
+    """
+    One synchronised sample of the arm, as the controller sees it.
 
     The torques are those applied over the step that ended at this sample and the acceleration
     is the one they produced, so I·θ̈ + b·θ̇ + σ·g·sin θ = τ_h + τ_a holds sample by sample.
@@ -84,7 +91,11 @@ class Measurement:
     assist_torque: float
 
     def regressor(self) -> Vector3:
-        """Z = [θ̈, θ̇, g·sin θ]; g·sin θ is NaN for a non-finite θ (the estimator skips it)."""
+        """
+        Return the regressor Z = [θ̈, θ̇, g·sin θ].
+
+        g·sin θ is NaN for a non-finite θ (the estimator skips it).
+        """
         gravity = GRAVITY * math.sin(self.angle) if math.isfinite(self.angle) else math.nan
         return (self.acceleration, self.velocity, gravity)
 
@@ -149,8 +160,12 @@ class AssistController:
         self._delayed.clear()
 
     def forget(self) -> None:
-        """Back to Θ̂(0), keeping the estimator's counts: what it learnt may have come from a
-        spoofed stream (relearning from the prior is the safe direction: little assistance)."""
+        """
+        Go back to Θ̂(0), keeping the estimator's counts.
+
+        What it learnt may have come from a spoofed stream (relearning from the prior is the safe
+        direction: little assistance).
+        """
         est = self.estimator
         counts = {k: getattr(est, k) for k in ('resets', 'faults', 'frozen', 'dead_zone_samples')
                   if hasattr(est, k)}

@@ -1,4 +1,7 @@
-"""What the trial tooling's command lines share: options, checks, guarded runs, output.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+What the trial tooling's command lines share: options, checks, guarded runs, output.
 
 ``exosuit-trial``, ``exosuit-sweep``, ``exosuit-replay`` and ``exosuit-report`` take from here
 their deployment options, the check of every value that becomes a node parameter against that
@@ -33,7 +36,7 @@ TRIAL_OPTIONS = {
 
 
 def add_deployment_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--deployment SPEC`` and ``--in-process`` (checked by ``check_deployment``)."""
+    """Add ``--deployment SPEC`` and ``--in-process`` (checked by ``check_deployment``)."""
     parser.add_argument('--deployment', default='separate', metavar='SPEC',
                         help='which nodes share a process: '
                         f'{", ".join(NAMED)}, {IN_PROCESS} or a list such as '
@@ -56,7 +59,8 @@ def check_deployment(parser: argparse.ArgumentParser, spec: str) -> None:
 
 def check_node_parameters(parser: argparse.ArgumentParser, parameters: NodeParameters,
                           options: Mapping[str, str]) -> None:
-    """Refuse (argparse's way, exit 2) the first value a node's parameter table refuses.
+    """
+    Refuse (argparse's way, exit 2) the first value a node's parameter table refuses.
 
     ``options`` names the command-line option each parameter comes from (by parameter name),
     so the error names what to change: ``argument --payload: payload_mass must be within
@@ -83,7 +87,7 @@ def add_namespace_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def _namespace(text: str) -> str:
-    """A ROS namespace: absolute, tokens of letters, digits and _ not starting with a digit."""
+    """Parse a ROS namespace: absolute, tokens of letters, digits and _ not led by a digit."""
     name = text.rstrip('/') if text != '/' else ''
     tokens = name.split('/')[1:] if name.startswith('/') else None
     if name and (tokens is None or not all(
@@ -95,7 +99,7 @@ def _namespace(text: str) -> str:
 
 
 def add_gc_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--gc-error`` and ``--gc-payload``: what GC is told differs from the plant."""
+    """Add ``--gc-error`` and ``--gc-payload``: what GC is told differs from the plant."""
     parser.add_argument('--gc-error', type=_gc_error, default=0.0, metavar='FRACTION',
                         help="GC's nominal forearm mass m_e and centre-of-mass distance l_c are "
                         'off by this fraction, e.g. 0.2 = 20 %% high (AGC is told nothing) '
@@ -106,8 +110,11 @@ def add_gc_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_sensor_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--sensors PRESET`` and ``--seed N``: what the controller measures (the figures are
-    always of the truth)."""
+    """
+    Add ``--sensors PRESET`` and ``--seed N``: what the controller measures.
+
+    The figures are always of the truth.
+    """
     from exosuit_sim.sensors import SENSOR_PRESET_NAMES  # pure, numpy only
 
     parser.add_argument('--sensors', choices=SENSOR_PRESET_NAMES, default='ideal',
@@ -144,8 +151,12 @@ MAX_DOMAIN_ID = 232
 
 
 def domain_from_environment(parser: argparse.ArgumentParser) -> int | None:
-    """``ROS_DOMAIN_ID`` when it is set (so ``ros2 topic echo`` on it sees the trial), else
-    None: the trial then runs on a free domain of its own."""
+    """
+    Return ``ROS_DOMAIN_ID`` when it is set, else None.
+
+    Set, ``ros2 topic echo`` on that domain sees the trial; None: the trial then runs on a free
+    domain of its own.
+    """
     text = os.environ.get('ROS_DOMAIN_ID', '').strip()
     if not text:
         return None
@@ -165,8 +176,12 @@ Result = TypeVar('Result')
 
 
 def run_guarded(work: Callable[[], Result]) -> tuple[Result | None, int]:
-    """A command's graph work: (its result, 0); on Ctrl-C/SIGTERM (None, 130), on a
-    ``TrialError`` (None, 1), each said on stderr. The graph is stopped either way."""
+    """
+    Run a command's graph work; return (its result, 0), or (None, exit status) if it fails.
+
+    On Ctrl-C/SIGTERM (None, 130), on a ``TrialError`` (None, 1), each said on stderr. The graph
+    is stopped either way.
+    """
     try:
         return work(), 0
     except KeyboardInterrupt:
@@ -178,7 +193,7 @@ def run_guarded(work: Callable[[], Result]) -> tuple[Result | None, int]:
 
 
 def write_json(path: Path, doc: Mapping[str, Any]) -> None:
-    """``doc`` as indented JSON (NaN written as ``NaN``, as Python's json does) into ``path``."""
+    """Write ``doc`` as indented JSON into ``path`` (NaN as ``NaN``, as Python's json does)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(doc, indent=2) + '\n')
 

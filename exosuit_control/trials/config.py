@@ -1,4 +1,7 @@
-"""A trial's configuration and the parameters it gives each node (no ROS).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A trial's configuration and the parameters it gives each node (no ROS).
 
 ``TrialConfig`` is what a trial is (controller, payload, duration, rate, deployment, explicit
 parameter overrides); ``node_parameters`` turns it into each node's parameters, the same for a
@@ -74,7 +77,7 @@ class TrialConfig:
 
     @property
     def acceleration_published(self) -> bool:
-        """Whether the plant publishes /elbow/acceleration (its sensors measure it)."""
+        """Return whether the plant publishes /elbow/acceleration (its sensors measure it)."""
         mode = self.plant.get('sensors.acceleration.mode',
                               SENSOR_PRESETS[self.sensors].acceleration)
         return mode != 'none'
@@ -88,7 +91,7 @@ class TrialConfig:
         return round(self.duration_s * 1e9 / self.dt_ns)
 
     def to_json(self) -> dict[str, Any]:
-        """The fields, as a bag's custom data and ``summary.json`` hold them."""
+        """Return the fields, as a bag's custom data and ``summary.json`` hold them."""
         doc = asdict(self)
         if self.payload_step is not None:
             doc['payload_step'] = list(self.payload_step)
@@ -96,7 +99,8 @@ class TrialConfig:
 
     @classmethod
     def from_json(cls, doc: Mapping[str, Any]) -> TrialConfig:
-        """The configuration ``to_json`` gave (e.g. read back from a bag).
+        """
+        Return the configuration ``to_json`` gave (e.g. read back from a bag).
 
         Raises ValueError for a key that is no field (a bag of another version).
         """
@@ -113,7 +117,8 @@ class TrialConfig:
 
 
 def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParameters:
-    """Parameters of each node for a trial; explicit overrides win.
+    """
+    Return the parameters of each node for a trial; explicit overrides win.
 
     The plant waits for its state readers (``/joint_states`` and ``/ground_truth/joint_states``
     together): controller and cable read the one, monitor and the trial's observer the other,
@@ -159,4 +164,3 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
         'cable_transmission': dict(config.cable),
         'metabolic_monitor': {'publish_rate_hz': 0.0, **config.monitor},
     }
-

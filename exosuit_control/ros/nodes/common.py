@@ -1,5 +1,11 @@
-"""What every node does the same way: callbacks that cannot end the node, parse-or-count
-subscriptions, publisher identity, counted publications and diagnostics."""
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+What every node does the same way.
+
+Callbacks that cannot end the node, parse-or-count subscriptions, publisher identity, counted
+publications and diagnostics.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +17,10 @@ import traceback
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from exosuit_control.control.safety import Fault
+from exosuit_control.ros.conversions import MalformedMessage, wire_parser
+from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_sim.cable import CableParams
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 from rclpy.expand_topic_name import expand_topic_name
@@ -22,11 +32,6 @@ from rclpy.service import Service
 from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rclpy.timer import Timer
-
-from exosuit_control.control.safety import Fault
-from exosuit_control.ros.conversions import MalformedMessage, wire_parser
-from exosuit_control.ros.params import Param, ParameterSet
-from exosuit_sim.cable import CableParams
 
 
 class CountingPublisher(Publisher):
@@ -42,7 +47,7 @@ class CountingPublisher(Publisher):
 
 
 def refusal(response: Any, request: Any, reason: str) -> Any:
-    """``response`` filled as a refusal where its type can say so (the parameter services)."""
+    """Return ``response`` filled as a refusal where its type can say so (parameter services)."""
     if hasattr(response, 'results') and hasattr(request, 'parameters'):  # SetParameters
         response.results = [SetParametersResult(successful=False, reason=reason)
                             for _ in request.parameters]
@@ -52,7 +57,8 @@ def refusal(response: Any, request: Any, reason: str) -> Any:
 
 
 class CountingNode(Node):
-    """A node whose callbacks cannot end it and whose publishers count what they send.
+    """
+    A node whose callbacks cannot end it and whose publishers count what they send.
 
     **The node boundary.** Every subscription, timer and service callback (rclpy's own
     parameter services included) runs inside a guard: an exception is caught, counted, logged
@@ -108,7 +114,7 @@ class CountingNode(Node):
             srv_type, srv_name, self._guard_service(callback, f'service {srv_name}'), **kwargs)
 
     def guarded(self, callback: Callable[..., Any], where: str) -> Callable[..., Any]:
-        """``callback`` inside the node boundary (see the class)."""
+        """Return ``callback`` inside the node boundary (see the class)."""
         def call(*args: Any) -> Any:
             try:
                 return callback(*args)
@@ -166,8 +172,10 @@ INACTIVE = Fault('inactive', 'not active (lifecycle state)')
 
 
 class ManagedNode(CountingNode, LifecycleNode):
-    """A ``CountingNode`` with the standard lifecycle (``rclpy.lifecycle``): the
-    ``~/change_state``, ``~/get_state``, … services that ``ros2 lifecycle`` uses.
+    """
+    A ``CountingNode`` with the standard lifecycle (``rclpy.lifecycle``).
+
+    It has the ``~/change_state``, ``~/get_state``, … services that ``ros2 lifecycle`` uses.
 
     Its subscriptions and publishers exist in every state, so the loop never stalls on it: in
     any state but ``active`` the node still answers every sample, with zero torque
@@ -209,8 +217,12 @@ class ManagedNode(CountingNode, LifecycleNode):
     _starting = False
 
     def start_lifecycle(self, autostart: bool) -> None:
-        """Call at the end of ``__init__``: with ``autostart``, configure and activate now
-        (quietly: ``lifecycle_changed`` is for transitions of a running node)."""
+        """
+        Start the lifecycle; call at the end of ``__init__``.
+
+        With ``autostart``, configure and activate now (quietly: ``lifecycle_changed`` is for
+        transitions of a running node).
+        """
         if autostart:
             self._starting = True
             try:
@@ -247,12 +259,15 @@ class ManagedNode(CountingNode, LifecycleNode):
 
     @property
     def lifecycle_state(self) -> str:
-        """The current state's label (``unconfigured``, ``inactive``, ``active``, …)."""
+        """Return the current state's label (``unconfigured``, ``inactive``, ``active``, …)."""
         return str(self._state_machine.current_state[1])
 
     def torque_if_active(self, stamp: int, torque: float) -> float:
-        """The torque to send for the sample ``stamp``: ``torque`` while active, else zero
-        with the watchdog held tripped (``INACTIVE``)."""
+        """
+        Return the torque to send for the sample ``stamp``.
+
+        That is ``torque`` while active, else zero with the watchdog held tripped (``INACTIVE``).
+        """
         if self.active:
             return torque
         sup = self.supervisor
@@ -260,8 +275,11 @@ class ManagedNode(CountingNode, LifecycleNode):
         return 0.0
 
     def lifecycle_changed(self, was_active: bool) -> None:
-        """After every transition: zero at once when the node stops being active (not at the
-        next sample), the change logged and in /diagnostics."""
+        """
+        Zero the torque when the node stops being active; log the change, put it in /diagnostics.
+
+        Called after every transition. The zero comes at once, not at the next sample.
+        """
         if was_active and not self.active:
             sup = self.supervisor
             sup.watchdog.feed(sup.now(sup.newest(), time.monotonic()), INACTIVE)
@@ -276,7 +294,11 @@ class ManagedNode(CountingNode, LifecycleNode):
 
 
 def publication_counts(node: Node) -> dict[str, int]:
-    """``published <topic>``: messages sent so far by each counting publisher of ``node``."""
+    """
+    Return how many messages each counting publisher of ``node`` has sent so far.
+
+    Keyed ``published <topic>``.
+    """
     counts: dict[str, int] = {}
     for pub in node.publishers:
         if isinstance(pub, CountingPublisher):
@@ -286,30 +308,41 @@ def publication_counts(node: Node) -> dict[str, int]:
 
 
 def message_class(msgtype: str) -> Any:
-    """The rclpy message class of ``package/msg/Type``."""
+    """Return the rclpy message class of ``package/msg/Type``."""
     package, kind, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 def starts_with_time(msg_class: Any) -> bool:
-    """The type's first field is a ``std_msgs/Header`` or a ``builtin_interfaces/Time``
-    (``rosgraph_msgs/Clock``): ``wire.cdr_stamp`` reads it from the wire bytes."""
+    """
+    Return whether the type's first field is a ``std_msgs/Header`` or ``builtin_interfaces/Time``.
+
+    (``rosgraph_msgs/Clock`` starts with a ``Time``.) ``wire.cdr_stamp`` reads that field from
+    the wire bytes.
+    """
     fields = list(msg_class.get_fields_and_field_types().items())
     return bool(fields) and fields[0][1] in ('std_msgs/Header', 'builtin_interfaces/Time')
 
 
 class Matches:
-    """How many publishers each subscription has ever matched (the DDS matched status's
-    ``total_count``), kept up to date by the subscription's matched event: with the current
-    count it tells a replaced publisher from the same one (``safety.SourceGate``)."""
+    """
+    How many publishers each subscription has ever matched.
+
+    That is the DDS matched status's ``total_count``, kept up to date by the subscription's
+    matched event: with the current count it tells a replaced publisher from the same one
+    (``safety.SourceGate``).
+    """
 
     def __init__(self) -> None:
         self.total: dict[str, int] = {}
 
     def events(self, topic: str, on_change: Callable[[], None] | None = None
                ) -> SubscriptionEventCallbacks:
-        """The event callbacks to subscribe ``topic`` with; ``on_change`` runs after every
-        match or unmatch."""
+        """
+        Return the event callbacks to subscribe ``topic`` with.
+
+        ``on_change`` runs after every match or unmatch.
+        """
         self.total.setdefault(topic, 0)
 
         def matched(info: QoSSubscriptionMatchedInfo) -> None:
@@ -326,7 +359,8 @@ def subscribe_parsed(node: Node, msg_type: Any, topic: str, profile: QoSProfile,
                      counts: dict[str, int],
                      rejected: Callable[[MalformedMessage], None] | None = None
                      ) -> Subscription:
-    """Subscribe; hand ``handle(stamp, value)`` what ``parse`` makes of each message.
+    """
+    Subscribe; hand ``handle(stamp, value)`` what ``parse`` makes of each message.
 
     A message ``parse`` rejects (``MalformedMessage``) is counted in ``counts['malformed']``
     and dropped: the node never crashes on it and nothing downstream sees it. ``rejected``, if
@@ -352,14 +386,19 @@ def subscribe_parsed(node: Node, msg_type: Any, topic: str, profile: QoSProfile,
 
 
 def status_name(node: Node) -> str:
-    """The name of ``node``'s status in /diagnostics: its namespace and name without the
-    leading slash (``cable_transmission``; ``left_arm/cable_transmission`` beside another arm)."""
+    """
+    Return the name of ``node``'s status in /diagnostics.
+
+    That is its namespace and name without the leading slash (``cable_transmission``;
+    ``left_arm/cable_transmission`` beside another arm).
+    """
     return node.get_fully_qualified_name().lstrip('/')
 
 
 def diagnostics(node: Node, message: str, values: Mapping[str, object],
                 level: bytes = DiagnosticStatus.OK) -> DiagnosticArray:
-    """A one-status DiagnosticArray named after ``node``, with its publication counts.
+    """
+    Return a one-status DiagnosticArray named after ``node``, with its publication counts.
 
     The count for ``/diagnostics`` includes the array being made, which the caller publishes.
     """
