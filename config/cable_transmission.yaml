@@ -13,6 +13,7 @@
     recovery_steps: 100
     silence_timeout: 1.0
     stamp_tolerance: 0.1
+    estop: false
     strap_half_width: 0.05
     strap_distance: 0.1
     spool_radius: 0.03

@@ -309,3 +309,44 @@ def test_hostile_lifecycle_requests(loop):
     assert call(Transition(label='activate'))
     with tried('rogue lifecycle deactivate: assistance resumes on activate'):
         resumes(plant, executor)
+
+
+def test_stop_latches_zero_until_released_on_purpose(loop):
+    """STOP is the cable's ``estop`` parameter, settable by anyone who can set parameters (the
+    console, ``ros2 param set``): a value that is not a bool is refused and changes nothing; true
+    holds zero from the next answer on, through the watchdog's recovery time and lifecycle
+    requests, whoever set it; only false releases it, and assistance then resumes."""
+    graph, plant, executor = loop
+    client = AsyncParameterClient(plant, '/cable_transmission')
+    lifecycle = plant.create_client(ChangeState, '/cable_transmission/change_state')
+    spin_until(executor, lambda: client.services_are_ready() and lifecycle.service_is_ready(),
+               timeout=30, what='the parameter and lifecycle services')
+
+    def set_stop(value):
+        future = client.set_parameters([Parameter('estop', value=value)])
+        spin_until(executor, future.done, timeout=10, what='an answer')
+        return future.result().results[0]
+
+    def transition(label):
+        future = lifecycle.call_async(ChangeState.Request(transition=Transition(label=label)))
+        spin_until(executor, future.done, timeout=10, what='an answer')
+        return future.result().success
+
+    for what, value in (('a string', 'true'), ('an integer', 1), ('a double', 1.0)):
+        with tried(f'STOP parameter set to {what}'):
+            result = set_stop(value)
+            assert not result.successful and 'estop must be a bool' in result.reason
+            graph.check_alive()
+            assert (plant.run(executor, 5)[-1] or 0.0) > 0.0  # refused: nothing changed
+    assert set_stop(True).successful
+    survived('STOP (estop true)', graph, plant, executor, plant.run(executor, 5),
+             'cable_transmission', ('STOP latched',))
+    with tried('STOP held through the recovery time, a second STOP and a lifecycle cycle'):
+        assert all(t == 0.0 for t in plant.run(executor, 300))  # recovery_steps: long past
+        assert set_stop(True).successful
+        assert transition('deactivate') and transition('activate')
+        assert all(t == 0.0 for t in plant.run(executor, 300))
+        graph.check_alive()
+    assert set_stop(False).successful
+    with tried('STOP released on purpose: assistance resumes'):
+        resumes(plant, executor)

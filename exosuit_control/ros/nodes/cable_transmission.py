@@ -73,11 +73,18 @@ PARAMETERS = (
     Param('stamp_tolerance', LoopTiming.stamp_tolerance,
           "Realtime: input stamped farther than this from the node's "
           'clock is refused', 's', 1e-3, 10.0),
+    Param('estop', False, 'STOP: true holds the motor torque at zero from the next answer '
+          'on, latched whatever else happens (lifecycle transitions, recoveries, a console '
+          'that dies), until it is set false on purpose; then torque resumes through the '
+          "watchdog's recovery, ramping up at max_torque_rate. `ros2 param set "
+          "<ns>/cable_transmission estop true`, the console's STOP button and POST /api/stop "
+          'all set it', live=True),
     *CABLE_PARAMETERS,
     AUTOSTART,
 )
 
 INACTIVE = Fault('inactive', 'not active (lifecycle state)')
+ESTOP = Fault('estop', 'STOP latched (estop true): zero until estop is set false')
 
 
 class CableTransmissionNode(ManagedNode):
@@ -95,7 +102,9 @@ class CableTransmissionNode(ManagedNode):
     at most ``max_torque_rate`` from the torque the motor applied over the last step (falling
     at once: less tension is the safe direction);
     ``/diagnostics`` at 1 Hz and on every state change (ERROR while the watchdog holds the motor
-    at zero, naming the first reason, and counting the kinds of fault that followed).
+    at zero, naming the first reason, and counting the kinds of fault that followed; ``estop``,
+    and while it is latched ``estop_after_stamp``: the newest sample when STOP was set, after
+    which every answer is zero).
 
     Zero torque, whatever the request, while any of these holds
     (``supervision.CableSupervisor``):
@@ -121,7 +130,9 @@ class CableTransmissionNode(ManagedNode):
     * a callback failed (the node boundary, ``nodes.common.CountingNode``).
 
     * the node is not in the lifecycle state ``active`` (``nodes.common.ManagedNode``; with
-      ``autostart`` it configures and activates itself at start-up).
+      ``autostart`` it configures and activates itself at start-up);
+    * ``estop`` is true (STOP): latched in this node, so it outlives whoever set it, and only
+      setting it false releases it (never a lifecycle transition or a recovery).
 
     After a trip, torque resumes only after ``recovery_steps`` valid steps (``recovery_hold``
     seconds in real time), ramping up from zero at ``max_torque_rate``. Every trip and recovery
@@ -187,6 +198,8 @@ class CableTransmissionNode(ManagedNode):
                                 p['recovery_hold'])
 
     def _reconfigure(self, changed: set[str]) -> None:
+        if 'estop' in changed:
+            self._estop_changed()
         sup = self.supervisor
         sup.drive.cable, sup.drive.limits = cable_params(self.params), self._drive_limits()
         sup.silence_timeout = self.params['silence_timeout']
@@ -243,10 +256,12 @@ class CableTransmissionNode(ManagedNode):
     def _emit(self, command: Command | None) -> None:
         if command is not None:
             torque = command.torque
-            if not self.active:  # every answer zero; the watchdog then recovers as after a fault
+            if self.stopped or not self.active:
+                # Every answer zero; the watchdog then recovers as after a fault.
                 torque = 0.0
                 sup = self.supervisor
-                sup.watchdog.feed(sup.now(command.stamp, time.monotonic()), INACTIVE)
+                sup.watchdog.feed(sup.now(command.stamp, time.monotonic()),
+                                  ESTOP if self.stopped else INACTIVE)
             self._pub.publish(torque_out(self._msg, command.stamp, torque))
         if self.supervisor.watchdog.tripped != self._reported:
             self._state_changed()
@@ -266,6 +281,30 @@ class CableTransmissionNode(ManagedNode):
                            f'N·m/s ({counts["rate_limited"]} commands so far)',
                            throttle_duration_sec=1.0)
         self._limited_seen = (counts['limited'], counts['rate_limited'])
+
+    _stopped_after: int | None = None
+    """The newest stamp when STOP was set: every sample after it is answered with zero."""
+
+    @property
+    def stopped(self) -> bool:
+        """STOP is latched (``estop``)."""
+        return bool(self.params['estop'])
+
+    def _estop_changed(self) -> None:
+        """STOP set: trip now (the next answer is zero); released: say so, and let the
+        watchdog's recovery bring torque back."""
+        logger = self.get_logger()
+        if self.stopped:
+            sup = self.supervisor
+            self._stopped_after = sup.newest()
+            sup.watchdog.feed(sup.now(self._stopped_after, time.monotonic()), ESTOP)
+            logger.error('STOP latched (estop true): zero motor torque until estop is set '
+                         'false')
+        else:
+            logger.warning('STOP released (estop false): torque resumes after the watchdog '
+                           'recovery')
+        self._emit(None)
+        self._publish_diagnostics()
 
     def lifecycle_changed(self, was_active: bool) -> None:
         if was_active and not self.active:  # at once, not at the next sample
@@ -287,10 +326,15 @@ class CableTransmissionNode(ManagedNode):
         watchdog = self.supervisor.watchdog
         tripped = watchdog.tripped
         message = f'zero torque: {watchdog.reason}' if tripped else 'ok'
-        level = DiagnosticStatus.ERROR if tripped else DiagnosticStatus.OK
+        if self.stopped and watchdog.reason != ESTOP.message:
+            message = f'zero torque: {ESTOP.message}; first: {watchdog.reason or "none"}'
+        level = DiagnosticStatus.ERROR if tripped or self.stopped else DiagnosticStatus.OK
         self.counts['watchdog_trips'] = watchdog.trips
         self._pub_diag.publish(diagnostics(self, message, {
-            'lifecycle': self.lifecycle_state, **self.counts, **later_faults(watchdog)}, level))
+            'lifecycle': self.lifecycle_state, 'estop': str(self.stopped).lower(),
+            **({'estop_after_stamp': self._stopped_after}
+               if self.stopped and self._stopped_after is not None else {}),
+            **self.counts, **later_faults(watchdog)}, level))
 
 
 def main(args: list[str] | None = None) -> int:
