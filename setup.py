@@ -9,9 +9,11 @@ PACKAGE = 'exosuit_control'
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=['exosuit_control', 'exosuit_control.control', 'exosuit_control.ros',
+    packages=['exosuit_control', 'exosuit_control.console', 'exosuit_control.control',
+              'exosuit_control.ros',
               'exosuit_control.ros.nodes', 'exosuit_control.trials', 'exosuit_sim'],
-    package_data={'exosuit_control': ['py.typed'], 'exosuit_sim': ['py.typed', 'data/*']},
+    package_data={'exosuit_control': ['py.typed'], 'exosuit_control.console': ['static/*'],
+                  'exosuit_sim': ['py.typed', 'data/*']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
@@ -41,6 +43,8 @@ setup(
             'trial_recorder = exosuit_control.ros.nodes.trial_recorder:main',
             'trial_player = exosuit_control.ros.nodes.trial_player:main',
             'exosuit_suit = exosuit_control.ros.nodes.suit:main',
+            # The operator console (docs/console.md): a web page that watches and steers a graph.
+            'exosuit_console = exosuit_control.console.server:main',
             # The tools, by the ROS convention (`ros2 run exosuit_control exosuit_trial`) and by
             # the names they have had since the start (exosuit-trial, ...): the same programs.
             *(f'{name}{sep}{tool} = exosuit_control.trials.{tool}:main'

@@ -16,6 +16,10 @@
   command (a stale one is dropped by its stamp). ``RECORD_DEPTH`` deep, because a reliable
   writer can only resend what its history still holds: a recorder that falls behind for a moment
   (the trial recorder) must still get every command.
+* ``CONSOLE``: what the operator console reads the sample streams with: best effort, the newest
+  sample only, volatile. The writers never wait for it or resend to it, and a console that reads
+  20 times a second takes the newest sample and nothing else: DDS decimates, the loop never
+  notices (a reliable writer serves a best-effort reader without acknowledgements).
 * ``CLOCK``: /clock, reliable, ``RECORD_DEPTH`` deep for the same reason; it also matches
   rclpy's own best-effort /clock subscription that ``use_sim_time`` creates.
 
@@ -42,3 +46,6 @@ COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
                    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+CONSOLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.BEST_EFFORT,
+                     durability=DurabilityPolicy.VOLATILE)

@@ -38,6 +38,7 @@ NODE_MODULES = {
     'trial_recorder': 'exosuit_control.ros.nodes.trial_recorder',
     'trial_player': 'exosuit_control.ros.nodes.trial_player',
     'exosuit_suit': 'exosuit_control.ros.nodes.suit',
+    'exosuit_console': 'exosuit_control.console.server',
 }
 _LOCK_DIR = Path(tempfile.gettempdir()) / 'exosuit_control-domains'
 _MAX_DOMAIN = 101  # highest id whose ports stay clear of the ephemeral range (ROS 2 docs)

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import Any
+
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from exosuit_control.ros import qos
@@ -24,21 +28,30 @@ class TrialObserver(Node):
     The streams and their parsing are ``exosuit_control.trials.recording``'s, the same that
     read a bag.
     A malformed message is counted in ``counts['malformed']`` and dropped.
+
+    The operator console (``exosuit_control.console``) watches a graph through the same
+    observer with its own ``streams`` (more topics), a ``recording`` that keeps only the newest
+    sample of each stream, and a ``profile`` that lets DDS drop what it has no time for
+    (``qos.CONSOLE``).
     """
 
-    def __init__(self, context: Context | None = None, namespace: str = '') -> None:
-        super().__init__('trial_observer', context=context, namespace=namespace or None)
-        self.recording = Recording()
+    def __init__(self, context: Context | None = None, namespace: str = '',
+                 name: str = 'trial_observer', recording: Any = None,
+                 streams: Sequence[tuple[str, str, Callable[[Any], tuple[int, Any]], str]]
+                 = STREAMS, profile: QoSProfile = qos.OBSERVE,
+                 cli_args: list[str] | None = None) -> None:
+        super().__init__(name, context=context, namespace=namespace or None, cli_args=cli_args)
+        self.recording = Recording() if recording is None else recording
         self.counts = {'malformed': 0}
         self._prefix = f'{self.get_namespace().strip("/")}/' if namespace else ''
         """Statuses of this graph's nodes in /diagnostics start with it; others are not ours."""
         # Raw subscriptions where conversions reads the stream's bytes (the wire fast path);
         # the topics relative, so in this node's namespace, as the graph's nodes name them.
         self.subs = [subscribe_parsed(self, _MESSAGE_CLASSES[msgtype], topic.lstrip('/'),
-                                      qos.OBSERVE,
+                                      profile,
                                       parse, getattr(self.recording, attr).__setitem__,
                                       self.counts)
-                     for topic, msgtype, parse, attr in STREAMS]
+                     for topic, msgtype, parse, attr in streams]
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                  qos.COMMAND)
 

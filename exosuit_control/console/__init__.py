@@ -1,0 +1,1 @@
+"""The operator console: watch and steer a running graph from a browser (docs/console.md)."""

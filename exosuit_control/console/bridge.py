@@ -1,0 +1,489 @@
+"""The console's ROS side: an observer of one graph, its parameter and lifecycle clients, and a
+thread that spins them without ever holding up the graph.
+
+``ConsoleNode`` is the trial's observer (``ros.nodes.observer.TrialObserver``) with more streams
+(the torque commands, the metabolic power, the excitation measure), a ``LatestRecording`` that
+keeps the newest sample of each stream only, and ``qos.CONSOLE`` subscriptions (best effort,
+depth 1): DDS keeps the newest sample and drops the rest, and no writer ever waits for the
+console. ``Bridge`` runs the node in a thread of its own that wakes ``spin_rate`` times a
+second, takes what is there and sleeps; the web side (``console.server``) reads the snapshot it
+makes and hands it control requests as jobs (``submit``), whose answers come back as
+``concurrent.futures.Future`` s. Nothing of the web side runs in an rclpy callback.
+
+Every control goes through the interfaces a command-line user has: the nodes'
+``~/set_parameters`` (``ros2 param set``) and ``~/change_state`` (``ros2 lifecycle set``)
+services, so the nodes' own validation answers, with their reasons.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import concurrent.futures
+import math
+import queue
+import threading
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import (
+    MalformedMessage,
+    named_values_parser,
+    stamp_to_ns,
+    torque_from_msg,
+)
+from exosuit_control.ros.nodes.observer import TrialObserver
+from exosuit_control.trials.recording import STREAMS
+from exosuit_sim.arm import ArmParams
+
+GRAPH_NODES = ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_monitor')
+"""The nodes of a graph the console watches and steers (in its namespace)."""
+MANAGED_NODES = ('cable_transmission',)
+"""Nodes with the standard lifecycle services."""
+ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error', 'excitation')
+"""/agc/estimate's entries (``agc_controller.ESTIMATE_NAMES``)."""
+ALIVE_WITHIN = 3.0
+"""A node whose report is older than this (s; they report at 1 Hz) is shown as silent."""
+CALL_TIMEOUT = 5.0
+"""Wall seconds a service call may take before the console says it timed out."""
+RESEND_AFTER = 2.0
+"""An idempotent request (a parameter set, which names its values) unanswered this long is
+sent again once (``trials.live.set_parameters`` says why)."""
+
+
+class ConsoleError(RuntimeError):
+    """A control request that could not be made (no such node, service not there, timeout)."""
+
+
+class Latest:
+    """The newest sample of one stream: ``latest[stamp] = value`` keeps only the last."""
+
+    __slots__ = ('stamp', 'value', 'count', '_events')
+
+    def __init__(self, events: list[int]) -> None:
+        self.stamp: int | None = None
+        self.value: Any = None
+        self.count = 0
+        self._events = events
+
+    def __setitem__(self, stamp: int, value: Any) -> None:
+        self.stamp, self.value = stamp, value
+        self.count += 1
+        self._events[0] += 1
+
+
+def energy_and_power(msg: Any) -> tuple[int, tuple[float, float]]:
+    """/metabolic/energy: (stamp, (total energy J, total power W))."""
+    names = list(msg.name)
+    if 'total' not in names or len(msg.position) != len(names) or len(msg.velocity) != len(names):
+        raise MalformedMessage('metabolic energy without a total', stamp_to_ns(msg.header.stamp))
+    i = names.index('total')
+    return stamp_to_ns(msg.header.stamp), (float(msg.position[i]), float(msg.velocity[i]))
+
+
+_CONSOLE_PARSERS: dict[str, Callable[[Any], tuple[int, Any]]] = {
+    '/agc/estimate': named_values_parser(ESTIMATE_NAMES),
+    '/metabolic/energy': energy_and_power,
+}
+CONSOLE_STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
+    *((topic, msgtype, _CONSOLE_PARSERS.get(topic, parse), attr)
+      for topic, msgtype, parse, attr in STREAMS),
+    ('/assist_torque_cmd', 'geometry_msgs/msg/WrenchStamped', torque_from_msg, 'assist'),
+    ('/motor_torque_cmd', 'geometry_msgs/msg/WrenchStamped', torque_from_msg, 'motor'),
+)
+"""The trial observer's streams (``trials.recording.STREAMS``), the estimate read with the
+excitation measure and the metabolic stream for its total energy and power, and the torque
+commands."""
+
+
+class LatestRecording:
+    """What the observer records, newest only: one ``Latest`` per stream, each node's latest
+    report and when it came (monotonic s)."""
+
+    def __init__(self) -> None:
+        self.events = [0]
+        """How many samples and reports came: the spin loop takes until nothing more came."""
+        events = self.events
+        self.joints, self.human_torque, self.reference = (Latest(events), Latest(events),
+                                                          Latest(events))
+        self.estimates, self.energy, self.assist, self.motor = (Latest(events), Latest(events),
+                                                                Latest(events), Latest(events))
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        self.levels: dict[str, int] = {}
+        self.heard: dict[str, float] = {}
+        self.reports = 0
+
+    def add_diagnostics(self, name: str, values: dict[str, str]) -> None:
+        self.diagnostics[name] = values
+        self.heard[name] = time.monotonic()
+        self.reports += 1
+        self.events[0] += 1
+
+
+_PARAMETER_EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.VOLATILE)
+
+
+class ConsoleNode(TrialObserver):
+    """The console's node: the graph's observer, and a client of its nodes' parameter and
+    lifecycle services (``-r __ns:=/left_arm`` watches the graph in /left_arm)."""
+
+    def __init__(self, context: Context | None = None, namespace: str = '',
+                 cli_args: list[str] | None = None) -> None:
+        self.latest = LatestRecording()
+        # TrialObserver takes the namespace from its argument; a remapped __ns comes through
+        # cli_args (rclpy applies it to the node).
+        super().__init__(context=context, namespace=namespace, name='exosuit_console',
+                         recording=self.latest, streams=CONSOLE_STREAMS, profile=qos.CONSOLE,
+                         cli_args=cli_args)
+        ns = self.get_namespace().rstrip('/')
+        self.graph_namespace = ns
+        self._prefix = f'{ns.strip("/")}/' if ns else ''
+        self.parameters: dict[str, dict[str, Any]] = {n: {} for n in GRAPH_NODES}
+        """The graph's nodes' parameters as last heard (GetParameters, /parameter_events)."""
+        self.parameter_names: dict[str, list[str]] = {}
+        self.set_clients = {n: self.create_client(SetParameters, f'{n}/set_parameters')
+                            for n in GRAPH_NODES}
+        self.get_clients = {n: self.create_client(GetParameters, f'{n}/get_parameters')
+                            for n in GRAPH_NODES}
+        self.change_clients = {n: self.create_client(ChangeState, f'{n}/change_state')
+                               for n in MANAGED_NODES}
+        self.state_clients = {n: self.create_client(GetState, f'{n}/get_state')
+                              for n in MANAGED_NODES}
+        self.create_subscription(ParameterEvent, '/parameter_events', self._on_parameter_event,
+                                 _PARAMETER_EVENTS)
+        self.graph_nodes: set[str] = set()
+        """Names of the graph's nodes that discovery sees now (in this namespace)."""
+
+    def full_name(self, node: str) -> str:
+        return f'{self.graph_namespace}/{node}'
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:  # record_diagnostics, with the level kept
+            if self._prefix and not status.name.startswith(self._prefix):
+                continue
+            name = status.name[len(self._prefix):]
+            self.latest.levels[name] = int.from_bytes(status.level, 'little') \
+                if isinstance(status.level, bytes) else int(status.level)
+        super()._on_diagnostics(msg)
+
+    def _on_parameter_event(self, msg: ParameterEvent) -> None:
+        ns, _, node = msg.node.rpartition('/')
+        if ns != self.graph_namespace or node not in self.parameters:
+            return
+        known = self.parameters[node]
+        for p in (*msg.new_parameters, *msg.changed_parameters):
+            known[p.name] = parameter_value_to_python(p.value)
+        for p in msg.deleted_parameters:
+            known.pop(p.name, None)
+        self.latest.events[0] += 1
+
+
+class _Call:
+    """One service call in flight: its request, the rclpy future, the caller's future."""
+
+    def __init__(self, client: Any, request: Any, result: concurrent.futures.Future[Any],
+                 resend: bool) -> None:
+        self.client, self.request, self.result = client, request, result
+        self.future = client.call_async(request)
+        now = time.monotonic()
+        self.deadline = now + CALL_TIMEOUT
+        self.resend_at = now + RESEND_AFTER if resend else math.inf
+
+
+class Bridge:
+    """``ConsoleNode`` spun in a thread of its own: a snapshot for the web side, and its jobs.
+
+    The loop wakes ``spin_rate`` times a second, runs the queued jobs, takes every sample that
+    is there (DDS kept the newest of each stream) and sleeps again; while a service call is in
+    flight it waits on the node instead, so answers come at once.
+    """
+
+    def __init__(self, context: Context, node: ConsoleNode, spin_rate: float = 30.0) -> None:
+        self.context, self.node = context, node
+        self.period = 1.0 / spin_rate
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(node)
+        self._jobs: queue.SimpleQueue[Callable[[], None]] = queue.SimpleQueue()
+        self._calls: list[_Call] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name='console-ros', daemon=True)
+        self._next_graph_look = 0.0
+        self._next_parameter_fetch: dict[str, float] = {n: 0.0 for n in GRAPH_NODES}
+        self.spins = 0
+        self.watched_until = 0.0
+        """Until when (monotonic s) the web side wants a snapshot after every wake-up."""
+        self.latest: tuple[float, dict[str, Any]] | None = None
+        """(when, snapshot): the newest snapshot, made in this thread; the web side only reads
+        the reference, so a page never waits for the ROS thread."""
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        self.executor.remove_node(self.node)
+        self.executor.shutdown()
+
+    # -- the ROS thread -------------------------------------------------------------------------
+    def _run(self) -> None:
+        events = self.node.latest.events
+        while not self._stop.is_set() and self.context.ok():
+            began = time.monotonic()
+            self._run_jobs()
+            try:
+                for _ in range(256):  # what came since the last wake-up, then sleep
+                    before = events[0]
+                    self.executor.spin_once(timeout_sec=0.0)
+                    if events[0] == before:
+                        break
+                while self._calls and not self._stop.is_set():
+                    self.executor.spin_once(timeout_sec=0.005)
+                    self._check_calls()
+                    self._run_jobs()
+                    if time.monotonic() - began > self.period:
+                        break
+                self._look_at_graph(began)
+                if began < self.watched_until:
+                    self.latest = (time.monotonic(), self.snapshot())
+            except Exception as exc:  # keep watching whatever a callback did
+                if not self.context.ok():
+                    break
+                self.node.get_logger().error(f'console spin failed: {exc!r}')
+            self.spins += 1
+            self._stop.wait(max(0.0, self.period - (time.monotonic() - began)))
+
+    def _run_jobs(self) -> None:
+        while True:
+            try:
+                job = self._jobs.get_nowait()
+            except queue.Empty:
+                return
+            job()
+
+    def _check_calls(self) -> None:
+        now = time.monotonic()
+        for call in list(self._calls):
+            if call.future.done():
+                self._calls.remove(call)
+                exc = call.future.exception()
+                if exc is not None:
+                    call.result.set_exception(exc)
+                else:
+                    call.result.set_result(call.future.result())
+            elif now > call.deadline:
+                self._calls.remove(call)
+                call.client.remove_pending_request(call.future)
+                call.result.set_exception(ConsoleError(
+                    f'{call.client.srv_name}: no answer within {CALL_TIMEOUT:g} s'))
+            elif now > call.resend_at:
+                call.client.remove_pending_request(call.future)
+                call.future = call.client.call_async(call.request)
+                call.resend_at = math.inf
+
+    def _look_at_graph(self, now: float) -> None:
+        """Once a second: which of the graph's nodes discovery sees; the parameters of those
+        whose values the console does not know yet."""
+        if now < self._next_graph_look:
+            return
+        self._next_graph_look = now + 1.0
+        node = self.node
+        ns = node.graph_namespace or '/'
+        self.node.graph_nodes = {name for name, namespace in node.get_node_names_and_namespaces()
+                                 if namespace == ns and name in GRAPH_NODES}
+        for name in GRAPH_NODES:
+            if (not node.parameters[name] and now >= self._next_parameter_fetch[name]
+                    and node.get_clients[name].service_is_ready()):
+                self._next_parameter_fetch[name] = now + 5.0
+                self._fetch_parameters(name)
+
+    def _fetch_parameters(self, name: str) -> None:
+        from exosuit_control.trials.tables import TABLES
+
+        names = [p.name for p in TABLES[name]]
+        result: concurrent.futures.Future[Any] = concurrent.futures.Future()
+
+        def fetched(f: concurrent.futures.Future[Any]) -> None:
+            if f.exception() is None:
+                values = f.result().values
+                self.node.parameters[name].update(
+                    {n: parameter_value_to_python(v) for n, v in zip(names, values)
+                     if v.type != 0})
+        result.add_done_callback(fetched)
+        self._calls.append(_Call(self.node.get_clients[name],
+                                 GetParameters.Request(names=names), result, resend=True))
+
+    # -- for the web side -----------------------------------------------------------------------
+    def watched_snapshot(self, max_age: float) -> dict[str, Any] | None:
+        """The newest snapshot if it is at most ``max_age`` old (s), else None; asks for one
+        after every wake-up for the next 2 s either way."""
+        self.watched_until = time.monotonic() + 2.0
+        latest = self.latest
+        if latest is None or time.monotonic() - latest[0] > max_age:
+            return None
+        return dict(latest[1])
+
+    def submit(self, job: Callable[[], Any]) -> concurrent.futures.Future[Any]:
+        """Run ``job`` in the ROS thread; its result (or exception)."""
+        done: concurrent.futures.Future[Any] = concurrent.futures.Future()
+
+        def run() -> None:
+            try:
+                done.set_result(job())
+            except Exception as exc:
+                done.set_exception(exc)
+        self._jobs.put(run)
+        return done
+
+    def _call(self, client: Any, request: Any, resend: bool) -> concurrent.futures.Future[Any]:
+        result: concurrent.futures.Future[Any] = concurrent.futures.Future()
+
+        def start() -> None:
+            if not client.service_is_ready():
+                result.set_exception(ConsoleError(
+                    f'{client.srv_name} is not available (is the node running?)'))
+                return
+            self._calls.append(_Call(client, request, result, resend))
+        self._jobs.put(start)
+        return result
+
+    def set_parameter(self, node: str, name: str, value: Any) -> concurrent.futures.Future[Any]:
+        """``ros2 param set <ns>/node name value``: the future's result is the node's
+        ``SetParametersResult`` (successful, reason)."""
+        if node not in self.node.set_clients:
+            raise ConsoleError(f'no node {node!r} in this graph: one of {", ".join(GRAPH_NODES)}')
+        request = SetParameters.Request(parameters=[typed(node, name, value).to_parameter_msg()])
+        return self._call(self.node.set_clients[node], request, resend=True)
+
+    def change_state(self, node: str, transition: str) -> concurrent.futures.Future[Any]:
+        """``ros2 lifecycle set <ns>/node transition``: the result's ``success``."""
+        if node not in self.node.change_clients:
+            raise ConsoleError(f'{node!r} has no lifecycle: only {", ".join(MANAGED_NODES)}')
+        request = ChangeState.Request(transition=Transition(label=transition))
+        return self._call(self.node.change_clients[node], request, resend=False)
+
+    def get_state(self, node: str) -> concurrent.futures.Future[Any]:
+        return self._call(self.node.state_clients[node], GetState.Request(), resend=True)
+
+    def snapshot(self) -> dict[str, Any]:
+        """What the page shows, now: the newest sample of every stream (sim seconds), every
+        node's report and liveness, the parameters, the loop's health."""
+        node, rec = self.node, self.node.latest
+        samples: dict[str, Any] = {}
+
+        def put(key: str, latest: Latest, value: Any) -> None:
+            if latest.stamp is not None:
+                samples[key] = [latest.stamp * 1e-9, value]
+
+        j = rec.joints
+        if j.value is not None:
+            put('theta', j, j.value.angle)
+            put('tau_a', j, j.value.assist_torque)
+            put('tau_m', j, j.value.motor_torque)
+        if rec.reference.value is not None:
+            put('theta_ref', rec.reference, rec.reference.value)
+        if rec.human_torque.value is not None:
+            put('tau_h', rec.human_torque, rec.human_torque.value)
+        est = rec.estimates.value
+        if est is not None:
+            put('sigma_hat', rec.estimates, est[2])
+            put('inertia_hat', rec.estimates, est[0])
+            put('damping_hat', rec.estimates, est[1])
+            put('prediction_error', rec.estimates, est[3])
+            if est[4] >= 0.0:
+                put('excitation', rec.estimates, est[4])
+        if rec.energy.value is not None:
+            put('energy', rec.energy, rec.energy.value[0])
+            put('power', rec.energy, rec.energy.value[1])
+        if rec.assist.value is not None:
+            put('tau_a_cmd', rec.assist, rec.assist.value)
+        if rec.motor.value is not None:
+            put('tau_m_cmd', rec.motor, rec.motor.value)
+        sigma = true_sigma(node.parameters['arm_plant'],
+                           None if j.stamp is None else j.stamp * 1e-9)
+        if sigma is not None and j.stamp is not None:
+            samples['sigma'] = [j.stamp * 1e-9, sigma]
+        now = time.monotonic()
+        nodes = {}
+        for name in sorted(set(rec.diagnostics) | set(GRAPH_NODES)):
+            values = rec.diagnostics.get(name, {})
+            heard = rec.heard.get(name)
+            nodes[name] = {
+                'level': rec.levels.get(name),
+                'message': values.get('_message', ''),
+                'values': {k: v for k, v in values.items() if not k.startswith('_')},
+                'age': None if heard is None else round(now - heard, 2),
+                'alive': heard is not None and now - heard < ALIVE_WITHIN,
+                'discovered': name in node.graph_nodes,
+            }
+        plant = rec.diagnostics.get('arm_plant', {})
+        cable = rec.diagnostics.get('cable_transmission', {})
+        loop: dict[str, Any] = {key: plant.get(key) for key in (
+            'step', 'steps', 'finished', 'missed_commands', 'stale_commands', 'refused_commands',
+            'skipped_ticks', 'lockstep_steps_per_s')}
+        step, missed = _int(plant.get('step')), _int(plant.get('missed_commands'))
+        if step:
+            loop['on_time_share'] = 1.0 - (missed or 0) / step
+        loop['timing'] = node.parameters['arm_plant'].get('timing')
+        return {
+            'namespace': node.graph_namespace or '/',
+            'samples': samples,
+            'nodes': nodes,
+            'loop': loop,
+            'stop': cable.get('estop') == 'true'
+            or node.parameters['cable_transmission'].get('estop') is True,
+            'stop_reported': cable.get('estop'),
+            'parameters': {n: dict(v) for n, v in node.parameters.items()},
+        }
+
+
+def _int(text: str | None) -> int | None:
+    try:
+        return int(text) if text is not None else None
+    except ValueError:
+        return None
+
+
+def true_sigma(plant: dict[str, Any], time_s: float | None) -> float | None:
+    """σ of the simulated plant (``ArmParams.sigma``) from its parameters, the payload step
+    included; None until they are known (a real suit has no such parameters)."""
+    try:
+        payload = float(plant['payload_mass'])
+        at = float(plant.get('payload_step_time', -1.0))
+        if at >= 0.0 and time_s is not None and time_s >= at:
+            payload = float(plant['payload_step_mass'])
+        return ArmParams(forearm_mass=float(plant['forearm_mass']),
+                         forearm_length=float(plant['forearm_length']),
+                         com_distance=float(plant['com_distance']),
+                         wrist_distance=float(plant['wrist_distance']),
+                         payload_mass=payload).sigma
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def typed(node: str, name: str, value: Any) -> Parameter:
+    """``value`` as the parameter type the node's table gives ``name`` (a JSON number for a
+    double is a double, as ``ros2 param set`` makes it); anything else as it comes, for the
+    node to refuse with its reason."""
+    from exosuit_control.trials.tables import TABLES
+
+    row = next((p for p in TABLES.get(node, ()) if p.name == name), None)
+    if (row is not None and isinstance(row.default, float) and isinstance(value, int)
+            and not isinstance(value, bool)):
+        value = float(value)
+    if isinstance(value, (bool, int, float, str)):
+        return Parameter(name, value=value)
+    raise ConsoleError(f'{name}: a value must be a bool, a number or a string, got '
+                       f'{type(value).__name__}')
