@@ -8,7 +8,7 @@ is stopped whatever happens: Ctrl-C, SIGTERM, an error, a node that dies.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 import contextlib
 from dataclasses import dataclass, replace
 import json
@@ -83,8 +83,13 @@ class LiveTrial:
     """
 
     def __init__(self, config: TrialConfig, bag: Path | str | None = None,
-                 storage: str = 'mcap', domain: int | None = None) -> None:
+                 storage: str = 'mcap', domain: int | None = None,
+                 console: Mapping[str, ParameterValue] | None = None) -> None:
         self.config = config
+        self.console = None if console is None else dict(console)
+        """With it, an operator console (``exosuit_console``) starts beside the graph with
+        these parameters (``port`` etc.); ``console_url`` is then its URL with the token."""
+        self.console_url: str | None = None
         self.domain = domain
         """The ROS domain to run on; None: a free one (``graph.isolated_domain``)."""
         self.bag_path = Path(bag) if bag is not None else None
@@ -129,6 +134,8 @@ class LiveTrial:
             parameters = node_parameters(self.config, recorder=self.bag_path is not None)
             for group in self.processes:
                 self.graph.start_group({name: parameters[name] for name in group})
+            if self.console is not None:
+                self._start_console()
             self.context = stack.enter_context(ros_context(domain))
             stack.callback(self._destroy_nodes)
             for name in (NODES if self.in_process else ()):
@@ -151,6 +158,26 @@ class LiveTrial:
 
     def __exit__(self, *exc: object) -> None:
         self._stack.close()
+
+    CONSOLE_NICE = 5
+    """The console's process runs this much nicer than the graph's: the loop wins the CPU."""
+
+    def _start_console(self) -> None:
+        """``exosuit_console`` in the graph's domain and namespace, stopped with it; waits until
+        it serves and keeps its URL (with the token) in ``console_url``."""
+        url_file = self.graph.workdir / 'console.url'
+        self.graph.start('exosuit_console', {**(self.console or {}), 'url_file': str(url_file)},
+                         node_args=['--nice', str(self.CONSOLE_NICE)])
+        deadline = time.monotonic() + 60.0
+        while not (url_file.is_file() and url_file.read_text().strip()):
+            proc = self.graph.processes[-1]
+            if not proc.alive():
+                raise TrialError(f'exosuit_console exited with status {proc.popen.returncode}:'
+                                 f'\n{proc.log_tail()}')
+            if time.monotonic() > deadline:
+                raise TrialError('timed out waiting for exosuit_console to serve')
+            time.sleep(0.05)
+        self.console_url = url_file.read_text().strip()
 
     def _destroy_nodes(self) -> None:
         for node in self.nodes:
@@ -302,9 +329,17 @@ def recorder_parameters(config: TrialConfig, bag: Path,
 
 
 def record_trial(config: TrialConfig, bag: Path | str | None = None,
-                 storage: str = 'mcap', domain: int | None = None) -> TrialResult:
-    """Run one trial through the node graph (recording it into ``bag``); summary and data."""
-    with LiveTrial(config, bag, storage, domain) as trial:
+                 storage: str = 'mcap', domain: int | None = None,
+                 console: Mapping[str, ParameterValue] | None = None,
+                 announce: Callable[[str], object] = print) -> TrialResult:
+    """Run one trial through the node graph (recording it into ``bag``); summary and data.
+
+    With ``console`` (its parameters), an operator console watches it; its URL with the token
+    is ``announce``d before the trial starts."""
+    with LiveTrial(config, bag, storage, domain, console) as trial:
+        if trial.console_url is not None:
+            announce(f'console: {trial.console_url}  (the token in it steers the suit; '
+                     'the page without it is read-only)')
         trial.start()
         trial.wait_finished()
         if bag is not None:
@@ -318,9 +353,10 @@ def record_trial(config: TrialConfig, bag: Path | str | None = None,
 
 
 def run_trial(config: TrialConfig, bag: Path | str | None = None,
-              storage: str = 'mcap', domain: int | None = None) -> TrialSummary:
+              storage: str = 'mcap', domain: int | None = None,
+              console: Mapping[str, ParameterValue] | None = None) -> TrialSummary:
     """Run one trial through the node graph; return its summary."""
-    return record_trial(config, bag, storage, domain).summary
+    return record_trial(config, bag, storage, domain, console).summary
 
 
 def compare(base: TrialConfig, log: Callable[[str], object] = print,

@@ -81,6 +81,11 @@ def build_parser() -> argparse.ArgumentParser:
                         '(with --compare: one bag per controller in it)')
     parser.add_argument('--storage', choices=STORAGES, default='mcap',
                         help='bag storage plugin (default: %(default)s)')
+    parser.add_argument('--console', action='store_true',
+                        help='start an operator console (exosuit_console, docs/console.md) '
+                        'beside the trial and print its URL with the token')
+    parser.add_argument('--console-port', type=int, default=8080, metavar='PORT',
+                        help='its port on 127.0.0.1; 0 picks a free one (default: %(default)s)')
     return parser
 
 
@@ -114,6 +119,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if taken:
             parser.error(f'argument --bag: {", ".join(taken)} exists; a bag is never '
                          'overwritten: choose another path or delete it')
+    if args.console and args.compare:
+        parser.error('argument --console: not with --compare (one console, one graph)')
+    if not 0 <= args.console_port <= 65535:
+        parser.error(f'argument --console-port: must be within [0, 65535], got '
+                     f'{args.console_port}')
+    console = {'port': args.console_port} if args.console else None
     interrupts.install()
 
     def work() -> TrialSummary | Comparison:
@@ -123,7 +134,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             comparison = compare(config, bag_dir=args.bag, storage=args.storage, domain=domain)
             print(format_comparison(comparison))
             return comparison
-        summary = run_trial(config, bag=args.bag, storage=args.storage, domain=domain)
+        summary = run_trial(config, bag=args.bag, storage=args.storage, domain=domain,
+                            console=console)
         print(format_trial(summary))
         if summary.run is not None and summary.run.bag is not None:
             print(format_bag(summary.run.bag))
