@@ -54,6 +54,9 @@ ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error', 'excitation
 """/agc/estimate's entries (``agc_controller.ESTIMATE_NAMES``)."""
 ALIVE_WITHIN = 3.0
 """A node whose report is older than this (s; they report at 1 Hz) is shown as silent."""
+DISCOVERY_WAIT = 5.0
+"""Wall seconds a request waits for its service to be discovered (a console just started)
+before the console says it is not there."""
 CALL_TIMEOUT = 5.0
 """Wall seconds a service call may take before the console says it timed out."""
 RESEND_AFTER = 2.0
@@ -217,6 +220,9 @@ class Bridge:
         self.executor.add_node(node)
         self._jobs: queue.SimpleQueue[Callable[[], None]] = queue.SimpleQueue()
         self._calls: list[_Call] = []
+        self._waiting: list[tuple[Any, Any, concurrent.futures.Future[Any], bool, float]] = []
+        """Requests for a service discovery has not shown yet: (client, request, result,
+        resend, until when to wait)."""
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='console-ros', daemon=True)
         self._next_graph_look = 0.0
@@ -249,7 +255,7 @@ class Bridge:
                     self.executor.spin_once(timeout_sec=0.0)
                     if events[0] == before:
                         break
-                while self._calls and not self._stop.is_set():
+                while (self._calls or self._waiting) and not self._stop.is_set():
                     self.executor.spin_once(timeout_sec=0.005)
                     self._check_calls()
                     self._run_jobs()
@@ -275,6 +281,15 @@ class Bridge:
 
     def _check_calls(self) -> None:
         now = time.monotonic()
+        for waiting in list(self._waiting):
+            client, request, result, resend, deadline = waiting
+            if client.service_is_ready():
+                self._waiting.remove(waiting)
+                self._calls.append(_Call(client, request, result, resend))
+            elif now > deadline:
+                self._waiting.remove(waiting)
+                result.set_exception(ConsoleError(
+                    f'{client.srv_name} is not available (is the node running?)'))
         for call in list(self._calls):
             if call.future.done():
                 self._calls.remove(call)
@@ -351,11 +366,8 @@ class Bridge:
         result: concurrent.futures.Future[Any] = concurrent.futures.Future()
 
         def start() -> None:
-            if not client.service_is_ready():
-                result.set_exception(ConsoleError(
-                    f'{client.srv_name} is not available (is the node running?)'))
-                return
-            self._calls.append(_Call(client, request, result, resend))
+            self._waiting.append((client, request, result, resend,
+                                  time.monotonic() + DISCOVERY_WAIT))
         self._jobs.put(start)
         return result
 
