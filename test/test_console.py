@@ -1,0 +1,434 @@
+"""The operator console in a real browser: headless Chromium on a running lockstep trial.
+
+Debian's ``chromium`` and ``chromium-driver`` (``.ci/run`` installs them) through selenium. The
+page must show the trial's values live (checked against the trial's summary), steer the nodes
+through their own parameter services (the nodes' parameters change; a refusal's reason is
+shown), and its STOP must hold ``/motor_torque_cmd`` at zero until released. Without the token,
+from another origin, or from a stale page, nothing may be changed.
+
+``EXOSUIT_WRITE_FIGURES=1`` writes the screenshots into docs/figures/ (the README shows them).
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Callable, Iterator
+import concurrent.futures
+import contextlib
+import json
+import os
+from pathlib import Path
+import queue
+import shutil
+import signal
+import tempfile
+import threading
+import time
+from typing import Any
+import urllib.error
+import urllib.request
+
+from geometry_msgs.msg import WrenchStamped
+import pytest
+from rclpy.node import Node
+from rclpy.parameter_client import AsyncParameterClient
+
+from exosuit_control.control.supervision import WatchdogSettings
+from exosuit_control.ros import qos
+from exosuit_control.ros.conversions import stamp_to_ns
+from exosuit_control.trials.config import TrialConfig
+from exosuit_control.trials.live import LiveTrial
+from exosuit_control.trials.summary import summarise
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = Path('/usr/bin/chromium')
+CHROMEDRIVER = Path('/usr/bin/chromedriver')
+CHROMIUM_FLAGS = ('--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
+                  '--no-first-run', '--disable-background-networking',
+                  '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage',
+                  '--window-size=1500,1250')
+"""Without the background-networking flags Chromium stalls on the closed network."""
+DURATION = 30.0
+"""Sim seconds of the trial: long enough that it still runs after every control was tried."""
+
+
+def chromium_or_fail() -> None:
+    """The browser test needs Debian's chromium and chromium-driver; in CI their absence fails."""
+    if CHROMIUM.exists() and CHROMEDRIVER.exists():
+        return
+    reason = (f'{CHROMIUM} and {CHROMEDRIVER} are needed (apt-get install chromium '
+              'chromium-driver; .ci/run installs them)')
+    if os.environ.get('CI') == 'true':
+        pytest.fail(reason, pytrace=False)
+    pytest.skip(reason)
+
+
+@contextlib.contextmanager
+def chromium() -> Iterator[Any]:
+    """A headless Chromium under chromedriver, with a fresh profile; quit afterwards."""
+    chromium_or_fail()
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    profile = tempfile.mkdtemp(prefix='exosuit-chromium-')
+    options = webdriver.ChromeOptions()
+    options.binary_location = str(CHROMIUM)
+    for flag in (*CHROMIUM_FLAGS, f'--user-data-dir={profile}'):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(executable_path=str(CHROMEDRIVER)),
+                              options=options)
+    driver.set_script_timeout(60)
+    driver.set_page_load_timeout(120)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+class Probe(Node):
+    """What the test itself sees of the graph: every motor command, and the nodes' parameters
+    through their own services (not through the console)."""
+
+    def __init__(self, context: Any, namespace: str = '') -> None:
+        super().__init__('console_test_probe', context=context, namespace=namespace or None)
+        self.commands: list[tuple[int, float]] = []
+        self.create_subscription(WrenchStamped, 'motor_torque_cmd', self._on_command,
+                                 qos.COMMAND)
+        self.clients_ = {n: AsyncParameterClient(self, n)
+                         for n in ('arm_plant', 'agc_controller', 'cable_transmission')}
+
+    def _on_command(self, msg: WrenchStamped) -> None:
+        self.commands.append((stamp_to_ns(msg.header.stamp), msg.wrench.torque.z))
+
+
+class Spinner:
+    """The trial's executor spun in a thread while the browser is driven from the test's; jobs
+    (service calls) run in that thread."""
+
+    def __init__(self, trial: LiveTrial) -> None:
+        self.trial = trial
+        self.jobs: queue.SimpleQueue[Callable[[], None]] = queue.SimpleQueue()
+        self.done = threading.Event()
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _condition(self) -> bool:
+        while not self.jobs.empty():
+            self.jobs.get()()
+        return self.done.is_set()
+
+    def _run(self) -> None:
+        try:
+            self.trial.spin_until(self._condition, 'the browser test', timeout=900)
+        except BaseException as exc:  # reported by the test thread
+            self.error = exc
+
+    def __enter__(self) -> Spinner:
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.done.set()
+        self.thread.join(timeout=30)
+
+    def call(self, job: Callable[[], Any], timeout: float = 10.0) -> Any:
+        """``job()`` in the spinning thread; an rclpy future it returns is waited for."""
+        result: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        self.jobs.put(lambda: result.set_result(job()))
+        value = result.result(timeout=timeout)
+        if hasattr(value, 'done') and hasattr(value, 'result'):  # an rclpy future
+            deadline = time.monotonic() + timeout
+            while not value.done():
+                assert self.error is None, self.error
+                assert time.monotonic() < deadline, 'no answer from a parameter service'
+                time.sleep(0.01)
+            value = value.result()
+        return value
+
+
+def parameter(spinner: Spinner, probe: Probe, node: str, name: str) -> Any:
+    response = spinner.call(lambda: probe.clients_[node].get_parameters([name]))
+    from rclpy.parameter import parameter_value_to_python
+    return parameter_value_to_python(response.values[0])
+
+
+def wait_for(condition: Callable[[], Any], what: str, timeout: float = 30.0) -> Any:
+    deadline = time.monotonic() + timeout
+    while True:
+        value = condition()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            pytest.fail(f'timed out after {timeout} s waiting for {what}')
+        time.sleep(0.05)
+
+
+def request(url: str, body: dict[str, Any] | None = None,
+            headers: dict[str, str] | None = None) -> tuple[int, dict[str, Any]]:
+    """POST ``body`` (JSON) to ``url``; (status, JSON answer)."""
+    req = urllib.request.Request(url, data=json.dumps(body or {}).encode(), method='POST',
+                                 headers={'Content-Type': 'application/json', **(headers or {})})
+    try:
+        with urllib.request.urlopen(req, timeout=10) as answer:
+            return answer.status, json.loads(answer.read())
+    except urllib.error.HTTPError as error:
+        return error.code, json.loads(error.read() or b'{}')
+
+
+def websocket_status(url: str, origin: str) -> int:
+    """The HTTP status a WebSocket handshake from ``origin`` gets (101: accepted)."""
+    import aiohttp
+
+    async def connect() -> int:
+        async with aiohttp.ClientSession() as session:
+            try:
+                async with session.ws_connect(url, origin=origin) as ws:
+                    await ws.close()
+                    return 101
+            except aiohttp.WSServerHandshakeError as error:
+                return error.status
+    return asyncio.run(connect())
+
+
+def text(driver: Any, element_id: str) -> str:
+    return str(driver.find_element('id', element_id).text)
+
+
+def value_of(driver: Any, key: str) -> tuple[float, float] | None:
+    """(stamp s, value) the page shows for ``key`` (its full-precision data attributes)."""
+    got = driver.execute_script(
+        'const c = document.getElementById(arguments[0]);'
+        'return c && c.dataset.value ? [c.dataset.stamp, c.dataset.value] : null;', f'v-{key}')
+    return None if got is None else (float(got[0]), float(got[1]))
+
+
+def click_and_wait(driver: Any, button: str, expect: str, timeout: float = 30.0) -> str:
+    """Click ``button``; the control result the page shows once it starts with ``expect``."""
+    before = text(driver, 'result')
+    driver.find_element('id', button).click()
+    return wait_for(lambda: (t := text(driver, 'result')) != before and t.startswith(expect)
+                    and t, f'the page to show {expect!r} (shows {text(driver, "result")!r})',
+                    timeout)
+
+
+def type_into(driver: Any, element_id: str, value: str) -> None:
+    field = driver.find_element('id', element_id)
+    field.clear()
+    field.send_keys(value)
+
+
+def screenshot(driver: Any, name: str, tmp_path: Path) -> None:
+    path = tmp_path / name
+    driver.save_screenshot(str(path))
+    assert path.stat().st_size > 10_000
+    if os.environ.get('EXOSUIT_WRITE_FIGURES') == '1':
+        shutil.copy(path, ROOT / 'docs' / 'figures' / name)
+
+
+def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
+    config = TrialConfig(controller='agc', payload_kg=3.0, duration_s=DURATION)
+    with chromium() as driver, LiveTrial(config, console={'port': 0}) as trial:
+        url = trial.console_url
+        assert url is not None and url.startswith('http://127.0.0.1:') and '?token=' in url
+        base = url.split('?')[0]
+        token = url.split('?token=')[1]
+        probe = Probe(trial.context)
+        trial.executor.add_node(probe)
+        trial.spin_until(trial.observer.connected, 'the graph to connect')
+
+        # The page with the token: live, in control; the token leaves the address bar.
+        driver.get(url)
+        wait_for(lambda: text(driver, 'access') == 'control', 'the page to take control')
+        assert 'token' not in driver.current_url
+        with Spinner(trial) as spinner:
+            # Started from the page (the plant waits with autostart false until then).
+            assert click_and_wait(driver, 'trial-start', 'start trial').startswith(
+                'start trial: done')
+            wait_for(lambda: (v := value_of(driver, 'theta')) and v[0] > 0.5,
+                     'the page to plot the running trial')
+            # Live: new frames keep coming and the plots grow (the rate is the bench's to
+            # measure: bench/console.py, docs/performance.md).
+            frames = int(driver.execute_script('return document.body.dataset.frames'))
+            points = driver.execute_script(
+                "return document.getElementById('plot-angle').data[0].x.length")
+            wait_for(lambda: int(driver.execute_script('return document.body.dataset.frames'))
+                     > frames + 50 and driver.execute_script(
+                         "return document.getElementById('plot-angle').data[0].x.length")
+                     > points + 20, 'the page to go on updating')
+            for key in ('theta', 'theta_ref', 'tau_h', 'tau_a', 'tau_m', 'tau_m_cmd',
+                        'sigma_hat', 'sigma', 'power', 'energy'):
+                assert value_of(driver, key) is not None, key
+            for node in ('arm_plant', 'agc_controller', 'cable_transmission',
+                         'metabolic_monitor'):
+                row = driver.find_element('id', f'node-{node}')
+                assert 'yes' in row.text, row.text
+
+            # The payload and a gain, through the page: the nodes' own parameters change.
+            type_into(driver, 'payload', '5')
+            assert click_and_wait(driver, 'set-payload', 'set arm_plant payload_mass').endswith(
+                'done')
+            assert parameter(spinner, probe, 'arm_plant', 'payload_mass') == 5.0
+            from selenium.webdriver.support.ui import Select
+            Select(driver.find_element('id', 'any-node')).select_by_value('agc_controller')
+            Select(driver.find_element('id', 'any-name')).select_by_value(
+                'estimator.gain_weight')
+            type_into(driver, 'any-value', '0.1')
+            assert click_and_wait(driver, 'set-any', 'set agc_controller').endswith('done')
+            assert parameter(spinner, probe, 'agc_controller', 'estimator.gain_weight') == 0.1
+            # An invalid value: the node's reason on the page, nothing changed.
+            type_into(driver, 'payload', '30')
+            shown = click_and_wait(driver, 'set-payload', 'set arm_plant payload_mass')
+            assert 'refused' in shown and 'payload_mass must be within [0, 25] kg, got 30.0' \
+                in shown, shown
+            assert parameter(spinner, probe, 'arm_plant', 'payload_mass') == 5.0
+            assert 'refused' in driver.find_element('id', 'log').text
+            screenshot(driver, 'console.png', tmp_path)
+
+            # STOP: zero from the sample after the newest the cable had when it latched, and
+            # held past the watchdog's recovery time (a fault's zero would have ended there).
+            assert probe.commands and any(t > 0.0 for _, t in probe.commands[-50:])
+            assert click_and_wait(driver, 'stop', 'STOP').startswith('STOP: done')
+            report = wait_for(lambda: (s := trial.status('cable_transmission')).get('estop')
+                              == 'true' and 'estop_after_stamp' in s and s,
+                              'the cable to report STOP')
+            after = int(report['estop_after_stamp'])
+            hold = after + (WatchdogSettings.recovery_steps + 200) * config.dt_ns
+            wait_for(lambda: probe.commands[-1][0] >= hold,
+                     'the loop to run on, stopped, past the recovery time', timeout=120)
+            held = [t for stamp, t in probe.commands if stamp > after]
+            assert held and all(t == 0.0 for t in held), [t for t in held if t != 0.0][:10]
+            wait_for(lambda: text(driver, 'stop-state') == 'STOP LATCHED',
+                     'the page to show STOP')
+            assert parameter(spinner, probe, 'cable_transmission', 'estop') is True
+            wait_for(lambda: 'STOP latched' in driver.find_element(
+                'id', 'node-cable_transmission').text, 'the page to show the cable stopped')
+            screenshot(driver, 'console-stop.png', tmp_path)
+
+            # Without the token, from another origin or a stale page: refused, nothing changes.
+            status, answer = request(f'{base}api/release')
+            assert status == 403 and 'token' in answer['reason']
+            auth = {'Authorization': f'Bearer {token}'}
+            status, answer = request(f'{base}api/release',
+                                     headers={**auth, 'Origin': 'http://evil.example'})
+            assert status == 403 and 'origin' in answer['reason']
+            status, _ = request(f'{base}api/release',
+                                headers={**auth, 'Host': 'evil.example:80'})
+            assert status == 403
+            status, answer = request(f'{base}api/param', {'node': 'arm_plant',
+                                                          'name': 'payload_mass', 'value': 1.0},
+                                     headers={**auth, 'X-Console-Id': 'an-earlier-console'})
+            assert status == 409 and 'earlier console' in answer['reason']
+            _, session = request(f'{base}api/session', headers=auth)
+            page = {**auth, 'X-Console-Session': session['session']}
+            assert request(f'{base}api/param', {'node': 'arm_plant', 'name': 'payload_mass',
+                                                'value': 5.0},
+                           headers={**page, 'X-Console-Seq': '7'})[0] == 200
+            status, answer = request(f'{base}api/param', {'node': 'arm_plant',
+                                                          'name': 'payload_mass', 'value': 1.0},
+                                     headers={**page, 'X-Console-Seq': '7'})
+            assert status == 409 and 'stale' in answer['reason']
+            assert websocket_status(f'{base}ws', 'http://evil.example') == 403
+            assert websocket_status(f'{base}ws', base.rstrip('/')) == 101
+            assert parameter(spinner, probe, 'arm_plant', 'payload_mass') == 5.0
+            assert parameter(spinner, probe, 'cable_transmission', 'estop') is True
+            assert all(t == 0.0 for stamp, t in probe.commands if stamp > after)
+
+            # Released on purpose (the page asks first): torque comes back.
+            released_at = len(probe.commands)
+            before = text(driver, 'result')
+            driver.find_element('id', 'release').click()
+            driver.switch_to.alert.accept()
+            wait_for(lambda: text(driver, 'result') != before, 'the release to be answered')
+            assert text(driver, 'result').startswith('release STOP: done')
+            wait_for(lambda: any(t > 0.0 for _, t in probe.commands[released_at:]),
+                     'torque to resume after the release (if the trial ended first, make '
+                     'DURATION longer)', timeout=120)
+            assert spinner.error is None, spinner.error
+        trial.wait_finished()
+        summary = summarise(config, trial.recording)
+        # The page's last values are the trial's last: those of its summary.
+        final = config.steps * config.dt_ns * 1e-9
+        wait_for(lambda: (v := value_of(driver, 'energy')) and v[0] == pytest.approx(final),
+                 'the page to show the last sample')
+        wait_for(lambda: (v := value_of(driver, 'sigma_hat')) and v[0] == pytest.approx(final),
+                 'the page to show the last estimate')
+        assert value_of(driver, 'energy')[1] == pytest.approx(summary.metabolic_energy_j,
+                                                              rel=1e-12)
+        assert value_of(driver, 'sigma_hat')[1] == pytest.approx(summary.sigma_hat_final,
+                                                                 rel=1e-12)
+        logs = driver.get_log('browser') if hasattr(driver, 'get_log') else []
+        assert not [entry for entry in logs if entry.get('level') == 'SEVERE'
+                    and 'favicon' not in entry.get('message', '')], logs
+        trial.stop()
+
+
+def start_console(trial: LiveTrial, name: str) -> tuple[Any, str, str]:
+    """Another console on the trial's graph: (its process, base URL, token)."""
+    url_file = trial.graph.workdir / f'{name}.url'
+    proc = trial.graph.start('exosuit_console', {'port': 0, 'url_file': str(url_file)})
+    trial.spin_until(lambda: url_file.is_file() and bool(url_file.read_text().strip()),
+                     f'{name} to serve')
+    url = url_file.read_text().strip()
+    return proc, url.split('?')[0], url.split('?token=')[1]
+
+
+def test_a_console_that_dies_leaves_the_suit_as_it_was():
+    """No dead-man: a console killed while the suit assists leaves it assisting (no trip, no
+    STOP, no missed step); one killed while STOP is latched leaves it latched, and only a
+    deliberate release (here ``ros2 param set``'s service) ends it."""
+    config = TrialConfig(controller='agc', payload_kg=3.0, duration_s=30.0)
+    with LiveTrial(config, console={'port': 0}) as trial:
+        probe = Probe(trial.context)
+        trial.executor.add_node(probe)
+        trial.start()
+        cable = lambda: trial.status('cable_transmission')  # noqa: E731
+        trial.spin_until(lambda: len(probe.commands) > 500 and 'watchdog_trips' in cable(),
+                         'the trial to run')
+        trips = cable()['watchdog_trips']
+        first = next(p for p in trial.graph.processes if p.name == 'exosuit_console')
+        trial.may_exit.add(first.name)
+        first.signal(signal.SIGKILL)
+        trial.spin_until(lambda: not first.alive(), 'the console to die')
+        killed_at, killed_ns = probe.commands[-1][0], time.time_ns()
+        # Reports made after the loop went on 500 steps past the console's death.
+        trial.spin_until(lambda: probe.commands[-1][0] > killed_at + 500 * config.dt_ns
+                         and int(cable()['_stamp']) > killed_ns + 1_000_000_000
+                         and int(trial.status('arm_plant')['_stamp']) > killed_ns + 1_000_000_000,
+                         'the loop to go on and the nodes to report')
+        assert cable()['watchdog_trips'] == trips and cable()['estop'] == 'false'
+        assert cable()['_message'] == 'ok'
+        assert trial.status('arm_plant')['missed_commands'] == '0'
+
+        second, base, token = start_console(trial, 'exosuit_console_2')
+        trial.may_exit.add(second.name)
+        answer: dict[str, Any] = {}
+
+        def stop() -> None:  # the HTTP request from a thread: this one spins the graph
+            answer['stop'] = request(f'{base}api/stop',
+                                     headers={'Authorization': f'Bearer {token}'})
+        sender = threading.Thread(target=stop)
+        sender.start()
+        trial.spin_until(lambda: 'stop' in answer, 'the STOP to be answered')
+        sender.join()
+        assert answer['stop'][0] == 200 and answer['stop'][1]['ok'], answer
+        trial.spin_until(lambda: cable().get('estop') == 'true'
+                         and 'estop_after_stamp' in cable(), 'the cable to report STOP')
+        after = int(cable()['estop_after_stamp'])
+        second.signal(signal.SIGKILL)
+        trial.spin_until(lambda: not second.alive(), 'the second console to die')
+        trial.spin_until(lambda: probe.commands[-1][0]
+                         > after + (WatchdogSettings.recovery_steps + 300) * config.dt_ns,
+                         'the loop to go on, stopped')
+        assert all(t == 0.0 for stamp, t in probe.commands if stamp > after)
+        assert cable()['estop'] == 'true'
+
+        from rclpy.parameter import Parameter
+        future = probe.clients_['cable_transmission'].set_parameters(
+            [Parameter('estop', value=False)])
+        trial.spin_until(future.done, 'the release to be answered')
+        assert future.result().results[0].successful
+        released = len(probe.commands)
+        trial.spin_until(lambda: any(t > 0.0 for _, t in probe.commands[released:]),
+                         'torque to resume after the release')
+        trial.stop()
