@@ -168,14 +168,16 @@ class LiveTrial:
         url_file = self.graph.workdir / 'console.url'
         self.graph.start('exosuit_console', {**(self.console or {}), 'url_file': str(url_file)},
                          node_args=['--nice', str(self.CONSOLE_NICE)])
-        deadline = time.monotonic() + 60.0
+        # Generous: at nice 5 on a loaded machine its start-up (imports) can take a while.
+        deadline = time.monotonic() + 180.0
+        proc = self.graph.processes[-1]
         while not (url_file.is_file() and url_file.read_text().strip()):
-            proc = self.graph.processes[-1]
             if not proc.alive():
                 raise TrialError(f'exosuit_console exited with status {proc.popen.returncode}:'
                                  f'\n{proc.log_tail()}')
             if time.monotonic() > deadline:
-                raise TrialError('timed out waiting for exosuit_console to serve')
+                raise TrialError('timed out waiting for exosuit_console to serve:\n'
+                                 f'{proc.log_tail()}')
             time.sleep(0.05)
         self.console_url = url_file.read_text().strip()
 

@@ -3,7 +3,7 @@
 // services. Written for this project; see docs/console.md.
 'use strict';
 
-const WINDOW = 500;  // points kept per trace (20 s of updates at 25 Hz)
+const WINDOW = 400;  // points kept per trace (20 s of updates at 20 Hz)
 const state = {
   token: null, session: null, console: null, seq: 0, stale: false,
   last: {}, tables: {}, frames: 0, excitationSeen: false, params: {},
@@ -177,33 +177,37 @@ async function openSession() {
 }
 
 // -- plots ----------------------------------------------------------------------------------
-const PLOTS = {
-  'plot-angle': { title: 'elbow angle (rad)', traces: [['theta', 'θ'], ['theta_ref', 'θʳ']] },
-  'plot-torque': { title: 'torque (N·m)', traces: [['tau_h', 'τ_h'], ['tau_a', 'τ_a applied'],
-    ['tau_a_cmd', 'τ_a commanded'], ['tau_m_cmd', 'τ_m commanded (right axis)', 'y2'],
-    ['tau_m', 'τ_m applied (right axis)', 'y2']] },
-  'plot-sigma': { title: 'σ (kg·m)', traces: [['sigma_hat', 'σ̂'], ['sigma', 'σ (plant)']] },
-  'plot-metabolic': { title: 'metabolic', traces: [['power', 'power (W)'],
-    ['energy', 'energy (J, right axis)', 'y2']] },
-  'plot-excitation': { title: 'excitation (smallest eigenvalue of R̄)', traces: [['excitation', 'excitation']] },
-};
+// One figure, one time axis, one redraw per frame (each Plotly call redraws its whole figure:
+// five figures cost five times the drawing).
+const ROWS = [  // [y axis title, traces [key, name, axis]]
+  ['angle (rad)', [['theta', 'θ', 'y'], ['theta_ref', 'θʳ', 'y']]],
+  ['torque (N·m)', [['tau_h', 'τ_h', 'y2'], ['tau_a', 'τ_a applied', 'y2'],
+    ['tau_a_cmd', 'τ_a commanded', 'y2'], ['tau_m_cmd', 'τ_m commanded (right)', 'y3'],
+    ['tau_m', 'τ_m applied (right)', 'y3']]],
+  ['σ (kg·m)', [['sigma_hat', 'σ̂', 'y4'], ['sigma', 'σ (plant)', 'y4']]],
+  ['power (W)', [['power', 'metabolic power', 'y5'], ['energy', 'metabolic energy (J, right)', 'y6']]],
+  ['excitation', [['excitation', 'excitation', 'y7']]],
+];
+const TRACES = ROWS.flatMap(([, traces]) => traces);
 
 function makePlots() {
-  for (const [id, spec] of Object.entries(PLOTS)) {
-    const data = spec.traces.map(([, name, axis]) => ({
-      x: [], y: [], name, mode: 'lines', type: 'scatter', yaxis: axis || 'y' }));
-    const layout = {
-      title: { text: spec.title, font: { size: 13 } }, height: 220,
-      margin: { l: 50, r: 50, t: 30, b: 30 }, xaxis: { title: { text: 't (s)' } },
-      legend: { orientation: 'h', y: -0.25 }, uirevision: id,
-    };
-    layout.yaxis = { automargin: true, exponentformat: 'SI' };
-    if (spec.traces.some((t) => t[2] === 'y2')) {
-      layout.yaxis2 = { overlaying: 'y', side: 'right', automargin: true, exponentformat: 'SI' };
-    }
-    Plotly.newPlot(id, data, layout, { displayModeBar: false, responsive: true });
-  }
-  $('plot-excitation').style.display = 'none';
+  const data = TRACES.map(([, name, axis]) => ({
+    x: [], y: [], name, mode: 'lines', type: 'scatter', yaxis: axis, xaxis: 'x' }));
+  const n = ROWS.length, gap = 0.035, h = (1 - gap * (n - 1)) / n;
+  const domain = (row) => [1 - (row + 1) * h - row * gap, 1 - row * h - row * gap];
+  const axis = (title, row, extra) => ({ title: { text: title, font: { size: 11 } }, domain: domain(row),
+    anchor: 'x', ...extra });
+  const layout = {
+    height: 1000, margin: { l: 80, r: 70, t: 10, b: 40 }, uirevision: 'plots', hovermode: false,
+    legend: { orientation: 'h', y: -0.06, font: { size: 11 } },
+    xaxis: { title: { text: 't (s, the samples’ stamps)' }, anchor: 'y7' },
+    yaxis: axis('θ (rad)', 0), yaxis2: axis('τ (N·m)', 1),
+    yaxis3: axis('τ_m (N·m)', 1, { overlaying: 'y2', side: 'right' }),
+    yaxis4: axis('σ (kg·m)', 2), yaxis5: axis('power (W)', 3),
+    yaxis6: axis('energy (J)', 3, { overlaying: 'y5', side: 'right' }),
+    yaxis7: axis('excitation', 4),
+  };
+  Plotly.newPlot('plots', data, layout, { displayModeBar: false, responsive: true, staticPlot: true });
 }
 
 // Samples are queued as frames come and drawn once per animation frame: a busy browser draws
@@ -211,33 +215,24 @@ function makePlots() {
 const pending = {};
 
 function queueSamples(samples) {
-  for (const [id, spec] of Object.entries(PLOTS)) {
-    spec.traces.forEach(([key], i) => {
-      const s = samples[key];
-      if (!s || s[1] === null) return;
-      const seen = state.last[key];
-      if (seen && seen[0] === s[0] && seen[1] === s[1]) return;  // nothing new
-      const queue = (pending[id] = pending[id] || {});
-      (queue[i] = queue[i] || []).push(s);
-    });
-  }
-  if (samples.excitation && !state.excitationSeen) {
-    state.excitationSeen = true;
-    $('plot-excitation').style.display = '';
-  }
+  TRACES.forEach(([key], i) => {
+    const s = samples[key];
+    if (!s || s[1] === null) return;
+    const seen = state.last[key];
+    if (seen && seen[0] === s[0] && seen[1] === s[1]) return;  // nothing new
+    (pending[i] = pending[i] || []).push(s);
+  });
   for (const key of Object.keys(samples)) state.last[key] = samples[key];
 }
 
 function drawPlots() {
-  for (const [id, queue] of Object.entries(pending)) {
-    const which = Object.keys(queue).map(Number);
-    if (!which.length) continue;
-    Plotly.extendTraces(id, {
-      x: which.map((i) => queue[i].map((s) => s[0])),
-      y: which.map((i) => queue[i].map((s) => s[1])),
-    }, which, WINDOW);
-    delete pending[id];
-  }
+  const which = Object.keys(pending).map(Number);
+  if (!which.length) return;
+  Plotly.extendTraces('plots', {
+    x: which.map((i) => pending[i].map((s) => s[0])),
+    y: which.map((i) => pending[i].map((s) => s[1])),
+  }, which, WINDOW);
+  for (const i of which) delete pending[i];
 }
 
 const VALUES = [
@@ -266,11 +261,11 @@ function updateValues(samples) {
   for (const [key] of VALUES) {
     const s = samples[key];
     const cell = $(`v-${key}`);
-    if (!s || s[1] === null) { cell.textContent = '–'; cell.dataset.value = ''; continue; }
-    cell.textContent = Number(s[1]).toPrecision(5);
+    if (!s || s[1] === null) { setText(cell, '–'); cell.dataset.value = ''; continue; }
+    setText(cell, Number(s[1]).toPrecision(5));
     cell.dataset.value = String(s[1]);
     cell.dataset.stamp = String(s[0]);
-    $(`t-${key}`).textContent = `t = ${Number(s[0]).toFixed(3)} s`;
+    setText($(`t-${key}`), `t = ${Number(s[0]).toFixed(3)} s`);
   }
 }
 
@@ -292,21 +287,22 @@ function updateNodes(nodes) {
       body.append(tr);
     }
     const level = ['ok', 'warn', 'error', 'stale'][node.level ?? 3] || 'stale';
-    tr.className = node.alive ? level : 'silent';
-    tr.children[1].textContent = node.alive ? `yes (${node.age} s)` :
-      (node.age === null ? 'never heard' : `silent ${node.age} s`);
-    tr.children[2].textContent = node.message;
+    const kind = node.alive ? level : 'silent';
+    if (tr.className !== kind) tr.className = kind;
+    setText(tr.children[1], node.alive ? 'yes' :
+      (node.age === null ? 'never heard' : `silent ${Math.round(node.age)} s`));
+    setText(tr.children[2], node.message);
     const safety = SAFETY_KEYS.filter((k) => node.values[k] !== undefined && node.values[k] !== '0')
       .map((k) => `${k} ${node.values[k]}`);
     for (const [k, v] of Object.entries(node.values)) {
       if (k.startsWith('then ')) safety.push(`${k} ${v}`);
     }
-    tr.children[3].textContent = safety.join(', ');
+    setText(tr.children[3], safety.join(', '));
   }
 }
 
 function updateHeader(frame) {
-  $('namespace').textContent = frame.namespace;
+  setText($('namespace'), frame.namespace);
   const loop = frame.loop;
   const parts = [];
   if (loop.timing) parts.push(loop.timing);
@@ -315,15 +311,17 @@ function updateHeader(frame) {
   if (loop.missed_commands !== null && loop.missed_commands !== undefined) parts.push(`missed ${loop.missed_commands}`);
   if (loop.on_time_share !== undefined && loop.timing === 'realtime') parts.push(`on time ${(100 * loop.on_time_share).toFixed(2)} %`);
   if (loop.lockstep_steps_per_s) parts.push(`${loop.lockstep_steps_per_s} steps/s`);
-  $('loop').textContent = parts.join(' · ');
-  $('stop-state').textContent = frame.stop ? 'STOP LATCHED' : 'running';
+  setText($('loop'), parts.join(' · '));
+  setText($('stop-state'), frame.stop ? 'STOP LATCHED' : 'running');
   $('stop-state').className = 'badge ' + (frame.stop ? 'stopped' : 'running');
   document.body.classList.toggle('stopped', !!frame.stop);
   const rec = frame.recording;
-  $('recording').textContent = rec.running ? `recording into ${rec.path}` : (rec.path ? `last bag ${rec.path}` : '');
+  setText($('recording'), rec.running ? `recording into ${rec.path}` : (rec.path ? `last bag ${rec.path}` : ''));
   const params = frame.parameters;
   const mode = (params.agc_controller || {}).mode;
-  document.querySelectorAll('input[name=mode]').forEach((r) => { r.checked = r.value === mode; });
+  document.querySelectorAll('input[name=mode]').forEach((r) => {
+    if (r.checked !== (r.value === mode)) r.checked = r.value === mode;
+  });
   for (const [id, node, name] of [['payload', 'arm_plant', 'payload_mass'],
     ['gc-payload', 'agc_controller', 'gc.payload_mass'],
     ['max-motor', 'cable_transmission', 'max_motor_torque'],
@@ -366,13 +364,34 @@ function connect() {
   };
 }
 
-function draw() {
+const TEXT_PERIOD = 200;  // ms: the numbers and the tables, 5 times a second (the plots: every frame)
+
+// Redrawing the plots is what costs the browser (each redraw lays the whole figure out again):
+// they are redrawn 20 times a second, or N (?plot_rate=N in the URL: fewer for a busy
+// machine), every sample that came in between drawn at once.
+const PLOT_PERIOD = 1000 / Math.max(1, Math.min(60,
+  Number(new URL(window.location.href).searchParams.get('plot_rate')) || 20));
+
+function draw(now) {
   state.drawing = false;
   const frame = state.frame;
-  drawPlots();
-  updateValues(frame.samples);
-  updateNodes(frame.nodes);
-  updateHeader(frame);
+  if (now - (state.plotDrawn || 0) >= 0.75 * PLOT_PERIOD) {  // frames come every 40 ms
+    state.plotDrawn = now;
+    drawPlots();
+  }
+  // The text changes the page's layout; a person reads it 5 times a second at most. A change
+  // of STOP shows at once.
+  if (now - (state.textDrawn || 0) >= TEXT_PERIOD || frame.stop !== state.stopShown) {
+    state.textDrawn = now;
+    state.stopShown = frame.stop;
+    updateValues(frame.samples);
+    updateNodes(frame.nodes);
+    updateHeader(frame);
+  }
+}
+
+function setText(el, text) {
+  if (el.textContent !== text) el.textContent = text;
 }
 
 window.addEventListener('DOMContentLoaded', async () => {
