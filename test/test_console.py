@@ -251,10 +251,10 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
             # measure: bench/console.py, docs/performance.md).
             frames = int(driver.execute_script('return document.body.dataset.frames'))
             points = driver.execute_script(
-                "return document.getElementById('plot-angle').data[0].x.length")
+                "return document.getElementById('plots').data[0].x.length")
             wait_for(lambda: int(driver.execute_script('return document.body.dataset.frames'))
                      > frames + 50 and driver.execute_script(
-                         "return document.getElementById('plot-angle').data[0].x.length")
+                         "return document.getElementById('plots').data[0].x.length")
                      > points + 20, 'the page to go on updating')
             for key in ('theta', 'theta_ref', 'tau_h', 'tau_a', 'tau_m', 'tau_m_cmd',
                         'sigma_hat', 'sigma', 'power', 'energy'):
@@ -357,6 +357,15 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
                                                               rel=1e-12)
         assert value_of(driver, 'sigma_hat')[1] == pytest.approx(summary.sigma_hat_final,
                                                                  rel=1e-12)
+        # Without the token (a tab of its own: the token stays in the tab it was given to):
+        # live, read-only, its controls disabled.
+        driver.switch_to.new_window('tab')
+        driver.get(base)
+        wait_for(lambda: int(driver.execute_script('return document.body.dataset.frames || 0'))
+                 > 10, 'the read-only page to update')
+        assert text(driver, 'access') == 'read-only'
+        assert not driver.find_element('id', 'stop').is_enabled()
+        assert not driver.find_element('id', 'set-payload').is_enabled()
         logs = driver.get_log('browser') if hasattr(driver, 'get_log') else []
         assert not [entry for entry in logs if entry.get('level') == 'SEVERE'
                     and 'favicon' not in entry.get('message', '')], logs
