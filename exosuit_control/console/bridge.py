@@ -40,7 +40,6 @@ from exosuit_control.ros.conversions import (
     MalformedMessage,
     named_values_parser,
     stamp_to_ns,
-    torque_from_msg,
 )
 from exosuit_control.ros.nodes.observer import TrialObserver
 from exosuit_control.trials.recording import STREAMS
@@ -101,12 +100,14 @@ _CONSOLE_PARSERS: dict[str, Callable[[Any], tuple[int, Any]]] = {
 CONSOLE_STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
     *((topic, msgtype, _CONSOLE_PARSERS.get(topic, parse), attr)
       for topic, msgtype, parse, attr in STREAMS),
-    ('/assist_torque_cmd', 'geometry_msgs/msg/WrenchStamped', torque_from_msg, 'assist'),
-    ('/motor_torque_cmd', 'geometry_msgs/msg/WrenchStamped', torque_from_msg, 'motor'),
 )
 """The trial observer's streams (``trials.recording.STREAMS``), the estimate read with the
-excitation measure and the metabolic stream for its total energy and power, and the torque
-commands."""
+excitation measure and the metabolic stream for its total energy and power. Not the loop's own
+topics (``/joint_states``, ``/assist_torque_cmd``, ``/motor_torque_cmd``): every reader of a
+topic costs its writer a send, and those writers are the loop's critical path (a lockstep trial
+lost a quarter of its steps/s and more with a console reading the two commands too). The torques
+shown are those the plant applied (``/ground_truth/joint_states``: τ_a, τ_m over the last
+step)."""
 
 
 class LatestRecording:
@@ -119,8 +120,7 @@ class LatestRecording:
         events = self.events
         self.joints, self.human_torque, self.reference = (Latest(events), Latest(events),
                                                           Latest(events))
-        self.estimates, self.energy, self.assist, self.motor = (Latest(events), Latest(events),
-                                                                Latest(events), Latest(events))
+        self.estimates, self.energy = Latest(events), Latest(events)
         self.diagnostics: dict[str, dict[str, str]] = {}
         self.levels: dict[str, int] = {}
         self.heard: dict[str, float] = {}
@@ -419,10 +419,6 @@ class Bridge:
         if rec.energy.value is not None:
             put('energy', rec.energy, rec.energy.value[0])
             put('power', rec.energy, rec.energy.value[1])
-        if rec.assist.value is not None:
-            put('tau_a_cmd', rec.assist, rec.assist.value)
-        if rec.motor.value is not None:
-            put('tau_m_cmd', rec.motor, rec.motor.value)
         sigma = true_sigma(node.parameters['arm_plant'],
                            None if j.stamp is None else j.stamp * 1e-9)
         if sigma is not None and j.stamp is not None:

@@ -181,9 +181,8 @@ async function openSession() {
 // five figures cost five times the drawing).
 const ROWS = [  // [y axis title, traces [key, name, axis]]
   ['angle (rad)', [['theta', 'θ', 'y'], ['theta_ref', 'θʳ', 'y']]],
-  ['torque (N·m)', [['tau_h', 'τ_h', 'y2'], ['tau_a', 'τ_a applied', 'y2'],
-    ['tau_a_cmd', 'τ_a commanded', 'y2'], ['tau_m_cmd', 'τ_m commanded (right)', 'y3'],
-    ['tau_m', 'τ_m applied (right)', 'y3']]],
+  ['torque (N·m)', [['tau_h', 'τ_h', 'y2'], ['tau_a', 'τ_a', 'y2'],
+    ['tau_m', 'τ_m (right)', 'y3']]],
   ['σ (kg·m)', [['sigma_hat', 'σ̂', 'y4'], ['sigma', 'σ (plant)', 'y4']]],
   ['power (W)', [['power', 'metabolic power', 'y5'], ['energy', 'metabolic energy (J, right)', 'y6']]],
   ['excitation', [['excitation', 'excitation', 'y7']]],
@@ -237,8 +236,7 @@ function drawPlots() {
 
 const VALUES = [
   ['theta', 'θ', 'rad'], ['theta_ref', 'θʳ', 'rad'], ['tau_h', 'τ_h', 'N·m'],
-  ['tau_a', 'τ_a applied', 'N·m'], ['tau_a_cmd', 'τ_a commanded', 'N·m'],
-  ['tau_m_cmd', 'τ_m commanded', 'N·m'], ['tau_m', 'τ_m applied', 'N·m'],
+  ['tau_a', 'τ_a', 'N·m'], ['tau_m', 'τ_m', 'N·m'],
   ['sigma_hat', 'σ̂', 'kg·m'], ['sigma', 'σ (plant)', 'kg·m'],
   ['inertia_hat', 'Θ̂ I', 'kg·m²'], ['damping_hat', 'Θ̂ b', 'N·m·s/rad'],
   ['power', 'metabolic power', 'W'], ['energy', 'metabolic energy', 'J'],

@@ -1,0 +1,134 @@
+"""What the operator console costs the lockstep graph: steps/s without it, with it, and with
+its page open in headless Chromium, measured back to back in each repeat.
+
+    .venv/bin/python bench/console.py [--repeat 5] [--steps 8000] [--json PATH]
+
+Each repeat runs the same AGC trial at 3 kg (``separate`` deployment) three ways, in an order
+that rotates from one repeat to the next so that a change of load on the machine does not
+favour one: ``plain`` (no console), ``console`` (``exosuit-trial --console``: the console
+process, nice 5, nobody watching) and ``console + page`` (the same, with the page open in
+Debian's headless Chromium, which starts and loads the page before the trial starts). Prints
+the median steps/s of each with [min–max], and the within-repeat ratios to ``plain``. The
+target (issue 13): the page open costs at most 10 % steps/s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+from pathlib import Path
+import platform
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from typing import Any
+
+from exosuit_control.trials.config import TrialConfig
+from exosuit_control.trials.live import LiveTrial
+from exosuit_control.trials.summary import summarise
+
+CHROMIUM_FLAGS = ('--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
+                  '--no-first-run', '--disable-background-networking',
+                  '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage',
+                  '--window-size=1500,1250')
+WAYS = ('plain', 'console', 'console + page')
+
+
+@contextlib.contextmanager
+def page(url: str) -> Any:
+    """The console's page open in headless Chromium, live (it has drawn a frame)."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    profile = tempfile.mkdtemp(prefix='exosuit-bench-chromium-')
+    options = webdriver.ChromeOptions()
+    options.binary_location = '/usr/bin/chromium'
+    for flag in (*CHROMIUM_FLAGS, f'--user-data-dir={profile}'):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(executable_path='/usr/bin/chromedriver'),
+                              options=options)
+    try:
+        driver.get(url)
+        driver.opened = time.monotonic()
+        deadline = time.monotonic() + 60
+        while not driver.execute_script('return document.body.dataset.frames'):
+            if time.monotonic() > deadline:
+                raise RuntimeError('the page never drew a frame')
+            time.sleep(0.1)
+        yield driver
+    finally:
+        driver.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+def trial(way: str, steps: int) -> dict[str, Any]:
+    """One trial ``way``: plain, console, or console + page [at plot_rate N]."""
+    config = TrialConfig(controller='agc', payload_kg=3.0, duration_s=steps / 1000.0)
+    console = None if way == 'plain' else {'port': 0}
+    with LiveTrial(config, console=console) as live:
+        url = live.console_url or ''
+        if 'plot_rate' in way:
+            url += f'&plot_rate={way.split()[-1]}'
+        with (page(url) if way.startswith('console + page') and url
+              else contextlib.nullcontext()) as driver:
+            live.start()
+            live.wait_finished()
+            frames = (int(driver.execute_script('return document.body.dataset.frames'))
+                      / (time.monotonic() - driver.opened) if driver is not None else None)
+        summary = summarise(config, live.recording)
+        stats = {name: {'cpu_pct': usage.cpu_pct} for name, usage in live.process_stats.items()}
+        live.stop()
+    return {'steps_per_s': summary.lockstep_steps_per_s, 'missed': summary.missed_commands,
+            'page_frames_per_s': frames, 'processes': stats}
+
+
+def spread(values: list[float]) -> str:
+    return f'{statistics.median(values):.0f} [{min(values):.0f}–{max(values):.0f}]'
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--repeat', type=int, default=5)
+    parser.add_argument('--steps', type=int, default=8000)
+    parser.add_argument('--json', type=Path, metavar='PATH')
+    parser.add_argument('--plot-rates', default='', metavar='N,...',
+                        help='also with the page at these plot rates (?plot_rate=N; the '
+                        "page's default is 20)")
+    args = parser.parse_args(argv)
+    ways = [*WAYS, *(f'console + page, plot_rate {n}' for n in args.plot_rates.split(',') if n)]
+    load_start = os.getloadavg()[0]
+    began = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
+    runs: dict[str, list[dict[str, Any]]] = {way: [] for way in ways}
+    for r in range(args.repeat):
+        order = ways[r % len(ways):] + ways[:r % len(ways)]
+        for way in order:
+            result = trial(way, args.steps)
+            runs[way].append(result)
+            frames = result['page_frames_per_s']
+            note = '' if frames is None else f'  (the page got {frames:.1f} frames/s)'
+            print(f'repeat {r + 1}: {way:32} {result["steps_per_s"]:7.0f} steps/s{note}',
+                  flush=True)
+    load_end = os.getloadavg()[0]
+    print(f'\n{began}, {os.cpu_count()} cores, Python {platform.python_version()}; load '
+          f'average {load_start:.1f} at the start, {load_end:.1f} at the end; '
+          f'{args.repeat} repeats of {args.steps} steps (AGC at 3 kg, separate processes)\n')
+    print('| graph | steps/s | ratio to plain (within a repeat) |')
+    print('|---|---|---|')
+    plain = [run['steps_per_s'] for run in runs['plain']]
+    for way in ways:
+        values = [run['steps_per_s'] for run in runs[way]]
+        ratios = [v / p for v, p in zip(values, plain)]
+        print(f'| {way} | {spread(values)} | {statistics.median(ratios):.3f} '
+              f'[{min(ratios):.3f}–{max(ratios):.3f}] |')
+    if args.json:
+        args.json.write_text(json.dumps({'measured': began, 'load': [load_start, load_end],
+                                         'steps': args.steps, 'runs': runs}, indent=1) + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
