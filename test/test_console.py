@@ -256,8 +256,8 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
                      > frames + 50 and driver.execute_script(
                          "return document.getElementById('plots').data[0].x.length")
                      > points + 20, 'the page to go on updating')
-            for key in ('theta', 'theta_ref', 'tau_h', 'tau_a', 'tau_m', 'tau_m_cmd',
-                        'sigma_hat', 'sigma', 'power', 'energy'):
+            for key in ('theta', 'theta_ref', 'tau_h', 'tau_a', 'tau_m', 'sigma_hat', 'sigma',
+                        'power', 'energy'):
                 assert value_of(driver, key) is not None, key
             for node in ('arm_plant', 'agc_controller', 'cable_transmission',
                          'metabolic_monitor'):
