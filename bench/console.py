@@ -1,5 +1,9 @@
-"""What the operator console costs the lockstep graph: steps/s without it, with it, and with
-its page open in headless Chromium, measured back to back in each repeat.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+What the operator console costs the lockstep graph: steps/s without it, with it, with its page.
+
+The page is open in headless Chromium; the three are measured back to back in each repeat.
 
     .venv/bin/python bench/console.py [--repeat 5] [--steps 8000] [--json PATH]
 
@@ -40,7 +44,7 @@ WAYS = ('plain', 'console', 'console + page')
 
 @contextlib.contextmanager
 def page(url: str) -> Any:
-    """The console's page open in headless Chromium, live (it has drawn a frame)."""
+    """Open the console's page in headless Chromium and yield it live (it has drawn a frame)."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 

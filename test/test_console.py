@@ -1,4 +1,7 @@
-"""The operator console in a real browser: headless Chromium on a running lockstep trial.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The operator console in a real browser: headless Chromium on a running lockstep trial.
 
 Debian's ``chromium`` and ``chromium-driver`` (``.ci/run`` installs them) through selenium. The
 page must show the trial's values live (checked against the trial's summary), steer the nodes
@@ -28,17 +31,16 @@ from typing import Any
 import urllib.error
 import urllib.request
 
-from geometry_msgs.msg import WrenchStamped
-import pytest
-from rclpy.node import Node
-from rclpy.parameter_client import AsyncParameterClient
-
 from exosuit_control.control.supervision import WatchdogSettings
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import stamp_to_ns
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import LiveTrial
 from exosuit_control.trials.summary import summarise
+from geometry_msgs.msg import WrenchStamped
+import pytest
+from rclpy.node import Node
+from rclpy.parameter_client import AsyncParameterClient
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = Path('/usr/bin/chromium')
@@ -53,7 +55,11 @@ DURATION = 30.0
 
 
 def chromium_or_fail() -> None:
-    """The browser test needs Debian's chromium and chromium-driver; in CI their absence fails."""
+    """
+    Skip the test, or fail it in CI, without Debian's chromium and chromium-driver.
+
+    The browser test needs Debian's chromium and chromium-driver; in CI their absence fails.
+    """
     if CHROMIUM.exists() and CHROMEDRIVER.exists():
         return
     reason = (f'{CHROMIUM} and {CHROMEDRIVER} are needed (apt-get install chromium '
@@ -65,7 +71,7 @@ def chromium_or_fail() -> None:
 
 @contextlib.contextmanager
 def chromium() -> Iterator[Any]:
-    """A headless Chromium under chromedriver, with a fresh profile; quit afterwards."""
+    """Yield a headless Chromium under chromedriver, with a fresh profile; quit afterwards."""
     chromium_or_fail()
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
@@ -87,8 +93,11 @@ def chromium() -> Iterator[Any]:
 
 
 class Probe(Node):
-    """What the test itself sees of the graph: every motor command, and the nodes' parameters
-    through their own services (not through the console)."""
+    """
+    What the test itself sees of the graph, not through the console.
+
+    Every motor command, and the nodes' parameters through their own services.
+    """
 
     def __init__(self, context: Any, namespace: str = '') -> None:
         super().__init__('console_test_probe', context=context, namespace=namespace or None)
@@ -103,8 +112,11 @@ class Probe(Node):
 
 
 class Spinner:
-    """The trial's executor spun in a thread while the browser is driven from the test's; jobs
-    (service calls) run in that thread."""
+    """
+    The trial's executor, spun in a thread while the browser is driven from the test's.
+
+    Jobs (service calls) run in that thread.
+    """
 
     def __init__(self, trial: LiveTrial) -> None:
         self.trial = trial
@@ -177,7 +189,7 @@ def request(url: str, body: dict[str, Any] | None = None,
 
 
 def websocket_status(url: str, origin: str) -> int:
-    """The HTTP status a WebSocket handshake from ``origin`` gets (101: accepted)."""
+    """Return the HTTP status a WebSocket handshake from ``origin`` gets (101: accepted)."""
     import aiohttp
 
     async def connect() -> int:
@@ -383,9 +395,13 @@ def start_console(trial: LiveTrial, name: str) -> tuple[Any, str, str]:
 
 
 def test_a_console_that_dies_leaves_the_suit_as_it_was():
-    """No dead-man: a console killed while the suit assists leaves it assisting (no trip, no
-    STOP, no missed step); one killed while STOP is latched leaves it latched, and only a
-    deliberate release (here ``ros2 param set``'s service) ends it."""
+    """
+    Check that a console that dies leaves the suit as it was: there is no dead-man.
+
+    A console killed while the suit assists leaves it assisting (no trip, no STOP, no missed
+    step); one killed while STOP is latched leaves it latched, and only a deliberate release
+    (here ``ros2 param set``'s service) ends it.
+    """
     config = TrialConfig(controller='agc', payload_kg=3.0, duration_s=30.0)
     with LiveTrial(config, console={'port': 0}) as trial:
         probe = Probe(trial.context)

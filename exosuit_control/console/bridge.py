@@ -1,5 +1,9 @@
-"""The console's ROS side: an observer of one graph, its parameter and lifecycle clients, and a
-thread that spins them without ever holding up the graph.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The console's ROS side: one graph's observer, its parameter and lifecycle clients, their thread.
+
+The thread spins them without ever holding up the graph.
 
 ``ConsoleNode`` is the trial's observer (``ros.nodes.observer.TrialObserver``) with more streams
 (the torque commands, the metabolic power, the excitation measure), a ``LatestRecording`` that
@@ -26,15 +30,6 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetState
-from rcl_interfaces.msg import ParameterEvent
-from rcl_interfaces.srv import GetParameters, SetParameters
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     MalformedMessage,
@@ -44,6 +39,14 @@ from exosuit_control.ros.conversions import (
 from exosuit_control.ros.nodes.observer import TrialObserver
 from exosuit_control.trials.recording import STREAMS
 from exosuit_sim.arm import ArmParams
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 GRAPH_NODES = ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_monitor')
 """The nodes of a graph the console watches and steers (in its namespace)."""
@@ -111,8 +114,11 @@ step)."""
 
 
 class LatestRecording:
-    """What the observer records, newest only: one ``Latest`` per stream, each node's latest
-    report and when it came (monotonic s)."""
+    """
+    What the observer records, newest only.
+
+    One ``Latest`` per stream, each node's latest report and when it came (monotonic s).
+    """
 
     def __init__(self) -> None:
         self.events = [0]
@@ -139,8 +145,11 @@ _PARAMETER_EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 
 
 class ConsoleNode(TrialObserver):
-    """The console's node: the graph's observer, and a client of its nodes' parameter and
-    lifecycle services (``-r __ns:=/left_arm`` watches the graph in /left_arm)."""
+    """
+    The console's node: the graph's observer, and its nodes' parameter and lifecycle client.
+
+    ``-r __ns:=/left_arm`` watches the graph in /left_arm.
+    """
 
     def __init__(self, context: Context | None = None, namespace: str = '',
                  cli_args: list[str] | None = None) -> None:
@@ -206,7 +215,8 @@ class _Call:
 
 
 class Bridge:
-    """``ConsoleNode`` spun in a thread of its own: a snapshot for the web side, and its jobs.
+    """
+    ``ConsoleNode`` spun in a thread of its own: a snapshot for the web side, and its jobs.
 
     The loop wakes ``spin_rate`` times a second, runs the queued jobs, takes every sample that
     is there (DDS kept the newest of each stream) and sleeps again; while a service call is in
@@ -226,7 +236,7 @@ class Bridge:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='console-ros', daemon=True)
         self._next_graph_look = 0.0
-        self._next_parameter_fetch: dict[str, float] = {n: 0.0 for n in GRAPH_NODES}
+        self._next_parameter_fetch: dict[str, float] = dict.fromkeys(GRAPH_NODES, 0.0)
         self.spins = 0
         self.watched_until = 0.0
         """Until when (monotonic s) the web side wants a snapshot after every wake-up."""
@@ -309,8 +319,11 @@ class Bridge:
                 call.resend_at = math.inf
 
     def _look_at_graph(self, now: float) -> None:
-        """Once a second: which of the graph's nodes discovery sees; the parameters of those
-        whose values the console does not know yet."""
+        """
+        Look, once a second, at which of the graph's nodes discovery sees.
+
+        Then fetch the parameters of those whose values the console does not know yet.
+        """
         if now < self._next_graph_look:
             return
         self._next_graph_look = now + 1.0
@@ -342,8 +355,11 @@ class Bridge:
 
     # -- for the web side -----------------------------------------------------------------------
     def watched_snapshot(self, max_age: float) -> dict[str, Any] | None:
-        """The newest snapshot if it is at most ``max_age`` old (s), else None; asks for one
-        after every wake-up for the next 2 s either way."""
+        """
+        Return the newest snapshot if it is at most ``max_age`` old (s), else None.
+
+        Either way, ask for one after every wake-up for the next 2 s.
+        """
         self.watched_until = time.monotonic() + 2.0
         latest = self.latest
         if latest is None or time.monotonic() - latest[0] > max_age:
@@ -372,8 +388,11 @@ class Bridge:
         return result
 
     def set_parameter(self, node: str, name: str, value: Any) -> concurrent.futures.Future[Any]:
-        """``ros2 param set <ns>/node name value``: the future's result is the node's
-        ``SetParametersResult`` (successful, reason)."""
+        """
+        Set a node's parameter, as ``ros2 param set <ns>/node name value`` does.
+
+        The future's result is the node's ``SetParametersResult`` (successful, reason).
+        """
         if node not in self.node.set_clients:
             raise ConsoleError(f'no node {node!r} in this graph: one of {", ".join(GRAPH_NODES)}')
         request = SetParameters.Request(parameters=[typed(node, name, value).to_parameter_msg()])
@@ -390,8 +409,12 @@ class Bridge:
         return self._call(self.node.state_clients[node], GetState.Request(), resend=True)
 
     def snapshot(self) -> dict[str, Any]:
-        """What the page shows, now: the newest sample of every stream (sim seconds), every
-        node's report and liveness, the parameters, the loop's health."""
+        """
+        Return what the page shows, now.
+
+        The newest sample of every stream (sim seconds), every node's report and liveness,
+        the parameters, the loop's health.
+        """
         node, rec = self.node, self.node.latest
         samples: dict[str, Any] = {}
 
@@ -465,8 +488,12 @@ def _int(text: str | None) -> int | None:
 
 
 def true_sigma(plant: dict[str, Any], time_s: float | None) -> float | None:
-    """σ of the simulated plant (``ArmParams.sigma``) from its parameters, the payload step
-    included; None until they are known (a real suit has no such parameters)."""
+    """
+    Return σ of the simulated plant (``ArmParams.sigma``) from its parameters.
+
+    The payload step is included; None until they are known (a real suit has no such
+    parameters).
+    """
     try:
         payload = float(plant['payload_mass'])
         at = float(plant.get('payload_step_time', -1.0))
@@ -482,9 +509,12 @@ def true_sigma(plant: dict[str, Any], time_s: float | None) -> float | None:
 
 
 def typed(node: str, name: str, value: Any) -> Parameter:
-    """``value`` as the parameter type the node's table gives ``name`` (a JSON number for a
-    double is a double, as ``ros2 param set`` makes it); anything else as it comes, for the
-    node to refuse with its reason."""
+    """
+    Return ``value`` as the parameter type the node's table gives ``name``.
+
+    A JSON number for a double is a double, as ``ros2 param set`` makes it; anything else goes
+    as it comes, for the node to refuse with its reason.
+    """
     from exosuit_control.trials.tables import TABLES
 
     row = next((p for p in TABLES.get(node, ()) if p.name == name), None)

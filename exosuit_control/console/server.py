@@ -1,4 +1,7 @@
-"""exosuit_console: watch and steer a running graph from a browser (docs/console.md).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+exosuit_console: watch and steer a running graph from a browser (docs/console.md).
 
 ``ros2 run exosuit_control exosuit_console [--ros-args -r __ns:=/left_arm -p port:=8080]``
 joins the graph on its ROS domain (any namespace, any deployment, lockstep or real time) and
@@ -35,7 +38,6 @@ import time
 from typing import Any
 
 from aiohttp import web, WSMsgType
-
 from exosuit_control.console.bridge import (
     Bridge,
     ConsoleError,
@@ -129,7 +131,8 @@ class Recorder:
 
 
 class ConsoleServer:
-    """The page, its live data over a WebSocket, and the control endpoints (docs/console.md).
+    """
+    The page, its live data over a WebSocket, and the control endpoints (docs/console.md).
 
     Control requests (``POST /api/...``) need ``Authorization: Bearer <token>`` (or
     ``X-Console-Token``), a ``Host`` this console serves and, from a browser, its own
@@ -220,8 +223,11 @@ class ConsoleServer:
     async def _host_check(self, request: web.Request,
                           handler: Callable[[web.Request], Awaitable[web.StreamResponse]]
                           ) -> web.StreamResponse:
-        """Only the names this console serves (a DNS-rebinding page names another host).
-        Bound to every interface, any Host may read; only the loopback names may steer."""
+        """
+        Refuse a ``Host`` this console does not serve (a DNS-rebinding page names another host).
+
+        Bound to every interface, any Host may read; only the loopback names may steer.
+        """
         wide = self.host in ('0.0.0.0', '::')
         if not wide and request.host not in self.allowed_hosts():
             return _json_error(403, f'host {request.host!r} is not served here')
@@ -247,7 +253,7 @@ class ConsoleServer:
     def _guarded(self, action: Callable[[dict[str, Any]], Awaitable[dict[str, Any]]],
                  what: str, sequenced: bool = True
                  ) -> Callable[[web.Request], Awaitable[web.Response]]:
-        """A control endpoint: origin, token, session and sequence checked; logged."""
+        """Return a control endpoint: origin, token, session and sequence checked; logged."""
         async def handle(request: web.Request) -> web.Response:
             peer = request.remote or '?'
             refusal = self._origin_refusal(request)
@@ -285,8 +291,12 @@ class ConsoleServer:
         return handle
 
     def _stale(self, request: web.Request) -> str | None:
-        """A page's request must name this console and its session, with a new sequence
-        number; a request without a session (curl, a script) is taken as it comes."""
+        """
+        Return why a page's request must be refused, or None (its sequence number then kept).
+
+        A page's request must name this console and its session, with a new sequence
+        number; a request without a session (curl, a script) is taken as it comes.
+        """
         console = request.headers.get('X-Console-Id')
         if console is not None and console != self.console_id:
             return 'this page belongs to an earlier console: reload it with the new token'
@@ -327,8 +337,12 @@ class ConsoleServer:
                             headers={'Cache-Control': 'no-store'})
 
     async def snapshot(self) -> dict[str, Any]:
-        """The ROS thread's newest snapshot (made after its every wake-up while watched); one
-        made on request when there is none that recent."""
+        """
+        Return the ROS thread's newest snapshot, or a fresh one when there is none that recent.
+
+        The newest is made after its every wake-up while watched; the fresh one is made on
+        request.
+        """
         recent = self.bridge.watched_snapshot(max_age=0.5)
         state: dict[str, Any] = (recent if recent is not None else
                                  await asyncio.wrap_future(self.bridge.submit(
@@ -343,7 +357,7 @@ class ConsoleServer:
         return web.json_response(_finite(await self.snapshot()))
 
     async def _tables(self, request: web.Request) -> web.Response:
-        """The graph's nodes' parameter tables (name, unit, range, live, description)."""
+        """Serve the graph's nodes' parameter tables (name, unit, range, live, description)."""
         from exosuit_control.trials.tables import TABLES
 
         return web.json_response({node: [
@@ -529,11 +543,10 @@ async def serve(node: ConsoleNode, bridge: Bridge, params: ParameterSet, token: 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
     from exosuit_control.ros.nodes.runner import apply_process_options
     from exosuit_control.ros.params import ParameterError
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
 
     argv = list(sys.argv if argv is None else argv)
     parser = argparse.ArgumentParser(prog='exosuit_console', description=__doc__.split('\n\n')[0])
