@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """ament_python package: exosuit_control (control, ros, trials) and exosuit_sim (plant models)."""
 
 from glob import glob

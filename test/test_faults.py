@@ -1,4 +1,7 @@
-"""Fault catalogue: every fault against the real node processes ends in zero motor torque.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Fault catalogue: every fault against the real node processes ends in zero motor torque.
 
 Each test starts real `agc_controller` / `cable_transmission` (and, where the fault needs it,
 `arm_plant`) processes on a ROS domain of its own. `FakePlant` plays the plant in lockstep from
@@ -16,6 +19,7 @@ import signal
 import time
 
 from conftest import FAULTS, spin_until
+from exosuit_control.ros import qos
 from faultkit import (
     FakePlant,
     graph_and_context,
@@ -37,8 +41,6 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 
-from exosuit_control.ros import qos
-
 FIELDS = {
     'elbow position': lambda m, v: m['joint'].position.__setitem__(0, v),
     'elbow velocity': lambda m, v: m['joint'].velocity.__setitem__(0, v),
@@ -58,7 +60,6 @@ def test_non_finite_input(loop, field, value):
     if field == 'elbow effort':
         node = 'agc_controller'
     survived(f'{field} = {value}', graph, plant, executor, torques, node, ('not finite',))
-
 
 
 @pytest.mark.parametrize('field,value,words', [
@@ -249,9 +250,13 @@ def test_invalid_parameters_are_refused_and_nodes_keep_their_values():
 
 @pytest.mark.parametrize('value', [math.nan, 1e9], ids=['nan', 'implausible'])
 def test_acceleration_not_subscribed_is_not_read(value):
-    """acceleration_input none (with ``filtered``): the controller has no subscription on
-    /elbow/acceleration, so whatever is published there — non-finite, implausible, a
-    rival's — cannot trip it or reach its estimator: assistance goes on, nothing counted."""
+    """
+    Check that an acceleration that is not subscribed is not read.
+
+    acceleration_input none (with ``filtered``): the controller has no subscription on
+    /elbow/acceleration, so whatever is published there — non-finite, implausible, a rival's —
+    cannot trip it or reach its estimator: assistance goes on, nothing counted.
+    """
     nodes = {'agc_controller': {'gc.payload_mass': 3.0, 'estimator.kind': 'filtered',
                                 'acceleration_input': 'none'}, 'cable_transmission': {}}
     with running_loop(nodes) as (graph, plant, executor):
@@ -287,9 +292,12 @@ def test_negative_commanded_tension():
 @pytest.mark.parametrize('node, who', [('cable_transmission', 'the cable'),
                                        ('agc_controller', 'the controller')])
 def test_hostile_lifecycle_requests(loop, node, who):
-    """Any process may call a managed node's ~/change_state: nonsense is refused and ends
-    nothing; a deactivate is a fault like any other (zero at once), and assistance resumes on
-    activate."""
+    """
+    Check that the nodes withstand hostile lifecycle requests.
+
+    Any process may call a managed node's ~/change_state: nonsense is refused and ends nothing; a
+    deactivate is a fault like any other (zero at once), and assistance resumes on activate.
+    """
     graph, plant, executor = loop
     client = plant.create_client(ChangeState, f'/{node}/change_state')
     spin_until(executor, client.service_is_ready, timeout=30, what='the lifecycle service')
@@ -316,10 +324,14 @@ def test_hostile_lifecycle_requests(loop, node, who):
 
 
 def test_stop_latches_zero_until_released_on_purpose(loop):
-    """STOP is the cable's ``estop`` parameter, settable by anyone who can set parameters (the
+    """
+    Check that STOP latches zero until it is released on purpose.
+
+    STOP is the cable's ``estop`` parameter, settable by anyone who can set parameters (the
     console, ``ros2 param set``): a value that is not a bool is refused and changes nothing; true
     holds zero from the next answer on, through the watchdog's recovery time and lifecycle
-    requests, whoever set it; only false releases it, and assistance then resumes."""
+    requests, whoever set it; only false releases it, and assistance then resumes.
+    """
     graph, plant, executor = loop
     client = AsyncParameterClient(plant, '/cable_transmission')
     lifecycle = plant.create_client(ChangeState, '/cable_transmission/change_state')

@@ -1,4 +1,7 @@
-"""A trial run live through the node graph: start, step in lockstep, record, stop.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A trial run live through the node graph: start, step in lockstep, record, stop.
 
 ``LiveTrial`` holds one trial's node processes (or, ``in-process``, its nodes), the observer that
 records what they publish and, with a bag, the recorder; ``record_trial`` runs it through and
@@ -75,7 +78,8 @@ class TrialResult:
 
 
 class LiveTrial:
-    """One trial's graph, observer and (with ``bag``) recorder, stopped whatever happens.
+    """
+    One trial's graph, observer and (with ``bag``) recorder, stopped whatever happens.
 
     ``start`` waits for the graph (and the recorder) to connect and starts the plant,
     ``wait_finished`` for the last sample, ``wait_recorded`` for the recorder to hold what the
@@ -112,11 +116,10 @@ class LiveTrial:
 
     def __enter__(self) -> LiveTrial:
         # Imported here so that `exosuit-trial --help` does not pay for rclpy.
-        from rclpy.task import Future
-
         from exosuit_control.ros.nodes.observer import TrialObserver
         from exosuit_control.ros.nodes.registry import make_nodes
         from exosuit_control.ros.nodes.runner import make_executor
+        from rclpy.task import Future
 
         stack = self._stack
         try:
@@ -164,8 +167,11 @@ class LiveTrial:
     """The console's process runs this much nicer than the graph's: the loop wins the CPU."""
 
     def _start_console(self) -> None:
-        """``exosuit_console`` in the graph's domain and namespace, stopped with it; waits until
-        it serves and keeps its URL (with the token) in ``console_url``."""
+        """
+        Start ``exosuit_console`` in the graph's domain and namespace, stopped with it.
+
+        Waits until it serves and keeps its URL (with the token) in ``console_url``.
+        """
         url_file = self.graph.workdir / 'console.url'
         self.graph.start('exosuit_console', {**(self.console or {}), 'url_file': str(url_file)},
                          node_args=['--nice', str(self.CONSOLE_NICE)])
@@ -244,7 +250,11 @@ class LiveTrial:
             self.process_stats = self._usage.stop()  # while the processes still run
 
     def recorded(self) -> bool:
-        """The recorder holds the last sample of every stream and all that was reported."""
+        """
+        Return whether the recorder holds what the trial published.
+
+        That is the last sample of every stream and all that was reported.
+        """
         status = self.status('trial_recorder')
         return status.get('complete') == 'true' and all(
             int(status.get(f'newest {topic}', -1)) >= self.final_stamp
@@ -266,14 +276,14 @@ class LiveTrial:
 
 @contextlib.contextmanager
 def ros_context(domain: int) -> Iterator[Context]:
-    """An initialised rclpy context on ``domain`` with discovery kept on this host; shut down on
-    exit.
+    """
+    Yield an initialised rclpy context on ``domain``; shut it down on exit.
 
-    rcl reads the discovery range and static peers from the environment, and only in
-    ``rcl_init``, and Fast DDS its profile file at the process's first participant (made in
-    there): the ``ROS_`` variables and the DDS profile of ``graph.ros_environment`` are set for
-    that call and put back right after, so the caller's environment (another test's domain)
-    stays as it was.
+    Discovery is kept on this host. rcl reads the discovery range and static peers from the
+    environment, and only in ``rcl_init``, and Fast DDS its profile file at the process's first
+    participant (made in there): the ``ROS_`` variables and the DDS profile of
+    ``graph.ros_environment`` are set for that call and put back right after, so the caller's
+    environment (another test's domain) stays as it was.
     """
     import rclpy
     from rclpy.signals import SignalHandlerOptions
@@ -303,7 +313,8 @@ def ros_context(domain: int) -> Iterator[Context]:
 def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],
                    spin_until: Callable[[Callable[[], bool], str], object], what: str,
                    resend_after: float = 5.0) -> SetParameters.Response | None:
-    """``client.set_parameters`` until answered (idempotent values only); the response.
+    """
+    Call ``client.set_parameters`` until answered (idempotent values only); return the response.
 
     A service server can answer before its response writer has matched the client's reader
     (``services_are_ready`` sees only the request side), and that answer is lost: a request
@@ -328,7 +339,11 @@ def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],
 
 def recorder_parameters(config: TrialConfig, bag: Path,
                         storage: str = 'mcap') -> dict[str, ParameterValue]:
-    """The trial recorder's parameters: sim time stamps, the trial description as metadata."""
+    """
+    Return the trial recorder's parameters.
+
+    Sim time stamps, the trial description as metadata (and, in a namespace, its topics).
+    """
     topics = {} if not config.namespace else {'topics': ' '.join(
         t if t in ('/parameter_events', '/diagnostics') else f'{config.namespace}{t}'
         for t in DEFAULT_TOPICS)}
@@ -340,10 +355,12 @@ def record_trial(config: TrialConfig, bag: Path | str | None = None,
                  storage: str = 'mcap', domain: int | None = None,
                  console: Mapping[str, ParameterValue] | None = None,
                  announce: Callable[[str], object] = print) -> TrialResult:
-    """Run one trial through the node graph (recording it into ``bag``); summary and data.
+    """
+    Run one trial through the node graph (recording it into ``bag``); return summary and data.
 
     With ``console`` (its parameters), an operator console watches it; its URL with the token
-    is ``announce``d before the trial starts."""
+    is ``announce``d before the trial starts.
+    """
     with LiveTrial(config, bag, storage, domain, console) as trial:
         if trial.console_url is not None:
             announce(f'console: {trial.console_url}  (the token in it steers the suit; '

@@ -1,4 +1,7 @@
-"""exosuit-trial: run a paper trial through the real node graph and summarise it.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+exosuit-trial: run a paper trial through the real node graph and summarise it.
 
 The four nodes start as separate processes (the way ``ros2 run`` starts them) on
 ``ROS_DOMAIN_ID`` when it is set (so ``ros2 topic echo`` there watches the trial), else on a

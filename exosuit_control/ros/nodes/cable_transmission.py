@@ -1,3 +1,5 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
 """cable_transmission: turns the requested elbow torque into a motor torque, τ_m = G⁻¹·τ_a."""
 
 from __future__ import annotations
@@ -6,10 +8,6 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
-from rclpy.clock import Clock, ClockType
-from sensor_msgs.msg import JointState
-
 from exosuit_control.control.drive import CableDrive, DriveLimits
 from exosuit_control.control.safety import Fault, watch_period, Watchdog
 from exosuit_control.control.supervision import (
@@ -38,6 +36,9 @@ from exosuit_control.ros.nodes.common import (
 )
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterSet
+from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock, ClockType
+from sensor_msgs.msg import JointState
 
 TIMING = ('lockstep', 'realtime')
 
@@ -88,7 +89,8 @@ ESTOP = Fault('estop', 'STOP latched (estop true): zero until estop is set false
 
 
 class CableTransmissionNode(ManagedNode):
-    """Cable drive: the last node before the motor, and the last line of defence.
+    """
+    Cable drive: the last node before the motor, and the last line of defence.
 
     Subscribes:
 
@@ -127,8 +129,7 @@ class CableTransmissionNode(ManagedNode):
       ``/motor_torque_cmd``;
     * the cable is slack (tension commanded while the motor pays out faster than the elbow
       explains);
-    * a callback failed (the node boundary, ``nodes.common.CountingNode``).
-
+    * a callback failed (the node boundary, ``nodes.common.CountingNode``);
     * the node is not in the lifecycle state ``active`` (``nodes.common.ManagedNode``; with
       ``autostart`` it configures and activates itself at start-up);
     * ``estop`` is true (STOP): latched in this node, so it outlives whoever set it, and only
@@ -290,8 +291,12 @@ class CableTransmissionNode(ManagedNode):
         return bool(self.params['estop'])
 
     def _estop_changed(self) -> None:
-        """STOP set: trip now (the next answer is zero); released: say so, and let the
-        watchdog's recovery bring torque back."""
+        """
+        Act on a change of ``estop`` (STOP).
+
+        STOP set: trip now (the next answer is zero); released: say so, and let the watchdog's
+        recovery bring torque back.
+        """
         logger = self.get_logger()
         if self.stopped:
             sup = self.supervisor
