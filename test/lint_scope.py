@@ -16,13 +16,8 @@ LINTED = ['exosuit_control', 'exosuit_sim', 'test', 'tools', 'bench', 'launch', 
 # their lines here.
 PENDING = [
     'exosuit_control/control/estimators.py',
-    'exosuit_control/ros/nodes/cable_transmission.py',
-    'exosuit_control/trials/live.py',
     'exosuit_control/trials/plots.py',
     'exosuit_control/trials/results.py',
-    'exosuit_control/trials/trial.py',
-    'setup.py',
-    'test/test_faults.py',
     'test/test_filtered_estimator.py',
     'test/test_sensor_results.py',
     'tools/generate_docs.py',
