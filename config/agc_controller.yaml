@@ -25,6 +25,7 @@
       noise_level: 0.0
       excitation_time: 1.0
       excitation_threshold: 0.0001
+      offset_time: 2.0
       delay: 0.0
     acceleration_input: "topic"
     gc:

@@ -8,9 +8,14 @@ reduction); AGC with the filtered estimator 0.577 N·m (95.6 %), σ̂ within 1.9
 
 from __future__ import annotations
 
+import pytest
+
+from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import run_trial
 from exosuit_control.trials.metrics import reduction_percent
+from exosuit_sim.arm import ArmParams
+from exosuit_sim.sensors import SENSOR_PRESETS
 
 
 def trial(**kw):
@@ -30,9 +35,34 @@ def test_agc_beats_a_gc_told_the_wrong_arm_and_no_payload():
     assert agc.metabolic_energy_j < wrong.metabolic_energy_j
 
 
-def test_filtered_agc_learns_sigma_from_realistic_sensors_at_10_kg():
-    agc = trial(controller='agc', estimator='filtered', payload_kg=10.0)
-    print(f'sigma^ {agc.sigma_hat_final:.4f} of {agc.sigma_true:.4f}, '
-          f'RMS tau_h {agc.rms_human_torque_nm:.3f} N·m')
-    assert agc.sigma_error_final < 0.02
-    assert agc.rms_human_torque_nm < 2.0  # measured: 0.98 N·m (unassisted: ~22 N·m)
+@pytest.mark.parametrize(('payload', 'seed'), [(3.0, 0), (3.0, 1), (10.0, 0)])
+def test_filtered_agc_learns_sigma_from_realistic_sensors(payload, seed):
+    """The acceptance: ``exosuit-trial --controller agc --estimator filtered --sensors
+    realistic --payload 3`` (and 10): σ̂ within 2 % of σ at the end of the 4 s trial, read
+    from the summary as the JSON has it. Measured: 0.96 % and 0.80 % at 3 kg (seeds 0, 1;
+    3.5 % at seed 0 before the offset was removed), 0.01 % at 10 kg."""
+    doc = trial(controller='agc', estimator='filtered', payload_kg=payload, seed=seed).to_json()
+    error = abs(doc['sigma_hat_final'] / doc['sigma_true'] - 1.0)
+    print(f"sigma^ {doc['sigma_hat_final']:.4f} of {doc['sigma_true']:.4f} ({100 * error:.2f} %),"
+          f" RMS tau_h {doc['rms_human_torque_nm']:.3f} N·m")
+    assert doc['sigma_true'] == ArmParams(payload_mass=payload).sigma
+    assert error < 0.02
+    assert doc['rms_human_torque_nm'] < (1.0 if payload == 3.0 else 2.0)  # ~22 unassisted
+
+
+def test_filtered_agc_learns_sigma_over_seeds_offline():
+    """The same over more noise draws, in the offline loop (the graph's trial bit for bit,
+    test_graph.py): seeds 2–4 at 3 kg, 1–2 at 10 kg (those above run through the graph).
+    Measured: 0.37 / 0.06 / 0.44 % and 0.02 / 0.18 %; over seeds 0–9, at most 1.03 % (3 kg)
+    and 0.20 % (10 kg)."""
+    preset = SENSOR_PRESETS['realistic']
+    worst = {}
+    for payload, seeds in ((3.0, (2, 3, 4)), (10.0, (1, 2))):
+        arm = ArmParams(payload_mass=payload)
+        for seed in seeds:
+            record = run_loop(LoopConfig(arm=arm, estimator='filtered', sensors=preset,
+                                         seed=seed, estimator_delay=preset.human_torque_delay))
+            error = abs(record.estimates[-1][2] / arm.sigma - 1.0)
+            worst[payload] = max(worst.get(payload, 0.0), error)
+    print(f'worst sigma^ error: {worst}')
+    assert all(e < 0.02 for e in worst.values())

@@ -37,7 +37,7 @@ The filters start at the first sample in their steady state (x = u): no a·θ̇(
 transient; what is left of a start in motion is I·θ̈(0)·e^(−a·t) in the regression.
 
 RLS on (Z_f, y_f) as ``least_squares`` (forgetting time T_f, bounded covariance, p_min floor,
-covariance resetting, box), with three things for noisy data:
+covariance resetting, box), with four things for noisy data:
 
 * a dead zone: no update while |ξ_f| ≤ 3·σ_n·√((1 − p)/(1 + p)), three standard deviations
   of white noise of ``noise_level`` σ_n (per sample) after H;
@@ -50,7 +50,21 @@ covariance resetting, box), with three things for noisy data:
   P ← P − K·Zᵀ·P + (1/λ − 1)·Π·P·Π, so a still arm neither drives Θ̂ with noise nor inflates
   P. With no direction excited (the arm hanging still) nothing is updated;
 * no wind-up: the unconstrained state is held in the box widened by its own width on each
-  side (the estimate reported is its projection onto the box, as for RLS).
+  side (the estimate reported is its projection onto the box, as for RLS);
+* a constant torque offset removed (``offset_time`` T_o > 0, the default): a real τ_h estimate
+  and load cell read y = Z·Θ + c + noise with a bias c (``realistic``: 0.25 N·m), and over a
+  lift g·sin θ is nearly constant for long stretches, so a fit without c reads it as gravity:
+  σ̂ off by about c/(g·sin θ), 3.5 % at 3 kg. The regression is taken less its recent means,
+  Z_f − m_Z and y_f − m_y, each m ← m + w·(x − m), w = max(1/n, 1 − e^(−dt/T_o)) (the plain
+  mean of the n samples since the filters started, then exponential with memory T_o): a
+  constant c cancels exactly, from the first sample, and what is fitted is Θ alone — the
+  least-squares fit with c as a fourth, unknown parameter (the constant regressor partialled
+  out), with no 4×4 algebra in the hot path. ĉ = m_y − m_Z·Θ̂ (``offset``) is reported; it is
+  not compensated: it is a bias of the sensors, not a torque on the arm. The price is
+  information: only the variation of g·sin θ about its mean tells σ now, so σ̂ converges
+  later in a first lift, and a held-still arm excites nothing (σ and c cannot be told apart
+  there). A tare at rest instead (c read off while the arm hangs) would need the trial to
+  start at rest with the arm hanging and c to stay put; this follows a drifting c as well.
 
 All three report Θ̂ inside a box of physically plausible values. The gradient law clips its state
 after each step: with diagonal Λ that is the projection in the Λ-norm onto a convex set that
@@ -139,6 +153,9 @@ class EstimatorParams:
     excitation_threshold: float = 1e-4
     """``filtered``: eigenvalue of R (units of Z_f², per sample of unit weight) above which a
     direction counts as excited; the others are frozen (no update, no forgetting)."""
+    offset_time: float = 2.0
+    """``filtered``: T_o (s), the memory of the constant torque offset c in τ_h + τ_a (a
+    sensor bias) that the regression removes; 0: no offset (c taken as 0)."""
 
 
 class Estimator(Protocol):
@@ -150,6 +167,12 @@ class Estimator(Protocol):
     @property
     def estimate(self) -> Vector3:
         """Current Θ̂ = [I, b, σ]."""
+        ...
+
+    @property
+    def state(self) -> Vector3:
+        """The law's internal Θ̂, before its projection onto the box (for the gradient law, in
+        the box)."""
         ...
 
     def update(self, regressor: Vector3, torque: float, dt: float) -> float:
@@ -260,6 +283,11 @@ class GradientEstimator:
         self._limit = _estimate_limit(params)
 
     @property
+    def state(self) -> Vector3:
+        """The law's own Θ̂ (clipped to the box after every update)."""
+        return self._theta
+
+    @property
     def estimate(self) -> Vector3:
         # The state is in the box after any update; Θ̂(0) need not be.
         return _clip(self._theta, self._params.lower, self._params.upper)
@@ -305,6 +333,12 @@ class _RecursiveLeastSquares:
     @property
     def estimate(self) -> Vector3:
         return _clip(self._theta, self._params.lower, self._params.upper)
+
+    @property
+    def state(self) -> Vector3:
+        """The unconstrained least-squares Θ̂ the law keeps; ``estimate`` is its projection
+        onto the box. How far it lies outside the box is the projection's wind-up."""
+        return self._theta
 
     @property
     def covariance(self) -> tuple[Vector3, Vector3, Vector3]:
@@ -536,6 +570,8 @@ class _StepConstants(NamedTuple):
     dead_zone: float
     forgetting: float
     """λ = e^(−dt/T_f), floored"""
+    offset: float
+    """1 − e^(−dt/T_o); 0 without an offset"""
 
 
 class FilteredEstimator(_RecursiveLeastSquares):
@@ -573,6 +609,9 @@ class FilteredEstimator(_RecursiveLeastSquares):
         if not 0.0 <= params.excitation_threshold < math.inf:
             raise ValueError(f'excitation_threshold must be >= 0 and finite, got '
                              f'{params.excitation_threshold}')
+        if not 0.0 <= params.offset_time < math.inf:
+            raise ValueError(f'offset_time must be >= 0 s and finite, got '
+                             f'{params.offset_time}')
         self._set_limits(params)
         self._a = _finite_limit(2.0 * math.pi * params.filter_cutoff)
         self._wide_lower, self._wide_upper = _widened(params.lower, params.upper)
@@ -598,7 +637,8 @@ class FilteredEstimator(_RecursiveLeastSquares):
 
     @property
     def filtered(self) -> tuple[Vector3, float] | None:
-        """(Z_f, y_f) of the last sample taken, None before the first."""
+        """(Z_f, y_f) of the last sample taken (before the offset's means are taken off), None
+        before the first."""
         if self._state is None:
             return None
         v, xv, xg, y = self._state
@@ -616,6 +656,8 @@ class FilteredEstimator(_RecursiveLeastSquares):
         self._theta = _clip(self._params.initial, self._params.lower, self._params.upper)
         self._state: tuple[float, float, float, float] | None = None
         self._previous_gravity = 0.0
+        self._mean = [0.0, 0.0, 0.0, 0.0]
+        self._mean_samples = 0
         self._r = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
         self._projector, self._excited, self._excitation = _ZERO3, 0, 0.0
         self._since_decomposition = 0
@@ -632,14 +674,16 @@ class FilteredEstimator(_RecursiveLeastSquares):
                      if params.noise_level > 0.0 else 0.0)
         self._coefficients = _StepConstants(
             p, beta, 1.0 - p - beta, 1.0 - p, math.exp(-window), -math.expm1(-window),
-            dead_zone, max(math.exp(-dt / params.forgetting_time), FORGETTING_FLOOR))
+            dead_zone, max(math.exp(-dt / params.forgetting_time), FORGETTING_FLOOR),
+            -math.expm1(-dt / params.offset_time) if params.offset_time > 0.0 else 0.0)
         self._coefficients_dt = dt
         return self._coefficients
 
     def update(self, regressor: Vector3, torque: float, dt: float) -> float:
         """Filter θ̇, g·sin θ and y = τ_h + τ_a; one RLS step on (Z_f, y_f); return ξ_f.
 
-        ξ_f = y_f − Z_f·Θ̂ before this sample's update; 0.0 for a skipped sample.
+        ξ_f = y_f − Z_f·Θ̂ before this sample's update (with ``offset_time``, of the regression
+        less its means); 0.0 for a skipped sample.
         """
         velocity, gravity = regressor[1], regressor[2]
         if not (math.isfinite(velocity) and math.isfinite(gravity) and math.isfinite(torque)
@@ -659,13 +703,15 @@ class FilteredEstimator(_RecursiveLeastSquares):
             xg = p * xg + beta * gravity + gamma * self._previous_gravity
             y = p * y + c.zoh * torque
         z = (self._a * (velocity - xv), xv, xg)
-        error = y - _dot(z, self._theta)
-        if not (math.isfinite(error) and math.isfinite(_dot(z, z))):
+        if not (math.isfinite(y - _dot(z, self._theta)) and math.isfinite(_dot(z, z))):
             # Overflow (|θ̇| or |τ| ≳ 1e150): the filters start again from this sample's
             # successor, the estimate untouched.
             self._state = None
             return 0.0
         self._state, self._previous_gravity = (velocity, xv, xg, y), gravity
+        if c.offset > 0.0:
+            z, y = self._without_offset(z, y, 0 if state is None else c.offset)
+        error = y - _dot(z, self._theta)
         self._observe(z, c)
         if state is None:
             return error
@@ -680,6 +726,28 @@ class FilteredEstimator(_RecursiveLeastSquares):
         self.frozen += self._excited < 3
         self._learn(z, error, c.forgetting)
         return error
+
+    def _without_offset(self, z: Vector3, y: float, offset: float) -> tuple[Vector3, float]:
+        """(Z_f − m_Z, y_f − m_y): the filtered regression less its recent means m, each
+        m ← m + w·(x − m) with w = max(1/n, 1 − e^(−dt/T_o)) (the mean of the n samples since
+        the filters started, then an exponential one): a constant c in y cancels exactly."""
+        m = self._mean
+        self._mean_samples = n = 1 if offset == 0 else self._mean_samples + 1
+        w = max(1.0 / n, offset)
+        m[0] += w * (z[0] - m[0])
+        m[1] += w * (z[1] - m[1])
+        m[2] += w * (z[2] - m[2])
+        m[3] += w * (y - m[3])
+        return (z[0] - m[0], z[1] - m[1], z[2] - m[2]), y - m[3]
+
+    @property
+    def offset(self) -> float:
+        """ĉ = m_y − m_Z·Θ̂: the constant torque offset (N·m) the current estimate leaves in
+        the recent filtered data (0.0 without ``offset_time``)."""
+        if self._params.offset_time == 0.0 or self._mean_samples == 0:
+            return 0.0
+        m = self._mean
+        return m[3] - _dot((m[0], m[1], m[2]), self.estimate)
 
     def _observe(self, z: Vector3, c: _StepConstants) -> None:
         """R̄ ← μ·R̄ + (1 − μ)·Z_f·Z_fᵀ, μ = e^(−dt/T_w); its eigen-directions every

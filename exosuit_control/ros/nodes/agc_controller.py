@@ -110,6 +110,10 @@ PARAMETERS = (
     Param('estimator.excitation_threshold', EstimatorParams.excitation_threshold,
           'filtered: eigenvalue of R̄ at or below which a direction of Θ̂ is frozen', '',
           0.0, 1e6, live=True),
+    Param('estimator.offset_time', EstimatorParams.offset_time,
+          'filtered: memory T_o of the constant torque offset (a bias of the τ_h estimate or '
+          'load cell) removed from the regression and reported as ĉ; 0: none (taken as 0)', 's',
+          0.0, 1e4, live=True),
     Param('estimator.delay', 0.0, "The τ_h estimate's known delay: the regression pairs "
           'each τ_h with Z and τ_a of this much earlier (rounded to samples at rate_hz); '
           '0: no alignment', 's', 0.0, MAX_DELAY_STEPS / 10000.0),
@@ -149,7 +153,8 @@ def _excitation_report(estimator: Any) -> dict[str, str]:
              else f'frozen in {3 - directions} of 3 directions')
     return {'excitation': f'{estimator.excitation:.6g}', 'adaptation': state,
             'frozen_samples': str(estimator.frozen),
-            'dead_zone_samples': str(estimator.dead_zone_samples)}
+            'dead_zone_samples': str(estimator.dead_zone_samples),
+            'torque_offset': f'{estimator.offset:.6g}'}
 
 
 class AgcControllerNode(CountingNode):
@@ -177,7 +182,8 @@ class AgcControllerNode(CountingNode):
     * ``/diagnostics`` at 1 Hz and on every change of state: counts, the estimate, and while
       tripped the first fault's reason and the kinds of fault that followed; with
       ``filtered`` also ``excitation``, ``adaptation`` (``active``, ``frozen``, or frozen in
-      some directions), ``frozen_samples`` and ``dead_zone_samples``.
+      some directions), ``frozen_samples``, ``dead_zone_samples`` and ``torque_offset``
+      (ĉ, N·m: the constant sensor offset in τ_h + τ_a the estimator removes; not assisted).
 
     ``estimator.delay`` > 0 (any estimator): τ_h is known to come that late (an estimate from
     EMG or a torque observer), so each sample's τ_h is regressed with the Z and τ_a of
@@ -286,7 +292,8 @@ class AgcControllerNode(CountingNode):
             filter_cutoff=p['estimator.filter_cutoff'],
             noise_level=p['estimator.noise_level'],
             excitation_time=p['estimator.excitation_time'],
-            excitation_threshold=p['estimator.excitation_threshold'])
+            excitation_threshold=p['estimator.excitation_threshold'],
+            offset_time=p['estimator.offset_time'])
 
     def _watchdog_settings(self) -> WatchdogSettings:
         p = self.params
