@@ -7,6 +7,7 @@
     max_motor_torque: 2.0
     max_torque_rate: 500.0
     slack_tolerance: 10.0
+    slack_samples: 3
     watchdog_timeout: 0.02
     recovery_hold: 0.2
     watchdog_steps: 2

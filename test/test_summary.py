@@ -33,9 +33,10 @@ FIGURES = [
     'peak_human_torque_nm', 'rms_tracking_error_rad', 'max_tracking_error_rad', 'sigma_true',
     'sigma_hat_final', 'sigma_error_final', 'sigma_error_at_1s', 'sigma_convergence_time_s',
     'theta_true', 'theta_hat_final', 'missed_commands', 'stale_commands', 'resends',
-    'metabolic_energy_j', 'metabolic_terms_j', 'lockstep_steps_per_s', 'sensors', 'sensor_seed']
+    'metabolic_energy_j', 'metabolic_terms_j', 'lockstep_steps_per_s', 'sensors', 'sensor_seed',
+    'refused_samples', 'unestimated_samples', 'peak_velocity_rad_s']
 """The keys of a summary before it was typed, in their order (exosuit-trial --summary-json),
-and the sensors it ran with (added after)."""
+and the sensors it ran with and its safety refusals (added after)."""
 RUN = ['deployment', 'exit_codes', 'failure_logs', 'pids', 'processes']
 
 
@@ -78,8 +79,13 @@ def test_json_keys_are_those_of_the_untyped_summary_in_their_order():
     assert list(s.to_json()) == FIGURES
     sensed = summarise(replace(CONFIG, sensors='harsh', seed=3), recording(CONFIG, SIGMA))
     assert (sensed.to_json()['sensors'], sensed.to_json()['sensor_seed']) == ('harsh', 3)
-    old = {k: v for k, v in sensed.to_json().items() if k not in ('sensors', 'sensor_seed')}
-    assert TrialSummary.from_json(old) == replace(sensed, sensors='ideal', sensor_seed=0)
+    added = ('sensors', 'sensor_seed', 'refused_samples', 'unestimated_samples',
+             'peak_velocity_rad_s')
+    old = {k: v for k, v in sensed.to_json().items() if k not in added}
+    back = TrialSummary.from_json(old)
+    assert math.isnan(back.peak_velocity_rad_s)
+    assert replace(back, peak_velocity_rad_s=0.1) == replace(sensed, sensors='ideal',
+                                                             sensor_seed=0)
     assert list(replace(s, run=RUN_FACTS).to_json()) == [*FIGURES, *RUN, 'bag']
     stepped = replace(CONFIG, payload_step=(1.0, 5.0))
     s = summarise(stepped, recording(stepped, SIGMA))
@@ -119,6 +125,29 @@ def test_from_json_takes_null_for_nan_as_summary_json_writes_it():
 def test_a_sample_not_observed_is_an_error():
     rec = recording(CONFIG, SIGMA)
     del rec.energy[CONFIG.dt_ns * 7]
+    with pytest.raises(TrialError, match='1 of 201 samples were not observed'):
+        summarise(CONFIG, rec)
+
+
+def test_samples_refused_for_safety_are_counted_not_lost():
+    """The arm driven beyond any elbow's speed for three samples: the monitor refuses them
+    (the truth says so) and the controller refused its measurements (its diagnostics say
+    so): the trial is summarised, the refusals counted, σ̂ held over the gap."""
+    rec = recording(CONFIG, SIGMA)
+    for k in (50, 51, 52):
+        stamp = CONFIG.dt_ns * k
+        rec.joints[stamp] = JointSample(stamp, 0.5, 25.0, 1.0, 2.0, 3.0, 0.2)
+        del rec.energy[stamp], rec.estimates[stamp]
+    rec.estimates[CONFIG.dt_ns * 49] = [0.02, 0.0, 2.0 * SIGMA, 0.0]
+    with pytest.raises(TrialError, match='3 of 201 samples were not observed'):
+        summarise(CONFIG, rec)  # no estimate, and the controller never said why
+    rec.diagnostics['agc_controller'] = {'implausible': '3'}
+    s = summarise(CONFIG, rec)
+    assert (s.refused_samples, s.unestimated_samples) == (3, 3)
+    assert s.peak_velocity_rad_s == 25.0 and s.sigma_error_final == 0.0
+    assert TrialSummary.from_json(s.to_json()) == s
+    # A gap where the truth is plausible is a loss, whatever the nodes said.
+    del rec.energy[CONFIG.dt_ns * 60]
     with pytest.raises(TrialError, match='1 of 201 samples were not observed'):
         summarise(CONFIG, rec)
 

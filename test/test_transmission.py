@@ -108,8 +108,19 @@ def test_drive_limits_the_torque_rate_from_what_the_motor_applied():
 
 
 def test_drive_detects_slack_and_sends_nothing():
-    drive = CableDrive(CABLE, DriveLimits(slack_tolerance=10.0, max_torque_rate=math.inf))
+    drive = CableDrive(CABLE, DriveLimits(slack_tolerance=10.0, max_torque_rate=math.inf,
+                                          slack_samples=1))
     taut = drive.command(5.0, 1.0, 0.5, explained(1.0, 0.5) - 9.0, 1e-3, 0.0)
     assert not taut.slack and taut.motor_torque > 0.0
     paying_out = drive.command(5.0, 1.0, 0.5, explained(1.0, 0.5) - 11.0, 1e-3, 0.0)
     assert paying_out.slack and paying_out.motor_torque == 0.0
+
+
+def test_slack_needs_consecutive_samples_not_one_noisy_one():
+    """By default three samples in a row: one (a gyro noise spike, read through N·r/R_m)
+    does not trip; a motor that keeps paying out does, on its third sample."""
+    drive = CableDrive(CABLE, DriveLimits(slack_tolerance=10.0, max_torque_rate=math.inf))
+    short, fine = explained(1.0, 0.5) - 11.0, explained(1.0, 0.5)
+    speeds = [short, fine, short, short, fine, short, short, short, short]
+    out = [drive.command(5.0, 1.0, 0.5, s, 1e-3, 0.0).slack for s in speeds]
+    assert out == [False, False, False, False, False, False, False, True, True]

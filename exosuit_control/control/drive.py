@@ -33,6 +33,12 @@ class DriveLimits:
     """N·m/s: the largest rise of the motor torque; ``inf`` disables the limit."""
     slack_tolerance: float = 10.0
     """rad/s of motor speed the motor may pay out beyond what the elbow explains."""
+    slack_samples: int = 3
+    """Consecutive samples the motor must pay out beyond the tolerance before the cable counts
+    as slack. What the elbow explains comes from the measured θ̇ times N·r(θ)/R_m (≈ 40–90):
+    a rate gyro's white noise of 0.03 rad/s (``harsh``) is 1.3–2.6 rad/s at the motor, so a
+    single sample beyond 10 rad/s comes about once a trial. A slack cable pays out on every
+    sample until it is caught: three in a row (3 ms at 1 kHz) before it trips."""
 
 
 @dataclass(frozen=True)
@@ -61,11 +67,15 @@ class CableDrive:
     def __init__(self, cable: CableParams, limits: DriveLimits) -> None:
         self.cable = cable
         self.limits = limits
+        self.paying_out = 0
+        """Consecutive samples, up to this one, at which the motor paid out beyond what the
+        elbow explains (with tension commanded)."""
 
     def command(self, assist: float, angle: float, velocity: float, motor_speed: float,
                 dt: float, applied: float) -> DriveOutput:
         """τ_m for the request ``assist`` (N·m at the elbow) at the joint state (θ, θ̇, θ̇_m)
-        whose motor torque over the last step was ``applied``; ``dt`` the step (s)."""
+        whose motor torque over the last step was ``applied``; ``dt`` the step (s). One call
+        per sample: the slack check counts calls."""
         lim = self.limits
         # A reading: trusted no further than the limits (and a non-number as zero).
         previous = (min(applied, lim.max_motor_torque) if applied > 0.0 else 0.0)
@@ -75,7 +85,11 @@ class CableDrive:
         limited = request > lim.max_motor_torque
         tau = min(request, ceiling, lim.max_motor_torque)
         explained = motor_velocity(angle, velocity, self.cable)
-        is_slack = tau > 0.0 and motor_speed < explained - lim.slack_tolerance
+        if tau > 0.0 and motor_speed < explained - lim.slack_tolerance:
+            self.paying_out += 1
+        else:
+            self.paying_out = 0
+        is_slack = self.paying_out >= lim.slack_samples
         if is_slack:
             tau = 0.0
         return DriveOutput(tau, limited, rate_limited, is_slack)

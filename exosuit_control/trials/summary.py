@@ -17,6 +17,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from exosuit_control.control.safety import InputLimits
 from exosuit_control.trials.bags import read_metadata
 from exosuit_control.trials.config import TrialConfig, TrialError
 from exosuit_control.trials.metrics import (
@@ -150,6 +151,16 @@ class TrialSummary:
     truth)."""
     sensor_seed: int = 0
     """The seed of the sensor noise."""
+    refused_samples: int = 0
+    """Samples the metabolic monitor refused because the true state was implausible
+    (``safety.InputLimits``: the arm beyond the joint's range or speed, a torque beyond any
+    elbow's): a safety refusal, not a loss. The energy over them is the next accepted sample's
+    rate held over the gap (``EnergyAccumulator``)."""
+    unestimated_samples: int = 0
+    """Samples without an estimate: the controller refused their measurements as implausible
+    (it reported so) and went to zero assistance; σ̂ is held over them."""
+    peak_velocity_rad_s: float = math.nan
+    """The largest true |θ̇| (NaN in summaries written before it)."""
     payload_step: PayloadStepTransient | None = None
     run: TrialRun | None = None
     """How it ran; None for a summary of a recording alone (``summarise``)."""
@@ -193,7 +204,8 @@ class TrialSummary:
 
 
 _NESTED = ('payload_step', 'run')
-_ADDED = ('sensors', 'sensor_seed')
+_ADDED = ('sensors', 'sensor_seed', 'refused_samples', 'unestimated_samples',
+          'peak_velocity_rad_s')
 """Fields summaries written before them lack (they ran with the defaults)."""
 
 
@@ -201,25 +213,61 @@ def _float(value: Any) -> float:
     return math.nan if value is None else float(value)
 
 
-def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
-    """The trial's figures, from what the observer recorded."""
-    stamps = sorted(rec.joints)
+def _implausible(rec: Recording, stamp: int, limits: InputLimits) -> bool:
+    """What the metabolic monitor refuses: a true state no elbow has."""
+    joint = rec.joints[stamp]
+    return bool(limits.angle(joint.angle) or limits.velocity(joint.velocity)
+                or limits.torque(rec.human_torque[stamp], 'human torque'))
+
+
+def _controller_refused(rec: Recording) -> bool:
+    """The controller reported refusing measurements as implausible."""
+    counts = rec.diagnostics.get('agc_controller', {})
+    return int(counts.get('implausible', '0') or 0) > 0
+
+
+def _observed(config: TrialConfig, rec: Recording) -> tuple[list[int], list[int]]:
+    """The stamps the monitor refused as implausible, and those with no estimate because the
+    controller refused them; a TrialError for any other sample missing (a loss)."""
     expected = config.steps + 1
-    missing = [s for s in range(0, config.steps * config.dt_ns + 1, config.dt_ns)
-               if s not in rec.joints or s not in rec.human_torque or s not in rec.reference
-               or s not in rec.estimates or s not in rec.energy]
+    every = range(0, config.steps * config.dt_ns + 1, config.dt_ns)
+    missing = [s for s in every
+               if s not in rec.joints or s not in rec.human_torque or s not in rec.reference]
+    refused: list[int] = []
+    unestimated: list[int] = []
+    if not missing:
+        limits = InputLimits()
+        refused = [s for s in every if s not in rec.energy]
+        missing = [s for s in refused if not _implausible(rec, s, limits)]
+        unestimated = [s for s in every if s not in rec.estimates]
+        if unestimated and not (_controller_refused(rec) and unestimated[0] > 0):
+            missing = sorted({*missing, *unestimated})
     if missing:
         raise TrialError(f'{len(missing)} of {expected} samples were not observed '
                          f'(first missing stamp {missing[0]} ns)')
+    return refused, unestimated
+
+
+def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
+    """The trial's figures, from what the observer recorded.
+
+    Every sample must be there, except those a node refused for safety and said so: the
+    monitor's refusals of an implausible true state (checked against the truth here) and the
+    controller's of implausible measurements (σ̂ held over them); they are counted in
+    ``refused_samples`` and ``unestimated_samples``. Any other gap is a loss: TrialError.
+    """
+    refused, unestimated = _observed(config, rec)
+    stamps = sorted(rec.joints)
     times = [s * 1e-9 for s in stamps]
     # Sample 0 carries no applied torque yet; samples 1..K hold the torques of steps 0..K−1.
     human = [rec.human_torque[s] for s in stamps[1:]]
     errors = [rec.joints[s].angle - rec.reference[s] for s in stamps]
-    sigma_hat = [rec.estimates[s][2] for s in stamps]
+    estimates = _held(rec.estimates, stamps)
+    sigma_hat = [e[2] for e in estimates]
     arm = ArmParams(payload_mass=config.payload_kg)
     sigma_start = sigma = arm.sigma
     per_second = round(1e9 / config.dt_ns)
-    final = rec.estimates[stamps[-1]]
+    final = estimates[-1]
     terms = dict(zip(ENERGY_NAMES, rec.energy[max(rec.energy)]))
     plant = rec.diagnostics.get('arm_plant', {})
     transient = None
@@ -232,7 +280,7 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
         after = stamps[min(first + per_second, len(stamps) - 1)]
         transient = PayloadStepTransient(
             time_s=at, payload_kg=mass, sigma_true_after=sigma,
-            sigma_error_1s_after=relative_error(rec.estimates[after][2], sigma),
+            sigma_error_1s_after=relative_error(estimates[stamps.index(after)][2], sigma),
             sigma_settle_time_s=convergence_time(times[first:], sigma_hat[first:], sigma,
                                                  0.05) - at,
             peak_human_torque_1s_after_nm=peak(window),
@@ -268,7 +316,20 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
         metabolic_terms_j=terms,
         lockstep_steps_per_s=float(plant.get('lockstep_steps_per_s', 'nan')),
         payload_step=transient,
+        refused_samples=len(refused),
+        unestimated_samples=len(unestimated),
+        peak_velocity_rad_s=peak([rec.joints[s].velocity for s in stamps]),
     )
+
+
+def _held(estimates: Mapping[int, list[float]], stamps: list[int]) -> list[list[float]]:
+    """The estimate at each stamp, the last one before it where the controller published none
+    (the first sample always has one: ``_observed``)."""
+    held, last = [], estimates[stamps[0]]
+    for s in stamps:
+        last = estimates.get(s, last)
+        held.append(last)
+    return held
 
 
 @dataclass(frozen=True)

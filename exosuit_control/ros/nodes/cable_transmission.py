@@ -55,6 +55,9 @@ PARAMETERS = (
     Param('slack_tolerance', DriveLimits.slack_tolerance,
           'Motor speed it may pay out beyond what the elbow explains '
           'before the cable counts as slack', 'rad/s', 0.0, 1e4, live=True),
+    Param('slack_samples', DriveLimits.slack_samples,
+          'Consecutive samples beyond slack_tolerance before the cable counts as slack (one '
+          "sample of the elbow gyro's noise is not a slack cable)", '', 1, 1000, live=True),
     Param('watchdog_timeout', WatchdogSettings.watchdog_timeout,
           'Realtime: input older than this trips the watchdog', 's',
           1e-4, 10.0, live=True),
@@ -117,7 +120,7 @@ class CableTransmissionNode(ManagedNode):
       of either changed (``safety.SourceGate``), or another node publishes
       ``/motor_torque_cmd``;
     * the cable is slack (tension commanded while the motor pays out faster than the elbow
-      explains);
+      explains, by ``slack_tolerance``, on ``slack_samples`` consecutive samples);
     * a callback failed (the node boundary, ``nodes.common.CountingNode``).
 
     * the node is not in the lifecycle state ``active`` (``nodes.common.ManagedNode``; with
@@ -179,7 +182,8 @@ class CableTransmissionNode(ManagedNode):
         p = self.params
         return DriveLimits(max_motor_torque=p['max_motor_torque'],
                            max_torque_rate=p['max_torque_rate'],
-                           slack_tolerance=p['slack_tolerance'])
+                           slack_tolerance=p['slack_tolerance'],
+                           slack_samples=p['slack_samples'])
 
     def _watchdog_settings(self) -> WatchdogSettings:
         p = self.params
