@@ -6,6 +6,7 @@ No θ̈ reaches the estimator anywhere here: every regressor's first entry is Na
 
 import math
 import random
+import sys
 
 import pytest
 
@@ -325,3 +326,18 @@ def test_without_acceleration_nothing_is_read_from_it():
     assert all(without.answered)
     assert without.estimates == with_topic.estimates
     assert without.motor_commands == with_topic.motor_commands
+
+
+def test_torques_of_the_float_range_s_end_of_either_sign_do_not_break_the_offset_means():
+    """y_f − m_y overflows once y_f has swung from −1.7e308 to +1.7e308 while the mean still
+    remembers the former (ξ was −inf here before): that sample is skipped and filters and
+    means start again; ξ and the state stay finite, the estimate in its box."""
+    params = EstimatorParams()
+    est = FilteredEstimator(params)
+    big = sys.float_info.max
+    for k in range(2500):
+        error = est.update((math.nan, 0.1, 1.0), big if k >= 2000 else -big, 1e-3)
+        assert math.isfinite(error)
+        assert all(math.isfinite(v) for v in est.state)
+        assert all(lo <= v <= hi for v, lo, hi in zip(est.estimate, params.lower,
+                                                       params.upper))

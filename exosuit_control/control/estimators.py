@@ -710,8 +710,13 @@ class FilteredEstimator(_RecursiveLeastSquares):
             return 0.0
         self._state, self._previous_gravity = (velocity, xv, xg, y), gravity
         if c.offset > 0.0:
-            z, y = self._without_offset(z, y, 0 if state is None else c.offset)
+            z, y = self._without_offset(z, y, 0.0 if state is None else c.offset)
         error = y - _dot(z, self._theta)
+        if not (math.isfinite(error) and math.isfinite(_dot(z, z))):
+            # The means overflowed against this sample (|τ| ≳ 1e307 of either sign in turn):
+            # filters and means start again from the next sample, the estimate untouched.
+            self._state = None
+            return 0.0
         self._observe(z, c)
         if state is None:
             return error
@@ -732,7 +737,11 @@ class FilteredEstimator(_RecursiveLeastSquares):
         m ← m + w·(x − m) with w = max(1/n, 1 − e^(−dt/T_o)) (the mean of the n samples since
         the filters started, then an exponential one): a constant c in y cancels exactly."""
         m = self._mean
-        self._mean_samples = n = 1 if offset == 0 else self._mean_samples + 1
+        if offset == 0.0 or self._mean_samples == 0:
+            # The first sample (the filters started, or the offset was just turned on).
+            self._mean, self._mean_samples = [z[0], z[1], z[2], y], 1
+            return (0.0, 0.0, 0.0), 0.0
+        self._mean_samples = n = self._mean_samples + 1
         w = max(1.0 / n, offset)
         m[0] += w * (z[0] - m[0])
         m[1] += w * (z[1] - m[1])
