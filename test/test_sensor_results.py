@@ -3,7 +3,8 @@
 The figures are the truth's (ground-truth topics); the controller saw only the `realistic`
 sensors' measurements (exosuit_sim.sensors). Measured when written (seed 0, 5 kg): unassisted
 RMS τ_h 13.0 N·m; GC told 20 % wrong forearm parameters and no payload 7.28 N·m (44 %
-reduction); AGC with the filtered estimator 0.577 N·m (95.6 %), σ̂ within 1.9 %.
+reduction); AGC with the filtered estimator 95.6 % (94.7 % since it removes the sensors'
+constant offset, which costs it some speed in the first lift).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ def test_agc_beats_a_gc_told_the_wrong_arm_and_no_payload():
     gc_cut = reduction_percent(wrong.rms_human_torque_nm, none.rms_human_torque_nm)
     agc_cut = reduction_percent(agc.rms_human_torque_nm, none.rms_human_torque_nm)
     print(f'RMS tau_h reduction: GC told wrong {gc_cut:.1f} %, AGC filtered {agc_cut:.1f} %')
-    assert agc_cut > gc_cut + 30.0  # measured: 95.6 % against 44.0 %
+    assert agc_cut > gc_cut + 30.0  # measured: 94.7 % against 44.0 %
     assert agc.metabolic_energy_j < wrong.metabolic_energy_j
 
 

@@ -4,8 +4,9 @@
 * docs/safety.md: the fault catalogue, from ``docs/results/fault_catalogue.json``, the
   tried/survived counts a full test run wrote to ``build/fault_catalogue.json`` (``--faults``
   takes them over);
-* docs/results.md: the results and payload-step tables, from ``docs/results/sweep.csv`` and
-  ``payload_step.json`` (``tools/run_results.py`` writes them);
+* docs/results.md: the results, payload-step, sensor and 60 s lift tables, from
+  ``docs/results/sweep.csv``, ``payload_step.json``, ``sensors.json`` and ``lifts.json``
+  (``tools/run_results.py`` writes them);
 * docs/performance.md: the bench tables, rendered by ``bench/perf.py`` from the raw results its
   section names (``bench/perf.py --write-docs`` writes the section and names them).
 
@@ -123,11 +124,11 @@ def sensors_table(study: list[dict[str, Any]]) -> str:
     unassisted = {(r['payload_kg'], r['sensors']): r['summary'] for r in study
                   if r['label'] == 'unassisted' and 'summary' in r}
     lines = ['| payload | sensors | controller | RMS τ_h (N·m) | τ_h reduction | metabolic '
-             'reduction | σ̂ error at 4 s |', '|---|---|---|---|---|---|---|']
+             'reduction | σ̂ error at 4 s | safety refusals |', '|---|---|---|---|---|---|---|---|']
     for r in study:
         head = f'| {r["payload_kg"]:g} kg | {r["sensors"]} | {r["label"]} |'
         if 'summary' not in r:
-            lines.append(f'{head} failed: {r["failed"].split(" (")[0]} | | | |')
+            lines.append(f'{head} failed: {r["failed"].split(" (")[0]} | | | | |')
             continue
         s, base = r['summary'], unassisted.get((r['payload_kg'], r['sensors']))
         cut = ('' if base is None or r['label'] == 'unassisted' else
@@ -135,7 +136,37 @@ def sensors_table(study: list[dict[str, Any]]) -> str:
         energy = ('' if base is None or r['label'] == 'unassisted' else
                   f'{100.0 * (1.0 - s["metabolic_energy_j"] / base["metabolic_energy_j"]):.1f} %')
         sigma = (f'{100.0 * s["sigma_error_final"]:.2g} %' if s['controller'] == 'agc' else '')
-        lines.append(f'{head} {s["rms_human_torque_nm"]:.3f} | {cut} | {energy} | {sigma} |')
+        refused = s.get('refused_samples', 0)
+        note = (f'arm flung to {s["peak_velocity_rad_s"]:.0f} rad/s: {refused} samples refused'
+                if refused else '')
+        lines.append(f'{head} {s["rms_human_torque_nm"]:.3f} | {cut} | {energy} | {sigma} | '
+                     f'{note} |')
+    return '\n'.join(lines)
+
+
+def _pct(value: float | None) -> str:
+    return '' if value is None else f'{100.0 * value:.2g} %'
+
+
+def lifts_table(runs: list[dict[str, Any]]) -> str:
+    """The 60 s harsh-sensor table (docs/results.md), from docs/results/lifts.json."""
+    lines = ['| payload | controller | σ̂ error at 60 s / largest after the first lift | σ̂ on '
+             'its bound | own Θ̂ outside the box (box widths) | largest trace P | faults / '
+             'covariance resets | arm beyond the monitor (samples, peak θ̇) | RMS τ_h (N·m) |',
+             '|---|---|---|---|---|---|---|---|---|']
+    for r in runs:
+        agc = r['controller'] == 'agc'
+        sigma = (f'{_pct(r["sigma_error_final"])} / {_pct(r["sigma_error_max_after_first_lift"])}'
+                 if agc else '')
+        bound = f'{r["time_at_bound_s"]:.1f} s' if agc else ''
+        outside = f'{r["state_outside_box"]:.3g}' if agc else ''
+        trace = ('' if not agc or r['covariance_trace_max'] is None
+                 else f'{r["covariance_trace_max"]:.3g}')
+        counts = (f'{r["faults"]} / {r["resets"] if r["resets"] >= 0 else "–"}' if agc else '')
+        flung = (f'{r["implausible_samples"]} ({r["peak_velocity_rad_s"]:.0f} rad/s)'
+                 if r['implausible_samples'] else f'0 ({r["peak_velocity_rad_s"]:.1f} rad/s)')
+        lines.append(f'| {r["payload_kg"]:g} kg | {r["label"]} | {sigma} | {bound} | {outside} '
+                     f'| {trace} | {counts} | {flung} | {r["rms_human_torque_nm"]:.3f} |')
     return '\n'.join(lines)
 
 
@@ -186,8 +217,10 @@ def expected() -> dict[Path, str]:
                            results_table((RESULTS / 'sweep.csv').read_text()))
     text = replace_between(text, 'payload-step', payload_step_table(
         json.loads((RESULTS / 'payload_step.json').read_text())))
-    files[results] = replace_between(text, 'sensors', sensors_table(
+    text = replace_between(text, 'sensors', sensors_table(
         json.loads((RESULTS / 'sensors.json').read_text())))
+    files[results] = replace_between(text, 'lifts', lifts_table(
+        json.loads((RESULTS / 'lifts.json').read_text())))
     performance = docs / 'performance.md'
     files[performance] = performance_section(performance.read_text())
     return files

@@ -12,10 +12,19 @@
   mid-trial (``exosuit-trial --payload-step``), their summaries;
 * ``docs/results/sensors.json``: the suit's measured signals (``--sensors``) and a GC told the
   wrong arm (``--gc-error 0.2 --gc-payload 0``) against AGC with each estimator, at 3 and 10 kg:
-  each trial's summary, or why it could not be summarised.
+  each trial's summary, or why it could not be summarised; with ``docs/figures/sensors_*.png``
+  (the reductions, σ̂ error against time, the excitation);
+* ``docs/results/lifts.json``: 60 s of repeated lifts (``--reference lifts``) on ``harsh``
+  sensors, GC and AGC with every estimator at 3 and 10 kg: σ̂ error at the end and its largest
+  after the first lift, time on the projection bound, the estimator's own state outside the
+  box (wind-up), the covariance's largest trace, faults, resets; and
+  ``docs/figures/lifts_sigma_error.png``.
 
 Every trial runs in this process (``--in-process``: the same figures as through the node
-processes, to the last bit), its bags in a temporary directory. The tables in docs/ are
+processes, to the last bit), its bags in a temporary directory. The series behind the sensor
+figures and the 60 s runs come from the offline loop (``trials.estimation``: the graph's trial
+bit for bit, test_graph.py), which also shows the estimator's inner state; each sensor figure's
+final σ̂ is checked here against the graph trial of the table. The tables in docs/ are
 rendered from these files by ``tools/generate_docs.py``, and a test checks they agree.
 """
 
@@ -31,8 +40,15 @@ import tempfile
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from exosuit_control.control.estimators import EstimatorParams  # noqa: E402
 from exosuit_control.trials.config import TrialConfig, TrialError  # noqa: E402
+from exosuit_control.trials.estimation import EstimationRun, run_estimation  # noqa: E402
 from exosuit_control.trials.live import run_trial  # noqa: E402
+from exosuit_control.trials.plots import (  # noqa: E402
+    excitation_figure,
+    sensor_reduction_figure,
+    sigma_error_figure,
+)
 from exosuit_control.trials.results import write_results  # noqa: E402
 from exosuit_control.trials.sweep import conditions, run_sweep  # noqa: E402
 
@@ -45,6 +61,15 @@ SENSOR_STUDY = [  # (label, TrialConfig fields)
     ('AGC filtered', {'controller': 'agc', 'estimator': 'filtered'}),
     ('AGC least_squares', {'controller': 'agc', 'estimator': 'least_squares'}),
     ('AGC gradient', {'controller': 'agc', 'estimator': 'gradient'}),
+]
+ESTIMATORS = ('filtered', 'least_squares', 'gradient')
+LIFTS = [  # (label, controller, estimator, estimator settings)
+    ('GC', 'gc', 'least_squares', EstimatorParams()),
+    ('AGC filtered', 'agc', 'filtered', EstimatorParams()),
+    ('AGC least_squares', 'agc', 'least_squares', EstimatorParams()),
+    ('AGC least_squares, no covariance reset', 'agc', 'least_squares',
+     EstimatorParams(reset_error=0.0)),
+    ('AGC gradient', 'agc', 'gradient', EstimatorParams()),
 ]
 PAYLOAD_STEPS = [('gc', 3.0, (1.5, 10.0)), ('gc', 10.0, (1.5, 0.0)),
                  ('agc', 3.0, (1.5, 10.0)), ('agc', 10.0, (1.5, 0.0))]
@@ -92,9 +117,51 @@ def sensor_study() -> None:
                     row['failed'] = str(exc)
                 study.append(row)
     (RESULTS / 'sensors.json').write_text(json.dumps(study, indent=1) + '\n')
+    runs = []
+    for payload in (3.0, 10.0):
+        for sensors in ('ideal', 'realistic', 'harsh'):
+            for estimator in ESTIMATORS:
+                run = run_estimation(f'AGC {estimator}', 'agc', estimator, payload, sensors)
+                _check_against_the_graph(run, study)
+                runs.append(run)
+    sensor_reduction_figure(study, FIGURES / 'sensors_reduction.png')
+    sigma_error_figure(runs, FIGURES / 'sensors_sigma_error.png',
+                       'AGC σ̂ error on measured signals (4 s flex, seed 0)')
+    excitation_figure(runs, FIGURES / 'sensors_excitation.png',
+                      EstimatorParams.excitation_threshold)
 
 
-PARTS = {'sweep': sweep, 'payload-step': payload_steps, 'sensors': sensor_study}
+def _check_against_the_graph(run: EstimationRun, study: list[dict[str, object]]) -> None:
+    """The figure's run is the table's trial: the same final σ̂ error, to the last bit."""
+    for row in study:
+        summary = row.get('summary')
+        if (row['label'] == run.label and row['payload_kg'] == run.payload_kg
+                and row['sensors'] == run.sensors and isinstance(summary, dict)):
+            if summary['sigma_error_final'] != run.sigma_error_final:
+                raise SystemExit(f'{run.label} at {run.payload_kg:g} kg, {run.sensors}: the '
+                                 f'offline loop gives σ̂ error {run.sigma_error_final!r}, the '
+                                 f"graph {summary['sigma_error_final']!r}")
+            return
+    raise SystemExit(f'{run.label} at {run.payload_kg:g} kg, {run.sensors}: no graph trial')
+
+
+def lifts() -> None:
+    """docs/results/lifts.json and docs/figures/lifts_sigma_error.png."""
+    runs = []
+    for payload in (3.0, 10.0):
+        for label, controller, estimator, params in LIFTS:
+            print(f'lifts: {label} at {payload:g} kg, harsh, 60 s', flush=True)
+            runs.append(run_estimation(label, controller, estimator, payload, 'harsh',
+                                       duration_s=60.0, reference='lifts', params=params,
+                                       every=50))
+    (RESULTS / 'lifts.json').write_text(
+        json.dumps([r.to_json() for r in runs], indent=1) + '\n')
+    sigma_error_figure(runs, FIGURES / 'lifts_sigma_error.png',
+                       'AGC σ̂ error over 60 s of repeated lifts, harsh sensors (seed 0)')
+
+
+PARTS = {'sweep': sweep, 'payload-step': payload_steps, 'sensors': sensor_study,
+         'lifts': lifts}
 
 
 def main(argv: list[str] | None = None) -> int:

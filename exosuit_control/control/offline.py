@@ -12,6 +12,7 @@ keeps both the truth (``samples``) and what was measured (``measurements``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from exosuit_control.control.controllers import (
@@ -96,7 +97,10 @@ class LoopRecord:
     """Whether a motor command came for the sample (else the motor side timed out: zero)."""
 
 
-def run_loop(config: LoopConfig) -> LoopRecord:
+def run_loop(config: LoopConfig,
+             observe: Callable[[int, AssistController], None] | None = None) -> LoopRecord:
+    """Run the loop; ``observe(k, controller)``, if given, after the controller has taken
+    sample k (to read the estimator's inner state: its covariance, its unprojected Θ̂)."""
     timing = LoopTiming(lockstep=True, rate_hz=config.rate_hz)
     dt_ns, dt = timing.step_ns, timing.dt
     steps = round(config.duration * 1e9 / dt_ns)
@@ -163,6 +167,8 @@ def run_loop(config: LoopConfig) -> LoopRecord:
         record.assist_requests.append(answered[0].torque if answered else 0.0)
         record.motor_commands.append(tau_m if tau_m is not None else 0.0)
         record.answered.append(tau_m is not None)
+        if observe is not None:
+            observe(k, controller.controller)
         if k < steps:
             applied = motor.apply(sensors.delay_command(tau_m), k * dt)
             sample = plant.step(sample, applied, dt, time=(k + 1) * dt)

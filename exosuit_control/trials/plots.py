@@ -9,6 +9,18 @@
 * ``fig9_metabolic_cost.png``: metabolic energy since the start, unassisted / GC / AGC, one panel
   per payload.
 
+On a suit's measured signals (``tools/run_results.py --only sensors lifts``, issue 11):
+
+* ``sensors_reduction.png``: RMS τ_h reduction of GC, GC told the wrong arm, AGC with each
+  estimator, against the sensor preset, one panel per payload;
+* ``sensors_sigma_error.png``: |σ̂ − σ|/σ against time, AGC with each estimator, one panel per
+  payload and preset; ``lifts_sigma_error.png`` the same over 60 s of repeated lifts;
+* ``sensors_excitation.png``: the ``filtered`` estimator's excitation (the smallest eigenvalue
+  of R̄) against time under each preset, and its freezing threshold.
+
+GC and AGC are told apart by line style and marker as well as colour: where both are near the
+truth their lines lie on top of each other.
+
 Energy is the cumulative metabolic energy (J) the monitor publishes. Files carry no software
 version or date, so the same series always give the same bytes.
 """
@@ -26,6 +38,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
 from exosuit_control.trials.config import TrialConfig  # noqa: E402
+from exosuit_control.trials.estimation import EstimationRun  # noqa: E402
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD  # noqa: E402
 
 
@@ -57,7 +70,14 @@ Trials = Sequence[tuple[TrialConfig, TrialSeries]]
 
 COLOURS = {'none': 'tab:gray', 'gc': 'tab:blue', 'agc': 'tab:red'}
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}
-ESTIMATOR_STYLES = {'least_squares': '-', 'gradient': '--'}
+ESTIMATOR_STYLES = {'least_squares': '--', 'gradient': '-.', 'filtered': ':'}
+"""AGC's line style per estimator; GC and unassisted are solid. GC and AGC often lie on top
+of each other (both near the truth): the style and marker tell them apart where the colour
+cannot be seen."""
+MARKERS = {'none': 'D', 'gc': 's', 'least_squares': 'o', 'gradient': '^', 'filtered': 'v'}
+"""Markers: GC and unassisted by controller, AGC by estimator."""
+MARKS_PER_LINE = 10
+"""Time series carry this many markers (spread over the line)."""
 DPI = 100
 _METADATA = {'Software': None}
 
@@ -69,10 +89,18 @@ def _label(config: TrialConfig, several_estimators: bool) -> str:
     return label
 
 
+def _line(controller: str, estimator: str) -> dict[str, Any]:
+    """Colour, line style and marker of a controller (and AGC's estimator)."""
+    agc = controller == 'agc'
+    return {'color': COLOURS[controller],
+            'linestyle': ESTIMATOR_STYLES.get(estimator, '-') if agc else '-',
+            'marker': MARKERS.get(estimator if agc else controller, 'o')}
+
+
 def _style(config: TrialConfig) -> dict[str, Any]:
-    return {'color': COLOURS[config.controller], 'linewidth': 1.2,
-            'linestyle': ESTIMATOR_STYLES.get(config.estimator, '-')
-            if config.controller == 'agc' else '-'}
+    """A time series' style: its line and a few markers along it."""
+    return {**_line(config.controller, config.estimator), 'linewidth': 1.2,
+            'markevery': 1.0 / MARKS_PER_LINE, 'markersize': 4}
 
 
 def _save(fig: Any, path: Path) -> Path:
@@ -96,7 +124,9 @@ def figure_6(payload: float, trials: Trials, path: Path) -> Path:
             for k, name in enumerate(('I', 'b', 'σ')):
                 error.plot(s.time, [e[k] for e in s.parameter_error],
                            label=f'{name}̃' + (f', {label}' if several else ''),
-                           color=f'C{k}', linestyle=style['linestyle'], linewidth=1.2)
+                           color=f'C{k}', linestyle=style['linestyle'], linewidth=1.2,
+                           marker=style['marker'], markevery=style['markevery'],
+                           markersize=4)
         human.plot(s.time, s.human_torque, label=label, **style)
         energy.plot(s.time, s.energy, label=label, **style)
         if config.controller != 'none':
@@ -130,7 +160,9 @@ def figure_7(trials: Trials, path: Path) -> Path:
         label = f'{config.payload_kg:g} kg' + (
             f', {config.estimator.replace("_", " ")}' if several else '')
         ax.plot(s.time, s.parameter_error_norm, color=colour, label=label,
-                linestyle=ESTIMATOR_STYLES.get(config.estimator, '-'), linewidth=1.2)
+                linestyle=ESTIMATOR_STYLES.get(config.estimator, '-'), linewidth=1.2,
+                marker=MARKERS.get(config.estimator, 'o'), markevery=1.0 / MARKS_PER_LINE,
+                markersize=4)
     ax.set_yscale('log')
     ax.set_xlabel('time (s)')
     ax.set_ylabel('‖Θ̃(t)‖₂')
@@ -155,10 +187,8 @@ def figure_8(table: Sequence[dict[str, Any]], path: Path) -> Path:
                                           if controller == 'agc' and len(estimators) > 1
                                           else '')
             ax.plot([r['payload_kg'] for r in rows],
-                    [r['metabolic_reduction_pct'][controller] for r in rows], marker='o',
-                    color=COLOURS[controller], label=label,
-                    linestyle=ESTIMATOR_STYLES.get(estimator, '-') if controller == 'agc'
-                    else '-')
+                    [r['metabolic_reduction_pct'][controller] for r in rows], label=label,
+                    fillstyle='none', **_line(controller, estimator))
         ax.axhline(paper, color=COLOURS[controller], linestyle=':', linewidth=1.0,
                    label=f'paper, {LABELS[controller]} at high payloads ({paper:g} %)')
     ax.set_xlabel('payload (kg)')
@@ -202,3 +232,118 @@ def write_figures(out: Path, trials: Trials,
     files.append(figure_8(table, out / 'fig8_metabolic_reduction.png'))
     files.append(figure_9(trials, out / 'fig9_metabolic_cost.png'))
     return files
+
+
+ESTIMATOR_COLOURS = {'filtered': 'tab:red', 'least_squares': 'tab:orange',
+                     'gradient': 'tab:brown'}
+"""In figures of AGC alone, a colour per estimator (style and marker as ``ESTIMATOR_STYLES``
+and ``MARKERS``)."""
+SENSOR_PRESET_ORDER = ('ideal', 'realistic', 'harsh')
+
+
+def _estimator_line(estimator: str) -> dict[str, Any]:
+    return {'color': ESTIMATOR_COLOURS.get(estimator, 'tab:red'),
+            'linestyle': ESTIMATOR_STYLES.get(estimator, '-'),
+            'marker': MARKERS.get(estimator, 'o'), 'markevery': 1.0 / MARKS_PER_LINE,
+            'markersize': 4, 'linewidth': 1.2}
+
+
+def _grid(rows: int, columns: int) -> tuple[Any, Any]:
+    fig, axes = plt.subplots(rows, columns, figsize=(max(5 * columns, 8), 3.6 * rows),
+                             squeeze=False, sharex=True)
+    return fig, axes
+
+
+def sigma_error_figure(runs: Sequence[EstimationRun], path: Path, title: str) -> Path:
+    """|σ̂ − σ|/σ (%, log scale) against time: a panel per payload (rows) and preset
+    (columns), a line per AGC estimator."""
+    agc = [r for r in runs if r.controller == 'agc']
+    payloads = sorted({r.payload_kg for r in agc})
+    presets = [p for p in SENSOR_PRESET_ORDER if any(r.sensors == p for r in agc)]
+    fig, axes = _grid(len(payloads), len(presets))
+    for i, payload in enumerate(payloads):
+        for j, preset in enumerate(presets):
+            ax = axes[i][j]
+            for r in agc:
+                if r.payload_kg == payload and r.sensors == preset:
+                    style = _estimator_line(r.estimator)
+                    if 'no covariance reset' in r.label:  # a variant of the same estimator
+                        style.update(color='tab:olive', marker='P', linestyle='-')
+                    ax.plot(r.time, [max(100.0 * abs(e), 1e-6) for e in r.sigma_error],
+                            label=r.label.replace('_', ' '), **style)
+            ax.set_yscale('log')
+            ax.set_title(f'{payload:g} kg, {preset} sensors', fontsize=10)
+            ax.set_ylabel('|σ̂ − σ|/σ (%)')
+            ax.axhline(2.0, color='k', linestyle=':', linewidth=0.8)
+            ax.grid(True, which='both', alpha=0.3)
+            ax.legend(fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel('time (s)')
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def excitation_figure(runs: Sequence[EstimationRun], path: Path, threshold: float) -> Path:
+    """The ``filtered`` estimator's excitation against time, a line per preset, a panel per
+    payload, with the threshold at or below which a direction is frozen."""
+    filtered = [r for r in runs if r.controller == 'agc' and r.excitation]
+    payloads = sorted({r.payload_kg for r in filtered})
+    fig, axes = _grid(1, len(payloads))
+    styles = {'ideal': ('-', 'o'), 'realistic': ('--', 's'), 'harsh': (':', '^')}
+    for ax, payload in zip(axes[0], payloads):
+        for r in filtered:
+            if r.payload_kg == payload:
+                line, marker = styles.get(r.sensors, ('-', 'o'))
+                ax.plot(r.time[:len(r.excitation)], [max(e, 1e-12) for e in r.excitation],
+                        label=f'{r.sensors} sensors', linestyle=line, marker=marker,
+                        markevery=1.0 / MARKS_PER_LINE, markersize=4, linewidth=1.2)
+        ax.axhline(threshold, color='k', linestyle=':', linewidth=0.8,
+                   label=f'frozen at or below ({threshold:g})')
+        ax.set_yscale('log')
+        ax.set_title(f'{payload:g} kg', fontsize=10)
+        ax.set_xlabel('time (s)')
+        ax.set_ylabel('excitation λ_min(R̄) (units of Z_f²)')
+        ax.grid(True, which='both', alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle('filtered estimator: excitation λ_min(R̄) on measured signals (4 s flex)')
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def sensor_reduction_figure(study: Sequence[dict[str, Any]], path: Path) -> Path:
+    """RMS τ_h reduction against unassisted (%) per sensor preset: a line per controller (GC,
+    GC told wrong, AGC with each estimator), a panel per payload (``sensors.json``'s rows)."""
+    payloads = sorted({r['payload_kg'] for r in study})
+    labels = list(dict.fromkeys(r['label'] for r in study if r['label'] != 'unassisted'))
+    fig, axes = _grid(1, len(payloads))
+    for ax, payload in zip(axes[0], payloads):
+        rows = {(r['label'], r['sensors']): r.get('summary') for r in study
+                if r['payload_kg'] == payload}
+        for label in labels:
+            xs, ys = [], []
+            for k, preset in enumerate(SENSOR_PRESET_ORDER):
+                s, base = rows.get((label, preset)), rows.get(('unassisted', preset))
+                if s is None or base is None:
+                    continue
+                xs.append(k)
+                ys.append(100.0 * (1.0 - s['rms_human_torque_nm'] / base['rms_human_torque_nm']))
+            if not xs:
+                continue
+            controller = 'agc' if label.startswith('AGC') else 'gc'
+            estimator = label.split()[-1] if controller == 'agc' else ''
+            style = _line(controller, estimator)
+            if 'wrong' in label:
+                style = {'color': 'tab:purple', 'linestyle': '-', 'marker': 'X'}
+            elif controller == 'agc':
+                style['color'] = ESTIMATOR_COLOURS.get(estimator, 'tab:red')
+            ax.plot(xs, ys, label=label, fillstyle='none', linewidth=1.2, **style)
+        ax.set_xticks(range(len(SENSOR_PRESET_ORDER)), SENSOR_PRESET_ORDER)
+        ax.set_title(f'{payload:g} kg', fontsize=10)
+        ax.set_xlabel('sensor preset')
+        ax.set_ylabel('RMS τ_h reduction vs unassisted (%)')
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle('Where AGC beats GC: RMS human-torque reduction on measured signals')
+    fig.tight_layout()
+    return _save(fig, path)
