@@ -18,15 +18,11 @@ PENDING = [
     'exosuit_control/control/estimators.py',
     'exosuit_control/ros/nodes/cable_transmission.py',
     'exosuit_control/trials/live.py',
-    'exosuit_control/trials/plots.py',
-    'exosuit_control/trials/results.py',
     'exosuit_control/trials/trial.py',
     'setup.py',
     'test/test_faults.py',
     'test/test_filtered_estimator.py',
     'test/test_sensor_results.py',
-    'tools/generate_docs.py',
-    'tools/run_results.py',
 ]
 
 

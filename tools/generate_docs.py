@@ -1,4 +1,7 @@
-"""Regenerate config/<node>.yaml and every generated table in docs/, from committed sources.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Regenerate config/<node>.yaml and every generated table in docs/, from committed sources.
 
 * docs/parameters.md: the nodes' parameter tables (and config/*.yaml);
 * docs/safety.md: the fault catalogue, from ``docs/results/fault_catalogue.json``, the
@@ -55,7 +58,7 @@ CATALOGUE = RESULTS / 'fault_catalogue.json'
 
 
 def fault_table(counts: dict[str, dict[str, int]]) -> str:
-    """The catalogue as a table, with its totals: what the tests tried and what survived."""
+    """Return the catalogue as a table, with its totals: what the tests tried and what survived."""
     lines = ['| fault | tried | survived |', '|---|---|---|']
     lines += [f'| {name} | {c["tried"]} | {c["survived"]} |' for name, c in counts.items()]
     tried = sum(c['tried'] for c in counts.values())
@@ -69,7 +72,7 @@ def _g(value: str, digits: int = 2) -> str:
 
 
 def results_table(csv_text: str) -> str:
-    """The results table (docs/results.md), from the sweep's own summary.csv."""
+    """Return the results table (docs/results.md), from the sweep's own summary.csv."""
     rows = list(csv.DictReader(io.StringIO(csv_text)))
     order = {'least_squares': 0, 'gradient': 1}
     rows.sort(key=lambda r: (order.get(r['estimator'], 2), float(r['payload_kg'])))
@@ -104,7 +107,7 @@ def results_table(csv_text: str) -> str:
 
 
 def payload_step_table(summaries: list[dict[str, Any]]) -> str:
-    """The payload-step table (docs/results.md), from the trials' summaries."""
+    """Return the payload-step table (docs/results.md), from the trials' summaries."""
     lines = ['| controller | payload | σ̂ error 1 s after the step | σ̂ within 5 % after | '
              'human torque in the second after: peak / RMS (N·m) |', '|---|---|---|---|---|']
     for s in summaries:
@@ -118,13 +121,17 @@ def payload_step_table(summaries: list[dict[str, Any]]) -> str:
 
 
 def sensors_table(study: list[dict[str, Any]]) -> str:
-    """The sensor-preset table (docs/results.md), from docs/results/sensors.json: RMS human
-    torque and metabolic energy of each controller, their reductions against unassisted at the
-    same payload and sensors, and AGC's σ̂ error at the end."""
+    """
+    Return the sensor-preset table (docs/results.md), from docs/results/sensors.json.
+
+    Its rows: RMS human torque and metabolic energy of each controller, their reductions against
+    unassisted at the same payload and sensors, and AGC's σ̂ error at the end.
+    """
     unassisted = {(r['payload_kg'], r['sensors']): r['summary'] for r in study
                   if r['label'] == 'unassisted' and 'summary' in r}
     lines = ['| payload | sensors | controller | RMS τ_h (N·m) | τ_h reduction | metabolic '
-             'reduction | σ̂ error at 4 s | safety refusals |', '|---|---|---|---|---|---|---|---|']
+             'reduction | σ̂ error at 4 s | safety refusals |',
+             '|---|---|---|---|---|---|---|---|']
     for r in study:
         head = f'| {r["payload_kg"]:g} kg | {r["sensors"]} | {r["label"]} |'
         if 'summary' not in r:
@@ -149,7 +156,7 @@ def _pct(value: float | None) -> str:
 
 
 def lifts_table(runs: list[dict[str, Any]]) -> str:
-    """The 60 s harsh-sensor table (docs/results.md), from docs/results/lifts.json."""
+    """Return the 60 s harsh-sensor table (docs/results.md), from docs/results/lifts.json."""
     lines = ['| payload | controller | σ̂ error at 60 s / largest after the first lift | σ̂ on '
              'its bound | own Θ̂ outside the box (box widths) | largest trace P | faults / '
              'covariance resets | arm beyond the monitor (samples, peak θ̇) | RMS τ_h (N·m) |',
@@ -171,8 +178,12 @@ def lifts_table(runs: list[dict[str, Any]]) -> str:
 
 
 def performance_section(text: str) -> str:
-    """The performance tables (docs/performance.md), rendered again by bench/perf.py from the
-    raw results each section names (``<!-- performance:begin sources=A,B -->``)."""
+    """
+    Return ``text`` with its performance tables rendered again by bench/perf.py.
+
+    The tables of docs/performance.md: each section is rendered from the raw results it names
+    (``<!-- performance:begin sources=A,B -->``).
+    """
     sys.path.insert(0, str(ROOT / 'bench'))
     import perf  # bench/perf.py: its own renderer, so the check cannot drift from it
 

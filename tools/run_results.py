@@ -1,5 +1,8 @@
 #!/usr/bin/env python3
-"""Run the trials behind the documented results and keep what they measured in docs/results/.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Run the trials behind the documented results and keep what they measured in docs/results/.
 
     .venv/bin/python tools/run_results.py            # ~8 min on two cores
     .venv/bin/python tools/run_results.py --only sensors
@@ -76,7 +79,7 @@ PAYLOAD_STEPS = [('gc', 3.0, (1.5, 10.0)), ('gc', 10.0, (1.5, 0.0)),
 
 
 def sweep() -> None:
-    """The paper's sweep: docs/results/sweep.csv and its two figures."""
+    """Run the paper's sweep, writing docs/results/sweep.csv and its two figures."""
     with tempfile.TemporaryDirectory(prefix='exosuit-results-') as tmp:
         out = Path(tmp) / 'sweep'
         configs = conditions((0.0, 3.0, 5.0, 10.0), ('none', 'gc', 'agc'),
@@ -132,7 +135,12 @@ def sensor_study() -> None:
 
 
 def _check_against_the_graph(run: EstimationRun, study: list[dict[str, object]]) -> None:
-    """The figure's run is the table's trial: the same final σ̂ error, to the last bit."""
+    """
+    Check that the figure's run is the table's trial.
+
+    The two must give the same final σ̂ error, to the last bit; exit if they do not, or if the
+    table holds no such trial.
+    """
     for row in study:
         summary = row.get('summary')
         if (row['label'] == run.label and row['payload_kg'] == run.payload_kg

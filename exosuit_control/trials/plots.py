@@ -1,4 +1,7 @@
-"""The paper's figures from a sweep's series (matplotlib, Agg; no ROS).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The paper's figures from a sweep's series (matplotlib, Agg; no ROS).
 
 * ``fig6_<payload>kg.png``: (a) elbow trajectory and reference under AGC, (b) human torque
   unassisted / GC / AGC, (c) metabolic energy, (d) assistive torque τ_a and (e) motor torque τ_m
@@ -32,14 +35,13 @@ import math
 from pathlib import Path
 from typing import Any, Protocol
 
+from exosuit_control.trials.config import TrialConfig
+from exosuit_control.trials.estimation import EstimationRun
+from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD
 import matplotlib
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
-
-from exosuit_control.trials.config import TrialConfig  # noqa: E402
-from exosuit_control.trials.estimation import EstimationRun  # noqa: E402
-from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD  # noqa: E402
 
 
 class TrialSeries(Protocol):
@@ -98,7 +100,7 @@ def _line(controller: str, estimator: str) -> dict[str, Any]:
 
 
 def _style(config: TrialConfig) -> dict[str, Any]:
-    """A time series' style: its line and a few markers along it."""
+    """Return a time series' style: its line and a few markers along it."""
     return {**_line(config.controller, config.estimator), 'linewidth': 1.2,
             'markevery': 1.0 / MARKS_PER_LINE, 'markersize': 4}
 
@@ -255,8 +257,11 @@ def _grid(rows: int, columns: int) -> tuple[Any, Any]:
 
 
 def sigma_error_figure(runs: Sequence[EstimationRun], path: Path, title: str) -> Path:
-    """|σ̂ − σ|/σ (%, log scale) against time: a panel per payload (rows) and preset
-    (columns), a line per AGC estimator."""
+    """
+    Plot |σ̂ − σ|/σ (%, log scale) against time, a line per AGC estimator.
+
+    A panel per payload (rows) and preset (columns).
+    """
     agc = [r for r in runs if r.controller == 'agc']
     payloads = sorted({r.payload_kg for r in agc})
     presets = [p for p in SENSOR_PRESET_ORDER if any(r.sensors == p for r in agc)]
@@ -285,8 +290,11 @@ def sigma_error_figure(runs: Sequence[EstimationRun], path: Path, title: str) ->
 
 
 def excitation_figure(runs: Sequence[EstimationRun], path: Path, threshold: float) -> Path:
-    """The ``filtered`` estimator's excitation against time, a line per preset, a panel per
-    payload, with the threshold at or below which a direction is frozen."""
+    """
+    Plot the ``filtered`` estimator's excitation against time, a line per preset.
+
+    A panel per payload, with the threshold at or below which a direction is frozen.
+    """
     filtered = [r for r in runs if r.controller == 'agc' and r.excitation]
     payloads = sorted({r.payload_kg for r in filtered})
     fig, axes = _grid(1, len(payloads))
@@ -312,8 +320,12 @@ def excitation_figure(runs: Sequence[EstimationRun], path: Path, threshold: floa
 
 
 def sensor_reduction_figure(study: Sequence[dict[str, Any]], path: Path) -> Path:
-    """RMS τ_h reduction against unassisted (%) per sensor preset: a line per controller (GC,
-    GC told wrong, AGC with each estimator), a panel per payload (``sensors.json``'s rows)."""
+    """
+    Plot the RMS τ_h reduction against unassisted (%) per sensor preset.
+
+    A line per controller (GC, GC told wrong, AGC with each estimator), a panel per payload
+    (``sensors.json``'s rows).
+    """
     payloads = sorted({r['payload_kg'] for r in study})
     labels = list(dict.fromkeys(r['label'] for r in study if r['label'] != 'unassisted'))
     fig, axes = _grid(1, len(payloads))

@@ -1,4 +1,7 @@
-"""A sweep's results from its trials' recordings: summary.json, summary.csv and the figures.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A sweep's results from its trials' recordings: summary.json, summary.csv and the figures.
 
 ``exosuit-sweep`` passes the recordings its trial observer made live, ``exosuit-report`` the ones
 it reads back from the bags; both end here, in ``write_results``, so the two agree exactly when
