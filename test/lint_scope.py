@@ -16,12 +16,8 @@ LINTED = ['exosuit_control', 'exosuit_sim', 'test', 'tools', 'bench', 'launch', 
 # their lines here.
 PENDING = [
     'exosuit_control/control/estimators.py',
-    'exosuit_control/trials/plots.py',
-    'exosuit_control/trials/results.py',
     'test/test_filtered_estimator.py',
     'test/test_sensor_results.py',
-    'tools/generate_docs.py',
-    'tools/run_results.py',
 ]
 
 
