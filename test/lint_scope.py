@@ -15,7 +15,6 @@ LINTED = ['exosuit_control', 'exosuit_sim', 'test', 'tools', 'bench', 'launch', 
 # branches, fix the files (and any new file they bring, e.g. new console tools), then delete
 # their lines here.
 PENDING = [
-    'exosuit_control/control/estimators.py',
     'exosuit_control/ros/nodes/cable_transmission.py',
     'exosuit_control/trials/live.py',
     'exosuit_control/trials/plots.py',
@@ -23,8 +22,6 @@ PENDING = [
     'exosuit_control/trials/trial.py',
     'setup.py',
     'test/test_faults.py',
-    'test/test_filtered_estimator.py',
-    'test/test_sensor_results.py',
     'tools/generate_docs.py',
     'tools/run_results.py',
 ]

@@ -1,6 +1,10 @@
-"""Issue 11's boundedness check: 60 s of repeated lifts on ``harsh`` sensors (the offline loop,
-the graph's trial bit for bit), the estimator's inner state watched at every sample; and the
-figures drawn from such runs.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Issue 11's boundedness check (60 s of repeated lifts on ``harsh`` sensors), and its figures.
+
+The run is the offline loop (the graph's trial bit for bit), the estimator's inner state
+watched at every sample; the figures are drawn from such runs.
 
 Measured when written (3 kg, seed 0): ``filtered`` σ̂ error 0.75 % at 60 s, at most 14 % after
 the first lift, never on the box's bound, its own Θ̂ at most 0.078 box widths outside the box,

@@ -1,5 +1,10 @@
-"""The ``filtered`` estimator: its filter against the continuous one, convergence without θ̈
-(noise-free and noisy, delay-aligned), boundedness under harsh noise, the excitation monitor.
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The ``filtered`` estimator: its filter, convergence without θ̈, bounds, excitation monitor.
+
+Its filter against the continuous one, convergence without θ̈ (noise-free and noisy,
+delay-aligned), boundedness under harsh noise, the excitation monitor.
 
 No θ̈ reaches the estimator anywhere here: every regressor's first entry is NaN.
 """
@@ -7,8 +12,6 @@ No θ̈ reaches the estimator anywhere here: every regressor's first entry is Na
 import math
 import random
 import sys
-
-import pytest
 
 from exosuit_control.control.controllers import AssistController, Measurement
 from exosuit_control.control.estimators import (
@@ -24,6 +27,7 @@ from exosuit_sim.cable import CableParams
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel
 from exosuit_sim.reference import Reference
+import pytest
 
 A = 2.0 * math.pi * EstimatorParams.filter_cutoff
 
@@ -35,8 +39,12 @@ def regressor(sample):
 # -- the filter ----------------------------------------------------------------------------------
 @pytest.mark.parametrize('dt', [1e-5, 1e-3, 0.05])
 def test_a_ramp_is_filtered_exactly(dt):
-    """u = c·t from rest: x(t) = c·(t − (1 − e^(−a·t))/a), which the first-order hold gives
-    exactly at every sample (a ramp is linear between samples)."""
+    """
+    A ramp is filtered exactly, at every sample.
+
+    u = c·t from rest: x(t) = c·(t − (1 − e^(−a·t))/a), which the first-order hold gives
+    exactly at every sample (a ramp is linear between samples).
+    """
     p, beta = filter_coefficients(A, dt)
     x, u_prev = 0.0, 0.0
     for k in range(1, 201):
@@ -55,7 +63,7 @@ def test_the_filter_coefficients_are_continuous_across_the_series():
 
 
 def plant_run(payload, dt, duration=4.0, reference=Reference()):
-    """A noise-free arm, unassisted (the human carries gravity)."""
+    """Return a noise-free arm and its samples, unassisted (the human carries gravity)."""
     arm = ArmParams(payload_mass=payload)
     plant = PlantModel(arm, CableParams(), HumanParams(gravity_feedforward=True), reference)
     sample = plant.initial()
@@ -78,12 +86,16 @@ def worst_filtered_residual(payload, dt):
 
 @pytest.mark.parametrize('payload', [0.0, 10.0])
 def test_the_filtered_regression_holds_on_the_simulated_arm(payload):
-    """H applied to both sides of I·θ̈ + b·θ̇ + σ·g·sin θ = τ: a·(θ̇ − Hθ̇)·I + Hθ̇·b +
+    """
+    The filtered regression holds on the simulated arm, to second order in dt.
+
+    H applied to both sides of I·θ̈ + b·θ̇ + σ·g·sin θ = τ: a·(θ̇ − Hθ̇)·I + Hθ̇·b +
     H(g·sin θ)·σ = H(τ) with no θ̈ anywhere. The torques are held over each step, so H(τ) is
     exact; θ̇ and g·sin θ are taken linear between samples, which leaves O(dt²) (θ̇ curves
     within a step: θ⃛ ~ 10³ rad/s³ at I = 0.02 kg·m²). Halving dt quarters the residual: the
     discretisation converges to the continuous identity at second order. The arm starts at
-    rest, the filters in their steady state: no start-up transient."""
+    rest, the filters in their steady state: no start-up transient.
+    """
     coarse, fine = worst_filtered_residual(payload, 1e-3), worst_filtered_residual(payload, 5e-4)
     assert coarse < 5e-5  # N·m, against torques of up to ~35 N·m
     assert 3.8 < coarse / fine < 4.2
@@ -107,9 +119,13 @@ additive white noise (N·m, standard deviation), drawn anew every sample; τ_h 2
 
 def noisy_replay(payload, params, duration=4.0, reference=Reference(), noise=NOISE, seed=1,
                  align=True, offset=0.0):
-    """The samples of a noise-free closed-loop AGC trial, made noisy and late (and ``offset``
-    N·m added to τ_h: a sensor bias), through the controller with ``estimator.delay`` set to
-    the delay (``align``)."""
+    """
+    Replay the samples of a noise-free closed-loop AGC trial, made noisy and late.
+
+    ``offset`` N·m is added to τ_h (a sensor bias); the samples go through the controller
+    with ``estimator.delay`` set to the delay (``align``). Return the arm, the controller
+    and its outputs.
+    """
     arm = ArmParams(payload_mass=payload)
     record = run_loop(LoopConfig(arm=arm, estimator='filtered', acceleration_input='none',
                                  duration=duration, reference=reference))
@@ -131,9 +147,13 @@ def noisy_replay(payload, params, duration=4.0, reference=Reference(), noise=NOI
 @pytest.mark.parametrize('payload', [3.0, 10.0])
 @pytest.mark.parametrize('seed', [1, 2])
 def test_sigma_converges_with_noise_and_a_known_delay(payload, seed):
-    """Zero-mean noise, no offset to remove (``offset_time`` 0): with the offset removed as
-    well σ̂ ends within 3.6 % here (3 kg, seed 1): the dead zone stops adaptation sooner on
-    the smaller signal that is left once the regression's mean is gone."""
+    """
+    Zero-mean noise and a known delay, no offset to remove (``offset_time`` 0): σ̂ converges.
+
+    With the offset removed as well σ̂ ends within 3.6 % here (3 kg, seed 1): the dead zone
+    stops adaptation sooner on the smaller signal that is left once the regression's mean is
+    gone.
+    """
     arm, ctrl, outputs = noisy_replay(payload, EstimatorParams(noise_level=0.5, offset_time=0.0),
                                       seed=seed)
     assert outputs[-1].estimate[2] == pytest.approx(arm.sigma, rel=0.02)
@@ -144,11 +164,15 @@ def test_sigma_converges_with_noise_and_a_known_delay(payload, seed):
 @pytest.mark.parametrize('payload', [3.0, 10.0])
 @pytest.mark.parametrize('seed', [1, 2])
 def test_a_constant_torque_offset_is_removed_not_read_as_gravity(payload, seed):
-    """0.25 N·m added to every τ_h sample (realistic's bias of the τ_h estimate and load-cell
+    """
+    A constant torque offset is removed, not read as gravity.
+
+    0.25 N·m added to every τ_h sample (realistic's bias of the τ_h estimate and load-cell
     offset), the same noisy samples otherwise (a replay: the samples do not depend on the
     assistance). Removed (the default), the offset changes σ̂ by nothing but rounding; with
     ``offset_time`` 0 it is fitted as σ·g·sin θ and moves σ̂ by (measured) +3.1 % at 3 kg,
-    +1.2–1.4 % at 10 kg."""
+    +1.2–1.4 % at 10 kg.
+    """
     def sigma_hat(offset_time, offset):
         arm, ctrl, outputs = noisy_replay(payload, EstimatorParams(offset_time=offset_time),
                                           seed=seed, offset=offset)
@@ -170,8 +194,11 @@ def test_without_noise_a_constant_offset_costs_nothing():
 
 
 def test_the_delay_alignment_undoes_a_known_delay():
-    """τ_h 20 ms late and nothing else: aligned, the regression is the noise-free one again
-    (σ̂ as without delay); unaligned, τ_h no longer fits Z and σ̂ is off."""
+    """
+    τ_h 20 ms late and nothing else: aligned, σ̂ is as without delay; unaligned, it is off.
+
+    Aligned, the regression is the noise-free one again; unaligned, τ_h no longer fits Z.
+    """
     late_only = {'velocity': 0.0, 'torque_gain': 0.0, 'torque': 0.0, 'delay': 0.02}
     errors = []
     for align in (True, False):
@@ -182,8 +209,12 @@ def test_the_delay_alignment_undoes_a_known_delay():
 
 
 def test_harsh_noise_for_a_minute_stays_bounded():
-    """Ten times the noise, 60 s of lifts with rests: no divergence, no wind-up of the
-    internal state past the widened box, the covariance bounded."""
+    """
+    Ten times the noise, 60 s of lifts with rests: the estimator stays bounded.
+
+    No divergence, no wind-up of the internal state past the widened box, the covariance
+    bounded.
+    """
     harsh = {'velocity': 0.1, 'torque_gain': 0.5, 'torque': 5.0, 'delay': 0.02}
     params = EstimatorParams(noise_level=5.0)
     arm, ctrl, outputs = noisy_replay(3.0, params, duration=60.0,
@@ -193,10 +224,10 @@ def test_harsh_noise_for_a_minute_stays_bounded():
     bound = 3.0 * max(1.0 / params.gain_weight, 3.0 * params.covariance_max)
     for out in outputs:
         assert all(lo <= v <= hi for v, lo, hi in zip(out.estimate, params.lower,
-                                                       params.upper))
+                                                      params.upper))
     width = [hi - lo for lo, hi in zip(params.lower, params.upper)]
     assert all(lo - w <= v <= hi + w for v, lo, hi, w in zip(est._theta, params.lower,
-                                                              params.upper, width))
+                                                             params.upper, width))
     p = est.covariance
     assert all(math.isfinite(v) and abs(v) <= bound for row in p for v in row)
     assert p[0][0] + p[1][1] + p[2][2] <= bound
@@ -238,9 +269,12 @@ def test_at_rest_hanging_the_excitation_is_zero_and_adaptation_frozen():
 
 
 def test_held_still_flexed_only_sigma_adapts():
-    """At rest at 45° with the load's gravity torque and no offset removed (``offset_time``
-    0): Z_f = [0, 0, g·sin θ], the σ direction alone is excited; I and b stay frozen at their
-    prior, σ̂ goes to the truth."""
+    """
+    At rest at 45° with the load's gravity torque, only σ adapts.
+
+    No offset is removed (``offset_time`` 0): Z_f = [0, 0, g·sin θ], the σ direction alone is
+    excited; I and b stay frozen at their prior, σ̂ goes to the truth.
+    """
     params, sigma = EstimatorParams(offset_time=0.0), 1.2385
     gravity = GRAVITY * math.sin(math.pi / 4.0)
     est = FilteredEstimator(params)
@@ -254,8 +288,11 @@ def test_held_still_flexed_only_sigma_adapts():
 
 
 def test_held_still_with_the_offset_removed_nothing_is_excited():
-    """Held still, a gravity torque and a constant offset cannot be told apart: with the
-    offset removed (the default) no direction is excited and Θ̂ stays at its prior."""
+    """
+    Held still, a gravity torque and a constant offset cannot be told apart.
+
+    With the offset removed (the default) no direction is excited and Θ̂ stays at its prior.
+    """
     params, sigma = EstimatorParams(), 1.2385
     gravity = GRAVITY * math.sin(math.pi / 4.0)
     est = FilteredEstimator(params)
@@ -291,8 +328,11 @@ def test_the_excitation_is_large_in_flexion_and_decays_at_rest():
 # -- the delay alignment and the acceleration input (every estimator) ---------------------------
 @pytest.mark.parametrize('kind', ['gradient', 'least_squares', 'filtered'])
 def test_a_known_delay_aligned_gives_the_on_time_estimates_bit_for_bit(kind):
-    """τ_h d samples late, the controller told d: the estimator sees exactly the on-time
-    samples, d samples later (the first d answers carry ξ = 0 and the prior)."""
+    """
+    τ_h d samples late, the controller told d: the estimator sees exactly the on-time samples.
+
+    It sees them d samples later (the first d answers carry ξ = 0 and the prior).
+    """
     arm, late = ArmParams(payload_mass=3.0), 20
     samples = run_loop(LoopConfig(arm=arm, duration=0.5)).samples
     on_time = AssistController('agc', arm, kind, EstimatorParams(), 80.0)
@@ -318,8 +358,12 @@ def test_an_estimator_that_needs_the_acceleration_cannot_run_without_it():
 
 
 def test_without_acceleration_nothing_is_read_from_it():
-    """acceleration_input none: the controller joins two streams and answers every sample; the
-    filtered estimator's trial is the same whether the acceleration stream exists or not."""
+    """
+    With ``acceleration_input`` none, nothing is read from the acceleration stream.
+
+    The controller joins two streams and answers every sample; the filtered estimator's trial
+    is the same whether the acceleration stream exists or not.
+    """
     with_topic = run_loop(LoopConfig(estimator='filtered', duration=0.5))
     without = run_loop(LoopConfig(estimator='filtered', acceleration_input='none',
                                   duration=0.5))
@@ -329,9 +373,13 @@ def test_without_acceleration_nothing_is_read_from_it():
 
 
 def test_torques_of_the_float_range_s_end_of_either_sign_do_not_break_the_offset_means():
-    """y_f − m_y overflows once y_f has swung from −1.7e308 to +1.7e308 while the mean still
+    """
+    Torques at the float range's end, of either sign, do not break the offset's means.
+
+    y_f − m_y overflows once y_f has swung from −1.7e308 to +1.7e308 while the mean still
     remembers the former (ξ was −inf here before): that sample is skipped and filters and
-    means start again; ξ and the state stay finite, the estimate in its box."""
+    means start again; ξ and the state stay finite, the estimate in its box.
+    """
     params = EstimatorParams()
     est = FilteredEstimator(params)
     big = sys.float_info.max
@@ -340,4 +388,4 @@ def test_torques_of_the_float_range_s_end_of_either_sign_do_not_break_the_offset
         assert math.isfinite(error)
         assert all(math.isfinite(v) for v in est.state)
         assert all(lo <= v <= hi for v, lo, hi in zip(est.estimate, params.lower,
-                                                       params.upper))
+                                                      params.upper))

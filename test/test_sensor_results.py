@@ -1,4 +1,7 @@
-"""Issue 11's claims through the node graph, on the suit's measured signals (lockstep trials).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Issue 11's claims through the node graph, on the suit's measured signals (lockstep trials).
 
 The figures are the truth's (ground-truth topics); the controller saw only the `realistic`
 sensors' measurements (exosuit_sim.sensors). Measured when written (seed 0, 5 kg): unassisted
@@ -9,14 +12,13 @@ constant offset, which costs it some speed in the first lift).
 
 from __future__ import annotations
 
-import pytest
-
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import run_trial
 from exosuit_control.trials.metrics import reduction_percent
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.sensors import SENSOR_PRESETS
+import pytest
 
 
 def trial(**kw):
@@ -38,10 +40,13 @@ def test_agc_beats_a_gc_told_the_wrong_arm_and_no_payload():
 
 @pytest.mark.parametrize(('payload', 'seed'), [(3.0, 0), (3.0, 1), (10.0, 0)])
 def test_filtered_agc_learns_sigma_from_realistic_sensors(payload, seed):
-    """The acceptance: ``exosuit-trial --controller agc --estimator filtered --sensors
-    realistic --payload 3`` (and 10): σ̂ within 2 % of σ at the end of the 4 s trial, read
-    from the summary as the JSON has it. Measured: 0.96 % and 0.80 % at 3 kg (seeds 0, 1;
-    3.5 % at seed 0 before the offset was removed), 0.01 % at 10 kg."""
+    """
+    The acceptance: σ̂ within 2 % of σ at the end of the 4 s trial, on realistic sensors.
+
+    ``exosuit-trial --controller agc --estimator filtered --sensors realistic --payload 3``
+    (and 10), σ̂ read from the summary as the JSON has it. Measured: 0.96 % and 0.80 % at
+    3 kg (seeds 0, 1; 3.5 % at seed 0 before the offset was removed), 0.01 % at 10 kg.
+    """
     doc = trial(controller='agc', estimator='filtered', payload_kg=payload, seed=seed).to_json()
     error = abs(doc['sigma_hat_final'] / doc['sigma_true'] - 1.0)
     print(f"sigma^ {doc['sigma_hat_final']:.4f} of {doc['sigma_true']:.4f} ({100 * error:.2f} %),"
@@ -52,10 +57,13 @@ def test_filtered_agc_learns_sigma_from_realistic_sensors(payload, seed):
 
 
 def test_filtered_agc_learns_sigma_over_seeds_offline():
-    """The same over more noise draws, in the offline loop (the graph's trial bit for bit,
-    test_graph.py): seeds 2–4 at 3 kg, 1–2 at 10 kg (those above run through the graph).
-    Measured: 0.37 / 0.06 / 0.44 % and 0.02 / 0.18 %; over seeds 0–9, at most 1.03 % (3 kg)
-    and 0.20 % (10 kg)."""
+    """
+    The same over more noise draws, in the offline loop.
+
+    The offline loop is the graph's trial bit for bit (test_graph.py): seeds 2–4 at 3 kg,
+    1–2 at 10 kg (those above run through the graph). Measured: 0.37 / 0.06 / 0.44 % and
+    0.02 / 0.18 %; over seeds 0–9, at most 1.03 % (3 kg) and 0.20 % (10 kg).
+    """
     preset = SENSOR_PRESETS['realistic']
     worst = {}
     for payload, seeds in ((3.0, (2, 3, 4)), (10.0, (1, 2))):

@@ -134,9 +134,13 @@ def test_a_sample_not_observed_is_an_error():
 
 
 def test_samples_refused_for_safety_are_counted_not_lost():
-    """The arm driven beyond any elbow's speed for three samples: the monitor refuses them
+    """
+    Samples refused for safety are counted, not lost: the trial is summarised.
+
+    The arm is driven beyond any elbow's speed for three samples: the monitor refuses them
     (the truth says so) and the controller refused its measurements (its diagnostics say
-    so): the trial is summarised, the refusals counted, σ̂ held over the gap."""
+    so): the trial is summarised, the refusals counted, σ̂ held over the gap.
+    """
     rec = recording(CONFIG, SIGMA)
     for k in (50, 51, 52):
         stamp = CONFIG.dt_ns * k

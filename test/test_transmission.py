@@ -118,8 +118,12 @@ def test_drive_detects_slack_and_sends_nothing():
 
 
 def test_slack_needs_consecutive_samples_not_one_noisy_one():
-    """By default three samples in a row: one (a gyro noise spike, read through N·r/R_m)
-    does not trip; a motor that keeps paying out does, on its third sample."""
+    """
+    Slack needs, by default, three samples in a row.
+
+    One (a gyro noise spike, read through N·r/R_m) does not trip; a motor that keeps paying
+    out does, on its third sample.
+    """
     drive = CableDrive(CABLE, DriveLimits(slack_tolerance=10.0, max_torque_rate=math.inf))
     short, fine = explained(1.0, 0.5) - 11.0, explained(1.0, 0.5)
     speeds = [short, fine, short, short, fine, short, short, short, short]

@@ -1,4 +1,7 @@
-"""Online estimators of Θ = [I, b, σ] from the prediction error (the paper's adaptation law).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Online estimators of Θ = [I, b, σ] from the prediction error (the paper's adaptation law).
 
 The arm obeys Z·Θ = τ_h + τ_a with the regressor Z = [θ̈, θ̇, g·sin θ]. Given the measured
 torque y = τ_h + τ_a, the prediction error is ξ = y − Z·Θ̂. Three estimators share one interface
@@ -166,17 +169,21 @@ class Estimator(Protocol):
 
     @property
     def estimate(self) -> Vector3:
-        """Current Θ̂ = [I, b, σ]."""
+        """Return the current Θ̂ = [I, b, σ]."""
         ...
 
     @property
     def state(self) -> Vector3:
-        """The law's internal Θ̂, before its projection onto the box (for the gradient law, in
-        the box)."""
+        """
+        Return the law's internal Θ̂, before its projection onto the box.
+
+        For the gradient law it is in the box.
+        """
         ...
 
     def update(self, regressor: Vector3, torque: float, dt: float) -> float:
-        """Take one sample Z, y = τ_h + τ_a; return the prior prediction error ξ = y − Z·Θ̂.
+        """
+        Take one sample Z, y = τ_h + τ_a; return the prior prediction error ξ = y − Z·Θ̂.
 
         Never raises, and ξ is always finite (0.0 when it is not); see the module on bad input.
         """
@@ -205,7 +212,7 @@ def _check_shared(params: EstimatorParams) -> None:
 
 
 def _check_least_squares(params: EstimatorParams) -> None:
-    """The settings RLS needs (``least_squares`` and ``filtered``)."""
+    """Check the settings RLS needs (``least_squares`` and ``filtered``)."""
     _check_shared(params)
     if not 0.0 < params.forgetting_time < math.inf:
         raise ValueError(
@@ -240,7 +247,7 @@ def _estimate_limit(params: EstimatorParams) -> Vector3:
 
 
 def _usable(regressor: Vector3, torque: float, dt: float) -> bool:
-    """A sample an update can take: finite Z and y, 0 < dt < ∞."""
+    """Return whether an update can take the sample: finite Z and y, 0 < dt < ∞."""
     return (math.isfinite(regressor[0]) and math.isfinite(regressor[1])
             and math.isfinite(regressor[2]) and math.isfinite(torque)
             and 0.0 < dt < math.inf)
@@ -284,7 +291,7 @@ class GradientEstimator:
 
     @property
     def state(self) -> Vector3:
-        """The law's own Θ̂ (clipped to the box after every update)."""
+        """Return the law's own Θ̂ (clipped to the box after every update)."""
         return self._theta
 
     @property
@@ -317,8 +324,12 @@ class GradientEstimator:
 
 
 class _RecursiveLeastSquares:
-    """What both RLS estimators keep alike: Θ̂ reported in the box, the covariance P (reset to
-    P(0) = Λ⁻¹), and the bounds their health check holds them to."""
+    """
+    What both RLS estimators keep alike: Θ̂, the covariance P and their bounds.
+
+    Θ̂ is reported in the box, the covariance P is reset to P(0) = Λ⁻¹, and the bounds are
+    those their health check holds them to.
+    """
 
     _params: EstimatorParams
     _theta: Vector3
@@ -336,13 +347,21 @@ class _RecursiveLeastSquares:
 
     @property
     def state(self) -> Vector3:
-        """The unconstrained least-squares Θ̂ the law keeps; ``estimate`` is its projection
-        onto the box. How far it lies outside the box is the projection's wind-up."""
+        """
+        Return the unconstrained least-squares Θ̂ the law keeps.
+
+        ``estimate`` is its projection onto the box. How far it lies outside the box is the
+        projection's wind-up.
+        """
         return self._theta
 
     @property
     def covariance(self) -> tuple[Vector3, Vector3, Vector3]:
-        """P, the (scaled) parameter covariance (for ``filtered``: of the filtered regression)."""
+        """
+        Return P, the (scaled) parameter covariance.
+
+        For ``filtered``: that of the filtered regression.
+        """
         p = self._p
         return ((p[0][0], p[0][1], p[0][2]), (p[1][0], p[1][1], p[1][2]),
                 (p[2][0], p[2][1], p[2][2]))
@@ -429,7 +448,6 @@ class LeastSquaresEstimator(_RecursiveLeastSquares):
         return prediction_error
 
 
-
 DEAD_ZONE_SIGMAS = 3.0
 """The dead zone is this many standard deviations of the filtered noise wide."""
 EXCITATION_INTERVAL = 10
@@ -445,7 +463,8 @@ _IDENTITY3: Matrix3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
 
 def filter_coefficients(a: float, dt: float) -> tuple[float, float]:
-    """(p, β) of the first-order hold discretisation of H(s) = a/(s + a) over a step dt.
+    """
+    (p, β) of the first-order hold discretisation of H(s) = a/(s + a) over a step dt.
 
     With u linear between samples, x(t_k) = p·x(t_{k−1}) + β·u_k + (1 − p − β)·u_{k−1}
     exactly, p = e^(−a·dt), β = 1 − (1 − p)/(a·dt). A piecewise-constant u held over the step
@@ -461,8 +480,12 @@ def filter_coefficients(a: float, dt: float) -> tuple[float, float]:
 
 
 def symmetric_eigenvalues(m: Matrix3) -> Vector3:
-    """Eigenvalues of a symmetric 3×3 matrix, largest first (closed form, trigonometric),
-    computed on m scaled to entries ≤ 1 (so that squares neither overflow nor underflow)."""
+    """
+    Return the eigenvalues of a symmetric 3×3 matrix, largest first.
+
+    In closed form (trigonometric), computed on m scaled to entries ≤ 1 (so that squares
+    neither overflow nor underflow).
+    """
     scale = max(abs(v) for row in m for v in row)
     if not 0.0 < scale < math.inf:
         return (scale, scale, scale) if scale == 0.0 else (math.nan,) * 3
@@ -487,8 +510,12 @@ def symmetric_eigenvalues(m: Matrix3) -> Vector3:
 
 
 def _eigenvector(m: Matrix3, value: float) -> Vector3 | None:
-    """A unit eigenvector of symmetric ``m`` for its (simple) eigenvalue ``value``: the widest
-    cross product of two rows of m − value·I; None when they are all (nearly) parallel."""
+    """
+    Return a unit eigenvector of symmetric ``m`` for its (simple) eigenvalue ``value``.
+
+    It is the widest cross product of two rows of m − value·I; None when they are all
+    (nearly) parallel.
+    """
     r0 = (m[0][0] - value, m[0][1], m[0][2])
     r1 = (m[1][0], m[1][1] - value, m[1][2])
     r2 = (m[2][0], m[2][1], m[2][2] - value)
@@ -511,11 +538,15 @@ def _outer(v: Vector3) -> Matrix3:
 
 
 def excited_projector(information: Matrix3, threshold: float) -> tuple[Matrix3, int, float]:
-    """(Π, n, λ_min): the orthogonal projector onto the eigen-directions of R above
-    ``threshold``, how many there are, and R's smallest eigenvalue (0.0 for a zero or
-    non-finite R). An excited direction whose eigenvector is ill-defined (a nearly double
+    """
+    Return (Π, n, λ_min) of R: its excited directions' projector and count, its least eigenvalue.
+
+    Π is the orthogonal projector onto the eigen-directions of R above ``threshold``, n how
+    many there are, and λ_min R's smallest eigenvalue (0.0 for a zero or non-finite R). An
+    excited direction whose eigenvector is ill-defined (a nearly double
     eigenvalue straddling the threshold) is counted as not excited: freezing is the safe
-    side."""
+    side.
+    """
     scale = max(abs(v) for row in information for v in row)
     if not 0.0 < scale < math.inf:
         return _ZERO3, 0, 0.0
@@ -544,7 +575,7 @@ def excited_projector(information: Matrix3, threshold: float) -> tuple[Matrix3, 
 
 
 def _widened(lower: Vector3, upper: Vector3) -> tuple[Vector3, Vector3]:
-    """The box widened by its own width on either side, within the finite floats."""
+    """Return the box widened by its own width on either side, within the finite floats."""
     big = sys.float_info.max
     lo = tuple(max(lo - (hi - lo), -big) for lo, hi in zip(lower, upper))
     hi = tuple(min(hi + (hi - lo), big) for lo, hi in zip(lower, upper))
@@ -575,7 +606,8 @@ class _StepConstants(NamedTuple):
 
 
 class FilteredEstimator(_RecursiveLeastSquares):
-    """RLS on the regression filtered by H(s) = a/(s + a): no θ̈ needed (see module).
+    """
+    RLS on the regression filtered by H(s) = a/(s + a): no θ̈ needed (see module).
 
     ``update`` reads θ̇ = Z[1] and g·sin θ = Z[2] only; Z[0] (θ̈) may be anything, NaN too.
     """
@@ -627,7 +659,7 @@ class FilteredEstimator(_RecursiveLeastSquares):
 
     @property
     def excitation(self) -> float:
-        """The smallest eigenvalue of R̄ at its last decomposition (0 before any data)."""
+        """Return the smallest eigenvalue of R̄ at its last decomposition (0 before any data)."""
         return self._excitation
 
     @property
@@ -637,8 +669,11 @@ class FilteredEstimator(_RecursiveLeastSquares):
 
     @property
     def filtered(self) -> tuple[Vector3, float] | None:
-        """(Z_f, y_f) of the last sample taken (before the offset's means are taken off), None
-        before the first."""
+        """
+        Return (Z_f, y_f) of the last sample taken, None before the first.
+
+        Both are taken before the offset's means are taken off.
+        """
         if self._state is None:
             return None
         v, xv, xg, y = self._state
@@ -663,7 +698,11 @@ class FilteredEstimator(_RecursiveLeastSquares):
         self._since_decomposition = 0
 
     def _step_coefficients(self, dt: float) -> _StepConstants:
-        """What a step of ``dt`` needs, kept while dt repeats (every sample at a fixed rate)."""
+        """
+        Return what a step of ``dt`` needs.
+
+        Kept while dt repeats (every sample at a fixed rate).
+        """
         cached = self._coefficients
         if cached is not None and self._coefficients_dt == dt:
             return cached
@@ -680,7 +719,8 @@ class FilteredEstimator(_RecursiveLeastSquares):
         return self._coefficients
 
     def update(self, regressor: Vector3, torque: float, dt: float) -> float:
-        """Filter θ̇, g·sin θ and y = τ_h + τ_a; one RLS step on (Z_f, y_f); return ξ_f.
+        """
+        Filter θ̇, g·sin θ and y = τ_h + τ_a; one RLS step on (Z_f, y_f); return ξ_f.
 
         ξ_f = y_f − Z_f·Θ̂ before this sample's update (with ``offset_time``, of the regression
         less its means); 0.0 for a skipped sample.
@@ -733,9 +773,12 @@ class FilteredEstimator(_RecursiveLeastSquares):
         return error
 
     def _without_offset(self, z: Vector3, y: float, offset: float) -> tuple[Vector3, float]:
-        """(Z_f − m_Z, y_f − m_y): the filtered regression less its recent means m, each
-        m ← m + w·(x − m) with w = max(1/n, 1 − e^(−dt/T_o)) (the mean of the n samples since
-        the filters started, then an exponential one): a constant c in y cancels exactly."""
+        """
+        Return (Z_f − m_Z, y_f − m_y): the filtered regression less its recent means m.
+
+        Each m ← m + w·(x − m) with w = max(1/n, 1 − e^(−dt/T_o)) (the mean of the n samples since
+        the filters started, then an exponential one): a constant c in y cancels exactly.
+        """
         m = self._mean
         if offset == 0.0 or self._mean_samples == 0:
             # The first sample (the filters started, or the offset was just turned on).
@@ -751,16 +794,23 @@ class FilteredEstimator(_RecursiveLeastSquares):
 
     @property
     def offset(self) -> float:
-        """ĉ = m_y − m_Z·Θ̂: the constant torque offset (N·m) the current estimate leaves in
-        the recent filtered data (0.0 without ``offset_time``)."""
+        """
+        Return ĉ = m_y − m_Z·Θ̂, the constant torque offset in N·m.
+
+        It is the offset the current estimate leaves in the recent filtered data (0.0 without
+        ``offset_time``).
+        """
         if self._params.offset_time == 0.0 or self._mean_samples == 0:
             return 0.0
         m = self._mean
         return m[3] - _dot((m[0], m[1], m[2]), self.estimate)
 
     def _observe(self, z: Vector3, c: _StepConstants) -> None:
-        """R̄ ← μ·R̄ + (1 − μ)·Z_f·Z_fᵀ, μ = e^(−dt/T_w); its eigen-directions every
-        ``EXCITATION_INTERVAL`` samples."""
+        """
+        Update R̄ ← μ·R̄ + (1 − μ)·Z_f·Z_fᵀ, μ = e^(−dt/T_w), and decompose it now and then.
+
+        Its eigen-directions are recomputed every ``EXCITATION_INTERVAL`` samples.
+        """
         keep, new = c.keep, c.new
         r0, r1, r2 = self._r
         z0, z1, z2 = z
@@ -785,8 +835,11 @@ class FilteredEstimator(_RecursiveLeastSquares):
             self._excitation = max(smallest, 0.0)  # R̄ ⪰ 0: below 0 is rounding
 
     def _learn(self, z: Vector3, error: float, forgetting: float) -> None:
-        """RLS step with Θ̂ moved and P forgotten only in the excited directions Π:
-        K = P·Z/(1 + Z·P·Z), Θ̂ += Π·K·ξ, P ← P − K·Zᵀ·P + (1/λ − 1)·Π·P·Π."""
+        """
+        Take an RLS step with Θ̂ moved and P forgotten only in the excited directions Π.
+
+        K = P·Z/(1 + Z·P·Z), Θ̂ += Π·K·ξ, P ← P − K·Zᵀ·P + (1/λ − 1)·Π·P·Π.
+        """
         params, projector = self._params, self._projector
         if 0.0 < params.reset_error < abs(error):
             self.resets += 1
@@ -840,7 +893,6 @@ class FilteredEstimator(_RecursiveLeastSquares):
         if not self._healthy():
             self.faults += 1
             self._restore_prior()
-
 
 
 def make_estimator(kind: str, params: EstimatorParams) -> Estimator:

@@ -102,8 +102,12 @@ class LoopRecord:
 
 def run_loop(config: LoopConfig,
              observe: Callable[[int, AssistController], None] | None = None) -> LoopRecord:
-    """Run the loop; ``observe(k, controller)``, if given, after the controller has taken
-    sample k (to read the estimator's inner state: its covariance, its unprojected Θ̂)."""
+    """
+    Run the loop, calling ``observe(k, controller)`` (if given) at every sample.
+
+    ``observe`` runs after the controller has taken sample k (to read the estimator's inner
+    state: its covariance, its unprojected Θ̂).
+    """
     timing = LoopTiming(lockstep=True, rate_hz=config.rate_hz)
     dt_ns, dt = timing.step_ns, timing.dt
     steps = round(config.duration * 1e9 / dt_ns)

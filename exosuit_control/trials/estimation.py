@@ -1,5 +1,9 @@
-"""σ̂ on a suit's measured signals, watched sample by sample: what each estimator does under
-each sensor preset, and whether it stays bounded (issue 11's figures and its 60 s check).
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+σ̂ on a suit's measured signals, watched sample by sample (issue 11's figures, 60 s check).
+
+What each estimator does under each sensor preset, and whether it stays bounded.
 
 A run is the offline loop (``control.offline.run_loop``: the node graph's lockstep trial bit
 for bit, test_graph.py), told what a trial tells the controller of the sensors (the τ_h delay,
@@ -30,8 +34,11 @@ FIRST_LIFT_S = 2.0 * math.pi / Reference().frequency
 
 @dataclass(frozen=True)
 class EstimationRun:
-    """One run: its series (every ``every``-th sample) and what they add up to. σ̂ figures are
-    NaN for GC (its estimator is a shadow it does not use)."""
+    """
+    One run: its series (every ``every``-th sample) and what they add up to.
+
+    σ̂ figures are NaN for GC (its estimator is a shadow it does not use).
+    """
 
     label: str
     controller: str
@@ -68,7 +75,7 @@ class EstimationRun:
     peak_velocity_rad_s: float
 
     def to_json(self, series: bool = False) -> dict[str, Any]:
-        """The figures (NaN as null); with ``series`` the series too."""
+        """Return the figures (NaN as null); with ``series`` the series too."""
         doc = {k: (None if isinstance(v, float) and math.isnan(v) else v)
                for k, v in asdict(self).items()
                if series or k not in ('time', 'sigma_error', 'excitation')}
@@ -137,4 +144,3 @@ def run_estimation(label: str, controller: str, estimator: str, payload_kg: floa
             or limits.torque(s.human_torque, 'human torque')),
         rms_human_torque_nm=rms([s.human_torque for s in record.samples[1:]]),
         peak_velocity_rad_s=peak([s.velocity for s in record.samples]))
-

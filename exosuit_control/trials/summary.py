@@ -217,21 +217,25 @@ def _float(value: Any) -> float:
 
 
 def _implausible(rec: Recording, stamp: int, limits: InputLimits) -> bool:
-    """What the metabolic monitor refuses: a true state no elbow has."""
+    """Return whether the metabolic monitor refuses the sample: a true state no elbow has."""
     joint = rec.joints[stamp]
     return bool(limits.angle(joint.angle) or limits.velocity(joint.velocity)
                 or limits.torque(rec.human_torque[stamp], 'human torque'))
 
 
 def _controller_refused(rec: Recording) -> bool:
-    """The controller reported refusing measurements as implausible."""
+    """Return whether the controller reported refusing measurements as implausible."""
     counts = rec.diagnostics.get('agc_controller', {})
     return int(counts.get('implausible', '0') or 0) > 0
 
 
 def _observed(config: TrialConfig, rec: Recording) -> tuple[list[int], list[int]]:
-    """The stamps the monitor refused as implausible, and those with no estimate because the
-    controller refused them; a TrialError for any other sample missing (a loss)."""
+    """
+    Return the stamps the monitor refused as implausible, and those left without an estimate.
+
+    The latter have no estimate because the controller refused them. Any other sample missing
+    (a loss) raises a TrialError.
+    """
     expected = config.steps + 1
     every = range(0, config.steps * config.dt_ns + 1, config.dt_ns)
     missing = [s for s in every
@@ -252,7 +256,8 @@ def _observed(config: TrialConfig, rec: Recording) -> tuple[list[int], list[int]
 
 
 def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
-    """The trial's figures, from what the observer recorded.
+    """
+    Return the trial's figures, from what the observer recorded.
 
     Every sample must be there, except those a node refused for safety and said so: the
     monitor's refusals of an implausible true state (checked against the truth here) and the
@@ -326,8 +331,12 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
 
 
 def _held(estimates: Mapping[int, list[float]], stamps: list[int]) -> list[list[float]]:
-    """The estimate at each stamp, the last one before it where the controller published none
-    (the first sample always has one: ``_observed``)."""
+    """
+    Return the estimate at each stamp, holding the last one over stamps without one.
+
+    Where the controller published none, the estimate is the last one before it (the first
+    sample always has one: ``_observed``).
+    """
     held, last = [], estimates[stamps[0]]
     for s in stamps:
         last = estimates.get(s, last)
