@@ -10,15 +10,9 @@ ROOT = Path(__file__).resolve().parents[1]
 # the launch file and setup.py.
 LINTED = ['exosuit_control', 'exosuit_sim', 'test', 'tools', 'bench', 'launch', 'setup.py']
 
-# Being edited on other branches while the lint pass (issue 12) landed, so left as they were to
-# spare the merges. THIS LIST MUST BE EMPTY BEFORE ISSUE 12 IS CALLED DONE: after merging those
-# branches, fix the files (and any new file they bring, e.g. new console tools), then delete
-# their lines here.
-PENDING = [
-    'exosuit_control/control/estimators.py',
-    'test/test_filtered_estimator.py',
-    'test/test_sensor_results.py',
-]
+# Files the linters skip for now (while a branch that edits them is being merged, say): empty
+# since the lint pass of issue 12 was merged, and it should stay so.
+PENDING: list[str] = []
 
 
 def pending_paths() -> list[str]:
