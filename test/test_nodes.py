@@ -33,11 +33,9 @@ from geometry_msgs.msg import AccelStamped, WrenchStamped
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import pytest
-from rcl_interfaces.msg import Log
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 MS = 1_000_000
@@ -254,18 +252,17 @@ def test_cable_maps_assist_to_motor_torque(context, executor, speed):
     assert cmd.wrench.torque.z == pytest.approx(10.0 / gain(angle, speed, CableParams()))
 
 
-ROSOUT = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""rcl's /rosout profile: a reader that matched late still gets what was logged before."""
-
-
-def test_cable_never_pushes_and_respects_its_limit(context, executor):
+def test_cable_never_pushes_and_respects_its_limit(context, executor, capfd):
     node = CableTransmissionNode(context=context, parameter_overrides=[
         Parameter('max_motor_torque', value=0.05), Parameter('max_torque_rate', value=1e5)])
     probe = Probe(context, motor=False)  # the cable would rightly see a rival
-    console = []  # what a person running it reads on the terminal, as /rosout carries it
-    probe.create_subscription(Log, '/rosout', lambda m: console.append(m)
-                              if m.name == 'cable_transmission' else None, ROSOUT)
+    terminal = []  # what a person running it reads on the terminal (rcutils writes stderr)
+
+    def logged(level: str, text: str) -> bool:
+        terminal.append(capfd.readouterr().err)
+        return any(f'[{level}]' in line and '[cable_transmission]' in line and text in line
+                   for line in ''.join(terminal).splitlines())
+
     connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
     for k, assist in enumerate((50.0, -5.0), start=1):
         probe.sample(k * MS, angle=1.0, motor_velocity_=1.0)
@@ -274,10 +271,9 @@ def test_cable_never_pushes_and_respects_its_limit(context, executor):
                what='two commands')
     assert [m.wrench.torque.z for m in probe.received['/motor_torque_cmd']] == [0.05, 0.0]
     assert node.counts['negative_tension'] == 1 and node.watchdog.tripped
-    spin_until(executor, lambda: any(
-        m.level == Log.WARN and 'held at max_motor_torque 0.05 N·m' in m.msg for m in console)
-        and any(m.level == Log.ERROR and 'zero torque: negative tension' in m.msg
-                for m in console), what='the limit and the trip on the console')
+    spin_until(executor, lambda: logged('WARN', 'held at max_motor_torque 0.05 N·m')
+               and logged('ERROR', 'zero torque: negative tension'),
+               what='the limit and the trip on the console')
     probe.sample(3 * MS, angle=1.0, motor_velocity_=1.0)
     probe.assist.publish(fill_torque(WrenchStamped(), 3 * MS, float('inf')))
     spin_until(executor, lambda: node.counts['malformed'] == 1, what='a drop')

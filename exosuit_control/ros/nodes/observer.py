@@ -22,6 +22,11 @@ _MESSAGE_CLASSES = {'sensor_msgs/msg/JointState': JointState,
                     'geometry_msgs/msg/WrenchStamped': WrenchStamped}
 
 
+DERIVED = frozenset({'/agc/estimate', '/metabolic/energy', '/metabolic/activation',
+                     '/metabolic/reserve_torque'})
+"""The streams the controller and the monitor publish (``qos.OUTPUT``: with history)."""
+
+
 class TrialObserver(Node):
     """
     Observer of a trial: what the nodes publish, recorded in ``recording``.
@@ -42,7 +47,7 @@ class TrialObserver(Node):
     def __init__(self, context: Context | None = None, namespace: str = '',
                  name: str = 'trial_observer', recording: Any = None,
                  streams: Sequence[tuple[str, str, Callable[[Any], tuple[int, Any]], str]]
-                 = STREAMS, profile: QoSProfile = qos.OBSERVE,
+                 = STREAMS, profile: QoSProfile | None = None,
                  cli_args: list[str] | None = None) -> None:
         super().__init__(name, context=context, namespace=namespace or None, cli_args=cli_args)
         self.recording = Recording() if recording is None else recording
@@ -51,11 +56,15 @@ class TrialObserver(Node):
         """Statuses of this graph's nodes in /diagnostics start with it; others are not ours."""
         # Raw subscriptions where conversions reads the stream's bytes (the wire fast path);
         # the topics relative, so in this node's namespace, as the graph's nodes name them.
+        # The derived streams with their history (qos.OUTPUT); the truth's joint state last:
+        # discovery announces a participant's readers in order, so a plant that has matched
+        # that one (its min_subscribers) has seen the others too, and waits for them.
         self.subs = [subscribe_parsed(self, _MESSAGE_CLASSES[msgtype], topic.lstrip('/'),
-                                      profile,
+                                      profile or (qos.OBSERVE_OUTPUT if topic in DERIVED
+                                                  else qos.OBSERVE),
                                       parse, getattr(self.recording, attr).__setitem__,
                                       self.counts)
-                     for topic, msgtype, parse, attr in streams]
+                     for topic, msgtype, parse, attr in reversed(streams)]
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                  qos.COMMAND)
 
