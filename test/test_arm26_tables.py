@@ -12,9 +12,6 @@ from exosuit_sim.muscles import ARM26_DATA, load_arm26
 from exosuit_sim.opensim_reference import opensim, OpenSimMetabolics
 import pytest
 
-# Its module fixtures are made once: every test of it on one pytest-xdist worker.
-pytestmark = pytest.mark.xdist_group('test_arm26_tables')
-
 ARM26 = load_arm26()
 
 

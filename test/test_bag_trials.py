@@ -41,9 +41,6 @@ from mcap_ros2.decoder import DecoderFactory
 import pytest
 from rosbags.rosbag2 import Reader
 
-# Its module fixtures are made once: every test of it on one pytest-xdist worker.
-pytestmark = pytest.mark.xdist_group('test_bag_trials')
-
 CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=1.0)
 FINAL = CONFIG.steps * CONFIG.dt_ns
 STREAMS = ('joints', 'human_torque', 'reference', 'estimates', 'energy')

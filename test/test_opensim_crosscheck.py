@@ -23,9 +23,6 @@ from exosuit_sim.metabolics import (
 from exosuit_sim.opensim_reference import opensim_trial_energy, OpenSimMetabolics
 import pytest
 
-# Its module fixtures are made once: every test of it on one pytest-xdist worker.
-pytestmark = pytest.mark.xdist_group('test_opensim_crosscheck')
-
 DT = 1e-3
 TOLERANCE = 0.10
 
