@@ -182,7 +182,7 @@ def request(url: str, body: dict[str, Any] | None = None,
     req = urllib.request.Request(url, data=json.dumps(body or {}).encode(), method='POST',
                                  headers={'Content-Type': 'application/json', **(headers or {})})
     try:
-        with urllib.request.urlopen(req, timeout=10) as answer:
+        with urllib.request.urlopen(req, timeout=30) as answer:
             return answer.status, json.loads(answer.read())
     except urllib.error.HTTPError as error:
         return error.code, json.loads(error.read() or b'{}')

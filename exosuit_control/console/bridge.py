@@ -59,11 +59,13 @@ ALIVE_WITHIN = 3.0
 DISCOVERY_WAIT = 5.0
 """Wall seconds a request waits for its service to be discovered (a console just started)
 before the console says it is not there."""
-CALL_TIMEOUT = 5.0
+CALL_TIMEOUT = 10.0
 """Wall seconds a service call may take before the console says it timed out."""
-RESEND_AFTER = 2.0
+RESEND_AFTER = 1.0
 """An idempotent request (a parameter set, which names its values) unanswered this long is
-sent again once (``trials.live.set_parameters`` says why)."""
+sent again, every as long, until answered or timed out
+(``trials.live.set_parameters`` says why: an answer can be lost while discovery is still
+matching the response side, which on a loaded machine took more than 5 s once)."""
 
 
 class ConsoleError(RuntimeError):
@@ -316,7 +318,7 @@ class Bridge:
             elif now > call.resend_at:
                 call.client.remove_pending_request(call.future)
                 call.future = call.client.call_async(call.request)
-                call.resend_at = math.inf
+                call.resend_at = now + RESEND_AFTER
 
     def _look_at_graph(self, now: float) -> None:
         """
