@@ -76,6 +76,9 @@ def test_help_runs_without_loading_rclpy(name):
     (['--sensors', 'perfect'], "argument --sensors: invalid choice: 'perfect'"),
     (['--seed', '-1'], 'argument --seed: sensors.seed must be within [0, 2147483647], got -1'),
     (['--seed', '1.5'], "argument --seed: invalid int value: '1.5'"),
+    (['--timing', 'fast'], "argument --timing: invalid choice: 'fast'"),
+    (['--timing', 'realtime', '--bag', 'b'],
+     'argument --bag: a real-time trial is not recorded by exosuit-trial yet'),
 ])
 def test_trial_refuses_what_a_node_would_refuse_before_starting_one(args, error):
     result = _run('exosuit-trial', *args)

@@ -4,7 +4,7 @@
 
 import math
 
-from exosuit_control.ros.looptiming import LoopTiming
+from exosuit_control.ros.looptiming import LoopTiming, TickCount
 from exosuit_control.trials.deployment import describe, IN_PROCESS, NODES, parse_deployment
 import pytest
 
@@ -63,6 +63,25 @@ def test_a_ring_keeps_the_last_capacity_samples():
 def test_nothing_recorded_gives_nan_not_an_error():
     s = LoopTiming(MS, 4).summary()
     assert s['samples'] == 0 and math.isnan(s['on_time_pct'])
+
+
+def test_tick_count_counts_skipped_and_late_ticks():
+    ticks = TickCount(10 * MS, start=0.0)
+    for at_ms in (10.1, 20.2, 30.0):  # on time
+        ticks.tick(at_ms * MS)
+    assert (ticks.skipped, ticks.late) == (0, 0)
+    ticks.tick(46.0 * MS)  # tick 4, 6 ms late
+    assert (ticks.skipped, ticks.late) == (0, 1)
+    ticks.tick(91.0 * MS)  # tick 9: ticks 5 to 8 never fired
+    assert (ticks.skipped, ticks.late) == (4, 1)
+    ticks.tick(92.0 * MS)  # a second one within the period: the next tick, early
+    ticks.tick(110.5 * MS)  # tick 11 on time
+    assert (ticks.skipped, ticks.late, ticks.last) == (4, 1, 11)
+
+
+def test_tick_count_needs_a_period():
+    with pytest.raises(ValueError, match='period_s > 0'):
+        TickCount(0.0, start=0.0)
 
 
 @pytest.mark.parametrize('spec, expected', [

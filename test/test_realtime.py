@@ -14,6 +14,8 @@ bench/stamp_delay.py runs the same for five minutes.
 from __future__ import annotations
 
 import importlib.util
+import json
+import math
 from pathlib import Path
 
 BENCH = Path(__file__).resolve().parent.parent / 'bench' / 'stamp_delay.py'
@@ -35,3 +37,45 @@ def test_real_time_stamps_stay_on_the_clock_and_skipped_ticks_are_counted():
     assert figures['delay_last_tenth_ms'] < 100.0, figures
     plant = figures['plant']  # the plant's counts, as its diagnostics report them
     assert int(plant['step']) > 0 and int(plant['skipped_ticks']) >= 0
+
+
+def test_a_real_time_trial_counts_a_stall_in_its_summary():
+    """
+    Check that a real-time trial's summary counts the ticks a stalled plant skipped.
+
+    The plant's process is stopped (SIGSTOP) for half a second mid-trial: its timer skips about
+    100 ticks at 200 Hz, whatever the load (a loaded machine only adds more), the stamps jump
+    by the stall (they are the clock's, not ``t0 + k·dt``), and the summary says so.
+    """
+    import signal
+    import time
+
+    from exosuit_control.trials.config import TrialConfig
+    from exosuit_control.trials.live import LiveTrial
+    from exosuit_control.trials.summary import summarise, TrialSummary
+
+    config = TrialConfig(controller='gc', payload_kg=3.0, duration_s=2.0, rate_hz=200.0,
+                         timing='realtime')
+    with LiveTrial(config) as trial:
+        trial.start()
+        trial.spin_until(lambda: len(trial.recording.joints) > 100, 'a hundred samples')
+        plant = next(p for p in trial.graph.processes if p.name == 'arm_plant')
+        plant.signal(signal.SIGSTOP)
+        try:
+            time.sleep(0.5)  # the stall injected, not a wait for something
+        finally:
+            plant.signal(signal.SIGCONT)
+        trial.wait_finished()
+        summary = summarise(config, trial.recording)
+        trial.stop()
+    stamps = sorted(trial.recording.joints)
+    loop = summary.loop
+    print(loop)
+    assert summary.timing == 'realtime' and loop is not None
+    assert summary.samples_observed == config.steps + 1
+    assert loop.skipped_ticks >= 90, loop
+    assert max(b - a for a, b in zip(stamps, stamps[1:])) >= 0.45e9
+    assert loop.stamp_span_s >= config.duration_s + 0.45, loop
+    assert 0.0 <= loop.on_time_pct <= 100.0 and loop.latency_p50_ms > 0.0
+    assert math.isfinite(summary.rms_human_torque_nm)
+    assert TrialSummary.from_json(json.loads(json.dumps(summary.to_json()))).loop == loop

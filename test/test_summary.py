@@ -38,9 +38,9 @@ FIGURES = [
     'sigma_hat_final', 'sigma_error_final', 'sigma_error_at_1s', 'sigma_convergence_time_s',
     'theta_true', 'theta_hat_final', 'missed_commands', 'stale_commands', 'resends',
     'metabolic_energy_j', 'metabolic_terms_j', 'lockstep_steps_per_s', 'sensors', 'sensor_seed',
-    'refused_samples', 'unestimated_samples', 'peak_velocity_rad_s']
+    'refused_samples', 'unestimated_samples', 'peak_velocity_rad_s', 'timing']
 """The keys of a summary before it was typed, in their order (exosuit-trial --summary-json),
-and the sensors it ran with and its safety refusals (added after)."""
+and the sensors it ran with, its safety refusals and its timing (added after)."""
 RUN = ['deployment', 'exit_codes', 'failure_logs', 'pids', 'processes']
 
 
@@ -84,7 +84,7 @@ def test_json_keys_are_those_of_the_untyped_summary_in_their_order():
     sensed = summarise(replace(CONFIG, sensors='harsh', seed=3), recording(CONFIG, SIGMA))
     assert (sensed.to_json()['sensors'], sensed.to_json()['sensor_seed']) == ('harsh', 3)
     added = ('sensors', 'sensor_seed', 'refused_samples', 'unestimated_samples',
-             'peak_velocity_rad_s')
+             'peak_velocity_rad_s', 'timing')
     old = {k: v for k, v in sensed.to_json().items() if k not in added}
     back = TrialSummary.from_json(old)
     assert math.isnan(back.peak_velocity_rad_s)

@@ -13,6 +13,10 @@ when the sample went out and when its command came back, into arrays allocated o
   never answered counted in ``unanswered``);
 * ``tick_jitter_*_ms``: |interval between two ticks − the period|.
 
+``TickCount`` counts the ticks a wall timer skipped (due while an earlier one still ran, or
+while the process was not scheduled) and those it fired late (more than half a period after
+they were due).
+
 Times are seconds from any monotonic clock (the caller's, e.g. ``time.perf_counter``).
 """
 
@@ -30,6 +34,35 @@ def _percentile(ordered: list[float], fraction: float) -> float:
         return _NAN
     rank = max(1, math.ceil(fraction * len(ordered)))
     return ordered[rank - 1]
+
+
+class TickCount:
+    """
+    Skipped and late ticks of a timer due every ``period_s`` from ``start``.
+
+    Tick k (k ≥ 1) is due at ``start + k·period_s``. A tick that fires when tick n is the
+    newest due one stands for tick n: the ticks between the last one counted and n were
+    skipped, and it is late if it fires more than half a period after n was due. Two ticks
+    firing within one period both count (the second stands for the next due tick, early).
+    """
+
+    def __init__(self, period_s: float, start: float) -> None:
+        if period_s <= 0.0:
+            raise ValueError(f'need period_s > 0, got {period_s}')
+        self.period_s, self.start = period_s, start
+        self.last = 0
+        """The tick counted last (0: the start)."""
+        self.skipped = 0
+        self.late = 0
+
+    def tick(self, now: float) -> None:
+        """Count a tick that fired at ``now``."""
+        since = (now - self.start) / self.period_s
+        due = int(since)
+        self.skipped += max(0, due - self.last - 1)
+        if due > self.last and since - due > 0.5:
+            self.late += 1
+        self.last = max(due, self.last + 1)
 
 
 class LoopTiming:

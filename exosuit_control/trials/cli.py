@@ -204,8 +204,16 @@ def format_trial(s: TrialSummary) -> str:
             f'  peak {s.peak_human_torque_nm:7.3f}'
             f'  RMS e {s.rms_tracking_error_rad:.4f} rad'
             f'  sigma^ {s.sigma_hat_final:.4f}/{s.sigma_true:.4f}'
-            f'  E {s.metabolic_energy_j:7.2f} J  missed {s.missed_commands}'
-            f'  {s.lockstep_steps_per_s:.0f} steps/s')
+            f'  E {s.metabolic_energy_j:7.2f} J  missed {s.missed_commands}')
+    if s.loop is None:
+        text += f'  {s.lockstep_steps_per_s:.0f} steps/s'
+    else:
+        loop = s.loop
+        text += (f'\n      real time: {loop.stamp_span_s:.3f} s of stamps, skipped ticks '
+                 f'{loop.skipped_ticks}, late {loop.late_ticks}, on time '
+                 f'{loop.on_time_pct:.1f} %, latency p50 {loop.latency_p50_ms:.2f} ms, '
+                 f'p99 {loop.latency_p99_ms:.2f} ms, tick jitter p99 '
+                 f'{loop.tick_jitter_p99_ms:.2f} ms')
     if s.sensors != 'ideal':
         text += f'  sensors {s.sensors} (seed {s.sensor_seed})'
     step = s.payload_step

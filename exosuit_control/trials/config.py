@@ -25,6 +25,10 @@ NodeParameters = dict[str, dict[str, ParameterValue]]
 """Node name → parameter name → value."""
 
 
+TIMINGS = ('lockstep', 'realtime')
+"""How the plant steps (its ``timing`` parameter)."""
+
+
 class TrialError(RuntimeError):
     """A trial that could not run or finish (a node died, a timeout, a sample never seen)."""
 
@@ -65,6 +69,10 @@ class TrialConfig:
     measures; every figure is of the truth."""
     seed: int = 0
     """The sensor noise's seed: the same seed, the same trial."""
+    timing: str = 'lockstep'
+    """``lockstep``: the plant steps when the step's command came (every figure reproducible);
+    ``realtime``: on its wall timer at ``rate_hz`` (``duration_s`` of wall time, stamps from
+    its clock, skipped and late ticks counted in the summary's ``loop``)."""
     namespace: str = ''
     """The graph's ROS namespace ('' : the root), e.g. ``/left_arm``: every node and topic
     under it, so two arms can run side by side on one domain."""
@@ -145,9 +153,13 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
                                    SENSOR_PRESETS[config.sensors].human_torque_delay))
     if delay:
         sensing['estimator.delay'] = delay
+    # Their watchdogs count steps in lockstep, wall time in real time: set only when it is not
+    # their default, so a lockstep trial's parameter files stay as they were.
+    timing: dict[str, ParameterValue] = ({} if config.timing == 'lockstep'
+                                         else {'timing': config.timing})
     return {
         'arm_plant': {
-            'timing': 'lockstep', 'rate_hz': float(config.rate_hz),
+            'timing': config.timing, 'rate_hz': float(config.rate_hz),
             'duration': float(config.duration_s), 'autostart': False,
             'min_subscribers': 6 if recorder else 4,
             # Lockstep: a command that takes long on a loaded machine is late, not missing.
@@ -158,9 +170,9 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
             **step['arm_plant'],
             **config.plant},
         'agc_controller': {
-            'mode': config.controller, 'rate_hz': float(config.rate_hz),
+            **timing, 'mode': config.controller, 'rate_hz': float(config.rate_hz),
             'estimator.kind': config.estimator, **told, **sensing,
             **step['agc_controller'], **config.controller_params},
-        'cable_transmission': dict(config.cable),
+        'cable_transmission': {**timing, **config.cable},
         'metabolic_monitor': {'publish_rate_hz': 0.0, **config.monitor},
     }

@@ -61,6 +61,12 @@ if TYPE_CHECKING:  # rclpy is imported where it is used: `exosuit-trial --help` 
     from rclpy.parameter_client import AsyncParameterClient
 
 
+REALTIME_BAGS = (
+    'a real-time trial is not recorded by exosuit-trial yet: its recorder waits for a /clock '
+    'that a real-time plant does not publish, and its loss check for a count of commands that '
+    'the controller, zeroing a silent input every watchdog period, never stops raising; record '
+    'a lockstep trial, or run trial_recorder beside the graph yourself (docs/bags.md)')
+"""Why ``--bag`` and ``--timing realtime`` do not go together."""
 RECORDED_STREAMS = (*TRIAL_TOPICS, '/clock')
 """Topics whose newest stamp tells that the recorder has the trial's last sample."""
 
@@ -98,9 +104,11 @@ class LiveTrial:
         self.domain = domain
         """The ROS domain to run on; None: a free one (``graph.isolated_domain``)."""
         self.bag_path = Path(bag) if bag is not None else None
+        if self.bag_path is not None and config.timing != 'lockstep':
+            raise TrialError(REALTIME_BAGS)
         self.storage = storage
         self.timeout = config.timeout_s or 60.0 + 30.0 * config.duration_s
-        self.final_stamp = config.steps * config.dt_ns
+        self.lockstep = config.timing == 'lockstep'
         self._stack = contextlib.ExitStack()
         self.in_process = config.deployment == IN_PROCESS
         self.processes = () if self.in_process else parse_deployment(config.deployment)
@@ -194,6 +202,18 @@ class LiveTrial:
         self.nodes = []
 
     @property
+    def final_stamp(self) -> int:
+        """
+        Return the stamp of the trial's last sample (ns).
+
+        In lockstep it is known; in real time it is the plant's clock at its last tick, which the
+        plant reports when it finishes (-1 until then).
+        """
+        if self.lockstep:
+            return self.config.steps * self.config.dt_ns
+        return int(self.status('arm_plant').get('last_stamp', -1))
+
+    @property
     def recording(self) -> Recording:
         return self.observer.recording
 
@@ -237,13 +257,22 @@ class LiveTrial:
         self._usage.start()
 
     def wait_finished(self) -> None:
-        rec, final = self.recording, self.final_stamp
+        rec = self.recording
+        grace: list[float] = []
 
         def finished() -> bool:
             # Each stream is reliable and in order: its last sample means all of them.
-            return (self.status('arm_plant').get('finished') == 'true' and final in rec.joints
+            final = self.final_stamp
+            if not (self.status('arm_plant').get('finished') == 'true' and final in rec.joints
                     and final in rec.human_torque and final in rec.reference
-                    and final in rec.estimates and final in rec.energy)
+                    and final in rec.energy):
+                return False
+            if final in rec.estimates or self.lockstep:
+                return final in rec.estimates
+            # Real time: the controller takes the newest sample and may never have seen the
+            # last one; its estimate, if it comes, comes within a second.
+            grace.append(time.monotonic())
+            return time.monotonic() - grace[0] > 1.0
 
         self.spin_until(finished, f'the trial to finish ({self.config.steps} steps)')
         if self._usage is not None:

@@ -13,7 +13,7 @@ NaN again). ``comparison`` gives the paper's reductions from the three trials at
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 import json
 import math
@@ -38,6 +38,49 @@ from exosuit_sim.energy import ENERGY_NAMES
 
 Theta = tuple[float, float, float]
 """Θ = [I (kg·m²), b (N·m·s/rad), σ (kg·m)]."""
+
+
+@dataclass(frozen=True)
+class LoopHealth:
+    """
+    How a real-time trial's loop kept time: the plant's report (absent in lockstep).
+
+    ``skipped_ticks``: ticks its timer never fired (the sample stamps stay on the clock; the
+    simulated arm advanced one step per tick that did fire); ``late_ticks``: fired more than
+    half a period late; the rest over the samples a next tick followed (``looptiming``).
+    """
+
+    skipped_ticks: int
+    late_ticks: int
+    missed_commands: int
+    """Ticks at which no command had come for the current sample (zero applied)."""
+    on_time_pct: float
+    """Share of samples whose command came back before the next tick."""
+    unanswered: int
+    latency_p50_ms: float
+    latency_p99_ms: float
+    latency_max_ms: float
+    tick_jitter_p99_ms: float
+    tick_jitter_max_ms: float
+    stamp_span_s: float
+    """Last sample's stamp − the first's: the trial's wall time by the plant's clock."""
+
+    @classmethod
+    def of(cls, plant: Mapping[str, str]) -> LoopHealth:
+        """Read it from the plant's final diagnostics values."""
+        def number(key: str) -> float:
+            return _float(plant.get(key))
+        return cls(skipped_ticks=int(plant.get('skipped_ticks', -1)),
+                   late_ticks=int(plant.get('late_ticks', -1)),
+                   missed_commands=int(plant.get('missed_commands', -1)),
+                   on_time_pct=number('on_time_pct'), unanswered=round(number('unanswered')),
+                   latency_p50_ms=number('latency_p50_ms'),
+                   latency_p99_ms=number('latency_p99_ms'),
+                   latency_max_ms=number('latency_max_ms'),
+                   tick_jitter_p99_ms=number('tick_jitter_p99_ms'),
+                   tick_jitter_max_ms=number('tick_jitter_max_ms'),
+                   stamp_span_s=(int(plant['last_stamp']) - int(plant['first_stamp'])) * 1e-9
+                   if 'last_stamp' in plant and 'first_stamp' in plant else math.nan)
 
 
 @dataclass(frozen=True)
@@ -164,7 +207,10 @@ class TrialSummary:
     (it reported so) and went to zero assistance; σ̂ is held over them."""
     peak_velocity_rad_s: float = math.nan
     """The largest true |θ̇| (NaN in summaries written before it)."""
+    timing: str = 'lockstep'
     payload_step: PayloadStepTransient | None = None
+    loop: LoopHealth | None = None
+    """Real time: how the loop kept time (skipped and late ticks, on-time share, latency)."""
     run: TrialRun | None = None
     """How it ran; None for a summary of a recording alone (``summarise``)."""
 
@@ -173,6 +219,8 @@ class TrialSummary:
         doc: dict[str, Any] = {}
         if self.payload_step is not None:
             doc['payload_step'] = asdict(self.payload_step)
+        if self.loop is not None:
+            doc['loop'] = asdict(self.loop)
         for f in fields(self):
             if f.name not in _NESTED:
                 value = getattr(self, f.name)
@@ -201,14 +249,19 @@ class TrialSummary:
         if step is not None:
             values['payload_step'] = PayloadStepTransient(
                 **{k: _float(v) for k, v in step.items()})
+        loop = doc.get('loop')
+        if loop is not None:
+            values['loop'] = LoopHealth(**{
+                f.name: _float(loop[f.name]) if f.type == 'float' else int(loop[f.name])
+                for f in fields(LoopHealth)})
         if 'deployment' in doc:
             values['run'] = TrialRun.from_json(doc)
         return cls(**values)
 
 
-_NESTED = ('payload_step', 'run')
+_NESTED = ('payload_step', 'loop', 'run')
 _ADDED = ('sensors', 'sensor_seed', 'refused_samples', 'unestimated_samples',
-          'peak_velocity_rad_s')
+          'peak_velocity_rad_s', 'timing')
 """Fields summaries written before them lack (they ran with the defaults)."""
 
 
@@ -237,7 +290,14 @@ def _observed(config: TrialConfig, rec: Recording) -> tuple[list[int], list[int]
     (a loss) raises a TrialError.
     """
     expected = config.steps + 1
-    every = range(0, config.steps * config.dt_ns + 1, config.dt_ns)
+    lockstep = config.timing == 'lockstep'
+    if lockstep:
+        every: Sequence[int] = range(0, config.steps * config.dt_ns + 1, config.dt_ns)
+    else:  # stamps from the plant's clock: the truth's own, which must be all there
+        every = sorted(rec.joints)
+        if len(every) != expected:
+            raise TrialError(f'{expected - len(every)} of {expected} samples were not observed '
+                             "(real time: the plant's true joint states)")
     missing = [s for s in every
                if s not in rec.joints or s not in rec.human_torque or s not in rec.reference]
     refused: list[int] = []
@@ -247,7 +307,10 @@ def _observed(config: TrialConfig, rec: Recording) -> tuple[list[int], list[int]
         refused = [s for s in every if s not in rec.energy]
         missing = [s for s in refused if not _implausible(rec, s, limits)]
         unestimated = [s for s in every if s not in rec.estimates]
-        if unestimated and not (_controller_refused(rec) and unestimated[0] > 0):
+        # In real time the controller takes the newest sample: one it never saw (its input
+        # queue overran while it was late) has no estimate, and the summary holds the last one.
+        if unestimated and not ((_controller_refused(rec) or not lockstep)
+                                and unestimated[0] > every[0]):
             missing = sorted({*missing, *unestimated})
     if missing:
         raise TrialError(f'{len(missing)} of {expected} samples were not observed '
@@ -266,7 +329,7 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
     """
     refused, unestimated = _observed(config, rec)
     stamps = sorted(rec.joints)
-    times = [s * 1e-9 for s in stamps]
+    times = [(s - stamps[0]) * 1e-9 for s in stamps]  # real time: from the first stamp
     # Sample 0 carries no applied torque yet; samples 1..K hold the torques of steps 0..K−1.
     human = [rec.human_torque[s] for s in stamps[1:]]
     errors = [rec.joints[s].angle - rec.reference[s] for s in stamps]
@@ -327,6 +390,8 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
         refused_samples=len(refused),
         unestimated_samples=len(unestimated),
         peak_velocity_rad_s=peak([rec.joints[s].velocity for s in stamps]),
+        timing=config.timing,
+        loop=None if config.timing == 'lockstep' else LoopHealth.of(plant),
     )
 
 

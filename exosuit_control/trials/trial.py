@@ -6,9 +6,10 @@ exosuit-trial: run a paper trial through the real node graph and summarise it.
 The four nodes start as separate processes (the way ``ros2 run`` starts them) on
 ``ROS_DOMAIN_ID`` when it is set (so ``ros2 topic echo`` there watches the trial), else on a
 free domain of their own, with discovery kept on this host; the trial runs in lockstep, then
-every process is stopped, also on Ctrl-C or an error. ``--deployment`` groups nodes into
-shared processes (``exosuit_suit``), ``--in-process`` runs them all inside the trial's own
-process; lockstep makes every figure the same whatever the deployment.
+every process is stopped, also on Ctrl-C or an error. ``--timing realtime`` runs it on the
+plant's wall timer instead, and the summary tells how the loop kept time. ``--deployment``
+groups nodes into shared processes (``exosuit_suit``), ``--in-process`` runs them all inside
+the trial's own process; lockstep makes every figure the same whatever the deployment.
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ from exosuit_control.trials.cli import (
     TRIAL_OPTIONS,
     write_json,
 )
-from exosuit_control.trials.config import node_parameters, TrialConfig
-from exosuit_control.trials.live import compare, run_trial
+from exosuit_control.trials.config import node_parameters, TIMINGS, TrialConfig
+from exosuit_control.trials.live import compare, REALTIME_BAGS, run_trial
 from exosuit_control.trials.summary import Comparison, TrialSummary
 from exosuit_sim.reference import REFERENCE_KINDS
 
@@ -57,6 +58,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help='trial length, s of sim time (default: %(default)s)')
     parser.add_argument('--rate', type=float, default=1000.0, metavar='HZ',
                         help='sample and control rate, Hz (default: %(default)s)')
+    parser.add_argument('--timing', choices=TIMINGS, default='lockstep',
+                        help='lockstep: the plant steps when the command for the step came '
+                        '(reproducible to the bit, as fast as the machine allows); realtime: on '
+                        'its wall timer, --duration s of wall time, the summary says how the '
+                        'loop kept time (skipped and late ticks, on-time share, latency) '
+                        '(default: %(default)s)')
     parser.add_argument('--reference', choices=REFERENCE_KINDS, default='flex',
                         help='reference trajectory of the elbow (default: %(default)s)')
     parser.add_argument('--estimator', choices=ESTIMATOR_KINDS, default='least_squares',
@@ -112,10 +119,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                          executor=args.executor, deployment=args.deployment,
                          payload_step=args.payload_step, gc_error=args.gc_error,
                          gc_payload=args.gc_payload, sensors=args.sensors, seed=args.seed,
-                         namespace=args.namespace)
+                         namespace=args.namespace, timing=args.timing)
     check_node_parameters(parser, node_parameters(config), TRIAL_OPTIONS)
     check_positive(parser, '--duration', args.duration)
     domain = domain_from_environment(parser)
+    if args.bag is not None and args.timing != 'lockstep':
+        parser.error(f'argument --bag: {REALTIME_BAGS}')
     if args.bag is not None:
         bags = [args.bag / c for c in MODES] if args.compare else [args.bag]
         taken = [str(b) for b in bags if b.exists()]

@@ -27,7 +27,7 @@ from exosuit_control.ros.conversions import (
     wire_enabled,
 )
 from exosuit_control.ros.lockstep import Handshake, MISSED, RESEND
-from exosuit_control.ros.looptiming import LoopTiming
+from exosuit_control.ros.looptiming import LoopTiming, TickCount
 from exosuit_control.ros.nodes.common import (
     CABLE_PARAMETERS,
     cable_params,
@@ -302,14 +302,15 @@ class ArmPlantNode(CountingNode):
         self.finished = False
         self.counts = {'missed_commands': 0, 'stale_commands': 0, 'malformed_commands': 0,
                        'resends': 0, 'refused_commands': 0, 'skipped_ticks': 0,
-                       'internal_errors': 0}
+                       'late_ticks': 0, 'internal_errors': 0}
         self.motor = MotorGuard(self._motor_limits())
-        self._stamp = 0
-        """The current sample's stamp (ns)."""
+        self._stamp = self._first_stamp = 0
+        """The current sample's stamp (ns), and sample 0's."""
         self._clock0 = self.get_clock().now().nanoseconds
         self._steps_by_stamp: OrderedDict[int, int] = OrderedDict()
         """Realtime: the step of each of the last stamps, for the loop timing record."""
-        self._ticks_due = 0
+        self._ticks: TickCount | None = None
+        """Realtime: the skipped and late ticks of the stepping timer."""
         self._command_source: tuple[bool, str] = (True, '')
         """Whether the single motor command publisher is ``motor.command_node``; who it is."""
         self._next_source_check = 0.0
@@ -404,8 +405,9 @@ class ArmPlantNode(CountingNode):
             # first tick comes (with one step before it, a late first tick could rise by
             # max_torque_rate·dt more than the stamps allow).
             stamp = self.get_clock().now().nanoseconds
-            self._stamp = self._clock_stamp(stamp)
+            self._stamp = self._first_stamp = self._clock_stamp(stamp)
             self.motor.reset((stamp - self._clock0) * 1e-9)
+            self._ticks = TickCount(self._dt, self.wall_start)
             self.create_timer(self._dt, self._realtime_tick, clock=self._steady)
         self.get_logger().info(
             f'started: {self.params["timing"]} at {self.params["rate_hz"]:g} Hz, '
@@ -586,9 +588,10 @@ class ArmPlantNode(CountingNode):
         now = time.perf_counter()
         if self.timing is not None:
             self.timing.tick(self.step + 1, now)
-        due = int((now - self.wall_start) / self._dt)
-        self.counts['skipped_ticks'] += max(0, due - self._ticks_due - 1)
-        self._ticks_due = max(due, self._ticks_due + 1)
+        if self._ticks is not None:
+            self._ticks.tick(now)
+            self.counts['skipped_ticks'] = self._ticks.skipped
+            self.counts['late_ticks'] = self._ticks.late
         if self._pending is None:
             self.counts['missed_commands'] += 1
         self._advance(None if self._pending is None else self._pending[0])
@@ -598,6 +601,7 @@ class ArmPlantNode(CountingNode):
                                      'finished': str(self.finished).lower(), **self.counts,
                                      **{f'motor {k}': v for k, v in self.motor.counts.items()}}
         if self.finished:
+            values['first_stamp'], values['last_stamp'] = self._first_stamp, self._stamp
             values['lockstep_steps_per_s'] = f'{self.step / max(self.wall_elapsed, 1e-9):.1f}'
             if self.timing is not None:
                 values.update((k, f'{v:.6g}') for k, v in self.timing.summary().items())
