@@ -21,6 +21,7 @@
       covariance_max: 1000.0
       covariance_min: 0.001
       reset_error: 1.0
+      reset_time: 0.0
       filter_cutoff: 2.0
       noise_level: 0.0
       excitation_time: 1.0

@@ -189,43 +189,55 @@ def test_the_review_attack_through_the_controller():
     assert (out.assist_torque, out.prediction_error) == (0.0, 0.0)
 
 
-@pytest.mark.parametrize('make', [GradientEstimator, LeastSquaresEstimator])
-def test_a_state_gone_bad_is_reset_to_the_prior_and_counted(make):
-    """Finite samples whose update overflows: the state goes back to Θ̂(0), P(0)."""
+def test_a_state_gone_bad_is_reset_to_the_prior_and_counted():
+    """Finite samples whose update overflows: the state goes back to Θ̂(0)."""
     params = EstimatorParams()
-    est = make(params)
+    est = GradientEstimator(params)
     for _ in range(3):
         est.update((1.0, 0.5, 2.0), 0.3, 1e-3)
     assert est.estimate != params.initial
-    if make is GradientEstimator:
-        # dt·Γ·ξ = 0.1·20·1.8e308 overflows: the step is inf, inf·0 = NaN in θ̂₂ and θ̂₃.
-        sample = ((1.0, 0.0, 0.0), sys.float_info.max, 0.1)
-    else:
-        # A finite sample that moves the unconstrained θ̂₁ by ~10¹⁰: past 10⁶ times the box.
-        sample = ((1e-3, 0.0, 0.0), 1e12, 1e-3)
-    error = est.update(*sample)
+    # dt·Γ·ξ = 0.1·20·1.8e308 overflows: the step is inf, inf·0 = NaN in θ̂₂ and θ̂₃.
+    error = est.update((1.0, 0.0, 0.0), sys.float_info.max, 0.1)
     assert math.isfinite(error)
     assert est.faults == 1
     assert est.estimate == params.initial
-    if make is LeastSquaresEstimator:
-        assert est.covariance == ((20.0, 0.0, 0.0), (0.0, 20.0, 0.0), (0.0, 0.0, 20.0))
-        assert est.resets == 1  # ξ = 10¹² also reset the covariance: counted apart
     est.reset()
     assert est.faults == 0
 
 
-def test_an_infinite_state_is_a_fault_even_in_the_widest_box():
+def test_a_least_squares_step_far_out_is_held_at_the_widened_box():
     """
-    Check that an infinite state is a fault even in the widest box.
+    Check that a step that would fling the RLS state far outside the box is held.
 
-    With |upper| ~ 10³⁰³ the state limit, 10⁶ times that, would overflow to inf and let an infinite
-    state pass; it is capped at the largest float.
+    A finite sample that moves the unconstrained θ̂₁ by ~10¹⁰ (before the hold: past 10⁶ times
+    the box, a fault) stops at the box widened by its own width: no wind-up, nothing to put
+    back; the covariance reset it also triggers is counted.
+    """
+    params = EstimatorParams()
+    est = LeastSquaresEstimator(params)
+    for _ in range(3):
+        est.update((1.0, 0.5, 2.0), 0.3, 1e-3)
+    error = est.update((1e-3, 0.0, 0.0), 1e12, 1e-3)
+    assert math.isfinite(error)
+    assert (est.faults, est.resets) == (0, 1)
+    width = params.upper[0] - params.lower[0]
+    assert est.state[0] == params.upper[0] + width and est.estimate[0] == params.upper[0]
+
+
+def test_an_infinite_step_stays_finite_even_in_the_widest_box():
+    """
+    Check that an infinite step leaves a finite state even in the widest box.
+
+    With |upper| ~ 10³⁰³ (the box widened by its width: 3·10³⁰³, within the floats; wider, it
+    is capped at the largest float), θ̂₁ += 2.24·1.8e308 = inf is held at the widened box.
     """
     params = EstimatorParams(lower=(-1e303, 0.0, 0.0), upper=(1e303, 5.0, 10.0))
     est = LeastSquaresEstimator(params)
     z = math.sqrt(math.exp(-1e-3 / params.forgetting_time) / 20.0)  # largest gain, ≈ 2.24
-    est.update((z, 0.0, 0.0), sys.float_info.max, 1e-3)  # θ̂₁ += 2.24·1.8e308 = inf
-    assert est.faults == 1 and est.estimate == params.initial
+    est.update((z, 0.0, 0.0), sys.float_info.max, 1e-3)
+    width = params.upper[0] - params.lower[0]
+    assert est.faults == 0 and est.state[0] == params.upper[0] + width
+    assert est.estimate[0] == params.upper[0]
 
 
 def test_a_filtered_sample_that_overflows_is_skipped_not_a_fault():

@@ -100,6 +100,48 @@ def test_covariance_stays_bounded_without_excitation():
         assert min(est.covariance[i][i] for i in range(3)) >= 0.01
 
 
+def test_a_regression_of_noise_neither_breaks_the_covariance_nor_winds_up():
+    """
+    Check that RLS on an arm that barely moves and a biased torque stays a covariance.
+
+    What harsh sensors feed ``least_squares`` in the rests between lifts: θ̈ from a finite
+    difference of a noisy gyro, θ̇ and g·sin θ near zero, τ with a 1 N·m bias. The subtractive
+    update lost P's symmetry and semi-definiteness in rounding, its off-diagonal entries grew
+    by 1/λ a sample, and the health check threw the state away (one fault in these 30 s).
+    """
+    rng = random.Random(1)
+    est = LeastSquaresEstimator(EstimatorParams(reset_error=0.0))
+    width = [hi - lo for lo, hi in zip(est._params.lower, est._params.upper)]
+    for _ in range(30000):
+        z = (rng.gauss(0.0, 30.0), rng.gauss(0.0, 0.02), GRAVITY * rng.gauss(0.0, 0.01))
+        est.update(z, 1.0 + rng.gauss(0.0, 2.0), 1e-3)
+        p = est.covariance
+        for i, j in ((0, 1), (0, 2), (1, 2)):
+            assert p[i][j] == p[j][i] or abs(p[i][j]) <= math.sqrt(p[i][i] * p[j][j])
+    assert est.faults == 0
+    assert all(lo - w <= v <= hi + w for v, lo, hi, w in zip(
+        est.state, est._params.lower, est._params.upper, width))  # no wind-up
+
+
+def test_a_covariance_reset_waits_for_reset_time():
+    """A large prediction error resets P only once it has lasted ``reset_time``."""
+    est = LeastSquaresEstimator(EstimatorParams(reset_error=1.0, reset_time=0.005))
+    big, small = ((0.0, 0.0, 1.0), 100.0), ((0.0, 0.0, 0.0), 0.0)
+    for _ in range(4):  # 4 ms of a large error
+        est.update(*big, 1e-3)
+    est.update(*small, 1e-3)  # one small one: the count starts again
+    for _ in range(4):
+        est.update(*big, 1e-3)
+    assert est.resets == 0
+    est.update(*big, 1e-3)  # the fifth in a row: 5 ms
+    assert est.resets == 1
+    immediate = LeastSquaresEstimator(EstimatorParams(reset_error=1.0))
+    immediate.update(*big, 1e-3)
+    assert immediate.resets == 1
+    with pytest.raises(ValueError, match='reset_time must be >= 0 s'):
+        LeastSquaresEstimator(EstimatorParams(reset_time=-1.0))
+
+
 def test_estimates_stay_in_the_box():
     params = EstimatorParams(lower=(0.01, 0.0, 0.0), upper=(0.5, 0.5, 2.0))
     for kind in ('gradient', 'least_squares'):

@@ -66,13 +66,13 @@ SENSOR_STUDY = [  # (label, TrialConfig fields)
     ('AGC gradient', {'controller': 'agc', 'estimator': 'gradient'}),
 ]
 ESTIMATORS = ('filtered', 'least_squares', 'gradient')
-LIFTS = [  # (label, controller, estimator, estimator settings)
-    ('GC', 'gc', 'least_squares', EstimatorParams()),
-    ('AGC filtered', 'agc', 'filtered', EstimatorParams()),
-    ('AGC least_squares', 'agc', 'least_squares', EstimatorParams()),
-    ('AGC least_squares, no covariance reset', 'agc', 'least_squares',
-     EstimatorParams(reset_error=0.0)),
-    ('AGC gradient', 'agc', 'gradient', EstimatorParams()),
+LIFTS = [  # (label, controller, estimator, estimator settings; None: as a trial sets them)
+    ('GC', 'gc', 'least_squares', None),
+    ('AGC filtered', 'agc', 'filtered', None),
+    ('AGC least_squares', 'agc', 'least_squares', None),
+    ('AGC least_squares, reset at once', 'agc', 'least_squares',
+     EstimatorParams(reset_time=0.0)),
+    ('AGC gradient', 'agc', 'gradient', None),
 ]
 PAYLOAD_STEPS = [('gc', 3.0, (1.5, 10.0)), ('gc', 10.0, (1.5, 0.0)),
                  ('agc', 3.0, (1.5, 10.0)), ('agc', 10.0, (1.5, 0.0))]

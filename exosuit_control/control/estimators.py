@@ -23,7 +23,13 @@ time constant T_f, so the memory is the same at any rate. The covariance is kept
 forgetting is suspended while trace(P) exceeds 3·p_max (no wind-up when the arm is still), and
 diagonal entries are floored at p_min (adaptation never switches off). A prediction error above
 ``reset_error`` resets P to P(0) (covariance resetting): the arm has changed — a payload picked
-up or put down — and old data would only slow the re-learning.
+up or put down — and old data would only slow the re-learning. On measured signals noise keeps
+|ξ| above that on most samples, so a reset can wait until the error has lasted ``reset_time``
+(0: at once; trials on sensors other than ``ideal`` wait ``MEASURED_RESET_TIME``). As for
+``filtered``, the unconstrained state is held within the box widened by its own width (no
+wind-up), and each off-diagonal |Pᵢⱼ| within √(Pᵢᵢ·Pⱼⱼ): a regression of noise (a still arm,
+a finite-difference θ̈) otherwise broke P in rounding. None of the three changes a bit of a run
+on ideal sensors.
 
 ``filtered``: real suits measure no clean θ̈, so both sides of the model go through the stable
 low-pass H(s) = a/(s + a), a = 2π·f_c. Since s·H = a·(1 − H), H(θ̈) = a·(θ̇ − H·θ̇), and
@@ -144,6 +150,10 @@ class EstimatorParams:
     """RLS covariance resetting: a prediction error |ξ| above this (N·m) means the arm has
     changed (a new payload), so P goes back to P(0) and the estimator re-learns at its start-up
     speed; 0 turns it off."""
+    reset_time: float = 0.0
+    """RLS covariance resetting waits until the prediction error has stayed above
+    ``reset_error`` this long (s): a changed arm keeps the error up, noise does not; 0: at the
+    first such sample."""
     max_dt: float = 0.1
     """Longest step (s) one update uses; a longer dt is clamped to it (100 steps at 1 kHz)."""
     filter_cutoff: float = 2.0
@@ -219,6 +229,8 @@ def _check_least_squares(params: EstimatorParams) -> None:
             f'forgetting_time must be > 0 s and finite, got {params.forgetting_time}')
     if not params.reset_error >= 0.0:
         raise ValueError(f'reset_error must be >= 0 N·m, got {params.reset_error}')
+    if not 0.0 <= params.reset_time < math.inf:
+        raise ValueError(f'reset_time must be >= 0 s and finite, got {params.reset_time}')
     if not 0.0 < params.covariance_min <= params.covariance_max < math.inf:
         raise ValueError(
             'covariance bounds need 0 < covariance_min <= covariance_max < inf, got '
@@ -232,6 +244,25 @@ def _sane_covariance(p: list[list[float]], bound: float) -> bool:
             and _within((p[1][0], p[1][1], p[1][2]), limit)
             and _within((p[2][0], p[2][1], p[2][2]), limit)
             and p[0][0] >= 0.0 and p[1][1] >= 0.0 and p[2][2] >= 0.0)
+
+
+def _bound_off_diagonal(p: list[list[float]]) -> None:
+    """
+    Hold each |Pᵢⱼ| within √(Pᵢᵢ·Pⱼⱼ), as a covariance's are.
+
+    RLS's subtractive update P − K·Zᵀ·P loses that in rounding when the data excite some
+    direction hardly at all (a still arm, a regressor of noise): with the trace bound seeing only
+    the diagonal, the off-diagonal entries then grew by 1/λ a sample, without limit (to 10¹³
+    within a minute of harsh sensors, until the health check threw the state away), and P
+    (symmetric only up to rounding: the update reads its rows for its columns) grew apart from
+    its transpose there. A pair beyond the bound is made symmetric and held on it. On a
+    covariance the bound changes nothing: no bit of a run on ideal sensors.
+    """
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        bound = math.sqrt(p[i][i] * p[j][j])
+        if abs(p[i][j]) > bound or abs(p[j][i]) > bound:
+            mean = 0.5 * (p[i][j] + p[j][i])
+            p[i][j] = p[j][i] = max(-bound, min(bound, mean))
 
 
 def _finite_limit(value: float) -> float:
@@ -366,6 +397,23 @@ class _RecursiveLeastSquares:
         return ((p[0][0], p[0][1], p[0][2]), (p[1][0], p[1][1], p[1][2]),
                 (p[2][0], p[2][1], p[2][2]))
 
+    def _large_error(self, error: float, dt: float) -> bool:
+        """
+        Return whether to reset the covariance on this sample's prediction error.
+
+        That is when |ξ| has stayed above ``reset_error`` for ``reset_time``, this sample
+        (of ``dt``) included.
+        """
+        params = self._params
+        if not 0.0 < params.reset_error < abs(error):
+            self._large_for = 0.0
+            return False
+        self._large_for += dt
+        if self._large_for < params.reset_time:
+            return False
+        self._large_for = 0.0
+        return True
+
     def _reset_covariance(self) -> None:
         p0 = 1.0 / self._params.gain_weight
         self._p = [[p0, 0.0, 0.0], [0.0, p0, 0.0], [0.0, 0.0, p0]]
@@ -392,11 +440,13 @@ class LeastSquaresEstimator(_RecursiveLeastSquares):
     def configure(self, params: EstimatorParams) -> None:
         _check_least_squares(params)
         self._set_limits(params)
+        self._wide_lower, self._wide_upper = _widened(params.lower, params.upper)
 
     def reset(self) -> None:
         self._restore_prior()
         self.resets = 0
         self.faults = 0
+        self._large_for = 0.0
 
     def _restore_prior(self) -> None:
         self._reset_covariance()
@@ -417,7 +467,7 @@ class LeastSquaresEstimator(_RecursiveLeastSquares):
         zpz = _dot(z, pz)
         if not math.isfinite(zpz):
             return prediction_error
-        if 0.0 < params.reset_error < abs(error):
+        if self._large_error(error, min(dt, params.max_dt)):
             self.resets += 1
             # p still names the covariance from before the reset: this sample's gain comes
             # from it and its update of P is dropped, so P(0) takes effect from the next
@@ -426,7 +476,10 @@ class LeastSquaresEstimator(_RecursiveLeastSquares):
         denominator = max(forgetting + zpz, forgetting)
         gain = (pz[0] / denominator, pz[1] / denominator, pz[2] / denominator)
         th = self._theta
-        self._theta = (th[0] + gain[0] * error, th[1] + gain[1] * error, th[2] + gain[2] * error)
+        # The unconstrained fit, held within the box widened by its own width on either side
+        # (as ``filtered``): no wind-up when noise drives it outward.
+        self._theta = _clip((th[0] + gain[0] * error, th[1] + gain[1] * error,
+                             th[2] + gain[2] * error), self._wide_lower, self._wide_upper)
         # P⁺ = (P − K·Zᵀ·P)/λ; P is symmetric so (Zᵀ·P)ⱼ = pzⱼ.
         trace = 0.0
         for i in range(3):
@@ -442,12 +495,17 @@ class LeastSquaresEstimator(_RecursiveLeastSquares):
         for i in range(3):
             if p[i][i] < params.covariance_min:
                 p[i][i] = params.covariance_min
+        _bound_off_diagonal(p)
         if not self._healthy():
             self.faults += 1
             self._restore_prior()
         return prediction_error
 
 
+MEASURED_RESET_TIME = 0.1
+"""``reset_time`` (s) of a trial on measured signals (a sensor preset other than ``ideal``):
+the noise of a finite-difference θ̈ and of the τ_h estimate keeps |ξ| above ``reset_error`` on
+most samples of ``harsh``, but not for 100 samples in a row; a changed payload does."""
 DEAD_ZONE_SIGMAS = 3.0
 """The dead zone is this many standard deviations of the filtered noise wide."""
 EXCITATION_INTERVAL = 10
@@ -683,6 +741,7 @@ class FilteredEstimator(_RecursiveLeastSquares):
         self._restore_prior()
         self.resets = 0
         self.faults = 0
+        self._large_for = 0.0
         self.frozen = 0
         self.dead_zone_samples = 0
 
@@ -767,9 +826,10 @@ class FilteredEstimator(_RecursiveLeastSquares):
         # ``noise_level`` after H, whose variance is (1 − p)/(1 + p) times the noise's.
         if abs(error) <= c.dead_zone:
             self.dead_zone_samples += 1
+            self._large_for = 0.0
             return error
         self.frozen += self._excited < 3
-        self._learn(z, error, c.forgetting)
+        self._learn(z, error, c.forgetting, dt)
         return error
 
     def _without_offset(self, z: Vector3, y: float, offset: float) -> tuple[Vector3, float]:
@@ -834,14 +894,14 @@ class FilteredEstimator(_RecursiveLeastSquares):
                 information, self._params.excitation_threshold)
             self._excitation = max(smallest, 0.0)  # R̄ ⪰ 0: below 0 is rounding
 
-    def _learn(self, z: Vector3, error: float, forgetting: float) -> None:
+    def _learn(self, z: Vector3, error: float, forgetting: float, dt: float) -> None:
         """
         Take an RLS step with Θ̂ moved and P forgotten only in the excited directions Π.
 
         K = P·Z/(1 + Z·P·Z), Θ̂ += Π·K·ξ, P ← P − K·Zᵀ·P + (1/λ − 1)·Π·P·Π.
         """
         params, projector = self._params, self._projector
-        if 0.0 < params.reset_error < abs(error):
+        if self._large_error(error, dt):
             self.resets += 1
             self._reset_covariance()
         p = self._p

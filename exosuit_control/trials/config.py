@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+from exosuit_control.control.estimators import MEASURED_RESET_TIME
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.sensors import SENSOR_PRESETS
 
@@ -153,6 +154,8 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
                                    SENSOR_PRESETS[config.sensors].human_torque_delay))
     if delay:
         sensing['estimator.delay'] = delay
+    if config.sensors != 'ideal':  # that noise is not a changed arm (MEASURED_RESET_TIME)
+        sensing['estimator.reset_time'] = MEASURED_RESET_TIME
     # Their watchdogs count steps in lockstep, wall time in real time: set only when it is not
     # their default, so a lockstep trial's parameter files stay as they were.
     timing: dict[str, ParameterValue] = ({} if config.timing == 'lockstep'

@@ -7,9 +7,10 @@ What each estimator does under each sensor preset, and whether it stays bounded.
 
 A run is the offline loop (``control.offline.run_loop``: the node graph's lockstep trial bit
 for bit, test_graph.py), told what a trial tells the controller of the sensors (the τ_h delay,
-whether θ̈ is measured), with the estimator's inner state read after every sample: the
-unprojected Θ̂ the RLS laws keep (how far it lies outside the box is the projection's
-wind-up), the covariance P, the excitation of ``filtered``. The figures are the truth's.
+whether θ̈ is measured, the covariance reset time), with the estimator's inner state read
+after every sample: the unprojected Θ̂ the RLS laws keep (how far it lies outside the box is
+the projection's wind-up), the covariance P, the excitation of ``filtered``. The figures are
+the truth's.
 No ROS.
 """
 
@@ -20,7 +21,7 @@ import math
 from typing import Any
 
 from exosuit_control.control.controllers import AssistController
-from exosuit_control.control.estimators import EstimatorParams
+from exosuit_control.control.estimators import EstimatorParams, MEASURED_RESET_TIME
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.control.safety import InputLimits
 from exosuit_control.trials.metrics import peak, relative_error, rms
@@ -84,10 +85,18 @@ class EstimationRun:
 
 def run_estimation(label: str, controller: str, estimator: str, payload_kg: float,
                    sensors: str, seed: int = 0, duration_s: float = 4.0,
-                   reference: str = 'flex', params: EstimatorParams = EstimatorParams(),
+                   reference: str = 'flex', params: EstimatorParams | None = None,
                    every: int = 10) -> EstimationRun:
-    """Run the loop and watch its estimator (see the module)."""
+    """
+    Run the loop and watch its estimator (see the module).
+
+    ``params``: the estimator's settings; None: the defaults as a trial sets them (on measured
+    signals, covariance resets after ``MEASURED_RESET_TIME``).
+    """
     preset = SENSOR_PRESETS[sensors]
+    if params is None:
+        params = EstimatorParams(
+            reset_time=0.0 if sensors == 'ideal' else MEASURED_RESET_TIME)
     arm = ArmParams(payload_mass=payload_kg)
     config = LoopConfig(
         controller=controller, arm=arm, estimator=estimator, estimator_params=params,

@@ -272,7 +272,7 @@ def sigma_error_figure(runs: Sequence[EstimationRun], path: Path, title: str) ->
             for r in agc:
                 if r.payload_kg == payload and r.sensors == preset:
                     style = _estimator_line(r.estimator)
-                    if 'no covariance reset' in r.label:  # a variant of the same estimator
+                    if ', ' in r.label:  # a variant ('AGC least_squares, reset at once')
                         style.update(color='tab:olive', marker='P', linestyle='-')
                     ax.plot(r.time, [max(100.0 * abs(e), 1e-6) for e in r.sigma_error],
                             label=r.label.replace('_', ' '), **style)

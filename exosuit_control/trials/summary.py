@@ -251,9 +251,10 @@ class TrialSummary:
                 **{k: _float(v) for k, v in step.items()})
         loop = doc.get('loop')
         if loop is not None:
-            values['loop'] = LoopHealth(**{
+            health: dict[str, Any] = {
                 f.name: _float(loop[f.name]) if f.type == 'float' else int(loop[f.name])
-                for f in fields(LoopHealth)})
+                for f in fields(LoopHealth)}
+            values['loop'] = LoopHealth(**health)
         if 'deployment' in doc:
             values['run'] = TrialRun.from_json(doc)
         return cls(**values)

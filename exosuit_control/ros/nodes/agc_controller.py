@@ -100,6 +100,11 @@ PARAMETERS = (
           'RLS covariance reset when |ξ| exceeds this (the arm '
           'changed, e.g. a new payload); 0 turns it off. Keep it above the noise of τ_h + τ_a',
           'N·m', 0.0, 1e3, live=True),
+    Param('estimator.reset_time', EstimatorParams.reset_time,
+          'RLS covariance reset only once |ξ| has stayed above reset_error this long (a changed '
+          'arm keeps it up, sensor noise does not); 0: at the first such sample. Trials on '
+          'measured signals (sensors other than ideal) set it to 0.1 s', 's', 0.0, 60.0,
+          live=True),
     Param('estimator.filter_cutoff', EstimatorParams.filter_cutoff,
           'filtered: cutoff f_c of the regression filter H(s) = a/(s + a), a = 2π·f_c', 'Hz',
           1e-3, 1e3, live=True),
@@ -300,6 +305,7 @@ class AgcControllerNode(ManagedNode):
             covariance_max=p['estimator.covariance_max'],
             covariance_min=p['estimator.covariance_min'],
             reset_error=p['estimator.reset_error'],
+            reset_time=p['estimator.reset_time'],
             filter_cutoff=p['estimator.filter_cutoff'],
             noise_level=p['estimator.noise_level'],
             excitation_time=p['estimator.excitation_time'],
