@@ -42,6 +42,26 @@ def test_filtered_stays_bounded_for_a_minute_of_lifts_on_harsh_sensors():
     assert len(run.time) == len(run.sigma_error) == 601 and len(run.excitation) == 601
 
 
+def test_least_squares_stays_bounded_for_a_minute_of_lifts_on_harsh_sensors():
+    """
+    Check that least_squares on a finite-difference θ̈ stays bounded, if not accurate.
+
+    Before its covariance resets waited (``reset_time``) and its state and covariance were
+    held, noise reset P on 47 825 of the 60 000 samples, σ̂ sat on a bound for 35 s and the
+    arm was flung to 30 rad/s; without the resets, its state ran to 7.7·10⁵ box widths and P
+    broke until the health check threw the state away (faults).
+    """
+    params = EstimatorParams()
+    run = run_estimation('AGC least_squares', 'agc', 'least_squares', 3.0, 'harsh',
+                         duration_s=60.0, reference='lifts', every=1000)
+    print(run.to_json())
+    assert run.faults == 0 and run.resets < 10
+    assert run.time_at_bound_s < 1.0
+    assert run.state_outside_box <= 1.0
+    assert run.covariance_trace_max <= 3.0 * params.covariance_max
+    assert math.isfinite(run.sigma_error_final)  # reported, however far off
+
+
 def test_a_run_reports_gc_without_sigma_figures_and_its_json_has_no_nan(tmp_path):
     gc = run_estimation('GC', 'gc', 'least_squares', 3.0, 'realistic', duration_s=0.5)
     doc = gc.to_json()
