@@ -21,6 +21,7 @@ from exosuit_control.control.estimators import EstimatorParams
 from exosuit_control.trials.estimation import FIRST_LIFT_S, run_estimation
 from exosuit_control.trials.plots import (
     excitation_figure,
+    mismatch_figure,
     sensor_reduction_figure,
     sigma_error_figure,
 )
@@ -80,4 +81,13 @@ def test_a_run_reports_gc_without_sigma_figures_and_its_json_has_no_nan(tmp_path
                                    ('AGC filtered', 0.2))
              for sensors in ('ideal', 'realistic')]
     paths.append(sensor_reduction_figure(study, tmp_path / 'reduction.png'))
+    mismatch = [{'label': label, 'gc_error': error, 'payload_kg': 5.0, 'sensors': 'realistic',
+                 'summary': {'rms_human_torque_nm': torque * (1.0 + abs(error)),
+                             'metabolic_energy_j': 50.0 * (1.0 + error)}}
+                for label, torque, errors in (('unassisted', 8.0, (0.0,)),
+                                              ('GC told the payload', 0.1, (-0.2, 0.0, 0.2)),
+                                              ('GC not told the payload', 4.0, (-0.2, 0.0, 0.2)),
+                                              ('AGC filtered', 0.2, (0.0,)))
+                for error in errors]
+    paths.append(mismatch_figure(mismatch, tmp_path / 'mismatch.png'))
     assert all(p.stat().st_size > 10_000 for p in paths)

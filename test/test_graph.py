@@ -23,6 +23,7 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 from conftest import ament_prefix_path
+from exosuit_control.control.estimators import EstimatorParams, MEASURED_RESET_TIME
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.trials import graph as trials_graph
 from exosuit_control.trials import orphan_guard
@@ -102,18 +103,13 @@ def test_graph_trial_equals_the_offline_loop_exactly():
     assert s.rms_human_torque_nm == rms(human)
 
 
-@pytest.mark.parametrize('controller, duration', [('agc', 0.4), ('gc', 2.0)])
+@pytest.mark.parametrize('controller, duration', [('agc', 2.0), ('gc', 2.0)])
 def test_graph_trial_with_realistic_sensors_equals_the_offline_loop_exactly(controller, duration):
     """
     Check that a graph trial with realistic sensors equals the offline loop exactly.
 
     The sensor layer too: the same seed gives the same noise, filters and delays in the plant
     node as in the offline loop, so every estimate and every true sample is the same bits.
-
-    AGC for 0.4 s only: with realistic sensors the least-squares estimator is driven unstable
-    by the human-torque noise within about half a second (the arm then exceeds the monitor's
-    plausible speed and the trial has samples it refused): an estimator's problem, not this
-    test's.
     """
     config = TrialConfig(controller=controller, payload_kg=3.0, duration_s=duration,
                          sensors='realistic', seed=11)
@@ -123,7 +119,9 @@ def test_graph_trial_with_realistic_sensors_equals_the_offline_loop_exactly(cont
                                    duration=duration, sensors=SENSOR_PRESETS['realistic'],
                                    seed=11,
                                    # what the trial tells the controller of its sensors
-                                   estimator_delay=SENSOR_PRESETS['realistic'].human_torque_delay))
+                                   estimator_delay=SENSOR_PRESETS['realistic'].human_torque_delay,
+                                   estimator_params=EstimatorParams(
+                                       reset_time=MEASURED_RESET_TIME)))
     rec, dt_ns = result.recording, config.dt_ns
     assert result.summary.missed_commands == 0
     assert (result.summary.sensors, result.summary.sensor_seed) == ('realistic', 11)

@@ -7,9 +7,9 @@ Regenerate config/<node>.yaml and every generated table in docs/, from committed
 * docs/safety.md: the fault catalogue, from ``docs/results/fault_catalogue.json``, the
   tried/survived counts a full test run wrote to ``build/fault_catalogue.json`` (``--faults``
   takes them over);
-* docs/results.md: the results, payload-step, sensor and 60 s lift tables, from
-  ``docs/results/sweep.csv``, ``payload_step.json``, ``sensors.json`` and ``lifts.json``
-  (``tools/run_results.py`` writes them);
+* docs/results.md: the results, payload-step, sensor, GC-mismatch and 60 s lift tables, from
+  ``docs/results/sweep.csv``, ``payload_step.json``, ``sensors.json``, ``mismatch.json`` and
+  ``lifts.json`` (``tools/run_results.py`` writes them);
 * docs/performance.md: the bench tables, rendered by ``bench/perf.py`` from the raw results its
   section names (``bench/perf.py --write-docs`` writes the section and names them).
 
@@ -151,6 +151,33 @@ def sensors_table(study: list[dict[str, Any]]) -> str:
     return '\n'.join(lines)
 
 
+def mismatch_table(study: list[dict[str, Any]]) -> str:
+    """
+    Return the GC-mismatch table (docs/results.md), from docs/results/mismatch.json.
+
+    A row per GC parameter error: the reductions against unassisted of GC told the payload and
+    not told it; then AGC's, which is told nothing.
+    """
+    base = next(r['summary'] for r in study if r['label'] == 'unassisted')
+
+    def cut(s: dict[str, Any]) -> str:
+        torque = 100.0 * (1.0 - s['rms_human_torque_nm'] / base['rms_human_torque_nm'])
+        energy = 100.0 * (1.0 - s['metabolic_energy_j'] / base['metabolic_energy_j'])
+        return f'{torque:.1f} % | {energy:.1f} %'
+    told = {r['gc_error']: r['summary'] for r in study if r['label'] == 'GC told the payload'}
+    untold = {r['gc_error']: r['summary'] for r in study
+              if r['label'] == 'GC not told the payload'}
+    lines = ['| controller | GC parameter error | τ_h reduction, told the payload | metabolic | '
+             'τ_h reduction, not told | metabolic |', '|---|---|---|---|---|---|']
+    for error in sorted(told):
+        lines.append(f'| GC | {100.0 * error:+.0f} % | {cut(told[error])} | '
+                     f'{cut(untold[error])} |')
+    for r in study:
+        if r['label'].startswith('AGC'):
+            lines.append(f'| {r["label"]} | (told nothing) | {cut(r["summary"])} | | |')
+    return '\n'.join(lines)
+
+
 def _pct(value: float | None) -> str:
     return '' if value is None else f'{100.0 * value:.2g} %'
 
@@ -230,6 +257,8 @@ def expected() -> dict[Path, str]:
         json.loads((RESULTS / 'payload_step.json').read_text())))
     text = replace_between(text, 'sensors', sensors_table(
         json.loads((RESULTS / 'sensors.json').read_text())))
+    text = replace_between(text, 'mismatch', mismatch_table(
+        json.loads((RESULTS / 'mismatch.json').read_text())))
     files[results] = replace_between(text, 'lifts', lifts_table(
         json.loads((RESULTS / 'lifts.json').read_text())))
     performance = docs / 'performance.md'

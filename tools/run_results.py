@@ -17,6 +17,9 @@ Run the trials behind the documented results and keep what they measured in docs
   wrong arm (``--gc-error 0.2 --gc-payload 0``) against AGC with each estimator, at 3 and 10 kg:
   each trial's summary, or why it could not be summarised; with ``docs/figures/sensors_*.png``
   (the reductions, σ̂ error against time, the excitation);
+* ``docs/results/mismatch.json``: GC told forearm parameters off by −30 … +30 % (told the payload
+  and not told it) against AGC with each estimator (told nothing), at 5 kg on ``realistic``
+  sensors; with ``docs/figures/mismatch_reduction.png``;
 * ``docs/results/lifts.json``: 60 s of repeated lifts (``--reference lifts``) on ``harsh``
   sensors, GC and AGC with every estimator at 3 and 10 kg: σ̂ error at the end and its largest
   after the first lift, time on the projection bound, the estimator's own state outside the
@@ -49,6 +52,7 @@ from exosuit_control.trials.estimation import EstimationRun, run_estimation  # n
 from exosuit_control.trials.live import run_trial  # noqa: E402
 from exosuit_control.trials.plots import (  # noqa: E402
     excitation_figure,
+    mismatch_figure,
     sensor_reduction_figure,
     sigma_error_figure,
 )
@@ -73,6 +77,16 @@ LIFTS = [  # (label, controller, estimator, estimator settings; None: as a trial
     ('AGC least_squares, reset at once', 'agc', 'least_squares',
      EstimatorParams(reset_time=0.0)),
     ('AGC gradient', 'agc', 'gradient', None),
+]
+MISMATCH_PAYLOAD, MISMATCH_SENSORS = 5.0, 'realistic'
+MISMATCH_ERRORS = (-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3)
+MISMATCH_STUDY = [  # (label, TrialConfig fields; gc_error added for the GC rows)
+    ('unassisted', {'controller': 'none'}),
+    ('GC told the payload', {'controller': 'gc'}),
+    ('GC not told the payload', {'controller': 'gc', 'gc_payload': 0.0}),
+    ('AGC filtered', {'controller': 'agc', 'estimator': 'filtered'}),
+    ('AGC least_squares', {'controller': 'agc', 'estimator': 'least_squares'}),
+    ('AGC gradient', {'controller': 'agc', 'estimator': 'gradient'}),
 ]
 PAYLOAD_STEPS = [('gc', 3.0, (1.5, 10.0)), ('gc', 10.0, (1.5, 0.0)),
                  ('agc', 3.0, (1.5, 10.0)), ('agc', 10.0, (1.5, 0.0))]
@@ -153,6 +167,22 @@ def _check_against_the_graph(run: EstimationRun, study: list[dict[str, object]])
     raise SystemExit(f'{run.label} at {run.payload_kg:g} kg, {run.sensors}: no graph trial')
 
 
+def mismatch() -> None:
+    """docs/results/mismatch.json and docs/figures/mismatch_reduction.png."""
+    study = []
+    for label, fields in MISMATCH_STUDY:
+        gc = label.startswith('GC')
+        for error in (MISMATCH_ERRORS if gc else (0.0,)):
+            print(f'mismatch: {label}, GC error {error:+.0%}', flush=True)
+            summary = run_trial(TrialConfig(
+                payload_kg=MISMATCH_PAYLOAD, sensors=MISMATCH_SENSORS, deployment='in-process',
+                gc_error=error, **fields))  # type: ignore[arg-type]
+            study.append({'label': label, 'gc_error': error, 'payload_kg': MISMATCH_PAYLOAD,
+                          'sensors': MISMATCH_SENSORS, 'summary': summary.to_json()})
+    (RESULTS / 'mismatch.json').write_text(json.dumps(study, indent=1) + '\n')
+    mismatch_figure(study, FIGURES / 'mismatch_reduction.png')
+
+
 def lifts() -> None:
     """docs/results/lifts.json and docs/figures/lifts_sigma_error.png."""
     runs = []
@@ -169,7 +199,7 @@ def lifts() -> None:
 
 
 PARTS = {'sweep': sweep, 'payload-step': payload_steps, 'sensors': sensor_study,
-         'lifts': lifts}
+         'lifts': lifts, 'mismatch': mismatch}
 
 
 def main(argv: list[str] | None = None) -> int:

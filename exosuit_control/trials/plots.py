@@ -319,6 +319,47 @@ def excitation_figure(runs: Sequence[EstimationRun], path: Path, threshold: floa
     return _save(fig, path)
 
 
+def mismatch_figure(study: Sequence[dict[str, Any]], path: Path) -> Path:
+    """
+    Plot GC's and AGC's reductions against unassisted (%) over GC's parameter error.
+
+    Two panels, RMS τ_h and metabolic energy; GC told the payload and GC not told it as lines
+    over ``gc_error``, AGC (told nothing, so one trial each) as a level line per estimator
+    (``mismatch.json``'s rows: label, gc_error, summary).
+    """
+    base = next(r['summary'] for r in study if r['label'] == 'unassisted')
+    measures = (('rms_human_torque_nm', 'RMS τ_h reduction vs unassisted (%)'),
+                ('metabolic_energy_j', 'metabolic reduction vs unassisted (%)'))
+    errors = sorted({r['gc_error'] for r in study if r['label'].startswith('GC')})
+    fig, axes = _grid(1, len(measures))
+    for ax, (key, ylabel) in zip(axes[0], measures):
+        def cut(summary: dict[str, Any], key: str = key) -> float:
+            return 100.0 * (1.0 - float(summary[key]) / float(base[key]))
+        for label, style in (('GC told the payload', {'color': 'tab:blue', 'marker': 'o',
+                                                      'linestyle': '-'}),
+                             ('GC not told the payload', {'color': 'tab:purple', 'marker': 'X',
+                                                          'linestyle': '-'})):
+            rows = sorted((r['gc_error'], cut(r['summary'])) for r in study
+                          if r['label'] == label)
+            ax.plot([100.0 * e for e, _ in rows], [v for _, v in rows], label=label,
+                    fillstyle='none', linewidth=1.2, **style)
+        for r in study:
+            if r['label'].startswith('AGC'):
+                estimator = r['label'].split()[-1]
+                style = {k: v for k, v in _estimator_line(estimator).items()
+                         if k not in ('markevery', 'marker', 'markersize')}
+                ax.axhline(cut(r['summary']), label=f"{r['label']} (told nothing)", **style)
+        ax.set_xticks([100.0 * e for e in errors])
+        ax.set_xlabel("GC's forearm mass and centre-of-mass error (%)")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    payload, sensors = study[0]['payload_kg'], study[0]['sensors']
+    fig.suptitle(f'GC told a wrong arm against AGC ({payload:g} kg, {sensors} sensors)')
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def sensor_reduction_figure(study: Sequence[dict[str, Any]], path: Path) -> Path:
     """
     Plot the RMS τ_h reduction against unassisted (%) per sensor preset.
