@@ -183,3 +183,35 @@ def test_trial_configuration_json_round_trip():
     assert TrialConfig.from_json(doc) == config
     with pytest.raises(ValueError, match='not a trial configuration field: colour'):
         TrialConfig.from_json({**doc, 'colour': 'red'})
+
+
+def test_a_sweep_of_several_conditions_tables_its_first_and_studies_them_all(tmp_path):
+    """
+    Check the study a sweep of several presets and GC errors writes (``results.write_study``).
+
+    The paper's table is of ideal sensors and GC told the truth; study.json has a row per
+    trial with its reductions' inputs, and the figures over the presets and over GC's error.
+    """
+    from exosuit_control.trials.results import TrialData, write_results
+    from exosuit_control.trials.sweep import conditions
+
+    base = replace(CONFIG, duration_s=0.5)
+    configs = conditions([3.0], ['none', 'gc', 'agc'], ['filtered'], base,
+                         sensors=['realistic', 'ideal'], gc_errors=[0.2, 0.0])
+    assert len(configs) == 8  # per preset: unassisted, GC at each error, AGC
+    torque = {'none': 4.0, 'gc': 0.5, 'agc': 1.0}
+    trials = [TrialData(f'trial{k}', c, recording(
+        c, SIGMA, torque[c.controller] * (1.0 + c.gc_error))) for k, c in enumerate(configs)]
+    files = {f.name for f in write_results(tmp_path, trials)}
+    assert {'summary.json', 'study.json', 'study.csv', 'sensors_reduction.png',
+            'mismatch_3kg_ideal.png', 'mismatch_3kg_realistic.png'} <= files
+    table = json.loads((tmp_path / 'summary.json').read_text())
+    assert [t['config']['sensors'] for t in table['trials']] == ['ideal'] * 3
+    assert table['table'][0]['rms_human_torque_nm']['gc'] == pytest.approx(0.5)  # the truth
+    study = json.loads((tmp_path / 'study.json').read_text())
+    labels = {(r['sensors'], r['label']) for r in study}
+    assert ('realistic', 'GC told wrong (arm +20 %)') in labels and len(study) == 8
+    wrong = next(r for r in study if r['label'].startswith('GC told wrong'))
+    assert wrong['summary']['rms_human_torque_nm'] == pytest.approx(0.6)
+    one = [t for t in trials if t.config.sensors == 'ideal' and t.config.gc_error == 0.0]
+    assert 'study.json' not in {f.name for f in write_results(tmp_path / 'one', one)}

@@ -98,29 +98,38 @@ def _namespace(text: str) -> str:
     return name
 
 
-def add_gc_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--gc-error`` and ``--gc-payload``: what GC is told differs from the plant."""
-    parser.add_argument('--gc-error', type=_gc_error, default=0.0, metavar='FRACTION',
+def add_gc_arguments(parser: argparse.ArgumentParser, several: bool = False) -> None:
+    """
+    Add ``--gc-error`` and ``--gc-payload``: what GC is told differs from the plant.
+
+    ``several``: ``--gc-error`` takes one value or more (a sweep runs GC at each).
+    """
+    each = ' (several: GC is run at each)' if several else ''
+    parser.add_argument('--gc-error', type=_gc_error, default=[0.0] if several else 0.0,
+                        nargs='+' if several else None, metavar='FRACTION',
                         help="GC's nominal forearm mass m_e and centre-of-mass distance l_c are "
-                        'off by this fraction, e.g. 0.2 = 20 %% high (AGC is told nothing) '
-                        '(default: %(default)s)')
+                        f'off by this fraction, e.g. 0.2 = 20 %% high (AGC is told nothing)'
+                        f'{each} (default: 0.0)')
     parser.add_argument('--gc-payload', type=_gc_payload, metavar='KG',
                         help='the payload GC is told, for the whole trial (default: the true '
                         'one, and its step)')
 
 
-def add_sensor_arguments(parser: argparse.ArgumentParser) -> None:
+def add_sensor_arguments(parser: argparse.ArgumentParser, several: bool = False) -> None:
     """
     Add ``--sensors PRESET`` and ``--seed N``: what the controller measures.
 
-    The figures are always of the truth.
+    The figures are always of the truth. ``several``: ``--sensors`` takes one preset or more.
     """
     from exosuit_sim.sensors import SENSOR_PRESET_NAMES  # pure, numpy only
 
-    parser.add_argument('--sensors', choices=SENSOR_PRESET_NAMES, default='ideal',
+    each = ' (several: every trial under each)' if several else ''
+    parser.add_argument('--sensors', choices=SENSOR_PRESET_NAMES,
+                        default=['ideal'] if several else 'ideal',
+                        nargs='+' if several else None,
                         help='sensor models the controller sees the plant through '
-                        '(docs/sensors.md): ideal (the truth), realistic or harsh '
-                        '(default: %(default)s)')
+                        f'(docs/sensors.md): ideal (the truth), realistic or harsh{each} '
+                        '(default: ideal)')
     parser.add_argument('--seed', type=int, default=0, metavar='N',
                         help='seed of the sensor noise: the same seed, the same trial '
                         '(default: %(default)s)')

@@ -40,10 +40,53 @@ class TrialData:
 
 
 def trial_name(config: TrialConfig) -> str:
+    """
+    Return the trial's bag name, e.g. ``agc_least_squares_3kg``, ``gc_5kg_realistic_arm+20pct``.
+
+    The sensor preset and what GC is told wrong are in it when they are not the defaults.
+    """
     payload = f'{config.payload_kg:g}kg'
-    if config.controller == 'agc':
-        return f'agc_{config.estimator}_{payload}'
-    return f'{config.controller}_{payload}'
+    name = (f'agc_{config.estimator}_{payload}' if config.controller == 'agc'
+            else f'{config.controller}_{payload}')
+    if config.sensors != 'ideal':
+        name += f'_{config.sensors}'
+    if config.controller == 'gc':
+        if config.gc_error:
+            name += f'_arm{100.0 * config.gc_error:+g}pct'
+        if config.gc_payload is not None:
+            name += f'_told{config.gc_payload:g}kg'
+    return name
+
+
+Condition = tuple[str, float, float | None]
+"""What a trial measured and what GC was told: (sensor preset, GC's arm error, the payload
+GC was told or None for the true one)."""
+
+
+def condition(config: TrialConfig) -> Condition:
+    """Return the trial's condition; unassisted and AGC trials do not depend on GC's."""
+    if config.controller != 'gc':
+        return config.sensors, 0.0, None
+    return config.sensors, config.gc_error, config.gc_payload
+
+
+def primary(trials: Sequence[TrialData]) -> list[TrialData]:
+    """
+    Return the trials of one condition: the paper's table and figures are of those.
+
+    Ideal sensors (else the first preset there is), and GC told the truth (else GC's first
+    condition under that preset).
+    """
+    if not trials:
+        return []
+    presets = [t.config.sensors for t in trials]
+    preset = 'ideal' if 'ideal' in presets else presets[0]
+    told = [condition(t.config) for t in trials
+            if t.config.controller == 'gc' and t.config.sensors == preset]
+    truth: Condition = (preset, 0.0, None)
+    gc = truth if truth in told else (told[0] if told else None)
+    return [t for t in trials if t.config.sensors == preset
+            and (t.config.controller != 'gc' or condition(t.config) == gc)]
 
 
 def _order(trial: TrialData) -> tuple[float, int, int]:
@@ -189,11 +232,107 @@ def summary_document(trials: Sequence[TrialData]) -> tuple[dict[str, Any],
     return _finite(doc), [(t, trial_series(t.config, t.recording)) for t in ordered]
 
 
+def study_rows(trials: Sequence[TrialData]) -> list[dict[str, Any]]:
+    """
+    Return a row per trial for the study figures: label, payload, sensors, GC's error, summary.
+
+    The labels those figures read (``plots.sensor_reduction_figure``, ``mismatch_figure``):
+    ``unassisted``, ``GC`` (told the truth), ``GC told wrong (...)``, ``AGC <estimator>``; and,
+    for the mismatch, ``GC told the payload`` / ``GC not told the payload`` in ``told``.
+    """
+    rows, seen = [], set()
+    for t in sorted(trials, key=_order):
+        c = t.config
+        key = (c.payload_kg, c.controller, c.estimator if c.controller == 'agc' else '',
+               condition(c))
+        if key in seen:  # an unassisted or AGC trial of another sweep of the same report
+            continue
+        seen.add(key)
+        told = c.gc_payload is None or c.gc_payload == c.payload_kg
+        if c.controller == 'none':
+            label = 'unassisted'
+        elif c.controller == 'agc':
+            label = f'AGC {c.estimator}'
+        elif told and not c.gc_error:
+            label = 'GC'
+        else:
+            what = [f'arm {100.0 * c.gc_error:+g} %'] if c.gc_error else []
+            what += [] if told else [f'told {c.gc_payload:g} kg']
+            label = f'GC told wrong ({", ".join(what)})'
+        rows.append(_finite({
+            'label': label, 'payload_kg': c.payload_kg, 'sensors': c.sensors,
+            'gc_error': c.gc_error if c.controller == 'gc' else 0.0,
+            'gc_payload': c.gc_payload if c.controller == 'gc' else None,
+            'told': ('GC told the payload' if told else 'GC not told the payload')
+            if c.controller == 'gc' else label,
+            'summary': summarise(c, t.recording).to_json()}))
+    return rows
+
+
+STUDY_COLUMNS = ('payload_kg', 'sensors', 'label', 'gc_error', 'gc_payload',
+                 'rms_human_torque_nm', 'metabolic_energy_j', 'human_torque_reduction_pct',
+                 'metabolic_reduction_pct', 'sigma_error_final_pct')
+
+
+def write_study(out: Path, trials: Sequence[TrialData]) -> list[Path]:
+    """
+    Write study.json, study.csv and the study figures, if the trials span several conditions.
+
+    Reductions are against the unassisted trial at the same payload and sensors. Figures:
+    ``sensors_reduction.png`` over the presets (with several), ``mismatch_<payload>kg_<preset>
+    .png`` over GC's arm error (with several errors there). Returns the files (none for one
+    condition).
+    """
+    from exosuit_control.trials import plots
+
+    if len({condition(t.config) for t in trials}) < 2:
+        return []
+    rows = study_rows(trials)
+    base = {(r['payload_kg'], r['sensors']): r['summary'] for r in rows
+            if r['label'] == 'unassisted'}
+    files = [out / 'study.json', out / 'study.csv']
+    files[0].write_text(json.dumps(rows, indent=1) + '\n')
+    with files[1].open('w', newline='') as f:
+        writer = csv.DictWriter(f, fieldnames=STUDY_COLUMNS, lineterminator='\n')
+        writer.writeheader()
+        for r in rows:
+            s, none = r['summary'], base.get((r['payload_kg'], r['sensors']))
+            sigma = s['sigma_error_final']
+            writer.writerow({
+                'payload_kg': r['payload_kg'], 'sensors': r['sensors'], 'label': r['label'],
+                'gc_error': r['gc_error'],
+                'gc_payload': '' if r['gc_payload'] is None else r['gc_payload'],
+                'rms_human_torque_nm': s['rms_human_torque_nm'],
+                'metabolic_energy_j': s['metabolic_energy_j'],
+                'human_torque_reduction_pct': '' if none is None or r['label'] == 'unassisted'
+                else reduction_percent(s['rms_human_torque_nm'], none['rms_human_torque_nm']),
+                'metabolic_reduction_pct': '' if none is None or r['label'] == 'unassisted'
+                else reduction_percent(s['metabolic_energy_j'], none['metabolic_energy_j']),
+                'sigma_error_final_pct': '' if sigma is None or not r['label'].startswith('AGC')
+                else 100.0 * sigma})
+    if len({r['sensors'] for r in rows}) > 1:
+        files.append(plots.sensor_reduction_figure(rows, out / 'sensors_reduction.png'))
+    for payload, preset in sorted({(r['payload_kg'], r['sensors']) for r in rows}):
+        group = [{**r, 'label': r['told']} for r in rows
+                 if (r['payload_kg'], r['sensors']) == (payload, preset)]
+        if (len({r['gc_error'] for r in group if r['label'].startswith('GC')}) > 1
+                and any(r['label'] == 'unassisted' for r in group)):
+            files.append(plots.mismatch_figure(
+                group, out / f'mismatch_{payload:g}kg_{preset}.png'))
+    return files
+
+
 def write_results(out: Path, trials: Sequence[TrialData]) -> list[Path]:
-    """Write summary.json, summary.csv and the PNG figures into ``out``; return the files."""
+    """
+    Write summary.json, summary.csv and the PNG figures into ``out``; return the files.
+
+    With trials of several conditions (sensor presets, GC's errors), the paper's table and
+    figures are of the first (``primary``), and ``write_study`` compares them all.
+    """
     from exosuit_control.trials import plots
 
     out.mkdir(parents=True, exist_ok=True)
+    everything, trials = trials, primary(trials)
     doc, series = summary_document(trials)
     files = [out / 'summary.json', out / 'summary.csv']
     files[0].write_text(json.dumps(doc, indent=2, sort_keys=True) + '\n')
@@ -203,4 +342,4 @@ def write_results(out: Path, trials: Sequence[TrialData]) -> list[Path]:
         for row in doc['table']:
             writer.writerow(_csv_row(row))
     files += plots.write_figures(out, [(t.config, s) for t, s in series], doc['table'])
-    return files
+    return files + write_study(out, everything)

@@ -8,6 +8,9 @@ depend on the estimator and run once per payload) as a lockstep trial through th
 processes, recording each into ``DIR/bags/<trial>``, then writes ``DIR/summary.json``,
 ``DIR/summary.csv`` and the figures (``exosuit_control.trials.plots``) from what the trials'
 observer recorded. ``exosuit-report DIR`` rebuilds the same files from the bags alone.
+With several ``--sensors`` presets or ``--gc-error`` values (or a report of several sweeps)
+the paper's table and figures are of the first condition, and ``DIR/study.json``,
+``DIR/study.csv`` and the study figures compare them all (``results.write_study``).
 """
 
 from __future__ import annotations
@@ -42,16 +45,27 @@ DEFAULT_PAYLOADS = (0.0, 3.0, 5.0, 10.0)
 
 
 def conditions(payloads: Sequence[float], controllers: Sequence[str],
-               estimators: Sequence[str], base: TrialConfig) -> list[TrialConfig]:
-    """Every trial of the sweep, in the order it runs."""
+               estimators: Sequence[str], base: TrialConfig,
+               sensors: Sequence[str] = (), gc_errors: Sequence[float] = ()) -> list[TrialConfig]:
+    """
+    Every trial of the sweep, in the order it runs.
+
+    Under each of ``sensors`` (default: the base's preset); GC once for each of ``gc_errors``
+    (default: the base's), which unassisted and AGC do not depend on (they run once, with the
+    first).
+    """
     configs = []
-    for payload in payloads:
-        for controller in MODES:
-            if controller not in controllers:
-                continue
-            for estimator in (estimators if controller == 'agc' else estimators[:1]):
-                configs.append(replace(base, controller=controller, payload_kg=float(payload),
-                                       estimator=estimator))
+    errors = list(gc_errors) or [base.gc_error]
+    for preset in sensors or [base.sensors]:
+        for payload in payloads:
+            for controller in MODES:
+                if controller not in controllers:
+                    continue
+                for estimator in (estimators if controller == 'agc' else estimators[:1]):
+                    for error in (errors if controller == 'gc' else errors[:1]):
+                        configs.append(replace(base, controller=controller,
+                                               payload_kg=float(payload), estimator=estimator,
+                                               sensors=preset, gc_error=float(error)))
     return configs
 
 
@@ -75,9 +89,15 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
     start = time.perf_counter()
     for k, config in enumerate(configs, start=1):
         name = trial_name(config)
-        estimator = f' ({config.estimator})' if config.controller == 'agc' else ''
+        what = [config.estimator] if config.controller == 'agc' else []
+        what += [f'{config.sensors} sensors'] if config.sensors != 'ideal' else []
+        if config.controller == 'gc' and config.gc_error:
+            what.append(f'told the arm {100.0 * config.gc_error:+g} %')
+        if config.controller == 'gc' and config.gc_payload is not None:
+            what.append(f'told {config.gc_payload:g} kg')
+        detail = f' ({", ".join(what)})' if what else ''
         log(f'[{k}/{len(configs)}] {LABELS[config.controller]} at {config.payload_kg:g} kg'
-            f'{estimator} ...', flush=True)
+            f'{detail} ...', flush=True)
         began = time.perf_counter()
         result = record_trial(config, bags / name, storage)
         s, bag = result.summary, result.bag
@@ -109,8 +129,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help='sample and control rate, Hz (default: %(default)s)')
     parser.add_argument('--reference', choices=REFERENCE_KINDS, default='flex',
                         help='reference trajectory of the elbow (default: %(default)s)')
-    add_gc_arguments(parser)
-    add_sensor_arguments(parser)
+    add_gc_arguments(parser, several=True)
+    add_sensor_arguments(parser, several=True)
     parser.add_argument('--storage', choices=STORAGES, default='mcap',
                         help='bag storage plugin (default: %(default)s)')
     add_deployment_arguments(parser)
@@ -126,10 +146,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     check_deployment(parser, args.deployment)
     base = TrialConfig(duration_s=args.duration, rate_hz=args.rate, reference=args.reference,
-                       deployment=args.deployment, gc_error=args.gc_error,
-                       gc_payload=args.gc_payload, sensors=args.sensors, seed=args.seed,
+                       deployment=args.deployment, gc_payload=args.gc_payload, seed=args.seed,
                        namespace=args.namespace)
-    configs = conditions(args.payloads, args.controllers, args.estimators, base)
+    configs = conditions(args.payloads, args.controllers, args.estimators, base,
+                         sensors=list(dict.fromkeys(args.sensors)),
+                         gc_errors=list(dict.fromkeys(args.gc_error)))
     options = {**TRIAL_OPTIONS, 'payload_mass': '--payloads', 'gc.payload_mass': '--payloads',
                'mode': '--controllers', 'estimator.kind': '--estimators'}
     for config in configs:
