@@ -12,8 +12,10 @@ that rotates from one repeat to the next so that a change of load on the machine
 favour one: ``plain`` (no console), ``console`` (``exosuit-trial --console``: the console
 process, nice 5, nobody watching) and ``console + page`` (the same, with the page open in
 Debian's headless Chromium, which starts and loads the page before the trial starts). Prints
-the median steps/s of each with [min–max], and the within-repeat ratios to ``plain``. The
-target (issue 13): the page open costs at most 10 % steps/s.
+the median steps/s of each with [min–max], and the within-repeat ratios to ``plain``; over the
+stepping window, the page's WebSocket frames and plot updates per second and the CPU (% of one
+core, from /proc) of the console process and of all of Chromium's processes. The target
+(issue 13): the page open costs at most 10 % steps/s, with >= 20 plot updates/s.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from typing import Any
 
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import LiveTrial
+from exosuit_control.trials.procstat import cpu_seconds
 from exosuit_control.trials.summary import summarise
 
 CHROMIUM_FLAGS = ('--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
@@ -57,9 +60,8 @@ def page(url: str) -> Any:
                               options=options)
     try:
         driver.get(url)
-        driver.opened = time.monotonic()
         deadline = time.monotonic() + 60
-        while not driver.execute_script('return document.body.dataset.frames'):
+        while not driver.execute_script('return (window.consoleStats || {}).frames'):
             if time.monotonic() > deadline:
                 raise RuntimeError('the page never drew a frame')
             time.sleep(0.1)
@@ -67,6 +69,30 @@ def page(url: str) -> Any:
     finally:
         driver.quit()
         shutil.rmtree(profile, ignore_errors=True)
+
+
+def process_tree(pid: int) -> list[int]:
+    """Return ``pid`` and all its descendants now (from /proc)."""
+    children: dict[int, list[int]] = {}
+    for entry in Path('/proc').iterdir():
+        if entry.name.isdigit():
+            try:
+                text = (entry / 'stat').read_text()
+            except OSError:
+                continue
+            parent = int(text[text.rindex(')') + 2:].split()[1])
+            children.setdefault(parent, []).append(int(entry.name))
+    found, todo = [], [pid]
+    while todo:
+        found.append(todo.pop())
+        todo += children.get(found[-1], [])
+    return found
+
+
+def page_stats(driver: Any) -> tuple[int, int]:
+    """(WebSocket frames received, plot updates drawn) so far, as the page counts them."""
+    stats = driver.execute_script('return window.consoleStats')
+    return int(stats['frames']), int(stats['plots'])
 
 
 def trial(way: str, steps: int) -> dict[str, Any]:
@@ -79,15 +105,26 @@ def trial(way: str, steps: int) -> dict[str, Any]:
             url += f'&plot_rate={way.split()[-1]}'
         with (page(url) if way.startswith('console + page') and url
               else contextlib.nullcontext()) as driver:
-            live.start()
+            # Chromium's processes (browser, renderer, GPU, utility) with the page loaded.
+            chromium = [] if driver is None else process_tree(driver.service.process.pid)
+            live.start()  # the loop steps from here on (live.process_stats: the same window)
+            before = page_stats(driver) if driver is not None else (0, 0)
+            cpu = sum(cpu_seconds(pid) for pid in chromium)
+            began = time.monotonic()
             live.wait_finished()
-            frames = (int(driver.execute_script('return document.body.dataset.frames'))
-                      / (time.monotonic() - driver.opened) if driver is not None else None)
+            wall = time.monotonic() - began
+            cpu = sum(cpu_seconds(pid) for pid in chromium) - cpu
+            after = page_stats(driver) if driver is not None else (0, 0)
         summary = summarise(config, live.recording)
         stats = {name: {'cpu_pct': usage.cpu_pct} for name, usage in live.process_stats.items()}
+        if driver is not None:
+            stats['chromium'] = {'cpu_pct': 100.0 * cpu / wall}
         live.stop()
+    page_rates = ((after[0] - before[0]) / wall, (after[1] - before[1]) / wall) \
+        if driver is not None else (None, None)
     return {'steps_per_s': summary.lockstep_steps_per_s, 'missed': summary.missed_commands,
-            'page_frames_per_s': frames, 'processes': stats}
+            'page_frames_per_s': page_rates[0], 'page_plots_per_s': page_rates[1],
+            'processes': stats}
 
 
 def spread(values: list[float]) -> str:
@@ -112,22 +149,35 @@ def main(argv: list[str] | None = None) -> int:
         for way in order:
             result = trial(way, args.steps)
             runs[way].append(result)
-            frames = result['page_frames_per_s']
-            note = '' if frames is None else f'  (the page got {frames:.1f} frames/s)'
+            frames, plots = result['page_frames_per_s'], result['page_plots_per_s']
+            cpu = {name: p['cpu_pct'] for name, p in result['processes'].items()}
+            note = '' if 'exosuit_console' not in cpu else \
+                f'  console {cpu["exosuit_console"]:.0f} % of a core'
+            if frames is not None:
+                note += (f', Chromium {cpu["chromium"]:.0f} %; the page got {frames:.1f} '
+                         f'frames/s, drew {plots:.1f} plot updates/s')
             print(f'repeat {r + 1}: {way:32} {result["steps_per_s"]:7.0f} steps/s{note}',
                   flush=True)
     load_end = os.getloadavg()[0]
     print(f'\n{began}, {os.cpu_count()} cores, Python {platform.python_version()}; load '
           f'average {load_start:.1f} at the start, {load_end:.1f} at the end; '
           f'{args.repeat} repeats of {args.steps} steps (AGC at 3 kg, separate processes)\n')
-    print('| graph | steps/s | ratio to plain (within a repeat) |')
-    print('|---|---|---|')
+    print('| graph | steps/s | ratio to plain (within a repeat) | console CPU % | Chromium CPU % '
+          '| plot updates/s |')
+    print('|---|---|---|---|---|---|')
     plain = [run['steps_per_s'] for run in runs['plain']]
     for way in ways:
         values = [run['steps_per_s'] for run in runs[way]]
         ratios = [v / p for v, p in zip(values, plain)]
+
+        def column(pick: Any) -> str:
+            got = [v for v in (pick(run) for run in runs[way]) if v is not None]
+            return spread(got) if got else '–'
         print(f'| {way} | {spread(values)} | {statistics.median(ratios):.3f} '
-              f'[{min(ratios):.3f}–{max(ratios):.3f}] |')
+              f'[{min(ratios):.3f}–{max(ratios):.3f}] '
+              f"| {column(lambda r: r['processes'].get('exosuit_console', {}).get('cpu_pct'))} "
+              f"| {column(lambda r: r['processes'].get('chromium', {}).get('cpu_pct'))} "
+              f"| {column(lambda r: r['page_plots_per_s'])} |")
     if args.json:
         args.json.write_text(json.dumps({'measured': began, 'load': [load_start, load_end],
                                          'steps': args.steps, 'runs': runs}, indent=1) + '\n')

@@ -259,15 +259,17 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
                 'start trial: done')
             wait_for(lambda: (v := value_of(driver, 'theta')) and v[0] > 0.5,
                      'the page to plot the running trial')
-            # Live: new frames keep coming and the plots grow (the rate is the bench's to
-            # measure: bench/console.py, docs/performance.md).
-            frames = int(driver.execute_script('return document.body.dataset.frames'))
-            points = driver.execute_script(
-                "return document.getElementById('plots').data[0].x.length")
-            wait_for(lambda: int(driver.execute_script('return document.body.dataset.frames'))
-                     > frames + 50 and driver.execute_script(
-                         "return document.getElementById('plots').data[0].x.length")
-                     > points + 20, 'the page to go on updating')
+            # Live: new frames keep coming, the page draws the plots again and their newest
+            # θ moves on (the rates are the bench's to measure: bench/console.py,
+            # docs/performance.md).
+            stats = lambda: driver.execute_script('return window.consoleStats')  # noqa: E731
+            newest = lambda: driver.execute_script(  # noqa: E731
+                "const x = document.getElementById('plots').data[0].x;"
+                'return x.length ? x[x.length - 1] : null;')
+            before, plotted = stats(), newest()
+            wait_for(lambda: (now := stats())['frames'] > before['frames'] + 50
+                     and now['plots'] > before['plots'] + 20
+                     and (newest() or 0) > (plotted or 0) + 0.5, 'the page to go on updating')
             for key in ('theta', 'theta_ref', 'tau_h', 'tau_a', 'tau_m', 'sigma_hat', 'sigma',
                         'power', 'energy'):
                 assert value_of(driver, key) is not None, key
@@ -373,7 +375,7 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
         # live, read-only, its controls disabled.
         driver.switch_to.new_window('tab')
         driver.get(base)
-        wait_for(lambda: int(driver.execute_script('return document.body.dataset.frames || 0'))
+        wait_for(lambda: driver.execute_script('return (window.consoleStats || {}).frames || 0')
                  > 10, 'the read-only page to update')
         assert text(driver, 'access') == 'read-only'
         assert not driver.find_element('id', 'stop').is_enabled()

@@ -457,7 +457,9 @@ class Bridge:
                 'level': rec.levels.get(name),
                 'message': values.get('_message', ''),
                 'values': {k: v for k, v in values.items() if not k.startswith('_')},
-                'age': None if heard is None else round(now - heard, 2),
+                # Whole seconds: the page shows them, and the nodes' part of a snapshot then
+                # changes once a second, not at every frame (console.server.SLOW_PARTS).
+                'age': None if heard is None else int(now - heard),
                 'alive': heard is not None and now - heard < ALIVE_WITHIN,
                 'discovered': name in node.graph_nodes,
             }

@@ -51,6 +51,8 @@ TOKEN_ENV = 'EXOSUIT_CONSOLE_TOKEN'
 """A token to use instead of a fresh random one (at least 16 characters)."""
 LOOPBACK = ('127.0.0.1', 'localhost', '[::1]')
 STATIC = importlib.resources.files('exosuit_control.console') / 'static'
+SLOW_PARTS = ('nodes', 'parameters')
+"""Parts of a snapshot that change about once a second: a page is sent them when they do."""
 
 PARAMETERS = (
     Param('host', '127.0.0.1', 'Address to serve the page on; anything but a loopback address '
@@ -151,6 +153,8 @@ class ConsoleServer:
         self.console_id = secrets.token_hex(8)
         self.sessions: OrderedDict[str, int] = OrderedDict()
         self.sockets: set[web.WebSocketResponse] = set()
+        self._primed: set[web.WebSocketResponse] = set()
+        """Sockets that had a whole snapshot: they are sent what changed since."""
         self.recorder = Recorder()
         self.frames = 0
         self.app = web.Application(client_max_size=64 * 1024,
@@ -381,25 +385,41 @@ class ConsoleServer:
                     break
         finally:
             self.sockets.discard(ws)
+            self._primed.discard(ws)
         return ws
 
     async def _broadcast_loop(self) -> None:
+        """
+        Send every socket the newest snapshot, ``update_rate`` times a second.
+
+        A socket's first message is the whole snapshot; after it, a message leaves out the
+        parts in ``SLOW_PARTS`` that are as the previous message had them (the page keeps
+        them), so that the nodes' reports and parameters go out when they change only.
+        """
+        sent: dict[str, str] = {}
         while True:
             began = time.monotonic()
             if self.sockets:
                 try:
-                    text = json.dumps(_finite(await self.snapshot()), separators=(',', ':'))
+                    parts = {key: json.dumps(value, separators=(',', ':'))
+                             for key, value in _finite(await self.snapshot()).items()}
                 except Exception as exc:  # keep serving whatever one snapshot did
                     self.warn(f'snapshot failed: {exc!r}')
-                    text = ''
-                if text:
+                    parts = {}
+                if parts:
                     self.frames += 1
+                    full = _join(parts)
+                    delta = _join({key: text for key, text in parts.items()
+                                   if key not in SLOW_PARTS or sent.get(key) != text})
+                    sent = parts
                     for ws in list(self.sockets):
                         if ws.closed:
                             self.sockets.discard(ws)
                             continue
                         try:
-                            await asyncio.wait_for(ws.send_str(text), timeout=1.0)
+                            await asyncio.wait_for(
+                                ws.send_str(delta if ws in self._primed else full), timeout=1.0)
+                            self._primed.add(ws)
                         except (asyncio.TimeoutError, ConnectionError, RuntimeError):
                             self.sockets.discard(ws)
                             await ws.close()
@@ -482,6 +502,11 @@ class ConsoleServer:
         return {'ok': code == 0, 'path': str(path),
                 'reason': f'bag {path} closed' if code == 0
                 else f'the recorder ended with status {code}'}
+
+
+def _join(parts: dict[str, str]) -> str:
+    """Return the JSON object of ``parts`` (each key's value as JSON text)."""
+    return '{' + ','.join(f'{json.dumps(key)}:{text}' for key, text in parts.items()) + '}'
 
 
 def _brief(body: dict[str, Any]) -> str:

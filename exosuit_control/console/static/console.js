@@ -3,11 +3,14 @@
 // services. Written for this project; see docs/console.md.
 'use strict';
 
-const WINDOW = 400;  // points kept per trace (20 s of updates at 20 Hz)
 const state = {
   token: null, session: null, console: null, seq: 0, stale: false,
-  last: {}, tables: {}, frames: 0, excitationSeen: false, params: {},
+  last: {}, tables: {}, excitationSeen: false, params: {},
+  // Frames received and plot updates drawn, for the tests and the bench (a JavaScript object,
+  // not the DOM: an attribute written at every frame would make the browser restyle the page).
+  stats: { frames: 0, plots: 0 },
 };
+window.consoleStats = state.stats;
 
 // -- the token: from ?token=... (then out of the address bar), kept for this tab only --------
 (function takeToken() {
@@ -177,8 +180,14 @@ async function openSession() {
 }
 
 // -- plots ----------------------------------------------------------------------------------
-// One figure, one time axis, one redraw per frame (each Plotly call redraws its whole figure:
-// five figures cost five times the drawing).
+// One figure, one time axis. What a Plotly redraw costs is its axes (their ticks and labels
+// laid out and measured again), not the lines: Plotly.extendTraces redraws everything, some
+// 60 ms of the browser's CPU per call on the machine of docs/performance.md. So the axes stay
+// put and only the lines move: the time axis shows a window of WINDOW_S s that jumps on by
+// half its width when the newest sample reaches its right end (a sweep, as on a scope), and
+// each y axis keeps its range until a line leaves it (then it grows, with a margin) or the
+// window jumps (then it fits what it shows). Between those Plotly.animate draws the new lines
+// without touching the axes (redraw: false).
 const ROWS = [  // [y axis title, traces [key, name, axis]]
   ['angle (rad)', [['theta', 'θ', 'y'], ['theta_ref', 'θʳ', 'y']]],
   ['torque (N·m)', [['tau_h', 'τ_h', 'y2'], ['tau_a', 'τ_a', 'y2'],
@@ -188,28 +197,44 @@ const ROWS = [  // [y axis title, traces [key, name, axis]]
   ['excitation', [['excitation', 'excitation', 'y7']]],
 ];
 const TRACES = ROWS.flatMap(([, traces]) => traces);
+const AXES = [...new Set(TRACES.map(([, , axis]) => axis))];
+const WINDOW_S = 20;  // sim seconds the time axis spans
+const MAX_POINTS = 2000;  // per trace, whatever the rate of samples
+
+const plot = {
+  series: TRACES.map(() => ({ x: [], y: [] })),
+  start: null,  // the time axis shows [start, start + WINDOW_S]
+  ranges: {},  // y axis id -> [low, high] as drawn
+  busy: false,  // a Plotly call in flight: the next waits (its samples stay queued)
+};
+
+function layoutName(axis) { return axis === 'y' ? 'yaxis' : `yaxis${axis.slice(1)}`; }
 
 function makePlots() {
   const data = TRACES.map(([, name, axis]) => ({
     x: [], y: [], name, mode: 'lines', type: 'scatter', yaxis: axis, xaxis: 'x' }));
   const n = ROWS.length, gap = 0.035, h = (1 - gap * (n - 1)) / n;
   const domain = (row) => [1 - (row + 1) * h - row * gap, 1 - row * h - row * gap];
+  // Tick labels may overflow (they never do here): otherwise Plotly measures every label of
+  // every axis at every redraw to hide those that would.
   const axis = (title, row, extra) => ({ title: { text: title, font: { size: 11 } }, domain: domain(row),
-    anchor: 'x', ...extra });
+    anchor: 'x', autorange: false, range: [-1, 1], ticklabeloverflow: 'allow', ...extra });
   const layout = {
     height: 1000, margin: { l: 80, r: 70, t: 10, b: 40 }, uirevision: 'plots', hovermode: false,
     legend: { orientation: 'h', y: -0.06, font: { size: 11 } },
-    xaxis: { title: { text: 't (s, the samples’ stamps)' }, anchor: 'y7' },
+    xaxis: { title: { text: 't (s, the samples’ stamps)' }, anchor: 'y7', autorange: false,
+      range: [0, WINDOW_S], ticklabeloverflow: 'allow' },
     yaxis: axis('θ (rad)', 0), yaxis2: axis('τ (N·m)', 1),
     yaxis3: axis('τ_m (N·m)', 1, { overlaying: 'y2', side: 'right' }),
     yaxis4: axis('σ (kg·m)', 2), yaxis5: axis('power (W)', 3),
     yaxis6: axis('energy (J)', 3, { overlaying: 'y5', side: 'right' }),
     yaxis7: axis('excitation', 4),
   };
+  for (const a of AXES) plot.ranges[a] = [-1, 1];
   Plotly.newPlot('plots', data, layout, { displayModeBar: false, responsive: true, staticPlot: true });
 }
 
-// Samples are queued as frames come and drawn once per animation frame: a busy browser draws
+// Samples are queued as frames come and drawn at most PLOT_PERIOD apart: a busy browser draws
 // less often but never falls behind the data.
 const pending = {};
 
@@ -224,14 +249,83 @@ function queueSamples(samples) {
   for (const key of Object.keys(samples)) state.last[key] = samples[key];
 }
 
+// The range a y axis needs for [low, high]: a quarter of the span more on either side (so
+// that a growing line does not make it change at every frame).
+function padded(low, high) {
+  const span = high - low;
+  const pad = span > 0 ? 0.25 * span : Math.max(1e-3, 0.1 * Math.abs(high));
+  return [low - pad, high + pad];
+}
+
+function axisExtents() {
+  const extents = {};
+  TRACES.forEach(([, , axis], i) => {
+    const ys = plot.series[i].y;
+    if (!ys.length) return;
+    const e = extents[axis] || (extents[axis] = [Infinity, -Infinity]);
+    for (const y of ys) {
+      if (y < e[0]) e[0] = y;
+      if (y > e[1]) e[1] = y;
+    }
+  });
+  return extents;
+}
+
 function drawPlots() {
   const which = Object.keys(pending).map(Number);
-  if (!which.length) return;
-  Plotly.extendTraces('plots', {
-    x: which.map((i) => pending[i].map((s) => s[0])),
-    y: which.map((i) => pending[i].map((s) => s[1])),
-  }, which, WINDOW);
-  for (const i of which) delete pending[i];
+  if (!which.length || plot.busy) return false;
+  let newest = -Infinity;
+  for (const i of which) {
+    const last = pending[i][pending[i].length - 1][0];
+    if (last > newest) newest = last;
+  }
+  const layout = {};
+  if (plot.start === null || newest < plot.start) {  // the first samples, or a new trial
+    plot.series.forEach((s) => { s.x.length = 0; s.y.length = 0; });
+    plot.start = Math.max(0, newest - WINDOW_S / 2);
+    layout['xaxis.range'] = [plot.start, plot.start + WINDOW_S];
+  } else if (newest > plot.start + WINDOW_S) {  // the sweep reached the end: on by half
+    plot.start = Math.max(plot.start + WINDOW_S / 2, newest - WINDOW_S / 2);
+    layout['xaxis.range'] = [plot.start, plot.start + WINDOW_S];
+  }
+  const jumped = 'xaxis.range' in layout;
+  for (const i of which) {
+    const s = plot.series[i];
+    for (const [x, y] of pending[i]) { s.x.push(x); s.y.push(y); }
+    delete pending[i];
+  }
+  const all = jumped ? plot.series.map((_, i) => i) : which;
+  for (const i of all) {  // drop what left the window
+    const s = plot.series[i];
+    let drop = 0;
+    while (drop < s.x.length && s.x[drop] < plot.start) drop += 1;
+    drop = Math.max(drop, s.x.length - MAX_POINTS);
+    if (drop > 0) { s.x.splice(0, drop); s.y.splice(0, drop); }
+  }
+  for (const [axis, [low, high]] of Object.entries(axisExtents())) {
+    const [a, b] = plot.ranges[axis];
+    if (jumped || low < a || high > b) {
+      const range = padded(low, high);
+      plot.ranges[axis] = range;
+      if (range[0] !== a || range[1] !== b) layout[`${layoutName(axis)}.range`] = range;
+    }
+  }
+  plot.busy = true;
+  const done = () => { plot.busy = false; state.stats.plots += 1; };
+  const failed = () => { plot.busy = false; };
+  if (Object.keys(layout).length) {
+    // The axes change (rarely): one full redraw with the new lines.
+    Plotly.update('plots', { x: all.map((i) => plot.series[i].x.slice()),
+      y: all.map((i) => plot.series[i].y.slice()) }, layout, all).then(done, failed);
+  } else {
+    // Only the lines: drawn without laying the axes out again.
+    Plotly.animate('plots', {
+      data: which.map((i) => ({ x: plot.series[i].x.slice(), y: plot.series[i].y.slice() })),
+      traces: which,
+    }, { transition: { duration: 0 }, frame: { duration: 0, redraw: false }, mode: 'immediate' })
+      .then(done, failed);
+  }
+  return true;
 }
 
 const VALUES = [
@@ -344,15 +438,19 @@ function connect() {
     $('connection').className = 'badge lost';
     setTimeout(connect, 1000);
   };
+  let first = true;
   ws.onmessage = (event) => {
-    const frame = JSON.parse(event.data);
+    // A socket's first frame is the whole state; the next ones leave out what did not change
+    // (the nodes' reports, the parameters: once a second at most).
+    const message = JSON.parse(event.data);
+    const frame = first ? message : { ...state.frame, ...message };
+    first = false;
     if (state.console && frame.console !== state.console && !state.stale) {
       state.stale = true;  // another console now: this page's session is not its
       setAccess();
       logLine('the console restarted: reload the page with its new token', 'refused');
     }
-    state.frames += 1;
-    document.body.dataset.frames = String(state.frames);
+    state.stats.frames += 1;
     queueSamples(frame.samples);
     state.frame = frame;
     if (!state.drawing) {
@@ -364,8 +462,7 @@ function connect() {
 
 const TEXT_PERIOD = 200;  // ms: the numbers and the tables, 5 times a second (the plots: every frame)
 
-// Redrawing the plots is what costs the browser (each redraw lays the whole figure out again):
-// they are redrawn 20 times a second, or N (?plot_rate=N in the URL: fewer for a busy
+// The plots are updated 20 times a second, or N (?plot_rate=N in the URL: fewer for a busy
 // machine), every sample that came in between drawn at once.
 const PLOT_PERIOD = 1000 / Math.max(1, Math.min(60,
   Number(new URL(window.location.href).searchParams.get('plot_rate')) || 20));
@@ -373,9 +470,8 @@ const PLOT_PERIOD = 1000 / Math.max(1, Math.min(60,
 function draw(now) {
   state.drawing = false;
   const frame = state.frame;
-  if (now - (state.plotDrawn || 0) >= 0.75 * PLOT_PERIOD) {  // frames come every 40 ms
+  if (now - (state.plotDrawn || 0) >= 0.75 * PLOT_PERIOD && drawPlots()) {  // frames: 40 ms
     state.plotDrawn = now;
-    drawPlots();
   }
   // The text changes the page's layout; a person reads it 5 times a second at most. A change
   // of STOP shows at once.
