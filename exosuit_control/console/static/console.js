@@ -206,6 +206,8 @@ const plot = {
   start: null,  // the time axis shows [start, start + WINDOW_S]
   ranges: {},  // y axis id -> [low, high] as drawn
   busy: false,  // a Plotly call in flight: the next waits (its samples stay queued)
+  credit: 1,  // plot updates due (see draw)
+  seen: null,  // when draw last ran (ms)
 };
 
 function layoutName(axis) { return axis === 'y' ? 'yaxis' : `yaxis${axis.slice(1)}`; }
@@ -470,9 +472,12 @@ const PLOT_PERIOD = 1000 / Math.max(1, Math.min(60,
 function draw(now) {
   state.drawing = false;
   const frame = state.frame;
-  if (now - (state.plotDrawn || 0) >= 0.75 * PLOT_PERIOD && drawPlots()) {  // frames: 40 ms
-    state.plotDrawn = now;
-  }
+  // A plot update is due every PLOT_PERIOD on average, whenever frames come (every 40 ms: 4 of
+  // 5 frames are drawn at 20 updates/s); one put off (the last still in flight) is made up for
+  // at the next frame, at most one.
+  plot.credit = Math.min(2, plot.credit + (now - (plot.seen ?? now)) / PLOT_PERIOD);
+  plot.seen = now;
+  if (plot.credit >= 1 && drawPlots()) plot.credit -= 1;
   // The text changes the page's layout; a person reads it 5 times a second at most. A change
   // of STOP shows at once.
   if (now - (state.textDrawn || 0) >= TEXT_PERIOD || frame.stop !== state.stopShown) {
