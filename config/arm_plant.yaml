@@ -7,6 +7,7 @@
     rate_hz: 1000.0
     duration: 0.0
     autostart: true
+    finish: false
     min_subscribers: 1
     command_timeout: 1.0
     resend_period: 0.05

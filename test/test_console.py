@@ -4,10 +4,11 @@
 The operator console in a real browser: headless Chromium on a running lockstep trial.
 
 Debian's ``chromium`` and ``chromium-driver`` (``.ci/run`` installs them) through selenium. The
-page must show the trial's values live (checked against the trial's summary), steer the nodes
-through their own parameter services (the nodes' parameters change; a refusal's reason is
-shown), and its STOP must hold ``/motor_torque_cmd`` at zero until released. Without the token,
-from another origin, or from a stale page, nothing may be changed.
+page must show the trial's values live (checked against what the trial's observer recorded),
+steer the nodes through their own parameter services (the nodes' parameters change; a refusal's
+reason is shown), stop the trial, and its STOP must hold ``/motor_torque_cmd`` at
+zero until released. Without the token, from another origin, or from a stale page, nothing may
+be changed.
 
 ``EXOSUIT_WRITE_FIGURES=1`` writes the screenshots into docs/figures/ (the README shows them).
 """
@@ -36,7 +37,7 @@ from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import stamp_to_ns
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import LiveTrial
-from exosuit_control.trials.summary import summarise
+from exosuit_sim.energy import ENERGY_NAMES
 from geometry_msgs.msg import WrenchStamped
 import pytest
 from rclpy.node import Node
@@ -358,19 +359,42 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
             wait_for(lambda: any(t > 0.0 for _, t in probe.commands[released_at:]),
                      'torque to resume after the release (if the trial ended first, make '
                      'DURATION longer)', timeout=120)
+
+            # Stopped from the page: refused without the token (the trial runs on), then the
+            # plant's finish ends it at the current step, as its duration would have.
+            status, answer = request(f'{base}api/trial/stop')
+            assert status == 403 and 'token' in answer['reason']
+            assert parameter(spinner, probe, 'arm_plant', 'finish') is False
+            running = int(trial.status('arm_plant')['step'])
+            wait_for(lambda: int(trial.status('arm_plant')['step']) > running,
+                     'the trial to go on')
+            before = text(driver, 'result')
+            driver.find_element('id', 'trial-stop').click()
+            driver.switch_to.alert.accept()
+            wait_for(lambda: text(driver, 'result') != before, 'the stop to be answered')
+            assert text(driver, 'result').startswith('stop trial: done'), text(driver, 'result')
+            report = wait_for(lambda: (s := trial.status('arm_plant')).get('finished') == 'true'
+                              and s, 'the plant to report the trial finished')
+            last = int(report['step'])
+            assert 0 < last < config.steps, ('the trial ended before it was stopped: make '
+                                             'DURATION longer', last)
+            assert parameter(spinner, probe, 'arm_plant', 'finish') is True
             assert spinner.error is None, spinner.error
-        trial.wait_finished()
-        summary = summarise(config, trial.recording)
-        # The page's last values are the trial's last: those of its summary.
-        final = config.steps * config.dt_ns * 1e-9
-        wait_for(lambda: (v := value_of(driver, 'energy')) and v[0] == pytest.approx(final),
+        # The page's last values are the trial's last: those the observer recorded at the step
+        # it was stopped at, after which the plant sent nothing.
+        rec, final = trial.recording, last * config.dt_ns
+        trial.spin_until(lambda: final in rec.energy and final in rec.estimates,
+                         'the observer to have the last samples')
+        wait_for(lambda: (v := value_of(driver, 'energy')) and v[0] == pytest.approx(final * 1e-9),
                  'the page to show the last sample')
-        wait_for(lambda: (v := value_of(driver, 'sigma_hat')) and v[0] == pytest.approx(final),
-                 'the page to show the last estimate')
-        assert value_of(driver, 'energy')[1] == pytest.approx(summary.metabolic_energy_j,
-                                                              rel=1e-12)
-        assert value_of(driver, 'sigma_hat')[1] == pytest.approx(summary.sigma_hat_final,
+        wait_for(lambda: (v := value_of(driver, 'sigma_hat'))
+                 and v[0] == pytest.approx(final * 1e-9), 'the page to show the last estimate')
+        assert value_of(driver, 'energy')[1] == pytest.approx(
+            dict(zip(ENERGY_NAMES, rec.energy[final]))['total'], rel=1e-12)
+        assert value_of(driver, 'sigma_hat')[1] == pytest.approx(rec.estimates[final][2],
                                                                  rel=1e-12)
+        assert max(rec.joints) == final and max(rec.energy) == final
+
         # Without the token (a tab of its own: the token stays in the tab it was given to):
         # live, read-only, its controls disabled.
         driver.switch_to.new_window('tab')

@@ -443,6 +443,80 @@ def test_plant_counts_a_missing_command_and_steps_with_zero_torque(context, exec
     assert final and final[-1].effort[0] == 0.0 and final[-1].effort[1] == 0.0
 
 
+def test_plant_finish_ends_a_running_trial_and_never_restarts_it(context, executor, capfd):
+    """
+    Check ``finish`` through the plant's own parameter service (``ros2 param set``).
+
+    Refused before the trial has started; on a running trial it ends it at the current step, as
+    reaching ``duration`` does (reported, logged, no sample after it); false is then refused.
+    """
+    node = ArmPlantNode(context=context, parameter_overrides=[
+        Parameter('autostart', value=False), Parameter('command_timeout', value=60.0),
+        AS_CABLE])  # no command is missed however slow the machine: the steps are the test's
+    probe = Probe(context)
+    reports: list[DiagnosticStatus] = []
+    probe.create_subscription(DiagnosticArray, '/diagnostics', lambda msg: reports.extend(
+        s for s in msg.status if s.name == 'arm_plant'), qos.COMMAND)
+    executor.add_node(node)
+    executor.add_node(probe)
+    client = AsyncParameterClient(probe, 'arm_plant')
+    spin_until(executor, client.services_are_ready, what='parameter services')
+    terminal = []  # what a person running it reads on the terminal (rcutils writes stderr)
+
+    def logged(text: str) -> bool:
+        terminal.append(capfd.readouterr().err)
+        return any('[arm_plant]' in line and text in line
+                   for line in ''.join(terminal).splitlines())
+
+    def set_(value):
+        future = client.set_parameters([Parameter('finish', value=value)])
+        spin_until(executor, future.done, what=f'set finish {value}')
+        return future.result().results[0]
+
+    early = set_(True)
+    assert not early.successful and early.reason == (
+        'finish: the trial has not started, so there is nothing to finish (autostart true '
+        'starts it)')
+    assert not node.started and not node.finished and node.params['finish'] is False
+    future = client.set_parameters([Parameter('autostart', value=True)])
+    spin_until(executor, future.done, what='set autostart')
+    assert future.result().results[0].successful
+    spin_until(executor, lambda: node.started, what='start')
+    for k in range(3):
+        spin_until(executor, lambda k=k: k * MS in probe.stamps('/joint_states'),
+                   what=f'sample {k}')
+        probe.motor.publish(fill_torque(WrenchStamped(), k * MS, 0.1))
+    spin_until(executor, lambda: 3 * MS in probe.stamps('/joint_states'), what='sample 3')
+    assert node.step == 3 and not node.finished
+
+    done = set_(True)
+    assert done.successful, done.reason
+    assert node.finished and node.step == 3 and node.params['finish'] is True
+    spin_until(executor, lambda: logged('finish requested: the trial ends at step 3')
+               and logged('trial finished: 3 steps'), what='the end on the terminal')
+    spin_until(executor, lambda: any(
+        r.message == 'finished' and {kv.key: kv.value for kv in r.values}.get('finished')
+        == 'true' for r in reports), what='the plant to report finished')
+    # The command for the last sample comes: too late, counted stale; no sample after it.
+    stale = node.counts['stale_commands']
+    probe.motor.publish(fill_torque(WrenchStamped(), 3 * MS, 0.1))
+    spin_until(executor, lambda: node.counts['stale_commands'] > stale, what='the late command')
+    assert node.step == 3 and max(probe.stamps('/joint_states')) == 3 * MS
+
+    again = set_(False)
+    assert not again.successful and again.reason == (
+        'finish: the trial has finished, and a finished trial does not restart (start a new '
+        'plant for a new trial)')
+    assert node.finished and node.params['finish'] is True
+    assert set_(True).successful  # the same value again (a resent request): nothing changes
+    assert node.finished and node.step == 3
+
+
+def test_plant_refuses_to_start_with_finish_true(context):
+    with pytest.raises(ParameterError, match='finish: the trial has not started'):
+        ArmPlantNode(context=context, parameter_overrides=[Parameter('finish', value=True)])
+
+
 def test_plant_realtime_never_reuses_an_old_command(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[
         Parameter('timing', value='realtime'), Parameter('rate_hz', value=200.0),

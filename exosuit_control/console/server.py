@@ -172,6 +172,7 @@ class ConsoleServer:
         r.add_post('/api/stop', self._guarded(self._stop, 'STOP'))
         r.add_post('/api/release', self._guarded(self._release, 'release STOP'))
         r.add_post('/api/trial/start', self._guarded(self._trial_start, 'start the trial'))
+        r.add_post('/api/trial/stop', self._guarded(self._trial_stop, 'stop the trial'))
         r.add_post('/api/record/start', self._guarded(self._record_start, 'start recording'))
         r.add_post('/api/record/stop', self._guarded(self._record_stop, 'stop recording'))
         self.app.on_shutdown.append(self._close_sockets)
@@ -479,6 +480,12 @@ class ConsoleServer:
 
     async def _trial_start(self, body: dict[str, Any]) -> dict[str, Any]:
         return await self._set('arm_plant', 'autostart', True)
+
+    async def _trial_stop(self, body: dict[str, Any]) -> dict[str, Any]:
+        result = await self._set('arm_plant', 'finish', True)
+        if result['ok']:
+            result['reason'] = 'the trial ends at the current step (arm_plant finish true)'
+        return result
 
     async def _record_start(self, body: dict[str, Any]) -> dict[str, Any]:
         if self.recorder.running:

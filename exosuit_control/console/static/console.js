@@ -128,6 +128,11 @@ function wireControls() {
     }
   });
   $('trial-start').addEventListener('click', () => post('/api/trial/start', {}, 'start trial'));
+  $('trial-stop').addEventListener('click', () => {
+    if (window.confirm('Stop the trial? It ends at the current step and cannot be restarted.')) {
+      post('/api/trial/stop', {}, 'stop trial');
+    }
+  });
   $('cable-deactivate').addEventListener('click', () => post(
     '/api/lifecycle', { node: 'cable_transmission', transition: 'deactivate' }, 'deactivate cable'));
   $('cable-activate').addEventListener('click', () => post(

@@ -132,6 +132,10 @@ PARAMETERS = (
     Param('autostart', True, 'Start stepping as soon as the graph is connected (its readers '
           'matched, and one motor command publisher, of motor.command_node); set it true at '
           'runtime to start a node launched with autostart false', live=True),
+    Param('finish', False, 'Set true on a running plant to end the trial at the current step, '
+          'as reaching duration does (no more samples); refused before the trial has started, '
+          'and false is refused once it has finished (a finished trial does not restart)',
+          live=True),
     Param('min_subscribers', 1, 'Wait for at least this many matched subscribers of '
           '/joint_states and /ground_truth/joint_states together before the first step', '', 0,
           64),
@@ -263,7 +267,8 @@ class ArmPlantNode(CountingNode):
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__('arm_plant', **node_options)
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._rebuild_model)
+        self.params = ParameterSet(self, PARAMETERS, on_change=self._rebuild_model,
+                                   combined=self._check_finish)
         p = self.params
         self._lockstep = p['timing'] == 'lockstep'
         self._dt_ns = round(1e9 / p['rate_hz'])
@@ -353,7 +358,29 @@ class ArmPlantNode(CountingNode):
                            max_torque_rate=p['motor.max_torque_rate'],
                            source_hold=p['motor.source_hold'])
 
+    def _check_finish(self, proposed: dict[str, Any]) -> str | None:
+        """Refuse a change of ``finish`` the trial's state does not allow, with the reason."""
+        params = getattr(self, 'params', None)  # None while the parameters are declared
+        current = False if params is None else params['finish']
+        wanted = proposed.get('finish', current)
+        if wanted == current:
+            return None
+        if not wanted:
+            return 'finish: the trial has finished, and a finished trial does not restart ' \
+                   '(start a new plant for a new trial)'
+        if not getattr(self, 'started', False):
+            return 'finish: the trial has not started, so there is nothing to finish ' \
+                   '(autostart true starts it)'
+        return None
+
     def _rebuild_model(self, changed: set[str]) -> None:
+        if 'finish' in changed and self.params['finish']:
+            # Between two callbacks, so at a step boundary: this step is the last.
+            if not self.finished:
+                self.get_logger().info(f'finish requested: the trial ends at step {self.step}')
+                self._finish()
+            if changed == {'finish'}:
+                return
         # Runs between callbacks, so between two steps: the next step uses the new model.
         self._handshake.resend_period = self.params['resend_period']
         self._handshake.timeout = self.params['command_timeout']
