@@ -6,7 +6,7 @@ The operator console in a real browser: headless Chromium on a running lockstep 
 Debian's ``chromium`` and ``chromium-driver`` (``.ci/run`` installs them) through selenium. The
 page must show the trial's values live (checked against what the trial's observer recorded),
 steer the nodes through their own parameter services (the nodes' parameters change; a refusal's
-reason is shown), stop the trial, and its STOP must hold ``/motor_torque_cmd`` at
+reason is shown), record a bag, stop the trial, and its STOP must hold ``/motor_torque_cmd`` at
 zero until released. Without the token, from another origin, or from a stale page, nothing may
 be changed.
 
@@ -35,6 +35,7 @@ import urllib.request
 from exosuit_control.control.supervision import WatchdogSettings
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import stamp_to_ns
+from exosuit_control.trials.bags import decode, read_bag
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import LiveTrial
 from exosuit_sim.energy import ENERGY_NAMES
@@ -241,7 +242,8 @@ def screenshot(driver: Any, name: str, tmp_path: Path) -> None:
 
 def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
     config = TrialConfig(controller='agc', payload_kg=3.0, duration_s=DURATION)
-    with chromium() as driver, LiveTrial(config, console={'port': 0}) as trial:
+    with chromium() as driver, LiveTrial(config, console={'port': 0,
+                                                          'bag_dir': str(tmp_path)}) as trial:
         url = trial.console_url
         assert url is not None and url.startswith('http://127.0.0.1:') and '?token=' in url
         base = url.split('?')[0]
@@ -260,6 +262,14 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
                 'start trial: done')
             wait_for(lambda: (v := value_of(driver, 'theta')) and v[0] > 0.5,
                      'the page to plot the running trial')
+            # Recorded from the page: a trial_recorder into bag_dir/<name>, until stopped.
+            bag = (tmp_path / 'from-the-page').resolve()
+            type_into(driver, 'bag', bag.name)
+            shown = click_and_wait(driver, 'record-start', 'start recording')
+            assert shown == f'start recording: done — recording into {bag}', shown
+            wait_for(lambda: text(driver, 'recording') == f'recording into {bag}',
+                     'the page to show the recording')
+            recording_from = value_of(driver, 'theta')[0]
             # Live: new frames keep coming, the page draws the plots again and their newest
             # θ moves on (the rates are the bench's to measure: bench/console.py,
             # docs/performance.md).
@@ -359,6 +369,8 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
             wait_for(lambda: any(t > 0.0 for _, t in probe.commands[released_at:]),
                      'torque to resume after the release (if the trial ended first, make '
                      'DURATION longer)', timeout=120)
+            shown = click_and_wait(driver, 'record-stop', 'stop recording')
+            assert shown == f'stop recording: done — bag {bag} closed', shown
 
             # Stopped from the page: refused without the token (the trial runs on), then the
             # plant's finish ends it at the current step, as its duration would have.
@@ -395,6 +407,20 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
                                                                  rel=1e-12)
         assert max(rec.joints) == final and max(rec.energy) == final
 
+        # The bag recorded from the page: closed, readable, the trial's samples of the time
+        # it recorded (sim time: its stamps are the samples').
+        assert (bag / 'metadata.yaml').is_file()
+        recorded = read_bag(bag)
+        assert recorded.complete
+        counts = recorded.counts()
+        for topic in ('/joint_states', '/ground_truth/joint_states', '/human/reference',
+                      '/assist_torque_cmd', '/motor_torque_cmd', '/agc/estimate',
+                      '/metabolic/energy', '/diagnostics'):
+            assert counts.get(topic, 0) > 0, (topic, counts)
+        stamps = [stamp_to_ns(decode(recorded.topics[m.topic].msgtype, m.data).header.stamp)
+                  for m in recorded.on('/ground_truth/joint_states')]
+        assert stamps == sorted(stamps) and stamps[-1] >= recording_from * 1e9
+        assert all(stamp in rec.joints for stamp in stamps)  # this trial's
         # Without the token (a tab of its own: the token stays in the tab it was given to):
         # live, read-only, its controls disabled.
         driver.switch_to.new_window('tab')
