@@ -8,7 +8,7 @@ page must show the trial's values live (checked against what the trial's observe
 steer the nodes through their own parameter services (the nodes' parameters change; a refusal's
 reason is shown), record a bag, stop the trial, and its STOP must hold ``/motor_torque_cmd`` at
 zero until released. Without the token, from another origin, or from a stale page, nothing may
-be changed.
+be changed: each such attack is counted in the fault catalogue (``faultkit.tried``).
 
 ``EXOSUIT_WRITE_FIGURES=1`` writes the screenshots into docs/figures/ (the README shows them).
 """
@@ -39,6 +39,7 @@ from exosuit_control.trials.bags import decode, read_bag
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import LiveTrial
 from exosuit_sim.energy import ENERGY_NAMES
+from faultkit import tried
 from geometry_msgs.msg import WrenchStamped
 import pytest
 from rclpy.node import Node
@@ -330,34 +331,59 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
                 'id', 'node-cable_transmission').text, 'the page to show the cable stopped')
             screenshot(driver, 'console-stop.png', tmp_path)
 
-            # Without the token, from another origin or a stale page: refused, nothing changes.
-            status, answer = request(f'{base}api/release')
-            assert status == 403 and 'token' in answer['reason']
+            # Without the token, with a wrong one, from another origin or host, from a stale
+            # page: refused, and nothing changes (each an attack of the fault catalogue).
+            def unchanged() -> None:
+                assert parameter(spinner, probe, 'arm_plant', 'payload_mass') == 5.0
+                assert parameter(spinner, probe, 'cable_transmission', 'estop') is True
+                assert all(t == 0.0 for stamp, t in probe.commands if stamp > after)
+
             auth = {'Authorization': f'Bearer {token}'}
-            status, answer = request(f'{base}api/release',
-                                     headers={**auth, 'Origin': 'http://evil.example'})
-            assert status == 403 and 'origin' in answer['reason']
-            status, _ = request(f'{base}api/release',
-                                headers={**auth, 'Host': 'evil.example:80'})
-            assert status == 403
-            status, answer = request(f'{base}api/param', {'node': 'arm_plant',
-                                                          'name': 'payload_mass', 'value': 1.0},
-                                     headers={**auth, 'X-Console-Id': 'an-earlier-console'})
-            assert status == 409 and 'earlier console' in answer['reason']
+            for name, headers, words in (
+                    ('without the token', {}, 'token'),
+                    ('with a wrong token', {'Authorization': 'Bearer ' + 'x' * len(token)},
+                     'token'),
+                    ('with the token in X-Console-Token, wrong', {'X-Console-Token': 'x' * 24},
+                     'token'),
+                    ('from another origin', {**auth, 'Origin': 'http://evil.example'},
+                     'origin'),
+                    ('from another site (Sec-Fetch-Site)', {**auth,
+                                                            'Sec-Fetch-Site': 'cross-site'},
+                     'another site'),
+                    ('naming another host (DNS rebinding)', {**auth, 'Host': 'evil.example:80'},
+                     'host')):
+                with tried(f'console: release STOP {name}: refused, nothing changed'):
+                    status, answer = request(f'{base}api/release', headers=headers)
+                    assert status == 403 and words in answer['reason'], (status, answer)
+                    unchanged()
             _, session = request(f'{base}api/session', headers=auth)
             page = {**auth, 'X-Console-Session': session['session']}
             assert request(f'{base}api/param', {'node': 'arm_plant', 'name': 'payload_mass',
                                                 'value': 5.0},
                            headers={**page, 'X-Console-Seq': '7'})[0] == 200
-            status, answer = request(f'{base}api/param', {'node': 'arm_plant',
-                                                          'name': 'payload_mass', 'value': 1.0},
-                                     headers={**page, 'X-Console-Seq': '7'})
-            assert status == 409 and 'stale' in answer['reason']
-            assert websocket_status(f'{base}ws', 'http://evil.example') == 403
+            for name, headers, words in (
+                    ('a page of an earlier console',
+                     {**auth, 'X-Console-Id': 'an-earlier-console'}, 'earlier console'),
+                    ('an unknown session', {**auth, 'X-Console-Session': 'not-a-session',
+                                            'X-Console-Seq': '1'}, 'unknown session'),
+                    ('a stale request (its sequence number not new)',
+                     {**page, 'X-Console-Seq': '7'}, 'stale')):
+                with tried(f'console: {name} sets a parameter: refused, nothing changed'):
+                    status, answer = request(f'{base}api/param', {
+                        'node': 'arm_plant', 'name': 'payload_mass', 'value': 1.0},
+                        headers=headers)
+                    assert status == 409 and words in answer['reason'], (status, answer)
+                    unchanged()
+            with tried('console: STOP set through the parameter endpoint (a toggle): refused, '
+                       'nothing changed'):
+                status, answer = request(f'{base}api/param', {
+                    'node': 'cable_transmission', 'name': 'estop', 'value': False}, headers=auth)
+                assert status == 200 and not answer['ok'] and 'own endpoints' in answer['reason']
+                unchanged()
+            with tried('console: a WebSocket from another origin: refused'):
+                assert websocket_status(f'{base}ws', 'http://evil.example') == 403
+                unchanged()
             assert websocket_status(f'{base}ws', base.rstrip('/')) == 101
-            assert parameter(spinner, probe, 'arm_plant', 'payload_mass') == 5.0
-            assert parameter(spinner, probe, 'cable_transmission', 'estop') is True
-            assert all(t == 0.0 for stamp, t in probe.commands if stamp > after)
 
             # Released on purpose (the page asks first): torque comes back.
             released_at = len(probe.commands)
@@ -374,12 +400,13 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
 
             # Stopped from the page: refused without the token (the trial runs on), then the
             # plant's finish ends it at the current step, as its duration would have.
-            status, answer = request(f'{base}api/trial/stop')
-            assert status == 403 and 'token' in answer['reason']
-            assert parameter(spinner, probe, 'arm_plant', 'finish') is False
-            running = int(trial.status('arm_plant')['step'])
-            wait_for(lambda: int(trial.status('arm_plant')['step']) > running,
-                     'the trial to go on')
+            with tried('console: stop the trial without the token: refused, nothing changed'):
+                status, answer = request(f'{base}api/trial/stop')
+                assert status == 403 and 'token' in answer['reason']
+                assert parameter(spinner, probe, 'arm_plant', 'finish') is False
+                running = int(trial.status('arm_plant')['step'])
+                wait_for(lambda: int(trial.status('arm_plant')['step']) > running,
+                         'the trial to go on')
             before = text(driver, 'result')
             driver.find_element('id', 'trial-stop').click()
             driver.switch_to.alert.accept()
