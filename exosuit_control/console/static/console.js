@@ -217,9 +217,30 @@ const plot = {
 
 function layoutName(axis) { return axis === 'y' ? 'yaxis' : `yaxis${axis.slice(1)}`; }
 
+// One colour per trace (Plotly's default ones, in its order), named in a legend of the page's
+// own: Plotly's legend is laid out again at every update, a tenth of what one costs.
+const COLOURS = ['#1f77b4', '#ff7f0e', '#2ca02c', '#d62728', '#9467bd', '#8c564b', '#e377c2',
+  '#7f7f7f', '#bcbd22', '#17becf'];
+
+function makeLegend() {
+  const legend = $('legend');
+  TRACES.forEach(([key, name], i) => {
+    const item = document.createElement('span');
+    item.className = 'item';
+    item.dataset.key = key;
+    const swatch = document.createElement('span');
+    swatch.className = 'swatch';
+    swatch.style.background = COLOURS[i % COLOURS.length];
+    item.append(swatch, name);
+    legend.append(item);
+  });
+}
+
 function makePlots() {
-  const data = TRACES.map(([, name, axis]) => ({
-    x: [], y: [], name, mode: 'lines', type: 'scatter', yaxis: axis, xaxis: 'x' }));
+  makeLegend();
+  const data = TRACES.map(([, name, axis], i) => ({
+    x: [], y: [], name, mode: 'lines', type: 'scatter', yaxis: axis, xaxis: 'x',
+    line: { color: COLOURS[i % COLOURS.length] } }));
   const n = ROWS.length, gap = 0.035, h = (1 - gap * (n - 1)) / n;
   const domain = (row) => [1 - (row + 1) * h - row * gap, 1 - row * h - row * gap];
   // Tick labels may overflow (they never do here): otherwise Plotly measures every label of
@@ -228,13 +249,13 @@ function makePlots() {
     anchor: 'x', autorange: false, range: [-1, 1], ticklabeloverflow: 'allow', ...extra });
   const layout = {
     height: 1000, margin: { l: 80, r: 70, t: 10, b: 40 }, uirevision: 'plots', hovermode: false,
-    legend: { orientation: 'h', y: -0.06, font: { size: 11 } },
+    showlegend: false,
     xaxis: { title: { text: 't (s, the samples’ stamps)' }, anchor: 'y7', autorange: false,
       range: [0, WINDOW_S], ticklabeloverflow: 'allow' },
     yaxis: axis('θ (rad)', 0), yaxis2: axis('τ (N·m)', 1),
-    yaxis3: axis('τ_m (N·m)', 1, { overlaying: 'y2', side: 'right' }),
+    yaxis3: axis('τ_m (N·m)', 1, { overlaying: 'y2', side: 'right', zeroline: false }),
     yaxis4: axis('σ (kg·m)', 2), yaxis5: axis('power (W)', 3),
-    yaxis6: axis('energy (J)', 3, { overlaying: 'y5', side: 'right' }),
+    yaxis6: axis('energy (J)', 3, { overlaying: 'y5', side: 'right', zeroline: false }),
     yaxis7: axis('excitation', 4),
   };
   for (const a of AXES) plot.ranges[a] = [-1, 1];
