@@ -46,14 +46,26 @@ WAYS = ('plain', 'console', 'console + page')
 
 
 @contextlib.contextmanager
-def page(url: str) -> Any:
-    """Open the console's page in headless Chromium and yield it live (it has drawn a frame)."""
+def page(url: str, nice: str | None = None) -> Any:
+    """
+    Open the console's page in headless Chromium and yield it live (it has drawn a frame).
+
+    With ``nice`` N, Chromium and all its processes run that much nicer (``nice -n N``); with
+    ``nice`` 'idle', at the idle scheduling policy (``chrt --idle 0``: any other runnable
+    process on the core goes first).
+    """
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
     profile = tempfile.mkdtemp(prefix='exosuit-bench-chromium-')
     options = webdriver.ChromeOptions()
     options.binary_location = '/usr/bin/chromium'
+    if nice is not None:  # a wrapper: the browser's processes inherit its priority
+        wrapper = Path(profile) / 'chromium-niced'
+        lower = 'chrt --idle 0' if nice == 'idle' else f'nice -n {int(nice)}'
+        wrapper.write_text(f'#!/bin/sh\nexec {lower} /usr/bin/chromium "$@"\n')
+        wrapper.chmod(0o700)
+        options.binary_location = str(wrapper)
     for flag in (*CHROMIUM_FLAGS, f'--user-data-dir={profile}'):
         options.add_argument(flag)
     driver = webdriver.Chrome(service=Service(executable_path='/usr/bin/chromedriver'),
@@ -103,7 +115,8 @@ def trial(way: str, steps: int) -> dict[str, Any]:
         url = live.console_url or ''
         if 'plot_rate' in way:
             url += f'&plot_rate={way.split()[-1]}'
-        with (page(url) if way.startswith('console + page') and url
+        nice = way.split()[-1] if 'Chromium nice' in way or 'Chromium idle' in way else None
+        with (page(url, nice) if way.startswith('console + page') and url
               else contextlib.nullcontext()) as driver:
             # Chromium's processes (browser, renderer, GPU, utility) with the page loaded.
             chromium = [] if driver is None else process_tree(driver.service.process.pid)
@@ -139,8 +152,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--plot-rates', default='', metavar='N,...',
                         help='also with the page at these plot rates (?plot_rate=N; the '
                         "page's default is 20)")
+    parser.add_argument('--chromium-nice', default='', metavar='N,...',
+                        help='also with the page in a Chromium run at these nice levels '
+                        "('idle': the idle scheduling policy)")
     args = parser.parse_args(argv)
-    ways = [*WAYS, *(f'console + page, plot_rate {n}' for n in args.plot_rates.split(',') if n)]
+    ways = [*WAYS, *(f'console + page, plot_rate {n}' for n in args.plot_rates.split(',') if n),
+            *(f'console + page, Chromium {"idle" if n == "idle" else "nice " + n}'
+              for n in args.chromium_nice.split(',') if n)]
     load_start = os.getloadavg()[0]
     began = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())
     runs: dict[str, list[dict[str, Any]]] = {way: [] for way in ways}
