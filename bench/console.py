@@ -21,6 +21,7 @@ core, from /proc) of the console process and of all of Chromium's processes. The
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 import contextlib
 import json
 import os
@@ -184,18 +185,19 @@ def main(argv: list[str] | None = None) -> int:
           '| plot updates/s |')
     print('|---|---|---|---|---|---|')
     plain = [run['steps_per_s'] for run in runs['plain']]
+
+    def column(of: list[dict[str, Any]], pick: Callable[[dict[str, Any]], Any]) -> str:
+        got = [v for v in map(pick, of) if v is not None]
+        return spread(got) if got else '–'
     for way in ways:
         values = [run['steps_per_s'] for run in runs[way]]
         ratios = [v / p for v, p in zip(values, plain)]
-
-        def column(pick: Any) -> str:
-            got = [v for v in (pick(run) for run in runs[way]) if v is not None]
-            return spread(got) if got else '–'
+        console = column(runs[way], lambda r: r['processes'].get('exosuit_console', {}).get(
+            'cpu_pct'))
+        chromium = column(runs[way], lambda r: r['processes'].get('chromium', {}).get('cpu_pct'))
+        plots = column(runs[way], lambda r: r['page_plots_per_s'])
         print(f'| {way} | {spread(values)} | {statistics.median(ratios):.3f} '
-              f'[{min(ratios):.3f}–{max(ratios):.3f}] '
-              f"| {column(lambda r: r['processes'].get('exosuit_console', {}).get('cpu_pct'))} "
-              f"| {column(lambda r: r['processes'].get('chromium', {}).get('cpu_pct'))} "
-              f"| {column(lambda r: r['page_plots_per_s'])} |")
+              f'[{min(ratios):.3f}–{max(ratios):.3f}] | {console} | {chromium} | {plots} |')
     if args.json:
         args.json.write_text(json.dumps({'measured': began, 'load': [load_start, load_end],
                                          'steps': args.steps, 'runs': runs}, indent=1) + '\n')
