@@ -4,10 +4,11 @@
 The operator console in a real browser: headless Chromium on a running lockstep trial.
 
 Debian's ``chromium`` and ``chromium-driver`` (``.ci/run`` installs them) through selenium. The
-page must show the trial's values live (checked against the trial's summary), steer the nodes
-through their own parameter services (the nodes' parameters change; a refusal's reason is
-shown), and its STOP must hold ``/motor_torque_cmd`` at zero until released. Without the token,
-from another origin, or from a stale page, nothing may be changed.
+page must show the trial's values live (checked against what the trial's observer recorded),
+steer the nodes through their own parameter services (the nodes' parameters change; a refusal's
+reason is shown), record a bag, stop the trial, and its STOP must hold ``/motor_torque_cmd`` at
+zero until released. Without the token, from another origin, or from a stale page, nothing may
+be changed: each such attack is counted in the fault catalogue (``faultkit.tried``).
 
 ``EXOSUIT_WRITE_FIGURES=1`` writes the screenshots into docs/figures/ (the README shows them).
 """
@@ -34,9 +35,11 @@ import urllib.request
 from exosuit_control.control.supervision import WatchdogSettings
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import stamp_to_ns
+from exosuit_control.trials.bags import decode, read_bag
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import LiveTrial
-from exosuit_control.trials.summary import summarise
+from exosuit_sim.energy import ENERGY_NAMES
+from faultkit import tried
 from geometry_msgs.msg import WrenchStamped
 import pytest
 from rclpy.node import Node
@@ -240,7 +243,8 @@ def screenshot(driver: Any, name: str, tmp_path: Path) -> None:
 
 def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
     config = TrialConfig(controller='agc', payload_kg=3.0, duration_s=DURATION)
-    with chromium() as driver, LiveTrial(config, console={'port': 0}) as trial:
+    with chromium() as driver, LiveTrial(config, console={'port': 0,
+                                                          'bag_dir': str(tmp_path)}) as trial:
         url = trial.console_url
         assert url is not None and url.startswith('http://127.0.0.1:') and '?token=' in url
         base = url.split('?')[0]
@@ -259,15 +263,25 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
                 'start trial: done')
             wait_for(lambda: (v := value_of(driver, 'theta')) and v[0] > 0.5,
                      'the page to plot the running trial')
-            # Live: new frames keep coming and the plots grow (the rate is the bench's to
-            # measure: bench/console.py, docs/performance.md).
-            frames = int(driver.execute_script('return document.body.dataset.frames'))
-            points = driver.execute_script(
-                "return document.getElementById('plots').data[0].x.length")
-            wait_for(lambda: int(driver.execute_script('return document.body.dataset.frames'))
-                     > frames + 50 and driver.execute_script(
-                         "return document.getElementById('plots').data[0].x.length")
-                     > points + 20, 'the page to go on updating')
+            # Recorded from the page: a trial_recorder into bag_dir/<name>, until stopped.
+            bag = (tmp_path / 'from-the-page').resolve()
+            type_into(driver, 'bag', bag.name)
+            shown = click_and_wait(driver, 'record-start', 'start recording')
+            assert shown == f'start recording: done — recording into {bag}', shown
+            wait_for(lambda: text(driver, 'recording') == f'recording into {bag}',
+                     'the page to show the recording')
+            recording_from = value_of(driver, 'theta')[0]
+            # Live: new frames keep coming, the page draws the plots again and their newest
+            # θ moves on (the rates are the bench's to measure: bench/console.py,
+            # docs/performance.md).
+            stats = lambda: driver.execute_script('return window.consoleStats')  # noqa: E731
+            newest = lambda: driver.execute_script(  # noqa: E731
+                "const x = document.getElementById('plots').data[0].x;"
+                'return x.length ? x[x.length - 1] : null;')
+            before, plotted = stats(), newest()
+            wait_for(lambda: (now := stats())['frames'] > before['frames'] + 50
+                     and now['plots'] > before['plots'] + 20
+                     and (newest() or 0) > (plotted or 0) + 0.5, 'the page to go on updating')
             for key in ('theta', 'theta_ref', 'tau_h', 'tau_a', 'tau_m', 'sigma_hat', 'sigma',
                         'power', 'energy'):
                 assert value_of(driver, key) is not None, key
@@ -317,34 +331,59 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
                 'id', 'node-cable_transmission').text, 'the page to show the cable stopped')
             screenshot(driver, 'console-stop.png', tmp_path)
 
-            # Without the token, from another origin or a stale page: refused, nothing changes.
-            status, answer = request(f'{base}api/release')
-            assert status == 403 and 'token' in answer['reason']
+            # Without the token, with a wrong one, from another origin or host, from a stale
+            # page: refused, and nothing changes (each an attack of the fault catalogue).
+            def unchanged() -> None:
+                assert parameter(spinner, probe, 'arm_plant', 'payload_mass') == 5.0
+                assert parameter(spinner, probe, 'cable_transmission', 'estop') is True
+                assert all(t == 0.0 for stamp, t in probe.commands if stamp > after)
+
             auth = {'Authorization': f'Bearer {token}'}
-            status, answer = request(f'{base}api/release',
-                                     headers={**auth, 'Origin': 'http://evil.example'})
-            assert status == 403 and 'origin' in answer['reason']
-            status, _ = request(f'{base}api/release',
-                                headers={**auth, 'Host': 'evil.example:80'})
-            assert status == 403
-            status, answer = request(f'{base}api/param', {'node': 'arm_plant',
-                                                          'name': 'payload_mass', 'value': 1.0},
-                                     headers={**auth, 'X-Console-Id': 'an-earlier-console'})
-            assert status == 409 and 'earlier console' in answer['reason']
+            for name, headers, words in (
+                    ('without the token', {}, 'token'),
+                    ('with a wrong token', {'Authorization': 'Bearer ' + 'x' * len(token)},
+                     'token'),
+                    ('with the token in X-Console-Token, wrong', {'X-Console-Token': 'x' * 24},
+                     'token'),
+                    ('from another origin', {**auth, 'Origin': 'http://evil.example'},
+                     'origin'),
+                    ('from another site (Sec-Fetch-Site)', {**auth,
+                                                            'Sec-Fetch-Site': 'cross-site'},
+                     'another site'),
+                    ('naming another host (DNS rebinding)', {**auth, 'Host': 'evil.example:80'},
+                     'host')):
+                with tried(f'console: release STOP {name}: refused, nothing changed'):
+                    status, answer = request(f'{base}api/release', headers=headers)
+                    assert status == 403 and words in answer['reason'], (status, answer)
+                    unchanged()
             _, session = request(f'{base}api/session', headers=auth)
             page = {**auth, 'X-Console-Session': session['session']}
             assert request(f'{base}api/param', {'node': 'arm_plant', 'name': 'payload_mass',
                                                 'value': 5.0},
                            headers={**page, 'X-Console-Seq': '7'})[0] == 200
-            status, answer = request(f'{base}api/param', {'node': 'arm_plant',
-                                                          'name': 'payload_mass', 'value': 1.0},
-                                     headers={**page, 'X-Console-Seq': '7'})
-            assert status == 409 and 'stale' in answer['reason']
-            assert websocket_status(f'{base}ws', 'http://evil.example') == 403
+            for name, headers, words in (
+                    ('a page of an earlier console',
+                     {**auth, 'X-Console-Id': 'an-earlier-console'}, 'earlier console'),
+                    ('an unknown session', {**auth, 'X-Console-Session': 'not-a-session',
+                                            'X-Console-Seq': '1'}, 'unknown session'),
+                    ('a stale request (its sequence number not new)',
+                     {**page, 'X-Console-Seq': '7'}, 'stale')):
+                with tried(f'console: {name} sets a parameter: refused, nothing changed'):
+                    status, answer = request(f'{base}api/param', {
+                        'node': 'arm_plant', 'name': 'payload_mass', 'value': 1.0},
+                        headers=headers)
+                    assert status == 409 and words in answer['reason'], (status, answer)
+                    unchanged()
+            with tried('console: STOP set through the parameter endpoint (a toggle): refused, '
+                       'nothing changed'):
+                status, answer = request(f'{base}api/param', {
+                    'node': 'cable_transmission', 'name': 'estop', 'value': False}, headers=auth)
+                assert status == 200 and not answer['ok'] and 'own endpoints' in answer['reason']
+                unchanged()
+            with tried('console: a WebSocket from another origin: refused'):
+                assert websocket_status(f'{base}ws', 'http://evil.example') == 403
+                unchanged()
             assert websocket_status(f'{base}ws', base.rstrip('/')) == 101
-            assert parameter(spinner, probe, 'arm_plant', 'payload_mass') == 5.0
-            assert parameter(spinner, probe, 'cable_transmission', 'estop') is True
-            assert all(t == 0.0 for stamp, t in probe.commands if stamp > after)
 
             # Released on purpose (the page asks first): torque comes back.
             released_at = len(probe.commands)
@@ -356,24 +395,64 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
             wait_for(lambda: any(t > 0.0 for _, t in probe.commands[released_at:]),
                      'torque to resume after the release (if the trial ended first, make '
                      'DURATION longer)', timeout=120)
+            shown = click_and_wait(driver, 'record-stop', 'stop recording')
+            assert shown == f'stop recording: done — bag {bag} closed', shown
+
+            # Stopped from the page: refused without the token (the trial runs on), then the
+            # plant's finish ends it at the current step, as its duration would have.
+            with tried('console: stop the trial without the token: refused, nothing changed'):
+                status, answer = request(f'{base}api/trial/stop')
+                assert status == 403 and 'token' in answer['reason']
+                assert parameter(spinner, probe, 'arm_plant', 'finish') is False
+                running = int(trial.status('arm_plant')['step'])
+                wait_for(lambda: int(trial.status('arm_plant')['step']) > running,
+                         'the trial to go on')
+            before = text(driver, 'result')
+            driver.find_element('id', 'trial-stop').click()
+            driver.switch_to.alert.accept()
+            wait_for(lambda: text(driver, 'result') != before, 'the stop to be answered')
+            assert text(driver, 'result').startswith('stop trial: done'), text(driver, 'result')
+            report = wait_for(lambda: (s := trial.status('arm_plant')).get('finished') == 'true'
+                              and s, 'the plant to report the trial finished')
+            last = int(report['step'])
+            assert 0 < last < config.steps, ('the trial ended before it was stopped: make '
+                                             'DURATION longer', last)
+            assert parameter(spinner, probe, 'arm_plant', 'finish') is True
             assert spinner.error is None, spinner.error
-        trial.wait_finished()
-        summary = summarise(config, trial.recording)
-        # The page's last values are the trial's last: those of its summary.
-        final = config.steps * config.dt_ns * 1e-9
-        wait_for(lambda: (v := value_of(driver, 'energy')) and v[0] == pytest.approx(final),
+        # The page's last values are the trial's last: those the observer recorded at the step
+        # it was stopped at, after which the plant sent nothing.
+        rec, final = trial.recording, last * config.dt_ns
+        trial.spin_until(lambda: final in rec.energy and final in rec.estimates,
+                         'the observer to have the last samples')
+        wait_for(lambda: (v := value_of(driver, 'energy')) and v[0] == pytest.approx(final * 1e-9),
                  'the page to show the last sample')
-        wait_for(lambda: (v := value_of(driver, 'sigma_hat')) and v[0] == pytest.approx(final),
-                 'the page to show the last estimate')
-        assert value_of(driver, 'energy')[1] == pytest.approx(summary.metabolic_energy_j,
-                                                              rel=1e-12)
-        assert value_of(driver, 'sigma_hat')[1] == pytest.approx(summary.sigma_hat_final,
+        wait_for(lambda: (v := value_of(driver, 'sigma_hat'))
+                 and v[0] == pytest.approx(final * 1e-9), 'the page to show the last estimate')
+        assert value_of(driver, 'energy')[1] == pytest.approx(
+            dict(zip(ENERGY_NAMES, rec.energy[final]))['total'], rel=1e-12)
+        assert value_of(driver, 'sigma_hat')[1] == pytest.approx(rec.estimates[final][2],
                                                                  rel=1e-12)
+        assert max(rec.joints) == final and max(rec.energy) == final
+
+        # The bag recorded from the page: closed, readable, the trial's samples of the time
+        # it recorded (sim time: its stamps are the samples').
+        assert (bag / 'metadata.yaml').is_file()
+        recorded = read_bag(bag)
+        assert recorded.complete
+        counts = recorded.counts()
+        for topic in ('/joint_states', '/ground_truth/joint_states', '/human/reference',
+                      '/assist_torque_cmd', '/motor_torque_cmd', '/agc/estimate',
+                      '/metabolic/energy', '/diagnostics'):
+            assert counts.get(topic, 0) > 0, (topic, counts)
+        stamps = [stamp_to_ns(decode(recorded.topics[m.topic].msgtype, m.data).header.stamp)
+                  for m in recorded.on('/ground_truth/joint_states')]
+        assert stamps == sorted(stamps) and stamps[-1] >= recording_from * 1e9
+        assert all(stamp in rec.joints for stamp in stamps)  # this trial's
         # Without the token (a tab of its own: the token stays in the tab it was given to):
         # live, read-only, its controls disabled.
         driver.switch_to.new_window('tab')
         driver.get(base)
-        wait_for(lambda: int(driver.execute_script('return document.body.dataset.frames || 0'))
+        wait_for(lambda: driver.execute_script('return (window.consoleStats || {}).frames || 0')
                  > 10, 'the read-only page to update')
         assert text(driver, 'access') == 'read-only'
         assert not driver.find_element('id', 'stop').is_enabled()
