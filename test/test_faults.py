@@ -154,7 +154,12 @@ def test_controller_killed_and_restarted(loop):
     deadline = time.monotonic() + 60
     resumed = []
     while not resumed or not (resumed[-1] or 0.0) > 0.0:
-        assert time.monotonic() < deadline, 'assistance never resumed'
+        graph.check_alive()  # a new controller that died says so, with its log
+        if time.monotonic() > deadline:  # what the two nodes said, to tell why
+            logs = {p.name: p.log_tail() for p in graph.processes
+                    if p.name in ('agc_controller', 'cable_transmission')}
+            raise AssertionError(f'assistance never resumed: last torques {resumed[-5:]}, '
+                                 f'{plant.missed} steps missed; logs {logs}')
         resumed += plant.run(executor, 20, timeout=5)
     graph.check_alive()
     tried, ok = FAULTS.get('controller restart', (0, 0))
