@@ -271,7 +271,8 @@ class LiveTrial:
                 return final in rec.estimates
             # Real time: the controller takes the newest sample and may never have seen the
             # last one; its estimate, if it comes, comes within a second.
-            grace.append(time.monotonic())
+            if not grace:
+                grace.append(time.monotonic())
             return time.monotonic() - grace[0] > 1.0
 
         self.spin_until(finished, f'the trial to finish ({self.config.steps} steps)')
