@@ -215,3 +215,14 @@ def test_a_sweep_of_several_conditions_tables_its_first_and_studies_them_all(tmp
     assert wrong['summary']['rms_human_torque_nm'] == pytest.approx(0.6)
     one = [t for t in trials if t.config.sensors == 'ideal' and t.config.gc_error == 0.0]
     assert 'study.json' not in {f.name for f in write_results(tmp_path / 'one', one)}
+
+
+def test_loop_health_of_a_plant_that_reported_nothing_is_unknown_not_an_error():
+    from exosuit_control.trials.summary import LoopHealth
+
+    health = LoopHealth.of({})  # a real-time plant that never sent its final report
+    assert (health.skipped_ticks, health.unanswered, health.missed_commands) == (-1, -1, -1)
+    assert math.isnan(health.on_time_pct) and math.isnan(health.stamp_span_s)
+    health = LoopHealth.of({'unanswered': '5', 'skipped_ticks': '3', 'first_stamp': '10',
+                            'last_stamp': '2000000010', 'on_time_pct': '99.5'})
+    assert (health.unanswered, health.skipped_ticks, health.stamp_span_s) == (5, 3, 2.0)
