@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 import concurrent.futures
-import math
 import queue
 import threading
 import time
@@ -37,6 +36,7 @@ from exosuit_control.ros.conversions import (
     stamp_to_ns,
 )
 from exosuit_control.ros.nodes.observer import TrialObserver
+from exosuit_control.ros.requests import answered_any, Resends
 from exosuit_control.trials.recording import STREAMS
 from exosuit_sim.arm import ArmParams
 from lifecycle_msgs.msg import Transition
@@ -61,11 +61,6 @@ DISCOVERY_WAIT = 5.0
 before the console says it is not there."""
 CALL_TIMEOUT = 10.0
 """Wall seconds a service call may take before the console says it timed out."""
-RESEND_AFTER = 1.0
-"""An idempotent request (a parameter set, which names its values) unanswered this long is
-sent again, every as long, until answered or timed out
-(``trials.live.set_parameters`` says why: an answer can be lost while discovery is still
-matching the response side, which on a loaded machine took more than 5 s once)."""
 
 
 class ConsoleError(RuntimeError):
@@ -210,10 +205,19 @@ class _Call:
     def __init__(self, client: Any, request: Any, result: concurrent.futures.Future[Any],
                  resend: bool) -> None:
         self.client, self.request, self.result = client, request, result
-        self.future = client.call_async(request)
+        self.futures = [client.call_async(request)]
+        """Every copy of the request in flight: an idempotent one (a parameter set, which names
+        its values) is sent again on ``ros.requests``' schedule until one is answered, as an
+        answer can be lost while discovery still matches the response side."""
         now = time.monotonic()
         self.deadline = now + CALL_TIMEOUT
-        self.resend_at = now + RESEND_AFTER if resend else math.inf
+        self.resends = Resends(now) if resend else None
+
+    def forget(self) -> None:
+        """Drop the copies still in flight (their answers, if they come, are not wanted)."""
+        for future in self.futures:
+            if not future.done():
+                self.client.remove_pending_request(future)
 
 
 class Bridge:
@@ -303,22 +307,22 @@ class Bridge:
                 result.set_exception(ConsoleError(
                     f'{client.srv_name} is not available (is the node running?)'))
         for call in list(self._calls):
-            if call.future.done():
+            done = answered_any(call.futures)
+            if done is not None:
                 self._calls.remove(call)
-                exc = call.future.exception()
+                call.forget()
+                exc = done.exception()
                 if exc is not None:
                     call.result.set_exception(exc)
                 else:
-                    call.result.set_result(call.future.result())
+                    call.result.set_result(done.result())
             elif now > call.deadline:
                 self._calls.remove(call)
-                call.client.remove_pending_request(call.future)
+                call.forget()
                 call.result.set_exception(ConsoleError(
                     f'{call.client.srv_name}: no answer within {CALL_TIMEOUT:g} s'))
-            elif now > call.resend_at:
-                call.client.remove_pending_request(call.future)
-                call.future = call.client.call_async(call.request)
-                call.resend_at = now + RESEND_AFTER
+            elif call.resends is not None and call.resends.due(now):
+                call.futures.append(call.client.call_async(call.request))
 
     def _look_at_graph(self, now: float) -> None:
         """

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.dds import PROFILE_VARIABLES
+from exosuit_control.ros.requests import answered_any, Resends
 from exosuit_control.trials.config import (
     node_parameters,
     ParameterValue,
@@ -341,30 +342,28 @@ def ros_context(domain: int) -> Iterator[Context]:
 
 
 def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],
-                   spin_until: Callable[[Callable[[], bool], str], object], what: str,
-                   resend_after: float = 5.0) -> SetParameters.Response | None:
+                   spin_until: Callable[[Callable[[], bool], str], object],
+                   what: str) -> SetParameters.Response | None:
     """
     Call ``client.set_parameters`` until answered (idempotent values only); return the response.
 
-    A service server can answer before its response writer has matched the client's reader
-    (``services_are_ready`` sees only the request side), and that answer is lost: a request
-    unanswered for ``resend_after`` seconds is sent again (seen once in CI: a trial waited its
-    whole timeout for the plant's answer).
+    An answer can be lost while discovery still matches the service's response side
+    (``ros.requests``): the request is sent again on that module's short schedule, and the
+    first answer to any copy is the answer.
     """
-    future = client.set_parameters(parameters)
-    resend = time.monotonic() + resend_after
+    futures = [client.set_parameters(parameters)]
+    resends = Resends(time.monotonic())
 
     def answered() -> bool:
-        nonlocal future, resend
-        if future.done():
+        if answered_any(futures) is not None:
             return True
-        if time.monotonic() > resend:
-            future = client.set_parameters(parameters)
-            resend = time.monotonic() + resend_after
+        if resends.due(time.monotonic()):
+            futures.append(client.set_parameters(parameters))
         return False
 
     spin_until(answered, what)
-    return future.result()
+    done = answered_any(futures)  # copies still in flight complete futures nobody reads
+    return None if done is None else done.result()
 
 
 def recorder_parameters(config: TrialConfig, bag: Path,
