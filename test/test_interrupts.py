@@ -1,13 +1,16 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Ctrl-C and SIGTERM in the command-line tools: KeyboardInterrupt, but never mid-spin."""
+"""Ctrl-C and SIGTERM in the command-line tools and nodes: KeyboardInterrupt, never mid-spin."""
 
 from __future__ import annotations
 
 import os
 import signal
+import time
 
 from exosuit_control.ros import interrupts
+from exosuit_control.trials.deployment import NODES
+from exosuit_control.trials.graph import isolated_domain, NodeGraph
 import pytest
 
 
@@ -40,3 +43,51 @@ def test_a_signal_inside_a_deferred_block_interrupts_when_it_ends(installed, sig
     with interrupts.deferred():  # handled once: the next block is not interrupted
         reached.append('next')
     assert reached[-1] == 'next'
+
+
+def test_after_the_first_signal_later_ones_are_ignored(installed):
+    with pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGINT)
+    os.kill(os.getpid(), signal.SIGINT)  # shutting down: nothing is raised, here or in rclpy
+    os.kill(os.getpid(), signal.SIGTERM)
+    with interrupts.deferred():
+        os.kill(os.getpid(), signal.SIGTERM)  # nor when a block ends
+
+
+def test_shutting_down_ignores_every_signal(installed):
+    interrupts.shutting_down()
+    os.kill(os.getpid(), signal.SIGINT)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+# A running graph in one process (the four nodes stepping, unlimited), and the signal patterns a
+# launch without a terminal, `timeout` or a supervisor send: a second (and third) signal while
+# the nodes destroy themselves. Delays in seconds between the signals; the second one lands in
+# destroy or shutdown at some of them (before the fix: exit -6, 'terminate called after throwing
+# an instance of pybind11::error_already_set', or a KeyboardInterrupt traceback, exit 130).
+PATTERNS = {
+    'INT INT 1 ms': ((signal.SIGINT, 0.001), (signal.SIGINT, 0.0)),
+    'INT INT 10 ms': ((signal.SIGINT, 0.01), (signal.SIGINT, 0.0)),
+    'INT INT 30 ms': ((signal.SIGINT, 0.03), (signal.SIGINT, 0.0)),
+    'TERM TERM 5 ms': ((signal.SIGTERM, 0.005), (signal.SIGTERM, 0.0)),
+    'INT TERM INT 5 ms': ((signal.SIGINT, 0.005), (signal.SIGTERM, 0.005),
+                          (signal.SIGINT, 0.0)),
+}
+
+
+@pytest.mark.parametrize('pattern', list(PATTERNS))
+def test_repeated_signals_while_a_graph_shuts_down_end_it_cleanly(pattern):
+    with isolated_domain() as domain, NodeGraph(domain) as graph:
+        proc = graph.start_group(dict.fromkeys(NODES))
+        deadline = time.monotonic() + 120.0
+        while 'started:' not in proc.log_tail():  # the plant steps: every node spins
+            assert proc.alive(), proc.log_tail()
+            assert time.monotonic() < deadline, proc.log_tail()
+            time.sleep(0.05)
+        for sig, then in PATTERNS[pattern]:
+            os.kill(proc.pid, sig)
+            time.sleep(then)
+        code = proc.popen.wait(timeout=60)
+        log = proc.log_tail(200)
+    assert code == 0, log
+    assert 'terminate called' not in log and 'Traceback' not in log, log

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Sequence
-import contextlib
 import gc
 import os
 import sys
@@ -173,14 +172,14 @@ def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
     except KeyboardInterrupt:
         # A node that must not lose what was already sent to it (a recorder) says so.
         if executor is not None and any(getattr(n, 'drain_on_stop', False) for n in nodes):
-            with contextlib.suppress(KeyboardInterrupt):  # a second signal: stop now
-                drain(executor)
+            drain(executor)  # later signals are ignored (interrupts): it ends within its limit
     except ExternalShutdownException:
         pass
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         status = 2
     finally:
+        interrupts.shutting_down()  # no KeyboardInterrupt inside rclpy's destroy and shutdown
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
