@@ -79,6 +79,10 @@ def test_help_runs_without_loading_rclpy(name):
     (['--timing', 'fast'], "argument --timing: invalid choice: 'fast'"),
     (['--timing', 'realtime', '--bag', 'b'],
      'argument --bag: a real-time trial is not recorded by exosuit-trial yet'),
+    (['--payload-step', '9:3'], 'argument --payload-step: the change at 9 s comes at or after '
+     'the end of the 4 s trial (--duration): it would never happen'),
+    (['--payload-step', '2:3', '--duration', '2'],
+     'argument --payload-step: the change at 2 s comes at or after the end of the 2 s trial'),
 ])
 def test_trial_refuses_what_a_node_would_refuse_before_starting_one(args, error):
     result = _run('exosuit-trial', *args)
@@ -151,3 +155,30 @@ def test_each_tool_runs_by_its_ros_style_name_too(tool):
     dashed, snake = _run(f'exosuit-{tool}', '--help'), _run(f'exosuit_{tool}', '--help')
     assert dashed.returncode == snake.returncode == 0, snake.stderr
     assert snake.stdout == dashed.stdout
+
+
+def _step(step_time: float, settle: float):
+    from exosuit_control.trials.summary import PayloadStepTransient
+
+    return PayloadStepTransient(time_s=step_time, payload_kg=3.0, sigma_true_after=1.2385,
+                                sigma_error_1s_after=0.01, sigma_settle_time_s=settle,
+                                peak_human_torque_1s_after_nm=2.0,
+                                rms_human_torque_1s_after_nm=1.0)
+
+
+@pytest.mark.parametrize('step_time, settle, says', [
+    (2.0, 0.25, ['sigma^ error 1 s later 1.00 %', 'within 5 % after 0.250 s',
+                 'human torque in that second peak 2.00']),
+    (2.0, float('nan'), ['sigma^ error 1 s later 1.00 %', 'within 5 %: not reached (sigma^ is '
+                         'not within 5 % of the new sigma at the end of the trial, 2 s after']),
+    (3.6, float('nan'), ['sigma^ error 1 s later: not reached (the trial ends 0.4 s after the '
+                         'change)', 'human torque in the 0.4 s left peak 2.00']),
+])
+def test_a_payload_step_figure_that_could_not_be_computed_says_why_not_nan(step_time, settle,
+                                                                           says):
+    from exosuit_control.trials.cli import payload_step_figures
+
+    text = payload_step_figures(_step(step_time, settle), 4.0 - step_time)
+    for part in says:
+        assert part in text, text
+    assert 'nan' not in text.lower()

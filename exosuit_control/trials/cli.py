@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Mapping
 import json
+import math
 import os
 from pathlib import Path
 import sys
@@ -22,7 +23,12 @@ from typing import Any, TypeVar
 
 from exosuit_control.trials.config import NodeParameters, TrialError
 from exosuit_control.trials.deployment import IN_PROCESS, NAMED, parse_deployment
-from exosuit_control.trials.summary import BagInfo, Comparison, TrialSummary
+from exosuit_control.trials.summary import (
+    BagInfo,
+    Comparison,
+    PayloadStepTransient,
+    TrialSummary,
+)
 
 TRIAL_OPTIONS = {
     'mode': '--controller', 'payload_mass': '--payload', 'gc.payload_mass': '--payload',
@@ -184,6 +190,15 @@ def check_positive(parser: argparse.ArgumentParser, option: str, value: float,
 Result = TypeVar('Result')
 
 
+def check_payload_step(parser: argparse.ArgumentParser, step: tuple[float, float] | None,
+                       duration_s: float) -> None:
+    """Refuse a payload change that would come at or after the trial's end (exit 2)."""
+    if step is not None and step[0] >= duration_s:
+        parser.error(f'argument --payload-step: the change at {step[0]:g} s comes at or after '
+                     f'the end of the {duration_s:g} s trial (--duration): it would never '
+                     'happen')
+
+
 def run_guarded(work: Callable[[], Result]) -> tuple[Result | None, int]:
     """
     Run a command's graph work; return (its result, 0), or (None, exit status) if it fails.
@@ -227,12 +242,25 @@ def format_trial(s: TrialSummary) -> str:
         text += f'  sensors {s.sensors} (seed {s.sensor_seed})'
     step = s.payload_step
     if step is not None:
-        text += (f'\n      payload -> {step.payload_kg:g} kg at {step.time_s:g} s: sigma^ error '
-                 f'1 s later {100 * step.sigma_error_1s_after:.2f} %, within 5 % after '
-                 f'{step.sigma_settle_time_s:.3f} s, human torque in that second peak '
-                 f'{step.peak_human_torque_1s_after_nm:.2f} N·m, RMS '
-                 f'{step.rms_human_torque_1s_after_nm:.2f} N·m')
+        text += f'\n      payload -> {step.payload_kg:g} kg at {step.time_s:g} s: ' + \
+            payload_step_figures(step, s.duration_s - step.time_s)
     return text
+
+
+def payload_step_figures(step: PayloadStepTransient, left_s: float) -> str:
+    """Describe a payload change's figures; one that could not be computed says why."""
+    error = (f'sigma^ error 1 s later {100 * step.sigma_error_1s_after:.2f} %'
+             if left_s >= 1.0 else
+             f'sigma^ error 1 s later: not reached (the trial ends {left_s:.3g} s after the '
+             'change)')
+    settle = (f'within 5 % after {step.sigma_settle_time_s:.3f} s'
+              if math.isfinite(step.sigma_settle_time_s) else
+              f'within 5 %: not reached (sigma^ is not within 5 % of the new sigma at the '
+              f'end of the trial, {left_s:.3g} s after the change)')
+    window = 'that second' if left_s >= 1.0 else f'the {left_s:.3g} s left'
+    return (f'{error}, {settle}, human torque in {window} peak '
+            f'{step.peak_human_torque_1s_after_nm:.2f} N·m, RMS '
+            f'{step.rms_human_torque_1s_after_nm:.2f} N·m')
 
 
 def format_bag(info: BagInfo) -> str:

@@ -344,7 +344,8 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
     terms = dict(zip(ENERGY_NAMES, rec.energy[max(rec.energy)]))
     plant = rec.diagnostics.get('arm_plant', {})
     transient = None
-    if config.payload_step is not None:
+    if config.payload_step is not None and round(config.payload_step[0] * per_second) < len(
+            stamps) - 1:  # a change at or after the last sample never happened
         at, mass = config.payload_step
         arm = ArmParams(payload_mass=mass)
         sigma = arm.sigma

@@ -29,6 +29,7 @@ from exosuit_control.trials.cli import (
     add_sensor_arguments,
     check_deployment,
     check_node_parameters,
+    check_payload_step,
     check_positive,
     domain_from_environment,
     format_bag,
@@ -122,6 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                          namespace=args.namespace, timing=args.timing)
     check_node_parameters(parser, node_parameters(config), TRIAL_OPTIONS)
     check_positive(parser, '--duration', args.duration)
+    check_payload_step(parser, args.payload_step, args.duration)
     domain = domain_from_environment(parser)
     if args.bag is not None and args.timing != 'lockstep':
         parser.error(f'argument --bag: {REALTIME_BAGS}')
