@@ -182,3 +182,31 @@ def test_a_payload_step_figure_that_could_not_be_computed_says_why_not_nan(step_
     for part in says:
         assert part in text, text
     assert 'nan' not in text.lower()
+
+
+@pytest.mark.parametrize('node', ['arm_plant', 'agc_controller', 'cable_transmission',
+                                  'metabolic_monitor', 'trial_recorder', 'trial_player'])
+def test_a_node_executables_help_lists_its_parameters_and_the_ros_args_syntax(node):
+    from exosuit_control.trials.tables import TABLES
+
+    result = _run(node, '--help')
+    assert result.returncode == 0, result.stderr
+    text = result.stdout
+    assert f'{node} --ros-args -p NAME:=VALUE --params-file FILE.yaml' in text
+    table = text.split('\nparameters (default; unit; range or choices; live or read-only):\n')[1]
+    listed = [line.split(' (')[0].strip() for line in table.splitlines()
+              if line.startswith('  ') and not line.startswith('   ')]
+    assert listed == [p.name for p in TABLES[node]]
+
+
+@pytest.mark.parametrize('tool', ['exosuit-trial', 'exosuit-sweep', 'exosuit-replay',
+                                  'exosuit-report', 'arm_plant'])
+def test_the_tools_are_on_the_venvs_path_too(tool):
+    # What `source .venv/bin/activate` (or typing .venv/bin/TOOL) finds: scripts/bootstrap
+    # links each executable of lib/exosuit_control (where `ros2 run` looks) into bin.
+    exe = os.path.join(sys.prefix, 'bin', tool)
+    env = os.environ.copy()
+    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
+    result = subprocess.run([exe, '--help'], env=env, capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0 and result.stdout.startswith(f'usage: {tool}'), result.stderr

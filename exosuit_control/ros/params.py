@@ -152,19 +152,42 @@ def validate(table: Sequence[Param], parameters: Iterable[Parameter],
     return SetParametersResult(successful=True)
 
 
+def _allowed(p: Param) -> str:
+    """Return the values ``p`` takes as the tables show them: its choices or its range."""
+    if p.choices:
+        return ', '.join(p.choices)
+    if p.low is not None and p.high is not None:
+        return f'[{_number(p.low)}, {_number(p.high)}]'
+    return ''
+
+
 def markdown_table(node_name: str, table: Sequence[Param]) -> str:
     """docs/parameters.md's table for one node, from the same rows."""
     lines = [f'**{node_name}**', '', '| name | default | unit | range | live | description |',
              '|---|---|---|---|---|---|']
     for p in table:
-        if p.choices:
-            allowed = ', '.join(p.choices)
-        elif p.low is not None and p.high is not None:
-            allowed = f'[{_number(p.low)}, {_number(p.high)}]'
-        else:
-            allowed = ''
+        allowed = _allowed(p)
         lines.append(f'| `{p.name}` | `{p.default}` | {p.unit} | {allowed} | '
                      f'{"yes" if p.live else "no"} | {p.description} |')
+    return '\n'.join(lines)
+
+
+def help_text(executable: str, table: Sequence[Param]) -> str:
+    """
+    Return a node executable's ``--help`` epilogue: how to set parameters, and every parameter.
+
+    From the same rows as the node's declarations and docs/parameters.md.
+    """
+    lines = ['ROS arguments follow --ros-args, e.g.:',
+             f'  {executable} --ros-args -p NAME:=VALUE --params-file FILE.yaml '
+             '-r __ns:=/left_arm',
+             f'live parameters also change while it runs: ros2 param set /{executable} NAME '
+             'VALUE.',
+             '', 'parameters (default; unit; range or choices; live or read-only):']
+    for p in table:
+        facts = [repr(p.default), p.unit, _allowed(p), 'live' if p.live else 'read-only']
+        lines.append(f'  {p.name} ({"; ".join(f for f in facts if f)})')
+        lines.append(f'      {p.description}')
     return '\n'.join(lines)
 
 

@@ -413,7 +413,7 @@ class AgcControllerNode(ManagedNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run(AgcControllerNode, args)
+    return run(AgcControllerNode, args, PARAMETERS)
 
 
 if __name__ == '__main__':

@@ -644,7 +644,7 @@ class ArmPlantNode(CountingNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run(ArmPlantNode, args)
+    return run(ArmPlantNode, args, PARAMETERS)
 
 
 if __name__ == '__main__':

@@ -339,7 +339,7 @@ class CableTransmissionNode(ManagedNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run(CableTransmissionNode, args)
+    return run(CableTransmissionNode, args, PARAMETERS)
 
 
 if __name__ == '__main__':

@@ -177,7 +177,7 @@ class MetabolicMonitorNode(CountingNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run(MetabolicMonitorNode, args)
+    return run(MetabolicMonitorNode, args, PARAMETERS)
 
 
 if __name__ == '__main__':

@@ -22,7 +22,7 @@ import time
 
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.dds import use_suit_profile
-from exosuit_control.ros.params import ParameterError
+from exosuit_control.ros.params import help_text, Param, ParameterError
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
@@ -138,10 +138,15 @@ def apply_process_options(options: argparse.Namespace) -> None:
         os.nice(options.nice)
 
 
-def run(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """Run a single-node executable: its ``main``."""
+def run(make_node: Callable[[], Node], args: Sequence[str] | None = None,
+        parameters: Sequence[Param] = ()) -> int:
+    """Run a single-node executable: its ``main``; ``--help`` lists its ``parameters``."""
     argv = list(sys.argv if args is None else args)
-    parser = argparse.ArgumentParser(prog=argv[0] if argv else None)
+    prog = os.path.basename(argv[0]) if argv else None
+    parser = argparse.ArgumentParser(
+        prog=prog, description=(make_node.__doc__ or '').strip().split('\n')[0] or None,
+        epilog=help_text(prog or 'NODE', parameters) if parameters else None,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     return run_nodes(lambda options: [make_node()], parser, argv)
 
 

@@ -291,7 +291,7 @@ class TrialPlayerNode(CountingNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run(TrialPlayerNode, args)
+    return run(TrialPlayerNode, args, PARAMETERS)
 
 
 if __name__ == '__main__':

@@ -309,7 +309,7 @@ class TrialRecorderNode(CountingNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run(TrialRecorderNode, args)
+    return run(TrialRecorderNode, args, PARAMETERS)
 
 
 if __name__ == '__main__':
