@@ -39,7 +39,7 @@
       rest: 2.0
     fault:
       stream: "none"
-      kind: "nan"
+      kind: "not_finite"
       start: 0.0
       duration: 0.0
     motor:

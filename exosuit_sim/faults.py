@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 FAULT_STREAMS = ('none', 'joint', 'acceleration', 'human')
-FAULT_KINDS = ('nan', 'drop')
+FAULT_KINDS = ('not_finite', 'drop')
 
 
 @dataclass(frozen=True)
@@ -22,8 +22,10 @@ class SensorFault:
     stream: str = 'none'
     """Which measurement fails: ``joint`` (/joint_states), ``acceleration``, ``human``
     (/human_torque), or ``none``."""
-    kind: str = 'nan'
-    """``nan``: the value is published as NaN; ``drop``: nothing is published."""
+    kind: str = 'not_finite'
+    """``not_finite``: the value is published as NaN; ``drop``: nothing is published. (Not
+    ``nan``: rcl's YAML parser would read that value as a double, and a parameter dump could
+    not be loaded again.)"""
     start: float = 0.0
     """Sim time of the first faulty sample (s)."""
     duration: float = 0.0

@@ -60,8 +60,8 @@ class Listener(Node):
 
 
 @pytest.mark.parametrize('fault', [
-    SensorFault('human', 'nan', 0.2, 0.005),
-    SensorFault('joint', 'nan', 0.2, 0.005),
+    SensorFault('human', 'not_finite', 0.2, 0.005),
+    SensorFault('joint', 'not_finite', 0.2, 0.005),
     SensorFault('joint', 'drop', 0.2, 0.003),
 ], ids=lambda f: f'{f.stream} {f.kind}')
 def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(fault):
@@ -103,7 +103,7 @@ def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(fault):
         listener.destroy_node()
     expected = run_loop(LoopConfig(controller='agc', arm=ArmParams(payload_mass=3.0),
                                    duration=DURATION, sensor_fault=fault))
-    assert not all(expected.answered) or fault.kind == 'nan'
+    assert not all(expected.answered) or fault.kind == 'not_finite'
     # The listener's command reader may match the cable a moment after the plant started (a
     # volatile stream has no history): compare from the first command it heard on.
     first = min(listener.commands)

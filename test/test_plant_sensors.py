@@ -123,7 +123,7 @@ def test_an_injected_fault_acts_on_the_measurement_never_on_the_truth(context, e
     node = ArmPlantNode(context=context, parameter_overrides=[
         Parameter('duration', value=steps * 1e-3), Parameter('min_subscribers', value=2),
         Parameter('motor.command_node', value='probe'), Parameter('fault.stream', value='human'),
-        Parameter('fault.kind', value='nan'), Parameter('fault.start', value=0.02),
+        Parameter('fault.kind', value='not_finite'), Parameter('fault.start', value=0.02),
         Parameter('fault.duration', value=0.01)])
     probe = ZeroCable(context)
     executor.add_node(node)

@@ -145,7 +145,7 @@ def run_loop(config: LoopConfig,
             if value is None:
                 continue  # not measured: the plant publishes nothing there
             if fault.affects(name, k, dt):
-                if fault.kind == 'nan':
+                if fault.kind == 'not_finite':
                     requests.append(controller.malformed(stream, f'{name} is not finite',
                                                          stamp, 0.0))
             else:
@@ -154,7 +154,7 @@ def run_loop(config: LoopConfig,
         # the same first command: CableSupervisor.on_joint).
         commands = []
         if fault.affects('joint', k, dt):
-            if fault.kind == 'nan':
+            if fault.kind == 'not_finite':
                 commands.append(cable.malformed('joint', 'elbow position is not finite',
                                                 stamp, 0.0))
         else:

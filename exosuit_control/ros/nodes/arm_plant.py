@@ -179,7 +179,8 @@ PARAMETERS = (
     Param('fault.stream', SensorFault.stream, 'Inject a sensor fault into this stream (a test '
           'of the safety chain): none, joint (elbow angle), acceleration or human (torque)',
           choices=FAULT_STREAMS),
-    Param('fault.kind', SensorFault.kind, 'nan: publish the value as NaN; drop: publish nothing',
+    Param('fault.kind', SensorFault.kind, 'not_finite: publish the value as NaN; drop: publish '
+          'nothing',
           choices=FAULT_KINDS),
     Param('fault.start', SensorFault.start, 'Sim time of the first faulty sample', 's', 0.0,
           1e6),
