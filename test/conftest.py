@@ -29,6 +29,8 @@ FAULTS: dict[str, tuple[int, int]] = {}
 CATALOGUE = ROOT / 'build' / 'fault_catalogue.json'
 """Where a run leaves the catalogue's counts; ``tools/generate_docs.py --faults`` takes them into
 docs/results/ and the table in docs/safety.md."""
+DOCUMENTED = ROOT / 'docs' / 'results' / 'fault_catalogue.json'
+"""The catalogue of the last full run, as docs/safety.md shows it."""
 
 
 def pytest_sessionfinish(session: pytest.Session) -> None:
@@ -60,6 +62,15 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
     CATALOGUE.write_text(json.dumps(
         {name: {'tried': t, 'survived': s} for name, (t, s) in FAULTS.items()}, indent=1) + '\n')
     terminalreporter.write_line(f'  (written to {CATALOGUE.relative_to(ROOT)})')
+    documented = json.loads(DOCUMENTED.read_text()) if DOCUMENTED.is_file() else {}
+    missing = [name for name in documented if name not in FAULTS]
+    if missing:  # a skipped or deselected test: its faults are not in this run's counts
+        terminalreporter.write_line(
+            f'  not run here: {len(missing)} of the {len(documented)} faults of the documented '
+            f'catalogue ({DOCUMENTED.relative_to(ROOT)}), their tests skipped or deselected '
+            '(the skip reasons are above):')
+        for name in missing:
+            terminalreporter.write_line(f'    {name}')
 
 
 def ament_prefix_path(current: str | None, prefix: str = sys.prefix) -> str | None:

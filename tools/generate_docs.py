@@ -4,6 +4,8 @@
 Regenerate config/<node>.yaml and every generated table in docs/, from committed sources.
 
 * docs/parameters.md: the nodes' parameter tables (and config/*.yaml);
+* README.md: its example output, from ``docs/results/readme_example.json`` (a real run:
+  ``tools/run_results.py --only readme``);
 * docs/safety.md: the fault catalogue, from ``docs/results/fault_catalogue.json``, the
   tried/survived counts a full test run wrote to ``build/fault_catalogue.json`` (``--faults``
   takes them over);
@@ -42,7 +44,10 @@ from exosuit_control.ros.nodes import (  # noqa: E402
     trial_recorder,
 )
 from exosuit_control.ros.params import markdown_table  # noqa: E402
+from exosuit_control.trials.cli import format_progress, format_swept, format_trial  # noqa: E402
+from exosuit_control.trials.config import TrialConfig  # noqa: E402
 from exosuit_control.trials.graph import parameter_yaml  # noqa: E402
+from exosuit_control.trials.summary import BagInfo, TrialSummary  # noqa: E402
 
 TABLES = {
     'arm_plant': arm_plant.PARAMETERS,
@@ -263,7 +268,23 @@ def expected() -> dict[Path, str]:
         json.loads((RESULTS / 'lifts.json').read_text())))
     performance = docs / 'performance.md'
     files[performance] = performance_section(performance.read_text())
+    readme = ROOT / 'README.md'
+    files[readme] = readme_examples(readme.read_text(),
+                                    json.loads((RESULTS / 'readme_example.json').read_text()))
     return files
+
+
+def readme_examples(text: str, example: dict[str, Any]) -> str:
+    """Return the README with its example output rendered from ``readme_example.json``."""
+    config = TrialConfig.from_json(example['config'])
+    summary = TrialSummary.from_json(example['summary'])
+    sweep = '\n'.join(['```', format_progress(example['sweep_index'], example['sweep_trials'],
+                                                 config),
+                       format_swept(summary, BagInfo(**example['bag']), example['seconds']),
+                       '```'])
+    trial = '\n'.join(['```', f'$ ./scripts/trial --controller {config.controller} --payload '
+                               f'{config.payload_kg:g}', format_trial(summary), '```'])
+    return replace_between(replace_between(text, 'example-sweep', sweep), 'example-trial', trial)
 
 
 def main() -> int:

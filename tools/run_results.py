@@ -24,7 +24,9 @@ Run the trials behind the documented results and keep what they measured in docs
   sensors, GC and AGC with every estimator at 3 and 10 kg: σ̂ error at the end and its largest
   after the first lift, time on the projection bound, the estimator's own state outside the
   box (wind-up), the covariance's largest trace, faults, resets; and
-  ``docs/figures/lifts_sigma_error.png``.
+  ``docs/figures/lifts_sigma_error.png``;
+* ``docs/results/readme_example.json``: the README's example output (the default sweep's AGC
+  trial at 3 kg, through the node processes, recorded), from which it is rendered.
 
 Every trial runs in this process (``--in-process``: the same figures as through the node
 processes, to the last bit), its bags in a temporary directory. The series behind the sensor
@@ -37,27 +39,30 @@ rendered from these files by ``tools/generate_docs.py``, and a test checks they 
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict
 import json
 from pathlib import Path
 import shutil
 import sys
 import tempfile
+import time
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from exosuit_control.control.controllers import MODES  # noqa: E402
 from exosuit_control.control.estimators import EstimatorParams  # noqa: E402
 from exosuit_control.trials.config import TrialConfig, TrialError  # noqa: E402
 from exosuit_control.trials.estimation import EstimationRun, run_estimation  # noqa: E402
-from exosuit_control.trials.live import run_trial  # noqa: E402
+from exosuit_control.trials.live import record_trial, run_trial  # noqa: E402
 from exosuit_control.trials.plots import (  # noqa: E402
     excitation_figure,
     mismatch_figure,
     sensor_reduction_figure,
     sigma_error_figure,
 )
-from exosuit_control.trials.results import write_results  # noqa: E402
-from exosuit_control.trials.sweep import conditions, run_sweep  # noqa: E402
+from exosuit_control.trials.results import trial_name, write_results  # noqa: E402
+from exosuit_control.trials.sweep import conditions, DEFAULT_PAYLOADS, run_sweep  # noqa: E402
 
 RESULTS = ROOT / 'docs' / 'results'
 FIGURES = ROOT / 'docs' / 'figures'
@@ -198,8 +203,31 @@ def lifts() -> None:
                        'AGC σ̂ error over 60 s of repeated lifts, harsh sensors (seed 0)')
 
 
+README_EXAMPLE = TrialConfig(controller='agc', payload_kg=3.0)
+"""The trial whose output the README shows: the default sweep's AGC at 3 kg, as the sweep runs it
+(the four node processes, recorded)."""
+
+
+def readme_example() -> None:
+    """docs/results/readme_example.json: what the README's example output is rendered from."""
+    configs = conditions(DEFAULT_PAYLOADS, MODES, ('least_squares',), TrialConfig())
+    index = configs.index(README_EXAMPLE)
+    print(f'readme example: {README_EXAMPLE.controller} at {README_EXAMPLE.payload_kg:g} kg, '
+          'separate processes, recorded', flush=True)
+    with tempfile.TemporaryDirectory(prefix='exosuit-results-') as tmp:
+        began = time.perf_counter()
+        result = record_trial(README_EXAMPLE, Path(tmp) / 'bag')
+        seconds = time.perf_counter() - began
+    assert result.bag is not None
+    doc = {'sweep_index': index + 1, 'sweep_trials': len(configs),
+           'config': README_EXAMPLE.to_json(), 'summary': result.summary.to_json(),
+           'bag': {**asdict(result.bag), 'path': 'runs/sweep/bags/' + trial_name(README_EXAMPLE)},
+           'seconds': round(seconds, 1)}
+    (RESULTS / 'readme_example.json').write_text(json.dumps(doc, indent=1) + '\n')
+
+
 PARTS = {'sweep': sweep, 'payload-step': payload_steps, 'sensors': sensor_study,
-         'lifts': lifts, 'mismatch': mismatch}
+         'lifts': lifts, 'mismatch': mismatch, 'readme': readme_example}
 
 
 def main(argv: list[str] | None = None) -> int:

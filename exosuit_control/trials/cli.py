@@ -21,8 +21,9 @@ from pathlib import Path
 import sys
 from typing import Any, TypeVar
 
-from exosuit_control.trials.config import NodeParameters, TrialError
+from exosuit_control.trials.config import NodeParameters, TrialConfig, TrialError
 from exosuit_control.trials.deployment import IN_PROCESS, NAMED, parse_deployment
+from exosuit_control.trials.results import LABELS
 from exosuit_control.trials.summary import (
     BagInfo,
     Comparison,
@@ -261,6 +262,28 @@ def payload_step_figures(step: PayloadStepTransient, left_s: float) -> str:
     return (f'{error}, {settle}, human torque in {window} peak '
             f'{step.peak_human_torque_1s_after_nm:.2f} N·m, RMS '
             f'{step.rms_human_torque_1s_after_nm:.2f} N·m')
+
+
+def format_progress(k: int, count: int, config: TrialConfig) -> str:
+    """Return the line the sweep prints as trial ``k`` of ``count`` starts."""
+    what = [config.estimator] if config.controller == 'agc' else []
+    what += [f'{config.sensors} sensors'] if config.sensors != 'ideal' else []
+    if config.controller == 'gc' and config.gc_error:
+        what.append(f'told the arm {100.0 * config.gc_error:+g} %')
+    if config.controller == 'gc' and config.gc_payload is not None:
+        what.append(f'told {config.gc_payload:g} kg')
+    detail = f' ({", ".join(what)})' if what else ''
+    return (f'[{k}/{count}] {LABELS[config.controller]} at {config.payload_kg:g} kg'
+            f'{detail} ...')
+
+
+def format_swept(s: TrialSummary, bag: BagInfo, seconds: float) -> str:
+    """Return the line the sweep prints when a trial is done: its figures, bag and wall time."""
+    loss = '' if bag.complete else f'  INCOMPLETE BAG: {bag.lost} messages lost'
+    return (f'      RMS tau_h {s.rms_human_torque_nm:.3f} N·m, '
+            f'E {s.metabolic_energy_j:.2f} J, sigma^ {s.sigma_hat_final:.4f}/'
+            f'{s.sigma_true:.4f}, missed {s.missed_commands}; bag {bag.messages} '
+            f'messages, {bag.size_bytes / 1e6:.1f} MB; {seconds:.1f} s{loss}')
 
 
 def format_bag(info: BagInfo) -> str:

@@ -33,12 +33,14 @@ from exosuit_control.trials.cli import (
     check_deployment,
     check_node_parameters,
     check_positive,
+    format_progress,
+    format_swept,
     run_guarded,
     TRIAL_OPTIONS,
 )
 from exosuit_control.trials.config import node_parameters, TrialConfig, TrialError
 from exosuit_control.trials.live import record_trial
-from exosuit_control.trials.results import LABELS, trial_name, TrialData, write_results
+from exosuit_control.trials.results import trial_name, TrialData, write_results
 from exosuit_sim.reference import REFERENCE_KINDS
 
 DEFAULT_PAYLOADS = (0.0, 3.0, 5.0, 10.0)
@@ -89,25 +91,11 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
     start = time.perf_counter()
     for k, config in enumerate(configs, start=1):
         name = trial_name(config)
-        what = [config.estimator] if config.controller == 'agc' else []
-        what += [f'{config.sensors} sensors'] if config.sensors != 'ideal' else []
-        if config.controller == 'gc' and config.gc_error:
-            what.append(f'told the arm {100.0 * config.gc_error:+g} %')
-        if config.controller == 'gc' and config.gc_payload is not None:
-            what.append(f'told {config.gc_payload:g} kg')
-        detail = f' ({", ".join(what)})' if what else ''
-        log(f'[{k}/{len(configs)}] {LABELS[config.controller]} at {config.payload_kg:g} kg'
-            f'{detail} ...', flush=True)
+        log(format_progress(k, len(configs), config), flush=True)
         began = time.perf_counter()
         result = record_trial(config, bags / name, storage)
-        s, bag = result.summary, result.bag
-        assert bag is not None
-        loss = '' if bag.complete else f'  INCOMPLETE BAG: {bag.lost} messages lost'
-        log(f'      RMS tau_h {s.rms_human_torque_nm:.3f} N·m, '
-            f'E {s.metabolic_energy_j:.2f} J, sigma^ {s.sigma_hat_final:.4f}/'
-            f'{s.sigma_true:.4f}, missed {s.missed_commands}; bag {bag.messages} '
-            f'messages, {bag.size_bytes / 1e6:.1f} MB; {time.perf_counter() - began:.1f} s'
-            f'{loss}', flush=True)
+        assert result.bag is not None
+        log(format_swept(result.summary, result.bag, time.perf_counter() - began), flush=True)
         trials.append(TrialData(name, config, result.recording))
     log(f'{len(configs)} trials in {time.perf_counter() - start:.0f} s', flush=True)
     return trials
