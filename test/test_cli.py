@@ -116,7 +116,7 @@ def test_sweep_refuses_a_bad_payload_and_says_what_to_do_with_an_out_that_holds_
     assert result.stderr.splitlines()[-1] == (
         f'exosuit-sweep: error: argument --out: {tmp_path / "bags"} already holds gc_3kg and a '
         'bag is never overwritten: choose another --out, or delete those bags (or all of '
-        f'{tmp_path}) to run them again')
+        f'{tmp_path}) to run them again, or add --resume to keep the complete ones')
 
 
 @pytest.mark.parametrize('args, error', [

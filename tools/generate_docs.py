@@ -278,12 +278,11 @@ def readme_examples(text: str, example: dict[str, Any]) -> str:
     """Return the README with its example output rendered from ``readme_example.json``."""
     config = TrialConfig.from_json(example['config'])
     summary = TrialSummary.from_json(example['summary'])
-    sweep = '\n'.join(['```', format_progress(example['sweep_index'], example['sweep_trials'],
-                                                 config),
-                       format_swept(summary, BagInfo(**example['bag']), example['seconds']),
-                       '```'])
-    trial = '\n'.join(['```', f'$ ./scripts/trial --controller {config.controller} --payload '
-                               f'{config.payload_kg:g}', format_trial(summary), '```'])
+    progress = format_progress(example['sweep_index'], example['sweep_trials'], config)
+    swept = format_swept(summary, BagInfo(**example['bag']), example['seconds'])
+    sweep = '\n'.join(['```', progress, swept, '```'])
+    command = f'$ ./scripts/trial --controller {config.controller} --payload {config.payload_kg:g}'
+    trial = '\n'.join(['```', command, format_trial(summary), '```'])
     return replace_between(replace_between(text, 'example-sweep', sweep), 'example-trial', trial)
 
 

@@ -34,6 +34,10 @@ class TrialError(RuntimeError):
     """A trial that could not run or finish (a node died, a timeout, a sample never seen)."""
 
 
+class DomainBusy(TrialError):
+    """Another ROS graph shares the trial's domain: the trial could not be its own."""
+
+
 @dataclass(frozen=True)
 class TrialConfig:
     """One trial: what it runs and how. Stored in its bag as JSON (``to_json``)."""

@@ -30,9 +30,13 @@ import subprocess
 import sys
 import tempfile
 import time
-from typing import Any, IO
+from typing import Any, IO, TYPE_CHECKING
 
-from exosuit_control.ros.dds import use_suit_profile
+from exosuit_control.ros import interrupts
+from exosuit_control.ros.dds import PROFILE_VARIABLES, use_suit_profile
+
+if TYPE_CHECKING:  # rclpy is imported where it is used
+    from rclpy.context import Context
 
 PACKAGE = 'exosuit_control'
 NODE_MODULES = {
@@ -52,9 +56,13 @@ _HELD = 'held'  # what a lock file says while its id is taken; then, when it was
 
 
 @contextlib.contextmanager
-def isolated_domain() -> Iterator[int]:
+def isolated_domain(probe: bool = True) -> Iterator[int]:
     """
     Hold a ROS domain id for the duration of the ``with`` block.
+
+    Other ROS users on the host take no lock file: with ``probe``, an id is only handed out once
+    a short listen (``probe_domain``) has seen no ROS node on it, and one that has nodes is left
+    alone as if just released (it cools down).
 
     An id released less than ``_COOLDOWN`` seconds ago is skipped while others are free: a
     participant that died without saying goodbye (SIGKILL) stays in Fast DDS's discovery data
@@ -85,6 +93,11 @@ def isolated_domain() -> Iterator[int]:
                 except ValueError:
                     released = 0.0
             if not cooling_ok and time.time() - released < _COOLDOWN:
+                fcntl.flock(handle, fcntl.LOCK_UN)
+                handle.close()
+                continue
+            if probe and probe_domain(domain) is not None:  # in use: leave it be
+                _note(handle, f'{time.time():.3f}')
                 fcntl.flock(handle, fcntl.LOCK_UN)
                 handle.close()
                 continue
@@ -119,6 +132,82 @@ def ros_environment(domain: int, base: Mapping[str, str] | None = None) -> dict[
     # let each node process compute its own again.
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
     return env
+
+
+@contextlib.contextmanager
+def ros_context(domain: int) -> Iterator[Context]:
+    """
+    Yield an initialised rclpy context on ``domain``; shut it down on exit.
+
+    Discovery is kept on this host. rcl reads the discovery range and static peers from the
+    environment, and only in ``rcl_init``, and Fast DDS its profile file at the process's first
+    participant (made in there): the ``ROS_`` variables and the DDS profile of
+    ``graph.ros_environment`` are set for that call and put back right after, so the caller's
+    environment (another test's domain) stays as it was.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    def ours(key: str) -> bool:  # what rcl and Fast DDS read at init (the DDS profile too)
+        return key.startswith('ROS_') or key in PROFILE_VARIABLES
+
+    wanted = {k: v for k, v in ros_environment(domain).items() if ours(k)}
+    saved = {k: v for k, v in os.environ.items() if ours(k)}
+    context = rclpy.Context()
+    try:
+        for key in saved.keys() - wanted.keys():
+            del os.environ[key]
+        os.environ.update(wanted)
+        rclpy.init(context=context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+    finally:
+        for key in wanted.keys() - saved.keys():
+            del os.environ[key]
+        os.environ.update(saved)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+PROBE_TIME = 0.3
+"""s ``probe_domain`` listens: Fast DDS announces a participant at once and again every 0.1 s at
+first, so on one host an existing node is seen well within it."""
+
+
+def probe_domain(domain: int, check: Callable[[Any], str | None] | None = None,
+                 wait: float = PROBE_TIME) -> str | None:
+    """
+    Listen to ``domain`` for ``wait`` seconds; return why it is not free, or None.
+
+    ``check(node)`` says why from the ROS graph the probe's node sees (default: any node on it
+    but hidden ones: ``ros.domain.visible_nodes``).
+    """
+    from exosuit_control.ros.domain import visible_nodes
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    def any_node(node: Any) -> str | None:
+        found = visible_nodes(node)
+        return f'nodes {", ".join(found)} on it' if found else None
+
+    with ros_context(domain) as context:
+        node = rclpy.create_node('_exosuit_domain_probe', context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        try:
+            # To the end of the window even once a reason is seen: the graph may name a node
+            # a moment after its endpoints appeared (_NODE_NAME_UNKNOWN_ until then).
+            end = time.monotonic() + wait
+            reason = None
+            while time.monotonic() < end:
+                with interrupts.deferred():
+                    executor.spin_once(timeout_sec=0.02)
+                reason = (check or any_node)(node) or reason
+            return reason
+        finally:
+            executor.shutdown()
+            node.destroy_node()
 
 
 def package_prefix(env: Mapping[str, str] | None = None) -> Path | None:

@@ -11,7 +11,7 @@ is stopped whatever happens: Ctrl-C, SIGTERM, an error, a node that dies.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 import contextlib
 from dataclasses import dataclass, replace
 import json
@@ -22,9 +22,9 @@ from typing import TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
-from exosuit_control.ros.dds import PROFILE_VARIABLES
 from exosuit_control.ros.requests import answered_any, Resends
 from exosuit_control.trials.config import (
+    DomainBusy,
     node_parameters,
     ParameterValue,
     TrialConfig,
@@ -35,7 +35,8 @@ from exosuit_control.trials.graph import (
     isolated_domain,
     NodeGraph,
     parameter_args,
-    ros_environment,
+    probe_domain,
+    ros_context,
 )
 from exosuit_control.trials.procstat import CpuWindow, ProcessUsage
 from exosuit_control.trials.recording import (
@@ -56,7 +57,6 @@ from exosuit_control.trials.summary import (
 
 if TYPE_CHECKING:  # rclpy is imported where it is used: `exosuit-trial --help` stays fast
     from rcl_interfaces.srv import SetParameters
-    from rclpy.context import Context
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
@@ -70,6 +70,10 @@ REALTIME_BAGS = (
 """Why ``--bag`` and ``--timing realtime`` do not go together."""
 RECORDED_STREAMS = (*TRIAL_TOPICS, '/clock')
 """Topics whose newest stamp tells that the recorder has the trial's last sample."""
+
+
+WATCHED_TOPICS = RECORDED_STREAMS
+"""The trial's topics, each with one publisher at most: a second is another graph's."""
 
 
 @dataclass(frozen=True)
@@ -121,6 +125,8 @@ class LiveTrial:
         self._usage: CpuWindow | None = None
         self.codes: dict[str, int | None] = {}
         self.may_exit: set[str] = set()
+        self.rivals_expected = False
+        """A test that adds publishers of its own beside the graph's: no foreign-graph watch."""
         """Processes whose exit does not end the trial (a test that kills the recorder)."""
 
     def __enter__(self) -> LiveTrial:
@@ -132,6 +138,14 @@ class LiveTrial:
 
         stack = self._stack
         try:
+            if self.domain is not None:  # given (ROS_DOMAIN_ID): no other graph on it
+                from exosuit_control.ros.domain import foreign_graph
+
+                reason = probe_domain(self.domain, lambda node: foreign_graph(
+                    node, self.config.namespace, self.node_names, WATCHED_TOPICS, own=0))
+                if reason is not None:
+                    raise DomainBusy(f'{reason} (ROS domain {self.domain}): choose another '
+                                     'ROS_DOMAIN_ID, or leave it unset for a free one')
             domain = (self.domain if self.domain is not None
                       else stack.enter_context(isolated_domain()))
             ns = self.config.namespace
@@ -157,10 +171,19 @@ class LiveTrial:
                     '--ros-args', *(['-r', f'__ns:={ns}'] if ns else []),
                     *parameter_args(name, parameters[name], self.graph.workdir)])
             self.observer = TrialObserver(context=self.context, namespace=ns)
+            # Destroyed with the trial: a node left to the garbage collector keeps its DDS
+            # participant, and the next trial on this domain would see it (a ghost observer).
+            stack.callback(self.observer.destroy_node)
             self.executor = make_executor(self.config.executor, self.context)
+            stack.callback(self.executor.shutdown)
             for node in (*self.nodes, self.observer):
                 self.executor.add_node(node)
-            self._idle = Future()  # never done: spin_until_future_complete runs its timeout
+            # Done only when the watch finds another graph: spin_until_future_complete runs its
+            # timeout otherwise (and in-process, with events always queued, the whole trial:
+            # hence the watch is a timer of the observer's, not a look between two spins).
+            self._idle = Future()
+            self._busy: str | None = None
+            self.observer.create_timer(self.WATCH_PERIOD, self._watch_domain)
             self.pids = ({IN_PROCESS: os.getpid()} if self.in_process
                          else {p.name: p.pid for p in self.graph.processes})
             self.deadline = time.monotonic() + self.timeout
@@ -221,6 +244,31 @@ class LiveTrial:
     def status(self, node: str) -> dict[str, str]:
         return self.recording.diagnostics.get(node, {})
 
+    WATCH_PERIOD = 0.5
+    """s between two looks at the domain for another graph (``ros.domain.foreign_graph``)."""
+
+    @property
+    def node_names(self) -> tuple[str, ...]:
+        """
+        Return the names of the trial's own nodes (in its namespace), the observer's too.
+
+        Not the console's: it only watches and asks, and a test may start a second one beside a
+        first that was killed (seen twice until the first one's DDS lease ends).
+        """
+        return (*NODES, 'trial_observer', *(('trial_recorder',) if self.bag_path else ()))
+
+    def _watch_domain(self) -> None:
+        """Note (and end the spin) if another graph shares the domain (``ros.domain``)."""
+        from exosuit_control.ros.domain import foreign_graph
+
+        if self.rivals_expected or self._busy is not None:
+            return
+        reason = foreign_graph(self.observer, self.config.namespace, self.node_names,
+                               WATCHED_TOPICS)
+        if reason is not None:
+            self._busy = f'{reason} (ROS domain {self.graph.domain}): the trial stopped'
+            self._idle.set_result(None)
+
     def spin_until(self, condition: Callable[[], bool], what: str,
                    timeout: float | None = None) -> None:
         deadline = self.deadline if timeout is None else time.monotonic() + timeout
@@ -233,6 +281,8 @@ class LiveTrial:
                     if not proc.alive() and proc.name not in self.may_exit:
                         raise TrialError(f'{proc.name} exited with status '
                                          f'{proc.popen.returncode}:\n{proc.log_tail()}')
+            if self._busy is not None:
+                raise DomainBusy(self._busy)
             if now > deadline:
                 raise TrialError(f'timed out waiting for {what}')
             # 10 ms at a time, not one event: in-process the executor runs every node's
@@ -303,42 +353,6 @@ class LiveTrial:
     def stop(self) -> dict[str, int | None]:
         self.codes = self.graph.stop(last=('trial_recorder',))
         return self.codes
-
-
-@contextlib.contextmanager
-def ros_context(domain: int) -> Iterator[Context]:
-    """
-    Yield an initialised rclpy context on ``domain``; shut it down on exit.
-
-    Discovery is kept on this host. rcl reads the discovery range and static peers from the
-    environment, and only in ``rcl_init``, and Fast DDS its profile file at the process's first
-    participant (made in there): the ``ROS_`` variables and the DDS profile of
-    ``graph.ros_environment`` are set for that call and put back right after, so the caller's
-    environment (another test's domain) stays as it was.
-    """
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-
-    def ours(key: str) -> bool:  # what rcl and Fast DDS read at init (the DDS profile too)
-        return key.startswith('ROS_') or key in PROFILE_VARIABLES
-
-    wanted = {k: v for k, v in ros_environment(domain).items() if ours(k)}
-    saved = {k: v for k, v in os.environ.items() if ours(k)}
-    context = rclpy.Context()
-    try:
-        for key in saved.keys() - wanted.keys():
-            del os.environ[key]
-        os.environ.update(wanted)
-        rclpy.init(context=context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-    finally:
-        for key in wanted.keys() - saved.keys():
-            del os.environ[key]
-        os.environ.update(saved)
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
 
 
 def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],

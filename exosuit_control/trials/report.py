@@ -15,10 +15,9 @@ from collections.abc import Sequence
 from pathlib import Path
 import sys
 
-from exosuit_control.trials.bags import read_bag
-from exosuit_control.trials.config import TrialConfig, TrialError
-from exosuit_control.trials.recording import recording_from_bag, trial_metadata
-from exosuit_control.trials.results import TrialData, write_results
+from exosuit_control.trials.config import TrialError
+from exosuit_control.trials.results import load_trial, write_results
+from exosuit_control.trials.summary import summarise
 
 
 def is_bag(path: Path) -> bool:
@@ -43,15 +42,6 @@ def find_bags(paths: Sequence[Path]) -> list[Path]:
     return found
 
 
-def load_trial(path: Path) -> TrialData:
-    bag = read_bag(path)
-    if not bag.complete:
-        raise ValueError(f'{path} was never closed (its recorder was killed); '
-                         'exosuit_control.trials.bags.recover reads what it kept')
-    return TrialData(path.name, TrialConfig.from_json(trial_metadata(bag)),
-                     recording_from_bag(bag))
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='exosuit-report', description=__doc__.split('\n\n')[0])
     parser.add_argument('paths', type=Path, nargs='+', metavar='BAG|DIR',
@@ -72,15 +62,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = args.paths[0]
     try:
         bags = find_bags(args.paths)
-        trials = []
-        for path in bags:
-            print(f'reading {path} ...', flush=True)
-            trials.append(load_trial(path))
+    except (OSError, ValueError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 1
+    trials, bad = [], []
+    for path in bags:
+        print(f'reading {path} ...', flush=True)
+        try:
+            trial = load_trial(path)
+            summarise(trial.config, trial.recording)  # a bag that cannot be summarised is bad
+        except (OSError, ValueError, TrialError) as exc:
+            print(f'error: {path}: {exc}', file=sys.stderr)
+            bad.append(path)
+            continue
+        trials.append(trial)
+    if not trials:
+        print('error: no bag could be read', file=sys.stderr)
+        return 1
+    try:
         files = write_results(out, trials)
     except (OSError, ValueError, TrialError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1
     print(f'{len(trials)} bags; wrote ' + ', '.join(str(f) for f in files))
+    if bad:
+        print(f'error: {len(bad)} bad bags left out: {", ".join(str(b) for b in bad)}',
+              file=sys.stderr)
+        return 1
     return 0
 
 

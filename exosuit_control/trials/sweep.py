@@ -19,6 +19,7 @@ import argparse
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
+import shutil
 import time
 
 from exosuit_control.control.controllers import MODES
@@ -33,14 +34,16 @@ from exosuit_control.trials.cli import (
     check_deployment,
     check_node_parameters,
     check_positive,
+    domain_from_environment,
     format_progress,
     format_swept,
     run_guarded,
     TRIAL_OPTIONS,
 )
-from exosuit_control.trials.config import node_parameters, TrialConfig, TrialError
-from exosuit_control.trials.live import record_trial
-from exosuit_control.trials.results import trial_name, TrialData, write_results
+from exosuit_control.trials.config import DomainBusy, node_parameters, TrialConfig, TrialError
+from exosuit_control.trials.live import record_trial, TrialResult
+from exosuit_control.trials.results import load_trial, trial_name, TrialData, write_results
+from exosuit_control.trials.summary import summarise
 from exosuit_sim.reference import REFERENCE_KINDS
 
 DEFAULT_PAYLOADS = (0.0, 3.0, 5.0, 10.0)
@@ -82,9 +85,18 @@ def taken_bags(configs: Sequence[TrialConfig], out: Path) -> str | None:
 
 
 def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
-              log: Callable[..., object] = print) -> list[TrialData]:
+              log: Callable[..., object] = print, domain: int | None = None,
+              resume: bool = False) -> list[TrialData]:
+    """
+    Run ``configs`` one after another, each recorded into ``out/bags``; return their data.
+
+    ``domain``: every trial on it (``ROS_DOMAIN_ID``); None: each on a free one of its own, and a
+    trial that finds another graph on its domain (``DomainBusy``) runs once more on another.
+    ``resume``: a trial whose bag is complete is read from it, not run again; an incomplete one
+    (the sweep was interrupted while it ran) is run again.
+    """
     bags = out / 'bags'
-    refusal = taken_bags(configs, out)
+    refusal = None if resume else taken_bags(configs, out)
     if refusal is not None:
         raise TrialError(refusal)
     trials = []
@@ -92,13 +104,45 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
     for k, config in enumerate(configs, start=1):
         name = trial_name(config)
         log(format_progress(k, len(configs), config), flush=True)
+        kept = _complete_trial(bags / name) if resume else None
+        if kept is not None:
+            log('      kept: its bag is complete (--resume)', flush=True)
+            trials.append(kept)
+            continue
         began = time.perf_counter()
-        result = record_trial(config, bags / name, storage)
+        result = _record(config, bags / name, storage, domain, log)
         assert result.bag is not None
         log(format_swept(result.summary, result.bag, time.perf_counter() - began), flush=True)
         trials.append(TrialData(name, config, result.recording))
     log(f'{len(configs)} trials in {time.perf_counter() - start:.0f} s', flush=True)
     return trials
+
+
+def _complete_trial(bag: Path) -> TrialData | None:
+    """Return a finished trial's data from its bag; None (the bag removed) if it is incomplete."""
+    if not bag.exists():
+        return None
+    try:
+        trial = load_trial(bag)
+        summarise(trial.config, trial.recording)  # a bag cut short has samples missing
+        return trial
+    except (OSError, ValueError, TrialError):
+        shutil.rmtree(bag)
+        return None
+
+
+def _record(config: TrialConfig, bag: Path, storage: str, domain: int | None,
+            log: Callable[..., object]) -> TrialResult:
+    """Record one trial; on a domain another graph turned out to share, once more elsewhere."""
+    try:
+        return record_trial(config, bag, storage, domain)
+    except DomainBusy as busy:
+        if domain is not None:  # the user's domain: not ours to leave
+            raise
+        log(f'      {busy}; running it again on another domain', flush=True)
+        if bag.exists():
+            shutil.rmtree(bag)
+        return record_trial(config, bag, storage)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -126,6 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--out', type=Path, required=True, metavar='DIR',
                         help='where to write: DIR/bags/<trial>, DIR/summary.json, '
                         'DIR/summary.csv and the figures (required)')
+    parser.add_argument('--resume', action='store_true',
+                        help='go on with a sweep into DIR that was interrupted or failed: '
+                        'trials whose bags are complete are kept, the others run')
     return parser
 
 
@@ -144,13 +191,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     for config in configs:
         check_node_parameters(parser, node_parameters(config), options)
     check_positive(parser, '--duration', args.duration)
-    refusal = taken_bags(configs, args.out)
+    refusal = None if args.resume else taken_bags(configs, args.out)
     if refusal is not None:
-        parser.error(f'argument --out: {refusal}')
+        parser.error(f'argument --out: {refusal}, or add --resume to keep the complete ones')
+    domain = domain_from_environment(parser)
     interrupts.install()
     print(f'exosuit-sweep: {len(configs)} trials ({args.duration:g} s at {args.rate:g} Hz, '
           f'lockstep) into {args.out}', flush=True)
-    trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage))
+    trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage,
+                                                   domain=domain, resume=args.resume))
     if trials is None:
         return status
     files = write_results(args.out, trials)
