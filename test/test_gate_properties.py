@@ -57,13 +57,18 @@ sources = st.tuples(st.integers(0, 4), st.integers(0, 6))
 def test_stamp_gate_takes_any_stamps(sequence, rules):
     gate = StampGate(rules)
     for stamp in sequence:
-        previous = gate.newest
+        previous, changes = gate.newest, gate.clock_changes
         verdict = gate.check(stamp, clock_ns=stamp // 2)
         assert verdict in (NEW, REPEAT, RESYNC, STALE_STAMP, REJECTED)
         if verdict in (NEW, RESYNC):
             assert gate.newest == stamp
-        else:
+        elif gate.clock_changes == changes:
             assert gate.newest == previous
+        else:  # the clock went back behind the newest: forgotten, never kept
+            assert gate.newest is None and rules.clock_tolerance_ns is not None
+        if rules.clock_tolerance_ns is not None and gate.newest is not None:
+            # No newest is ever farther ahead of the clock than the tolerance.
+            assert gate.newest - stamp // 2 <= rules.clock_tolerance_ns
 
 
 @SETTINGS

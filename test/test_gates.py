@@ -246,3 +246,56 @@ def test_cable_recovers_when_the_commands_come_before_their_samples():
         sup.on_assist(k * MS, 1.0, 0.0)  # the command first, then its sample
         torques.append(sup.on_joint(k * MS, joint(k * MS, motor_velocity=1.0), 0.0).torque)
     assert torques[:4] == [0.0] * 4 and torques[-1] > 0.0
+
+
+# -- time sources (issue 17) -------------------------------------------------------------------
+def test_a_clock_that_goes_back_restarts_stamp_tracking():
+    """A hijacked clock withdrawn: its stamps never stay the newest."""
+    gate = StampGate(StampRules(clock_tolerance_ns=100 * MS))
+    real, hijacked = 1_800_000_000 * 10**9, 2_500_000_000 * 10**9
+    assert gate.check(real, real) == NEW
+    assert gate.check(hijacked, hijacked) == NEW  # the node's clock itself said so
+    # The hijacker gone, the clock is real again: the hijacked stamp is left behind.
+    assert gate.check(real + 5 * MS, real + 5 * MS) == NEW
+    assert gate.newest == real + 5 * MS and gate.clock_changes == 1
+    # Within the tolerance the newest is kept: a resend or an older sample is what it was.
+    assert gate.check(real + 5 * MS, real + 50 * MS) == REPEAT
+    assert gate.check(real + 4 * MS, real + 50 * MS) == STALE_STAMP
+    assert gate.clock_changes == 1
+
+
+def test_a_stamp_ahead_of_the_clock_holds_the_stream_for_at_most_the_tolerance():
+    gate = StampGate(StampRules(clock_tolerance_ns=100 * MS))
+    clock = 1_800_000_000 * 10**9
+    assert gate.check(clock + 99 * MS, clock) == NEW  # just inside the tolerance
+    stale = [gate.check(clock + k * MS, clock + k * MS) for k in range(1, 200, 10)]
+    taken = stale.index(NEW)
+    assert set(stale[:taken]) == {STALE_STAMP} and (1 + 10 * taken) <= 100 + 99 + 10
+
+
+def test_controller_resumes_after_a_hijacked_clock_is_withdrawn():
+    sup = ControllerSupervisor(AssistController('gc', ArmParams(payload_mass=3.0),
+                                                'least_squares', EstimatorParams(), 80.0),
+                               LoopTiming(lockstep=False, rate_hz=200.0),
+                               WatchdogSettings(watchdog_timeout=0.02, recovery_hold=0.2))
+    real, hijacked = 1_800_000_000 * 10**9, 2_500_000_000 * 10**9
+    step = 5 * MS
+
+    def sample(k, clock, wall):
+        for stream, value in (('human', 1.0), ('accel', 0.0)):
+            sup.offer(stream, clock, value, wall, clock)
+        return sup.offer('joint', clock, joint(clock, 1.0), wall, clock)
+
+    sup.start(0.0)
+    assert sample(0, real, 0.0).torque > 0.0
+    for k in range(1, 40):  # 0.2 s on the hijacked clock: the stamps follow it
+        sample(k, hijacked + k * step, k * 0.005)
+    answers = []
+    wall = 0.2
+    for k in range(1, 200):  # the hijacker gone: 1 s of real samples
+        wall += 0.005
+        command = sample(k, real + 40 * step + k * step, wall)
+        answers.append((wall, command.torque if command is not None else None))
+    resumed = next(w for w, t in answers if t is not None and t > 0.0)
+    assert resumed - 0.2 <= 0.2 + 0.02, answers[:60]  # the recovery hold, one sample more
+    assert sup.counts['clock_changes'] >= 1

@@ -8,6 +8,7 @@ import math
 
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from exosuit_control.control.admission import TIME_SOURCE_FIXED
 from exosuit_control.control.estimators import EstimatorParams
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.ros import qos
@@ -623,7 +624,9 @@ def test_bad_parameters_are_refused_with_a_reason(context, executor):
     assert set_(plant_client, 'payload_mass', 4).successful  # an integer for a double is fine
     assert node.params['payload_mass'] == 4.0
     assert node._model.arm.payload_mass == 4.0
-    assert set_(plant_client, 'use_sim_time', True).successful  # not ours: never refused
+    # Not ours, but the time source: fixed at start-up (the same value again is no change).
+    assert set_(plant_client, 'use_sim_time', True).reason == TIME_SOURCE_FIXED
+    assert set_(plant_client, 'use_sim_time', False).successful
     # The sensor models' parameters: ranges, choices, read-only structure, live levels.
     noise = set_(plant_client, 'sensors.gyro.noise', -0.1)
     assert noise.reason == 'sensors.gyro.noise must be within [0, 10] rad/s, got -0.1'

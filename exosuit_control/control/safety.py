@@ -236,6 +236,13 @@ class StampGate:
     (``RESYNC``; a restart when it went back). One lone stamp, however far off, never becomes
     the newest, so it can never make the real samples after it look stale; under the clock rule
     nothing far from the clock is ever taken, so nothing needs resyncing.
+
+    No newest is held forever. Under the clock rule the newest is at most the tolerance ahead of
+    the clock, and when the clock falls behind it by more (the clock went back: a hijacked
+    ``/clock`` withdrawn, a time source changed, a stepped system clock) the gate forgets it
+    and follows the clock again (``clock_changes``): a stamp from a time base that is gone
+    holds the stream for at most the tolerance. Under the other two rules two samples that
+    continue each other are followed, wherever they are.
     """
 
     def __init__(self, rules: StampRules) -> None:
@@ -245,6 +252,9 @@ class StampGate:
         """Why the last stamp was refused."""
         self._candidate: int | None = None
         self._step = rules.step_ns or 0  # lockstep's step; 0: another rule
+        self.clock_changes = 0
+        """Clock rule: how often the clock fell behind the newest by more than the tolerance
+        (it went back), so that tracking started again from the clock."""
 
     def reset(self) -> None:
         self.newest = None
@@ -263,6 +273,12 @@ class StampGate:
             self.newest, self._candidate = stamp, None
             return NEW
         if rules.clock_tolerance_ns is not None:
+            if newest is not None and newest - clock_ns > rules.clock_tolerance_ns:
+                # The newest is now ahead of the clock by more than the tolerance: the clock went
+                # back (a hijacked /clock withdrawn, a time source changed, a stepped system
+                # clock). The newest belongs to another time base: follow the clock from here.
+                self.newest = newest = None
+                self.clock_changes += 1
             if not abs(stamp - clock_ns) <= rules.clock_tolerance_ns:
                 self.reason = (f'stamp {stamp * 1e-9:.6f} s is {(stamp - clock_ns) * 1e-9:+.3g} s '
                                f'from the clock (tolerance {rules.clock_tolerance_ns * 1e-9:g} s)')

@@ -153,8 +153,13 @@ class _Supervisor:
     def _gate(self, stream: str, stamp: int, clock_ns: int, wall: float) -> str:
         """Return the stamp verdict; a refused stamp is counted and trips the watchdog."""
         s = self.streams[stream]
-        previous = s.stamps.newest
+        previous, changes = s.stamps.newest, s.stamps.clock_changes
         verdict = s.stamps.check(stamp, clock_ns)
+        if s.stamps.clock_changes != changes:
+            # Real time: the clock went back behind this stream's newest (a time source
+            # withdrawn or changed): start again from the clock, as after a plant restart.
+            self._count('clock_changes')
+            self.restarted(stamp, wall)
         if verdict == NEW:
             return verdict
         if verdict == REJECTED:

@@ -9,6 +9,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from exosuit_control.control.admission import sample_flood_limit
 from exosuit_control.control.controllers import (
     ACCELERATION_INPUTS,
     acceleration_joined,
@@ -343,9 +344,14 @@ class AgcControllerNode(ManagedNode):
                     read: Callable[[Any], tuple[int, Any]]) -> Callable[[Any], None]:
         supervisor, matches, subs = self.supervisor, self._matches.total, self._subs
         monotonic, clock_ns, emit = time.monotonic, self._clock_ns, self._emit
+        flood = None if self._lockstep else sample_flood_limit(self.params['rate_hz'])
+        counts = supervisor.counts
 
         def callback(msg: Any) -> None:
             wall = monotonic()
+            if flood is not None and not flood.admit(wall):
+                counts['flood_dropped'] = counts.get('flood_dropped', 0) + 1
+                return  # beyond FLOOD_FACTOR × the rate: dropped before it is read
             try:
                 stamp, value = read(msg)
             except MalformedMessage as exc:

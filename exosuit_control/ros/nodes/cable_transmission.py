@@ -8,6 +8,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from exosuit_control.control.admission import sample_flood_limit
 from exosuit_control.control.drive import CableDrive, DriveLimits
 from exosuit_control.control.safety import Fault, watch_period, Watchdog
 from exosuit_control.control.supervision import (
@@ -171,6 +172,7 @@ class CableTransmissionNode(ManagedNode):
             WrenchStamped, 'assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw,
             event_callbacks=self._matches.events('assist_torque_cmd'))
         self._read_joint, raw = reader(stamped_joint_sample)
+        self._joint_flood = None if self._lockstep else sample_flood_limit(p['rate_hz'])
         self._joint_sub = self.create_subscription(
             JointState, 'joint_states', self._on_joint, qos.LOOP_INPUT, raw=raw,
             event_callbacks=self._matches.events('joint_states'))
@@ -219,6 +221,9 @@ class CableTransmissionNode(ManagedNode):
 
     def _on_joint(self, msg: JointState | bytes) -> None:
         wall = time.monotonic()
+        if self._joint_flood is not None and not self._joint_flood.admit(wall):
+            self.counts['flood_dropped'] = self.counts.get('flood_dropped', 0) + 1
+            return  # beyond FLOOD_FACTOR × the rate: dropped before it is read
         try:
             stamp, joint = self._read_joint(msg)
         except MalformedMessage as exc:

@@ -17,11 +17,18 @@ import traceback
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from exosuit_control.control.admission import (
+    Admission,
+    ParameterAdmission,
+    Requested,
+    TIME_SOURCE_PARAMETER,
+)
 from exosuit_control.control.safety import Fault
 from exosuit_control.ros.conversions import MalformedMessage, wire_parser
 from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_sim.cable import CableParams
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -83,6 +90,59 @@ class CountingNode(Node):
             if not getattr(service.callback, 'guarded', False):
                 service.callback = self._guard_service(service.callback,
                                                        f'service {service.srv_name}')
+        self.parameter_admission = ParameterAdmission()
+        """The door of the set-parameters services (``control.admission``): rate, names,
+        time source; its counts go to /diagnostics."""
+        for service in self.services:
+            if service.srv_type is SetParameters:
+                service.callback = self._admit_each(service.callback)
+            elif service.srv_type is SetParametersAtomically:
+                service.callback = self._admit_all(service.callback)
+
+    def _admission(self, parameters: list[Any]) -> Admission:
+        current = self.get_parameter(TIME_SOURCE_PARAMETER).value
+        requested = [Requested(
+            p.name, self.has_parameter(p.name), p.name == TIME_SOURCE_PARAMETER and not (
+                p.value.type == ParameterType.PARAMETER_BOOL and p.value.bool_value == current))
+            for p in parameters]
+        admission = self.parameter_admission
+        before = sum(admission.counts.values())
+        verdict = admission.check(time.monotonic(), requested)
+        refused = sum(admission.counts.values())
+        if refused > before and refused & (refused - 1) == 0:  # 1, 2, 4, …: a flood logs little
+            first = verdict.whole or next(r for r in verdict.each if r)
+            self.get_logger().warning(
+                f'refused a parameter request ({refused} so far, '
+                f'{", ".join(f"{k} {v}" for k, v in admission.counts.items() if v)}): {first}')
+        return verdict
+
+    def _admit_each(self, serve: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
+        """Serve SetParameters through the door: each refused parameter gets its own reason."""
+        def call(request: Any, response: Any) -> Any:
+            verdict = self._admission(request.parameters)
+            if verdict.whole is not None:
+                return refusal(response, request, verdict.whole)
+            if verdict.admitted:
+                return serve(request, response)
+            request.parameters = [p for p, r in zip(request.parameters, verdict.each)
+                                  if r is None]
+            served = iter(serve(request, response).results if request.parameters else ())
+            response.results = [SetParametersResult(successful=False, reason=r) if r
+                                else next(served) for r in verdict.each]
+            return response
+        call.guarded = True  # type: ignore[attr-defined]
+        return self._guard_service(call, 'parameter admission')
+
+    def _admit_all(self, serve: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
+        """Serve SetParametersAtomically through the door: one refused parameter refuses all."""
+        def call(request: Any, response: Any) -> Any:
+            verdict = self._admission(request.parameters)
+            reason = verdict.whole or next((r for r in verdict.each if r), None)
+            if reason is not None:
+                return refusal(response, request, reason)
+            return serve(request, response)
+        call.guarded = True  # type: ignore[attr-defined]
+        return self._guard_service(call, 'parameter admission')
 
     def request_exit(self) -> None:
         """End the process this node runs in once the current callback returns."""
@@ -403,6 +463,9 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
     The count for ``/diagnostics`` includes the array being made, which the caller publishes.
     """
     counts = publication_counts(node)
+    admission = getattr(node, 'parameter_admission', None)
+    if admission is not None:
+        counts = {**admission.counts, **counts}
     if 'published /diagnostics' in counts:
         counts['published /diagnostics'] += 1
     status = DiagnosticStatus(

@@ -4,19 +4,29 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray
-from exosuit_control.control.safety import InputLimits, REJECTED, RESYNC, StampGate, StampRules
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from exosuit_control.control.safety import (
+    InputLimits,
+    REJECTED,
+    RESYNC,
+    SourceGate,
+    StampGate,
+    StampRules,
+)
 from exosuit_control.control.sync import StampJoin
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
+    MalformedMessage,
     named_values_out,
+    reader,
     stamped_joint_sample,
     torque_from_msg,
     torque_out,
 )
-from exosuit_control.ros.nodes.common import CountingNode, diagnostics, subscribe_parsed
+from exosuit_control.ros.nodes.common import CountingNode, diagnostics, Matches
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_sim.energy import (
@@ -29,6 +39,8 @@ from exosuit_sim.energy import (
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.expand_topic_name import expand_topic_name
+from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 
@@ -70,7 +82,8 @@ class MetabolicMonitorNode(CountingNode):
     * ``/metabolic/activation`` sensor_msgs/JointState: per-muscle activation (``position``, 0–1).
     * ``/metabolic/reserve_torque`` geometry_msgs/WrenchStamped: torque.z, the part of τ_h the
       muscles could not produce (N·m).
-    * ``/diagnostics`` diagnostic_msgs/DiagnosticArray, ``qos.COMMAND``, 1 Hz: counts.
+    * ``/diagnostics`` diagnostic_msgs/DiagnosticArray, ``qos.COMMAND``, 1 Hz: counts; ERROR
+      naming the topic when samples were dropped for a second publisher since the last report.
 
     Energy integrates the power of sample k over the step that ended at sample k, so the result
     depends only on the samples, never on how they were delivered or batched. With
@@ -82,6 +95,11 @@ class MetabolicMonitorNode(CountingNode):
     than ``max_stamp_jump`` after the newest is refused (``rejected_stamps``) unless the next
     sample continues from it, so one far-future stamp cannot end the integration, and a plant
     that restarts (stamps go back) is followed after two samples, its energy counting on.
+    The truth is trusted from one publisher only (``safety.SourceGate``): while a second one is
+    matched on either topic, every sample of that topic is dropped before its stamp is read
+    (``rival_publishers``), so a rival can neither restart the integration (a stamp that goes
+    back) nor feed it; the energy counts on once the rival is gone. A publisher replaced by
+    another is followed (``publisher_changes``), as a restarted plant.
     A callback that fails is counted and logged (the node boundary); the monitor drives no
     torque, so nothing else needs to go safe.
 
@@ -109,19 +127,60 @@ class MetabolicMonitorNode(CountingNode):
         # The human torque first: discovery announces a participant's readers in order, so a
         # plant that has matched this node's joint-state reader (its ``min_subscribers``) has
         # seen the torque reader too, and waits for it (the topics are volatile).
-        subscribe_parsed(self, WrenchStamped, 'ground_truth/human_torque', qos.OBSERVE,
-                         torque_from_msg,
-                         lambda stamp, value: self._offer('human', stamp, value), self.counts)
-        subscribe_parsed(self, JointState, 'ground_truth/joint_states', qos.OBSERVE,
-                         stamped_joint_sample,
-                         lambda stamp, value: self._offer('joint', stamp, value), self.counts)
+        # The truth is trusted only from one publisher, the same one (``safety.SourceGate``):
+        # a second publisher's samples are dropped before they reach the stamp gates, so a rival
+        # can neither restart nor feed the integration.
+        self._matches = Matches()
+        self._sources: dict[str, tuple[Subscription, str, SourceGate]] = {}
+        self._rival_reported = 0
+        self._rival_reason = ''
+        self.counts.update(rival_publishers=0, publisher_changes=0)
+        for stream, msg_type, topic, parse in (
+                ('human', WrenchStamped, 'ground_truth/human_torque', torque_from_msg),
+                ('joint', JointState, 'ground_truth/joint_states', stamped_joint_sample)):
+            read, raw = reader(parse)
+            name = expand_topic_name(topic, self.get_name(), self.get_namespace())
+            subscription = self.create_subscription(
+                msg_type, topic, self._on_message(stream, read), qos.OBSERVE, raw=raw,
+                event_callbacks=self._matches.events(name))
+            self._sources[stream] = (subscription, name, SourceGate(name))
         self._msgs = (JointState(), JointState(), WrenchStamped())
         self._timer: Timer | None = None
         self._retime(set())
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
-        self.create_timer(
-            1.0, lambda: self._pub_diag.publish(diagnostics(self, 'ok', self.counts)),
-            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(1.0, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_message(self, stream: str, read: Callable[[Any], tuple[int, Any]]
+                    ) -> Callable[[Any], None]:
+        total = self._matches.total
+
+        def callback(msg: Any) -> None:
+            subscription, topic, source = self._sources[stream]
+            fault = source.check(subscription.get_publisher_count(), total[topic])
+            if fault is not None:
+                if fault.kind == 'rival_publisher':
+                    self.counts['rival_publishers'] += 1
+                    self._rival_reason = fault.message
+                    return  # neither publisher is trusted while both are there
+                self.counts['publisher_changes'] += 1  # the one publisher was replaced
+            try:
+                stamp, value = read(msg)
+            except MalformedMessage:
+                self.counts['malformed'] += 1
+                return
+            self._offer(stream, stamp, value)
+        return callback
+
+    def _publish_diagnostics(self) -> None:
+        rivals = self.counts['rival_publishers']
+        if rivals > self._rival_reported:  # samples dropped for a rival since the last report
+            self._rival_reported = rivals
+            report = diagnostics(self, f'{self._rival_reason}: samples dropped', self.counts,
+                                 DiagnosticStatus.ERROR)
+        else:
+            report = diagnostics(self, 'ok', self.counts)
+        self._pub_diag.publish(report)
 
     def _retime(self, changed: set[str]) -> None:
         if self._timer is not None:

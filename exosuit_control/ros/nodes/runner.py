@@ -8,7 +8,18 @@ node and ``try_shutdown``. The executor is chosen with ``--executor events|singl
 ``--ros-args`` (default: ``events``, rclpy's ``EventsExecutor``, several times cheaper per
 message than the ``SingleThreadedExecutor``). ``--nice N`` lowers the process's CPU priority
 (``os.nice``): for a node outside the control loop (the metabolic monitor) sharing a machine
-with it, so that the loop wins whenever both want the CPU.
+with it, so that the loop wins whenever both want the CPU. ``--sched-fifo N`` (default 10, 0:
+off) and ``--mlockall`` (default off) ask for real-time scheduling and locked memory for a
+process whose nodes run in real time (``exosuit_control.ros.realtime``; one log line where the
+OS refuses).
+
+One executor thread per process, on purpose. rclpy 7.1's ``EventsExecutor`` runs every
+callback in one thread and ignores callback groups; its ``MultiThreadedExecutor`` honours them
+but is the Python executor, several times dearer per message, and with the GIL a second thread
+adds no CPU, only a wait for the interpreter lock (5 ms switch interval, a whole 200 Hz step).
+So the loop is kept ahead of service traffic by making that traffic cheap instead: every
+set-parameters request passes ``control.admission`` first (a flood is refused in ~20 µs a
+request, answered, never queued for long; see docs/performance.md).
 """
 
 from __future__ import annotations
@@ -20,7 +31,7 @@ import os
 import sys
 import time
 
-from exosuit_control.ros import interrupts
+from exosuit_control.ros import interrupts, realtime
 from exosuit_control.ros.dds import use_suit_profile
 from exosuit_control.ros.params import help_text, Param, ParameterError
 import rclpy
@@ -118,6 +129,31 @@ def add_process_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--nice', type=int, default=0, metavar='N',
                         help='lower the CPU priority of this process by N (for nodes outside the '
                         'control loop)')
+    parser.add_argument('--sched-fifo', type=int, default=realtime.DEFAULT_PRIORITY,
+                        metavar='PRIORITY', choices=range(0, 100),
+                        help='real time only: ask for SCHED_FIFO at this priority, 1-99; 0: '
+                        f'off (default {realtime.DEFAULT_PRIORITY}; see '
+                        'exosuit_control.ros.realtime)')
+    parser.add_argument('--mlockall', action='store_true',
+                        help='real time only: lock the process memory (default: off)')
+
+
+def apply_realtime_options(options: argparse.Namespace, nodes: Sequence[Node]) -> None:
+    """
+    Ask for SCHED_FIFO and locked memory if the options say so and a node runs in real time.
+
+    One log line each, through the first node, says what the OS granted or why not.
+    """
+    if not (options.sched_fifo or options.mlockall) or not nodes:
+        return
+    logger = nodes[0].get_logger()
+    if all(getattr(node, '_lockstep', True) for node in nodes):
+        logger.info('lockstep: --sched-fifo/--mlockall not applied (real time only)')
+        return
+    lines = ([realtime.request_fifo(options.sched_fifo)] if options.sched_fifo else []) + (
+        [realtime.request_locked_memory()] if options.mlockall else [])
+    for line in lines:
+        (logger.info if 'refused' not in line else logger.warning)(line)
 
 
 def init(argv: Sequence[str]) -> None:
@@ -169,6 +205,7 @@ def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
     status = 0
     try:
         nodes = build(options)
+        apply_realtime_options(options, nodes)
         executor = make_executor(options.executor)
         for node in nodes:
             executor.add_node(node)

@@ -1,0 +1,73 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Real-time scheduling and locked memory for a node process, where the OS permits.
+
+Only for a process whose nodes run in real time (``timing: realtime``); a lockstep loop's pace is
+the plant's, and priorities would only take the CPU from other work.
+
+* ``--sched-fifo N`` (``runner``; default ``DEFAULT_PRIORITY`` = 10, 0: off) asks for
+  ``SCHED_FIFO`` at priority N (1-99) for every thread of the process. The nodes are
+  event-driven, so they take the CPU only for the work each sample brings; Linux keeps 5 % of
+  every second for normal processes whatever happens (``sched_rt_runtime_us``). Low by
+  default (10): above normal processes, below the kernel's own threads and whatever a
+  deployment runs higher. Measured: docs/performance.md.
+* ``--mlockall`` (default off) locks the process's current and future pages
+  (``mlockall(MCL_CURRENT | MCL_FUTURE)``), so that a step never waits for a page to come back
+  from swap. Off by default: it pins ~100 MB per node process, which a developer's machine
+  running several graphs may not have to spare; a deployment turns it on.
+
+Either needs a privilege (``CAP_SYS_NICE`` or an ``rtprio`` limit; ``CAP_IPC_LOCK`` or a large
+enough ``memlock`` limit): where it is refused, one log line says what was asked, what the OS
+said and how to allow it, and the node runs on as before.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+
+MCL_CURRENT, MCL_FUTURE = 1, 2
+DEFAULT_PRIORITY = 10
+
+
+def _threads() -> list[int]:
+    """Return the ids of this process's threads (Linux), or [0]: the calling thread."""
+    try:
+        return sorted(int(tid) for tid in os.listdir('/proc/self/task'))
+    except OSError:
+        return [0]
+
+
+def request_fifo(priority: int) -> str:
+    """
+    Ask for SCHED_FIFO at ``priority`` for every thread; return the log line.
+
+    Every thread, not only the calling one (``sched_setscheduler`` sets one thread): the
+    middleware's receive threads, started with the first node, carry each sample to the
+    executor, and a sample waiting for a thread at normal priority waits with it. Threads
+    started later inherit the policy from the thread that starts them.
+    """
+    try:
+        for tid in _threads():
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    except (OSError, ValueError) as exc:
+        return (f'real-time scheduling refused (SCHED_FIFO priority {priority}: {exc}); running '
+                'at normal priority. Allow it with CAP_SYS_NICE or an rtprio limit '
+                '(/etc/security/limits.conf, docker --cap-add SYS_NICE --ulimit rtprio=99)')
+    return f'real-time scheduling: SCHED_FIFO priority {priority}'
+
+
+def request_locked_memory() -> str:
+    """Lock current and future pages; return the log line that says how it went."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        failed = libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0
+        reason = os.strerror(ctypes.get_errno()) if failed else ''
+    except (OSError, AttributeError) as exc:
+        failed, reason = True, str(exc)
+    if failed:
+        return (f'locked memory refused (mlockall: {reason}); pages may be swapped out. Allow '
+                'it with CAP_IPC_LOCK or a memlock limit above the process size '
+                '(ulimit -l, docker --ulimit memlock=-1)')
+    return 'locked memory: mlockall(MCL_CURRENT | MCL_FUTURE)'

@@ -1,0 +1,83 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""The parameter services' door without ROS: names, the time source, the rate (issue 17)."""
+
+from __future__ import annotations
+
+import math
+
+from exosuit_control.control.admission import (
+    MAX_NAME_LENGTH,
+    parameter_name_problem,
+    ParameterAdmission,
+    RateLimit,
+    RateSettings,
+    Requested,
+    TIME_SOURCE_FIXED,
+)
+import pytest
+
+
+@pytest.mark.parametrize('name', ['payload_mass', 'gc.payload_mass', 'sensors.gyro.noise',
+                                  '_private', 'a1.b_2', 'x' * MAX_NAME_LENGTH])
+def test_ros_parameter_names_pass(name):
+    assert parameter_name_problem(name) is None
+
+
+@pytest.mark.parametrize('name', ['', '.', 'a.', '.a', 'a..b', '1abc', 'a.2b', 'a b', ' a',
+                                  'a/b', '/a', 'ü', 'a-b', 'a\x00', 'x' * (MAX_NAME_LENGTH + 1)])
+def test_invalid_parameter_names_are_refused_with_a_reason(name):
+    reason = parameter_name_problem(name)
+    assert reason is not None and 'parameter name' in reason
+
+
+def test_a_declared_name_is_never_refused_for_its_spelling():
+    door = ParameterAdmission()
+    # rclpy's own QoS-override parameters have slashes in them.
+    verdict = door.check(0.0, [Requested('qos_overrides./x.publisher.depth', True),
+                               Requested('', False), Requested('a..b', False)])
+    assert verdict.whole is None and verdict.each[0] is None
+    assert 'empty' in verdict.each[1] and 'a..b' in verdict.each[2]
+    assert door.counts['parameter_names_refused'] == 2
+
+
+def test_changing_the_time_source_is_refused_setting_it_again_is_not():
+    door = ParameterAdmission()
+    verdict = door.check(0.0, [Requested('use_sim_time', True, changes_time_source=True),
+                               Requested('use_sim_time', True)])
+    assert verdict.each == (TIME_SOURCE_FIXED, None) and not verdict.admitted
+    assert door.counts['time_source_changes_refused'] == 1
+
+
+def test_the_rate_limit_admits_a_burst_then_its_rate_and_says_when_to_retry():
+    limit = RateLimit(RateSettings(rate=10.0, burst=5.0))
+    assert [limit.admit(0.0) for _ in range(6)] == [True] * 5 + [False]
+    assert limit.retry_after() == pytest.approx(0.1)
+    assert 'retry in 0.10 s' in limit.reason()
+    assert limit.admit(0.1) and not limit.admit(0.1)  # one token a tenth of a second
+    assert limit.admit(10.0, 5) and not limit.admit(10.0)  # full again, never above the burst
+    assert math.isinf(limit.retry_after(6)) and 'split the request' in limit.reason(6)
+    assert (limit.admitted, limit.refused) == (7, 3)
+
+
+def test_the_rate_limit_never_refuses_what_people_and_tools_send():
+    door = ParameterAdmission()
+    # A person: a set a second for a minute; a slider: 30 a second for ten seconds; a
+    # `ros2 param load` of a 60-parameter table every two seconds.
+    for k in range(60):
+        assert door.check(float(k), [Requested('a', True)]).admitted
+    for k in range(300):
+        assert door.check(100.0 + k / 30.0, [Requested('a', True)]).admitted
+    for k in range(10):
+        assert door.check(200.0 + 2 * k, [Requested('a', True)] * 60).admitted
+    assert door.counts['parameter_requests_refused'] == 0
+
+
+def test_a_flood_is_refused_down_to_the_rate():
+    settings = RateSettings()
+    door = ParameterAdmission(settings)
+    admitted = sum(door.check(k / 1000.0, [Requested('a', True)]).admitted
+                   for k in range(4000))  # 1000 sets a second for 4 s
+    expected = settings.burst + 4.0 * settings.rate
+    assert expected - 2 <= admitted <= expected + 1
+    assert door.counts['parameter_requests_refused'] == 4000 - admitted
