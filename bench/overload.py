@@ -41,6 +41,7 @@ import argparse
 from collections.abc import Callable
 import contextlib
 import json
+import os
 from pathlib import Path
 import shutil
 import signal
@@ -59,6 +60,8 @@ LOADS = ('none', 'stress-ng', 'busy')
 PARAMETER_RATE = 1000.0
 SENSOR_RATE = 10000.0
 CLOCK_AHEAD_S = 1000.0
+BACK_WITHIN = 30.0
+"""s after the attack within which assistance must be back, else the figure is None."""
 RIVAL_MARK = -12345.0
 """The rival's motor angle: how the watcher (not the nodes) tells its samples from the plant's."""
 
@@ -85,13 +88,21 @@ def phase_figures(first: dict[str, str], last: dict[str, str], wall: float) -> d
 
 
 # -- the attackers (run as processes of their own) ---------------------------------------------
+def instrument_priority() -> str:
+    """SCHED_FIFO 5 for an attacker: above normal processes, below the nodes' default 10."""
+    try:
+        from exosuit_control.ros import realtime
+    except ImportError:  # a version of the package from before it (the 'before' figures)
+        return 'no exosuit_control.ros.realtime: normal priority'
+    return realtime.request_fifo(5)
+
+
 def started(out: Path) -> None:
     """Say that the attack begins now (the measurement's phase starts at the next report)."""
     out.with_suffix('.started').write_text('')
 
 
 def attack_parameters(seconds: float, out: Path) -> None:
-    from exosuit_control.ros import realtime
     from exosuit_control.ros.nodes.runner import make_executor
     from rcl_interfaces.srv import SetParameters
     import rclpy
@@ -100,7 +111,7 @@ def attack_parameters(seconds: float, out: Path) -> None:
 
     # The client is the instrument that counts the answers: above normal processes (a loaded
     # machine would otherwise decide what it counts), below the nodes (10).
-    print(realtime.request_fifo(5))
+    print(instrument_priority())
     rclpy.init()
     node = Node('parameter_flood')
     executor = make_executor('events')
@@ -157,6 +168,8 @@ def attack_sensor(seconds: float, out: Path) -> None:
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
+    # As strong as a process on this machine can be made without outranking the nodes.
+    print(instrument_priority())
     rclpy.init()
     node = Node('sensor_flood')
     pub = node.create_publisher(JointState, '/joint_states', qos.STATE)
@@ -268,8 +281,10 @@ def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
     reports: list[tuple[float, dict[str, str]]] = []
     others: dict[str, dict[str, str]] = {}
     assisted: list[tuple[float, float]] = []  # (received, τ_m applied)
-    figures: dict[str, Any] = {'attack': attack, 'rate_hz': rate_hz, 'load': load,
-                               'node_args': list(node_args)}
+    stamped: list[tuple[int, float]] = []  # (stamp, τ_m applied): the plant's own time
+    figures: dict[str, Any] = {'attack_kind': attack, 'rate_hz': rate_hz, 'load': load,
+                               'node_args': list(node_args),
+                               'load_average_1min': os.getloadavg()[0]}
     with isolated_domain() as domain, NodeGraph(domain) as graph, \
             tempfile.TemporaryDirectory() as tmp:
         if load == 'stress-ng':
@@ -299,6 +314,7 @@ def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
                     _, sample = read(data)
                     if sample.motor_angle != RIVAL_MARK:  # the plant's, not the rival's
                         assisted.append((time.monotonic(), sample.motor_torque))
+                        stamped.append((sample.stamp_ns, sample.motor_torque))
 
             # Keep-last, as the loop reads it: never a backlog of the rival's samples here.
             watcher.create_subscription(JointState, '/joint_states', on_joint, qos.LOOP_INPUT,
@@ -322,7 +338,10 @@ def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
                 first = reports[-1]
                 spin_until(lambda: len(reports) >= start + 1 + whole, f'{name}: {whole} s')
                 last = reports[start + whole]
-                figures[name] = phase_figures(first[1], last[1], last[0] - first[0])
+                # The plant reports once a second of its steady clock: ``whole`` seconds apart
+                # (this process may read them late, in a burst, when it is starved of CPU).
+                figures[name] = phase_figures(first[1], last[1], float(whole))
+                figures[name]['read_over_s'] = round(last[0] - first[0], 3)
 
             phase('baseline')
             out = Path(tmp) / 'attack.json'
@@ -333,22 +352,29 @@ def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
                 graph.processes.remove(attacker)  # it ends by itself: not a node that died
                 try:
                     spin_until(out.with_suffix('.started').exists, 'the attacker')
-                    began = time.monotonic()
+                    began_ns = time.time_ns()
                     phase('attack')  # within the attack's seconds + 1 (a report ahead)
                     spin_until(lambda: not attacker.alive(), 'the attacker to finish')
                 finally:
                     attacker.signal(signal.SIGKILL)
                     attacker.popen.wait(timeout=10)
                     attacker.close()
-                withdrawn = time.monotonic()
+                withdrawn, withdrawn_ns = time.monotonic(), time.time_ns()
                 figures['attacker'] = (json.loads(out.read_text()) if out.exists()
                                        else {'log': attacker.log_tail()})
                 count = len(assisted)
-                spin_until(lambda: any(t > 0.0 for _, t in assisted[count:]),
-                           'assistance after the attack')
-                back = next(w for w, t in assisted[count:] if t > 0.0)
-                figures['assistance_back_after_s'] = round(max(0.0, back - withdrawn), 3)
-                during = [t for w, t in assisted if began <= w <= withdrawn]
+                try:
+                    graph.spin_until(spinner, lambda: any(t > 0.0 for _, t in assisted[count:]),
+                                     'assistance after the attack', withdrawn + BACK_WITHIN)
+                    back = next(w for w, t in assisted[count:] if t > 0.0)
+                    figures['assistance_back_after_s'] = round(max(0.0, back - withdrawn), 3)
+                except RuntimeError as exc:  # not back: the figure says so; a crash raises
+                    if 'timed out' not in str(exc):
+                        raise
+                    figures['assistance_back_after_s'] = None
+                # By the samples' stamps (the plant's clock, this host's): this process may
+                # have been starved of CPU meanwhile, and read them late.
+                during = [t for stamp, t in stamped if began_ns <= stamp <= withdrawn_ns]
                 figures['assisted_share_during_attack'] = (
                     round(sum(t > 0.0 for t in during) / len(during), 4) if during else 0.0)
             phase('after')

@@ -81,3 +81,10 @@ def test_a_flood_is_refused_down_to_the_rate():
     expected = settings.burst + 4.0 * settings.rate
     assert expected - 2 <= admitted <= expected + 1
     assert door.counts['parameter_requests_refused'] == 4000 - admitted
+
+
+def test_a_refused_real_time_request_says_why_and_how_to_allow_it():
+    from exosuit_control.ros import realtime
+    line = realtime.request_fifo(100)  # beyond SCHED_FIFO's 1-99: refused by any OS
+    assert line.startswith('real-time scheduling refused (SCHED_FIFO priority 100')
+    assert 'CAP_SYS_NICE' in line and 'normal priority' in line

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 from pathlib import Path
+import time
 
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray
@@ -73,9 +74,17 @@ def test_invalid_names_and_a_time_source_change_are_refused_on_every_node():
         executor.add_node(probe)
 
         def call(client, request):
-            future = client.call_async(request)
-            spin_until(executor, future.done, timeout=10, what='an answer')
-            return future.result()
+            # Sent again if unanswered for 2 s (each request here is idempotent): a server can
+            # answer before its reply writer has matched this client, and that answer is lost.
+            for _ in range(5):
+                future = client.call_async(request)
+                deadline = time.monotonic() + 2.0
+                while not future.done() and time.monotonic() < deadline:
+                    executor.spin_once(timeout_sec=0.01)
+                if future.done():
+                    return future.result()
+                client.remove_pending_request(future)
+            pytest.fail(f'no answer from {client.srv_name} in 10 s')
 
         for node in nodes:
             each = probe.create_client(SetParameters, f'/{node}/set_parameters')
@@ -161,10 +170,11 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
         with tried('rival /ground_truth publisher at the monitor: integration kept'):
             for k in range(20, 40):
                 publish_triple(plant, k * MS, angle=0.3, human=2.0)
-                stamp = 100_000 * MS + k * MS
-                rival_human.publish(fill_torque(WrenchStamped(), stamp, 60.0))
-                rival_joint.publish(fill_joint_state(JointState(), JointSample(
-                    stamp, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0)))
+                for j in range(3):  # three that continue each other: a stream of its own
+                    stamp = 100_000 * MS + (3 * k + j) * MS
+                    rival_human.publish(fill_torque(WrenchStamped(), stamp, 60.0))
+                    rival_joint.publish(fill_joint_state(JointState(), JointSample(
+                        stamp, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0)))
             spin_until(executor, lambda: int(plant.last_report('metabolic_monitor').get(
                 'rival_publishers', 0)) > 0, timeout=10, what='the rival counted')
             assert any('2 publishers on /ground_truth/' in m

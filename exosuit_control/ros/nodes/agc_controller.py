@@ -213,6 +213,8 @@ class AgcControllerNode(ManagedNode):
       farther than ``stamp_tolerance`` from this node's clock, ``nanosec`` ≥ 10⁹ — refused
       without becoming the newest, so one far-future stamp cannot make real samples look
       stale; a plant that restarts (stamps go back) is followed again after two samples;
+      in real time, a clock that goes back behind the newest (a time source withdrawn or
+      changed) restarts the stamp tracking from the clock (``clock_changes``);
     * from a second publisher on its topic, or from a publisher that replaced the one it had
       (``safety.SourceGate``: any process on the domain can publish there);
     * in lockstep, ``watchdog_steps`` samples in a row that never became complete (a sensor
@@ -223,6 +225,11 @@ class AgcControllerNode(ManagedNode):
       default, it configures and activates itself at start-up). Inactive, it still answers
       every sample (with zero) and goes on estimating, so a trial never stalls on it and an
       ``activate`` resumes with what it has learnt; ``cleanup`` forgets Θ̂ (back to Θ̂(0)).
+
+    Floods (real time): each sensor stream is taken at most 4 × ``rate_hz`` samples a second
+    (``admission.sample_flood_limit``); beyond, a sample is dropped on arrival, unread
+    (``flood_dropped``). ``use_sim_time`` is fixed at start-up, and every set-parameters request
+    passes the door of ``nodes.common.CountingNode`` (rate, names) before rclpy sees it.
 
     Assistance resumes only after ``recovery_steps`` valid samples. In realtime, no valid
     sample for ``watchdog_timeout`` trips it too, and a timer then sends zero every

@@ -127,7 +127,8 @@ class CableTransmissionNode(ManagedNode):
       speeds, torques: ``safety.InputLimits``), or asks for a negative tension;
     * a stamp is not acceptable (``safety.StampGate``: lockstep, not the plant's next step;
       realtime, farther than ``stamp_tolerance`` from this node's clock): refused without
-      becoming the newest; a plant that restarts is followed again after two samples;
+      becoming the newest; a plant that restarts is followed again after two samples; in
+      realtime a clock that goes back behind the newest restarts the tracking from the clock;
     * more than one node publishes ``/joint_states`` or ``/assist_torque_cmd``, or the publisher
       of either changed (``safety.SourceGate``), or another node publishes
       ``/motor_torque_cmd``;
@@ -138,6 +139,9 @@ class CableTransmissionNode(ManagedNode):
       ``autostart`` it configures and activates itself at start-up);
     * ``estop`` is true (STOP): latched in this node, so it outlives whoever set it, and only
       setting it false releases it (never a lifecycle transition or a recovery).
+
+    Floods (real time): ``/joint_states`` is taken at most 4 × ``rate_hz`` samples a second;
+    beyond, a sample is dropped on arrival, unread (``flood_dropped``).
 
     After a trip, torque resumes only after ``recovery_steps`` valid steps (``recovery_hold``
     seconds in real time), ramping up from zero at ``max_torque_rate``. Every trip and recovery

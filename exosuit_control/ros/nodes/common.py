@@ -20,6 +20,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from exosuit_control.control.admission import (
     Admission,
     ParameterAdmission,
+    RateLimit,
+    RateSettings,
     Requested,
     TIME_SOURCE_PARAMETER,
 )
@@ -73,6 +75,13 @@ class CountingNode(Node):
     handed to ``on_internal_error``, where a node drives its outputs to zero or safe and says so
     in ``/diagnostics``; the node keeps serving. A service whose callback fails answers with a
     refusal (a set-parameters request: ``successful=False`` and the reason), never nothing.
+
+    **The parameter services' door** (``control.admission``). Every ``SetParameters`` and
+    ``SetParametersAtomically`` request is checked before rclpy sees it: admitted at 50
+    parameters a second (bursts of 100), names that are not valid ROS parameter names refused,
+    a change of ``use_sim_time`` refused (the time source is fixed at start-up); each refusal
+    carries its reason and is counted (``parameter_requests_refused``,
+    ``parameter_names_refused``, ``time_source_changes_refused`` in ``diagnostics()``).
 
     **Counting.** Its publishers, the parameter-event publisher included, count what they send;
     ``diagnostics()`` reports the counts (``published /topic``), which is what the trial
@@ -227,6 +236,9 @@ AUTOSTART = Param(
     'manager (`ros2 lifecycle set <node> configure`, then `activate`)')
 
 
+TRANSITION_RATE = RateSettings(rate=10.0, burst=20.0)
+"""Lifecycle transitions a node admits: ``ros2 lifecycle set`` or a manager sends a few."""
+
 INACTIVE = Fault('inactive', 'not active (lifecycle state)')
 """The fault a managed node's watchdog holds while the node is not ``active``."""
 
@@ -236,6 +248,9 @@ class ManagedNode(CountingNode, LifecycleNode):
     A ``CountingNode`` with the standard lifecycle (``rclpy.lifecycle``).
 
     It has the ``~/change_state``, ``~/get_state``, … services that ``ros2 lifecycle`` uses.
+
+    Transitions are admitted at ``TRANSITION_RATE`` (10 a second, bursts of 20); beyond, a
+    request is answered ``success=False`` at once and counted (``transition_limit.refused``).
 
     Its subscriptions and publishers exist in every state, so the loop never stalls on it: in
     any state but ``active`` the node still answers every sample, with zero torque
@@ -259,8 +274,19 @@ class ManagedNode(CountingNode, LifecycleNode):
         # would count an internal error).
         service = self._service_change_state
         change = service.callback
+        self.transition_limit = RateLimit(TRANSITION_RATE)
+        """Lifecycle transitions admitted: a flood of ~/change_state is refused, answered."""
 
         def checked(request: Any, response: Any) -> Any:
+            limit = self.transition_limit
+            if not limit.admit(time.monotonic()):
+                if limit.refused & (limit.refused - 1) == 0:  # 1, 2, 4, …: a flood logs little
+                    self.get_logger().warning(
+                        f'refused lifecycle transition ({limit.refused} so far): transitions '
+                        f'are limited to {TRANSITION_RATE.rate:g} a second (bursts of '
+                        f'{TRANSITION_RATE.burst:g})')
+                response.success = False
+                return response
             wanted = request.transition
             offered = self._state_machine.available_transitions
             if not any(wanted.label == label if wanted.label else wanted.id == tid
