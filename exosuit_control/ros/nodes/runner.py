@@ -129,13 +129,20 @@ def add_process_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--nice', type=int, default=0, metavar='N',
                         help='lower the CPU priority of this process by N (for nodes outside the '
                         'control loop)')
-    parser.add_argument('--sched-fifo', type=int, default=realtime.DEFAULT_PRIORITY,
-                        metavar='PRIORITY', choices=range(0, 100),
+    parser.add_argument('--sched-fifo', type=_priority, default=realtime.DEFAULT_PRIORITY,
+                        metavar='PRIORITY',
                         help='real time only: ask for SCHED_FIFO at this priority, 1-99; 0: '
                         f'off (default {realtime.DEFAULT_PRIORITY}; see '
                         'exosuit_control.ros.realtime)')
     parser.add_argument('--mlockall', action='store_true',
                         help='real time only: lock the process memory (default: off)')
+
+
+def _priority(text: str) -> int:
+    value = int(text)
+    if not 0 <= value <= 99:
+        raise argparse.ArgumentTypeError(f'a SCHED_FIFO priority is 1-99 (0: off), got {value}')
+    return value
 
 
 def apply_realtime_options(options: argparse.Namespace, nodes: Sequence[Node]) -> None:
@@ -146,10 +153,9 @@ def apply_realtime_options(options: argparse.Namespace, nodes: Sequence[Node]) -
     """
     if not (options.sched_fifo or options.mlockall) or not nodes:
         return
-    logger = nodes[0].get_logger()
     if all(getattr(node, '_lockstep', True) for node in nodes):
-        logger.info('lockstep: --sched-fifo/--mlockall not applied (real time only)')
-        return
+        return  # lockstep: its pace is the plant's (realtime.py)
+    logger = nodes[0].get_logger()
     lines = ([realtime.request_fifo(options.sched_fifo)] if options.sched_fifo else []) + (
         [realtime.request_locked_memory()] if options.mlockall else [])
     for line in lines:
