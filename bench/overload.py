@@ -6,8 +6,8 @@ The real-time loop under overload and attack: steps, missed commands, answers. P
     .venv/bin/python bench/overload.py [--attack none|parameters|sensor|clock] [--seconds 4]
         [--rate 200] [--load stress-ng|busy|none] [--sched-fifo N] [--mlockall] [--json PATH]
 
-``--sched-fifo 0`` measures the nodes without real-time scheduling (before), the default with
-it (after, ``exosuit_control.ros.realtime``).
+The nodes run with ``--sched-fifo 10`` (what a deployment gives them,
+``exosuit_control.ros.realtime``) unless ``--sched-fifo 0``: without real-time scheduling.
 
 The plant, the controller (GC) and the cable drive run in real time, each in its own process.
 A watcher here reads the plant's diagnostics (1 Hz). A phase is the interval between two of
@@ -38,7 +38,7 @@ one core) if installed, else ``busy``: a Python process spinning on the same.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 import contextlib
 import json
 import os
@@ -263,6 +263,22 @@ ATTACKERS: dict[str, Callable[[float, Path], None]] = {
 
 
 # -- the measurement ---------------------------------------------------------------------------
+def _fifo(node_args: tuple[str, ...]) -> int:
+    """Return the ``--sched-fifo`` priority the nodes are started with (0: none)."""
+    args = list(node_args)
+    return int(args[args.index('--sched-fifo') + 1]) if '--sched-fifo' in args else 0
+
+
+@contextlib.contextmanager
+def _instrument_scheduling(wanted: bool) -> Iterator[None]:
+    if not wanted:
+        yield
+        return
+    from exosuit_control.ros import realtime
+    with realtime.fifo_threads(5):
+        yield
+
+
 def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
             load: str = 'none', node_args: tuple[str, ...] = (),
             timeout: float = 180.0) -> dict[str, Any]:
@@ -285,8 +301,11 @@ def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
     figures: dict[str, Any] = {'attack_kind': attack, 'rate_hz': rate_hz, 'load': load,
                                'node_args': list(node_args),
                                'load_average_1min': os.getloadavg()[0]}
+    # The watcher is an instrument too: where the nodes run at SCHED_FIFO, it runs just below
+    # them (and is put back after), so the machine's load does not decide what it reads.
+    instrument = _fifo(node_args) > 0
     with isolated_domain() as domain, NodeGraph(domain) as graph, \
-            tempfile.TemporaryDirectory() as tmp:
+            tempfile.TemporaryDirectory() as tmp, _instrument_scheduling(instrument):
         if load == 'stress-ng':
             graph.start_command('load', ['stress-ng', '--cpu', '1', '--timeout',
                                          f'{int(timeout)}s'])
@@ -394,8 +413,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--seconds', type=float, default=4.0)
     parser.add_argument('--rate', type=float, default=200.0)
     parser.add_argument('--load', choices=LOADS, default='none')
-    parser.add_argument('--sched-fifo', type=int, default=None,
-                        help="the nodes' --sched-fifo (default: theirs)")
+    parser.add_argument('--sched-fifo', type=int, default=10,
+                        help="the nodes' --sched-fifo; 0: without (default: 10, a deployment's)")
     parser.add_argument('--mlockall', action='store_true')
     parser.add_argument('--json', type=Path)
     parser.add_argument('--attacker', choices=tuple(ATTACKERS), help=argparse.SUPPRESS)
@@ -412,8 +431,7 @@ def main(argv: list[str] | None = None) -> int:
     if load == 'stress-ng' and shutil.which('stress-ng') is None:
         print('stress-ng not installed: a Python busy loop instead', file=sys.stderr)
         load = 'busy'
-    node_args = ((('--sched-fifo', str(args.sched_fifo)) if args.sched_fifo is not None
-                  else ())
+    node_args = (('--sched-fifo', str(args.sched_fifo))
                  + (('--mlockall',) if args.mlockall else ()))
     figures = measure(args.attack, args.seconds, args.rate, load, node_args)
     print(json.dumps(figures, indent=1))

@@ -26,6 +26,7 @@ from exosuit_control.ros.conversions import (
     JointSample,
     stamp_to_ns,
 )
+from exosuit_control.ros.realtime import DEPLOYMENT_PRIORITY
 from exosuit_sim.energy import DEFAULT_BODY_MASS, EnergyAccumulator, make_energy_model
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
 from faultkit import FakePlant, graph_and_context, MS, tried
@@ -51,7 +52,9 @@ def _bench():
 
 
 def _measure(attack: str) -> dict:
-    figures = _bench().measure(attack, seconds=4.0, rate_hz=200.0)
+    # The nodes as a deployment starts them in real time: SCHED_FIFO 10 (ros/realtime.py).
+    figures = _bench().measure(attack, seconds=4.0, rate_hz=200.0,
+                               node_args=('--sched-fifo', str(DEPLOYMENT_PRIORITY)))
     print({k: figures[k] for k in figures if k != 'node_args'})
     return figures
 

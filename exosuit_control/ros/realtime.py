@@ -6,12 +6,15 @@ Real-time scheduling and locked memory for a node process, where the OS permits.
 Only for a process whose nodes run in real time (``timing: realtime``); a lockstep loop's pace is
 the plant's, and priorities would only take the CPU from other work.
 
-* ``--sched-fifo N`` (``runner``; default ``DEFAULT_PRIORITY`` = 10, 0: off) asks for
+* ``--sched-fifo N`` (``runner``; default 0: off; a deployment gives 10) asks for
   ``SCHED_FIFO`` at priority N (1-99) for every thread of the process. The nodes are
   event-driven, so they take the CPU only for the work each sample brings; Linux keeps 5 % of
-  every second for normal processes whatever happens (``sched_rt_runtime_us``). Low by
-  default (10): above normal processes, below the kernel's own threads and whatever a
-  deployment runs higher. Measured: docs/performance.md.
+  every second for normal processes whatever happens (``sched_rt_runtime_us``). 10 is low:
+  above normal processes, below the kernel's own threads and whatever a deployment runs
+  higher. Off by default because what runs beside the nodes at normal priority then gets
+  what they leave: on an overloaded machine a test's or a tool's observer falls behind and
+  loses samples (``test_realtime.py`` at load 21: 57 of 401 samples unobserved with it, 6
+  without), while the loop itself keeps 100 % of its steps (docs/performance.md).
 * ``--mlockall`` (default off) locks the process's current and future pages
   (``mlockall(MCL_CURRENT | MCL_FUTURE)``), so that a step never waits for a page to come back
   from swap. Off by default: it pins ~100 MB per node process, which a developer's machine
@@ -24,11 +27,36 @@ said and how to allow it, and the node runs on as before.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+import contextlib
 import ctypes
 import os
 
 MCL_CURRENT, MCL_FUTURE = 1, 2
-DEFAULT_PRIORITY = 10
+DEFAULT_PRIORITY = 0
+DEPLOYMENT_PRIORITY = 10
+"""What a deployment gives ``--sched-fifo`` (the figures of docs/performance.md)."""
+
+
+@contextlib.contextmanager
+def fifo_threads(priority: int) -> Iterator[str]:
+    """
+    Run the block with every thread at SCHED_FIFO ``priority``; put them back after.
+
+    For an instrument that must not be starved by what it measures (``bench/overload.py``);
+    yields the log line. Threads started within the block go back to normal scheduling.
+    """
+    before = {}
+    for tid in _threads():
+        with contextlib.suppress(OSError):
+            before[tid] = (os.sched_getscheduler(tid), os.sched_getparam(tid))
+    try:
+        yield request_fifo(priority)
+    finally:
+        for tid in _threads():
+            policy, param = before.get(tid, (os.SCHED_OTHER, os.sched_param(0)))
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(tid, policy, param)
 
 
 def _threads() -> list[int]:

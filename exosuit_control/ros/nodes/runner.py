@@ -8,10 +8,10 @@ node and ``try_shutdown``. The executor is chosen with ``--executor events|singl
 ``--ros-args`` (default: ``events``, rclpy's ``EventsExecutor``, several times cheaper per
 message than the ``SingleThreadedExecutor``). ``--nice N`` lowers the process's CPU priority
 (``os.nice``): for a node outside the control loop (the metabolic monitor) sharing a machine
-with it, so that the loop wins whenever both want the CPU. ``--sched-fifo N`` (default 10, 0:
-off) and ``--mlockall`` (default off) ask for real-time scheduling and locked memory for a
-process whose nodes run in real time (``exosuit_control.ros.realtime``; one log line where the
-OS refuses).
+with it, so that the loop wins whenever both want the CPU. ``--sched-fifo N`` (default 0: off;
+a deployment gives 10) and ``--mlockall`` (default off) ask for real-time scheduling and locked
+memory for a process whose nodes run in real time (``exosuit_control.ros.realtime``; one log
+line where the OS refuses).
 
 One executor thread per process, on purpose. rclpy 7.1's ``EventsExecutor`` runs every
 callback in one thread and ignores callback groups; its ``MultiThreadedExecutor`` honours them
@@ -131,9 +131,9 @@ def add_process_options(parser: argparse.ArgumentParser) -> None:
                         'control loop)')
     parser.add_argument('--sched-fifo', type=_priority, default=realtime.DEFAULT_PRIORITY,
                         metavar='PRIORITY',
-                        help='real time only: ask for SCHED_FIFO at this priority, 1-99; 0: '
-                        f'off (default {realtime.DEFAULT_PRIORITY}; see '
-                        'exosuit_control.ros.realtime)')
+                        help='real time only: ask for SCHED_FIFO at this priority, 1-99 (a '
+                        f'deployment: {realtime.DEPLOYMENT_PRIORITY}); 0: off (default: '
+                        f'{realtime.DEFAULT_PRIORITY}; see exosuit_control.ros.realtime)')
     parser.add_argument('--mlockall', action='store_true',
                         help='real time only: lock the process memory (default: off)')
 
