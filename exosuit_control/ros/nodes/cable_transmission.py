@@ -8,6 +8,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from exosuit_control.control.admission import sample_flood_limit
 from exosuit_control.control.drive import CableDrive, DriveLimits
 from exosuit_control.control.safety import Fault, watch_period, Watchdog
 from exosuit_control.control.supervision import (
@@ -126,7 +127,8 @@ class CableTransmissionNode(ManagedNode):
       speeds, torques: ``safety.InputLimits``), or asks for a negative tension;
     * a stamp is not acceptable (``safety.StampGate``: lockstep, not the plant's next step;
       realtime, farther than ``stamp_tolerance`` from this node's clock): refused without
-      becoming the newest; a plant that restarts is followed again after two samples;
+      becoming the newest; a plant that restarts is followed again after two samples; in
+      realtime a clock that goes back behind the newest restarts the tracking from the clock;
     * more than one node publishes ``/joint_states`` or ``/assist_torque_cmd``, or the publisher
       of either changed (``safety.SourceGate``), or another node publishes
       ``/motor_torque_cmd``;
@@ -137,6 +139,9 @@ class CableTransmissionNode(ManagedNode):
       ``autostart`` it configures and activates itself at start-up);
     * ``estop`` is true (STOP): latched in this node, so it outlives whoever set it, and only
       setting it false releases it (never a lifecycle transition or a recovery).
+
+    Floods (real time): ``/joint_states`` is taken at most 4 × ``rate_hz`` samples a second;
+    beyond, a sample is dropped on arrival, unread (``flood_dropped``).
 
     After a trip, torque resumes only after ``recovery_steps`` valid steps (``recovery_hold``
     seconds in real time), ramping up from zero at ``max_torque_rate``. Every trip and recovery
@@ -171,6 +176,7 @@ class CableTransmissionNode(ManagedNode):
             WrenchStamped, 'assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw,
             event_callbacks=self._matches.events('assist_torque_cmd'))
         self._read_joint, raw = reader(stamped_joint_sample)
+        self._joint_flood = None if self._lockstep else sample_flood_limit(p['rate_hz'])
         self._joint_sub = self.create_subscription(
             JointState, 'joint_states', self._on_joint, qos.LOOP_INPUT, raw=raw,
             event_callbacks=self._matches.events('joint_states'))
@@ -219,6 +225,9 @@ class CableTransmissionNode(ManagedNode):
 
     def _on_joint(self, msg: JointState | bytes) -> None:
         wall = time.monotonic()
+        if self._joint_flood is not None and not self._joint_flood.admit(wall):
+            self.counts['flood_dropped'] = self.counts.get('flood_dropped', 0) + 1
+            return  # beyond FLOOD_FACTOR × the rate: dropped before it is read
         try:
             stamp, joint = self._read_joint(msg)
         except MalformedMessage as exc:

@@ -17,11 +17,20 @@ import traceback
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from exosuit_control.control.admission import (
+    Admission,
+    ParameterAdmission,
+    RateLimit,
+    RateSettings,
+    Requested,
+    TIME_SOURCE_PARAMETER,
+)
 from exosuit_control.control.safety import Fault
 from exosuit_control.ros.conversions import MalformedMessage, wire_parser
 from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_sim.cable import CableParams
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -67,6 +76,13 @@ class CountingNode(Node):
     in ``/diagnostics``; the node keeps serving. A service whose callback fails answers with a
     refusal (a set-parameters request: ``successful=False`` and the reason), never nothing.
 
+    **The parameter services' door** (``control.admission``). Every ``SetParameters`` and
+    ``SetParametersAtomically`` request is checked before rclpy sees it: admitted at 50
+    parameters a second (bursts of 100), names that are not valid ROS parameter names refused,
+    a change of ``use_sim_time`` refused (the time source is fixed at start-up); each refusal
+    carries its reason and is counted (``parameter_requests_refused``,
+    ``parameter_names_refused``, ``time_source_changes_refused`` in ``diagnostics()``).
+
     **Counting.** Its publishers, the parameter-event publisher included, count what they send;
     ``diagnostics()`` reports the counts (``published /topic``), which is what the trial
     recorder checks its bag against.
@@ -83,6 +99,59 @@ class CountingNode(Node):
             if not getattr(service.callback, 'guarded', False):
                 service.callback = self._guard_service(service.callback,
                                                        f'service {service.srv_name}')
+        self.parameter_admission = ParameterAdmission()
+        """The door of the set-parameters services (``control.admission``): rate, names,
+        time source; its counts go to /diagnostics."""
+        for service in self.services:
+            if service.srv_type is SetParameters:
+                service.callback = self._admit_each(service.callback)
+            elif service.srv_type is SetParametersAtomically:
+                service.callback = self._admit_all(service.callback)
+
+    def _admission(self, parameters: list[Any]) -> Admission:
+        current = self.get_parameter(TIME_SOURCE_PARAMETER).value
+        requested = [Requested(
+            p.name, self.has_parameter(p.name), p.name == TIME_SOURCE_PARAMETER and not (
+                p.value.type == ParameterType.PARAMETER_BOOL and p.value.bool_value == current))
+            for p in parameters]
+        admission = self.parameter_admission
+        before = sum(admission.counts.values())
+        verdict = admission.check(time.monotonic(), requested)
+        refused = sum(admission.counts.values())
+        if refused > before and refused & (refused - 1) == 0:  # 1, 2, 4, …: a flood logs little
+            first = verdict.whole or next(r for r in verdict.each if r)
+            self.get_logger().warning(
+                f'refused a parameter request ({refused} so far, '
+                f'{", ".join(f"{k} {v}" for k, v in admission.counts.items() if v)}): {first}')
+        return verdict
+
+    def _admit_each(self, serve: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
+        """Serve SetParameters through the door: each refused parameter gets its own reason."""
+        def call(request: Any, response: Any) -> Any:
+            verdict = self._admission(request.parameters)
+            if verdict.whole is not None:
+                return refusal(response, request, verdict.whole)
+            if verdict.admitted:
+                return serve(request, response)
+            request.parameters = [p for p, r in zip(request.parameters, verdict.each)
+                                  if r is None]
+            served = iter(serve(request, response).results if request.parameters else ())
+            response.results = [SetParametersResult(successful=False, reason=r) if r
+                                else next(served) for r in verdict.each]
+            return response
+        call.guarded = True  # type: ignore[attr-defined]
+        return self._guard_service(call, 'parameter admission')
+
+    def _admit_all(self, serve: Callable[[Any, Any], Any]) -> Callable[[Any, Any], Any]:
+        """Serve SetParametersAtomically through the door: one refused parameter refuses all."""
+        def call(request: Any, response: Any) -> Any:
+            verdict = self._admission(request.parameters)
+            reason = verdict.whole or next((r for r in verdict.each if r), None)
+            if reason is not None:
+                return refusal(response, request, reason)
+            return serve(request, response)
+        call.guarded = True  # type: ignore[attr-defined]
+        return self._guard_service(call, 'parameter admission')
 
     def request_exit(self) -> None:
         """End the process this node runs in once the current callback returns."""
@@ -167,6 +236,9 @@ AUTOSTART = Param(
     'manager (`ros2 lifecycle set <node> configure`, then `activate`)')
 
 
+TRANSITION_RATE = RateSettings(rate=10.0, burst=20.0)
+"""Lifecycle transitions a node admits: ``ros2 lifecycle set`` or a manager sends a few."""
+
 INACTIVE = Fault('inactive', 'not active (lifecycle state)')
 """The fault a managed node's watchdog holds while the node is not ``active``."""
 
@@ -176,6 +248,9 @@ class ManagedNode(CountingNode, LifecycleNode):
     A ``CountingNode`` with the standard lifecycle (``rclpy.lifecycle``).
 
     It has the ``~/change_state``, ``~/get_state``, … services that ``ros2 lifecycle`` uses.
+
+    Transitions are admitted at ``TRANSITION_RATE`` (10 a second, bursts of 20); beyond, a
+    request is answered ``success=False`` at once and counted (``transition_limit.refused``).
 
     Its subscriptions and publishers exist in every state, so the loop never stalls on it: in
     any state but ``active`` the node still answers every sample, with zero torque
@@ -199,8 +274,19 @@ class ManagedNode(CountingNode, LifecycleNode):
         # would count an internal error).
         service = self._service_change_state
         change = service.callback
+        self.transition_limit = RateLimit(TRANSITION_RATE)
+        """Lifecycle transitions admitted: a flood of ~/change_state is refused, answered."""
 
         def checked(request: Any, response: Any) -> Any:
+            limit = self.transition_limit
+            if not limit.admit(time.monotonic()):
+                if limit.refused & (limit.refused - 1) == 0:  # 1, 2, 4, …: a flood logs little
+                    self.get_logger().warning(
+                        f'refused lifecycle transition ({limit.refused} so far): transitions '
+                        f'are limited to {TRANSITION_RATE.rate:g} a second (bursts of '
+                        f'{TRANSITION_RATE.burst:g})')
+                response.success = False
+                return response
             wanted = request.transition
             offered = self._state_machine.available_transitions
             if not any(wanted.label == label if wanted.label else wanted.id == tid
@@ -403,6 +489,9 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
     The count for ``/diagnostics`` includes the array being made, which the caller publishes.
     """
     counts = publication_counts(node)
+    admission = getattr(node, 'parameter_admission', None)
+    if admission is not None:
+        counts = {**admission.counts, **counts}
     if 'published /diagnostics' in counts:
         counts['published /diagnostics'] += 1
     status = DiagnosticStatus(
