@@ -22,6 +22,13 @@
     wrist_distance: 0.04
     inertia: 0.0201
     damping: 0.0
+    joint_limit:
+      lower: -0.17453292519943295
+      upper: 2.6179938779914944
+      lower_stiffness: 2000.0
+      upper_stiffness: 2000.0
+      damping: 10.0
+      transition: 0.08726646259971647
     strap_half_width: 0.05
     strap_distance: 0.1
     spool_radius: 0.03
@@ -43,6 +50,10 @@
       start: 0.0
       duration: 0.0
     motor:
+      max_elbow_torque: 89.33302858095001
+      rom_lower: 0.0
+      rom_upper: 2.5
+      max_elbow_speed: 6.0
       max_torque: 2.0
       max_torque_rate: 1000.0
       source_hold: 0.2

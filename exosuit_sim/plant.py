@@ -6,16 +6,17 @@ The simulated suit: forearm (Eq. 1) + simulated human + cable, stepped at a fixe
 Timing convention, which makes the AGC regression exact: a sample at t_k carries the state
 (θ_k, θ̇_k), the torques τ_h, τ_a, τ_m that were *held over the step ending at t_k*, and the
 acceleration θ̈(t_k⁻) those torques produced. So I·θ̈ + b·θ̇ + σ·g·sin θ = τ_h + τ_a holds
-within rounding for every sample, as it would for ideal sensors. The human decides τ_h for the
-next step from the state and reference at t_k; the exosuit's motor torque for that step comes
-in from outside.
+within rounding for every sample, as it would for ideal sensors, while the elbow is within its
+range of motion (beyond it the joint limit's τ_l adds to the right side: ``arm.JointLimit``).
+The human decides τ_h for the next step from the state and reference at t_k; the exosuit's
+motor torque for that step comes in from outside.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from exosuit_sim.arm import acceleration, ArmParams, ArmState, rk4_step
+from exosuit_sim.arm import acceleration, ArmParams, ArmState, JointLimit, rk4_step
 from exosuit_sim.cable import assist_torque, CableParams, motor_angle, motor_velocity
 from exosuit_sim.human import human_torque, HumanParams
 from exosuit_sim.reference import Reference, ReferenceSample
@@ -48,6 +49,8 @@ class PlantModel:
     payload_step: tuple[float, float] | None = None
     """(time s, kg): from the step that starts at this sim time on, the payload is this (picked
     up or put down); ``arm.payload_mass`` before it."""
+    limit: JointLimit = JointLimit()
+    """The elbow's range of motion (``arm.JointLimit``): always there, as a real elbow's is."""
 
     def arm_at(self, time: float, dt: float) -> ArmParams:
         """Return the arm over the step that starts at ``time`` (the payload step applied)."""
@@ -72,7 +75,7 @@ class PlantModel:
         state = ArmState(sample.angle, sample.velocity)
         tau_a = assist_torque(motor_torque, sample.angle, sample.motor_velocity, self.cable)
         tau_h = human_torque(state, sample.reference, arm, self.human)
-        nxt = rk4_step(state, tau_h + tau_a, arm, dt)
+        nxt = rk4_step(state, tau_h + tau_a, arm, dt, self.limit)
         next_time = sample.time + dt if time is None else time
         return self._sample(next_time, nxt, tau_h, tau_a, max(motor_torque, 0.0), arm)
 
@@ -82,7 +85,7 @@ class PlantModel:
             time=time,
             angle=state.angle,
             velocity=state.velocity,
-            acceleration=acceleration(state, tau_h + tau_a, arm or self.arm),
+            acceleration=acceleration(state, tau_h + tau_a, arm or self.arm, self.limit),
             motor_angle=motor_angle(state.angle, self.cable),
             motor_velocity=motor_velocity(state.angle, state.velocity, self.cable),
             human_torque=tau_h,

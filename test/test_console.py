@@ -289,6 +289,9 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
                          'metabolic_monitor'):
                 row = driver.find_element('id', f'node-{node}')
                 assert 'yes' in row.text, row.text
+            # The motor stage's envelope, as the plant reports it: never tripped here.
+            wait_for(lambda: text(driver, 'envelope-state') == 'envelope clear',
+                     'the page to show the envelope clear')
 
             # The payload and a gain, through the page: the nodes' own parameters change.
             type_into(driver, 'payload', '5')

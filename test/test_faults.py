@@ -206,7 +206,12 @@ BAD_VALUES = {
                   ('sensors.human_torque.delay', 0.05), ('sensors.acceleration.mode', 'guess'),
                   ('sensors.load_cell.offset', 'x'), ('sensors.elbow_encoder.bits', 64),
                   # issue 13: stop a trial — a string, and before the trial has started
-                  ('finish', 'yes'), ('finish', True)],
+                  ('finish', 'yes'), ('finish', True),
+                  # issue 17: remove the elbow's range of motion, raise the motor's envelope
+                  ('joint_limit.upper_stiffness', 0.0), ('joint_limit.upper', 5.0),
+                  ('joint_limit.damping', math.nan), ('motor.max_elbow_torque', 1000.0),
+                  ('motor.max_elbow_torque', 'x'), ('motor.rom_upper', 3.0),
+                  ('motor.max_elbow_speed', math.inf), ('motor.rom_lower', -5.0)],
     'agc_controller': [('mode', 'pid'), ('mode', 1), ('estimator.gain_weight', 0.0),
                        ('estimator.covariance_min', 1e4), ('max_assist_torque', -1.0),
                        ('estimator.kind', 'gradient'), ('recovery_steps', 2.5),

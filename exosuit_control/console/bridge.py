@@ -484,8 +484,32 @@ class Bridge:
             'stop': cable.get('estop') == 'true'
             or node.parameters['cable_transmission'].get('estop') is True,
             'stop_reported': cable.get('estop'),
+            'envelope': envelope_status(plant),
             'parameters': {n: dict(v) for n, v in node.parameters.items()},
         }
+
+
+def envelope_status(plant: dict[str, str]) -> dict[str, Any] | None:
+    """
+    Return the motor stage's envelope as the plant last reported it (None: never reported).
+
+    ``tripped`` and its first reason now (``reason``, ``message``), how many trips and the last
+    one's reason, the steps lowered by reason.
+    """
+    state = plant.get('envelope')
+    if state is None:
+        return None
+    message = plant.get('_message', '')
+    return {
+        'tripped': state != 'clear',
+        'reason': state,
+        'message': message.split('envelope: ', 1)[1] if 'envelope: ' in message else '',
+        'trips': _int(plant.get('envelope trips')),
+        'last': plant.get('envelope last', ''),
+        'counts': {key[len('envelope '):]: _int(value) for key, value in plant.items()
+                   if key.startswith('envelope ') and key not in ('envelope trips',
+                                                                  'envelope last')},
+    }
 
 
 def _int(text: str | None) -> int | None:

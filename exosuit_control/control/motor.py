@@ -13,6 +13,9 @@ limits (a process that dies, or one that is not the cable node at all, can publi
   second of the time between two applications (sim time in lockstep, wall time in real time).
   After a step applied with zero (a missed command), the next rise starts from zero. Falling
   torque is never limited: zero is the safe direction and must come at once.
+* **Envelope** (``envelope.ElbowEnvelope``, when the guard has one): the elbow torque the
+  cable would deliver capped, no flexion torque at or beyond the range of motion, zero above an
+  elbow speed, all from the driver's own reading of the arm passed with each command.
 * **Command watchdog**: a step without a command for it applies zero (``apply(None, now)``);
   the plant steps only on the command for its current sample or on its own timeout.
 * **Source check**: commands are followed only from a single publisher that belongs to the
@@ -26,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from exosuit_control.control.envelope import DriverReading, ElbowEnvelope
 from exosuit_control.control.safety import Fault
 
 
@@ -42,8 +46,10 @@ class MotorLimits:
 class MotorGuard:
     """Applies motor commands within the driver's own limits (see module)."""
 
-    def __init__(self, limits: MotorLimits) -> None:
+    def __init__(self, limits: MotorLimits, envelope: ElbowEnvelope | None = None) -> None:
         self.limits = limits
+        self.envelope = envelope
+        """The elbow's envelope (None: the motor's own limits only)."""
         self.applied = 0.0
         """The torque applied over the current step (N·m)."""
         self._applied_at: float | None = None
@@ -93,8 +99,14 @@ class MotorGuard:
             self.counts['refused'] += 1
         return fault
 
-    def apply(self, command: float | None, now: float) -> float:
-        """Return the torque applied from ``now`` on for ``command`` (None: no command)."""
+    def apply(self, command: float | None, now: float,
+              reading: DriverReading | None = None) -> float:
+        """
+        Return the torque applied from ``now`` on for ``command`` (None: no command).
+
+        ``reading``: the driver's own reading of the arm at ``now``, for the envelope (a guard
+        with an envelope and no reading applies zero).
+        """
         lim = self.limits
         target = 0.0
         if command is not None and self.fault is None and command > 0.0:
@@ -103,6 +115,8 @@ class MotorGuard:
                 self.counts['limited'] += 1
         if not math.isfinite(target):
             target = 0.0
+        if self.envelope is not None:
+            target = self.envelope.limit(target, reading)
         if target > self.applied:
             elapsed = 0.0 if self._applied_at is None else max(now - self._applied_at, 0.0)
             ceiling = self.applied + lim.max_torque_rate * elapsed

@@ -6,7 +6,8 @@ The whole closed loop in one Python function, no ROS: the reference the node gra
 Each step does exactly what the nodes do in lockstep, with the same pure pieces they run: the
 plant's sample k goes to the controller's supervisor (gates, estimate, request τ_a) and the
 cable's (gates, τ_m = G⁻¹·τ_a, limits), and the plant steps with what the motor guard applies
-of that τ_m. The graph test compares the nodes' trial with this, sample by sample.
+of that τ_m (its limits and the elbow's envelope, from the sample's measurement). The graph
+test compares the nodes' trial with this, sample by sample.
 
 The sensors are the plant's (``exosuit_sim.sensors``): the controller and the cable get the
 measurements of each sample, the motor the command through the same transport delay; the record
@@ -24,6 +25,7 @@ from exosuit_control.control.controllers import (
     delay_steps,
 )
 from exosuit_control.control.drive import CableDrive, DriveLimits
+from exosuit_control.control.envelope import DriverReading, ElbowEnvelope, EnvelopeLimits
 from exosuit_control.control.estimators import EstimatorParams, Vector3
 from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.control.supervision import (
@@ -32,7 +34,7 @@ from exosuit_control.control.supervision import (
     LoopTiming,
     WatchdogSettings,
 )
-from exosuit_sim.arm import ArmParams
+from exosuit_sim.arm import ArmParams, JointLimit
 from exosuit_sim.cable import CableParams
 from exosuit_sim.faults import SensorFault
 from exosuit_sim.human import HumanParams
@@ -66,6 +68,10 @@ class LoopConfig:
     max_assist_torque: float = 80.0
     drive: DriveLimits = DriveLimits()
     motor: MotorLimits = MotorLimits()
+    envelope: EnvelopeLimits = EnvelopeLimits()
+    """The motor stage's envelope (the plant's ``motor.*`` envelope parameters)."""
+    joint_limit: JointLimit = JointLimit()
+    """The plant's elbow range of motion (its ``joint_limit.*`` parameters)."""
     duration: float = 4.0
     rate_hz: float = 1000.0
     payload_step: tuple[float, float] | None = None
@@ -98,6 +104,8 @@ class LoopRecord:
     """The first motor command stamped with each sample (0.0 where none came)."""
     answered: list[bool] = field(default_factory=list)
     """Whether a motor command came for the sample (else the motor side timed out: zero)."""
+    envelope: dict[str, int] = field(default_factory=dict)
+    """Steps the motor stage's envelope lowered, by reason, and its trips (``trips``)."""
 
 
 def run_loop(config: LoopConfig,
@@ -112,7 +120,7 @@ def run_loop(config: LoopConfig,
     dt_ns, dt = timing.step_ns, timing.dt
     steps = round(config.duration * 1e9 / dt_ns)
     plant = PlantModel(config.arm, config.cable, config.human, config.reference,
-                       config.payload_step)
+                       config.payload_step, config.joint_limit)
     acceleration = acceleration_joined(config.acceleration_input, config.estimator)
     controller = ControllerSupervisor(
         AssistController(config.controller, config.arm, config.estimator,
@@ -121,7 +129,8 @@ def run_loop(config: LoopConfig,
         timing, WatchdogSettings(), acceleration)
     controller.payload_step = config.payload_step
     cable = CableSupervisor(CableDrive(config.cable, config.drive), timing, WatchdogSettings())
-    motor = MotorGuard(config.motor)
+    envelope = ElbowEnvelope(config.envelope, config.cable)
+    motor = MotorGuard(config.motor, envelope)
     motor.reset(-dt)
     sensors = Sensors(config.sensors, config.seed, dt)
     record = LoopRecord()
@@ -177,6 +186,9 @@ def run_loop(config: LoopConfig,
         if observe is not None:
             observe(k, controller.controller)
         if k < steps:
-            applied = motor.apply(sensors.delay_command(tau_m), k * dt)
+            # The driver's own reading of the arm: the sample's measurement, as the plant's.
+            reading = DriverReading(m.angle, m.velocity, m.motor_velocity)
+            applied = motor.apply(sensors.delay_command(tau_m), k * dt, reading)
             sample = plant.step(sample, applied, dt, time=(k + 1) * dt)
+    record.envelope = {**envelope.counts, 'trips': envelope.trips}
     return record

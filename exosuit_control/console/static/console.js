@@ -391,7 +391,8 @@ function updateValues(samples) {
 
 const SAFETY_KEYS = ['estop', 'lifecycle', 'watchdog_trips', 'extra_publishers', 'slack',
   'limited', 'rate_limited', 'missed_commands', 'refused_commands', 'stale', 'malformed',
-  'internal_errors', 'adaptation'];
+  'internal_errors', 'adaptation', 'envelope trips', 'envelope no_reading', 'envelope speed',
+  'envelope range_of_motion', 'envelope elbow_torque'];
 
 function updateNodes(nodes) {
   const body = $('nodes').tBodies[0];
@@ -415,10 +416,26 @@ function updateNodes(nodes) {
     const safety = SAFETY_KEYS.filter((k) => node.values[k] !== undefined && node.values[k] !== '0')
       .map((k) => `${k} ${node.values[k]}`);
     for (const [k, v] of Object.entries(node.values)) {
-      if (k.startsWith('then ')) safety.push(`${k} ${v}`);
+      if (k.startsWith('then ') || k.startsWith('envelope then ')) safety.push(`${k} ${v}`);
     }
     setText(tr.children[3], safety.join(', '));
   }
+}
+
+// The motor stage's envelope (arm_plant's report): a trip in red with its first reason, else
+// clear with how many trips there were and the last one's reason.
+function updateEnvelope(env) {
+  const badge = $('envelope-state');
+  if (!env) { setText(badge, ''); badge.className = 'badge'; return; }
+  let text;
+  if (env.tripped) {
+    text = `ENVELOPE: ${env.message || env.reason}`;
+  } else {
+    text = `envelope clear${env.trips ? ` · ${env.trips} trips, last: ${env.last}` : ''}`;
+  }
+  setText(badge, text);
+  badge.dataset.reason = env.reason;
+  badge.className = 'badge ' + (env.tripped ? 'stopped' : 'running');
 }
 
 function updateHeader(frame) {
@@ -435,6 +452,7 @@ function updateHeader(frame) {
   setText($('stop-state'), frame.stop ? 'STOP LATCHED' : 'running');
   $('stop-state').className = 'badge ' + (frame.stop ? 'stopped' : 'running');
   document.body.classList.toggle('stopped', !!frame.stop);
+  updateEnvelope(frame.envelope);
   const rec = frame.recording;
   setText($('recording'), rec.running ? `recording into ${rec.path}` : (rec.path ? `last bag ${rec.path}` : ''));
   const params = frame.parameters;

@@ -11,6 +11,12 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from exosuit_control.control.envelope import (
+    DriverReading,
+    ElbowEnvelope,
+    EnvelopeLimits,
+    REASONS,
+)
 from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.control.safety import Fault
 from exosuit_control.ros import qos
@@ -37,7 +43,7 @@ from exosuit_control.ros.nodes.common import (
 )
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterSet
-from exosuit_sim.arm import ArmParams, ArmState
+from exosuit_sim.arm import ArmParams, ArmState, JointLimit, MAX_PAYLOAD_MASS
 from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel
@@ -123,6 +129,41 @@ def sensor_params_of(values: dict[str, Any]) -> SensorParams:
     return SensorParams(**{field: values[name] for name, field in SENSOR_FIELDS.items()})
 
 
+JOINT_LIMIT_PARAMETERS = (
+    Param('joint_limit.lower', JointLimit.lower, "θ_l, the elbow's extension limit: beyond "
+          "it a stiff, damped torque pushes back (OpenSim's CoordinateLimitForce; "
+          'docs/modelling.md); read-only, as every joint_limit.* (no request can remove '
+          "the elbow's range of motion)", 'rad', -1.0, 1.0),
+    Param('joint_limit.upper', JointLimit.upper, "θ_u, the elbow's flexion limit",
+          'rad', 0.5, 3.1),
+    Param('joint_limit.lower_stiffness', JointLimit.lower_stiffness, 'K_l, stiffness '
+          'beyond the extension limit, once past the transition', 'N·m/rad', 100.0, 1e5),
+    Param('joint_limit.upper_stiffness', JointLimit.upper_stiffness, 'K_u, stiffness '
+          'beyond the flexion limit, once past the transition', 'N·m/rad', 100.0, 1e5),
+    Param('joint_limit.damping', JointLimit.damping, 'd, damping beyond either limit, once '
+          'past the transition', 'N·m·s/rad', 0.0, 1000.0),
+    Param('joint_limit.transition', JointLimit.transition, 'w, the angle beyond a limit '
+          'over which its stiffness and damping ramp in', 'rad', 1e-3, 0.5),
+)
+"""The elbow's range of motion in the plant (``arm.JointLimit``), read-only."""
+
+ENVELOPE_PARAMETERS = (
+    Param('motor.max_elbow_torque', EnvelopeLimits.max_elbow_torque, "The motor stage's "
+          "elbow-torque cap: the elbow torque G·τ_m (the cable's gain at the measured "
+          'angle and motor speed) is at most this, whatever the motor is sent; default '
+          '1.1 × the gravity moment of the default forearm with the largest payload '
+          '(docs/safety.md); read-only, as every envelope parameter', 'N·m', 0.0, 200.0),
+    Param('motor.rom_lower', EnvelopeLimits.rom_lower, "The envelope's extension end: "
+          'below it flexion torque is allowed (it pulls the elbow back) but capped with the '
+          'gain at this angle', 'rad', -0.5, 1.0),
+    Param('motor.rom_upper', EnvelopeLimits.rom_upper, "The envelope's flexion end: no "
+          'motor torque at or beyond it (at most joint_limit.upper)', 'rad', 0.5, 3.1),
+    Param('motor.max_elbow_speed', EnvelopeLimits.max_elbow_speed, 'Zero motor torque '
+          'while the measured elbow speed |θ̇| is above this', 'rad/s', 0.0, 50.0),
+)
+"""The motor stage's envelope (``envelope.EnvelopeLimits``), read-only."""
+
+
 PARAMETERS = (
     Param('timing', 'lockstep', 'lockstep: advance when the motor command for the current step '
           'arrives; realtime: advance on a wall timer and apply the latest command',
@@ -145,11 +186,12 @@ PARAMETERS = (
           'come back within this wall time (covers discovery at start-up)', 's', 0.001, 10.0,
           live=True),
     Param('initial_angle', 0.0, 'Elbow angle at t = 0', 'rad', -1.0, 2.4),
-    Param('payload_mass', 0.0, 'Payload M held in the hand', 'kg', 0.0, 25.0, live=True),
+    Param('payload_mass', 0.0, 'Payload M held in the hand', 'kg', 0.0, MAX_PAYLOAD_MASS,
+          live=True),
     Param('payload_step_time', -1.0, 'Sim time at which the payload becomes payload_step_mass '
           '(picked up or put down); < 0: never', 's', -1.0, 1e6, live=True),
-    Param('payload_step_mass', 0.0, 'Payload from payload_step_time on', 'kg', 0.0, 25.0,
-          live=True),
+    Param('payload_step_mass', 0.0, 'Payload from payload_step_time on', 'kg', 0.0,
+          MAX_PAYLOAD_MASS, live=True),
     Param('payload_inertia', ArmParams.payload_inertia,
           "Add the payload's point-mass inertia M·(l_e + l_w)² "
           "(not in the paper's Eq. 1)"),
@@ -162,6 +204,7 @@ PARAMETERS = (
     Param('inertia', ArmParams.inertia,
           'I_e, forearm inertia about the elbow', 'kg·m²', 1e-4, 5.0),
     Param('damping', ArmParams.damping, 'b_e, elbow damping', 'N·m·s/rad', 0.0, 5.0),
+    *JOINT_LIMIT_PARAMETERS,
     *CABLE_PARAMETERS,
     Param('human.kp', HumanParams.kp,
           'Human tracking position gain k_p', '1/s²', 0.0, 1e6, live=True),
@@ -186,6 +229,7 @@ PARAMETERS = (
           1e6),
     Param('fault.duration', SensorFault.duration, 'How long the fault lasts; 0: none', 's', 0.0,
           1e6),
+    *ENVELOPE_PARAMETERS,
     Param('motor.max_torque', MotorLimits.max_torque, "The motor driver's own torque limit, "
           'whatever it is sent (read-only: no request can raise it)', 'N·m', 0.0, 20.0),
     Param('motor.max_torque_rate', MotorLimits.max_torque_rate, "The motor driver's own limit "
@@ -251,6 +295,19 @@ class ArmPlantNode(CountingNode):
     seen for ``motor.source_hold``. Which node a publisher belongs to comes from the ROS
     graph, which any participant can claim without DDS Security (see docs/safety.md).
 
+    The motor stage's envelope (``envelope.ElbowEnvelope``), from the driver's own reading of
+    the arm (the current sample's measured θ, θ̇, θ̇_m, not anything a node sends): the elbow
+    torque G·τ_m at most ``motor.max_elbow_torque``, no motor torque at or beyond
+    ``motor.rom_upper``, zero while |θ̇| > ``motor.max_elbow_speed``. A trip is an ERROR on
+    ``/diagnostics`` naming its first reason (``envelope``, ``envelope last``, counts
+    ``envelope <reason>``, ``envelope trips``; reported when it trips or clears, at most 10
+    times a second, and in every periodic report); it clears by itself at the first step
+    none of its conditions holds.
+
+    Range of motion: the elbow's joint limit (``joint_limit.*``, ``arm.JointLimit``, OpenSim's
+    CoordinateLimitForce) acts beyond [``joint_limit.lower``, ``joint_limit.upper``]; inside it
+    the plant is the paper's Eq. 1, bit for bit. ``initial_angle`` must be within it.
+
     Sensors: a sample is measured once, when it is made (a resend repeats the same
     measurement); a motor command goes through the transport delay
     (``sensors.motor_command.delay``) before the motor guard. Injected faults (``fault.*``)
@@ -269,7 +326,7 @@ class ArmPlantNode(CountingNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__('arm_plant', **node_options)
         self.params = ParameterSet(self, PARAMETERS, on_change=self._rebuild_model,
-                                   combined=self._check_finish)
+                                   combined=self._check_combined)
         p = self.params
         self._lockstep = p['timing'] == 'lockstep'
         self._dt_ns = round(1e9 / p['rate_hz'])
@@ -309,7 +366,12 @@ class ArmPlantNode(CountingNode):
         self.counts = {'missed_commands': 0, 'stale_commands': 0, 'malformed_commands': 0,
                        'resends': 0, 'refused_commands': 0, 'skipped_ticks': 0,
                        'late_ticks': 0, 'internal_errors': 0}
-        self.motor = MotorGuard(self._motor_limits())
+        self.motor = MotorGuard(self._motor_limits(),
+                                ElbowEnvelope(self._envelope_limits(), cable_params(p)))
+        self._envelope_state = ''
+        """The envelope's trip as last reported ('' : clear)."""
+        self._envelope_reported = -math.inf
+        """Steady time (s) of the last report of an envelope change (at most 10 a second)."""
         self._stamp = self._first_stamp = 0
         """The current sample's stamp (ns), and sample 0's."""
         self._clock0 = self.get_clock().now().nanoseconds
@@ -351,14 +413,26 @@ class ArmPlantNode(CountingNode):
         reference = Reference(p['reference.kind'], p['reference.amplitude'],
                               p['reference.frequency'], p['reference.rest'])
         at = p['payload_step_time']
+        limit = JointLimit(p['joint_limit.lower'], p['joint_limit.upper'],
+                           p['joint_limit.lower_stiffness'], p['joint_limit.upper_stiffness'],
+                           p['joint_limit.damping'], p['joint_limit.transition'])
         return PlantModel(arm, cable, human, reference,
-                          None if at < 0.0 else (at, p['payload_step_mass']))
+                          None if at < 0.0 else (at, p['payload_step_mass']), limit)
 
     def _motor_limits(self) -> MotorLimits:
         p = self.params
         return MotorLimits(max_torque=p['motor.max_torque'],
                            max_torque_rate=p['motor.max_torque_rate'],
                            source_hold=p['motor.source_hold'])
+
+    def _envelope_limits(self) -> EnvelopeLimits:
+        p = self.params
+        return EnvelopeLimits(max_elbow_torque=p['motor.max_elbow_torque'],
+                              rom_lower=p['motor.rom_lower'], rom_upper=p['motor.rom_upper'],
+                              max_elbow_speed=p['motor.max_elbow_speed'])
+
+    def _check_combined(self, proposed: dict[str, Any]) -> str | None:
+        return check_limits(proposed) or self._check_finish(proposed)
 
     def _check_finish(self, proposed: dict[str, Any]) -> str | None:
         """Refuse a change of ``finish`` the trial's state does not allow, with the reason."""
@@ -532,8 +606,12 @@ class ArmPlantNode(CountingNode):
         # motor's time alike (its rate limit is then exact against the stamps).
         stamp = 0 if self._lockstep else self.get_clock().now().nanoseconds
         now = self.step * self._dt if self._lockstep else (stamp - self._clock0) * 1e-9
-        # The command travels to the driver (sensors.motor_command.delay) before its guard.
-        motor_torque = self.motor.apply(self.sensors.delay_command(command), now)
+        # The command travels to the driver (sensors.motor_command.delay) before its guard,
+        # which reads the arm with its own sensors: the current sample's measurement.
+        m = self._measured
+        motor_torque = self.motor.apply(self.sensors.delay_command(command), now,
+                                        DriverReading(m.angle, m.velocity, m.motor_velocity))
+        self._note_envelope()
         self.step += 1
         self._stamp = self.step * self._dt_ns if self._lockstep else self._clock_stamp(stamp)
         self._sample = self._model.step(self._sample, motor_torque, self._dt,
@@ -593,6 +671,23 @@ class ArmPlantNode(CountingNode):
                 self.get_logger().info('motor commands followed again')
             self._publish_diagnostics()
 
+    def _note_envelope(self) -> None:
+        """Report (and log) a trip of the envelope or its clearing, at most 10 times a second."""
+        envelope = self.motor.envelope
+        assert envelope is not None
+        state = '' if envelope.trip is None else envelope.trip.kind
+        if state == self._envelope_state:
+            return
+        now = time.monotonic()
+        if now - self._envelope_reported < 0.1:
+            return  # reported when the next step finds it still changed, 0.1 s on
+        self._envelope_state, self._envelope_reported = state, now
+        if envelope.trip is not None:
+            self.get_logger().error(f'envelope: {envelope.trip.message}')
+        else:
+            self.get_logger().info('envelope clear: motor torque as commanded again')
+        self._publish_diagnostics()
+
     def on_internal_error(self, fault: Fault) -> None:
         # The step whose command failed runs with zero when its command times out (lockstep)
         # or at the next tick (realtime): nothing to undo. Say so.
@@ -639,9 +734,46 @@ class ArmPlantNode(CountingNode):
         if self.motor.fault is not None:
             state, level = (f'{state}; motor commands applied as zero: '
                             f'{self.motor.fault.message}'), DiagnosticStatus.ERROR
+        envelope = self.motor.envelope
+        if envelope is not None:
+            values.update(envelope_values(envelope))
+            if envelope.trip is not None:
+                state = f'{state}; envelope: {envelope.trip.message}'
+                level = DiagnosticStatus.ERROR
         if error:
             state, level = f'{state}; {error}', DiagnosticStatus.ERROR
         self._pub_diag.publish(diagnostics(self, state, values, level))
+
+
+def envelope_values(envelope: ElbowEnvelope) -> dict[str, object]:
+    """Return the envelope's diagnostic values: its trip, counts by reason, the last trip."""
+    values: dict[str, object] = {
+        'envelope': 'clear' if envelope.trip is None else envelope.trip.kind,
+        'envelope trips': envelope.trips,
+        **{f'envelope {reason}': envelope.counts[reason] for reason in REASONS},
+        'envelope last': '' if envelope.last is None else envelope.last.message,
+    }
+    values.update((f'envelope then {reason}', n) for reason, n in envelope.then.items() if n)
+    return values
+
+
+def check_limits(values: dict[str, Any]) -> str | None:
+    """Why the joint limit and the envelope parameters do not fit together, or None."""
+    lower, upper = values['joint_limit.lower'], values['joint_limit.upper']
+    if not lower < upper:
+        return (f'joint_limit.lower must be below joint_limit.upper, got {lower:g} >= '
+                f'{upper:g} rad')
+    if not lower <= values['initial_angle'] <= upper:
+        return (f'initial_angle must be within the joint limits [{lower:g}, {upper:g}] rad, '
+                f'got {values["initial_angle"]:g}')
+    rom_lower, rom_upper = values['motor.rom_lower'], values['motor.rom_upper']
+    if not rom_lower < rom_upper:
+        return (f'motor.rom_lower must be below motor.rom_upper, got {rom_lower:g} >= '
+                f'{rom_upper:g} rad')
+    if rom_upper > upper:
+        return (f'motor.rom_upper must be at most joint_limit.upper ({upper:g} rad): the motor '
+                f'must stop assisting before the elbow reaches its limit, got {rom_upper:g}')
+    return None
 
 
 def main(args: list[str] | None = None) -> int:
