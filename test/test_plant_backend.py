@@ -10,6 +10,8 @@ are of a missing OpenSim and a missing model file, both at construction, one cle
 from __future__ import annotations
 
 import math
+from pathlib import Path
+import sys
 
 from exosuit_sim.arm import ArmParams, ArmState
 from exosuit_sim.human import HumanParams
@@ -67,3 +69,29 @@ def test_an_unknown_back_end_is_refused_naming_the_choices():
 def test_the_fault_types_a_node_catches_share_one_base():
     assert issubclass(PlantBackendUnavailable, PlantBackendError)
     assert issubclass(PlantDynamicsFault, PlantBackendError)
+
+
+def test_no_opensim_installed_refuses_the_opensim_back_end_saying_how_to_install(monkeypatch):
+    # A None entry in sys.modules makes `import opensim` raise ImportError, as if not installed.
+    monkeypatch.setitem(sys.modules, 'opensim', None)
+    monkeypatch.delitem(sys.modules, 'exosuit_sim.opensim_reference', raising=False)
+    with pytest.raises(PlantBackendUnavailable) as caught:
+        make_backend('opensim_arm26', PlantModel())
+    message = str(caught.value)
+    assert 'pip install opensim==4.6' in message and '\n' not in message
+
+
+def test_no_model_file_refuses_the_opensim_back_end_naming_the_lookup(monkeypatch, tmp_path):
+    pytest.importorskip('opensim', reason='the model lookup comes after the OpenSim check')
+    missing = tmp_path / 'arm26.osim'
+    monkeypatch.setenv('EXOSUIT_ARM26_MODEL', str(missing))
+    with pytest.raises(PlantBackendUnavailable) as caught:
+        make_backend('opensim_arm26', PlantModel())
+    message = str(caught.value)
+    assert 'EXOSUIT_ARM26_MODEL' in message and str(missing) in message
+    assert '\n' not in message
+
+    from exosuit_sim.opensim_arm26 import Arm26Options, OpenSimArm26
+    monkeypatch.delenv('EXOSUIT_ARM26_MODEL')
+    with pytest.raises(PlantBackendUnavailable, match=str(Path(missing))):
+        OpenSimArm26(PlantModel(), Arm26Options(model_path=missing))

@@ -1,0 +1,169 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The ``opensim_arm26`` plant back end in-process: steps/s at 1 kHz, where the time goes, tracking.
+
+    .venv/bin/python bench/opensim_arm26.py [--seconds 4] [--payload 3] [--repeat 3]
+    .venv/bin/python bench/opensim_arm26.py --profile        # + cProfile: time per OpenSim call
+    .venv/bin/python bench/opensim_arm26.py --tracking       # RMS angle error, every reference,
+                                                             # 0/3/5/10 kg, unassisted and GC
+
+Each step is what a plant step does with this back end: the simulated human's tracking law,
+static optimisation over the six muscles at OpenSim's fibre state, inverse activation dynamics,
+the cable's tension from τ_m, ``Manager.integrate`` over 1 ms, and the sample's read-out (θ̈,
+tendon forces, moment arms, the Umberger probe). The motor torque is gravity compensation told
+arm26's true σ (what GC sends with the right parameters), so the cable is loaded as in a trial.
+Prints figures with the load average beside them; asserts nothing (the target, 300 steps/s on
+this two-core machine, is read off the output).
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import math
+import os
+import pstats
+import statistics
+import time
+from typing import Any
+
+from exosuit_sim.arm import ArmParams, GRAVITY
+from exosuit_sim.cable import gain
+from exosuit_sim.human import HumanParams
+from exosuit_sim.opensim_arm26 import Arm26Options, OpenSimArm26
+from exosuit_sim.plant import PlantModel, PlantSample
+from exosuit_sim.reference import Reference
+
+DT = 1e-3
+WIDE_RANGE = (-math.pi / 2 - 0.3, math.radians(130.0))
+
+
+def _backend(reference: str, payload: float, assisted: bool) -> OpenSimArm26:
+    model = PlantModel(arm=ArmParams(payload_mass=payload),
+                       human=HumanParams(gravity_feedforward=not assisted),
+                       reference=Reference(reference))
+    wide = WIDE_RANGE if reference == 'paper_sine' else None
+    return OpenSimArm26(model, Arm26Options(elbow_range=wide))
+
+
+def _gc(backend: OpenSimArm26, sample: PlantSample) -> float:
+    sigma = backend.equivalent_arm().sigma
+    g = gain(sample.angle, sample.motor_velocity, backend.model.cable)
+    return max(0.0, sigma * GRAVITY * math.sin(sample.angle) / g) if g > 0.0 else 0.0
+
+
+def run(backend: OpenSimArm26, seconds: float, assisted: bool) -> list[PlantSample]:
+    sample = backend.initial()
+    out = [sample]
+    for k in range(round(seconds / DT)):
+        motor = _gc(backend, sample) if assisted else 0.0
+        sample = backend.step(sample, motor, DT, time=(k + 1) * DT)
+        out.append(sample)
+    return out
+
+
+def speed(seconds: float, payload: float, repeat: int) -> dict[str, Any]:
+    rates = []
+    for _ in range(repeat):
+        backend = _backend('flex', payload, True)
+        start = time.perf_counter()
+        run(backend, seconds, True)
+        rates.append(round(seconds / DT) / (time.perf_counter() - start))
+    return {'payload_kg': payload, 'seconds': seconds, 'steps_per_s': rates,
+            'best': max(rates), 'median': statistics.median(rates),
+            'load_average': os.getloadavg()}
+
+
+GROUPS = {
+    'Manager.integrate': ('Manager_integrate',),
+    'realizeAcceleration (θ̈, forces)': ('realizeAcceleration',),
+    'moment arms (6 muscles + cable)': ('computeMomentArm',),
+    'muscle multipliers (f_L, f_V, f_PE, cos α)': ('Multiplier', 'CosPennation'),
+    'tendon forces, activations, coordinates': ('getTendonForce', 'getActivation', 'getValue',
+                                                'getSpeedValue', 'getAccelerationValue'),
+    'metabolic probe': ('computeProbeInputs',),
+    'energies, limit force': ('calcKineticEnergy', 'calcPotentialEnergy', 'calcLimitForce',
+                              'getDissipatedEnergy'),
+    'setting controls': ('Constant_setValue',),
+    'load sharing (Python)': ('share_torque', '_torque'),
+}
+
+
+def profile(seconds: float, payload: float) -> dict[str, float]:
+    backend = _backend('flex', payload, True)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    run(backend, seconds, True)
+    profiler.disable()
+    stats = pstats.Stats(profiler)
+    steps = round(seconds / DT)
+    total = 0.0
+    grouped = dict.fromkeys(GROUPS, 0.0)
+    for (_, _, name), (_, _, own, _, _) in stats.stats.items():  # type: ignore[attr-defined]
+        total += own
+        for group, keys in GROUPS.items():
+            if any(key in name for key in keys):
+                grouped[group] += own
+                break
+    grouped['everything else (Python)'] = total - sum(grouped.values())
+    return {group: value / steps * 1e6 for group, value in grouped.items()}
+
+
+def tracking(seconds: float) -> list[dict[str, Any]]:
+    rows = []
+    for reference in ('flex', 'paper_sine', 'lifts'):
+        length = 6.0 if reference == 'lifts' else seconds
+        for payload in (0.0, 3.0, 5.0, 10.0):
+            for assisted in (False, True):
+                samples = run(_backend(reference, payload, assisted), length, assisted)
+                errors = [s.angle - s.reference.angle for s in samples]
+                late = errors[round(0.5 / DT):]
+                rows.append({
+                    'reference': reference, 'payload_kg': payload,
+                    'assist': 'gc' if assisted else 'none',
+                    'rms_rad': math.sqrt(sum(e * e for e in errors) / len(errors)),
+                    'rms_after_0.5s_rad': math.sqrt(sum(e * e for e in late) / len(late)),
+                    'max_rad': max(abs(e) for e in errors)})
+                print(_row(rows[-1]), flush=True)
+    return rows
+
+
+def _row(row: dict[str, Any]) -> str:
+    cells = (row['reference'], format(row['payload_kg'], 'g'), row['assist'],
+             *(format(row[key], '.2e') for key in ('rms_rad', 'rms_after_0.5s_rad', 'max_rad')))
+    return '| ' + ' | '.join(cells) + ' |'
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--seconds', type=float, default=4.0)
+    parser.add_argument('--payload', type=float, default=3.0)
+    parser.add_argument('--repeat', type=int, default=3)
+    parser.add_argument('--profile', action='store_true')
+    parser.add_argument('--tracking', action='store_true')
+    parser.add_argument('--json', help='write the figures to this file')
+    args = parser.parse_args()
+    out: dict[str, Any] = {'speed': speed(args.seconds, args.payload, args.repeat)}
+    figures = out['speed']
+    load = ', '.join(f'{v:.1f}' for v in figures['load_average'])
+    best, median = figures['best'], figures['median']
+    print(f'opensim_arm26, flex, {args.payload:g} kg, GC, {args.seconds:g} s at 1 kHz: '
+          f'{best:.0f} steps/s best, {median:.0f} median of {args.repeat} (load average {load})')
+    if args.profile:
+        out['profile_us_per_step'] = profile(args.seconds, args.payload)
+        print('\nµs per step (cProfile, own time; the profiler adds its overhead):')
+        for group, us in out['profile_us_per_step'].items():
+            print(f'  {us:8.1f}  {group}')
+    if args.tracking:
+        print('\n| reference | payload kg | assist | RMS error rad | RMS after 0.5 s | max |')
+        print('|---|---|---|---|---|---|')
+        out['tracking'] = tracking(args.seconds)
+    if args.json:
+        with open(args.json, 'w') as file:
+            json.dump(out, file, indent=1)
+
+
+if __name__ == '__main__':
+    main()
