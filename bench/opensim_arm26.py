@@ -65,14 +65,17 @@ def run(backend: OpenSimArm26, seconds: float, assisted: bool) -> list[PlantSamp
 
 
 def speed(seconds: float, payload: float, repeat: int) -> dict[str, Any]:
-    rates = []
+    rates, cpu_rates = [], []
     for _ in range(repeat):
         backend = _backend('flex', payload, True)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         run(backend, seconds, True)
-        rates.append(round(seconds / DT) / (time.perf_counter() - start))
+        steps = round(seconds / DT)
+        rates.append(steps / (time.perf_counter() - start))
+        cpu_rates.append(steps / (time.process_time() - cpu))
     return {'payload_kg': payload, 'seconds': seconds, 'steps_per_s': rates,
             'best': max(rates), 'median': statistics.median(rates),
+            'steps_per_cpu_s': cpu_rates, 'best_per_cpu_s': max(cpu_rates),
             'load_average': os.getloadavg()}
 
 
@@ -148,9 +151,10 @@ def main() -> None:
     out: dict[str, Any] = {'speed': speed(args.seconds, args.payload, args.repeat)}
     figures = out['speed']
     load = ', '.join(f'{v:.1f}' for v in figures['load_average'])
-    best, median = figures['best'], figures['median']
+    best, median, per_cpu = figures['best'], figures['median'], figures['best_per_cpu_s']
     print(f'opensim_arm26, flex, {args.payload:g} kg, GC, {args.seconds:g} s at 1 kHz: '
-          f'{best:.0f} steps/s best, {median:.0f} median of {args.repeat} (load average {load})')
+          f'{best:.0f} steps/s best, {median:.0f} median of {args.repeat} (load average {load}); '
+          f'{per_cpu:.0f} steps per CPU second of this process')
     if args.profile:
         out['profile_us_per_step'] = profile(args.seconds, args.payload)
         print('\nµs per step (cProfile, own time; the profiler adds its overhead):')
