@@ -51,7 +51,7 @@ setup(
             # The tools, by the ROS convention (`ros2 run exosuit_control exosuit_trial`) and by
             # the names they have had since the start (exosuit-trial, ...): the same programs.
             *(f'{name}{sep}{tool} = exosuit_control.trials.{tool}:main'
-              for tool in ('trial', 'replay', 'sweep', 'report')
+              for tool in ('trial', 'replay', 'sweep', 'report', 'study')
               for name, sep in (('exosuit', '_'), ('exosuit', '-'))),
         ],
     },

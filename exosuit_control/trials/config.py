@@ -91,6 +91,17 @@ class TrialConfig:
                               SENSOR_PRESETS[self.sensors].acceleration)
         return mode != 'none'
 
+    def arm(self, payload_kg: float | None = None) -> ArmParams:
+        """
+        Return the plant's true arm: ``ArmParams`` with ``plant``'s overrides of its fields.
+
+        With the payload ``payload_kg`` (None: the trial's starting one).
+        """
+        names = {f.name for f in fields(ArmParams)} - {'payload_mass'}
+        values = {k: v for k, v in self.plant.items() if k in names}
+        return ArmParams(**values, payload_mass=float(  # type: ignore[arg-type]
+            self.payload_kg if payload_kg is None else payload_kg))
+
     @property
     def dt_ns(self) -> int:
         return round(1e9 / self.rate_hz)
@@ -176,6 +187,9 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
             **timing, 'mode': config.controller, 'rate_hz': float(config.rate_hz),
             'estimator.kind': config.estimator, **told, **sensing,
             **step['agc_controller'], **config.controller_params},
-        'cable_transmission': {**timing, **config.cable},
+        # Its stamp check knows the rate; said only when it is not its default (1000 Hz).
+        'cable_transmission': {**timing, **({} if config.rate_hz == 1000.0
+                                            else {'rate_hz': float(config.rate_hz)}),
+                               **config.cable},
         'metabolic_monitor': {'publish_rate_hz': 0.0, **config.monitor},
     }

@@ -3,6 +3,9 @@
 """
 exosuit-report: rebuild a sweep's summary and figures from its bags alone (no node runs).
 
+Given a study's directory (``exosuit-study``), it draws the population figures and summary from
+the study's table instead (``study_report``).
+
 Each bag gives back its trial's configuration (the bag's custom data) and the recording a live
 observer made of it (``recording.recording_from_bag``); ``results.write_results`` does the rest,
 the same code the sweep runs on its live recordings.
@@ -19,6 +22,7 @@ from exosuit_control.trials.bags import read_bag
 from exosuit_control.trials.config import TrialConfig, TrialError
 from exosuit_control.trials.recording import recording_from_bag, trial_metadata
 from exosuit_control.trials.results import TrialData, write_results
+from exosuit_control.trials.study_report import is_study, write_report
 
 
 def is_bag(path: Path) -> bool:
@@ -55,7 +59,8 @@ def load_trial(path: Path) -> TrialData:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='exosuit-report', description=__doc__.split('\n\n')[0])
     parser.add_argument('paths', type=Path, nargs='+', metavar='BAG|DIR',
-                        help="bags, or directories holding bags (a sweep's DIR: its DIR/bags)")
+                        help="bags, or directories holding bags (a sweep's DIR: its DIR/bags), "
+                        "or a study's DIR (exosuit-study): its population figures")
     parser.add_argument('--out', type=Path, metavar='DIR',
                         help='where to write summary.json, summary.csv and the figures '
                         '(default: the DIR given, when one DIR is given)')
@@ -66,6 +71,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     out = args.out
+    if len(args.paths) == 1 and is_study(args.paths[0]):  # exosuit-study's DIR: its table
+        try:
+            files = write_report(args.paths[0], out)
+        except (OSError, ValueError) as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 1
+        print('study; wrote ' + ', '.join(str(f) for f in files))
+        return 0
     if out is None:
         if len(args.paths) != 1 or is_bag(args.paths[0]):
             parser.error('argument --out: needed unless one sweep directory is given')

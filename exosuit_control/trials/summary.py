@@ -33,7 +33,6 @@ from exosuit_control.trials.metrics import (
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
 from exosuit_control.trials.procstat import ProcessUsage
 from exosuit_control.trials.recording import RECORDER_METADATA_KEY, Recording
-from exosuit_sim.arm import ArmParams
 from exosuit_sim.energy import ENERGY_NAMES
 
 Theta = tuple[float, float, float]
@@ -337,7 +336,7 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
     errors = [rec.joints[s].angle - rec.reference[s] for s in stamps]
     estimates = _held(rec.estimates, stamps)
     sigma_hat = [e[2] for e in estimates]
-    arm = ArmParams(payload_mass=config.payload_kg)
+    arm = config.arm()  # the plant's arm: the paper's unless its parameters say otherwise
     sigma_start = sigma = arm.sigma
     per_second = round(1e9 / config.dt_ns)
     final = estimates[-1]
@@ -347,7 +346,7 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
     if config.payload_step is not None and round(config.payload_step[0] * per_second) < len(
             stamps) - 1:  # a change at or after the last sample never happened
         at, mass = config.payload_step
-        arm = ArmParams(payload_mass=mass)
+        arm = config.arm(mass)
         sigma = arm.sigma
         first = round(at * per_second)
         window = [rec.human_torque[s] for s in stamps[first + 1:first + 1 + per_second]]

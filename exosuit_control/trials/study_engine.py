@@ -1,0 +1,283 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+How a study runs: one trial to one row, the table that survives, serially or on Dask.
+
+* ``run_row`` runs one ``StudyTrial`` in the calling process (``in-process``: private context,
+  lockstep) and returns its row (``COLUMNS``) and its run facts (host, pid, wall time, which are
+  not results and go to ``runs.jsonl``); a trial that fails returns a row with its error.
+* ``StudyTable`` is ``DIR/table.csv``, one row appended (flushed and synced) as each trial
+  finishes, named by the trial's key; a key already there is never written again, so a trial
+  run twice (a worker lost after it finished) is counted once, and ``--resume`` runs only the
+  keys missing. ``rows`` reads it back in the study's order; ``write_parquet`` writes
+  ``DIR/table.parquet`` from it.
+* ``run_serial`` runs the trials one after another here (``study_dask.run_dask``: on Dask).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator
+import contextlib
+import csv
+from dataclasses import dataclass
+import io
+import json
+import math
+import os
+from pathlib import Path
+import socket
+import sys
+import time
+from typing import Any
+
+from exosuit_control.trials.study_spec import ARM_FIELDS, StudyTrial
+
+COLUMNS: tuple[tuple[str, type], ...] = (
+    ('key', str), ('index', int), ('wearer', int), ('sex', str), ('stature_m', float),
+    ('body_mass_kg', float), *((name, float) for name in ARM_FIELDS),
+    ('sigma_distance', float),
+    ('controller', str), ('estimator', str), ('payload_kg', float), ('sensors', str),
+    ('seed', int), ('gc_error', float), ('reference', str), ('duration_s', float),
+    ('rate_hz', float),
+    ('status', str), ('error', str),
+    ('rms_human_torque_nm', float), ('peak_human_torque_nm', float),
+    ('rms_tracking_error_rad', float), ('max_tracking_error_rad', float),
+    ('sigma_true', float), ('sigma_hat_final', float), ('sigma_error_final', float),
+    ('sigma_error_at_1s', float), ('sigma_convergence_time_s', float),
+    ('metabolic_energy_j', float), ('missed_commands', int), ('stale_commands', int),
+    ('refused_samples', int), ('unestimated_samples', int), ('peak_velocity_rad_s', float),
+    ('bag', str),
+)
+"""The table's columns and their types: what a trial is and what it measured (no wall time)."""
+NAMES = tuple(name for name, _ in COLUMNS)
+TYPES = dict(COLUMNS)
+FIGURES = ('rms_human_torque_nm', 'peak_human_torque_nm', 'rms_tracking_error_rad',
+           'max_tracking_error_rad', 'sigma_true', 'sigma_hat_final', 'sigma_error_final',
+           'sigma_error_at_1s', 'sigma_convergence_time_s', 'metabolic_energy_j',
+           'missed_commands', 'stale_commands', 'refused_samples', 'unestimated_samples',
+           'peak_velocity_rad_s')
+"""The columns a trial measures (NaN or -1 in a failed trial's row)."""
+TABLE = 'table.csv'
+PARQUET = 'table.parquet'
+RUNS = 'runs.jsonl'
+SPEC = 'study.yaml'
+NODE_LOGGERS = ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_monitor',
+                'trial_observer')
+
+
+def _blank(name: str) -> Any:
+    kind = TYPES[name]
+    return math.nan if kind is float else -1 if kind is int else ''
+
+
+def trial_columns(trial: StudyTrial) -> dict[str, Any]:
+    """Return the columns that say what a trial is (known before it runs)."""
+    c = trial.config
+    arm = c.arm()
+    return {'key': trial.key, 'index': trial.index, 'wearer': trial.wearer, 'sex': trial.sex,
+            'stature_m': trial.stature_m, 'body_mass_kg': trial.body_mass_kg,
+            **{name: float(getattr(arm, name)) for name in ARM_FIELDS},
+            'sigma_distance': trial.sigma_distance,
+            'controller': c.controller, 'estimator': c.estimator, 'payload_kg': c.payload_kg,
+            'sensors': c.sensors, 'seed': c.seed, 'gc_error': c.gc_error,
+            'reference': c.reference, 'duration_s': c.duration_s, 'rate_hz': c.rate_hz}
+
+
+def failed_row(trial: StudyTrial, error: str) -> dict[str, Any]:
+    """Return the row of a trial that did not finish, with its error."""
+    return {**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
+            'status': 'failed', 'error': error}
+
+
+worker_domain: list[int] = []
+"""The ROS domain this process holds for its trials (``study_dask.WorkerDomain``); empty: a
+free one per trial."""
+
+
+def _quiet_nodes() -> None:
+    """Let the in-process nodes log warnings and errors only (a study runs thousands)."""
+    import rclpy.logging
+
+    for name in NODE_LOGGERS:
+        rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
+
+
+def _run(trial: StudyTrial, bag: str | None) -> dict[str, Any]:
+    from exosuit_control.trials.live import record_trial
+
+    result = record_trial(trial.config, bag, domain=worker_domain[0] if worker_domain else None,
+                          announce=lambda _text: None)
+    s = result.summary
+    return {**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
+            'status': 'ok', **{name: getattr(s, name) for name in FIGURES},
+            'bag': bag or ''}
+
+
+def run_row(trial: StudyTrial) -> tuple[dict[str, Any], dict[str, Any]]:
+    """
+    Run ``trial`` here (in-process, lockstep) and return (its row, its run facts).
+
+    A trial that raises gives a failed row with the error (and, with ``record_failed``, is
+    run again with its bag recorded: a lockstep trial fails the same way twice). Only
+    KeyboardInterrupt and SystemExit go through.
+    """
+    _quiet_nodes()
+    began = time.perf_counter()
+    bag = trial.bag if trial.bag and not trial.record_failed else None
+    try:
+        row = _run(trial, bag)
+    except Exception as exc:  # noqa: BLE001 - any failure is the trial's, recorded in its row
+        row = failed_row(trial, f'{type(exc).__name__}: {exc}'.strip())
+        if trial.bag and trial.record_failed:
+            with contextlib.suppress(Exception):
+                _run(trial, trial.bag)
+            row['bag'] = trial.bag if Path(trial.bag).exists() else ''
+    facts = {'key': trial.key, 'index': trial.index, 'status': row['status'],
+             'host': socket.gethostname(), 'pid': os.getpid(),
+             'wall_s': time.perf_counter() - began}
+    return row, facts
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, float):
+        return repr(value)  # round-trips exactly: the table is the same bit for bit
+    return str(value)
+
+
+def _parse(name: str, text: str) -> Any:
+    kind = TYPES[name]
+    return float(text) if kind is float else int(text) if kind is int else text
+
+
+class StudyTable:
+    """``DIR/table.csv``: rows appended as trials finish, one per key, synced to disk."""
+
+    def __init__(self, directory: Path) -> None:
+        self.path = directory / TABLE
+        self.runs_path = directory / RUNS
+        self.keys: set[str] = {row['key'] for row in self.rows()}
+
+    def rows(self) -> list[dict[str, Any]]:
+        """Return the rows in the study's order, the first of each key, whole rows only."""
+        if not self.path.is_file():
+            return []
+        with self.path.open(newline='') as handle:
+            text = handle.read()
+        if text and not text.endswith('\n'):  # a client killed mid-row: not a row
+            text = text[:text.rfind('\n') + 1]
+        reader = csv.reader(io.StringIO(text))
+        header = next(reader, None)
+        if header is None:
+            return []
+        if tuple(header) != NAMES:
+            raise ValueError(f'{self.path} is not a study table of this version (its columns: '
+                             f'{", ".join(header[:5])}, ...)')
+        rows: dict[str, dict[str, Any]] = {}
+        for values in reader:
+            if len(values) != len(NAMES):
+                continue
+            try:
+                row = {name: _parse(name, v) for name, v in zip(NAMES, values)}
+            except ValueError:
+                continue
+            rows.setdefault(row['key'], row)
+        return sorted(rows.values(), key=lambda r: r['index'])
+
+    def _open_for_append(self) -> io.TextIOWrapper:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fresh = not self.path.is_file() or self.path.stat().st_size == 0
+        if not fresh:  # cut a half-written last row off before appending after it
+            with self.path.open('rb+') as raw:
+                data = raw.read()
+                if not data.endswith(b'\n'):
+                    raw.truncate(data.rfind(b'\n') + 1)
+        handle = self.path.open('a', newline='')
+        if fresh:
+            csv.writer(handle, lineterminator='\n').writerow(NAMES)
+            handle.flush()
+        return handle
+
+    @contextlib.contextmanager
+    def appending(self) -> Iterator[Callable[[dict[str, Any], dict[str, Any]], bool]]:
+        """Yield ``add(row, facts)``: append a row unless its key is there (False then)."""
+        with self._open_for_append() as handle, self.runs_path.open('a') as runs:
+            writer = csv.writer(handle, lineterminator='\n')
+
+            def add(row: dict[str, Any], facts: dict[str, Any]) -> bool:
+                runs.write(json.dumps({**facts, 'counted': row['key'] not in self.keys})
+                           + '\n')
+                runs.flush()
+                if row['key'] in self.keys:
+                    return False
+                writer.writerow([_text(row[name]) for name in NAMES])
+                handle.flush()
+                os.fsync(handle.fileno())
+                self.keys.add(row['key'])
+                return True
+
+            yield add
+
+    def write_parquet(self) -> Path:
+        """Write ``DIR/table.parquet`` (the rows in the study's order); return its path."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        kinds = {float: pa.float64(), int: pa.int64(), str: pa.string()}
+        rows = self.rows()
+        schema = pa.schema([(name, kinds[kind]) for name, kind in COLUMNS])
+        table = pa.table({name: [r[name] for r in rows] for name in NAMES}, schema=schema)
+        path = self.path.with_name(PARQUET)
+        pq.write_table(table, path)
+        return path
+
+
+@dataclass
+class Progress:
+    """Trials done and failed, rate and ETA: one line, redrawn in place on a terminal."""
+
+    total: int
+    already: int = 0
+    """Done before this run (``--resume``)."""
+    stream: Any = sys.stdout
+    done: int = 0
+    failed: int = 0
+    started: float = 0.0
+    _last: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.started = time.monotonic()
+        self._tty = bool(getattr(self.stream, 'isatty', lambda: False)())
+
+    def line(self) -> str:
+        elapsed = time.monotonic() - self.started
+        rate = self.done / elapsed * 60.0 if elapsed > 0 and self.done else 0.0
+        left = self.total - self.already - self.done
+        eta = f'{left / rate:.1f} min' if rate else '?'
+        width = 24
+        share = (self.already + self.done) / self.total if self.total else 1.0
+        bar = '#' * round(width * share)
+        return (f'[{bar:<{width}}] {self.already + self.done}/{self.total} trials, '
+                f'{self.failed} failed, {rate:.1f}/min, ETA {eta}')
+
+    def update(self, ok: bool) -> None:
+        self.done += 1
+        self.failed += not ok
+        now = time.monotonic()
+        last = self.already + self.done == self.total
+        if self._tty:
+            self.stream.write('\r' + self.line() + ('\n' if last else ''))
+            self.stream.flush()
+        elif last or now - self._last >= 5.0 or self.done == 1:
+            self._last = now
+            print(self.line(), file=self.stream, flush=True)
+
+
+Add = Callable[[dict[str, Any], dict[str, Any]], bool]
+
+
+def run_serial(trials: Iterable[StudyTrial], add: Add, progress: Progress) -> None:
+    """Run each trial here, one after another, appending its row."""
+    for trial in trials:
+        row, facts = run_row(trial)
+        add(row, facts)
+        progress.update(row['status'] == 'ok')
