@@ -16,12 +16,13 @@ import os
 import subprocess
 import sys
 
-from exosuit_control.trials import replay, report, sweep, trial
+from exosuit_control.trials import replay, report, study, sweep, trial
 from exosuit_control.trials.graph import package_prefix
 import pytest
 
 PARSERS = {'exosuit-trial': trial.build_parser, 'exosuit-sweep': sweep.build_parser,
-           'exosuit-replay': replay.build_parser, 'exosuit-report': report.build_parser}
+           'exosuit-replay': replay.build_parser, 'exosuit-report': report.build_parser,
+           'exosuit-study': study.build_parser}
 
 
 def _run(*cmd: str) -> subprocess.CompletedProcess[str]:

@@ -207,3 +207,26 @@ def test_an_interrupted_study_resumes_and_runs_only_what_is_missing(cluster, ser
     assert all(run['key'] not in before for run in runs)  # nothing done before ran again
     assert len(_raw_keys(out)) == TRIALS == len(set(_raw_keys(out)))
     assert _rows(out) == serial
+
+
+def test_a_failing_trial_records_its_error_and_the_study_goes_on_with_bags(tmp_path):
+    from dataclasses import replace
+
+    from exosuit_control.trials.bags import read_bag
+    from exosuit_control.trials.study_engine import Progress, run_serial
+    from exosuit_control.trials.study_spec import StudySpec, trials
+
+    good, other = trials(StudySpec(wearers=1, controllers=('gc', 'agc'), duration=0.5,
+                                   rate=200.0))
+    bad = replace(other, config=replace(other.config, plant={
+        **other.config.plant, 'forearm_mass': 50.0}))
+    good = replace(good, bag=str(tmp_path / 'bags' / good.key))
+    table = StudyTable(tmp_path)
+    with table.appending() as add:
+        run_serial([bad, good], add, Progress(total=2, stream=open(os.devnull, 'w')))
+    first, second = table.rows()  # in the study's order: good (index 0), bad (index 1)
+    assert first['status'] == 'ok' and first['error'] == '' and first['bag'] == good.bag
+    assert read_bag(Path(good.bag)).complete
+    assert second['status'] == 'failed' and second['bag'] == ''
+    assert second['error'] == ('ParameterError: arm_plant: forearm_mass must be within '
+                               '[0.1, 10] kg, got 50.0')
