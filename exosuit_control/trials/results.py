@@ -26,7 +26,6 @@ from exosuit_control.trials.metrics import reduction_percent
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
 from exosuit_control.trials.recording import Recording
 from exosuit_control.trials.summary import summarise, TrialSummary
-from exosuit_sim.arm import ArmParams
 
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}
 
@@ -118,7 +117,7 @@ class Series:
 
 def trial_series(config: TrialConfig, rec: Recording) -> Series:
     stamps = sorted(rec.joints)
-    theta = ArmParams(payload_mass=config.payload_kg).theta
+    theta = config.arm().theta
     return Series(
         time=[s * 1e-9 for s in stamps],
         angle=[rec.joints[s].angle for s in stamps],

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from concurrent.futures import CancelledError
 from dataclasses import replace
 import os
 from pathlib import Path
@@ -184,6 +185,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'\ninterrupted: {len(table.keys)} of {len(trials)} trials are in {out / TABLE}; '
               f'`exosuit-study --out {out} --resume` runs the rest', file=sys.stderr)
         return 130
+    except (OSError, CancelledError) as exc:  # the cluster went away: not the trials' failure
+        print(f'\nerror: the cluster failed ({type(exc).__name__}: {exc}): {len(table.keys)} '
+              f'of {len(trials)} trials are in {out / TABLE}; `exosuit-study --out {out} '
+              '--resume` runs the rest', file=sys.stderr)
+        return 1
     finally:
         if client_ctx is not None:
             client_ctx.__exit__(None, None, None)

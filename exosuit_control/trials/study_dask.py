@@ -16,6 +16,7 @@ A worker lost mid-trial: the scheduler runs its task again on another worker (up
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import CancelledError
 import contextlib
 import math
 import os
@@ -129,6 +130,8 @@ def run_dask(client: Any, trials: Sequence[StudyTrial], add: Add, progress: Prog
         trial = by_key.pop(future.key.split('-')[1])
         try:
             row, facts = future.result()
+        except CancelledError:  # the scheduler went away: not the trial's failure; the study
+            raise  # ends, its trials left for --resume
         except Exception as exc:  # noqa: BLE001 - KilledWorker: it failed, the study goes on
             row = failed_row(trial, f'{type(exc).__name__}: {exc}'.strip())
             facts = {'key': trial.key, 'index': trial.index, 'status': 'failed', 'host': '',
