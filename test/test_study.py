@@ -137,6 +137,13 @@ def _rows(out: Path) -> list[tuple[object, ...]]:
     return [tuple(repr(r[name]) for name in NAMES) for r in StudyTable(out).rows()]
 
 
+def _same(got: list[tuple[object, ...]], serial: list[tuple[object, ...]]) -> None:
+    """Assert the tables are equal; name every cell that differs when they are not."""
+    cells = [(k, name, mine, theirs) for k, (a, b) in enumerate(zip(serial, got))
+             for name, mine, theirs in zip(NAMES, a, b) if mine != theirs]
+    assert len(got) == len(serial) and not cells, cells[:20]
+
+
 def _raw_keys(out: Path) -> list[str]:
     return [line.split(',', 1)[0] for line in (out / TABLE).read_text().splitlines()[1:]]
 
@@ -161,9 +168,10 @@ def test_two_workers_give_the_serial_table_bit_for_bit(cluster, serial, tmp_path
     cluster.keep(2)
     out = tmp_path / 'study'
     assert _finish(_study(out, '--scheduler', cluster.address), out) == 0
-    assert _rows(out) == serial
-    pids = {run['pid'] for run in _runs(out)}
-    assert len(pids) == 2  # both workers ran trials
+    _same(_rows(out), serial)
+    domains = {run['pid']: run['domain'] for run in _runs(out)}
+    assert len(domains) == 2  # both workers ran trials, each on a ROS domain of its own
+    assert len(set(domains.values())) == 2 and -1 not in domains.values()
     assert sorted(_raw_keys(out)) == sorted(set(_raw_keys(out)))
 
 
@@ -182,7 +190,7 @@ def test_a_worker_killed_mid_study_still_completes_it_with_every_trial_once(
     finally:
         _stop(proc)
     assert len(_raw_keys(out)) == TRIALS == len(set(_raw_keys(out)))
-    assert _rows(out) == serial
+    _same(_rows(out), serial)
     assert sum(bool(run['counted']) for run in _runs(out)) == TRIALS
 
 
@@ -206,7 +214,7 @@ def test_an_interrupted_study_resumes_and_runs_only_what_is_missing(cluster, ser
         {r[0].strip("'") for r in serial} - before)
     assert all(run['key'] not in before for run in runs)  # nothing done before ran again
     assert len(_raw_keys(out)) == TRIALS == len(set(_raw_keys(out)))
-    assert _rows(out) == serial
+    _same(_rows(out), serial)
 
 
 def test_a_failing_trial_records_its_error_and_the_study_goes_on_with_bags(tmp_path):

@@ -15,6 +15,7 @@ A worker lost mid-trial: the scheduler runs its task again on another worker (up
 
 from __future__ import annotations
 
+import atexit
 from collections.abc import Sequence
 from concurrent.futures import CancelledError
 import contextlib
@@ -35,28 +36,26 @@ class WorkerDomain(WorkerPlugin):
     The worker process holds one ROS domain (``graph.isolated_domain``) for its life.
 
     No other process on the host takes it meanwhile (lock files); discovery stays on the host
-    (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, also what ``live.ros_context`` sets).
+    (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, also what ``live.ros_context`` sets). Taken at
+    the first set-up and released when the process exits, not at the plugin's teardown: a
+    second study's client registers the plugin again while the first's last trial may still
+    run on its domain.
     """
 
     name = 'exosuit-study-domain'
 
-    def __init__(self) -> None:
-        self._stack: contextlib.ExitStack | None = None
-
     def setup(self, worker: object) -> None:
+        if study_engine.worker_domain:
+            return
         from exosuit_control.trials.graph import isolated_domain
 
-        self._stack = contextlib.ExitStack()
-        domain = self._stack.enter_context(isolated_domain())
+        stack = contextlib.ExitStack()
+        domain = stack.enter_context(isolated_domain())
+        atexit.register(stack.close)
         study_engine.worker_domain[:] = [domain]
         os.environ['ROS_DOMAIN_ID'] = str(domain)
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         os.environ.pop('ROS_LOCALHOST_ONLY', None)
-
-    def teardown(self, worker: object) -> None:
-        study_engine.worker_domain[:] = []
-        if self._stack is not None:
-            self._stack.close()
 
 
 def _dashboard() -> str | None:

@@ -44,17 +44,22 @@ COLUMNS: tuple[tuple[str, type], ...] = (
     ('rms_tracking_error_rad', float), ('max_tracking_error_rad', float),
     ('sigma_true', float), ('sigma_hat_final', float), ('sigma_error_final', float),
     ('sigma_error_at_1s', float), ('sigma_convergence_time_s', float),
-    ('metabolic_energy_j', float), ('missed_commands', int), ('stale_commands', int),
-    ('refused_samples', int), ('unestimated_samples', int), ('peak_velocity_rad_s', float),
+    ('metabolic_energy_j', float), ('missed_commands', int), ('refused_samples', int),
+    ('unestimated_samples', int), ('peak_velocity_rad_s', float),
     ('bag', str),
 )
-"""The table's columns and their types: what a trial is and what it measured (no wall time)."""
+"""
+The table's columns and their types: what a trial is and what it measured.
+
+Nothing that depends on the wall clock: the plant's ``stale_commands`` and ``resends`` (a
+command or request that came late, twice, with no effect on the trial) go to ``runs.jsonl``.
+"""
 NAMES = tuple(name for name, _ in COLUMNS)
 TYPES = dict(COLUMNS)
 FIGURES = ('rms_human_torque_nm', 'peak_human_torque_nm', 'rms_tracking_error_rad',
            'max_tracking_error_rad', 'sigma_true', 'sigma_hat_final', 'sigma_error_final',
            'sigma_error_at_1s', 'sigma_convergence_time_s', 'metabolic_energy_j',
-           'missed_commands', 'stale_commands', 'refused_samples', 'unestimated_samples',
+           'missed_commands', 'refused_samples', 'unestimated_samples',
            'peak_velocity_rad_s')
 """The columns a trial measures (NaN or -1 in a failed trial's row)."""
 TABLE = 'table.csv'
@@ -102,15 +107,19 @@ def _quiet_nodes() -> None:
         rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
 
 
-def _run(trial: StudyTrial, bag: str | None) -> dict[str, Any]:
+RUN_COUNTS = ('stale_commands', 'resends')
+"""The summary's counts that depend on the wall clock: run facts, not results."""
+
+
+def _run(trial: StudyTrial, bag: str | None) -> tuple[dict[str, Any], dict[str, Any]]:
     from exosuit_control.trials.live import record_trial
 
     result = record_trial(trial.config, bag, domain=worker_domain[0] if worker_domain else None,
                           announce=lambda _text: None)
     s = result.summary
-    return {**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
-            'status': 'ok', **{name: getattr(s, name) for name in FIGURES},
-            'bag': bag or ''}
+    return ({**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
+             'status': 'ok', **{name: getattr(s, name) for name in FIGURES}, 'bag': bag or ''},
+            {name: getattr(s, name) for name in RUN_COUNTS})
 
 
 def run_row(trial: StudyTrial) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -124,8 +133,9 @@ def run_row(trial: StudyTrial) -> tuple[dict[str, Any], dict[str, Any]]:
     _quiet_nodes()
     began = time.perf_counter()
     bag = trial.bag if trial.bag and not trial.record_failed else None
+    counts: dict[str, Any] = {}
     try:
-        row = _run(trial, bag)
+        row, counts = _run(trial, bag)
     except Exception as exc:  # noqa: BLE001 - any failure is the trial's, recorded in its row
         row = failed_row(trial, f'{type(exc).__name__}: {exc}'.strip())
         if trial.bag and trial.record_failed:
@@ -134,7 +144,8 @@ def run_row(trial: StudyTrial) -> tuple[dict[str, Any], dict[str, Any]]:
             row['bag'] = trial.bag if Path(trial.bag).exists() else ''
     facts = {'key': trial.key, 'index': trial.index, 'status': row['status'],
              'host': socket.gethostname(), 'pid': os.getpid(),
-             'wall_s': time.perf_counter() - began}
+             'domain': worker_domain[0] if worker_domain else -1,
+             'wall_s': time.perf_counter() - began, **counts}
     return row, facts
 
 
