@@ -38,7 +38,7 @@ SUMMARY_FIGURES = {
     'rms_human_torque_nm': 'RMS τ_h (N·m)',
     'metabolic_energy_j': 'metabolic energy (J)',
     'metabolic_reduction_pct': 'metabolic reduction (%)',
-    'sigma_error_final': 'final |σ̂ − σ|/σ',
+    'sigma_error_final': 'final σ̂ error, (σ̂ − σ)/σ in magnitude',
 }
 
 
