@@ -67,7 +67,8 @@ def serial(spec: StudySpec) -> dict[str, float]:
         record_trial(trial.config, announce=lambda _t: None)
         walls.append(time.perf_counter() - start)
     wall = time.perf_counter() - began
-    return {'wall_s': wall, 'mean_trial_s': statistics.fmean(walls)}
+    return {'wall_s': wall, 'mean_trial_s': statistics.fmean(walls),
+            'median_trial_s': statistics.median(walls)}
 
 
 def study(spec: StudySpec, workers: int, out: Path) -> dict[str, Any]:
@@ -100,6 +101,7 @@ def study(spec: StudySpec, workers: int, out: Path) -> dict[str, Any]:
         raise SystemExit(f'exosuit-study failed: see {out.parent / (out.name + ".log")}')
     runs = [json.loads(line) for line in (out / 'runs.jsonl').read_text().splitlines()]
     return {'wall_s': wall, 'mean_trial_s': statistics.fmean(r['wall_s'] for r in runs),
+            'median_trial_s': statistics.median(r['wall_s'] for r in runs),
             'trials': len(runs), 'failed': sum(r['status'] != 'ok' for r in runs),
             'memory': memory}
 
