@@ -175,13 +175,20 @@ PROBE_TIME = 0.3
 first, so on one host an existing node is seen well within it."""
 
 
+GHOST_TIME = 8.0
+"""s a node of a process that just ended may still be in discovery data: the suit's DDS lease
+(5 s, ``ros/fastdds_profile.xml``) and its announcement period, with a margin."""
+
+
 def probe_domain(domain: int, check: Callable[[Any], str | None] | None = None,
-                 wait: float = PROBE_TIME) -> str | None:
+                 wait: float = PROBE_TIME, patience: float = 0.0) -> str | None:
     """
     Listen to ``domain`` for ``wait`` seconds; return why it is not free, or None.
 
     ``check(node)`` says why from the ROS graph the probe's node sees (default: any node on it
-    but hidden ones: ``ros.domain.visible_nodes``).
+    but hidden ones: ``ros.domain.visible_nodes``). With ``patience``, a reason seen is waited
+    out for that long more (the nodes of a trial that just ended on this domain, killed or slow
+    to say goodbye, leave with their lease): only one that stays is returned.
     """
     from exosuit_control.ros.domain import visible_nodes
     import rclpy
@@ -198,13 +205,16 @@ def probe_domain(domain: int, check: Callable[[Any], str | None] | None = None,
         try:
             # To the end of the window even once a reason is seen: the graph may name a node
             # a moment after its endpoints appeared (_NODE_NAME_UNKNOWN_ until then).
-            end = time.monotonic() + wait
-            reason = None
-            while time.monotonic() < end:
+            start = time.monotonic()
+            while True:
                 with interrupts.deferred():
                     executor.spin_once(timeout_sec=0.02)
-                reason = (check or any_node)(node) or reason
-            return reason
+                reason = (check or any_node)(node)
+                elapsed = time.monotonic() - start
+                # Listened long enough to have heard of what is there: free as soon as nothing
+                # is (a ghost gone), not free once something stayed through the patience.
+                if elapsed >= wait and (reason is None or elapsed >= wait + patience):
+                    return reason
         finally:
             executor.shutdown()
             node.destroy_node()

@@ -32,6 +32,7 @@ from exosuit_control.trials.config import (
 )
 from exosuit_control.trials.deployment import IN_PROCESS, NODES, parse_deployment
 from exosuit_control.trials.graph import (
+    GHOST_TIME,
     isolated_domain,
     NodeGraph,
     parameter_args,
@@ -141,8 +142,11 @@ class LiveTrial:
             if self.domain is not None:  # given (ROS_DOMAIN_ID): no other graph on it
                 from exosuit_control.ros.domain import foreign_graph
 
+                # Waited out for a while: on a domain given to every trial of a sweep, the last
+                # trial's nodes may still be in discovery data a moment after they ended.
                 reason = probe_domain(self.domain, lambda node: foreign_graph(
-                    node, self.config.namespace, self.node_names, WATCHED_TOPICS, own=0))
+                    node, self.config.namespace, self.node_names, WATCHED_TOPICS, own=0),
+                    patience=GHOST_TIME)
                 if reason is not None:
                     raise DomainBusy(f'{reason} (ROS domain {self.domain}): choose another '
                                      'ROS_DOMAIN_ID, or leave it unset for a free one')
