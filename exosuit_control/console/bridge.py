@@ -39,6 +39,7 @@ from exosuit_control.ros.nodes.observer import TrialObserver
 from exosuit_control.ros.requests import answered_any, Resends
 from exosuit_control.trials.recording import STREAMS
 from exosuit_sim.arm import ArmParams
+from exosuit_sim.energy import ENERGY_NAMES
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import ParameterEvent
@@ -84,13 +85,19 @@ class Latest:
         self._events[0] += 1
 
 
-def energy_and_power(msg: Any) -> tuple[int, tuple[float, float]]:
-    """/metabolic/energy: (stamp, (total energy J, total power W))."""
+EnergyValue = tuple[float, float, dict[str, tuple[float, float]]]
+"""Total energy (J), total power (W), and each term's (energy, power) by its name."""
+
+
+def energy_and_power(msg: Any) -> tuple[int, EnergyValue]:
+    """/metabolic/energy: (stamp, (total energy J, total power W, {term: (energy, power)}))."""
     names = list(msg.name)
     if 'total' not in names or len(msg.position) != len(names) or len(msg.velocity) != len(names):
         raise MalformedMessage('metabolic energy without a total', stamp_to_ns(msg.header.stamp))
     i = names.index('total')
-    return stamp_to_ns(msg.header.stamp), (float(msg.position[i]), float(msg.velocity[i]))
+    terms = {name: (float(e), float(p)) for name, e, p in zip(names, msg.position, msg.velocity)
+             if name in ENERGY_NAMES}
+    return stamp_to_ns(msg.header.stamp), (float(msg.position[i]), float(msg.velocity[i]), terms)
 
 
 _CONSOLE_PARSERS: dict[str, Callable[[Any], tuple[int, Any]]] = {
@@ -246,6 +253,9 @@ class Bridge:
         self.spins = 0
         self.watched_until = 0.0
         """Until when (monotonic s) the web side wants a snapshot after every wake-up."""
+        self.on_spin: Callable[[], None] | None = None
+        """Called in this thread after each wake-up's samples were taken (the Foxglove
+        endpoint's ``publish``)."""
         self.latest: tuple[float, dict[str, Any]] | None = None
         """(when, snapshot): the newest snapshot, made in this thread; the web side only reads
         the reference, so a page never waits for the ROS thread."""
@@ -278,6 +288,8 @@ class Bridge:
                     if time.monotonic() - began > self.period:
                         break
                 self._look_at_graph(began)
+                if self.on_spin is not None:
+                    self.on_spin()
                 if began < self.watched_until:
                     self.latest = (time.monotonic(), self.snapshot())
             except Exception as exc:  # keep watching whatever a callback did

@@ -10,6 +10,8 @@ the graph's signals live and shows every node's safety state; anyone who can rea
 watch. Steering it needs the secret printed on the terminal at start (``?token=...`` in the
 URL, like Jupyter's), a request from the console's own origin, and goes through the nodes'
 own parameter and lifecycle services, whose answers (and refusal reasons) the page shows.
+With ``foxglove:=true`` it also serves the trial on a read-only Foxglove WebSocket endpoint
+(``console.foxglove_endpoint``; ``host``, ``foxglove_port``).
 
 The web side is aiohttp on an asyncio loop in the main thread; the ROS side
 (``console.bridge``) spins in a thread of its own. Neither ever waits for the other inside a
@@ -23,6 +25,7 @@ import asyncio
 from collections import OrderedDict
 from collections.abc import Awaitable, Callable, Sequence
 import contextlib
+import functools
 import hmac
 import importlib.resources
 import json
@@ -65,6 +68,10 @@ PARAMETERS = (
     Param('url_file', '', 'Once serving, write the page URL with its token into this file '
           '(readable by this user only), for the tools that start a console; empty: do not'),
     Param('bag_dir', '.', 'Directory the bags recorded from the page go in'),
+    Param('foxglove', False, 'Also serve the live trial on a read-only Foxglove WebSocket '
+          'endpoint (foxglove-sdk) on host, foxglove_port (docs/console.md)'),
+    Param('foxglove_port', 8765, 'TCP port of the Foxglove endpoint; 0 picks a free one '
+          '(logged)', '', 0, 65535),
 )
 
 
@@ -157,6 +164,8 @@ class ConsoleServer:
         """Sockets that had a whole snapshot: they are sent what changed since."""
         self.recorder = Recorder()
         self.frames = 0
+        self.foxglove_url: str | None = None
+        """The Foxglove endpoint's URL when it serves (``foxglove``), shown in snapshots."""
         self.app = web.Application(client_max_size=64 * 1024,
                                    middlewares=[self._host_check])
         r = self.app.router
@@ -353,6 +362,7 @@ class ConsoleServer:
                                  await asyncio.wrap_future(self.bridge.submit(
                                      self.bridge.snapshot)))
         state['console'] = self.console_id
+        state['foxglove'] = self.foxglove_url
         state['recording'] = {'running': self.recorder.running,
                               'path': None if self.recorder.path is None
                               else str(self.recorder.path)}
@@ -541,11 +551,13 @@ def console_token() -> str:
     return secrets.token_urlsafe(24)
 
 
-async def serve(node: ConsoleNode, bridge: Bridge, params: ParameterSet, token: str) -> None:
+async def serve(node: ConsoleNode, bridge: Bridge, params: ParameterSet, token: str,
+                foxglove_url: str | None = None) -> None:
     logger = node.get_logger()
     server = ConsoleServer(bridge, token, params['host'], params['port'],
                            params['update_rate'], Path(params['bag_dir']),
                            log=logger.info, warn=logger.warning)
+    server.foxglove_url = foxglove_url
     url = await server.start()
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
@@ -556,7 +568,8 @@ async def serve(node: ConsoleNode, bridge: Bridge, params: ParameterSet, token: 
     print(f'exosuit_console: watching the graph in {where}\n'
           f'  read-only:  {url}\n'
           f'  to steer:   {url}?token={token}\n'
-          f'  (POST /api/stop and /api/release with "Authorization: Bearer {token}")',
+          f'  (POST /api/stop and /api/release with "Authorization: Bearer {token}")'
+          + (f'\n  Foxglove:   {foxglove_url}  (read-only)' if foxglove_url else ''),
           flush=True)
     if params['host'] not in ('127.0.0.1', 'localhost', '::1'):
         logger.warning(f'serving beyond this machine on {params["host"]}: anyone who reaches '
@@ -590,14 +603,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     options = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
     apply_process_options(options)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = bridge = None
+    node = bridge = endpoint = None
     try:
         node = ConsoleNode()
         params = ParameterSet(node, PARAMETERS)
         token = console_token()
         bridge = Bridge(node.context, node, params['spin_rate'])
+        if params['foxglove']:
+            from exosuit_control.console.foxglove_endpoint import FoxgloveEndpoint
+
+            endpoint = FoxgloveEndpoint(params['host'], params['foxglove_port'])
+            bridge.on_spin = functools.partial(endpoint.publish, node.latest)
+            node.get_logger().info(f'Foxglove endpoint on {endpoint.url}')
         bridge.start()
-        asyncio.run(serve(node, bridge, params, token))
+        asyncio.run(serve(node, bridge, params, token,
+                          None if endpoint is None else endpoint.url))
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
@@ -609,6 +629,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if bridge is not None:
             bridge.stop()
+        if endpoint is not None:
+            endpoint.stop()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

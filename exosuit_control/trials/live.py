@@ -106,6 +106,8 @@ class LiveTrial:
         """With it, an operator console (``exosuit_console``) starts beside the graph with
         these parameters (``port`` etc.); ``console_url`` is then its URL with the token."""
         self.console_url: str | None = None
+        self.foxglove_url: str | None = None
+        """The console's Foxglove endpoint (``ws://...``) when its ``foxglove`` is true."""
         self.domain = domain
         """The ROS domain to run on; None: a free one (``graph.isolated_domain``)."""
         self.bag_path = Path(bag) if bag is not None else None
@@ -219,6 +221,12 @@ class LiveTrial:
                                  f'{proc.log_tail()}')
             time.sleep(0.05)
         self.console_url = url_file.read_text().strip()
+        if (self.console or {}).get('foxglove'):
+            import urllib.request
+
+            base = self.console_url.split('?')[0]
+            with urllib.request.urlopen(f'{base}api/state', timeout=30) as answer:
+                self.foxglove_url = json.loads(answer.read()).get('foxglove')
 
     def _destroy_nodes(self) -> None:
         for node in self.nodes:
@@ -408,6 +416,9 @@ def record_trial(config: TrialConfig, bag: Path | str | None = None,
         if trial.console_url is not None:
             announce(f'console: {trial.console_url}  (the token in it steers the suit; '
                      'the page without it is read-only)')
+        if trial.foxglove_url is not None:
+            announce(f'Foxglove: {trial.foxglove_url}  (read-only; open it in Foxglove as a '
+                     '"Foxglove WebSocket" connection)')
         trial.start()
         trial.wait_finished()
         if bag is not None:

@@ -39,7 +39,12 @@ from exosuit_control.trials.cli import (
     TRIAL_OPTIONS,
     write_json,
 )
-from exosuit_control.trials.config import node_parameters, TIMINGS, TrialConfig
+from exosuit_control.trials.config import (
+    node_parameters,
+    ParameterValue,
+    TIMINGS,
+    TrialConfig,
+)
 from exosuit_control.trials.live import compare, REALTIME_BAGS, run_trial
 from exosuit_control.trials.summary import Comparison, TrialSummary
 from exosuit_sim.reference import REFERENCE_KINDS
@@ -97,6 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
                         'beside the trial and print its URL with the token')
     parser.add_argument('--console-port', type=int, default=8080, metavar='PORT',
                         help='its port on 127.0.0.1; 0 picks a free one (default: %(default)s)')
+    parser.add_argument('--foxglove', action='store_true',
+                        help='with --console: the console also serves the trial on a read-only '
+                        'Foxglove WebSocket endpoint, ws://127.0.0.1:8765 (docs/console.md)')
     return parser
 
 
@@ -138,7 +146,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 0 <= args.console_port <= 65535:
         parser.error(f'argument --console-port: must be within [0, 65535], got '
                      f'{args.console_port}')
-    console = {'port': args.console_port} if args.console else None
+    if args.foxglove and not args.console:
+        parser.error('argument --foxglove: the console serves it: add --console')
+    console: dict[str, ParameterValue] | None = (
+        {'port': args.console_port, **({'foxglove': True} if args.foxglove else {})}
+        if args.console else None)
     interrupts.install()
 
     def work() -> TrialSummary | Comparison:
