@@ -88,8 +88,16 @@ def phase_figures(first: dict[str, str], last: dict[str, str], wall: float) -> d
 
 
 # -- the attackers (run as processes of their own) ---------------------------------------------
+INSTRUMENT_FIFO = os.environ.get('EXOSUIT_OVERLOAD_INSTRUMENT_FIFO', '1') != '0'
+"""Whether the attackers run at SCHED_FIFO 5 (set by ``measure``: only beside nodes that run at
+SCHED_FIFO; a flooder at real-time priority beside normal ones would starve them, and the
+machine's other work)."""
+
+
 def instrument_priority() -> str:
     """SCHED_FIFO 5 for an attacker: above normal processes, below the nodes' default 10."""
+    if not INSTRUMENT_FIFO:
+        return 'normal priority (the nodes run without SCHED_FIFO)'
     try:
         from exosuit_control.ros import realtime
     except ImportError:  # a version of the package from before it (the 'before' figures)
@@ -365,6 +373,7 @@ def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
             phase('baseline')
             out = Path(tmp) / 'attack.json'
             if attack != 'none':
+                graph.env['EXOSUIT_OVERLOAD_INSTRUMENT_FIFO'] = '1' if instrument else '0'
                 attacker = graph.start_command('attacker', [
                     sys.executable, __file__, '--attacker', attack, '--seconds',
                     str(seconds + 1.0), '--out', str(out)])
