@@ -37,4 +37,6 @@
       forearm_length: 0.28
       com_distance: 0.1815
       wrist_distance: 0.04
+    auth:
+      key_file: ""
     autostart: true

@@ -57,7 +57,8 @@
       max_torque: 2.0
       max_torque_rate: 1000.0
       source_hold: 0.2
-      command_node: "cable_transmission"
+    auth:
+      key_file: ""
     sensors:
       preset: "ideal"
       seed: 0

@@ -21,4 +21,6 @@
     gear_ratio: 25.0
     friction: 0.07
     sheath_curvature: 3.141592653589793
+    auth:
+      key_file: ""
     autostart: true

@@ -9,9 +9,11 @@ import json
 import os
 from pathlib import Path
 import sys
+import tempfile
 import time
 from typing import Any
 
+from exosuit_control.control.pairing import KEY_ENV
 from exosuit_control.trials.graph import isolated_domain, PACKAGE
 from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
 import pytest
@@ -90,8 +92,11 @@ def ament_prefix_path(current: str | None, prefix: str = sys.prefix) -> str | No
 @pytest.fixture(scope='session', autouse=True)
 def ros_domain() -> Iterator[int]:
     """Return a ROS_DOMAIN_ID no other process using ``trials.graph`` holds, for this session."""
-    with isolated_domain() as domain, pytest.MonkeyPatch.context() as mp:
+    with isolated_domain() as domain, pytest.MonkeyPatch.context() as mp, \
+            tempfile.TemporaryDirectory(prefix='exosuit-key-') as keys:
         mp.setenv('ROS_DOMAIN_ID', str(domain))
+        # The deployment key of the nodes a test builds itself (a NodeGraph makes its own).
+        mp.setenv(KEY_ENV, str(Path(keys, 'deployment.key')))
         mp.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         mp.delenv('ROS_LOCALHOST_ONLY', raising=False)
         prefixes = ament_prefix_path(os.environ.get('AMENT_PREFIX_PATH'))

@@ -31,6 +31,7 @@ from exosuit_sim.cable import CableParams, gain, motor_velocity
 from exosuit_sim.energy import ENERGY_NAMES
 from exosuit_sim.human import HumanParams
 from geometry_msgs.msg import AccelStamped, WrenchStamped
+from keyed import paired, prove
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import pytest
@@ -63,9 +64,11 @@ class Probe(Node):
         if commands:  # a node under test may rightly treat these as rival publishers
             self.assist = self.create_publisher(WrenchStamped, '/assist_torque_cmd',
                                                 qos.COMMAND)
+            prove(self, self.assist)  # it plays the controller: it holds the key
             if motor:
                 self.motor = self.create_publisher(WrenchStamped, '/motor_torque_cmd',
                                                    qos.COMMAND)
+                prove(self, self.motor)  # and the transmission
         self.received: dict[str, list] = {}
         for topic, kind, profile in (
                 ('/assist_torque_cmd', WrenchStamped, qos.COMMAND),
@@ -107,6 +110,7 @@ def connect(executor, probe, node, topics):
                         ('true_joint', '/ground_truth/joint_states'),
                         ('true_human', '/ground_truth/human_torque'),
                         ('motor', '/motor_torque_cmd')) if t in topics), what='matching')
+    spin_until(executor, lambda: paired(node), what='pairing')
 
 
 # -- agc_controller -----------------------------------------------------------------------------
@@ -405,12 +409,11 @@ def test_cable_zeroes_a_sample_left_unanswered_by_a_silent_plant(context, execut
 
 # -- arm_plant ----------------------------------------------------------------------------------
 # The probe plays the cable node, so the plant's motor side follows it.
-AS_CABLE = Parameter('motor.command_node', value='probe')
 
 
 def test_plant_lockstep_waits_for_each_command(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[
-        Parameter('duration', value=0.005), Parameter('payload_mass', value=3.0), AS_CABLE])
+        Parameter('duration', value=0.005), Parameter('payload_mass', value=3.0)])
     probe = Probe(context)
     executor.add_node(node)
     executor.add_node(probe)
@@ -433,7 +436,7 @@ def test_plant_lockstep_waits_for_each_command(context, executor):
 
 def test_plant_counts_a_missing_command_and_steps_with_zero_torque(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[
-        Parameter('duration', value=0.002), Parameter('command_timeout', value=0.05), AS_CABLE])
+        Parameter('duration', value=0.002), Parameter('command_timeout', value=0.05)])
     probe = Probe(context)  # the cable, which never answers
     executor.add_node(node)
     executor.add_node(probe)
@@ -453,7 +456,7 @@ def test_plant_finish_ends_a_running_trial_and_never_restarts_it(context, execut
     """
     node = ArmPlantNode(context=context, parameter_overrides=[
         Parameter('autostart', value=False), Parameter('command_timeout', value=60.0),
-        AS_CABLE])  # no command is missed however slow the machine: the steps are the test's
+        ])  # no command is missed however slow the machine: the steps are the test's
     probe = Probe(context)
     reports: list[DiagnosticStatus] = []
     probe.create_subscription(DiagnosticArray, '/diagnostics', lambda msg: reports.extend(
@@ -521,7 +524,7 @@ def test_plant_refuses_to_start_with_finish_true(context):
 def test_plant_realtime_never_reuses_an_old_command(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[
         Parameter('timing', value='realtime'), Parameter('rate_hz', value=200.0),
-        Parameter('duration', value=0.05), AS_CABLE])
+        Parameter('duration', value=0.05)])
     probe = Probe(context)
     executor.add_node(node)
     executor.add_node(probe)
@@ -774,8 +777,7 @@ def test_realtime_watchdog_zeroes_a_silent_input_and_says_why(context, executor)
 
 
 def test_plant_refuses_rival_motor_commands(context, executor):
-    node = ArmPlantNode(context=context, parameter_overrides=[Parameter('duration', value=0.01),
-                                                              AS_CABLE])
+    node = ArmPlantNode(context=context, parameter_overrides=[Parameter('duration', value=0.01)])
     probe, rival = Probe(context), Node('rival', context=context)
     for n in (node, probe, rival):
         executor.add_node(n)

@@ -22,6 +22,7 @@ from exosuit_sim.arm import ArmParams
 from exosuit_sim.plant import PlantModel
 from exosuit_sim.sensors import sensor_params, Sensors
 from geometry_msgs.msg import WrenchStamped
+from keyed import prove
 import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -38,6 +39,7 @@ class ZeroCable(Node):
     def __init__(self, context):
         super().__init__('probe', context=context)
         self.motor = self.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
+        prove(self, self.motor)  # it plays the transmission: it holds the key
         self.received: dict[str, dict[int, object]] = {t: {} for t in TOPICS}
         for topic in TOPICS:
             kind = JointState if topic.endswith('joint_states') else WrenchStamped
@@ -58,7 +60,7 @@ def test_measurements_on_the_control_topics_truth_on_ground_truth(context, execu
     steps = 200
     node = ArmPlantNode(context=context, parameter_overrides=[
         Parameter('duration', value=steps * 1e-3), Parameter('payload_mass', value=3.0),
-        Parameter('min_subscribers', value=2), Parameter('motor.command_node', value='probe'),
+        Parameter('min_subscribers', value=2),
         Parameter('sensors.preset', value='realistic'), Parameter('sensors.seed', value=5),
         Parameter('sensors.acceleration.mode', value='none'),
         Parameter('sensors.human_torque.delay', value=0.01)])
@@ -122,7 +124,7 @@ def test_an_injected_fault_acts_on_the_measurement_never_on_the_truth(context, e
     steps = 60
     node = ArmPlantNode(context=context, parameter_overrides=[
         Parameter('duration', value=steps * 1e-3), Parameter('min_subscribers', value=2),
-        Parameter('motor.command_node', value='probe'), Parameter('fault.stream', value='human'),
+        Parameter('fault.stream', value='human'),
         Parameter('fault.kind', value='not_finite'), Parameter('fault.start', value=0.02),
         Parameter('fault.duration', value=0.01)])
     probe = ZeroCable(context)

@@ -59,6 +59,8 @@ class JointReading(Protocol):
 Source = tuple[int, int]
 """(publishers matched now, matches ever) of the subscription a message came from."""
 SOLE = (1, 1)
+UNTRUSTED_ASSIST = Fault('untrusted_publisher', 'assist torque commands from a publisher that '
+                         'has not proved the deployment key')
 """The source of a stream with one publisher that never changed (offline, tests)."""
 
 
@@ -518,7 +520,12 @@ class CableSupervisor(_Supervisor):
         return NEW
 
     def on_assist(self, stamp: int, assist: float, wall: float, clock_ns: int = 0,
-                  source: Source = SOLE) -> Command | None:
+                  source: Source = SOLE, trusted: bool = True) -> Command | None:
+        """
+        Take a requested assist torque; ``trusted``: its publisher proved the deployment key.
+
+        An untrusted one is refused like a rival publisher's (``control.pairing``).
+        """
         verdict = self._command_stamp(stamp, clock_ns, wall)
         joint = self.streams['joint'].stamps.newest
         if self._lockstep and verdict != STALE_STAMP and joint is not None:
@@ -533,6 +540,8 @@ class CableSupervisor(_Supervisor):
         if verdict == REJECTED or verdict == STALE_STAMP:
             return None
         fault = self.streams['assist'].source.check(*source)
+        if fault is None and not trusted:
+            fault = UNTRUSTED_ASSIST
         if fault is not None:
             return self._reject('extra_publishers', fault, stamp, wall)
         if assist < 0.0:

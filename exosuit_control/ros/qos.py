@@ -31,6 +31,8 @@ Named QoS profiles for every topic of the graph, in one place.
   sample only, volatile. The writers never wait for it or resend to it, and a console that reads
   20 times a second takes the newest sample and nothing else: DDS decimates, the loop never
   notices (a reliable writer serves a best-effort reader without acknowledgements).
+* ``PAIRING``: the command hops' challenges and proofs (``ros.pairing``): reliable, volatile,
+  a few deep (a proof is for a nonce asked just now; a lost one is asked again).
 * ``CLOCK``: /clock, reliable, ``RECORD_DEPTH`` deep for the same reason; it also matches
   rclpy's own best-effort /clock subscription that ``use_sim_time`` creates.
 
@@ -64,3 +66,5 @@ CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH,
 CONSOLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.BEST_EFFORT,
                      durability=DurabilityPolicy.VOLATILE)
+PAIRING = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8,
+                     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

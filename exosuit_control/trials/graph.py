@@ -11,7 +11,9 @@ Used by ``exosuit-trial`` and by the tests; no ``launch`` needed.
   Fast DDS multicasts discovery out of every network interface.
 * ``executable()`` finds a node the way ``ros2 run`` does: ``<prefix>/lib/exosuit_control/<exe>``
   for the prefix that holds ``share/ament_index/resource_index/packages/exosuit_control``.
-* ``NodeGraph`` starts processes in their own process groups, tied to this process with
+* ``NodeGraph`` makes the graph its own deployment key (``key_file``, in its work directory,
+  mode 0600) and names it to every process it starts (``$EXOSUIT_KEY_FILE``). It starts
+  processes in their own process groups, tied to this process with
   ``PR_SET_PDEATHSIG`` (they die with it even if it is SIGKILLed: ``orphan_guard`` asks for it
   and then execs the node), and on exit stops each with SIGINT, then SIGTERM, then SIGKILL.
 """
@@ -32,6 +34,7 @@ import tempfile
 import time
 from typing import Any, IO, TYPE_CHECKING
 
+from exosuit_control.control.pairing import create_key, KEY_ENV
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.dds import PROFILE_VARIABLES, use_suit_profile
 
@@ -297,6 +300,23 @@ def parameter_args(name: str, parameters: Mapping[str, Any] | None, workdir: Pat
     return args
 
 
+KEYED_NODES = ('arm_plant', 'agc_controller', 'cable_transmission')
+"""The nodes on the command hops, which declare ``auth.key_file`` (``ros.pairing``)."""
+
+
+def keyed(name: str, parameters: Mapping[str, Any] | None,
+          key_file: Path) -> Mapping[str, Any] | None:
+    """
+    Return ``parameters`` of node ``name`` with ``auth.key_file`` set to ``key_file``.
+
+    If the node has that parameter: for nodes built in this process (which
+    ``$EXOSUIT_KEY_FILE`` in a child's environment does not reach).
+    """
+    if name not in KEYED_NODES:
+        return parameters
+    return {**(parameters or {}), 'auth.key_file': str(key_file)}
+
+
 _ORPHAN_GUARD = Path(__file__).resolve().with_name('orphan_guard.py')
 
 
@@ -349,6 +369,11 @@ class NodeGraph:
         self._tmp = None if workdir else tempfile.TemporaryDirectory(prefix='exosuit-graph-')
         self.workdir = workdir or Path(self._tmp.name)  # type: ignore[union-attr]
         self.workdir.mkdir(parents=True, exist_ok=True)
+        self.key_file = self.workdir / 'deployment.key'
+        """This graph's own deployment key (``control.pairing``), made for it, 0600; every
+        process it starts finds it through ``$EXOSUIT_KEY_FILE``."""
+        create_key(self.key_file)
+        self.env[KEY_ENV] = str(self.key_file)
         self.extra_args = list(extra_args)
         self.processes: list[NodeProcess] = []
         self.failure_logs: dict[str, str] = {}

@@ -33,6 +33,7 @@ from exosuit_control.trials.config import (
 from exosuit_control.trials.deployment import IN_PROCESS, NODES, parse_deployment
 from exosuit_control.trials.graph import (
     isolated_domain,
+    keyed,
     NodeGraph,
     parameter_args,
     probe_domain,
@@ -169,7 +170,8 @@ class LiveTrial:
                 # The same parameter files a node process would get.
                 self.nodes += make_nodes([name], context=self.context, cli_args=[
                     '--ros-args', *(['-r', f'__ns:={ns}'] if ns else []),
-                    *parameter_args(name, parameters[name], self.graph.workdir)])
+                    *parameter_args(name, keyed(name, parameters[name], self.graph.key_file),
+                                    self.graph.workdir)])
             self.observer = TrialObserver(context=self.context, namespace=ns)
             # Destroyed with the trial: a node left to the garbage collector keeps its DDS
             # participant, and the next trial on this domain would see it (a ghost observer).

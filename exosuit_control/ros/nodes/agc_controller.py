@@ -43,6 +43,7 @@ from exosuit_control.ros.conversions import (
 )
 from exosuit_control.ros.nodes.common import AUTOSTART, diagnostics, ManagedNode, Matches
 from exosuit_control.ros.nodes.runner import run
+from exosuit_control.ros.pairing import CommandProver, KEY_PARAMETER, node_key
 from exosuit_control.ros.params import Param, ParameterSet, Value
 from exosuit_sim.arm import ArmParams
 from geometry_msgs.msg import AccelStamped, WrenchStamped
@@ -138,6 +139,7 @@ PARAMETERS = (
     Param('gc.forearm_length', ArmParams.forearm_length, 'l_e GC is told about', 'm', 0.05, 1.0),
     Param('gc.com_distance', ArmParams.com_distance, 'l_c GC is told about', 'm', 0.01, 1.0),
     Param('gc.wrist_distance', ArmParams.wrist_distance, 'l_w GC is told about', 'm', 0.0, 0.5),
+    KEY_PARAMETER,
     AUTOSTART,
 )
 
@@ -235,6 +237,10 @@ class AgcControllerNode(ManagedNode):
     sample for ``watchdog_timeout`` trips it too, and a timer then sends zero every
     ``watchdog_timeout / 4`` (``recovery_hold`` seconds to re-arm).
 
+    Pairing: it answers the transmission's challenges on ``/assist_torque_cmd/challenge`` with
+    proofs on ``/assist_torque_cmd/proof`` (std_msgs/String) for its own writer, with the
+    deployment key ``auth.key_file`` (``control.pairing``); the transmission follows no other.
+
     Restart: the node keeps no state across processes. A restarted controller starts from
     Θ̂(0) (σ̂ = 0.1 kg·m by default, i.e. almost no assistance) and re-learns; assistance ramps
     back in as σ̂ converges — the safe direction.
@@ -262,6 +268,8 @@ class AgcControllerNode(ManagedNode):
         """The stamp of the message being handled (a failure answers it with zero)."""
 
         self._pub_cmd = self.create_publisher(WrenchStamped, 'assist_torque_cmd', qos.COMMAND)
+        # Proves the key for this writer to the transmission (control.pairing).
+        self._prover = CommandProver(self, self._pub_cmd, node_key(self, p['auth.key_file']))
         self._pub_est = self.create_publisher(JointState, 'agc/estimate', qos.OUTPUT)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
         self._matches = Matches()

@@ -42,6 +42,7 @@ from exosuit_control.ros.nodes.common import (
     Matches,
 )
 from exosuit_control.ros.nodes.runner import run
+from exosuit_control.ros.pairing import CommandVerifier, KEY_PARAMETER, node_key
 from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_sim.arm import ArmParams, ArmState, JointLimit, MAX_PAYLOAD_MASS
 from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
@@ -171,8 +172,8 @@ PARAMETERS = (
     Param('rate_hz', 1000.0, 'Simulation and sample rate', 'Hz', 1.0, 10000.0),
     Param('duration', 0.0, 'Trial length; 0 runs until stopped', 's', 0.0, 86400.0),
     Param('autostart', True, 'Start stepping as soon as the graph is connected (its readers '
-          'matched, and one motor command publisher, of motor.command_node); set it true at '
-          'runtime to start a node launched with autostart false', live=True),
+          'matched, and one motor command publisher, paired by the deployment key); set it true '
+          'at runtime to start a node launched with autostart false', live=True),
     Param('finish', False, 'Set true on a running plant to end the trial at the current step, '
           'as reaching duration does (no more samples); refused before the trial has started, '
           'and false is refused once it has finished (a finished trial does not restart)',
@@ -238,8 +239,7 @@ PARAMETERS = (
     Param('motor.source_hold', MotorLimits.source_hold, 'A new motor command publisher must be '
           'the only one, unchanged, for this long before its commands are followed', 's', 0.0,
           60.0),
-    Param('motor.command_node', 'cable_transmission', 'The only node (in this namespace) whose '
-          'motor commands are followed; empty: any single publisher'),
+    KEY_PARAMETER,
     *SENSOR_PARAMETERS,
 )
 
@@ -289,11 +289,14 @@ class ArmPlantNode(CountingNode):
     every command within its own limits, trusting nobody: at most ``motor.max_torque``, a rise
     of at most ``motor.max_torque_rate`` per second from the torque actually applied (after a
     step applied as zero the next rise starts from zero), zero for a step without a command,
-    and commands only from a single publisher that belongs to the node
-    ``motor.command_node`` and has not changed; a second publisher, a changed one or one of
-    another node gets zero (``refused_commands``) until a single trusted publisher has been
-    seen for ``motor.source_hold``. Which node a publisher belongs to comes from the ROS
-    graph, which any participant can claim without DDS Security (see docs/safety.md).
+    and commands only from a single publisher that proved it holds the deployment key
+    (``auth.key_file``; ``control.pairing``: a challenge on ``/motor_torque_cmd/challenge``
+    std_msgs/String, its proof on ``/motor_torque_cmd/proof``, then that writer pinned by its
+    GID until the publisher changes) and has not changed; a second publisher, a changed one or
+    one that has not proved the key, whatever its node name, gets zero (``refused_commands``)
+    until a single paired publisher has been seen for ``motor.source_hold``. A keyed
+    transmission that restarts or is rediscovered is paired again within a round trip. The
+    trial starts only once the command publisher is paired (see docs/safety.md for the limits).
 
     The motor stage's envelope (``envelope.ElbowEnvelope``), from the driver's own reading of
     the arm (the current sample's measured θ, θ̇, θ̇_m, not anything a node sends): the elbow
@@ -355,7 +358,10 @@ class ArmPlantNode(CountingNode):
         self._cmd_sub = self.create_subscription(  # bytes on the wire path: see conversions
             WrenchStamped, 'motor_torque_cmd', self._on_command, qos.COMMAND,
             raw=wire_enabled(), event_callbacks=self._matches.events(
-                'motor_torque_cmd', on_change=self._check_command_source))
+                'motor_torque_cmd', on_change=self._source_changed))
+        self._verifier = CommandVerifier(self, self._cmd_sub, self._matches.total,
+                                         'motor_torque_cmd', node_key(self, p['auth.key_file']),
+                                         on_paired=self._source_changed)
         self._msg_joint, self._msg_accel = JointState(), AccelStamped()
         self._msg_human, self._msg_ref, self._msg_clock = WrenchStamped(), JointState(), ClockMsg()
         self._msg_true_joint, self._msg_true_human = JointState(), WrenchStamped()
@@ -379,8 +385,6 @@ class ArmPlantNode(CountingNode):
         """Realtime: the step of each of the last stamps, for the loop timing record."""
         self._ticks: TickCount | None = None
         """Realtime: the skipped and late ticks of the stepping timer."""
-        self._command_source: tuple[bool, str] = (True, '')
-        """Whether the single motor command publisher is ``motor.command_node``; who it is."""
         self._next_source_check = 0.0
         self.wall_start = self.wall_elapsed = 0.0
         self._pending: tuple[float | None] | None = None
@@ -397,6 +401,8 @@ class ArmPlantNode(CountingNode):
             self._watch = self.create_timer(self._handshake.watch_period(),
                                             self._lockstep_watch, clock=steady)
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
+        # Unpaired while running: keep asking (a publisher that is not sending is paired too).
+        self.create_timer(0.02, self._pairing_watch, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
 
     # -- model ---------------------------------------------------------------------------------
@@ -490,8 +496,7 @@ class ArmPlantNode(CountingNode):
                 return False
         if self._cmd_sub.get_publisher_count() != 1:
             return False
-        self._check_command_source()
-        return self._command_source[0]
+        return self._check_command_source()
 
     def _try_start(self) -> None:
         if self.started or not self.params['autostart'] or not self._connected():
@@ -544,18 +549,16 @@ class ArmPlantNode(CountingNode):
             return self.step * self._dt
         return (self.get_clock().now().nanoseconds - self._clock0) * 1e-9
 
-    def _check_command_source(self) -> None:
-        """Which node the (single) motor command publisher belongs to, from the graph."""
-        expected = self.params['motor.command_node']
-        infos = self.get_publishers_info_by_topic(self._cmd_sub.topic_name)
-        if len(infos) != 1:
-            self._command_source = (False, f'{len(infos)} publishers')
-            return
-        info = infos[0]
-        who = f'{info.node_namespace.rstrip("/")}/{info.node_name}'
-        trusted = not expected or (info.node_name == expected
-                                   and info.node_namespace == self.get_namespace())
-        self._command_source = (trusted, f'node {who}')
+    def _check_command_source(self) -> bool:
+        """Whether the (single) motor command publisher is paired; challenge it if not."""
+        return self._verifier.check()
+
+    def _source_changed(self) -> None:
+        self._check_command_source()
+
+    def _pairing_watch(self) -> None:
+        if self.started and not self.finished and not self._verifier.trusted():
+            self._check_command_source()
 
     def _publish_sample(self, resend: bool = False) -> None:
         s, m, stamp = self._sample, self._measured, self._stamp_ns()
@@ -641,15 +644,14 @@ class ArmPlantNode(CountingNode):
         if not self.started or self.finished or stamp != self._stamp_ns():
             self.counts['stale_commands'] += 1
             return
-        trusted, who = self._command_source
+        publishers, matches = self._verifier.matches()
+        trusted = self._verifier.trusted(publishers, matches)  # per message: two comparisons
         if not trusted and time.monotonic() >= self._next_source_check:
             # The graph may name a new publisher a moment after it matched: look again.
             self._next_source_check = time.monotonic() + 0.01
-            self._check_command_source()
-            trusted, who = self._command_source
-        refused = self.motor.source(self._cmd_sub.get_publisher_count(),
-                                    self._matches.total['motor_torque_cmd'], trusted,
-                                    self._motor_now(), who)
+            trusted = self._check_command_source()
+        refused = self.motor.source(publishers, matches, trusted, self._motor_now(),
+                                    self._verifier.who)
         self._note_refusal(refused)
         # A refused command still answers the step: it runs with zero, at once.
         command = None if refused is not None else torque

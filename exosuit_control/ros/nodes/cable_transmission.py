@@ -36,6 +36,7 @@ from exosuit_control.ros.nodes.common import (
     Matches,
 )
 from exosuit_control.ros.nodes.runner import run
+from exosuit_control.ros.pairing import CommandProver, CommandVerifier, KEY_PARAMETER, node_key
 from exosuit_control.ros.params import Param, ParameterSet
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
@@ -86,6 +87,7 @@ PARAMETERS = (
           "<ns>/cable_transmission estop true`, the console's STOP button and POST /api/stop "
           'all set it', live=True),
     *CABLE_PARAMETERS,
+    KEY_PARAMETER,
     AUTOSTART,
 )
 
@@ -132,6 +134,9 @@ class CableTransmissionNode(ManagedNode):
     * more than one node publishes ``/joint_states`` or ``/assist_torque_cmd``, or the publisher
       of either changed (``safety.SourceGate``), or another node publishes
       ``/motor_torque_cmd``;
+    * the ``/assist_torque_cmd`` publisher has not proved the deployment key (``auth.key_file``,
+      ``control.pairing``: challenges on ``/assist_torque_cmd/challenge``, proofs on
+      ``/assist_torque_cmd/proof``, std_msgs/String), whatever its node name;
     * the cable is slack (tension commanded while the motor pays out faster than the elbow
       explains, by ``slack_tolerance``, on ``slack_samples`` consecutive samples);
     * a callback failed (the node boundary, ``nodes.common.CountingNode``);
@@ -142,6 +147,11 @@ class CableTransmissionNode(ManagedNode):
 
     Floods (real time): ``/joint_states`` is taken at most 4 × ``rate_hz`` samples a second;
     beyond, a sample is dropped on arrival, unread (``flood_dropped``).
+
+    Pairing: this node proves the key for its own ``/motor_torque_cmd`` writer to the motor
+    stage (answers on ``/motor_torque_cmd/proof``), but only while its ``/assist_torque_cmd``
+    publisher is paired: a plant that waits for a paired command publisher then starts with the
+    whole chain paired.
 
     After a trip, torque resumes only after ``recovery_steps`` valid steps (``recovery_hold``
     seconds in real time), ramping up from zero at ``max_torque_rate``. Every trip and recovery
@@ -174,7 +184,14 @@ class CableTransmissionNode(ManagedNode):
         self._read_assist, raw = reader(torque_from_msg)
         self._assist_sub = self.create_subscription(
             WrenchStamped, 'assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw,
-            event_callbacks=self._matches.events('assist_torque_cmd'))
+            event_callbacks=self._matches.events('assist_torque_cmd',
+                                                 on_change=self._assist_changed))
+        key = node_key(self, p['auth.key_file'])
+        self._assist_source = CommandVerifier(self, self._assist_sub, self._matches.total,
+                                              'assist_torque_cmd', key,
+                                              on_paired=lambda: self._prover.became_ready())
+        self._next_source_check = 0.0
+        self._prover = CommandProver(self, self._pub, key, ready=self._assist_source.trusted)
         self._read_joint, raw = reader(stamped_joint_sample)
         self._joint_flood = None if self._lockstep else sample_flood_limit(p['rate_hz'])
         self._joint_sub = self.create_subscription(
@@ -248,10 +265,16 @@ class CableTransmissionNode(ManagedNode):
                                                  self._clock_ns()))
             return
         self._handling = stamp
-        self._emit(self.supervisor.on_assist(
-            stamp, assist, wall, self._clock_ns(),
-            (self._assist_sub.get_publisher_count(),
-             self._matches.total['assist_torque_cmd'])))
+        source = self._assist_source.matches()
+        trusted = self._assist_source.trusted(*source)  # per message: two comparisons
+        if not trusted and wall >= self._next_source_check:
+            self._next_source_check = wall + 0.01  # a graph query: at most 100 Hz
+            trusted = self._assist_source.check()
+        self._emit(self.supervisor.on_assist(stamp, assist, wall, self._clock_ns(), source,
+                                             trusted))
+
+    def _assist_changed(self) -> None:
+        self._assist_source.check()
 
     def _watch(self) -> None:
         """Timer: another publisher on the output; a silent plant; zero while tripped."""
@@ -260,6 +283,8 @@ class CableTransmissionNode(ManagedNode):
             self._next_rival_check = now + 0.02  # a graph query: 50 Hz is plenty
             if self.count_publishers('motor_torque_cmd') > 1:
                 self._emit(self.supervisor.rival_on_output(now))
+            if not self._assist_source.trusted():
+                self._assist_source.check()  # a challenge for a new controller, when due
         self._emit(self.supervisor.tick(now, self._clock_ns()))
 
     def on_internal_error(self, fault: Fault) -> None:
