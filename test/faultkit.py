@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 import contextlib
 import time
+from typing import Any
 
 from conftest import FAULTS, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -31,6 +32,7 @@ from exosuit_control.trials.graph import isolated_domain, NodeGraph
 from exosuit_sim.arm import ArmParams, gravity_torque
 from exosuit_sim.plant import PlantModel
 from geometry_msgs.msg import AccelStamped, WrenchStamped
+from keyed import prove
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -47,11 +49,13 @@ class FakePlant(Node):
     """The plant in lockstep, from the pure model; ``mutate`` may corrupt or drop messages."""
 
     def __init__(self, context: Context, payload: float = 3.0, controller: bool = False,
-                 sensors: bool = True) -> None:
+                 sensors: bool = True, key_file: Any = None) -> None:
         super().__init__('fake_plant', context=context)
-        # controller=True: also play a GC controller on /assist_torque_cmd (cable-only tests).
+        # controller=True: also play a GC controller on /assist_torque_cmd (cable-only tests),
+        # holding the deployment key (key_file: the graph's) as the controller does.
         self.pub_assist = (self.create_publisher(WrenchStamped, '/assist_torque_cmd',
                                                  qos.COMMAND) if controller else None)
+        self.prover = (prove(self, self.pub_assist, key_file) if controller else None)
         self.model = PlantModel(arm=ArmParams(payload_mass=payload))
         self.sample = self.model.initial()
         self.step = 0

@@ -16,7 +16,6 @@ from collections.abc import Iterator
 import contextlib
 import math
 import signal
-import time
 
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -40,6 +39,7 @@ from faultkit import (
     zero_within_watchdog,
 )
 from geometry_msgs.msg import AccelStamped, WrenchStamped
+from keyed import prove
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterValue
@@ -378,78 +378,16 @@ def stop(graph: NodeGraph, name: str, sig: int) -> None:
     proc.close()
 
 
-def samples_after(observer: Observer, executor, stamp: int, count: int):
-    """
-    Return ``count`` samples stamped after ``stamp``.
-
-    The observer may still be reading older ones when the attack begins.
-    """
-    def later():
-        return [s for s in observer.samples if s[0] > stamp]
-    spin_until(executor, lambda: len(later()) >= count, timeout=60,
-               what=f'{count} samples after {stamp}')
-    return later()[:count]
-
-
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL], ids=['SIGINT', 'SIGKILL'])
-def test_no_other_process_can_drive_the_motor_once_the_cable_is_gone(sig):
-    name = f'rogue motor commands, cable {signal.Signals(sig).name}'
-    with running_suit() as (graph, observer, executor):
-        stop(graph, 'cable_transmission', sig)
-        rogue = Rogue(observer.context)
-        executor.add_node(rogue)
-        spin_until(executor, lambda: rogue.answered >= 5, timeout=30, what='the rogue')
-        with tried(name):
-            applied = samples_after(observer, executor, rogue.first, 300)
-            assert all(t == 0.0 for _, t, _ in applied), [t for _, t, _ in applied if t]
-            assert max(abs(v) for _, _, v in applied) < 5.0  # the human moves the arm, nobody else
-            graph.check_alive()
-            spin_until(executor, lambda: any('motor commands applied as zero' in m
-                                             for m in observer.plant_errors()),
-                       what='an ERROR of arm_plant')
-        executor.remove_node(rogue)
-        rogue.destroy_node()
-        with tried(f'{name}: assistance resumes with a new cable node'):
-            began = time.monotonic()
-            graph.start('cable_transmission', LOOP['cable_transmission'])
-            observer.samples.clear()
-            spin_until(executor, observer.assisted, timeout=90, what='assistance again')
-            print(f'assistance resumed {time.monotonic() - began:.1f} s after the cable '
-                  f'restarted ({signal.Signals(sig).name})')
-            graph.check_alive()
-
-
-def test_an_impersonated_cable_node_is_held_and_then_limited_by_the_motor_itself():
-    """
-    Check that the motor holds, then limits, an impersonated cable node.
-
-    Without DDS Security a process can call itself cable_transmission: the motor side then holds it
-    for motor.source_hold and never applies more, or faster, than its own limits.
-    """
-    with running_suit() as (graph, observer, executor):
-        stop(graph, 'cable_transmission', signal.SIGINT)
-        rogue = Rogue(observer.context, name='cable_transmission', torque=50.0)
-        executor.add_node(rogue)
-        spin_until(executor, lambda: rogue.answered >= 1, timeout=30, what='the impostor')
-        with tried('impersonated cable node: held, then within the motor limits'):
-            applied = samples_after(observer, executor, rogue.first, 700)
-            torques = [t for _, t, _ in applied]
-            # Held for motor.source_hold = 0.2 s of sim time (200 steps) from its first
-            # command (sample k carries the torque applied over the step after sample k − 1).
-            first = next(i for i, t in enumerate(torques) if t > 0.0)
-            assert first >= 198, first
-            assert max(torques) <= 2.0  # motor.max_torque, whatever is asked (50 N·m)
-            rises = [b - a for a, b in zip(torques, torques[1:])]
-            assert max(rises) <= 1000.0 * 1e-3 + 1e-9  # motor.max_torque_rate × dt
-            graph.check_alive()
+# The cable gone and impostors by its name (or the controller's): test_impostors.py.
 
 
 def test_the_motor_rate_limit_holds_in_wall_time():
     """
     Check that the motor rate limit holds in wall time.
 
-    Real time, one tick's command from the impersonator each tick: the applied torque rises by at
-    most motor.max_torque_rate per second of wall time between two ticks.
+    Real time, one tick's command from a keyed stand-in for the cable each tick (it holds the
+    graph's key, so it is followed): the applied torque rises by at most motor.max_torque_rate
+    per second of wall time between two ticks.
     """
     rate = 20.0
     plant = {'timing': 'realtime', 'rate_hz': 200.0, 'motor.max_torque_rate': rate,
@@ -458,6 +396,7 @@ def test_the_motor_rate_limit_holds_in_wall_time():
     with graph_and_context(nodes) as (graph, ctx):
         observer = Observer(ctx)
         rogue = Rogue(ctx, name='cable_transmission', torque=50.0)
+        prove(rogue, rogue.pub, graph.key_file)
         executor = SingleThreadedExecutor(context=ctx)
         for node in (observer, rogue):
             executor.add_node(node)

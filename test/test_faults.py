@@ -288,12 +288,13 @@ def test_acceleration_not_subscribed_is_not_read(value):
 def test_negative_commanded_tension():
     """A controller (played here) asks the cable to push."""
     with graph_and_context({'cable_transmission': {}}) as (graph, ctx):
-        plant = FakePlant(ctx, controller=True)
+        plant = FakePlant(ctx, controller=True, key_file=graph.key_file)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(plant)
         spin_until(executor, lambda: plant.pub_joint.get_subscription_count() >= 1
-                   and plant.pub_assist.get_subscription_count() >= 1, timeout=30,
-                   what='the cable')
+                   and plant.pub_assist.get_subscription_count() >= 1
+                   and plant.prover.prover.counts['proofs'] >= 1, timeout=30,
+                   what='the cable, and the played controller paired with it')
         plant.run(executor, 1, timeout=30)
         healthy = plant.run(executor, 200, timeout=5)
         assert plant.missed == 0 and healthy[-1] > 0.0

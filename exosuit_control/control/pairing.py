@@ -40,6 +40,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 import hashlib
 import hmac
+import math
 import os
 from pathlib import Path
 import secrets
@@ -199,11 +200,18 @@ def parse_proof(text: str) -> Proof | None:
 @dataclass(frozen=True)
 class PairingSettings:
     retry: float = 0.05
-    """s between two challenges for the same unpaired publisher (the proof may be lost)."""
+    """s between two challenges to the same writer while it has not answered."""
     lifetime: float = 2.0
     """s a challenge's nonce stays answerable."""
-    outstanding: int = 8
+    outstanding: int = 16
     """Nonces kept at most (the oldest forgotten first): bounded memory whatever happens."""
+    ghost_after: float = 0.5
+    """s a writer that proved the key before may leave a challenge unanswered before it counts
+    as a ghost (a killed process whose writer DDS keeps until its lease runs out)."""
+    remembered: int = 8
+    """Writers that proved the key, remembered at most (ghost candidates)."""
+    most_writers: int = 4
+    """More publishers than this on the topic: nobody is asked, nothing is followed."""
 
 
 class Verifier:
@@ -211,8 +219,17 @@ class Verifier:
     The reader's side of a command hop's pairing (see module); time passed in, no ROS.
 
     ``on_graph`` is told what the graph shows (the publishers' GIDs, the matched total) and
-    returns the challenge to send, if one is due; ``on_proof`` judges an answer; ``trusted`` is
-    the per-message check.
+    returns the challenges due; ``on_proof`` judges an answer; ``trusted`` is the per-message
+    check.
+
+    **Ghosts.** A process killed without goodbye (SIGKILL) leaves its writer in the graph until
+    its DDS lease runs out (5 s with the suit's profile): two publishers, which a reader must
+    refuse (it cannot tell whose message it got). A restarted keyed peer would wait the lease
+    out. Instead, while several writers are there, every one is asked every ``retry``: a writer
+    that proved the key (now or before) and leaves a challenge unanswered for ``ghost_after`` is
+    a ghost and does not count, for as long as it keeps not answering (if it answers, it lives,
+    and two live writers are refused). The one live writer must keep answering meanwhile. A
+    writer that never proved the key is never a ghost: it counts as a rival however silent.
     """
 
     def __init__(self, key: bytes, topic: str, settings: PairingSettings | None = None,
@@ -220,49 +237,88 @@ class Verifier:
         self._key, self.topic, self._token = key, topic, token
         self.settings = settings or PairingSettings()
         self.pinned: bytes | None = None
-        """The writer proved to hold the key, for the epoch ``epoch``."""
+        """The live writer proved to hold the key in the epoch ``epoch``."""
         self.epoch: int | None = None
+        self.ghosts: frozenset[bytes] = frozenset()
+        """Writers of this epoch that proved the key before and no longer answer."""
+        self._allowed = 1
+        """Publishers the paired epoch may show: the pinned writer and its ghosts."""
         self._nonces: OrderedDict[bytes, tuple[bytes, int, float]] = OrderedDict()
         """Outstanding nonce → (the GID challenged, the epoch then, when it expires)."""
-        self._last: tuple[bytes, int, float] | None = None
-        """The newest challenge: GID, epoch, when."""
+        self._keyed: OrderedDict[bytes, None] = OrderedDict()
+        """Writers that ever proved the key (the newest ``remembered``)."""
+        self._round: int | None = None
+        """The epoch the bookkeeping below is for."""
+        self._proved: set[bytes] = set()
+        """Writers that proved the key in this epoch."""
+        self._pending: dict[bytes, float] = {}
+        """Writer → when its oldest unanswered challenge of this epoch went out."""
+        self._asked: dict[bytes, float] = {}
+        """Writer → its newest challenge in this epoch."""
         self.counts = {'challenges': 0, 'pairings': 0, 'bad_proofs': 0, 'unknown_nonces': 0,
                        'expired_proofs': 0}
 
     def trusted(self, publishers: int, matches: int) -> bool:
         """Whether a command arriving now comes from the paired writer (per message: cheap)."""
-        return publishers == 1 and matches == self.epoch
+        return 0 < publishers <= self._allowed and matches == self.epoch
 
-    def on_graph(self, gids: Sequence[bytes], matches: int, now: float) -> Challenge | None:
+    def effective(self, publishers: int) -> int:
+        """Return the publishers that count as such now (``publishers`` less the ghosts)."""
+        return max(publishers - len(self.ghosts), min(publishers, 1))
+
+    def on_graph(self, gids: Sequence[bytes], matches: int, now: float) -> list[Challenge]:
         """
         Take the publishers' GIDs the graph shows now and the reader's matched total ``matches``.
 
-        Return a challenge to send, if one is due: for a single publisher that is not paired for
-        this epoch, and not asked within ``retry``. Several publishers: nobody is asked (a rival
-        makes every command zero anyway, and a challenge names one writer).
+        Decide the pairing for this epoch (see the class) and return the challenges to send, at
+        most every ``retry`` to a writer: to each one that has not proved the key in this epoch,
+        and, while several writers are there, to every one (which of them still lives).
         """
-        if len(gids) != 1:
-            return None
-        gid = bytes(gids[0])
-        if self.epoch == matches and self.pinned == gid:
-            return None
-        last = self._last
-        if last is not None and last[:2] == (gid, matches) and now - last[2] < self.settings.retry:
-            return None
-        nonce = self._token(NONCE_BYTES)
-        self._nonces[nonce] = (gid, matches, now + self.settings.lifetime)
-        while len(self._nonces) > self.settings.outstanding:
-            self._nonces.popitem(last=False)
-        self._last = (gid, matches, now)
-        self.counts['challenges'] += 1
-        return Challenge(nonce, gid)
+        gids = [bytes(g) for g in gids]
+        if matches != self._round:
+            self._round, self._proved, self._pending, self._asked = matches, set(), {}, {}
+        self._decide(gids, matches, now)
+        if not gids or len(gids) > self.settings.most_writers:
+            return []
+        due = []
+        for gid in gids:
+            if len(gids) == 1 and gid in self._proved:
+                continue
+            if now - self._asked.get(gid, -math.inf) < self.settings.retry:
+                continue
+            self._asked[gid] = now
+            self._pending.setdefault(gid, now)
+            nonce = self._token(NONCE_BYTES)
+            self._nonces[nonce] = (gid, matches, now + self.settings.lifetime)
+            while len(self._nonces) > self.settings.outstanding:
+                self._nonces.popitem(last=False)
+            self.counts['challenges'] += 1
+            due.append(Challenge(nonce, gid))
+        return due
+
+    def _overdue(self, gid: bytes, now: float) -> bool:
+        since = self._pending.get(gid)
+        return since is not None and now - since >= self.settings.ghost_after
+
+    def _decide(self, gids: list[bytes], matches: int, now: float) -> None:
+        """Pin the one live keyed writer of this epoch if every other one is a ghost."""
+        live = [g for g in gids if g in self._proved and not self._overdue(g, now)]
+        ghosts = frozenset(g for g in gids if g in self._keyed and self._overdue(g, now))
+        if (len(live) == 1 and len(gids) <= self.settings.most_writers
+                and len(live) + len(ghosts) == len(gids)):
+            self.pinned, self.epoch, self.ghosts = live[0], matches, ghosts
+            self._allowed = len(gids)
+        elif not (len(gids) <= 1 and self.epoch == matches
+                  and set(gids) <= {self.pinned}):
+            self.pinned, self.epoch, self.ghosts, self._allowed = None, None, frozenset(), 1
 
     def on_proof(self, proof: Proof, now: float) -> str | None:
         """
-        Judge an answer; pin its writer if it holds. Return why it was refused (None: paired).
+        Judge an answer; note its writer as live if it holds. Return why it was refused.
 
-        A nonce serves once: a replayed proof finds it gone. A wrong MAC leaves the nonce open
-        (a forger must not use up the real prover's question).
+        None: the proof holds; the writer is paired by the next ``on_graph`` once it is the one
+        live keyed writer. A nonce serves once: a replayed proof finds it gone. A wrong MAC
+        leaves the nonce open (a forger must not use up the real prover's question).
         """
         entry = self._nonces.get(proof.nonce)
         if entry is None:
@@ -278,8 +334,16 @@ class Verifier:
             self.counts['bad_proofs'] += 1
             return 'wrong proof'
         del self._nonces[proof.nonce]
-        self.pinned, self.epoch = gid, epoch
-        self.counts['pairings'] += 1
+        self._keyed[gid] = None
+        self._keyed.move_to_end(gid)
+        while len(self._keyed) > self.settings.remembered:
+            self._keyed.popitem(last=False)
+        if epoch == self._round:
+            self._proved.add(gid)
+            self._pending.pop(gid, None)
+            if gid in self.ghosts:  # it answered: alive, so two live writers
+                self.pinned, self.epoch, self.ghosts, self._allowed = None, None, frozenset(), 1
+            self.counts['pairings'] += 1
         return None
 
 

@@ -102,25 +102,45 @@ class CommandVerifier:
             publishers, matches = self.matches()
         return self.verifier.trusted(publishers, matches)
 
+    def effective(self, publishers: int) -> int:
+        """Return the publishers that count (the ghosts of killed keyed writers do not)."""
+        return self.verifier.effective(publishers)
+
+    def watching(self) -> bool:
+        """Whether ``check`` must run from a timer: unpaired, or ghosts to ask again."""
+        return bool(self.verifier.ghosts) or not self.trusted()
+
     def check(self) -> bool:
-        """Look at the graph; challenge a single unpaired publisher; return ``trusted()``."""
+        """Look at the graph; challenge the writers due; return ``trusted()``."""
         publishers, matches = self.matches()
-        if self.verifier.trusted(publishers, matches):
+        verifier = self.verifier
+        if verifier.trusted(publishers, matches) and not verifier.ghosts:
             return True
         infos = self._node.get_publishers_info_by_topic(self.topic)
         gids = [bytes(i.endpoint_gid)[:GID_BYTES] for i in infos]
-        if len(infos) == 1:
-            info = infos[0]
-            self.who = (f'a publisher that has not proved the deployment key (node '
-                        f'{info.node_namespace.rstrip("/")}/{info.node_name}, GID '
-                        f'{gid_text(gids[0])})')
-        else:
-            self.who = f'{len(infos)} publishers'
-        challenge = self.verifier.on_graph(gids, matches, time.monotonic())
-        if challenge is not None:
+        before = (verifier.pinned, verifier.epoch, verifier.ghosts)
+        for challenge in verifier.on_graph(gids, matches, time.monotonic()):
             self._msg.data = challenge.encode()
             self._pub.publish(self._msg)
-        return self.verifier.trusted(publishers, matches)
+        unproved = [i for i, gid in zip(infos, gids) if gid != verifier.pinned
+                    and gid not in verifier.ghosts]
+        if len(unproved) == 1:
+            info = unproved[0]
+            self.who = (f'a publisher that has not proved the deployment key (node '
+                        f'{info.node_namespace.rstrip("/")}/{info.node_name}, GID '
+                        f'{gid_text(gids[infos.index(info)])})')
+        elif unproved:
+            self.who = f'{len(unproved)} publishers that have not proved the deployment key'
+        if verifier.pinned is not None and (verifier.pinned, verifier.epoch,
+                                            verifier.ghosts) != before:
+            ghosts = ''.join(f'; {gid_text(g)} no longer answers (a ghost until its lease '
+                             'runs out)' for g in sorted(verifier.ghosts))
+            self._node.get_logger().info(
+                f'{self.topic}: paired with the writer {gid_text(verifier.pinned)} (it proved '
+                f'the deployment key){ghosts}')
+            if self._on_paired is not None:
+                self._on_paired()
+        return verifier.trusted(publishers, matches)
 
     def _on_proof(self, msg: String) -> None:
         proof = parse_proof(msg.data) if isinstance(msg.data, str) else None
@@ -131,11 +151,7 @@ class CommandVerifier:
         if refused is not None:
             self._refused(refused)
             return
-        self._node.get_logger().info(
-            f'{self.topic}: paired with the writer {gid_text(proof.gid)} (it proved the '
-            'deployment key)')
-        if self._on_paired is not None:
-            self._on_paired()
+        self.check()
 
     def _refused(self, reason: str) -> None:
         self.refusals[reason] = self.refusals.get(reason, 0) + 1

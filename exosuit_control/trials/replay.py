@@ -135,6 +135,10 @@ def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParamete
 
             spin_until(lambda: status.get('trial_recorder', {}).get('ready') == 'true',
                        'the recorder and the nodes to connect')
+            # The player is no motor stage: it does not wait for the chain to pair. So that
+            # the first sample's command is not refused, wait until the controller is paired.
+            spin_until(lambda: status.get('cable_transmission', {}).get('assist_paired')
+                       == 'true', 'the controller paired with the transmission')
             client = AsyncParameterClient(watcher, 'trial_player')
             spin_until(client.services_are_ready, 'trial_player parameter services')
             set_parameters(client, [Parameter('autostart', value=True)], spin_until,

@@ -494,7 +494,8 @@ class ArmPlantNode(CountingNode):
             if pub is not None and (pub.get_subscription_count()
                                     < self.count_subscribers(pub.topic_name)):
                 return False
-        if self._cmd_sub.get_publisher_count() != 1:
+        if self._verifier.effective(self._cmd_sub.get_publisher_count()) != 1:
+            self._check_command_source()  # ask: a ghost is told apart by its silence
             return False
         return self._check_command_source()
 
@@ -557,7 +558,7 @@ class ArmPlantNode(CountingNode):
         self._check_command_source()
 
     def _pairing_watch(self) -> None:
-        if self.started and not self.finished and not self._verifier.trusted():
+        if self.started and not self.finished and self._verifier.watching():
             self._check_command_source()
 
     def _publish_sample(self, resend: bool = False) -> None:
@@ -650,8 +651,9 @@ class ArmPlantNode(CountingNode):
             # The graph may name a new publisher a moment after it matched: look again.
             self._next_source_check = time.monotonic() + 0.01
             trusted = self._check_command_source()
-        refused = self.motor.source(publishers, matches, trusted, self._motor_now(),
-                                    self._verifier.who)
+        # A killed keyed transmission's ghost writer does not count (ros.pairing).
+        refused = self.motor.source(self._verifier.effective(publishers), matches, trusted,
+                                    self._motor_now(), self._verifier.who)
         self._note_refusal(refused)
         # A refused command still answers the step: it runs with zero, at once.
         command = None if refused is not None else torque

@@ -110,7 +110,8 @@ class CableTransmissionNode(ManagedNode):
     at most ``max_torque_rate`` from the torque the motor applied over the last step (falling
     at once: less tension is the safe direction);
     ``/diagnostics`` at 1 Hz and on every state change (ERROR while the watchdog holds the motor
-    at zero, naming the first reason, and counting the kinds of fault that followed; ``estop``,
+    at zero, naming the first reason, and counting the kinds of fault that followed;
+    ``assist_paired``: whether the ``/assist_torque_cmd`` publisher is paired; ``estop``,
     and while it is latched ``estop_after_stamp``: the newest sample when STOP was set, after
     which every answer is zero).
 
@@ -189,7 +190,7 @@ class CableTransmissionNode(ManagedNode):
         key = node_key(self, p['auth.key_file'])
         self._assist_source = CommandVerifier(self, self._assist_sub, self._matches.total,
                                               'assist_torque_cmd', key,
-                                              on_paired=lambda: self._prover.became_ready())
+                                              on_paired=self._assist_paired)
         self._next_source_check = 0.0
         self._prover = CommandProver(self, self._pub, key, ready=self._assist_source.trusted)
         self._read_joint, raw = reader(stamped_joint_sample)
@@ -270,8 +271,14 @@ class CableTransmissionNode(ManagedNode):
         if not trusted and wall >= self._next_source_check:
             self._next_source_check = wall + 0.01  # a graph query: at most 100 Hz
             trusted = self._assist_source.check()
-        self._emit(self.supervisor.on_assist(stamp, assist, wall, self._clock_ns(), source,
-                                             trusted))
+        # A killed keyed controller's ghost writer does not count (ros.pairing).
+        self._emit(self.supervisor.on_assist(
+            stamp, assist, wall, self._clock_ns(),
+            (self._assist_source.effective(source[0]), source[1]), trusted))
+
+    def _assist_paired(self) -> None:
+        self._prover.became_ready()
+        self._publish_diagnostics()  # assist_paired: what a replay waits for before it plays
 
     def _assist_changed(self) -> None:
         self._assist_source.check()
@@ -283,7 +290,7 @@ class CableTransmissionNode(ManagedNode):
             self._next_rival_check = now + 0.02  # a graph query: 50 Hz is plenty
             if self.count_publishers('motor_torque_cmd') > 1:
                 self._emit(self.supervisor.rival_on_output(now))
-            if not self._assist_source.trusted():
+            if self._assist_source.watching():
                 self._assist_source.check()  # a challenge for a new controller, when due
         self._emit(self.supervisor.tick(now, self._clock_ns()))
 
@@ -367,6 +374,7 @@ class CableTransmissionNode(ManagedNode):
         self.counts['watchdog_trips'] = watchdog.trips
         self._pub_diag.publish(diagnostics(self, message, {
             'lifecycle': self.lifecycle_state, 'estop': str(self.stopped).lower(),
+            'assist_paired': str(self._assist_source.trusted()).lower(),
             **({'estop_after_stamp': self._stopped_after}
                if self.stopped and self._stopped_after is not None else {}),
             **self.counts, **later_faults(watchdog)}, level))
