@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 import contextlib
 from dataclasses import dataclass, replace
+import gc
 import json
 import os
 from pathlib import Path
@@ -238,6 +239,10 @@ class LiveTrial:
         for node in self.nodes:
             node.destroy_node()
         self.nodes = []
+        # A destroyed lifecycle node (controller, cable) stays in the ROS graph until the
+        # garbage collector has its Python object (rclpy's state machine, in a reference
+        # cycle, holds it): the next trial on the domain would see it as another graph's.
+        gc.collect()
 
     @property
     def final_stamp(self) -> int:
