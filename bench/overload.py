@@ -289,8 +289,13 @@ def _instrument_scheduling(wanted: bool) -> Iterator[None]:
 
 def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
             load: str = 'none', node_args: tuple[str, ...] = (),
-            timeout: float = 180.0) -> dict[str, Any]:
-    """Run baseline, attack and after phases of ``seconds`` each; return the figures."""
+            timeout: float = 180.0, instrument_fifo: bool | None = None) -> dict[str, Any]:
+    """
+    Run baseline, attack and after phases of ``seconds`` each; return the figures.
+
+    ``instrument_fifo``: the attacker and the watcher at SCHED_FIFO 5 (None: when the nodes run
+    at SCHED_FIFO).
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from exosuit_control.ros import qos
     from exosuit_control.ros.conversions import MalformedMessage, reader, stamped_joint_sample
@@ -311,7 +316,7 @@ def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
                                'load_average_1min': os.getloadavg()[0]}
     # The watcher is an instrument too: where the nodes run at SCHED_FIFO, it runs just below
     # them (and is put back after), so the machine's load does not decide what it reads.
-    instrument = _fifo(node_args) > 0
+    instrument = _fifo(node_args) > 0 if instrument_fifo is None else instrument_fifo
     with isolated_domain() as domain, NodeGraph(domain) as graph, \
             tempfile.TemporaryDirectory() as tmp, _instrument_scheduling(instrument):
         if load == 'stress-ng':

@@ -26,6 +26,7 @@ from exosuit_control.ros.conversions import (
     JointSample,
     stamp_to_ns,
 )
+from exosuit_control.ros.realtime import DEPLOYMENT_PRIORITY
 from exosuit_sim.energy import DEFAULT_BODY_MASS, EnergyAccumulator, make_energy_model
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
 from faultkit import FakePlant, graph_and_context, MS, tried
@@ -211,7 +212,13 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
 
 # -- the real-time loop under attack -----------------------------------------------------------
 def test_a_parameter_flood_is_answered_and_costs_the_loop_little():
-    figures = _measure('parameters')
+    # The nodes as a deployment runs them, at SCHED_FIFO (at normal priority on a busy machine a
+    # node cannot even refuse 1000 requests a second: 2379 of 5000 answered in one run); the
+    # flooder at normal priority, so that the suite's other worker keeps a core.
+    figures = _bench().measure('parameters', seconds=4.0, rate_hz=200.0,
+                               node_args=('--sched-fifo', str(DEPLOYMENT_PRIORITY)),
+                               instrument_fifo=False)
+    print({k: figures[k] for k in figures if k != 'node_args'})
     attacker = figures['attacker']
     with tried('parameter flood, 1000 sets/s for 4 s: every request answered, assistance back'):
         assert attacker['sent'] >= 4000  # 1000 a second for the attack's 4 s and more
