@@ -213,11 +213,11 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
 # -- the real-time loop under attack -----------------------------------------------------------
 def test_a_parameter_flood_is_answered_and_costs_the_loop_little():
     # The nodes as a deployment runs them, at SCHED_FIFO (at normal priority on a busy machine a
-    # node cannot even refuse 1000 requests a second: 2379 of 5000 answered in one run); the
-    # flooder at normal priority, so that the suite's other worker keeps a core.
+    # node cannot even refuse 1000 requests a second: 2379 of 5000 answered in one run), and the
+    # flooder, which counts the answers, just below them (at normal priority it had 441 answers
+    # still unread 1 s after the flood): the one test here that holds both cores for seconds.
     figures = _bench().measure('parameters', seconds=4.0, rate_hz=200.0,
-                               node_args=('--sched-fifo', str(DEPLOYMENT_PRIORITY)),
-                               instrument_fifo=False)
+                               node_args=('--sched-fifo', str(DEPLOYMENT_PRIORITY)))
     print({k: figures[k] for k in figures if k != 'node_args'})
     attacker = figures['attacker']
     with tried('parameter flood, 1000 sets/s for 4 s: every request answered, assistance back'):
