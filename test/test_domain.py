@@ -43,16 +43,17 @@ class _Graph:
 
 
 def test_the_watch_names_a_second_node_of_ours_and_a_second_publisher():
-    ours = ('arm_plant', 'agc_controller')
     alone = _Graph([('arm_plant', '/left'), ('agc_controller', '/left'), ('_ros2cli', '/')],
                    {'/left/joint_states': [('arm_plant', '/left')]})
-    assert foreign_graph(alone, '/left', ours, ['/joint_states']) is None
+    assert foreign_graph(alone, '/left', ['/joint_states']) is None
     twice = _Graph([('arm_plant', '/left'), ('arm_plant', '/left'), ('arm_plant', '/right')],
                    {'/left/joint_states': [('arm_plant', '/left'), ('rival', '/')],
                     '/right/joint_states': [('arm_plant', '/right')] * 5})
-    assert foreign_graph(twice, '/left', ours, ['/joint_states', '/clock']) == (
-        'another ROS graph shares this domain: node /left/arm_plant 2 times, '
+    assert foreign_graph(twice, '/left', ['/joint_states', '/clock']) == (
+        'another ROS graph shares this domain: '
         '2 publishers on /left/joint_states (nodes /left/arm_plant, /rival)')
+    # A name alone (a destroyed node the graph still lists) publishes nothing: not a graph.
+    assert foreign_graph(twice, '/left', ['/clock']) is None
     assert visible_nodes(twice, leave_out=['/right/arm_plant']) == ['/left/arm_plant',
                                                                     '/left/arm_plant']
 

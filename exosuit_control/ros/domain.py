@@ -10,9 +10,9 @@ zero torque (rival publishers) and a lockstep trial wait for commands that never
 
 * before the trial, a short probe (``trials.graph.probe_domain``): a domain with any ROS node on
   it (``visible_nodes``) is not empty;
-* during the trial, a watch (``foreign_graph``): one of the trial's node names twice in its
-  namespace, or more than one publisher on one of its topics, is another graph; the trial fails
-  with that reason instead of timing out.
+* during the trial, a watch (``foreign_graph``): more than one publisher on one of its topics
+  is another graph (the publishers' nodes named); the trial fails with that reason instead of
+  timing out.
 
 Nodes whose name starts with an underscore (hidden: the ``ros2`` daemon, ``ros2 topic echo``)
 and nodes that only read (a person watching with ``ros2 topic echo``, rqt) change nothing of the
@@ -21,8 +21,7 @@ trial and are not counted.
 
 from __future__ import annotations
 
-from collections import Counter
-from collections.abc import Collection, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any, Protocol
 
 
@@ -47,22 +46,18 @@ def visible_nodes(graph: GraphView, leave_out: Iterable[str] = ()) -> list[str]:
                   if not name.startswith('_') and _full(ns, name) not in skip)
 
 
-def foreign_graph(graph: GraphView, namespace: str, ours: Collection[str],
-                  topics: Sequence[str], own: int = 1) -> str | None:
+def foreign_graph(graph: GraphView, namespace: str, topics: Sequence[str],
+                  own: int = 1) -> str | None:
     """
     Return why another graph shares the trial's domain, or None.
 
-    ``ours``: the trial's node names (in ``namespace``); ``topics``: its topics (relative to the
-    namespace); ``own``: how many of each the trial itself has (1 while it runs, 0 before it
-    starts): more than that is someone else's.
+    ``topics``: the trial's topics (relative to its ``namespace``); ``own``: how many publishers
+    of each the trial itself has (1 while it runs, 0 before it starts): more is someone else's.
     """
+    # By the publishers on the trial's topics, not by node names: a destroyed in-process node
+    # can stay in the graph by name a while (with nothing published), and it is publishers that
+    # would disturb the trial. Their nodes' names say whose they are.
     problems = []
-    seen = Counter(_full(ns, name) for name, ns in graph.get_node_names_and_namespaces())
-    for name in sorted(ours):
-        full = _full(namespace, name)
-        if seen[full] > own:
-            problems.append(f'node {full} {seen[full]} times' if seen[full] > 1
-                            else f'node {full}')
     for topic in topics:
         full = _full(namespace, topic.lstrip('/'))
         count = graph.count_publishers(full)

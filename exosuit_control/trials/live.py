@@ -149,7 +149,7 @@ class LiveTrial:
                 # Waited out for a while: on a domain given to every trial of a sweep, the last
                 # trial's nodes may still be in discovery data a moment after they ended.
                 reason = probe_domain(self.domain, lambda node: foreign_graph(
-                    node, self.config.namespace, self.node_names, WATCHED_TOPICS, own=0),
+                    node, self.config.namespace, WATCHED_TOPICS, own=0),
                     patience=GHOST_TIME)
                 if reason is not None:
                     raise DomainBusy(f'{reason} (ROS domain {self.domain}): choose another '
@@ -266,24 +266,13 @@ class LiveTrial:
     WATCH_PERIOD = 0.5
     """s between two looks at the domain for another graph (``ros.domain.foreign_graph``)."""
 
-    @property
-    def node_names(self) -> tuple[str, ...]:
-        """
-        Return the names of the trial's own nodes (in its namespace), the observer's too.
-
-        Not the console's: it only watches and asks, and a test may start a second one beside a
-        first that was killed (seen twice until the first one's DDS lease ends).
-        """
-        return (*NODES, 'trial_observer', *(('trial_recorder',) if self.bag_path else ()))
-
     def _watch_domain(self) -> None:
         """Note (and end the spin) if another graph shares the domain (``ros.domain``)."""
         from exosuit_control.ros.domain import foreign_graph
 
         if self.rivals_expected or self._busy is not None:
             return
-        reason = foreign_graph(self.observer, self.config.namespace, self.node_names,
-                               WATCHED_TOPICS)
+        reason = foreign_graph(self.observer, self.config.namespace, WATCHED_TOPICS)
         if reason is not None:
             self._busy = f'{reason} (ROS domain {self.graph.domain}): the trial stopped'
             self._idle.set_result(None)
