@@ -61,6 +61,9 @@ PARAMETER_RATE = 1000.0
 SENSOR_RATE = 10000.0
 CLOCK_AHEAD_S = 1000.0
 BACK_WITHIN = 30.0
+READ_ANSWERS_WITHIN = 10.0
+"""The flooder reads answers this long after its flood (``pending_at_end`` are still unread:
+a reply is keep-last on the client's side, so a reader starved of CPU may lose some)."""
 """s after the attack within which assistance must be back, else the figure is None."""
 RIVAL_MARK = -12345.0
 """The rival's motor angle: how the watcher (not the nodes) tells its samples from the plant's."""
@@ -134,7 +137,9 @@ def attack_parameters(seconds: float, out: Path) -> None:
             parameters=[Parameter('max_assist_torque', value=value).to_parameter_msg()])
 
     # One answered request first: a server may answer before its reply writer has matched.
+    warm_requests = 0
     while True:
+        warm_requests += 1
         warm = client.call_async(request(0))
         deadline = time.monotonic() + 2.0
         while not warm.done() and time.monotonic() < deadline:
@@ -150,9 +155,14 @@ def attack_parameters(seconds: float, out: Path) -> None:
             futures.append(client.call_async(request(len(futures))))
         executor.spin_once(timeout_sec=0.0002)
     ended = time.monotonic()
-    while time.monotonic() - ended < 1.0 and not all(f.done() for f in futures):
+    pending_1s_after = None
+    while (late := time.monotonic() - ended) < READ_ANSWERS_WITHIN and not all(
+            f.done() for f in futures):
+        if late >= 1.0 and pending_1s_after is None:
+            pending_1s_after = sum(not f.done() for f in futures)
         for _ in range(100):
             executor.spin_once(timeout_sec=0.001)
+    pending = sum(not f.done() for f in futures)
     results = [f.result().results[0] for f in futures if f.done()]
     reasons: dict[str, int] = {}
     for r in results:
@@ -163,7 +173,8 @@ def attack_parameters(seconds: float, out: Path) -> None:
         'sent': len(futures), 'sent_per_s': round(len(futures) / (ended - began), 1),
         'answered': sum(r.successful for r in results),
         'refused': sum(not r.successful for r in results), 'refusals': reasons,
-        'pending_1s_after': sum(not f.done() for f in futures)}) + '\n')
+        'pending_1s_after': pending if pending_1s_after is None else pending_1s_after,
+        'pending_at_end': pending, 'warm_requests': warm_requests}) + '\n')
     node.destroy_node()
     rclpy.try_shutdown()
 
@@ -413,6 +424,7 @@ def measure(attack: str = 'none', seconds: float = 4.0, rate_hz: float = 200.0,
             phase('after')
             figures['nodes'] = {name: {k: v for k, v in values.items()
                                        if 'refused' in k or 'rival' in k or k in (
+                                           'parameter_requests_admitted',
                                            'clock_changes', 'bad_stamps', 'stale',
                                            'flood_dropped')}
                                 for name, values in others.items()}

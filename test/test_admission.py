@@ -81,6 +81,7 @@ def test_a_flood_is_refused_down_to_the_rate():
     expected = settings.burst + 4.0 * settings.rate
     assert expected - 2 <= admitted <= expected + 1
     assert door.counts['parameter_requests_refused'] == 4000 - admitted
+    assert door.admitted == admitted  # what a flood test counts the node's answers by
 
 
 def test_a_refused_real_time_request_says_why_and_how_to_allow_it():

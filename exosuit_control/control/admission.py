@@ -152,11 +152,13 @@ class ParameterAdmission:
     ``check(now, requested)`` returns the ``Admission``; ``counts`` says how many requests were
     refused for their rate (``parameter_requests_refused``), how many parameters for their
     name (``parameter_names_refused``) or for changing the time source
-    (``time_source_changes_refused``).
+    (``time_source_changes_refused``); ``admitted`` how many requests passed the rate, so that
+    ``admitted + counts['parameter_requests_refused']`` is every request the node answered.
     """
 
     def __init__(self, settings: RateSettings = DEFAULT_RATE) -> None:
         self.limit = RateLimit(settings)
+        self.admitted = 0
         self.counts = {'parameter_requests_refused': 0, 'parameter_names_refused': 0,
                        'time_source_changes_refused': 0}
 
@@ -165,6 +167,7 @@ class ParameterAdmission:
         if not self.limit.admit(now, n):
             self.counts['parameter_requests_refused'] += 1
             return Admission(self.limit.reason(n), ())
+        self.admitted += 1
         each: list[str | None] = []
         for r in requested:
             reason = None if r.declared else parameter_name_problem(r.name)

@@ -491,7 +491,8 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
     counts = publication_counts(node)
     admission = getattr(node, 'parameter_admission', None)
     if admission is not None:
-        counts = {**admission.counts, **counts}
+        counts = {**admission.counts, 'parameter_requests_admitted': admission.admitted,
+                  **counts}
     if 'published /diagnostics' in counts:
         counts['published /diagnostics'] += 1
     status = DiagnosticStatus(
