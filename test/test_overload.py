@@ -241,7 +241,14 @@ def test_a_parameter_flood_is_answered_and_costs_the_loop_little():
 
 
 def test_a_sensor_flood_costs_the_loop_at_most_a_tenth_of_its_steps():
-    figures = _measure('sensor')
+    # The nodes at SCHED_FIFO as deployed, the flooder at normal priority: at normal priority on
+    # a machine at load 19 the nodes read ~275 samples a second, under the 800 a second that the
+    # flood gate lets through, and dropped none (a full run with four other jobs); at SCHED_FIFO
+    # they read what arrives, and a flood is a flood whatever else the machine does. The nodes
+    # cost the other test worker only what the flood makes them read.
+    figures = _bench().measure('sensor', seconds=4.0, rate_hz=200.0, instrument_fifo=False,
+                               node_args=('--sched-fifo', str(DEPLOYMENT_PRIORITY)))
+    print({k: figures[k] for k in figures if k != 'node_args'})
     base, attack = figures['baseline'], figures['attack']
     with tried('sensor flood, ~10k/s on /joint_states from a rival: steps kept, zero torque'):
         assert attack['steps'] > 0 and base['steps'] > 0, figures
