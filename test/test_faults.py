@@ -19,6 +19,7 @@ import signal
 import time
 
 from conftest import FAULTS, spin_until
+from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.ros import qos
 from faultkit import (
     FakePlant,
@@ -41,6 +42,37 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 
+@pytest.fixture(scope='module')
+def one_loop():
+    """One controller and cable for the transient faults below: each must leave them assisting."""
+    with running_loop(LOOP) as running:
+        yield running
+
+
+@pytest.fixture
+def shared_loop(one_loop):
+    """
+    ``faultkit.loop``, shared: the nodes back to assisting after the last test's fault.
+
+    The graph is started once for the module's transient faults (a message corrupted, a stream
+    paused, a burst: nothing left behind), not once per fault: the same nodes survive every fault in turn, which a fresh graph
+    per fault does not show either. Before each test: assistance back (the last fault gone) and
+    both nodes reporting OK again, then the plant's diagnostics forgotten, so that the fault a
+    test names is its own.
+    """
+    graph, plant, executor = one_loop
+    graph.check_alive()
+    resumes(plant, executor)
+    nodes = ('agc_controller', 'cable_transmission')
+    for _ in range(100):  # 1 s of steps at most: the nodes report at least that often
+        if all(plant.diagnostics.get(n) and plant.diagnostics[n][-1][0] == DiagnosticStatus.OK
+               for n in nodes):
+            break
+        plant.run(executor, 10, timeout=2.0)
+    plant.diagnostics.clear()
+    yield one_loop
+
+
 FIELDS = {
     'elbow position': lambda m, v: m['joint'].position.__setitem__(0, v),
     'elbow velocity': lambda m, v: m['joint'].velocity.__setitem__(0, v),
@@ -53,8 +85,8 @@ FIELDS = {
 
 @pytest.mark.parametrize('value', [math.nan, math.inf, -math.inf], ids=['nan', 'inf', '-inf'])
 @pytest.mark.parametrize('field', list(FIELDS))
-def test_non_finite_input(loop, field, value):
-    graph, plant, executor = loop
+def test_non_finite_input(shared_loop, field, value):
+    graph, plant, executor = shared_loop
     torques = plant.run(executor, 5, mutate=lambda m: FIELDS[field](m, value))
     node = 'agc_controller' if field in ('acceleration', 'human torque') else 'cable_transmission'
     if field == 'elbow effort':
@@ -67,23 +99,23 @@ def test_non_finite_input(loop, field, value):
     ('elbow position', -1.5, ('elbow angle',)),
     ('elbow velocity', 1e4, ('elbow velocity',)),
 ])
-def test_implausible_input(loop, field, value, words):
-    graph, plant, executor = loop
+def test_implausible_input(shared_loop, field, value, words):
+    graph, plant, executor = shared_loop
     torques = plant.run(executor, 5, mutate=lambda m: FIELDS[field](m, value))
     survived(f'{field} = {value:g}', graph, plant, executor, torques, 'cable_transmission',
              words)
 
 
-def test_stale_joint_state(loop):
-    graph, plant, executor = loop
+def test_stale_joint_state(shared_loop):
+    graph, plant, executor = shared_loop
     torques = plant.run(executor, 5, mutate=lambda m: m.__setitem__('joint', None))
     survived('stale joint state', graph, plant, executor, torques, 'agc_controller',
              ('/joint_states stale',))
 
 
-def test_stale_command(loop):
+def test_stale_command(shared_loop):
     """The controller freezes (SIGSTOP): its commands stop coming."""
-    graph, plant, executor = loop
+    graph, plant, executor = shared_loop
     controller = next(p for p in graph.processes if p.name == 'agc_controller')
     os.kill(controller.pid, signal.SIGSTOP)
     try:
@@ -125,8 +157,8 @@ def test_second_publisher_on_motor_torque_cmd(loop):
              'cable_transmission', ('another publisher',))
 
 
-def test_burst_of_10000_messages(loop):
-    graph, plant, executor = loop
+def test_burst_of_10000_messages(shared_loop):
+    graph, plant, executor = shared_loop
     bad = JointState(name=['elbow'], position=[0.0], velocity=[0.0], effort=[0.0])
     for k in range(10_000):
         bad.header.stamp.sec, bad.header.stamp.nanosec = divmod(plant.step * MS + k, 10**9)
