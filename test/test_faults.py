@@ -42,6 +42,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 
+
 @pytest.fixture(scope='module')
 def one_loop():
     """One controller and cable for the transient faults below: each must leave them assisting."""
@@ -55,8 +56,8 @@ def shared_loop(one_loop):
     ``faultkit.loop``, shared: the nodes back to assisting after the last test's fault.
 
     The graph is started once for the module's transient faults (a message corrupted, a stream
-    paused, a burst: nothing left behind), not once per fault: the same nodes survive every fault in turn, which a fresh graph
-    per fault does not show either. Before each test: assistance back (the last fault gone) and
+    paused, a burst: nothing left behind), not once per fault: the same nodes survive every
+    fault in turn, which a fresh graph per fault does not show either. Before each test: assistance back (the last fault gone) and
     both nodes reporting OK again, then the plant's diagnostics forgotten, so that the fault a
     test names is its own.
     """
