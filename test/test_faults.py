@@ -57,9 +57,9 @@ def shared_loop(one_loop):
 
     The graph is started once for the module's transient faults (a message corrupted, a stream
     paused, a burst: nothing left behind), not once per fault: the same nodes survive every
-    fault in turn, which a fresh graph per fault does not show either. Before each test: assistance back (the last fault gone) and
-    both nodes reporting OK again, then the plant's diagnostics forgotten, so that the fault a
-    test names is its own.
+    fault in turn, which a fresh graph per fault does not show either. Before each test:
+    assistance back (the last fault gone) and both nodes reporting OK again, then the plant's
+    diagnostics forgotten, so that the fault a test names is its own.
     """
     graph, plant, executor = one_loop
     graph.check_alive()
