@@ -494,10 +494,15 @@ def test_the_suite_puts_a_prefix_holding_the_package_first_and_keeps_the_others(
 
 @pytest.mark.parametrize('start,end', [(3.0, 10.0), (10.0, 0.0)])
 def test_payload_change_mid_trial(start, end):
-    """The paper claims adaptation to changing loads; here the load changes at t = 1.5 s."""
+    """
+    The paper claims adaptation to changing loads; here the load changes at t = 1.5 s.
+
+    In-process and 3 s (the step, and the second after it that the summary judges): the step
+    goes through the same nodes and topics; separate processes are the other tests' concern.
+    """
     for controller in ('gc', 'agc'):
-        s = run_trial(TrialConfig(controller=controller, payload_kg=start,
-                                  payload_step=(1.5, end)))
+        s = run_trial(TrialConfig(controller=controller, payload_kg=start, duration_s=3.0,
+                                  deployment='in-process', payload_step=(1.5, end)))
         step = s.payload_step
         assert step is not None and s.missed_commands == 0
         assert step.sigma_true_after == ArmParams(payload_mass=end).sigma
