@@ -57,6 +57,7 @@
       max_torque: 2.0
       max_torque_rate: 1000.0
       source_hold: 0.2
+      stop: false
     auth:
       key_file: ""
     sensors:

@@ -15,7 +15,10 @@ cheap and a flood of requests costs the loop little:
   whoever publishes ``/clock`` decide the node's time, and so which stamps are fresh.
 * ``RateLimit``: parameter changes are admitted at a bounded rate (a token bucket counted in
   parameters): what a person, ``ros2 param set``/``load`` or a tuning tool sends is never
-  refused, a flood is, each refused request answered at once with the reason.
+  refused, a flood is, each refused request answered at once with the reason. A request that
+  only latches STOP (``Requested.stops``) is admitted whatever the rate: stopping is always
+  safe, and a flood must not keep a suit from stopping (a flood of STOPs costs the node its
+  time only while the suit is stopped).
 """
 
 from __future__ import annotations
@@ -131,6 +134,8 @@ class Requested:
     a declared name is never refused for its spelling)."""
     changes_time_source: bool = False
     """It is ``use_sim_time`` with a value other than the current one."""
+    stops: bool = False
+    """It latches one of the node's STOPs (a STOP parameter set true)."""
 
 
 @dataclass(frozen=True)
@@ -162,6 +167,8 @@ class ParameterAdmission:
 
     def check(self, now: float, requested: list[Requested]) -> Admission:
         n = max(1, len(requested))
+        if requested and all(r.stops for r in requested):
+            return Admission(None, (None,) * len(requested))  # STOP: never held back
         if not self.limit.admit(now, n):
             self.counts['parameter_requests_refused'] += 1
             return Admission(self.limit.reason(n), ())

@@ -22,6 +22,9 @@ limits (a process that dies, or one that is not the cable node at all, can publi
   expected node (``trusted``, decided by the caller from the graph) and has not changed; after
   a second publisher, a change of publisher or an untrusted one, commands apply as zero until
   a single trusted publisher has been seen without change for ``source_hold``.
+* **STOP latch** (``StopLatch``): while latched every command applies as zero, whatever else
+  holds; only a deliberate release ends it, after which torque rises from zero within the rate
+  limit. It is the motor stage's own STOP, independent of the cable node's (docs/safety.md).
 """
 
 from __future__ import annotations
@@ -43,6 +46,33 @@ class MotorLimits:
     """s a new command publisher must be the only one, unchanged, before it is followed."""
 
 
+class StopLatch:
+    """
+    The motor stage's STOP: latched, it holds the applied torque at zero until released.
+
+    ``set_latched(latched, at)`` is the only way in or out (the driver's own interface: the plant's
+    ``motor.stop`` parameter); nothing else clears it, no recovery, no time. ``at`` is the
+    caller's mark of when it latched (the plant passes the newest sample's stamp, after which
+    every sample has zero motor torque).
+    """
+
+    def __init__(self) -> None:
+        self.latched = False
+        self.after: int | None = None
+        """The caller's mark (a stamp) of when it was latched; None while released."""
+        self.latches = 0
+        """How many times it was latched (a STOP while latched is no new latch)."""
+
+    def set_latched(self, latched: bool, at: int | None = None) -> bool:
+        """Latch (True) or release (False); return whether that changed anything."""
+        if latched == self.latched:
+            return False
+        self.latched = latched
+        self.after = at if latched else None
+        self.latches += latched
+        return True
+
+
 class MotorGuard:
     """Applies motor commands within the driver's own limits (see module)."""
 
@@ -50,12 +80,14 @@ class MotorGuard:
         self.limits = limits
         self.envelope = envelope
         """The elbow's envelope (None: the motor's own limits only)."""
+        self.stop = StopLatch()
+        """The motor stage's STOP: latched, every command applies as zero."""
         self.applied = 0.0
         """The torque applied over the current step (N·m)."""
         self._applied_at: float | None = None
         self._adopted: int | None = None
         self._hold_from: float | None = None
-        self.counts = {'limited': 0, 'rate_limited': 0, 'refused': 0}
+        self.counts = {'limited': 0, 'rate_limited': 0, 'refused': 0, 'stopped': 0}
         self.fault: Fault | None = None
         """Why commands are refused now (None: followed)."""
 
@@ -105,11 +137,14 @@ class MotorGuard:
         Return the torque applied from ``now`` on for ``command`` (None: no command).
 
         ``reading``: the driver's own reading of the arm at ``now``, for the envelope (a guard
-        with an envelope and no reading applies zero).
+        with an envelope and no reading applies zero). STOP latched: zero (``stopped`` counts
+        the steps it held).
         """
         lim = self.limits
         target = 0.0
-        if command is not None and self.fault is None and command > 0.0:
+        if self.stop.latched:
+            self.counts['stopped'] += 1
+        elif command is not None and self.fault is None and command > 0.0:
             target = command if command <= lim.max_torque else lim.max_torque
             if target < command:
                 self.counts['limited'] += 1

@@ -64,6 +64,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 TIMING = ('lockstep', 'realtime')
+MOTOR_STOP = 'STOP latched at the motor stage (motor.stop true): zero motor torque'
 IDEAL = SENSOR_PRESETS['ideal']
 SENSOR_FIELDS: dict[str, str] = {}
 """Parameter name → ``SensorParams`` field, of every sensor model's parameter."""
@@ -239,6 +240,12 @@ PARAMETERS = (
     Param('motor.source_hold', MotorLimits.source_hold, 'A new motor command publisher must be '
           'the only one, unchanged, for this long before its commands are followed', 's', 0.0,
           60.0),
+    Param('motor.stop', False, "STOP at the motor stage (the driver's own, independent of "
+          "cable_transmission's estop): true applies zero motor torque from the next step on, "
+          'latched until it is set false on purpose, whatever the commands; then torque rises '
+          'from zero within motor.max_torque_rate. Set by POST /api/stop with estop, or '
+          '`ros2 param set <ns>/arm_plant motor.stop true` (docs/safety.md: who may release)',
+          live=True),
     KEY_PARAMETER,
     *SENSOR_PARAMETERS,
 )
@@ -298,6 +305,13 @@ class ArmPlantNode(CountingNode):
     transmission that restarts or is rediscovered is paired again within a round trip. The
     trial starts only once the command publisher is paired (see docs/safety.md for the limits).
 
+    STOP at the motor stage (``motor.stop``, ``motor.StopLatch``): true holds the applied motor
+    torque at zero from the next step on, whatever is commanded, until it is set false; it is
+    one of STOP's two independent paths (the other: ``cable_transmission``'s ``estop``), so
+    either alone holds the motor at zero. While latched the report is an ERROR, ``motor stop``
+    ``true`` and ``motor stop after stamp`` the newest sample's stamp when it latched (every
+    later sample has τ_m = 0); ``motor stopped`` counts the steps it held.
+
     The motor stage's envelope (``envelope.ElbowEnvelope``), from the driver's own reading of
     the arm (the current sample's measured θ, θ̇, θ̇_m, not anything a node sends): the elbow
     torque G·τ_m at most ``motor.max_elbow_torque``, no motor torque at or beyond
@@ -325,6 +339,8 @@ class ArmPlantNode(CountingNode):
 
     Parameters: see ``PARAMETERS`` (and the table in docs/parameters.md generated from it).
     """
+
+    STOP_PARAMETERS = frozenset({'motor.stop'})
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__('arm_plant', **node_options)
@@ -374,6 +390,7 @@ class ArmPlantNode(CountingNode):
                        'late_ticks': 0, 'internal_errors': 0}
         self.motor = MotorGuard(self._motor_limits(),
                                 ElbowEnvelope(self._envelope_limits(), cable_params(p)))
+        self.motor.stop.set_latched(p['motor.stop'], 0)  # started stopped: nothing moves the motor
         self._envelope_state = ''
         """The envelope's trip as last reported ('' : clear)."""
         self._envelope_reported = -math.inf
@@ -456,6 +473,10 @@ class ArmPlantNode(CountingNode):
         return None
 
     def _rebuild_model(self, changed: set[str]) -> None:
+        if 'motor.stop' in changed:
+            self._stop_changed()
+            if changed == {'motor.stop'}:
+                return
         if 'finish' in changed and self.params['finish']:
             # Between two callbacks, so at a step boundary: this step is the last.
             if not self.finished:
@@ -473,6 +494,17 @@ class ArmPlantNode(CountingNode):
                       'reference.rest'}:
             self._sample = replace(self._sample,
                                    reference=self._model.reference.sample(self._sample.time))
+
+    def _stop_changed(self) -> None:
+        """Latch or release the motor stage's STOP (``motor.stop``), between two steps."""
+        if self.motor.stop.set_latched(self.params['motor.stop'], self._stamp):
+            if self.motor.stop.latched:
+                self.get_logger().error(f'STOP latched at the motor stage (motor.stop true) '
+                                        f'after the sample stamped {self._stamp}: zero motor '
+                                        'torque until motor.stop is set false')
+            else:
+                self.get_logger().warning('STOP released at the motor stage (motor.stop false)')
+            self._publish_diagnostics()
 
     # -- start-up -------------------------------------------------------------------------------
     def _connected(self) -> bool:
@@ -744,6 +776,11 @@ class ArmPlantNode(CountingNode):
             if envelope.trip is not None:
                 state = f'{state}; envelope: {envelope.trip.message}'
                 level = DiagnosticStatus.ERROR
+        stop = self.motor.stop
+        values['motor stop'] = str(stop.latched).lower()
+        if stop.latched:
+            values['motor stop after stamp'] = stop.after
+            state, level = f'{state}; {MOTOR_STOP}', DiagnosticStatus.ERROR
         if error:
             state, level = f'{state}; {error}', DiagnosticStatus.ERROR
         self._pub_diag.publish(diagnostics(self, state, values, level))

@@ -85,7 +85,7 @@ PARAMETERS = (
           'that dies), until it is set false on purpose; then torque resumes through the '
           "watchdog's recovery, ramping up at max_torque_rate. `ros2 param set "
           "<ns>/cable_transmission estop true`, the console's STOP button and POST /api/stop "
-          'all set it', live=True),
+          "all set it; one of STOP's two paths, with arm_plant's motor.stop", live=True),
     *CABLE_PARAMETERS,
     KEY_PARAMETER,
     AUTOSTART,
@@ -160,6 +160,8 @@ class CableTransmissionNode(ManagedNode):
 
     Parameters: see ``PARAMETERS``.
     """
+
+    STOP_PARAMETERS = frozenset({'estop'})
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__('cable_transmission', **node_options)

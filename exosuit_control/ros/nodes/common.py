@@ -82,11 +82,16 @@ class CountingNode(Node):
     a change of ``use_sim_time`` refused (the time source is fixed at start-up); each refusal
     carries its reason and is counted (``parameter_requests_refused``,
     ``parameter_names_refused``, ``time_source_changes_refused`` in ``diagnostics()``).
+    A request that only latches STOP (a parameter of ``STOP_PARAMETERS`` set true) is never
+    refused for the rate: a flood must not be what keeps the suit running.
 
     **Counting.** Its publishers, the parameter-event publisher included, count what they send;
     ``diagnostics()`` reports the counts (``published /topic``), which is what the trial
     recorder checks its bag against.
     """
+
+    STOP_PARAMETERS: frozenset[str] = frozenset()
+    """The node's STOP latches (bool parameters; true stops): let in whatever the rate."""
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
@@ -112,7 +117,9 @@ class CountingNode(Node):
         current = self.get_parameter(TIME_SOURCE_PARAMETER).value
         requested = [Requested(
             p.name, self.has_parameter(p.name), p.name == TIME_SOURCE_PARAMETER and not (
-                p.value.type == ParameterType.PARAMETER_BOOL and p.value.bool_value == current))
+                p.value.type == ParameterType.PARAMETER_BOOL and p.value.bool_value == current),
+            p.name in self.STOP_PARAMETERS and p.value.type == ParameterType.PARAMETER_BOOL
+            and p.value.bool_value is True)
             for p in parameters]
         admission = self.parameter_admission
         before = sum(admission.counts.values())
