@@ -29,6 +29,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
+from exosuit_control.console.stop import STOP_PATHS
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     MalformedMessage,
@@ -210,14 +211,15 @@ class _Call:
     """One service call in flight: its request, the rclpy future, the caller's future."""
 
     def __init__(self, client: Any, request: Any, result: concurrent.futures.Future[Any],
-                 resend: bool) -> None:
+                 resend: bool, timeout: float = CALL_TIMEOUT) -> None:
         self.client, self.request, self.result = client, request, result
         self.futures = [client.call_async(request)]
         """Every copy of the request in flight: an idempotent one (a parameter set, which names
         its values) is sent again on ``ros.requests``' schedule until one is answered, as an
         answer can be lost while discovery still matches the response side."""
         now = time.monotonic()
-        self.deadline = now + CALL_TIMEOUT
+        self.timeout = timeout
+        self.deadline = now + timeout
         self.resends = Resends(now) if resend else None
 
     def forget(self) -> None:
@@ -243,9 +245,10 @@ class Bridge:
         self.executor.add_node(node)
         self._jobs: queue.SimpleQueue[Callable[[], None]] = queue.SimpleQueue()
         self._calls: list[_Call] = []
-        self._waiting: list[tuple[Any, Any, concurrent.futures.Future[Any], bool, float]] = []
+        self._waiting: list[tuple[Any, Any, concurrent.futures.Future[Any], bool, float,
+                                  float]] = []
         """Requests for a service discovery has not shown yet: (client, request, result,
-        resend, until when to wait)."""
+        resend, until when to wait, how long the call may take then)."""
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='console-ros', daemon=True)
         self._next_graph_look = 0.0
@@ -309,11 +312,16 @@ class Bridge:
 
     def _check_calls(self) -> None:
         now = time.monotonic()
+        # Withdrawn by the caller (a cancelled future): not sent, or no more copies sent.
+        self._waiting = [w for w in self._waiting if not w[2].cancelled()]
+        for call in [c for c in self._calls if c.result.cancelled()]:
+            self._calls.remove(call)
+            call.forget()
         for waiting in list(self._waiting):
-            client, request, result, resend, deadline = waiting
+            client, request, result, resend, deadline, timeout = waiting
             if client.service_is_ready():
                 self._waiting.remove(waiting)
-                self._calls.append(_Call(client, request, result, resend))
+                self._calls.append(_Call(client, request, result, resend, timeout))
             elif now > deadline:
                 self._waiting.remove(waiting)
                 result.set_exception(ConsoleError(
@@ -332,7 +340,7 @@ class Bridge:
                 self._calls.remove(call)
                 call.forget()
                 call.result.set_exception(ConsoleError(
-                    f'{call.client.srv_name}: no answer within {CALL_TIMEOUT:g} s'))
+                    f'{call.client.srv_name}: no answer within {call.timeout:g} s'))
             elif call.resends is not None and call.resends.due(now):
                 call.futures.append(call.client.call_async(call.request))
 
@@ -396,25 +404,37 @@ class Bridge:
         self._jobs.put(run)
         return done
 
-    def _call(self, client: Any, request: Any, resend: bool) -> concurrent.futures.Future[Any]:
+    def _call(self, client: Any, request: Any, resend: bool,
+              timeout: float | None = None) -> concurrent.futures.Future[Any]:
+        """
+        Call ``client`` with ``request`` from the ROS thread; the answer's future.
+
+        ``timeout``: how long discovery and the call may take each (s; None: ``DISCOVERY_WAIT``
+        and ``CALL_TIMEOUT``), after which the future fails with a ``ConsoleError`` naming the
+        service.
+        """
         result: concurrent.futures.Future[Any] = concurrent.futures.Future()
 
         def start() -> None:
             self._waiting.append((client, request, result, resend,
-                                  time.monotonic() + DISCOVERY_WAIT))
+                                  time.monotonic() + (DISCOVERY_WAIT if timeout is None
+                                                      else timeout),
+                                  CALL_TIMEOUT if timeout is None else timeout))
         self._jobs.put(start)
         return result
 
-    def set_parameter(self, node: str, name: str, value: Any) -> concurrent.futures.Future[Any]:
+    def set_parameter(self, node: str, name: str, value: Any,
+                      timeout: float | None = None) -> concurrent.futures.Future[Any]:
         """
         Set a node's parameter, as ``ros2 param set <ns>/node name value`` does.
 
-        The future's result is the node's ``SetParametersResult`` (successful, reason).
+        The future's result is the node's ``SetParametersResult`` (successful, reason);
+        ``timeout`` as ``_call`` takes it.
         """
         if node not in self.node.set_clients:
             raise ConsoleError(f'no node {node!r} in this graph: one of {", ".join(GRAPH_NODES)}')
         request = SetParameters.Request(parameters=[typed(node, name, value).to_parameter_msg()])
-        return self._call(self.node.set_clients[node], request, resend=True)
+        return self._call(self.node.set_clients[node], request, resend=True, timeout=timeout)
 
     def change_state(self, node: str, transition: str) -> concurrent.futures.Future[Any]:
         """``ros2 lifecycle set <ns>/node transition``: the result's ``success``."""
@@ -488,17 +508,32 @@ class Bridge:
         if step:
             loop['on_time_share'] = 1.0 - (missed or 0) / step
         loop['timing'] = node.parameters['arm_plant'].get('timing')
+        stop_nodes = {path.node: latched(node.parameters[path.node].get(path.parameter),
+                                         rec.diagnostics.get(path.node, {}).get(
+                                             STOP_REPORTS[path.node]))
+                      for path in STOP_PATHS}
         return {
             'namespace': node.graph_namespace or '/',
             'samples': samples,
             'nodes': nodes,
             'loop': loop,
-            'stop': cable.get('estop') == 'true'
-            or node.parameters['cable_transmission'].get('estop') is True,
+            'stop': any(stop_nodes.values()),
             'stop_reported': cable.get('estop'),
+            'stop_nodes': stop_nodes,
             'envelope': envelope_status(plant),
             'parameters': {n: dict(v) for n, v in node.parameters.items()},
         }
+
+
+STOP_REPORTS = {'cable_transmission': 'estop', 'arm_plant': 'motor stop'}
+"""The /diagnostics key in which each STOP path's node reports its latch."""
+
+
+def latched(parameter: Any, report: str | None) -> bool | None:
+    """Return whether a STOP path is latched: its parameter as last heard, else its report."""
+    if isinstance(parameter, bool):
+        return parameter
+    return None if report is None else report == 'true'
 
 
 def envelope_status(plant: dict[str, str]) -> dict[str, Any] | None:

@@ -48,6 +48,7 @@ from exosuit_control.console.bridge import (
     GRAPH_NODES,
     MANAGED_NODES,
 )
+from exosuit_control.console.stop import STOP_PATHS, StopPath, StopPaths
 from exosuit_control.ros.params import Param, ParameterSet
 
 TOKEN_ENV = 'EXOSUIT_CONSOLE_TOKEN'
@@ -72,6 +73,9 @@ PARAMETERS = (
           'endpoint (foxglove-sdk) on host, foxglove_port (docs/console.md)'),
     Param('foxglove_port', 8765, 'TCP port of the Foxglove endpoint; 0 picks a free one '
           '(logged)', '', 0, 65535),
+    Param('stop_deadline', 3.0, 'How long POST /api/stop and /api/release wait for each STOP '
+          'path to confirm before answering 503 naming the path that did not (an unconfirmed '
+          'STOP is retried meanwhile, each attempt this long at most)', 's', 0.1, 30.0),
 )
 
 
@@ -152,7 +156,8 @@ class ConsoleServer:
 
     def __init__(self, bridge: Bridge, token: str, host: str, port: int,
                  update_rate: float = 25.0, bag_dir: Path = Path('.'),
-                 log: Callable[[str], None] = print, warn: Callable[[str], None] = print) -> None:
+                 log: Callable[[str], None] = print, warn: Callable[[str], None] = print,
+                 stop_deadline: float = 3.0) -> None:
         self.bridge, self.token, self.host, self.port = bridge, token, host, port
         self.period = 1.0 / update_rate
         self.bag_dir = bag_dir
@@ -163,6 +168,8 @@ class ConsoleServer:
         self._primed: set[web.WebSocketResponse] = set()
         """Sockets that had a whole snapshot: they are sent what changed since."""
         self.recorder = Recorder()
+        self.stops = StopPaths(self._set_latch, stop_deadline, log, warn)
+        """STOP's two paths, their retries and what the console knows of them."""
         self.frames = 0
         self.foxglove_url: str | None = None
         """The Foxglove endpoint's URL when it serves (``foxglove``), shown in snapshots."""
@@ -179,6 +186,7 @@ class ConsoleServer:
         r.add_post('/api/param', self._guarded(self._param, 'set a parameter'))
         r.add_post('/api/lifecycle', self._guarded(self._lifecycle, 'lifecycle transition'))
         r.add_post('/api/stop', self._guarded(self._stop, 'STOP'))
+        r.add_post('/api/stop/cancel', self._guarded(self._stop_cancel, 'cancel STOP retries'))
         r.add_post('/api/release', self._guarded(self._release, 'release STOP'))
         r.add_post('/api/trial/start', self._guarded(self._trial_start, 'start the trial'))
         r.add_post('/api/trial/stop', self._guarded(self._trial_stop, 'stop the trial'))
@@ -215,6 +223,7 @@ class ConsoleServer:
                 await self._broadcast
         if self._runner is not None:
             await self._runner.cleanup()
+        await self.stops.close()
         if self.recorder.running:
             await asyncio.get_running_loop().run_in_executor(None, self.recorder.stop)
         self.recorder.close()
@@ -297,11 +306,14 @@ class ConsoleServer:
             text = (f'control {what} {_brief(body)} (session {session}, from {peer}): '
                     f'{"done" if result.get("ok") else "refused"}'
                     f'{": " + result["reason"] if result.get("reason") else ""}')
+            status = int(result.pop('status', 200))
+            if status != 200:
+                text += f' (HTTP {status})'
             if result.get('ok'):  # one severity per call site: rclpy's logger insists
                 self.log(text)
             else:
                 self.warn(text)
-            return web.json_response(result)
+            return web.json_response(_finite(result), status=status)
         return handle
 
     def _stale(self, request: web.Request) -> str | None:
@@ -363,6 +375,7 @@ class ConsoleServer:
                                      self.bridge.snapshot)))
         state['console'] = self.console_id
         state['foxglove'] = self.foxglove_url
+        state['stop_paths'] = stop_paths(self.stops, state.get('stop_nodes', {}))
         state['recording'] = {'running': self.recorder.running,
                               'path': None if self.recorder.path is None
                               else str(self.recorder.path)}
@@ -460,8 +473,9 @@ class ConsoleServer:
         node, name = str(body['node']), str(body['name'])
         if 'value' not in body:
             raise ConsoleError('a parameter change names its value ("value"): never a toggle')
-        if node == 'cable_transmission' and name == 'estop':
-            raise ConsoleError('STOP has its own endpoints: POST /api/stop and /api/release')
+        if any(node == path.node and name == path.parameter for path in STOP_PATHS):
+            raise ConsoleError('STOP has its own endpoints: POST /api/stop and /api/release '
+                               '(both paths together, confirmed)')
         return await self._set(node, name, body['value'])
 
     async def _lifecycle(self, body: dict[str, Any]) -> dict[str, Any]:
@@ -476,17 +490,31 @@ class ConsoleServer:
                 'reason': '' if response.success else
                 f'{node} refused {transition} in its current state (see its log)'}
 
+    async def _set_latch(self, path: StopPath, value: bool, timeout: float) -> tuple[bool, str]:
+        """Set one STOP path's parameter within ``timeout``: (confirmed, why not)."""
+        try:
+            response = await asyncio.wrap_future(
+                self.bridge.set_parameter(path.node, path.parameter, value, timeout))
+        except ConsoleError as exc:
+            return False, str(exc)
+        except asyncio.CancelledError:
+            raise
+        except Exception as exc:  # whatever the call did, the path is not confirmed
+            return False, f'{path.node}: {exc!r}'
+        result = response.results[0]
+        return bool(result.successful), '' if result.successful else \
+            f'{path.node} refused: {result.reason}'
+
     async def _stop(self, body: dict[str, Any]) -> dict[str, Any]:
-        result = await self._set('cable_transmission', 'estop', True)
-        if result['ok']:
-            result['reason'] = 'STOP latched: zero motor torque until released'
-        return result
+        status, result = await self.stops.stop()
+        return {**result, 'status': status}
 
     async def _release(self, body: dict[str, Any]) -> dict[str, Any]:
-        result = await self._set('cable_transmission', 'estop', False)
-        if result['ok']:
-            result['reason'] = 'STOP released: torque resumes after the watchdog recovery'
-        return result
+        status, result = await self.stops.release()
+        return {**result, 'status': status}
+
+    async def _stop_cancel(self, body: dict[str, Any]) -> dict[str, Any]:
+        return self.stops.cancel()
 
     async def _trial_start(self, body: dict[str, Any]) -> dict[str, Any]:
         return await self._set('arm_plant', 'autostart', True)
@@ -519,6 +547,22 @@ class ConsoleServer:
         return {'ok': code == 0, 'path': str(path),
                 'reason': f'bag {path} closed' if code == 0
                 else f'the recorder ended with status {code}'}
+
+
+def stop_paths(stops: StopPaths, reported: dict[str, bool | None]) -> dict[str, dict[str, Any]]:
+    """
+    Return each STOP path as the page shows it: ``state`` latched, not reached or released.
+
+    Not reached while the console's last request of it is unconfirmed (retried, or given up);
+    else what the node itself says (its parameter, its report: a ``ros2 param set`` shows
+    too); else what it confirmed to the console; None: nothing known yet.
+    """
+    view = stops.view()
+    for node, path in view.items():
+        known = reported.get(node)
+        if path['state'] != 'not reached' and known is not None:
+            path['state'] = 'latched' if known else 'released'
+    return view
 
 
 def _join(parts: dict[str, str]) -> str:
@@ -556,7 +600,8 @@ async def serve(node: ConsoleNode, bridge: Bridge, params: ParameterSet, token: 
     logger = node.get_logger()
     server = ConsoleServer(bridge, token, params['host'], params['port'],
                            params['update_rate'], Path(params['bag_dir']),
-                           log=logger.info, warn=logger.warning)
+                           log=logger.info, warn=logger.warning,
+                           stop_deadline=params['stop_deadline'])
     server.foxglove_url = foxglove_url
     url = await server.start()
     stop = asyncio.Event()

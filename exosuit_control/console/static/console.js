@@ -45,7 +45,7 @@ function showResult(what, result) {
 // -- controls -------------------------------------------------------------------------------
 function setAccess() {
   const can = !!state.session && !state.stale;
-  document.querySelectorAll('#controls button, #controls input, #controls select, #stop, #release')
+  document.querySelectorAll('#controls button, #controls input, #controls select, #stop, #release, #stop-cancel')
     .forEach((el) => { el.disabled = !can; });
   $('access').textContent = state.stale ? 'stale page: reload' : (can ? 'control' : 'read-only');
   $('access').className = 'badge ' + (can ? 'control' : 'readonly');
@@ -122,6 +122,7 @@ function wireControls() {
   });
   $('any-node').addEventListener('change', fillNames);
   $('stop').addEventListener('click', () => post('/api/stop', {}, 'STOP'));
+  $('stop-cancel').addEventListener('click', () => post('/api/stop/cancel', {}, 'cancel STOP retries'));
   $('release').addEventListener('click', () => {
     if (window.confirm('Release STOP? Torque resumes after the watchdog recovery.')) {
       post('/api/release', {}, 'release STOP');
@@ -146,7 +147,7 @@ function fillNames() {
   const rows = state.tables[$('any-node').value] || [];
   const select = $('any-name');
   select.replaceChildren();
-  rows.filter((row) => row.live && row.name !== 'estop').forEach((row) => {
+  rows.filter((row) => row.live && row.name !== 'estop' && row.name !== 'motor.stop').forEach((row) => {
     const option = document.createElement('option');
     option.value = row.name;
     option.textContent = row.name + (row.unit ? ` [${row.unit}]` : '');
@@ -438,6 +439,23 @@ function updateEnvelope(env) {
   badge.className = 'badge ' + (env.tripped ? 'stopped' : 'running');
 }
 
+// STOP's two paths (the cable transmission's estop, the motor stage's motor.stop): each latched,
+// not reached (the console retries it, attempt n, and why the last failed) or released.
+function updateStopPaths(paths) {
+  Object.entries(paths || {}).forEach(([node, path]) => {
+    const badge = $(`stop-path-${node}`);
+    if (!badge) return;
+    const shown = path.state || 'unknown';
+    let text = `${path.what}: ${shown}`;
+    if (shown === 'not reached') {
+      text += ` (${path.reason}${path.retrying ? `; retrying, attempt ${path.attempts}` : '; not retried'})`;
+    }
+    setText(badge, text);
+    badge.dataset.state = shown;
+    badge.className = 'badge ' + ({ latched: 'stopped', released: 'running' }[shown] || 'warn');
+  });
+}
+
 function updateHeader(frame) {
   setText($('namespace'), frame.namespace);
   const loop = frame.loop;
@@ -453,6 +471,7 @@ function updateHeader(frame) {
   $('stop-state').className = 'badge ' + (frame.stop ? 'stopped' : 'running');
   document.body.classList.toggle('stopped', !!frame.stop);
   updateEnvelope(frame.envelope);
+  updateStopPaths(frame.stop_paths);
   const rec = frame.recording;
   setText($('recording'), rec.running ? `recording into ${rec.path}` : (rec.path ? `last bag ${rec.path}` : ''));
   const params = frame.parameters;
