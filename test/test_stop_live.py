@@ -166,7 +166,7 @@ def stopped(trial: LiveTrial, name: str) -> Iterator[Any]:
 
 
 def ready(console: Console) -> LiveTrial:
-    """The trial, released if an earlier test left STOP latched, assisting."""
+    """Return the trial assisting, released first if an earlier test left STOP latched."""
     if set(console.paths().values()) - {'released', None}:
         console.post('release')
     assisting(console.trial, 'the trial to assist')
