@@ -53,6 +53,9 @@ CHROMIUM_FLAGS = ('--headless', '--no-sandbox', '--disable-gpu', '--disable-quic
                   '--disable-component-update', '--disable-sync', '--disable-dev-shm-usage',
                   '--window-size=1500,1250')
 """Without the background-networking flags Chromium stalls on the closed network."""
+STOP_PATHS_SHOWN = (('cable_transmission', 'the cable transmission'),
+                    ('arm_plant', 'the motor stage'))
+"""STOP's paths as the page names them (``console.stop.STOP_PATHS``)."""
 DURATION = 30.0
 """Sim seconds of the trial: long enough that it still runs after every control was tried."""
 
@@ -329,6 +332,11 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
             assert held and all(t == 0.0 for t in held), [t for t in held if t != 0.0][:10]
             wait_for(lambda: text(driver, 'stop-state') == 'STOP LATCHED',
                      'the page to show STOP')
+            # Each of STOP's two paths, as latched (the cable's estop, the motor stage's).
+            for path, what in STOP_PATHS_SHOWN:
+                wait_for(lambda path=path, what=what: text(driver, f'stop-path-{path}')
+                         == f'{what}: latched', f'the page to show {what} latched')
+            assert parameter(spinner, probe, 'arm_plant', 'motor.stop') is True
             assert parameter(spinner, probe, 'cable_transmission', 'estop') is True
             wait_for(lambda: 'STOP latched' in driver.find_element(
                 'id', 'node-cable_transmission').text, 'the page to show the cable stopped')
@@ -395,6 +403,9 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
             driver.switch_to.alert.accept()
             wait_for(lambda: text(driver, 'result') != before, 'the release to be answered')
             assert text(driver, 'result').startswith('release STOP: done')
+            for path, what in STOP_PATHS_SHOWN:
+                wait_for(lambda path=path, what=what: text(driver, f'stop-path-{path}')
+                         == f'{what}: released', f'the page to show {what} released')
             wait_for(lambda: any(t > 0.0 for _, t in probe.commands[released_at:]),
                      'torque to resume after the release (if the trial ended first, make '
                      'DURATION longer)', timeout=120)

@@ -553,15 +553,17 @@ def stop_paths(stops: StopPaths, reported: dict[str, bool | None]) -> dict[str, 
     """
     Return each STOP path as the page shows it: ``state`` latched, not reached or released.
 
-    Not reached while the console's last request of it is unconfirmed (retried, or given up);
-    else what the node itself says (its parameter, its report: a ``ros2 param set`` shows
-    too); else what it confirmed to the console; None: nothing known yet.
+    ``state`` is what the node confirmed to the console's last request of it (not reached
+    while unconfirmed); before the console asked anything, what the node reports. ``reported``
+    is what the node itself says (its parameter as last heard, else its report; None:
+    nothing heard): a ``ros2 param set`` behind the console's back shows there.
     """
     view = stops.view()
     for node, path in view.items():
         known = reported.get(node)
-        if path['state'] != 'not reached' and known is not None:
-            path['state'] = 'latched' if known else 'released'
+        path['reported'] = None if known is None else ('latched' if known else 'released')
+        if path['state'] is None:
+            path['state'] = path['reported']
     return view
 
 

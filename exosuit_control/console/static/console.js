@@ -450,6 +450,7 @@ function updateStopPaths(paths) {
     if (shown === 'not reached') {
       text += ` (${path.reason}${path.retrying ? `; retrying, attempt ${path.attempts}` : '; not retried'})`;
     }
+    if (path.reported && path.reported !== shown) text += ` · node reports ${path.reported}`;
     setText(badge, text);
     badge.dataset.state = shown;
     badge.className = 'badge ' + ({ latched: 'stopped', released: 'running' }[shown] || 'warn');
