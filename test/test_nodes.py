@@ -434,6 +434,31 @@ def test_plant_lockstep_waits_for_each_command(context, executor):
     assert last.effort[1] == 0.1 and last.effort[0] > 0.0
 
 
+def test_plant_motor_stop_applies_zero_from_the_next_step_until_released(context, executor):
+    """The motor stage's STOP (``motor.stop``): latched at start-up, released, latched again."""
+    node = ArmPlantNode(context=context, parameter_overrides=[
+        Parameter('duration', value=0.006), Parameter('motor.stop', value=True)])
+    probe = Probe(context)
+    executor.add_node(node)
+    executor.add_node(probe)
+    spin_until(executor, lambda: node.started, what='start')
+    for k in range(6):
+        spin_until(executor, lambda k=k: k * MS in probe.stamps('/joint_states'),
+                   what=f'sample {k}')
+        if k in (2, 4):  # between two steps, as a set_parameters request is served
+            assert node.set_parameters([Parameter('motor.stop', value=k == 4)])[0].successful
+        probe.motor.publish(fill_torque(WrenchStamped(), k * MS, 0.1))
+    spin_until(executor, lambda: node.finished and 6 * MS in probe.stamps('/joint_states'),
+               what='the end')
+    # Sample k carries τ_m applied over step k-1: zero while latched (steps 0, 1, 4, 5), as
+    # commanded while released (steps 2, 3).
+    applied = {stamp_to_ns(m.header.stamp) // MS: m.effort[1]
+               for m in probe.received['/joint_states']}
+    assert [applied[k] for k in range(1, 7)] == [0.0, 0.0, 0.1, 0.1, 0.0, 0.0], applied
+    assert node.motor.counts['stopped'] == 4 and node.motor.stop.latches == 2
+    assert node.motor.stop.after == 4 * MS  # the sample waiting for its command at the latch
+
+
 def test_plant_counts_a_missing_command_and_steps_with_zero_torque(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[
         Parameter('duration', value=0.002), Parameter('command_timeout', value=0.05)])
