@@ -411,16 +411,25 @@ def test_cable_zeroes_a_sample_left_unanswered_by_a_silent_plant(context, execut
 # The probe plays the cable node, so the plant's motor side follows it.
 
 
-def test_plant_lockstep_waits_for_each_command(context, executor):
-    node = ArmPlantNode(context=context, parameter_overrides=[
-        Parameter('duration', value=0.005), Parameter('payload_mass', value=3.0)])
+def lockstep_plant(context, executor, *overrides):
+    """Start a lockstep plant with these parameters; (it, the probe that plays its cable)."""
+    node = ArmPlantNode(context=context, parameter_overrides=list(overrides))
     probe = Probe(context)
     executor.add_node(node)
     executor.add_node(probe)
     spin_until(executor, lambda: node.started, what='start')
+    return node, probe
+
+
+def wait_sample(executor, probe, k):
+    spin_until(executor, lambda: k * MS in probe.stamps('/joint_states'), what=f'sample {k}')
+
+
+def test_plant_lockstep_waits_for_each_command(context, executor):
+    node, probe = lockstep_plant(context, executor, Parameter('duration', value=0.005),
+                                 Parameter('payload_mass', value=3.0))
     for k in range(6):
-        spin_until(executor, lambda k=k: k * MS in probe.stamps('/joint_states'),
-                   what=f'sample {k}')
+        wait_sample(executor, probe, k)
         assert node.step == k
         if k < 5:
             probe.motor.publish(fill_torque(WrenchStamped(), (k + 7) * MS, 0.1))  # stale
@@ -436,15 +445,10 @@ def test_plant_lockstep_waits_for_each_command(context, executor):
 
 def test_plant_motor_stop_applies_zero_from_the_next_step_until_released(context, executor):
     """The motor stage's STOP (``motor.stop``): latched at start-up, released, latched again."""
-    node = ArmPlantNode(context=context, parameter_overrides=[
-        Parameter('duration', value=0.006), Parameter('motor.stop', value=True)])
-    probe = Probe(context)
-    executor.add_node(node)
-    executor.add_node(probe)
-    spin_until(executor, lambda: node.started, what='start')
+    node, probe = lockstep_plant(context, executor, Parameter('duration', value=0.006),
+                                 Parameter('motor.stop', value=True))
     for k in range(6):
-        spin_until(executor, lambda k=k: k * MS in probe.stamps('/joint_states'),
-                   what=f'sample {k}')
+        wait_sample(executor, probe, k)
         if k in (2, 4):  # between two steps, as a set_parameters request is served
             assert node.set_parameters([Parameter('motor.stop', value=k == 4)])[0].successful
         probe.motor.publish(fill_torque(WrenchStamped(), k * MS, 0.1))
