@@ -316,8 +316,9 @@ def test_stop_through_a_parameter_flood(console, node, name, values):
                              > refused + 100, f'{node} to refuse the flood', timeout=30.0)
             status, answer = console.post('stop')
             assert status in (200, 503), (status, answer)
-            if status == 503:
+            if status == 503:  # late behind the flood, never refused by the door
                 assert answer['reason'].startswith(f'STOP not confirmed by {node} '), answer
+                assert 'no answer within' in answer['reason'].split(';')[0], answer
             assert answer['paths'][holder]['state'] == 'latched', answer
             after = plant_latch(trial) if holder == 'arm_plant' else cable_latch(trial)
             held_at_zero(trial, after, 200)
