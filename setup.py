@@ -36,7 +36,9 @@ setup(
     maintainer_email='exosuit-control@example.org',
     description='Adaptive gravity compensation of a cable-driven elbow soft exosuit (ROS 2).',
     license='Apache-2.0',
-    python_requires='>=3.10',
+    # One Python version across setup.py, mypy.ini and ruff.toml (test_lint checks it).
+    python_requires='>=3.11',
+    classifiers=['Programming Language :: Python :: 3', 'Programming Language :: Python :: 3.11'],
     entry_points={
         'console_scripts': [
             'arm_plant = exosuit_control.ros.nodes.arm_plant:main',

@@ -68,7 +68,7 @@ class FoxgloveClient:
                 while not self._done.is_set():
                     try:
                         msg = await ws.receive(timeout=0.2)
-                    except asyncio.TimeoutError:
+                    except TimeoutError:
                         continue
                     if msg.type == aiohttp.WSMsgType.TEXT:
                         data = json.loads(msg.data)
@@ -126,7 +126,7 @@ async def hostile(url: str) -> list[Any]:
             while time.monotonic() < deadline and not ws.closed:
                 try:
                     msg = await ws.receive(timeout=0.2)
-                except asyncio.TimeoutError:
+                except TimeoutError:
                     continue
                 if msg.type == aiohttp.WSMsgType.TEXT:
                     got.append(json.loads(msg.data))

@@ -2,9 +2,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """Code quality gates that CI enforces: ruff, mypy (strict on the pure modules), generated docs."""
 
+import ast
+import configparser
 from pathlib import Path
+import re
 import subprocess
 import sys
+import tomllib
 
 from importgraph import module_path, pure_modules
 from lint_scope import PENDING
@@ -41,6 +45,34 @@ def test_mypy_strict_on_every_pure_module():
 
 def test_mypy_on_everything():
     run(sys.executable, '-m', 'mypy', 'exosuit_control', 'exosuit_sim')
+
+
+def python_versions() -> dict[str, str]:
+    """Return the Python version each configuration names (mypy, ruff's target, setup.py)."""
+    mypy = configparser.ConfigParser()
+    mypy.read(ROOT / 'mypy.ini')
+    ruff = tomllib.loads((ROOT / 'ruff.toml').read_text())['target-version']
+    setup = next(node for node in ast.walk(ast.parse((ROOT / 'setup.py').read_text()))
+                 if isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'setup')
+    keywords = {k.arg: ast.literal_eval(k.value) for k in setup.keywords
+                if k.arg in ('python_requires', 'classifiers')}
+    minors = [c.rsplit(' :: ', 1)[1] for c in keywords.get('classifiers', ())
+              if re.fullmatch(r'Programming Language :: Python :: 3\.\d+', c)]
+    return {
+        'mypy.ini python_version': mypy['mypy']['python_version'],
+        'ruff.toml target-version': re.sub(r'^py3', '3.', ruff),
+        'setup.py python_requires': keywords['python_requires'].removeprefix('>='),
+        **{f'setup.py classifier {i}': minor for i, minor in enumerate(minors)},
+    }
+
+
+def test_one_python_version_across_mypy_ruff_and_setup():
+    versions = python_versions()
+    assert 'setup.py classifier 0' in versions, versions
+    assert len(set(versions.values())) == 1, versions
+    # ... and it is the interpreter's, or older (the venv: 3.11; ROS Jazzy's system: 3.12).
+    major, minor = map(int, versions['mypy.ini python_version'].split('.'))
+    assert sys.version_info[:2] >= (major, minor), versions
 
 
 def test_config_files_and_readme_tables_are_generated_from_the_parameter_tables():

@@ -431,7 +431,7 @@ class ConsoleServer:
                             await asyncio.wait_for(
                                 ws.send_str(delta if ws in self._primed else full), timeout=1.0)
                             self._primed.add(ws)
-                        except (asyncio.TimeoutError, ConnectionError, RuntimeError):
+                        except (TimeoutError, ConnectionError, RuntimeError):
                             self.sockets.discard(ws)
                             await ws.close()
             await asyncio.sleep(max(0.0, self.period - (time.monotonic() - began)))
