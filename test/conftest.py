@@ -4,18 +4,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 import json
 import os
 from pathlib import Path
 import sys
 import tempfile
-import time
 from typing import Any
 
 from exosuit_control.control.pairing import KEY_ENV
 from exosuit_control.trials.graph import isolated_domain, PACKAGE
 from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound
+from faultkit import FAULTS, loop  # noqa: F401 (loop: the fault harness's fixture, for all)
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -23,10 +23,6 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 ROOT = Path(__file__).resolve().parents[1]
-
-FAULTS: dict[str, tuple[int, int]] = {}
-"""test_faults.py's catalogue: fault -> (tried, survived)."""
-
 
 CATALOGUE = ROOT / 'build' / 'fault_catalogue.json'
 """Where a run leaves the catalogue's counts; ``tools/generate_docs.py --faults`` takes them into
@@ -129,16 +125,6 @@ def executor(context: Context) -> Iterator[Executor]:
         ex.shutdown()
 
 
-def spin_until(executor: Executor, condition: Callable[[], bool], timeout: float = 10.0,
-               what: str = 'condition') -> None:
-    """Spin until ``condition()`` holds; fail after ``timeout`` seconds."""
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            pytest.fail(f'timed out after {timeout} s waiting for {what}')
-        executor.spin_once(timeout_sec=0.01)
-
-
 @pytest.fixture(scope='session')
 def arm26_model() -> Path:
     """
@@ -151,8 +137,3 @@ def arm26_model() -> Path:
     except Arm26ModelNotFound as error:
         reason = str(error)
     pytest.fail(f'the OpenSim checks need the arm26 model: {reason}', pytrace=False)
-
-
-# The fault harness's fixture, for every test module that runs faults (faultkit imports from
-# this module, so it comes last).
-from faultkit import loop  # noqa: E402, F401, I100

@@ -18,8 +18,8 @@ import contextlib
 import time
 from typing import Any
 
-from conftest import FAULTS, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from exosuit_control.control.supervision import WatchdogSettings
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     fill_acceleration,
@@ -40,9 +40,15 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
+from waiting import spin_until
 
-MS = 1_000_000
-WATCHDOG_STEPS = 2  # cable_transmission's default watchdog_steps
+MS_NS = 1_000_000
+"""A millisecond in nanoseconds: one lockstep step at 1 kHz, as stamps count it."""
+WATCHDOG_STEPS = WatchdogSettings.watchdog_steps
+"""The nodes' default ``watchdog_steps``: the catalogue's pass criterion, from the package."""
+
+FAULTS: dict[str, tuple[int, int]] = {}
+"""The fault catalogue: fault -> (tried, survived); conftest.py prints and writes it."""
 
 
 class FakePlant(Node):
@@ -102,7 +108,7 @@ class FakePlant(Node):
         self.commands.clear()
 
     def publish(self, mutate: Callable[[dict], None] | None = None) -> int:
-        s, stamp = self.sample, self.step * MS
+        s, stamp = self.sample, self.step * MS_NS
         msgs = {
             'human': fill_torque(WrenchStamped(), stamp, s.human_torque),
             'accel': fill_acceleration(AccelStamped(), stamp, s.acceleration),
@@ -132,7 +138,7 @@ class FakePlant(Node):
         torques: list[float | None] = []
         for _ in range(steps):
             if before is not None:
-                before(self.step * MS)
+                before(self.step * MS_NS)
             stamp = self.publish(mutate)
             deadline, resend = time.monotonic() + timeout, time.monotonic() + 0.2
             while stamp not in self.commands:
@@ -243,12 +249,14 @@ def survived(name: str, graph: NodeGraph, plant: FakePlant, executor,
         named(executor, plant, node, words)
 
 
-def resumes(plant: FakePlant, executor, within: int = 400) -> list[float | None]:
+def resumes(plant: FakePlant, executor,
+            within: int = 4 * WatchdogSettings.recovery_steps) -> list[float | None]:
     """
     Run until assistance comes back, the fault gone; return the torques on the way.
 
     Assistance comes back once the fault is gone (the watchdog's recovery): run until it does, at
-    most ``within`` steps.
+    most ``within`` steps (by default four times the nodes' default ``recovery_steps``, the
+    healthy run the watchdog waits for, from the package).
     """
     torques: list[float | None] = []
     while not torques or not (torques[-1] or 0.0) > 0.0:

@@ -17,7 +17,6 @@ import contextlib
 import math
 import signal
 
-from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
@@ -32,7 +31,7 @@ from faultkit import (
     FakePlant,
     graph_and_context,
     LOOP,
-    MS,
+    MS_NS,
     resumes,
     survived,
     tried,
@@ -54,8 +53,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
+from waiting import spin_until
 
-SECOND = 1_000_000_000
+S_NS = 1_000_000_000
 
 
 def publish_triple(plant: FakePlant, stamp: int, angle: float = 0.0, velocity: float = 0.0,
@@ -75,8 +75,8 @@ def alive_and_answering(graph: NodeGraph, plant: FakePlant, executor) -> None:
 
 # -- 1 and 5: stamps that would have ended or locked out a node -------------------------------
 @pytest.mark.parametrize('ahead, what', [
-    (400 * SECOND, 'sample triple 400 s ahead, arm at rest'),
-    (10**6 * SECOND, 'plausible sample 1e6 s ahead'),
+    (400 * S_NS, 'sample triple 400 s ahead, arm at rest'),
+    (10**6 * S_NS, 'plausible sample 1e6 s ahead'),
 ])
 def test_a_far_future_sample_neither_crashes_nor_locks_out(loop, ahead, what):
     """
@@ -86,7 +86,7 @@ def test_a_far_future_sample_neither_crashes_nor_locks_out(loop, ahead, what):
     controller died; or the stamp became the newest and every real sample after it was stale.
     """
     graph, plant, executor = loop
-    publish_triple(plant, plant.step * MS + ahead, angle=0.0 if ahead < 10**5 * SECOND else 0.8)
+    publish_triple(plant, plant.step * MS_NS + ahead, angle=0.0 if ahead < 10**5 * S_NS else 0.8)
     attack = plant.run(executor, 3)
     survived(what, graph, plant, executor, attack, 'agc_controller', ('not the next sample',))
     with tried(f'{what}: assistance resumes'):
@@ -111,7 +111,7 @@ def test_nanosec_beyond_a_second_is_refused(loop):
 
 def test_a_future_human_torque_does_not_block_the_controller_and_is_blamed(loop):
     graph, plant, executor = loop
-    future = plant.step * MS + 10 * SECOND
+    future = plant.step * MS_NS + 10 * S_NS
     plant.pub_human.publish(fill_torque(WrenchStamped(), future, 5.0))
     torques = plant.run(executor, 3)
     survived('future-stamped /human_torque', graph, plant, executor, torques, 'agc_controller',
@@ -231,9 +231,9 @@ def test_distinct_joint_names_cost_bounded_memory(loop):
     graph, plant, executor = loop
     pids = {p.name: p.pid for p in graph.processes}
     before = {name: rss_mb(pid) for name, pid in pids.items()}
-    stamp = plant.step * MS + 100 * SECOND  # refused by its stamp anyway: only parsing costs
+    stamp = plant.step * MS_NS + 100 * S_NS  # refused by its stamp anyway: only parsing costs
     msg = JointState(position=[0.0, 0.0, 0.0], velocity=[0.0, 0.0, 0.0], effort=[0.0] * 3)
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, SECOND)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, S_NS)
     for k in range(20_000):
         msg.name = ['elbow', 'motor', f'joint_{k:05d}_{"x" * 200}']
         plant.pub_joint.publish(msg)
@@ -432,13 +432,13 @@ def test_the_monitor_survives_huge_finite_values():
                    and plant.pub_human.get_subscription_count() >= 1, timeout=30,
                    what='the monitor')
         for k in range(10):
-            publish_triple(plant, k * MS, angle=0.3, human=2.0)
+            publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
         with tried('elbow angle = -1e308 at the monitor'):
-            publish_triple(plant, 10 * MS, angle=-1e308, velocity=1e308, human=1e308)
+            publish_triple(plant, 10 * MS_NS, angle=-1e308, velocity=1e308, human=1e308)
             for k in range(11, 30):
-                publish_triple(plant, k * MS, angle=0.3, human=2.0)
+                publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
             spin_until(executor, lambda: energy and stamp_to_ns(energy[-1].header.stamp)
-                       == 29 * MS, timeout=20, what='energy up to the last sample')
+                       == 29 * MS_NS, timeout=20, what='energy up to the last sample')
             assert all(math.isfinite(v) for v in energy[-1].position)
             graph.check_alive()
         executor.remove_node(plant)

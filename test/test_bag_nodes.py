@@ -15,7 +15,6 @@ import signal
 import subprocess
 import time
 
-from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import fill_torque, stamp_to_ns
@@ -33,8 +32,9 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 from test_bags import wrench
+from waiting import spin_until
 
-MS = 1_000_000
+MS_NS = 1_000_000
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
 
 
@@ -57,9 +57,9 @@ class Talker(CountingNode):
         self.diag.publish(msg)
 
     def send(self, k):
-        self.x.publish(fill_torque(WrenchStamped(), k * MS, 0.25 * k))
+        self.x.publish(fill_torque(WrenchStamped(), k * MS_NS, 0.25 * k))
         msg = JointState(name=['elbow'], position=[0.01 * k])
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * MS, 10**9)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * MS_NS, 10**9)
         self.s.publish(msg)
 
 
@@ -88,7 +88,7 @@ def test_recorder_records_wire_bytes_and_checks_counts(context, executor, tmp_pa
     assert bag.complete and bag.storage == storage
     assert [decode(WRENCH, m.data).wrench.torque.z for m in bag.on('/x')] == [
         0.25 * k for k in range(100)]
-    assert [m.data for m in bag.on('/x')] == [wrench(k * MS, 0.25 * k) for k in range(100)]
+    assert [m.data for m in bag.on('/x')] == [wrench(k * MS_NS, 0.25 * k) for k in range(100)]
     assert bag.topics['/s'].qos[0].durability.name == talker.s.qos_profile.durability.name
     stamps = [m.timestamp for m in bag.messages]
     assert stamps == sorted(stamps)
@@ -174,8 +174,8 @@ def player(context, bag, **params):
 
 
 def test_player_plays_a_selection_renamed_from_an_offset(context, executor, tmp_path):
-    messages = [('/a', k * 10 * MS, wrench(k * MS, float(k))) for k in range(20)]
-    messages += [('/b', k * 10 * MS + 1, wrench(k * MS, -1.0)) for k in range(20)]
+    messages = [('/a', k * 10 * MS_NS, wrench(k * MS_NS, float(k))) for k in range(20)]
+    messages += [('/b', k * 10 * MS_NS + 1, wrench(k * MS_NS, -1.0)) for k in range(20)]
     bag = bag_with(tmp_path / 'bag', sorted(messages, key=lambda m: m[1]))
     got = []
     probe = CountingNode('probe', context=context)
@@ -204,9 +204,9 @@ def test_player_lockstep_waits_for_each_answer_and_plays_a_stamp_once(context, e
                                                                       tmp_path):
     messages = []
     for k in range(30):
-        messages.append(('/s', k * MS, wrench(k * MS, float(k))))
+        messages.append(('/s', k * MS_NS, wrench(k * MS_NS, float(k))))
         if k == 7:  # the plant resent sample 7: played once
-            messages.append(('/s', k * MS + 5, wrench(k * MS, float(k))))
+            messages.append(('/s', k * MS_NS + 5, wrench(k * MS_NS, float(k))))
     bag = bag_with(tmp_path / 'bag', messages)
     probe = CountingNode('probe', context=context)
     answer = probe.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
@@ -214,7 +214,7 @@ def test_player_lockstep_waits_for_each_answer_and_plays_a_stamp_once(context, e
 
     def on_sample(msg):
         stamp = stamp_to_ns(msg.header.stamp)
-        if seen and stamp > seen[-1] + MS:
+        if seen and stamp > seen[-1] + MS_NS:
             ahead.append(stamp)  # a sample before the previous one was answered
         if stamp not in seen:
             seen.append(stamp)
@@ -225,14 +225,15 @@ def test_player_lockstep_waits_for_each_answer_and_plays_a_stamp_once(context, e
     for n in (probe, node):
         executor.add_node(n)
     spin_until(executor, lambda: node.finished, timeout=30, what='the lockstep play')
-    assert seen == [k * MS for k in range(30)] and not ahead
+    assert seen == [k * MS_NS for k in range(30)] and not ahead
     assert node.counts['missed'] == 0
     assert node.position == 30
 
 
 def test_player_resends_the_first_sample_until_answered(context, executor, tmp_path):
     """An answerer that is not there yet (discovery) must not cost the first sample."""
-    bag = bag_with(tmp_path / 'bag', [('/s', k * MS, wrench(k * MS, float(k))) for k in range(3)])
+    bag = bag_with(tmp_path / 'bag',
+                   [('/s', k * MS_NS, wrench(k * MS_NS, float(k))) for k in range(3)])
     probe = CountingNode('probe', context=context)
     answer = probe.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
     copies = []
@@ -253,12 +254,13 @@ def test_player_resends_the_first_sample_until_answered(context, executor, tmp_p
         executor.add_node(n)
     spin_until(executor, lambda: node.finished, timeout=30, what='the lockstep play')
     assert node.counts['missed'] == 0 and copies.count(0) > 5
-    assert sorted(set(copies)) == [0, MS, 2 * MS]
+    assert sorted(set(copies)) == [0, MS_NS, 2 * MS_NS]
 
 
 def test_player_process_exits_when_done_and_stays_with_exit_when_done_false(
         context, executor, tmp_path):
-    bag = bag_with(tmp_path / 'bag', [('/a', k * MS, wrench(k * MS, float(k))) for k in range(50)])
+    bag = bag_with(tmp_path / 'bag',
+                   [('/a', k * MS_NS, wrench(k * MS_NS, float(k))) for k in range(50)])
     got, finished = [], []
     probe = CountingNode('probe', context=context)
     probe.create_subscription(WrenchStamped, '/a', got.append, qos.COMMAND)

@@ -65,7 +65,7 @@ def estimate(stamp_ns: int, sigma: float) -> bytes:
 
 
 TOPIC = Topic('/assist_torque_cmd', WRENCH, (qos_profile(True, False),))
-MS = 1_000_000
+MS_NS = 1_000_000
 
 
 def write_sample_bag(path: Path, storage: str, count: int, flush_at: int | None = None,
@@ -73,7 +73,7 @@ def write_sample_bag(path: Path, storage: str, count: int, flush_at: int | None 
     writer = BagWriter(path, storage, {'exosuit.note': 'test'})
     writer.add_topic(TOPIC)
     for k in range(count):
-        writer.write(TOPIC.name, k * MS, wrench(k * MS, torque * k))
+        writer.write(TOPIC.name, k * MS_NS, wrench(k * MS_NS, torque * k))
         if flush_at is not None and k + 1 == flush_at:
             writer.flush()
     if close:
@@ -86,8 +86,8 @@ def test_closed_bag_round_trips_bytes_qos_and_custom_data(tmp_path, storage):
     write_sample_bag(tmp_path / 'bag', storage, 50)
     bag = read_bag(tmp_path / 'bag')
     assert bag.complete and bag.storage == storage
-    assert [m.data for m in bag.messages] == [wrench(k * MS, 0.5 * k) for k in range(50)]
-    assert [m.timestamp for m in bag.messages] == [k * MS for k in range(50)]
+    assert [m.data for m in bag.messages] == [wrench(k * MS_NS, 0.5 * k) for k in range(50)]
+    assert [m.timestamp for m in bag.messages] == [k * MS_NS for k in range(50)]
     qos = bag.topics[TOPIC.name].qos[0]
     assert (qos.reliability, qos.durability) == (QosReliability.RELIABLE, QosDurability.VOLATILE)
     assert bag.custom_data == {'exosuit.note': 'test', 'exosuit.closing': 'yes'}
@@ -111,7 +111,7 @@ def test_mcap_library_reads_a_closed_bag(tmp_path):
         decoded = [(channel.topic, message.log_time, msg.wrench.torque.z) for _, channel,
                    message, msg in make_reader(f, decoder_factories=[DecoderFactory()])
                    .iter_decoded_messages()]
-    assert decoded == [(TOPIC.name, k * MS, 0.5 * k) for k in range(30)]
+    assert decoded == [(TOPIC.name, k * MS_NS, 0.5 * k) for k in range(30)]
     with mcap_file.open('rb') as f:
         assert make_reader(f).get_header().profile == 'ros2'  # what rosbag2 and rosbags require
 
@@ -150,7 +150,7 @@ def test_a_killed_writer_leaves_what_it_flushed(tmp_path, storage):
     writer.close()
     killed = read_bag(tmp_path / 'killed')
     assert not killed.complete and not (tmp_path / 'killed' / 'metadata.yaml').exists()
-    assert [m.data for m in killed.messages] == [wrench(k * MS, 0.5 * k) for k in range(25)]
+    assert [m.data for m in killed.messages] == [wrench(k * MS_NS, 0.5 * k) for k in range(25)]
     recovered = recover(tmp_path / 'killed', tmp_path / 'recovered')
     assert recovered.complete
     assert [m.data for m in recovered.messages] == [m.data for m in killed.messages]
@@ -167,13 +167,13 @@ def test_a_killed_sqlite3_writer_leaves_its_commits_readable_after_a_long_transa
     """
     writer = write_sample_bag(tmp_path / 'live', 'sqlite3', 25, flush_at=25, close=False)
     for k in range(25, 25 + 30_000):
-        writer.write(TOPIC.name, k * MS, wrench(k * MS, 0.5 * k))
+        writer.write(TOPIC.name, k * MS_NS, wrench(k * MS_NS, 0.5 * k))
     shutil.copytree(tmp_path / 'live', tmp_path / 'killed')
     writer.close()
     (db3,) = (tmp_path / 'killed').glob('*.db3')
     assert db3.stat().st_size < 1_000_000  # the uncommitted 3 MB never got there
     killed = read_bag(tmp_path / 'killed')
-    assert [m.data for m in killed.messages] == [wrench(k * MS, 0.5 * k) for k in range(25)]
+    assert [m.data for m in killed.messages] == [wrench(k * MS_NS, 0.5 * k) for k in range(25)]
 
 
 def test_mcap_scan_stops_at_a_record_cut_in_half(tmp_path):
@@ -212,14 +212,14 @@ def test_an_mcap_cut_at_any_byte_keeps_every_chunk_before_the_cut(tmp_path):
     writer = BagWriter(tmp_path / 'live')
     writer.add_topic(TOPIC)
     for k in range(2):
-        writer.write(TOPIC.name, k * MS, wrench(k * MS, k))
+        writer.write(TOPIC.name, k * MS_NS, wrench(k * MS_NS, k))
     writer.flush()
     writer.add_topic(late)  # a publisher seen later: its channel goes into the second chunk
-    writer.write(late.name, 2 * MS, clock(2 * MS))
-    writer.write(TOPIC.name, 3 * MS, wrench(3 * MS, 3.0))
+    writer.write(late.name, 2 * MS_NS, clock(2 * MS_NS))
+    writer.write(TOPIC.name, 3 * MS_NS, wrench(3 * MS_NS, 3.0))
     writer.flush()
     writer.flush()  # nothing new: no empty chunk
-    writer.write(TOPIC.name, 4 * MS, wrench(4 * MS, 4.0))  # the last chunk, closed by close()
+    writer.write(TOPIC.name, 4 * MS_NS, wrench(4 * MS_NS, 4.0))  # the last chunk, for close()
     writer.close()
     closed = read_bag(tmp_path / 'live')
     (mcap_file,) = (tmp_path / 'live').glob('*.mcap')
@@ -257,7 +257,7 @@ def test_a_damaged_mcap_chunk_is_an_error_not_a_cut(tmp_path):
 
 
 def test_cdr_stamp_reads_the_header_and_clock_without_deserialising():
-    for stamp in (0, 7 * MS, 3_000_000_001):
+    for stamp in (0, 7 * MS_NS, 3_000_000_001):
         assert cdr_stamp(wrench(stamp, 1.0)) == stamp
         assert message_stamp(decode(WRENCH, wrench(stamp, 1.0))) == stamp
         clock = bytes(TYPESTORE.serialize_cdr(T['rosgraph_msgs/msg/Clock'](
@@ -332,8 +332,8 @@ def _outputs_bag(path: Path, torques: list[float], sigmas: list[float],
         writer.add_topic(topic)
     for k, (torque, sigma) in enumerate(zip(torques, sigmas)):
         for _ in range(2 if k == resend else 1):  # an answer to a resent sample: same again
-            writer.write(TOPIC.name, k * MS, wrench(k * MS, torque))
-            writer.write(est.name, k * MS, estimate(k * MS, sigma))
+            writer.write(TOPIC.name, k * MS_NS, wrench(k * MS_NS, torque))
+            writer.write(est.name, k * MS_NS, estimate(k * MS_NS, sigma))
     writer.close()
 
 

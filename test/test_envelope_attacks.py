@@ -13,7 +13,6 @@ flexion limit or above the speed limit, and the elbow inside its joint's range.
 
 from __future__ import annotations
 
-from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.control.envelope import EnvelopeLimits
 from exosuit_control.ros import qos
@@ -26,6 +25,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
+from waiting import spin_until
 
 STEPS = 2000
 HARM = {

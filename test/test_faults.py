@@ -18,13 +18,13 @@ import os
 import signal
 import time
 
-from conftest import FAULTS, spin_until
 from exosuit_control.ros import qos
 from faultkit import (
     FakePlant,
+    FAULTS,
     graph_and_context,
     LOOP,
-    MS,
+    MS_NS,
     resumes,
     running_loop,
     survived,
@@ -40,6 +40,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
+from waiting import spin_until
 
 FIELDS = {
     'elbow position': lambda m, v: m['joint'].position.__setitem__(0, v),
@@ -129,7 +130,7 @@ def test_burst_of_10000_messages(loop):
     graph, plant, executor = loop
     bad = JointState(name=['elbow'], position=[0.0], velocity=[0.0], effort=[0.0])
     for k in range(10_000):
-        bad.header.stamp.sec, bad.header.stamp.nanosec = divmod(plant.step * MS + k, 10**9)
+        bad.header.stamp.sec, bad.header.stamp.nanosec = divmod(plant.step * MS_NS + k, 10**9)
         plant.pub_joint.publish(bad)
     torques = plant.run(executor, 5)
     # The first of them the cable reads may be refused for its stamp (its reader keeps only

@@ -40,20 +40,20 @@ from exosuit_sim.cable import CableParams
 from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
 
-MS = 1_000_000
+MS_NS = 1_000_000
 SETTINGS = settings(derandomize=True, deadline=None, max_examples=300,
                     suppress_health_check=[HealthCheck.too_slow])
 
 any_float = st.floats(allow_nan=True, allow_infinity=True)
 stamps = st.integers(min_value=-(2**63), max_value=2**63 - 1)
-near_stamps = st.integers(min_value=-5, max_value=60).map(lambda k: k * MS) | stamps
+near_stamps = st.integers(min_value=-5, max_value=60).map(lambda k: k * MS_NS) | stamps
 sources = st.tuples(st.integers(0, 4), st.integers(0, 6))
 
 
 @SETTINGS
 @given(st.lists(stamps, max_size=60),
-       st.sampled_from([StampRules(step_ns=MS), StampRules(max_jump_ns=1000 * MS),
-                        StampRules(clock_tolerance_ns=100 * MS)]))
+       st.sampled_from([StampRules(step_ns=MS_NS), StampRules(max_jump_ns=1000 * MS_NS),
+                        StampRules(clock_tolerance_ns=100 * MS_NS)]))
 def test_stamp_gate_takes_any_stamps(sequence, rules):
     gate = StampGate(rules)
     for stamp in sequence:
@@ -80,8 +80,8 @@ def test_one_forged_stamp_never_refuses_a_real_sample(start, forged, after):
     The real plant's samples, one forged stamp in between: no real sample is refused; a forgery
     before the first real sample (nothing to compare it with yet) costs one.
     """
-    gate = StampGate(StampRules(step_ns=MS))
-    real = [k * MS for k in range(start + after)]
+    gate = StampGate(StampRules(step_ns=MS_NS))
+    real = [k * MS_NS for k in range(start + after)]
     verdicts = [gate.check(s) for s in real[:start]]
     gate.check(forged[0])
     verdicts += [gate.check(s) for s in real[start:]]
@@ -223,7 +223,7 @@ def test_cable_answers_do_not_depend_on_which_message_of_a_sample_came_first(ste
                               WatchdogSettings(recovery_steps=hold))
         first: list[float | None] = []
         for k, (kind, assist) in enumerate(steps):
-            stamp = k * MS
+            stamp = k * MS_NS
             joint = joint_values(stamp, 1.0, 0.0, 1.0, 0.0, 0.0)
             command = None if kind == 'no_command' else (-1.0 if kind == 'negative' else assist)
 

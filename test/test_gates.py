@@ -38,7 +38,7 @@ from exosuit_sim.arm import ArmParams
 from exosuit_sim.cable import CableParams
 import pytest
 
-MS = 1_000_000
+MS_NS = 1_000_000
 RIVAL = Fault('rival_publisher', '2 publishers on /assist_torque_cmd')
 
 
@@ -69,57 +69,57 @@ def test_a_restart_of_the_input_measures_from_the_new_time():
 
 
 # -- stamps ------------------------------------------------------------------------------------
-LOCKSTEP = StampRules(step_ns=MS)
+LOCKSTEP = StampRules(step_ns=MS_NS)
 
 
 def test_lockstep_takes_only_the_next_step_and_resends():
     gate = StampGate(LOCKSTEP)
-    assert [gate.check(s) for s in (5 * MS, 5 * MS, 6 * MS)] == [NEW, REPEAT, NEW]
-    assert gate.check(6 * MS + 1) == REJECTED and gate.newest == 6 * MS
+    assert [gate.check(s) for s in (5 * MS_NS, 5 * MS_NS, 6 * MS_NS)] == [NEW, REPEAT, NEW]
+    assert gate.check(6 * MS_NS + 1) == REJECTED and gate.newest == 6 * MS_NS
     assert 'not the next sample (expected 0.007000 s)' in gate.reason
 
 
-@pytest.mark.parametrize('outlier', [10**15, 7 * MS + 1, 3 * MS, 0, -5])
+@pytest.mark.parametrize('outlier', [10**15, 7 * MS_NS + 1, 3 * MS_NS, 0, -5])
 def test_one_outlier_stamp_never_locks_the_stream_out(outlier):
     gate = StampGate(LOCKSTEP)
-    verdicts = [gate.check(k * MS) for k in range(5)]
+    verdicts = [gate.check(k * MS_NS) for k in range(5)]
     assert gate.check(outlier) == REJECTED
-    verdicts += [gate.check(k * MS) for k in range(5, 10)]
+    verdicts += [gate.check(k * MS_NS) for k in range(5, 10)]
     assert verdicts == [NEW] * 10
 
 
 def test_a_restarted_plant_is_followed_after_two_samples():
     gate = StampGate(LOCKSTEP)
     for k in range(100):
-        gate.check(k * MS)
+        gate.check(k * MS_NS)
     assert gate.check(0) == REJECTED  # a lone stamp going back: not yet
-    assert gate.check(1 * MS) == RESYNC and gate.newest == MS
-    assert gate.check(2 * MS) == NEW
+    assert gate.check(1 * MS_NS) == RESYNC and gate.newest == MS_NS
+    assert gate.check(2 * MS_NS) == NEW
 
 
 def test_lost_samples_are_resynced_after_two():
     gate = StampGate(LOCKSTEP)
     gate.check(0)
-    assert [gate.check(s) for s in (40 * MS, 40 * MS, 41 * MS, 42 * MS)] == [
+    assert [gate.check(s) for s in (40 * MS_NS, 40 * MS_NS, 41 * MS_NS, 42 * MS_NS)] == [
         REJECTED, REJECTED, RESYNC, NEW]
 
 
 def test_real_time_stamps_must_be_near_the_clock():
-    gate = StampGate(StampRules(clock_tolerance_ns=100 * MS))
+    gate = StampGate(StampRules(clock_tolerance_ns=100 * MS_NS))
     clock = 1_800_000_000 * 10**9
-    assert gate.check(clock - 5 * MS, clock) == NEW
+    assert gate.check(clock - 5 * MS_NS, clock) == NEW
     assert gate.check(clock + 10**15, clock) == REJECTED  # far future: never the newest
-    assert gate.newest == clock - 5 * MS and 'from the clock' in gate.reason
-    assert gate.check(clock - 7 * MS, clock) == STALE_STAMP
-    assert gate.check(clock - 5 * MS, clock) == REPEAT
+    assert gate.newest == clock - 5 * MS_NS and 'from the clock' in gate.reason
+    assert gate.check(clock - 7 * MS_NS, clock) == STALE_STAMP
+    assert gate.check(clock - 5 * MS_NS, clock) == REPEAT
     assert gate.check(clock, clock) == NEW
-    assert gate.check(5 * MS, clock) == REJECTED  # a lockstep stamp in real time
+    assert gate.check(5 * MS_NS, clock) == REJECTED  # a lockstep stamp in real time
 
 
 def test_without_timing_a_bounded_jump_is_taken_at_once():
-    gate = StampGate(StampRules(max_jump_ns=1000 * MS))
-    assert [gate.check(s) for s in (0, 3 * MS, 900 * MS)] == [NEW, NEW, NEW]
-    assert gate.check(10**13) == REJECTED and gate.check(910 * MS) == NEW
+    gate = StampGate(StampRules(max_jump_ns=1000 * MS_NS))
+    assert [gate.check(s) for s in (0, 3 * MS_NS, 900 * MS_NS)] == [NEW, NEW, NEW]
+    assert gate.check(10**13) == REJECTED and gate.check(910 * MS_NS) == NEW
 
 
 @pytest.mark.parametrize('rules', [{}, {'step_ns': 1, 'max_jump_ns': 1}, {'step_ns': 0}])
@@ -188,7 +188,7 @@ def test_controller_answers_a_sample_and_a_far_future_human_torque_blocks_nothin
     assert offer_sample(sup, 0).torque > 0.0
     assert sup.offer('human', 10**15, 0.0, 0.0) is None  # refused, not the newest
     assert sup.watchdog.reason.startswith('/human_torque: stamp 1000000.000000 s')
-    answers = [offer_sample(sup, k * MS).torque for k in range(1, 6)]
+    answers = [offer_sample(sup, k * MS_NS).torque for k in range(1, 6)]
     assert answers[:3] == [0.0] * 3 and answers[3] > 0.0  # recovered after 3 valid samples
     assert sup.counts['bad_stamps'] == 1 and sup.counts['samples'] == 6
 
@@ -197,7 +197,7 @@ def test_controller_zeroes_a_second_publisher_and_the_estimator_never_sees_it():
     sup = controller(recovery_steps=2)
     offer_sample(sup, 0)
     before = sup.counts['samples']
-    rival = offer_sample(sup, MS, source=(2, 2), human=500.0)
+    rival = offer_sample(sup, MS_NS, source=(2, 2), human=500.0)
     assert rival.torque == 0.0 and sup.counts['samples'] == before
     assert sup.watchdog.reason == '2 publishers on /human_torque'
 
@@ -209,21 +209,21 @@ def test_cable_rate_limit_starts_from_what_the_motor_applied():
     first = sup.on_assist(0, 50.0, 0.0)
     assert first.torque == pytest.approx(0.1)
     # The motor applied zero over that step (the command was missed): 0.1 again, not 0.2.
-    sup.on_joint(MS, joint(MS, motor_velocity=1.0, motor_torque=0.0), 0.0)
-    assert sup.on_assist(MS, 50.0, 0.0).torque == pytest.approx(0.1)
+    sup.on_joint(MS_NS, joint(MS_NS, motor_velocity=1.0, motor_torque=0.0), 0.0)
+    assert sup.on_assist(MS_NS, 50.0, 0.0).torque == pytest.approx(0.1)
 
 
 def test_cable_follows_a_restarted_plant():
     sup = CableSupervisor(CableDrive(CableParams(), DriveLimits()), LoopTiming(),
                           WatchdogSettings(recovery_steps=2))
     for k in range(50):
-        sup.on_joint(k * MS, joint(k * MS, motor_velocity=1.0), 0.0)
-        sup.on_assist(k * MS, 1.0, 0.0)
+        sup.on_joint(k * MS_NS, joint(k * MS_NS, motor_velocity=1.0), 0.0)
+        sup.on_assist(k * MS_NS, 1.0, 0.0)
     assert not sup.watchdog.tripped
     torques = []
     for k in range(6):  # the plant starts again at 0; so does the controller's answering
-        sup.on_joint(k * MS, joint(k * MS, motor_velocity=1.0), 0.0)
-        command = sup.on_assist(k * MS, 1.0, 0.0)
+        sup.on_joint(k * MS_NS, joint(k * MS_NS, motor_velocity=1.0), 0.0)
+        command = sup.on_assist(k * MS_NS, 1.0, 0.0)
         torques.append(command.torque if command is not None else None)
     assert torques[0] is None and 0.0 in torques[1:3] and torques[-1] > 0.0
     assert sup.counts['restarts'] == 1  # the joint stream; commands follow its stamps
@@ -243,32 +243,32 @@ def test_cable_recovers_when_the_commands_come_before_their_samples():
     sup.malformed('joint', 'broken', None, 0.0)
     torques = []
     for k in range(1, 12):
-        sup.on_assist(k * MS, 1.0, 0.0)  # the command first, then its sample
-        torques.append(sup.on_joint(k * MS, joint(k * MS, motor_velocity=1.0), 0.0).torque)
+        sup.on_assist(k * MS_NS, 1.0, 0.0)  # the command first, then its sample
+        torques.append(sup.on_joint(k * MS_NS, joint(k * MS_NS, motor_velocity=1.0), 0.0).torque)
     assert torques[:4] == [0.0] * 4 and torques[-1] > 0.0
 
 
 # -- time sources (issue 17) -------------------------------------------------------------------
 def test_a_clock_that_goes_back_restarts_stamp_tracking():
     """A hijacked clock withdrawn: its stamps never stay the newest."""
-    gate = StampGate(StampRules(clock_tolerance_ns=100 * MS))
+    gate = StampGate(StampRules(clock_tolerance_ns=100 * MS_NS))
     real, hijacked = 1_800_000_000 * 10**9, 2_500_000_000 * 10**9
     assert gate.check(real, real) == NEW
     assert gate.check(hijacked, hijacked) == NEW  # the node's clock itself said so
     # The hijacker gone, the clock is real again: the hijacked stamp is left behind.
-    assert gate.check(real + 5 * MS, real + 5 * MS) == NEW
-    assert gate.newest == real + 5 * MS and gate.clock_changes == 1
+    assert gate.check(real + 5 * MS_NS, real + 5 * MS_NS) == NEW
+    assert gate.newest == real + 5 * MS_NS and gate.clock_changes == 1
     # Within the tolerance the newest is kept: a resend or an older sample is what it was.
-    assert gate.check(real + 5 * MS, real + 50 * MS) == REPEAT
-    assert gate.check(real + 4 * MS, real + 50 * MS) == STALE_STAMP
+    assert gate.check(real + 5 * MS_NS, real + 50 * MS_NS) == REPEAT
+    assert gate.check(real + 4 * MS_NS, real + 50 * MS_NS) == STALE_STAMP
     assert gate.clock_changes == 1
 
 
 def test_a_stamp_ahead_of_the_clock_holds_the_stream_for_at_most_the_tolerance():
-    gate = StampGate(StampRules(clock_tolerance_ns=100 * MS))
+    gate = StampGate(StampRules(clock_tolerance_ns=100 * MS_NS))
     clock = 1_800_000_000 * 10**9
-    assert gate.check(clock + 99 * MS, clock) == NEW  # just inside the tolerance
-    stale = [gate.check(clock + k * MS, clock + k * MS) for k in range(1, 200, 10)]
+    assert gate.check(clock + 99 * MS_NS, clock) == NEW  # just inside the tolerance
+    stale = [gate.check(clock + k * MS_NS, clock + k * MS_NS) for k in range(1, 200, 10)]
     taken = stale.index(NEW)
     assert set(stale[:taken]) == {STALE_STAMP} and (1 + 10 * taken) <= 100 + 99 + 10
 
@@ -279,7 +279,7 @@ def test_controller_resumes_after_a_hijacked_clock_is_withdrawn():
                                LoopTiming(lockstep=False, rate_hz=200.0),
                                WatchdogSettings(watchdog_timeout=0.02, recovery_hold=0.2))
     real, hijacked = 1_800_000_000 * 10**9, 2_500_000_000 * 10**9
-    step = 5 * MS
+    step = 5 * MS_NS
 
     def sample(k, clock, wall):
         for stream, value in (('human', 1.0), ('accel', 0.0)):

@@ -17,7 +17,6 @@ import signal
 import subprocess
 import time
 
-from conftest import spin_until
 from exosuit_control.control.pairing import load_key, parse_challenge, parse_proof, Proof
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import fill_torque, stamp_to_ns
@@ -31,6 +30,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from test_attacks import Observer, PLANT, running_suit, stop
+from waiting import spin_until
 
 MOTOR = '/motor_torque_cmd'
 ASSIST = '/assist_torque_cmd'

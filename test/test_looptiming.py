@@ -8,7 +8,7 @@ from exosuit_control.ros.looptiming import LoopTiming, TickCount
 from exosuit_control.trials.deployment import describe, IN_PROCESS, NODES, parse_deployment
 import pytest
 
-MS = 1e-3
+MS_S = 1e-3
 
 
 def run_loop(latencies_ms, ticks_ms=None, capacity=100):
@@ -18,13 +18,13 @@ def run_loop(latencies_ms, ticks_ms=None, capacity=100):
     Tick k at ticks_ms[k] (default k ms), publish at the tick, answer after latencies_ms[k] (None:
     never answered).
     """
-    timing = LoopTiming(MS, capacity)
+    timing = LoopTiming(MS_S, capacity)
     ticks = ticks_ms or [float(k) for k in range(len(latencies_ms))]
     for k, (tick, latency) in enumerate(zip(ticks, latencies_ms)):
-        timing.tick(k, tick * MS)
-        timing.published(k, tick * MS + 0.01 * MS)
+        timing.tick(k, tick * MS_S)
+        timing.published(k, tick * MS_S + 0.01 * MS_S)
         if latency is not None:
-            timing.answered(k, (tick + 0.01 + latency) * MS)
+            timing.answered(k, (tick + 0.01 + latency) * MS_S)
     return timing
 
 
@@ -61,21 +61,21 @@ def test_a_ring_keeps_the_last_capacity_samples():
 
 
 def test_nothing_recorded_gives_nan_not_an_error():
-    s = LoopTiming(MS, 4).summary()
+    s = LoopTiming(MS_S, 4).summary()
     assert s['samples'] == 0 and math.isnan(s['on_time_pct'])
 
 
 def test_tick_count_counts_skipped_and_late_ticks():
-    ticks = TickCount(10 * MS, start=0.0)
+    ticks = TickCount(10 * MS_S, start=0.0)
     for at_ms in (10.1, 20.2, 30.0):  # on time
-        ticks.tick(at_ms * MS)
+        ticks.tick(at_ms * MS_S)
     assert (ticks.skipped, ticks.late) == (0, 0)
-    ticks.tick(46.0 * MS)  # tick 4, 6 ms late
+    ticks.tick(46.0 * MS_S)  # tick 4, 6 ms late
     assert (ticks.skipped, ticks.late) == (0, 1)
-    ticks.tick(91.0 * MS)  # tick 9: ticks 5 to 8 never fired
+    ticks.tick(91.0 * MS_S)  # tick 9: ticks 5 to 8 never fired
     assert (ticks.skipped, ticks.late) == (4, 1)
-    ticks.tick(92.0 * MS)  # a second one within the period: the next tick, early
-    ticks.tick(110.5 * MS)  # tick 11 on time
+    ticks.tick(92.0 * MS_S)  # a second one within the period: the next tick, early
+    ticks.tick(110.5 * MS_S)  # tick 11 on time
     assert (ticks.skipped, ticks.late, ticks.last) == (4, 1, 11)
 
 

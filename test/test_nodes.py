@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 
-from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.control.admission import TIME_SOURCE_FIXED
 from exosuit_control.control.estimators import EstimatorParams
@@ -39,8 +38,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
+from waiting import spin_until
 
-MS = 1_000_000
+MS_NS = 1_000_000
 TRUTH = ['/ground_truth/joint_states', '/ground_truth/human_torque']
 """What the metabolic monitor reads."""
 
@@ -119,15 +119,15 @@ def test_controller_answers_each_sample_with_its_own_stamp(context, executor):
         Parameter('mode', value='gc'), Parameter('gc.payload_mass', value=3.0)])
     probe = Probe(context)
     connect(executor, probe, node, ['/joint_states', '/elbow/acceleration', '/human_torque'])
-    probe.sample(5 * MS, angle=0.5)
+    probe.sample(5 * MS_NS, angle=0.5)
     spin_until(executor, lambda: probe.received['/assist_torque_cmd'], what='a command')
     cmd = probe.received['/assist_torque_cmd'][0]
-    assert stamp_to_ns(cmd.header.stamp) == 5 * MS
+    assert stamp_to_ns(cmd.header.stamp) == 5 * MS_NS
     assert cmd.wrench.torque.z == pytest.approx(
         ArmParams(payload_mass=3.0).sigma * GRAVITY * math.sin(0.5), rel=1e-12)
     spin_until(executor, lambda: probe.received['/agc/estimate'], what='an estimate')
     stamp, values = named_values_from_msg(probe.received['/agc/estimate'][0], ESTIMATE_NAMES)
-    assert stamp == 5 * MS and len(values) == len(ESTIMATE_NAMES)
+    assert stamp == 5 * MS_NS and len(values) == len(ESTIMATE_NAMES)
 
 
 def test_controller_without_acceleration_runs_filtered(context, executor):
@@ -149,11 +149,11 @@ def test_controller_without_acceleration_runs_filtered(context, executor):
     for k in range(steps):
         t = k * 1e-3
         angle, velocity = 0.5 + 0.4 * math.sin(6.0 * t), 2.4 * math.cos(6.0 * t)
-        probe.sample(k * MS, angle=angle, velocity=velocity,
+        probe.sample(k * MS_NS, angle=angle, velocity=velocity,
                      human=sigma * GRAVITY * math.sin(angle))
         spin_until(executor, lambda k=k: len(probe.received['/agc/estimate']) > k,
                    what=f'the estimate of sample {k}')
-    assert probe.stamps('/assist_torque_cmd') == [k * MS for k in range(steps)]
+    assert probe.stamps('/assist_torque_cmd') == [k * MS_NS for k in range(steps)]
     assert node.counts['samples'] == steps and node.counts['zero_commands'] == 0
     names = (*ESTIMATE_NAMES[:4], 'excitation')
     assert ESTIMATE_NAMES == names
@@ -165,7 +165,7 @@ def test_controller_without_acceleration_runs_filtered(context, executor):
     # The trial recording reads the estimates by name: the new entry is simply not taken.
     rec = Recording()
     record_sample(rec, '/agc/estimate', probe.received['/agc/estimate'][-1])
-    assert len(rec.estimates[(steps - 1) * MS]) == 4
+    assert len(rec.estimates[(steps - 1) * MS_NS]) == 4
 
 
 def test_controller_drops_malformed_input_and_keeps_running(context, executor):
@@ -175,8 +175,8 @@ def test_controller_drops_malformed_input_and_keeps_running(context, executor):
     connect(executor, probe, node, ['/joint_states', '/elbow/acceleration', '/human_torque'])
     bad_names = JointState(name=['elbow'], position=[0.1], velocity=[0.0], effort=[0.0])
     probe.joint.publish(bad_names)
-    probe.human.publish(fill_torque(WrenchStamped(), 1 * MS, float('nan')))
-    short = fill_joint_state(JointState(), JointSample(1 * MS, 0.1, 0, 0, 0, 0, 0))
+    probe.human.publish(fill_torque(WrenchStamped(), 1 * MS_NS, float('nan')))
+    short = fill_joint_state(JointState(), JointSample(1 * MS_NS, 0.1, 0, 0, 0, 0, 0))
     short.velocity = [0.0]
     probe.joint.publish(short)
     spin_until(executor, lambda: node.counts['malformed'] == 3, what='three drops')
@@ -185,7 +185,7 @@ def test_controller_drops_malformed_input_and_keeps_running(context, executor):
                what='three zeros')
     assert {m.wrench.torque.z for m in probe.received['/assist_torque_cmd']} == {0.0}
     assert node.watchdog.trips >= 1 and node.counts['samples'] == 0
-    probe.sample(2 * MS, angle=0.5)
+    probe.sample(2 * MS_NS, angle=0.5)
     spin_until(executor, lambda: len(probe.received['/assist_torque_cmd']) == 4,
                what='a command')
     assert node.counts['samples'] == 1 and not node.watchdog.tripped
@@ -209,17 +209,17 @@ def test_a_failing_callback_is_caught_at_the_node_boundary(context, executor, mo
         return offer(stream, *args, **kwargs)
 
     monkeypatch.setattr(node.supervisor, 'offer', broken)
-    probe.sample(1 * MS, angle=0.5)
+    probe.sample(1 * MS_NS, angle=0.5)
     spin_until(executor, lambda: probe.received['/assist_torque_cmd'], what='an answer')
     zero = probe.received['/assist_torque_cmd'][-1]
-    assert (stamp_to_ns(zero.header.stamp), zero.wrench.torque.z) == (1 * MS, 0.0)
+    assert (stamp_to_ns(zero.header.stamp), zero.wrench.torque.z) == (1 * MS_NS, 0.0)
     assert node.counts['internal_errors'] == 1 and node.watchdog.tripped
     spin_until(executor, lambda: any(
         s.level == DiagnosticStatus.ERROR and 'internal error in subscription /joint_states: '
         'ZeroDivisionError' in s.message for d in diagnostics for s in d.status),
         what='an ERROR diagnostic naming the failure')
     monkeypatch.setattr(node.supervisor, 'offer', offer)  # the node kept serving
-    probe.sample(2 * MS, angle=0.5)
+    probe.sample(2 * MS_NS, angle=0.5)
     spin_until(executor, lambda: len(probe.received['/assist_torque_cmd']) == 2
                and probe.received['/assist_torque_cmd'][-1].wrench.torque.z > 0.0,
                what='assistance again')
@@ -230,13 +230,13 @@ def test_controller_answers_a_resent_sample_without_updating_twice(context, exec
     probe = Probe(context)
     connect(executor, probe, node, ['/joint_states', '/elbow/acceleration', '/human_torque'])
     for _ in range(2):
-        probe.sample(3 * MS, angle=0.7, accel=1.0, human=0.5)
+        probe.sample(3 * MS_NS, angle=0.7, accel=1.0, human=0.5)
     spin_until(executor, lambda: len(probe.received['/assist_torque_cmd']) == 2,
                what='two answers')
     first, second = probe.received['/assist_torque_cmd']
     assert first.wrench.torque.z == second.wrench.torque.z
     assert (node.counts['samples'], node.counts['repeated'], node.counts['malformed']) == (1, 1, 0)
-    probe.sample(2 * MS)  # older than the last: not the plant's next step, refused
+    probe.sample(2 * MS_NS)  # older than the last: not the plant's next step, refused
     spin_until(executor, lambda: node.counts['bad_stamps'] >= 1, what='a refused stamp')
     assert node.counts['samples'] == 1 and 'not the next sample' in node.watchdog.reason
 
@@ -249,11 +249,11 @@ def test_cable_maps_assist_to_motor_torque(context, executor, speed):
     probe = Probe(context, motor=False)  # the cable would rightly see a rival
     connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
     angle = math.pi / 2
-    probe.sample(7 * MS, angle=angle, motor_velocity_=speed)
-    probe.assist.publish(fill_torque(WrenchStamped(), 7 * MS, 10.0))
+    probe.sample(7 * MS_NS, angle=angle, motor_velocity_=speed)
+    probe.assist.publish(fill_torque(WrenchStamped(), 7 * MS_NS, 10.0))
     spin_until(executor, lambda: probe.received['/motor_torque_cmd'], what='a motor command')
     cmd = probe.received['/motor_torque_cmd'][0]
-    assert stamp_to_ns(cmd.header.stamp) == 7 * MS
+    assert stamp_to_ns(cmd.header.stamp) == 7 * MS_NS
     assert cmd.wrench.torque.z == pytest.approx(10.0 / gain(angle, speed, CableParams()))
 
 
@@ -270,8 +270,8 @@ def test_cable_never_pushes_and_respects_its_limit(context, executor, capfd):
 
     connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
     for k, assist in enumerate((50.0, -5.0), start=1):
-        probe.sample(k * MS, angle=1.0, motor_velocity_=1.0)
-        probe.assist.publish(fill_torque(WrenchStamped(), k * MS, assist))
+        probe.sample(k * MS_NS, angle=1.0, motor_velocity_=1.0)
+        probe.assist.publish(fill_torque(WrenchStamped(), k * MS_NS, assist))
     spin_until(executor, lambda: len(probe.received['/motor_torque_cmd']) == 2,
                what='two commands')
     assert [m.wrench.torque.z for m in probe.received['/motor_torque_cmd']] == [0.05, 0.0]
@@ -279,8 +279,8 @@ def test_cable_never_pushes_and_respects_its_limit(context, executor, capfd):
     spin_until(executor, lambda: logged('WARN', 'held at max_motor_torque 0.05 N·m')
                and logged('ERROR', 'zero torque: negative tension'),
                what='the limit and the trip on the console')
-    probe.sample(3 * MS, angle=1.0, motor_velocity_=1.0)
-    probe.assist.publish(fill_torque(WrenchStamped(), 3 * MS, float('inf')))
+    probe.sample(3 * MS_NS, angle=1.0, motor_velocity_=1.0)
+    probe.assist.publish(fill_torque(WrenchStamped(), 3 * MS_NS, float('inf')))
     spin_until(executor, lambda: node.counts['malformed'] == 1, what='a drop')
     spin_until(executor, lambda: len(probe.received['/motor_torque_cmd']) == 3, what='a zero')
     assert probe.received['/motor_torque_cmd'][-1].wrench.torque.z == 0.0
@@ -322,9 +322,9 @@ def test_cable_lifecycle_through_the_standard_services(context, executor):
     def answer():  # the next sample with a request of 5 N·m; the torque it gets
         step[0] += 1
         k = step[0]
-        probe.sample(k * MS, angle=1.0, motor_velocity_=1.0)
-        probe.assist.publish(fill_torque(WrenchStamped(), k * MS, 5.0))
-        spin_until(executor, lambda: k * MS in probe.stamps('/motor_torque_cmd'),
+        probe.sample(k * MS_NS, angle=1.0, motor_velocity_=1.0)
+        probe.assist.publish(fill_torque(WrenchStamped(), k * MS_NS, 5.0))
+        spin_until(executor, lambda: k * MS_NS in probe.stamps('/motor_torque_cmd'),
                    what=f'the answer to sample {k}')
         return probe.received['/motor_torque_cmd'][-1].wrench.torque.z
 
@@ -363,8 +363,8 @@ def test_controller_lifecycle_through_the_standard_services(context, executor):
     def answer():  # the next sample, with a human torque the estimator learns from
         step[0] += 1
         k = step[0]
-        probe.sample(k * MS, angle=0.5, velocity=0.1 * k, accel=1.0, human=3.0)
-        spin_until(executor, lambda: k * MS in probe.stamps('/assist_torque_cmd'),
+        probe.sample(k * MS_NS, angle=0.5, velocity=0.1 * k, accel=1.0, human=3.0)
+        spin_until(executor, lambda: k * MS_NS in probe.stamps('/assist_torque_cmd'),
                    what=f'the answer to sample {k}')
         return probe.received['/assist_torque_cmd'][-1].wrench.torque.z
 
@@ -395,15 +395,15 @@ def test_cable_zeroes_a_sample_left_unanswered_by_a_silent_plant(context, execut
         Parameter('silence_timeout', value=0.2)])
     probe = Probe(context, motor=False)
     connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
-    probe.sample(1 * MS, angle=1.0, motor_velocity_=1.0)
-    probe.assist.publish(fill_torque(WrenchStamped(), 1 * MS, 5.0))
+    probe.sample(1 * MS_NS, angle=1.0, motor_velocity_=1.0)
+    probe.assist.publish(fill_torque(WrenchStamped(), 1 * MS_NS, 5.0))
     spin_until(executor, lambda: probe.received['/motor_torque_cmd'], what='a motor command')
     assert probe.received['/motor_torque_cmd'][0].wrench.torque.z > 0.0
-    probe.sample(2 * MS, angle=1.0, motor_velocity_=1.0)  # its command never comes
+    probe.sample(2 * MS_NS, angle=1.0, motor_velocity_=1.0)  # its command never comes
     spin_until(executor, lambda: len(probe.received['/motor_torque_cmd']) == 2,
                what='the take-back')
     last = probe.received['/motor_torque_cmd'][-1]
-    assert (stamp_to_ns(last.header.stamp), last.wrench.torque.z) == (2 * MS, 0.0)
+    assert (stamp_to_ns(last.header.stamp), last.wrench.torque.z) == (2 * MS_NS, 0.0)
     assert 'plant silent' in node.watchdog.reason
 
 
@@ -419,12 +419,12 @@ def test_plant_lockstep_waits_for_each_command(context, executor):
     executor.add_node(probe)
     spin_until(executor, lambda: node.started, what='start')
     for k in range(6):
-        spin_until(executor, lambda k=k: k * MS in probe.stamps('/joint_states'),
+        spin_until(executor, lambda k=k: k * MS_NS in probe.stamps('/joint_states'),
                    what=f'sample {k}')
         assert node.step == k
         if k < 5:
-            probe.motor.publish(fill_torque(WrenchStamped(), (k + 7) * MS, 0.1))  # stale
-            probe.motor.publish(fill_torque(WrenchStamped(), k * MS, 0.1))
+            probe.motor.publish(fill_torque(WrenchStamped(), (k + 7) * MS_NS, 0.1))  # stale
+            probe.motor.publish(fill_torque(WrenchStamped(), k * MS_NS, 0.1))
     spin_until(executor, lambda: node.finished, what='the end')
     assert node.step == 5
     assert node.counts['missed_commands'] == 0
@@ -440,10 +440,11 @@ def test_plant_counts_a_missing_command_and_steps_with_zero_torque(context, exec
     probe = Probe(context)  # the cable, which never answers
     executor.add_node(node)
     executor.add_node(probe)
-    spin_until(executor, lambda: 2 * MS in probe.stamps('/joint_states'), what='the end')
+    spin_until(executor, lambda: 2 * MS_NS in probe.stamps('/joint_states'), what='the end')
     assert node.finished and node.counts['missed_commands'] == 2
     assert node.counts['resends'] >= 0
-    final = [m for m in probe.received['/joint_states'] if stamp_to_ns(m.header.stamp) == 2 * MS]
+    final = [m for m in probe.received['/joint_states']
+             if stamp_to_ns(m.header.stamp) == 2 * MS_NS]
     assert final and final[-1].effort[0] == 0.0 and final[-1].effort[1] == 0.0
 
 
@@ -487,10 +488,10 @@ def test_plant_finish_ends_a_running_trial_and_never_restarts_it(context, execut
     assert future.result().results[0].successful
     spin_until(executor, lambda: node.started, what='start')
     for k in range(3):
-        spin_until(executor, lambda k=k: k * MS in probe.stamps('/joint_states'),
+        spin_until(executor, lambda k=k: k * MS_NS in probe.stamps('/joint_states'),
                    what=f'sample {k}')
-        probe.motor.publish(fill_torque(WrenchStamped(), k * MS, 0.1))
-    spin_until(executor, lambda: 3 * MS in probe.stamps('/joint_states'), what='sample 3')
+        probe.motor.publish(fill_torque(WrenchStamped(), k * MS_NS, 0.1))
+    spin_until(executor, lambda: 3 * MS_NS in probe.stamps('/joint_states'), what='sample 3')
     assert node.step == 3 and not node.finished
 
     done = set_(True)
@@ -503,9 +504,9 @@ def test_plant_finish_ends_a_running_trial_and_never_restarts_it(context, execut
         == 'true' for r in reports), what='the plant to report finished')
     # The command for the last sample comes: too late, counted stale; no sample after it.
     stale = node.counts['stale_commands']
-    probe.motor.publish(fill_torque(WrenchStamped(), 3 * MS, 0.1))
+    probe.motor.publish(fill_torque(WrenchStamped(), 3 * MS_NS, 0.1))
     spin_until(executor, lambda: node.counts['stale_commands'] > stale, what='the late command')
-    assert node.step == 3 and max(probe.stamps('/joint_states')) == 3 * MS
+    assert node.step == 3 and max(probe.stamps('/joint_states')) == 3 * MS_NS
 
     again = set_(False)
     assert not again.successful and again.reason == (
@@ -556,21 +557,21 @@ def test_monitor_integrates_each_sample_once(context, executor):
     model = node.model
     torques = [0.0, 2.0, 5.0, -1.0]
     for k, torque in enumerate(torques):
-        probe.sample(k * MS, angle=0.4, velocity=0.3, human=torque)
-    probe.sample(3 * MS, angle=0.4, velocity=0.3, human=-1.0)  # resent: ignored
+        probe.sample(k * MS_NS, angle=0.4, velocity=0.3, human=torque)
+    probe.sample(3 * MS_NS, angle=0.4, velocity=0.3, human=-1.0)  # resent: ignored
     spin_until(executor, lambda: node.counts['samples'] == 4, what='four samples')
     spin_until(executor, lambda: len(probe.received['/metabolic/energy']) == 4,
                what='four outputs')
     expected = sum(sum(model.rates(0.4, 0.3, t).terms) * 1e-3 for t in torques[1:])
     stamp, values = named_values_from_msg(probe.received['/metabolic/energy'][-1], ENERGY_NAMES)
-    assert stamp == 3 * MS
+    assert stamp == 3 * MS_NS
     assert values[-1] == pytest.approx(expected, rel=1e-12)
     assert list(probe.received['/metabolic/energy'][-1].velocity)[-1] == pytest.approx(
         sum(model.rates(0.4, 0.3, -1.0).terms))
 
 
 def test_monitor_result_does_not_depend_on_how_samples_are_batched(context, executor):
-    samples = [(k * MS, 0.02 * k, 0.5 - 0.05 * k, 3.0 * math.sin(k)) for k in range(20)]
+    samples = [(k * MS_NS, 0.02 * k, 0.5 - 0.05 * k, 3.0 * math.sin(k)) for k in range(20)]
     totals = []
     for batched in (False, True):
         # A fresh publisher each time: the state topics are transient-local, and a second monitor
@@ -719,21 +720,21 @@ def test_nodes_in_one_process_reproduce_the_offline_loop(context, executor, cont
     probe = Probe(context, commands=False, sensors=False)
     for n in (*nodes, probe):
         executor.add_node(n)
-    spin_until(executor, lambda: 500 * MS in probe.stamps('/joint_states'), timeout=60,
+    spin_until(executor, lambda: 500 * MS_NS in probe.stamps('/joint_states'), timeout=60,
                what='the trial')
     expected = run_loop(LoopConfig(controller='agc', arm=ArmParams(payload_mass=payload),
                                    human=HumanParams(), duration=0.5, **offline))
     joints = {stamp_to_ns(m.header.stamp): m for m in probe.received['/joint_states']}
     assert len(joints) == len(expected.samples) == 501
     for k, sample in enumerate(expected.samples):
-        msg = joints[k * MS]
+        msg = joints[k * MS_NS]
         assert (msg.position[0], msg.velocity[0], msg.effort[0], msg.effort[1]) == (
             sample.angle, sample.velocity, sample.assist_torque, sample.motor_torque)
     estimates = dict(
         named_values_from_msg(m, ESTIMATE_NAMES) for m in probe.received['/agc/estimate'])
     assert len(estimates) > 450
     for stamp, values in estimates.items():
-        k = stamp // MS
+        k = stamp // MS_NS
         assert (*values[:3], values[3]) == (*expected.estimates[k],
                                             expected.prediction_errors[k])
     assert motor_velocity(1.0, 1.0, CableParams()) > 0
@@ -756,7 +757,7 @@ def test_realtime_watchdog_zeroes_a_silent_input_and_says_why(context, executor)
         # goes through. (Unthrottled, the spin loop would publish faster than the node reads,
         # and its queue would age the samples beyond the clock tolerance.)
         stamp = probe.get_clock().now().nanoseconds
-        if stamp - last[0] >= 10 * MS:
+        if stamp - last[0] >= 10 * MS_NS:
             last[0] = stamp
             probe.sample(stamp, angle=1.0, motor_velocity_=1.0)
             probe.assist.publish(fill_torque(WrenchStamped(), stamp, 5.0))
@@ -786,7 +787,7 @@ def test_plant_refuses_rival_motor_commands(context, executor):
     rival_pub = rival.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
     spin_until(executor, lambda: node._cmd_sub.get_publisher_count() == 2, what='two publishers')
     probe.motor.publish(fill_torque(WrenchStamped(), 0, 0.3))
-    spin_until(executor, lambda: 1 * MS in probe.stamps('/joint_states'), what='sample 1')
+    spin_until(executor, lambda: 1 * MS_NS in probe.stamps('/joint_states'), what='sample 1')
     assert node.counts['refused_commands'] == 1
     assert probe.received['/joint_states'][-1].effort[1] == 0.0  # applied as zero
     assert node.motor.fault is not None and node.motor.fault.kind == 'rival_publisher'

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 
-from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.ros import qos
@@ -29,8 +28,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
+from waiting import spin_until
 
-MS = 1_000_000
+MS_NS = 1_000_000
 DURATION = 0.5
 
 
@@ -89,8 +89,8 @@ def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(fault):
         future = client.set_parameters([Parameter('autostart', value=True)])
         spin_until(executor, future.done, what='autostart')
         try:
-            spin_until(executor, lambda: steps * MS in listener.samples
-                       and steps * MS in listener.commands, timeout=60, what='the trial')
+            spin_until(executor, lambda: steps * MS_NS in listener.samples
+                       and steps * MS_NS in listener.commands, timeout=60, what='the trial')
         except BaseException:
             print('last sample', max(listener.samples, default=None), 'last command',
                   max(listener.commands, default=None))
@@ -107,7 +107,7 @@ def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(fault):
     # The listener's command reader may match the cable a moment after the plant started (a
     # volatile stream has no history): compare from the first command it heard on.
     first = min(listener.commands)
-    assert first < 50 * MS
+    assert first < 50 * MS_NS
     zeros = 0
     last = steps
     if fault.kind == 'drop':
@@ -120,22 +120,23 @@ def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(fault):
             return next(k for k in range(start, steps + 1) if (commands[k] or 0.0) > 0.0)
 
         after = round((fault.start + fault.duration) * 1000)
-        graph_cmds = [listener.commands.get(k * MS) for k in range(steps + 1)]
+        graph_cmds = [listener.commands.get(k * MS_NS) for k in range(steps + 1)]
         offline, graph_at = resumed(expected.motor_commands, after), resumed(graph_cmds, after)
         assert abs(graph_at - offline) <= 1, (graph_at, offline)
         assert all(c is not None and 0.0 < c < 1.0 for c in graph_cmds[graph_at:])
         last = min(offline, graph_at) - 1
-    for k in range(first // MS, last + 1):
+    for k in range(first // MS_NS, last + 1):
         want = expected.motor_commands[k] if expected.answered[k] else None
-        assert listener.commands.get(k * MS) == want, (
-            f'sample {k}: graph {[listener.commands.get(i * MS) for i in range(k - 3, k + 3)]}, '
+        assert listener.commands.get(k * MS_NS) == want, (
+            f'sample {k}: graph '
+            f'{[listener.commands.get(i * MS_NS) for i in range(k - 3, k + 3)]}, '
             f'offline {expected.motor_commands[k - 3:k + 3]}; the nodes: {reports}')
         zeros += want == 0.0
         if fault.affects('joint', k, 1e-3) and fault.kind == 'drop':
-            assert k * MS not in listener.samples
+            assert k * MS_NS not in listener.samples
             continue
         sample = expected.samples[k]
-        got = listener.samples[k * MS]
+        got = listener.samples[k * MS_NS]
         assert got == (sample.velocity, sample.motor_torque), f'sample {k}'
     assert zeros >= 100  # the fault tripped the chain, which then recovered
     assert expected.motor_commands[-1] > 0.0 and not math.isnan(expected.motor_commands[-1])

@@ -16,7 +16,6 @@ import importlib.util
 from pathlib import Path
 import time
 
-from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.control.admission import DEFAULT_RATE, TIME_SOURCE_FIXED
 from exosuit_control.ros import qos
@@ -29,7 +28,7 @@ from exosuit_control.ros.conversions import (
 from exosuit_control.ros.realtime import DEPLOYMENT_PRIORITY
 from exosuit_sim.energy import DEFAULT_BODY_MASS, EnergyAccumulator, make_energy_model
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
-from faultkit import FakePlant, graph_and_context, MS, tried
+from faultkit import FakePlant, graph_and_context, MS_NS, tried
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
@@ -39,6 +38,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from test_attacks import publish_triple
+from waiting import spin_until
 
 BENCH = Path(__file__).resolve().parent.parent / 'bench' / 'overload.py'
 
@@ -161,8 +161,8 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
                    and plant.pub_human.get_subscription_count() >= 1, timeout=30,
                    what='the monitor')
         for k in range(20):
-            publish_triple(plant, k * MS, angle=0.3, human=2.0)
-        spin_until(executor, lambda: plant.energy_at(19 * MS), timeout=20, what='energy')
+            publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
+        spin_until(executor, lambda: plant.energy_at(19 * MS_NS), timeout=20, what='energy')
         rival = Node('truth_rival', context=ctx)
         rival_joint = rival.create_publisher(JointState, '/ground_truth/joint_states', qos.STATE)
         rival_human = rival.create_publisher(WrenchStamped, '/ground_truth/human_torque',
@@ -174,9 +174,9 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
                    what='the rival matched')
         with tried('rival /ground_truth publisher at the monitor: integration kept'):
             for k in range(20, 40):
-                publish_triple(plant, k * MS, angle=0.3, human=2.0)
+                publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
                 for j in range(3):  # three that continue each other: a stream of its own
-                    stamp = 100_000 * MS + (3 * k + j) * MS
+                    stamp = 100_000 * MS_NS + (3 * k + j) * MS_NS
                     rival_human.publish(fill_torque(WrenchStamped(), stamp, 60.0))
                     rival_joint.publish(fill_joint_state(JointState(), JointSample(
                         stamp, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0)))
@@ -189,13 +189,13 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
             spin_until(executor, lambda: plant.count_publishers('/ground_truth/joint_states')
                        == 1, timeout=30, what='the rival gone')
             for k in range(40, 60):
-                publish_triple(plant, k * MS, angle=0.3, human=2.0)
-            spin_until(executor, lambda: plant.energy_at(59 * MS), timeout=20,
+                publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
+            spin_until(executor, lambda: plant.energy_at(59 * MS_NS), timeout=20,
                        what='energy up to the last sample')
             reference = EnergyAccumulator(make_energy_model(
                 'umberger2010', DEFAULT_BODY_MASS, ARM26_MINIMUM_ACTIVATION))
             for k in range(60):
-                reference.add(k * MS, 0.3, 0.0, 2.0)
+                reference.add(k * MS_NS, 0.3, 0.0, 2.0)
             total = plant.energy[-1].position[-1]
             assert total == pytest.approx(reference.total, rel=1e-9), (total, reference.total)
             spin_until(executor, lambda: 'restarts' in plant.last_report('metabolic_monitor')

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import struct
 
-from conftest import spin_until
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import fill_torque, stamp_to_ns
 from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
@@ -27,8 +26,9 @@ import pytest
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from waiting import spin_until
 
-MS = 1_000_000
+MS_NS = 1_000_000
 TOPICS = ('/joint_states', '/human_torque', '/ground_truth/joint_states',
           '/ground_truth/human_torque')
 
@@ -67,7 +67,7 @@ def test_measurements_on_the_control_topics_truth_on_ground_truth(context, execu
     probe = ZeroCable(context)
     executor.add_node(node)
     executor.add_node(probe)
-    final = steps * MS
+    final = steps * MS_NS
     spin_until(executor, lambda: all(final in probe.received[t] for t in TOPICS), timeout=60,
                what='the trial')
     # Acceleration 'none': no publisher at all (and the plant started without one).
@@ -75,7 +75,7 @@ def test_measurements_on_the_control_topics_truth_on_ground_truth(context, execu
     assert node.params['sensors.gyro.noise'] == 0.01  # the preset's, not ideal's
     assert node.counts['missed_commands'] == 0
 
-    dt = MS * 1e-9
+    dt = MS_NS * 1e-9
     model = PlantModel(arm=ArmParams(payload_mass=3.0))
     sensors = Sensors(sensor_params('realistic', acceleration='none', human_torque_delay=0.01),
                       5, dt)
@@ -83,19 +83,19 @@ def test_measurements_on_the_control_topics_truth_on_ground_truth(context, execu
     differs = 0
     for k in range(steps + 1):
         m = sensors.measure(truth)
-        joint = probe.received['/joint_states'][k * MS]
-        true_joint = probe.received['/ground_truth/joint_states'][k * MS]
+        joint = probe.received['/joint_states'][k * MS_NS]
+        true_joint = probe.received['/ground_truth/joint_states'][k * MS_NS]
         assert list(map(bits, true_joint.position)) == [bits(truth.angle), bits(truth.motor_angle)]
         assert list(map(bits, true_joint.velocity)) == [bits(truth.velocity),
                                                         bits(truth.motor_velocity)]
         assert list(map(bits, true_joint.effort)) == [bits(truth.assist_torque),
                                                       bits(truth.motor_torque)]
-        assert bits(probe.received['/ground_truth/human_torque'][k * MS].wrench.torque.z) == (
+        assert bits(probe.received['/ground_truth/human_torque'][k * MS_NS].wrench.torque.z) == (
             bits(truth.human_torque))
         assert list(map(bits, joint.position)) == [bits(m.angle), bits(m.motor_angle)]
         assert list(map(bits, joint.velocity)) == [bits(m.velocity), bits(m.motor_velocity)]
         assert list(map(bits, joint.effort)) == [bits(m.assist_torque), bits(m.motor_torque)]
-        assert bits(probe.received['/human_torque'][k * MS].wrench.torque.z) == (
+        assert bits(probe.received['/human_torque'][k * MS_NS].wrench.torque.z) == (
             bits(m.human_torque))
         differs += m.angle != truth.angle and m.velocity != truth.velocity
         truth = model.step(truth, 0.0, dt, time=(k + 1) * dt)
@@ -130,10 +130,10 @@ def test_an_injected_fault_acts_on_the_measurement_never_on_the_truth(context, e
     probe = ZeroCable(context)
     executor.add_node(node)
     executor.add_node(probe)
-    spin_until(executor, lambda: all(steps * MS in probe.received[t] for t in TOPICS),
+    spin_until(executor, lambda: all(steps * MS_NS in probe.received[t] for t in TOPICS),
                timeout=60, what='the trial')
     measured, truth = probe.received['/human_torque'], probe.received['/ground_truth/human_torque']
-    faulty = {k * MS for k in range(20, 30)}
+    faulty = {k * MS_NS for k in range(20, 30)}
     for stamp, msg in truth.items():
         value = msg.wrench.torque.z
         assert math.isfinite(value), stamp

@@ -39,15 +39,15 @@ def properties(max_examples: int) -> settings:
                     suppress_health_check=[HealthCheck.too_slow])
 
 
-NS_PER_S = 1_000_000_000
+S_NS = 1_000_000_000
 ESTIMATE = named_values_parser(('inertia', 'sigma'))
 MESSAGE_PARSERS = (stamped_joint_sample, ESTIMATE, torque_from_msg, acceleration_from_msg)
 WIRE_PARSERS = tuple(wire_parser(parse) for parse in MESSAGE_PARSERS)
 READERS = (wire.read_joint_state, wire.read_stamped_last, wire.read_stamped_6d)
 
-valid_stamps = st.integers(0, (2**31 - 1) * NS_PER_S + NS_PER_S - 1)
+valid_stamps = st.integers(0, (2**31 - 1) * S_NS + S_NS - 1)
 any_sec = st.integers(-2**31, 2**31 - 1)
-any_nanosec = st.one_of(st.integers(0, 2**32 - 1), st.sampled_from([NS_PER_S - 1, NS_PER_S]))
+any_nanosec = st.one_of(st.integers(0, 2**32 - 1), st.sampled_from([S_NS - 1, S_NS]))
 doubles = st.floats(width=64)  # NaNs (payloads, signs) and infinities included
 arrays = st.lists(doubles, max_size=8)
 names = st.lists(st.text(max_size=10), max_size=6).map(tuple)
