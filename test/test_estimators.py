@@ -15,6 +15,7 @@ from exosuit_control.control.estimators import (
 from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams, GRAVITY
 import pytest
+import table2
 
 TRUE = (0.0201, 0.0, 1.2385)
 
@@ -196,7 +197,7 @@ def test_controller_laws(mode, estimator):
     # The sample moves σ̂ (Z₃ = g·sin θ ≠ 0), and AGC feeds back the estimate *after* it.
     sigma = sigma_after_one_step(estimator)
     assert out.estimate[2] == pytest.approx(sigma, rel=1e-12)
-    expected = {'none': 0.0, 'gc': ArmParams(payload_mass=3.0).sigma * ZGS,
+    expected = {'none': 0.0, 'gc': table2.sigma(3.0) * ZGS,
                 'agc': sigma * ZGS}[mode]
     assert out.assist_torque == pytest.approx(expected, rel=1e-12)
 

@@ -41,6 +41,7 @@ from exosuit_sim.arm import ArmParams
 from exosuit_sim.human import HumanParams
 from exosuit_sim.sensors import SENSOR_PRESETS
 import pytest
+import table2
 
 PAYLOADS = (0.0, 3.0, 5.0, 10.0)
 _trials: dict[tuple[str, float, str], TrialSummary] = {}
@@ -86,7 +87,7 @@ def test_default_estimator_learns_sigma(payload):
 @pytest.mark.parametrize('payload', PAYLOADS)
 def test_gradient_estimator_stays_bounded_at_1khz(payload):
     s = trial('agc', payload, 'gradient')
-    sigma = ArmParams(payload_mass=payload).sigma
+    sigma = table2.sigma(payload)
     assert all(abs(v) < 10.0 for v in s.theta_hat_final)
     assert abs(s.sigma_hat_final - sigma) < sigma  # bounded and on the right side of 0
     assert s.max_tracking_error_rad < 0.5
@@ -500,7 +501,7 @@ def test_payload_change_mid_trial(start, end):
                                   payload_step=(1.5, end)))
         step = s.payload_step
         assert step is not None and s.missed_commands == 0
-        assert step.sigma_true_after == ArmParams(payload_mass=end).sigma
+        assert step.sigma_true_after == pytest.approx(table2.sigma(end), rel=1e-12)
         if controller == 'agc':  # not told: it must learn the new σ
             assert step.sigma_error_1s_after < 0.05
         else:  # told: nothing for the human to absorb
@@ -534,6 +535,6 @@ def test_two_arms_side_by_side_on_one_domain(ros_domain, tmp_path):
                 proc.wait()
     for arm, payload in arms.items():
         summary = TrialSummary.from_json(json.loads((tmp_path / f'{arm}.json').read_text()))
-        assert summary.sigma_true == ArmParams(payload_mass=payload).sigma
+        assert summary.sigma_true == pytest.approx(table2.sigma(payload), rel=1e-12)
         assert summary.sigma_error_final < 0.02, (arm, summary.sigma_hat_final)
         assert summary.missed_commands == 0 and summary.rms_human_torque_nm < 0.5, arm

@@ -38,6 +38,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
+import table2
 from waiting import spin_until
 
 MS_NS = 1_000_000
@@ -124,7 +125,7 @@ def test_controller_answers_each_sample_with_its_own_stamp(context, executor):
     cmd = probe.received['/assist_torque_cmd'][0]
     assert stamp_to_ns(cmd.header.stamp) == 5 * MS_NS
     assert cmd.wrench.torque.z == pytest.approx(
-        ArmParams(payload_mass=3.0).sigma * GRAVITY * math.sin(0.5), rel=1e-12)
+        table2.sigma(3.0) * 9.81 * math.sin(0.5), rel=1e-12)
     spin_until(executor, lambda: probe.received['/agc/estimate'], what='an estimate')
     stamp, values = named_values_from_msg(probe.received['/agc/estimate'][0], ESTIMATE_NAMES)
     assert stamp == 5 * MS_NS and len(values) == len(ESTIMATE_NAMES)
@@ -368,7 +369,7 @@ def test_controller_lifecycle_through_the_standard_services(context, executor):
                    what=f'the answer to sample {k}')
         return probe.received['/assist_torque_cmd'][-1].wrench.torque.z
 
-    gc = ArmParams().sigma * GRAVITY * math.sin(0.5)
+    gc = table2.sigma(0.0) * 9.81 * math.sin(0.5)
     assert lifecycle.state() == 'unconfigured'
     assert [answer() for _ in range(3)] == [0.0] * 3
     assert lifecycle.change('configure') and lifecycle.state() == 'inactive'
@@ -436,13 +437,18 @@ def test_plant_lockstep_waits_for_each_command(context, executor):
 
 def test_plant_counts_a_missing_command_and_steps_with_zero_torque(context, executor):
     node = ArmPlantNode(context=context, parameter_overrides=[
-        Parameter('duration', value=0.002), Parameter('command_timeout', value=0.05)])
+        Parameter('duration', value=0.002), Parameter('command_timeout', value=0.05),
+        Parameter('resend_period', value=0.01)])
     probe = Probe(context)  # the cable, which never answers
     executor.add_node(node)
     executor.add_node(probe)
     spin_until(executor, lambda: 2 * MS_NS in probe.stamps('/joint_states'), what='the end')
     assert node.finished and node.counts['missed_commands'] == 2
-    assert node.counts['resends'] >= 0
+    # Each unanswered sample went out again every 10 ms until its 50 ms were up (at most 4 times;
+    # fewer if the watch timer ran late): the resends counted are the copies received.
+    stamps = [stamp_to_ns(m.header.stamp) for m in probe.received['/joint_states']]
+    copies = len(stamps) - len(set(stamps))
+    assert node.counts['resends'] == copies and 1 <= copies <= 8, stamps
     final = [m for m in probe.received['/joint_states']
              if stamp_to_ns(m.header.stamp) == 2 * MS_NS]
     assert final and final[-1].effort[0] == 0.0 and final[-1].effort[1] == 0.0

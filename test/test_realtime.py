@@ -18,6 +18,8 @@ import json
 import math
 from pathlib import Path
 
+import pytest
+
 BENCH = Path(__file__).resolve().parent.parent / 'bench' / 'stamp_delay.py'
 
 
@@ -36,7 +38,10 @@ def test_real_time_stamps_stay_on_the_clock_and_skipped_ticks_are_counted():
     assert abs(figures['drift_ms']) < 100.0, figures
     assert figures['delay_last_tenth_ms'] < 100.0, figures
     plant = figures['plant']  # the plant's counts, as its diagnostics report them
-    assert int(plant['step']) > 0 and int(plant['skipped_ticks']) >= 0
+    # Every tick of the stamps' span either fired (a step) or was skipped (counted): the plant's
+    # report comes after the last sample taken, so its ticks cover at least that span.
+    ticks = int(plant['step']) + int(plant['skipped_ticks'])
+    assert ticks >= math.floor(figures['span_s'] * figures['rate_hz']) - 1, figures
 
 
 def test_a_real_time_trial_counts_a_stall_in_its_summary():
@@ -76,6 +81,14 @@ def test_a_real_time_trial_counts_a_stall_in_its_summary():
     assert loop.skipped_ticks >= 90, loop
     assert max(b - a for a, b in zip(stamps, stamps[1:])) >= 0.45e9
     assert loop.stamp_span_s >= config.duration_s + 0.45, loop
-    assert 0.0 <= loop.on_time_pct <= 100.0 and loop.latency_p50_ms > 0.0
+    # The ticks of the stamps' span: each one fired (a step) or was skipped, none counted twice
+    # (to a tick, give or take one at the ends).
+    assert config.steps + loop.skipped_ticks == pytest.approx(
+        loop.stamp_span_s * config.rate_hz, abs=2.0), loop
+    # A sample not answered before the next tick is a tick with no command for it: the on-time
+    # share and the missed commands are two counts of the same event (looptiming and the node).
+    assert loop.on_time_pct == pytest.approx(
+        100.0 * (config.steps - loop.missed_commands) / config.steps, abs=1e-3), loop
+    assert loop.latency_p50_ms > 0.0
     assert math.isfinite(summary.rms_human_torque_nm)
     assert TrialSummary.from_json(json.loads(json.dumps(summary.to_json()))).loop == loop

@@ -19,6 +19,7 @@ from exosuit_control.trials.metrics import reduction_percent
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.sensors import SENSOR_PRESETS
 import pytest
+import table2
 
 
 def trial(**kw):
@@ -51,7 +52,7 @@ def test_filtered_agc_learns_sigma_from_realistic_sensors(payload, seed):
     error = abs(doc['sigma_hat_final'] / doc['sigma_true'] - 1.0)
     print(f"sigma^ {doc['sigma_hat_final']:.4f} of {doc['sigma_true']:.4f} ({100 * error:.2f} %),"
           f" RMS tau_h {doc['rms_human_torque_nm']:.3f} N·m")
-    assert doc['sigma_true'] == ArmParams(payload_mass=payload).sigma
+    assert doc['sigma_true'] == pytest.approx(table2.sigma(payload), rel=1e-12)
     assert error < 0.02
     assert doc['rms_human_torque_nm'] < (1.0 if payload == 3.0 else 2.0)  # ~22 unassisted
 
@@ -71,7 +72,7 @@ def test_filtered_agc_learns_sigma_over_seeds_offline():
         for seed in seeds:
             record = run_loop(LoopConfig(arm=arm, estimator='filtered', sensors=preset,
                                          seed=seed, estimator_delay=preset.human_torque_delay))
-            error = abs(record.estimates[-1][2] / arm.sigma - 1.0)
+            error = abs(record.estimates[-1][2] / table2.sigma(payload) - 1.0)
             worst[payload] = max(worst.get(payload, 0.0), error)
     print(f'worst sigma^ error: {worst}')
     assert all(e < 0.02 for e in worst.values())

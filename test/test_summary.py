@@ -27,9 +27,9 @@ from exosuit_control.trials.summary import (
     TrialRun,
     TrialSummary,
 )
-from exosuit_sim.arm import ArmParams
 from exosuit_sim.energy import ENERGY_NAMES
 import pytest
+import table2
 
 FIGURES = [
     'controller', 'payload_kg', 'duration_s', 'rate_hz', 'reference', 'estimator',
@@ -59,7 +59,7 @@ def recording(config: TrialConfig, sigma: float, torque: float = 0.5) -> Recordi
 
 
 CONFIG = TrialConfig(controller='agc', payload_kg=3.0, duration_s=2.0, rate_hz=100.0)
-SIGMA = ArmParams(payload_mass=3.0).sigma
+SIGMA = table2.sigma(3.0)
 RUN_FACTS = TrialRun(deployment='board', exit_codes={'arm_plant': 0, 'monitor': None},
                      failure_logs={'monitor': 'stopped by SIGKILL'}, pids={'arm_plant': 12},
                      processes={'arm_plant': ProcessUsage(12, 33.5, 75.25)},
@@ -71,8 +71,9 @@ def test_summary_figures():
     assert s.steps == 200 and s.samples_observed == 201
     assert s.rms_human_torque_nm == pytest.approx(0.5) and s.peak_human_torque_nm == 0.5
     assert s.rms_tracking_error_rad == pytest.approx(0.001)
-    assert s.sigma_true == SIGMA and s.sigma_error_final == 0.0
-    assert s.sigma_convergence_time_s == 0.0 and s.theta_true == ArmParams(payload_mass=3.0).theta
+    assert s.sigma_true == pytest.approx(SIGMA, rel=1e-12) and s.sigma_error_final < 1e-12
+    assert s.sigma_convergence_time_s == 0.0
+    assert s.theta_true == pytest.approx(table2.theta(3.0), rel=1e-12)
     assert (s.missed_commands, s.stale_commands, s.resends) == (0, 1, 2)
     assert s.metabolic_energy_j == pytest.approx(20.0) and s.lockstep_steps_per_s == 950.5
     assert s.payload_step is None and s.run is None
@@ -93,18 +94,18 @@ def test_json_keys_are_those_of_the_untyped_summary_in_their_order():
     assert list(replace(s, run=RUN_FACTS).to_json()) == [*FIGURES, *RUN, 'bag']
     stepped = replace(CONFIG, payload_step=(1.0, 5.0))
     s = summarise(stepped, recording(stepped, SIGMA))
-    assert s.payload_step is not None
+    assert (s.payload_step.time_s, s.payload_step.payload_kg) == (1.0, 5.0)
     assert list(s.to_json()) == ['payload_step', *FIGURES]
     assert list(s.to_json()['payload_step']) == [
         'time_s', 'payload_kg', 'sigma_true_after', 'sigma_error_1s_after',
         'sigma_settle_time_s', 'peak_human_torque_1s_after_nm', 'rms_human_torque_1s_after_nm']
-    assert s.sigma_true == ArmParams(payload_mass=5.0).sigma
+    assert s.sigma_true == pytest.approx(table2.sigma(5.0), rel=1e-12)
     assert math.isnan(s.payload_step.sigma_settle_time_s)  # σ̂ never learnt the 5 kg
     doc = replace(s, run=RUN_FACTS).to_json()
     assert doc['processes'] == {'arm_plant': {'pid': 12, 'cpu_pct': 33.5, 'peak_rss_mb': 75.25}}
     assert doc['bag'] == {'path': '/tmp/b', 'storage': 'mcap', 'messages': 100,
                           'size_bytes': 2048, 'complete': True, 'lost': 0}
-    assert doc['theta_true'] == list(ArmParams(payload_mass=5.0).theta)  # after the step
+    assert doc['theta_true'] == pytest.approx(list(table2.theta(5.0)), rel=1e-12)  # after
 
 
 @pytest.mark.parametrize('payload_step', [None, (1.0, 5.0)])
