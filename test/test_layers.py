@@ -3,6 +3,11 @@
 """
 The layers, checked on the import graph the source really has (``importgraph``).
 
+* One folder, one layer: no module imports (not even inside a function) a module of a folder
+  above its own in ``importgraph.LAYERS``, and every folder with a module is in that list, so a
+  new file or folder cannot slip past. The arrows that still run back up are listed by name
+  (``RUNS_BACK_UP``, issue 20) and the list can only shrink: a new one fails, and so does an
+  entry that no longer happens. The checker itself is checked on a made-up tree.
 * ``exosuit_sim`` (the plant's physics: arm, human, reference, cable, muscles, metabolics) and
   ``exosuit_control.control`` (laws, estimators, drive, motor guard, gates, the nodes'
   decisions) are pure: no ROS package, not even imported inside a function.
@@ -18,8 +23,19 @@ The layers, checked on the import graph the source really has (``importgraph``).
 from __future__ import annotations
 
 import ast
+from pathlib import Path
 
-from importgraph import imports, module_path, modules, PACKAGES, reaches, ROS
+from importgraph import (
+    ImportGraph,
+    imports,
+    LAYERS,
+    module_path,
+    modules,
+    PACKAGES,
+    PROJECT,
+    reaches,
+    ROS,
+)
 import pytest
 
 PURE_LAYERS = [*modules('exosuit_sim'), *modules('exosuit_control.control')]
@@ -88,3 +104,73 @@ def test_the_checker_sees_a_violation():
     """The graph is real: the nodes reach rclpy, the trial tooling reaches the nodes."""
     assert reaches('exosuit_control.ros.nodes.agc_controller', ('rclpy',)) is not None
     assert reaches('exosuit_control.trials.trial', ROS, lazy=True) is not None
+
+
+RUNS_BACK_UP = {
+    # The nodes' ROS-free shared parts still in trials/ (issue 20: they move below ros/).
+    ('exosuit_control.ros.nodes.observer', 'exosuit_control.trials.recording'),
+    ('exosuit_control.ros.nodes.registry', 'exosuit_control.trials.deployment'),
+    ('exosuit_control.ros.nodes.suit', 'exosuit_control.trials.deployment'),
+    ('exosuit_control.ros.nodes.trial_player', 'exosuit_control.trials.bags'),
+    ('exosuit_control.ros.nodes.trial_recorder', 'exosuit_control.trials.bags'),
+    ('exosuit_control.ros.nodes.trial_recorder', 'exosuit_control.trials.delivery'),
+    ('exosuit_control.ros.nodes.trial_recorder', 'exosuit_control.trials.recording'),
+}
+"""Imports of a higher folder that are known and waiting to be moved; nothing may join them."""
+
+
+def test_every_folder_is_a_layer():
+    assert len(set(LAYERS)) == len(LAYERS), LAYERS
+    assert PROJECT.unplaced_folders(LAYERS) == [], 'add the folder to importgraph.LAYERS'
+
+
+def test_no_module_imports_a_higher_folder():
+    upward = set(PROJECT.upward_imports(LAYERS))
+    new = sorted(upward - RUNS_BACK_UP)
+    assert not new, 'imports of a higher layer: ' + ', '.join(f'{a} -> {b}' for a, b in new)
+    gone = sorted(RUNS_BACK_UP - upward)
+    assert not gone, 'no longer imported, remove from RUNS_BACK_UP: ' + ', '.join(
+        f'{a} -> {b}' for a, b in gone)
+
+
+def _tree(root: Path, files: dict[str, str]) -> ImportGraph:
+    for name, text in files.items():
+        path = root / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    return ImportGraph(root, ('pkg',))
+
+
+CLEAN = {
+    'pkg/__init__.py': '',
+    'pkg/low/__init__.py': '',
+    'pkg/low/a.py': 'import json\n',
+    'pkg/high/__init__.py': '',
+    'pkg/high/b.py': 'from pkg.low import a\nfrom ..low.a import json\n',
+}
+SYNTHETIC_LAYERS = ('pkg', 'pkg/low', 'pkg/middle', 'pkg/high')  # pkg/middle: none there
+
+
+def test_the_checker_passes_a_clean_tree(tmp_path):
+    graph = _tree(tmp_path, CLEAN)
+    assert graph.upward_imports(SYNTHETIC_LAYERS) == []
+    assert graph.unplaced_folders(SYNTHETIC_LAYERS) == []
+
+
+@pytest.mark.parametrize('text', [
+    'from pkg.high import b\n',
+    'import pkg.high.b\n',
+    'from ..high import b\n',
+    'def later():\n    from pkg.high.b import a\n',  # lazily, inside a function
+])
+def test_the_checker_reports_a_lower_folder_importing_a_higher_one(tmp_path, text):
+    graph = _tree(tmp_path, {**CLEAN, 'pkg/low/a.py': text})
+    found = graph.upward_imports(SYNTHETIC_LAYERS)
+    # `from pkg.high import b` runs pkg/high/__init__.py too: that is in the higher folder.
+    assert ('pkg.low.a', 'pkg.high.b') in found, found
+    assert set(found) <= {('pkg.low.a', 'pkg.high.b'), ('pkg.low.a', 'pkg.high')}, found
+
+
+def test_the_checker_reports_a_folder_without_a_layer(tmp_path):
+    graph = _tree(tmp_path, {**CLEAN, 'pkg/new/__init__.py': '', 'pkg/new/c.py': ''})
+    assert graph.unplaced_folders(SYNTHETIC_LAYERS) == ['pkg/new']
