@@ -277,7 +277,10 @@ def test_sweep_shows_progress_and_writes_summary_and_figures(sweep):
     (row,) = doc['table']
     assert row['payload_kg'] == 3.0 and set(row['human_torque_reduction_pct']) == {'gc', 'agc'}
     assert row['paper_table_5_pct'] == {'gc': 65.0, 'agc': 50.0}
-    assert row['sigma_convergence_time_s'] is not None and row['missed_commands'] == 0
+    # σ̂ settled within 5 % of σ during the 1 s trial (it starts far from it): a time in (0, 1].
+    settled = row['sigma_convergence_time_s']
+    assert settled is not None and 0.0 < settled <= 1.0, row
+    assert row['missed_commands'] == 0
     header = (out / 'summary.csv').read_text().splitlines()[0].split(',')
     assert 'metabolic_reduction_agc_pct' in header and 'sigma_convergence_time_s' in header
     for name in ('fig6_3kg.png', 'fig7_parameter_error.png', 'fig8_metabolic_reduction.png',
