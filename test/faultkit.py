@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 import contextlib
 import time
-from typing import Any
+from typing import Any, TypeVar
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.control.supervision import WatchdogSettings
@@ -41,6 +41,8 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from waiting import spin_until
+
+N = TypeVar('N', bound=Node)
 
 MS_NS = 1_000_000
 """A millisecond in nanoseconds: one lockstep step at 1 kHz, as stamps count it."""
@@ -182,13 +184,31 @@ def loop() -> Iterator[tuple[NodeGraph, FakePlant, SingleThreadedExecutor]]:
 
 
 @contextlib.contextmanager
+def spinning(nodes: dict[str, dict], make: Callable[[Context], N]) -> Iterator[
+        tuple[NodeGraph, N, SingleThreadedExecutor]]:
+    """
+    Start ``nodes`` (name -> parameters); yield with ``make(context)``'s node on an executor.
+
+    Afterwards every node still on the executor is destroyed, and the executor shut down.
+    """
+    with graph_and_context(nodes) as (graph, ctx):
+        node = make(ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        try:
+            yield graph, node, executor
+        finally:
+            for each in list(executor.get_nodes()):
+                executor.remove_node(each)
+                each.destroy_node()
+            executor.shutdown()
+
+
+@contextlib.contextmanager
 def running_loop(nodes: dict[str, dict]) -> Iterator[
         tuple[NodeGraph, FakePlant, SingleThreadedExecutor]]:
     """``loop`` with these nodes and parameters."""
-    with graph_and_context(nodes) as (graph, ctx):
-        plant = FakePlant(ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(plant)
+    with spinning(nodes, FakePlant) as (graph, plant, executor):
         spin_until(executor, lambda: plant.count_subscribers('/joint_states') >= 2
                    and plant.pub_joint.get_subscription_count() >= 2
                    and plant.count_publishers('/motor_torque_cmd') >= 1, timeout=30,
@@ -197,12 +217,7 @@ def running_loop(nodes: dict[str, dict]) -> Iterator[
         healthy = plant.run(executor, 200, timeout=5)
         assert plant.missed == 0
         assert (healthy[-1] or 0.0) > 0.0  # AGC assists: a fault has something to stop
-        try:
-            yield graph, plant, executor
-        finally:
-            executor.remove_node(plant)
-            plant.destroy_node()
-            executor.shutdown()
+        yield graph, plant, executor
 
 
 @contextlib.contextmanager

@@ -12,12 +12,10 @@ zero within the watchdog time, and assistance resumes once the attack stops.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-import contextlib
 import math
 import signal
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     fill_acceleration,
@@ -53,18 +51,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
+from suitkit import Observer, PLANT, publish_triple, Rogue, TruthPlant
 from waiting import spin_until
 
 S_NS = 1_000_000_000
-
-
-def publish_triple(plant: FakePlant, stamp: int, angle: float = 0.0, velocity: float = 0.0,
-                   accel: float = 0.0, human: float = 0.0) -> None:
-    """One sample on the three sensor topics, from the plant's own publishers."""
-    plant.pub_human.publish(fill_torque(WrenchStamped(), stamp, human))
-    plant.pub_accel.publish(fill_acceleration(AccelStamped(), stamp, accel))
-    plant.pub_joint.publish(fill_joint_state(JointState(), JointSample(
-        stamp, angle, velocity, 0.0, 0.0, 0.0, 0.0)))
 
 
 def alive_and_answering(graph: NodeGraph, plant: FakePlant, executor) -> None:
@@ -305,80 +295,8 @@ def test_crafted_parameter_requests_are_answered_and_end_nothing():
 
 
 # -- 3 and 7: the motor side, with the cable node gone -----------------------------------------
-class Rogue(Node):
-    """Answers every plant sample with a motor command of its own (``torque`` N·m)."""
-
-    def __init__(self, context, name: str = 'rogue', torque: float = 50.0) -> None:
-        super().__init__(name, context=context)
-        self.torque = torque
-        self.pub = self.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
-        self.answered = 0
-        self.first: int | None = None
-        """The stamp of the first sample it answered."""
-        self.create_subscription(JointState, '/joint_states', self._answer, qos.LOOP_INPUT)
-
-    def _answer(self, msg: JointState) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
-        self.pub.publish(fill_torque(WrenchStamped(), stamp, self.torque))
-        self.answered += 1
-        if self.first is None:
-            self.first = stamp
-
-
-class Observer(Node):
-    """What the plant applied (``/joint_states``: motor effort) and what it reports."""
-
-    def __init__(self, context) -> None:
-        super().__init__('observer', context=context)
-        self.samples: list[tuple[int, float, float]] = []  # stamp, τ_m applied, θ̇
-        self.reports: list[tuple[bytes, str]] = []
-        self.create_subscription(JointState, '/joint_states', self._on_joint, qos.OBSERVE)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, qos.COMMAND)
-
-    def _on_joint(self, msg: JointState) -> None:
-        self.samples.append((stamp_to_ns(msg.header.stamp), msg.effort[1], msg.velocity[0]))
-
-    def _on_diag(self, msg: DiagnosticArray) -> None:
-        self.reports += [(s.level, s.message) for s in msg.status if s.name == 'arm_plant']
-
-    def plant_errors(self) -> list[str]:
-        return [m for level, m in self.reports if level == DiagnosticStatus.ERROR]
-
-    def assisted(self) -> bool:
-        return any(t > 0.0 for _, t, _ in self.samples[-50:])
-
-
-PLANT = {'duration': 0.0, 'min_subscribers': 3, 'payload_mass': 3.0,
-         # With the cable gone nobody answers: keep stepping (with zero) instead of waiting.
-         'command_timeout': 0.05}
-
-
-@contextlib.contextmanager
-def running_suit(
-        plant: dict | None = None) -> Iterator[tuple[NodeGraph, Observer, SingleThreadedExecutor]]:
-    with graph_and_context({'arm_plant': {**PLANT, **(plant or {})}, **LOOP}) as (graph, ctx):
-        observer = Observer(ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(observer)
-        spin_until(executor, observer.assisted, timeout=60, what='the suit assisting')
-        try:
-            yield graph, observer, executor
-        finally:
-            for node in list(executor.get_nodes()):
-                executor.remove_node(node)
-                node.destroy_node()
-            executor.shutdown()
-
-
-def stop(graph: NodeGraph, name: str, sig: int) -> None:
-    proc = next(p for p in graph.processes if p.name == name)
-    proc.signal(sig)
-    proc.popen.wait(timeout=15)
-    graph.processes.remove(proc)
-    proc.close()
-
-
-# The cable gone and impostors by its name (or the controller's): test_impostors.py.
+# The cable gone and impostors by its name (or the controller's): test_impostors.py; the suit,
+# its observer and the rogue stand-in: suitkit.py.
 
 
 def test_the_motor_rate_limit_holds_in_wall_time():
@@ -417,20 +335,11 @@ def test_the_motor_rate_limit_holds_in_wall_time():
 # -- 5: huge but finite values at the metabolic monitor ---------------------------------------
 def test_the_monitor_survives_huge_finite_values():
     with graph_and_context({'metabolic_monitor': {}}) as (graph, ctx):
-        plant = FakePlant(ctx, sensors=False)
-        # The monitor reads the truth, as the plant publishes it beside the measurements.
-        plant.pub_joint = plant.create_publisher(JointState, '/ground_truth/joint_states',
-                                                 qos.STATE)
-        plant.pub_human = plant.create_publisher(WrenchStamped, '/ground_truth/human_torque',
-                                                 qos.STATE)
-        plant.pub_accel = plant.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
-        energy: list[JointState] = []
-        plant.create_subscription(JointState, '/metabolic/energy', energy.append, qos.STATE)
+        plant = TruthPlant(ctx)
+        energy = plant.energy
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(plant)
-        spin_until(executor, lambda: plant.pub_joint.get_subscription_count() >= 1
-                   and plant.pub_human.get_subscription_count() >= 1, timeout=30,
-                   what='the monitor')
+        plant.wait_for_monitor(executor)
         for k in range(10):
             publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
         with tried('elbow angle = -1e308 at the monitor'):

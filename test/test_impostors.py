@@ -11,7 +11,6 @@ restarts or stalls past the DDS lease is paired again by its key, without an ope
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import subprocess
@@ -19,24 +18,21 @@ import time
 
 from exosuit_control.control.pairing import load_key, parse_challenge, parse_proof, Proof
 from exosuit_control.ros import qos
-from exosuit_control.ros.conversions import fill_torque, stamp_to_ns
 from exosuit_control.trials.graph import executable, ros_environment
-from faultkit import graph_and_context, LOOP, tried
+from faultkit import LOOP, tried
 from geometry_msgs.msg import WrenchStamped
 from keyed import prove
 import pytest
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
-from test_attacks import Observer, PLANT, running_suit, stop
+from suitkit import MOTOR, observed_suit, PLANT, Rogue, running_suit, stop
 from waiting import spin_until
 
-MOTOR = '/motor_torque_cmd'
 ASSIST = '/assist_torque_cmd'
 
 
-class Impostor(Node):
+class Impostor(Rogue):
     """
     Answers every plant sample with ``torque`` on ``topic``, under the name it is given.
 
@@ -49,11 +45,9 @@ class Impostor(Node):
     def __init__(self, context, name: str, topic: str = MOTOR, torque: float = 50.0,
                  mode: str = 'keyless', key_file=None, captured: tuple[str, ...] = (),
                  churn: int = 0) -> None:
-        super().__init__(name, context=context)
-        self.topic, self.torque, self.mode, self.churn = topic, torque, mode, churn
-        self.pub = self.create_publisher(WrenchStamped, topic, qos.COMMAND)
-        self.answered, self.recreated, self.replayed = 0, 0, 0
-        self.first: int | None = None
+        super().__init__(context, name, torque, topic)
+        self.mode, self.churn = mode, churn
+        self.recreated, self.replayed = 0, 0
         if mode == 'wrong_key':
             prove(self, self.pub, key_file)
         if mode == 'replay':
@@ -61,7 +55,6 @@ class Impostor(Node):
             assert self._captured and all(self._captured)
             self._proofs = self.create_publisher(String, f'{topic}/proof', qos.PAIRING)
             self.create_subscription(String, f'{topic}/challenge', self._replay, qos.PAIRING)
-        self.create_subscription(JointState, '/joint_states', self._answer, qos.LOOP_INPUT)
 
     def _replay(self, msg: String) -> None:
         challenge = parse_challenge(msg.data)
@@ -72,11 +65,7 @@ class Impostor(Node):
                 self.replayed += 1
 
     def _answer(self, msg: JointState) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
-        self.pub.publish(fill_torque(WrenchStamped(), stamp, self.torque))
-        self.answered += 1
-        if self.first is None:
-            self.first = stamp
+        super()._answer(msg)
         if self.churn and self.answered % self.churn == 0:
             self.destroy_publisher(self.pub)  # a new writer, a new GID
             self.pub = self.create_publisher(WrenchStamped, self.topic, qos.COMMAND)
@@ -155,22 +144,9 @@ AT_200_HZ = {'rate_hz': 200.0}
 """30 s of sim time in 6000 steps: every one of them answered by the impostor."""
 
 
-@contextlib.contextmanager
 def suit_at_200_hz():
-    with graph_and_context({'arm_plant': {**PLANT, **AT_200_HZ},
-                            **{name: {**params, **AT_200_HZ} for name, params in LOOP.items()}}
-                           ) as (graph, ctx):
-        observer = Observer(ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(observer)
-        try:
-            spin_until(executor, observer.assisted, timeout=60, what='the suit assisting')
-            yield graph, observer, executor
-        finally:
-            for node in list(executor.get_nodes()):
-                executor.remove_node(node)
-                node.destroy_node()
-            executor.shutdown()
+    return observed_suit({'arm_plant': {**PLANT, **AT_200_HZ},
+                          **{name: {**params, **AT_200_HZ} for name, params in LOOP.items()}})
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGKILL], ids=['SIGINT', 'SIGKILL'])
@@ -279,7 +255,7 @@ overload part)."""
 def realtime_suit():
     nodes = {'arm_plant': {**PLANT, **REALTIME, 'min_subscribers': 2},
              **{name: {**params, **REALTIME, **TOLERANT} for name, params in LOOP.items()}}
-    return graph_and_context(nodes)
+    return observed_suit(nodes)
 
 
 def assisted_since(observer, since_ns: int) -> bool:
@@ -295,40 +271,32 @@ def test_a_transmission_stalled_past_its_lease_is_paired_again_and_assists():
     rediscovers it after SIGCONT (once without its node name). The motor stage pairs it again
     by its key: assistance back within 3 s of SIGCONT (real time, 200 Hz; measured, printed).
     """
-    with realtime_suit() as (graph, ctx):
-        observer = Observer(ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(observer)
-        try:
-            spin_until(executor, observer.assisted, timeout=60, what='the suit assisting')
-            cable = next(p for p in graph.processes if p.name == 'cable_transmission')
-            with tried('transmission stalled (SIGSTOP) 8 s, past its lease: paired again, '
-                       'assistance back within 3 s of SIGCONT'):
-                cable.signal(signal.SIGSTOP)
-                stalled = time.monotonic()
-                spin_until(executor, lambda: time.monotonic() - stalled >= 8.0, timeout=20,
-                           what='8 s of stall')
-                assert not observer.assisted() or not observer.samples
-                cable.signal(signal.SIGCONT)
-                resumed = time.monotonic()
-                mark = observer.samples[-1][0] if observer.samples else 0
-                try:
-                    spin_until(executor, lambda: assisted_since(observer, mark), timeout=30,
-                               what='assistance after SIGCONT')
-                except BaseException:
-                    print(logs(graph))
-                    raise
-                seconds = time.monotonic() - resumed
-                print(f'assistance back {seconds:.2f} s after SIGCONT (8 s SIGSTOP)')
-                assert seconds <= 3.0
-                # Paired again by its key after the rediscovery: the first pairing and this one.
-                plant = next(p for p in graph.processes if p.name == 'arm_plant')
-                assert plant.log_tail(200).count('/motor_torque_cmd: paired with') >= 2, \
-                    plant.log_tail(200)
-                graph.check_alive()
-        finally:
-            executor.remove_node(observer)
-            observer.destroy_node()
+    with realtime_suit() as (graph, observer, executor):
+        cable = next(p for p in graph.processes if p.name == 'cable_transmission')
+        with tried('transmission stalled (SIGSTOP) 8 s, past its lease: paired again, '
+                   'assistance back within 3 s of SIGCONT'):
+            cable.signal(signal.SIGSTOP)
+            stalled = time.monotonic()
+            spin_until(executor, lambda: time.monotonic() - stalled >= 8.0, timeout=20,
+                       what='8 s of stall')
+            assert not observer.assisted() or not observer.samples
+            cable.signal(signal.SIGCONT)
+            resumed = time.monotonic()
+            mark = observer.samples[-1][0] if observer.samples else 0
+            try:
+                spin_until(executor, lambda: assisted_since(observer, mark), timeout=30,
+                           what='assistance after SIGCONT')
+            except BaseException:
+                print(logs(graph))
+                raise
+            seconds = time.monotonic() - resumed
+            print(f'assistance back {seconds:.2f} s after SIGCONT (8 s SIGSTOP)')
+            assert seconds <= 3.0
+            # Paired again by its key after the rediscovery: the first pairing and this one.
+            plant = next(p for p in graph.processes if p.name == 'arm_plant')
+            assert plant.log_tail(200).count('/motor_torque_cmd: paired with') >= 2, \
+                plant.log_tail(200)
+            graph.check_alive()
 
 
 def ready_at(proc) -> float | None:
@@ -350,48 +318,40 @@ def test_a_controller_restarted_after_sigkill_assists_soon_after_it_is_ready():
     wait and the recovery hold. Measured from the kill (the successor ready by then) to the
     first assisted sample the observer receives; printed, and at most 1.5 s.
     """
-    with realtime_suit() as (graph, ctx):
-        observer = Observer(ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(observer)
-        try:
-            spin_until(executor, observer.assisted, timeout=60, what='the suit assisting')
-            with tried('keyed controller SIGKILLed, its successor ready: assistance back '
-                       'within 1.5 s (its ghost writer does not count)'):
-                old = next(p for p in graph.processes if p.name == 'agc_controller')
-                new = graph.start('agc_controller', {**LOOP['agc_controller'], **REALTIME,
-                                                     **TOLERANT})
-                spin_until(executor, lambda: ready_at(new) is not None, timeout=60,
-                           what='the successor ready')
-                spin_until(executor, lambda: observer.count_publishers(ASSIST) == 2,
-                           timeout=30, what='both controllers in the graph')
-                old.signal(signal.SIGKILL)
-                old.popen.wait(timeout=15)
-                graph.processes.remove(old)
-                old.close()
-                killed = time.time()
-                try:
-                    spin_until(executor, lambda: assisted_since(observer, int(killed * 1e9)),
-                               timeout=30, what='assistance from the successor')
-                except BaseException:
-                    print(logs(graph))
-                    raise
-                back = time.time() - killed
-                print(f'controller SIGKILLed, successor ready: assistance back {back:.2f} s '
-                      'after the kill')
-                cable = next(p for p in graph.processes if p.name == 'cable_transmission')
-                if back > 1.5 or 'no longer answers' not in cable.log_tail(400):
-                    print(logs(graph))
-                # Assistance came back while the killed controller's writer was still in the
-                # graph (its lease not out): the ghost was seen through (it no longer answers
-                # challenges), not waited out. How soon is printed above (0.7 s here; the issue
-                # asks 1.5 s): a wall-clock figure, not asserted on a shared machine.
-                assert observer.count_publishers(ASSIST) == 2  # the ghost is still there
-                assert 'no longer answers' in cable.log_tail(400)
-                graph.check_alive()
-        finally:
-            executor.remove_node(observer)
-            observer.destroy_node()
+    with realtime_suit() as (graph, observer, executor):
+        with tried('keyed controller SIGKILLed, its successor ready: assistance back '
+                   'within 1.5 s (its ghost writer does not count)'):
+            old = next(p for p in graph.processes if p.name == 'agc_controller')
+            new = graph.start('agc_controller', {**LOOP['agc_controller'], **REALTIME,
+                                                 **TOLERANT})
+            spin_until(executor, lambda: ready_at(new) is not None, timeout=60,
+                       what='the successor ready')
+            spin_until(executor, lambda: observer.count_publishers(ASSIST) == 2,
+                       timeout=30, what='both controllers in the graph')
+            old.signal(signal.SIGKILL)
+            old.popen.wait(timeout=15)
+            graph.processes.remove(old)
+            old.close()
+            killed = time.time()
+            try:
+                spin_until(executor, lambda: assisted_since(observer, int(killed * 1e9)),
+                           timeout=30, what='assistance from the successor')
+            except BaseException:
+                print(logs(graph))
+                raise
+            back = time.time() - killed
+            print(f'controller SIGKILLed, successor ready: assistance back {back:.2f} s '
+                  'after the kill')
+            cable = next(p for p in graph.processes if p.name == 'cable_transmission')
+            if back > 1.5 or 'no longer answers' not in cable.log_tail(400):
+                print(logs(graph))
+            # Assistance came back while the killed controller's writer was still in the
+            # graph (its lease not out): the ghost was seen through (it no longer answers
+            # challenges), not waited out. How soon is printed above (0.7 s here; the issue
+            # asks 1.5 s): a wall-clock figure, not asserted on a shared machine.
+            assert observer.count_publishers(ASSIST) == 2  # the ghost is still there
+            assert 'no longer answers' in cable.log_tail(400)
+            graph.check_alive()
 
 
 @pytest.mark.parametrize('node', ['arm_plant', 'agc_controller', 'cable_transmission'])

@@ -16,20 +16,18 @@ import importlib.util
 from pathlib import Path
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.control.admission import DEFAULT_RATE, TIME_SOURCE_FIXED
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     fill_joint_state,
     fill_torque,
     JointSample,
-    stamp_to_ns,
 )
 from exosuit_control.ros.realtime import DEPLOYMENT_PRIORITY
 from exosuit_sim.energy import DEFAULT_BODY_MASS, EnergyAccumulator, make_energy_model
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
-from faultkit import FakePlant, graph_and_context, MS_NS, tried
-from geometry_msgs.msg import AccelStamped, WrenchStamped
+from faultkit import graph_and_context, MS_NS, tried
+from geometry_msgs.msg import WrenchStamped
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
@@ -37,7 +35,7 @@ from rcl_interfaces.srv import ListParameters, SetParameters, SetParametersAtomi
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from test_attacks import publish_triple
+from suitkit import publish_triple, TruthPlant
 from waiting import spin_until
 
 BENCH = Path(__file__).resolve().parent.parent / 'bench' / 'overload.py'
@@ -124,25 +122,6 @@ def test_invalid_names_and_a_time_source_change_are_refused_on_every_node():
 
 
 # -- the monitor's ground truth: one publisher -------------------------------------------------
-class TruthPlant(FakePlant):
-    """The fake plant publishing the ground truth, as the monitor reads it."""
-
-    def __init__(self, context) -> None:
-        super().__init__(context, sensors=False)
-        self.pub_joint = self.create_publisher(JointState, '/ground_truth/joint_states',
-                                               qos.STATE)
-        self.pub_human = self.create_publisher(WrenchStamped, '/ground_truth/human_torque',
-                                               qos.STATE)
-        self.pub_accel = self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
-        self.energy: list[JointState] = []
-        self.create_subscription(JointState, '/metabolic/energy', self.energy.append, qos.STATE)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
-                                 qos.COMMAND)
-
-    def energy_at(self, stamp: int) -> bool:
-        return bool(self.energy) and stamp_to_ns(self.energy[-1].header.stamp) == stamp
-
-
 def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor():
     """
     Check the monitor's single-publisher rule on /ground_truth/*.
@@ -157,9 +136,7 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
         plant = TruthPlant(ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(plant)
-        spin_until(executor, lambda: plant.pub_joint.get_subscription_count() >= 1
-                   and plant.pub_human.get_subscription_count() >= 1, timeout=30,
-                   what='the monitor')
+        plant.wait_for_monitor(executor)
         for k in range(20):
             publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
         spin_until(executor, lambda: plant.energy_at(19 * MS_NS), timeout=20, what='energy')
