@@ -16,10 +16,10 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 import contextlib
 import time
-from typing import Any
+from typing import Any, TypeVar
 
-from conftest import FAULTS, spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from exosuit_control.control.supervision import WatchdogSettings
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     fill_acceleration,
@@ -40,9 +40,17 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
+from waiting import spin_until
 
-MS = 1_000_000
-WATCHDOG_STEPS = 2  # cable_transmission's default watchdog_steps
+N = TypeVar('N', bound=Node)
+
+MS_NS = 1_000_000
+"""A millisecond in nanoseconds: one lockstep step at 1 kHz, as stamps count it."""
+WATCHDOG_STEPS = WatchdogSettings.watchdog_steps
+"""The nodes' default ``watchdog_steps``: the catalogue's pass criterion, from the package."""
+
+FAULTS: dict[str, tuple[int, int]] = {}
+"""The fault catalogue: fault -> (tried, survived); conftest.py prints and writes it."""
 
 
 class FakePlant(Node):
@@ -102,7 +110,7 @@ class FakePlant(Node):
         self.commands.clear()
 
     def publish(self, mutate: Callable[[dict], None] | None = None) -> int:
-        s, stamp = self.sample, self.step * MS
+        s, stamp = self.sample, self.step * MS_NS
         msgs = {
             'human': fill_torque(WrenchStamped(), stamp, s.human_torque),
             'accel': fill_acceleration(AccelStamped(), stamp, s.acceleration),
@@ -132,7 +140,7 @@ class FakePlant(Node):
         torques: list[float | None] = []
         for _ in range(steps):
             if before is not None:
-                before(self.step * MS)
+                before(self.step * MS_NS)
             stamp = self.publish(mutate)
             deadline, resend = time.monotonic() + timeout, time.monotonic() + 0.2
             while stamp not in self.commands:
@@ -176,13 +184,31 @@ def loop() -> Iterator[tuple[NodeGraph, FakePlant, SingleThreadedExecutor]]:
 
 
 @contextlib.contextmanager
+def spinning(nodes: dict[str, dict], make: Callable[[Context], N]) -> Iterator[
+        tuple[NodeGraph, N, SingleThreadedExecutor]]:
+    """
+    Start ``nodes`` (name -> parameters); yield with ``make(context)``'s node on an executor.
+
+    Afterwards every node still on the executor is destroyed, and the executor shut down.
+    """
+    with graph_and_context(nodes) as (graph, ctx):
+        node = make(ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        try:
+            yield graph, node, executor
+        finally:
+            for each in list(executor.get_nodes()):
+                executor.remove_node(each)
+                each.destroy_node()
+            executor.shutdown()
+
+
+@contextlib.contextmanager
 def running_loop(nodes: dict[str, dict]) -> Iterator[
         tuple[NodeGraph, FakePlant, SingleThreadedExecutor]]:
     """``loop`` with these nodes and parameters."""
-    with graph_and_context(nodes) as (graph, ctx):
-        plant = FakePlant(ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(plant)
+    with spinning(nodes, FakePlant) as (graph, plant, executor):
         spin_until(executor, lambda: plant.count_subscribers('/joint_states') >= 2
                    and plant.pub_joint.get_subscription_count() >= 2
                    and plant.count_publishers('/motor_torque_cmd') >= 1, timeout=30,
@@ -191,12 +217,7 @@ def running_loop(nodes: dict[str, dict]) -> Iterator[
         healthy = plant.run(executor, 200, timeout=5)
         assert plant.missed == 0
         assert (healthy[-1] or 0.0) > 0.0  # AGC assists: a fault has something to stop
-        try:
-            yield graph, plant, executor
-        finally:
-            executor.remove_node(plant)
-            plant.destroy_node()
-            executor.shutdown()
+        yield graph, plant, executor
 
 
 @contextlib.contextmanager
@@ -243,12 +264,14 @@ def survived(name: str, graph: NodeGraph, plant: FakePlant, executor,
         named(executor, plant, node, words)
 
 
-def resumes(plant: FakePlant, executor, within: int = 400) -> list[float | None]:
+def resumes(plant: FakePlant, executor,
+            within: int = 4 * WatchdogSettings.recovery_steps) -> list[float | None]:
     """
     Run until assistance comes back, the fault gone; return the torques on the way.
 
     Assistance comes back once the fault is gone (the watchdog's recovery): run until it does, at
-    most ``within`` steps.
+    most ``within`` steps (by default four times the nodes' default ``recovery_steps``, the
+    healthy run the watchdog waits for, from the package).
     """
     torques: list[float | None] = []
     while not torques or not (torques[-1] or 0.0) > 0.0:

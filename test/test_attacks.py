@@ -12,13 +12,10 @@ zero within the watchdog time, and assistance resumes once the attack stops.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-import contextlib
 import math
 import signal
 
-from conftest import spin_until
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     fill_acceleration,
@@ -32,7 +29,7 @@ from faultkit import (
     FakePlant,
     graph_and_context,
     LOOP,
-    MS,
+    MS_NS,
     resumes,
     survived,
     tried,
@@ -54,17 +51,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
+from suitkit import Observer, PLANT, publish_triple, Rogue, TruthPlant
+from waiting import spin_until
 
-SECOND = 1_000_000_000
-
-
-def publish_triple(plant: FakePlant, stamp: int, angle: float = 0.0, velocity: float = 0.0,
-                   accel: float = 0.0, human: float = 0.0) -> None:
-    """One sample on the three sensor topics, from the plant's own publishers."""
-    plant.pub_human.publish(fill_torque(WrenchStamped(), stamp, human))
-    plant.pub_accel.publish(fill_acceleration(AccelStamped(), stamp, accel))
-    plant.pub_joint.publish(fill_joint_state(JointState(), JointSample(
-        stamp, angle, velocity, 0.0, 0.0, 0.0, 0.0)))
+S_NS = 1_000_000_000
 
 
 def alive_and_answering(graph: NodeGraph, plant: FakePlant, executor) -> None:
@@ -75,8 +65,8 @@ def alive_and_answering(graph: NodeGraph, plant: FakePlant, executor) -> None:
 
 # -- 1 and 5: stamps that would have ended or locked out a node -------------------------------
 @pytest.mark.parametrize('ahead, what', [
-    (400 * SECOND, 'sample triple 400 s ahead, arm at rest'),
-    (10**6 * SECOND, 'plausible sample 1e6 s ahead'),
+    (400 * S_NS, 'sample triple 400 s ahead, arm at rest'),
+    (10**6 * S_NS, 'plausible sample 1e6 s ahead'),
 ])
 def test_a_far_future_sample_neither_crashes_nor_locks_out(loop, ahead, what):
     """
@@ -86,7 +76,7 @@ def test_a_far_future_sample_neither_crashes_nor_locks_out(loop, ahead, what):
     controller died; or the stamp became the newest and every real sample after it was stale.
     """
     graph, plant, executor = loop
-    publish_triple(plant, plant.step * MS + ahead, angle=0.0 if ahead < 10**5 * SECOND else 0.8)
+    publish_triple(plant, plant.step * MS_NS + ahead, angle=0.0 if ahead < 10**5 * S_NS else 0.8)
     attack = plant.run(executor, 3)
     survived(what, graph, plant, executor, attack, 'agc_controller', ('not the next sample',))
     with tried(f'{what}: assistance resumes'):
@@ -111,7 +101,7 @@ def test_nanosec_beyond_a_second_is_refused(loop):
 
 def test_a_future_human_torque_does_not_block_the_controller_and_is_blamed(loop):
     graph, plant, executor = loop
-    future = plant.step * MS + 10 * SECOND
+    future = plant.step * MS_NS + 10 * S_NS
     plant.pub_human.publish(fill_torque(WrenchStamped(), future, 5.0))
     torques = plant.run(executor, 3)
     survived('future-stamped /human_torque', graph, plant, executor, torques, 'agc_controller',
@@ -231,9 +221,9 @@ def test_distinct_joint_names_cost_bounded_memory(loop):
     graph, plant, executor = loop
     pids = {p.name: p.pid for p in graph.processes}
     before = {name: rss_mb(pid) for name, pid in pids.items()}
-    stamp = plant.step * MS + 100 * SECOND  # refused by its stamp anyway: only parsing costs
+    stamp = plant.step * MS_NS + 100 * S_NS  # refused by its stamp anyway: only parsing costs
     msg = JointState(position=[0.0, 0.0, 0.0], velocity=[0.0, 0.0, 0.0], effort=[0.0] * 3)
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, SECOND)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, S_NS)
     for k in range(20_000):
         msg.name = ['elbow', 'motor', f'joint_{k:05d}_{"x" * 200}']
         plant.pub_joint.publish(msg)
@@ -305,80 +295,8 @@ def test_crafted_parameter_requests_are_answered_and_end_nothing():
 
 
 # -- 3 and 7: the motor side, with the cable node gone -----------------------------------------
-class Rogue(Node):
-    """Answers every plant sample with a motor command of its own (``torque`` N·m)."""
-
-    def __init__(self, context, name: str = 'rogue', torque: float = 50.0) -> None:
-        super().__init__(name, context=context)
-        self.torque = torque
-        self.pub = self.create_publisher(WrenchStamped, '/motor_torque_cmd', qos.COMMAND)
-        self.answered = 0
-        self.first: int | None = None
-        """The stamp of the first sample it answered."""
-        self.create_subscription(JointState, '/joint_states', self._answer, qos.LOOP_INPUT)
-
-    def _answer(self, msg: JointState) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
-        self.pub.publish(fill_torque(WrenchStamped(), stamp, self.torque))
-        self.answered += 1
-        if self.first is None:
-            self.first = stamp
-
-
-class Observer(Node):
-    """What the plant applied (``/joint_states``: motor effort) and what it reports."""
-
-    def __init__(self, context) -> None:
-        super().__init__('observer', context=context)
-        self.samples: list[tuple[int, float, float]] = []  # stamp, τ_m applied, θ̇
-        self.reports: list[tuple[bytes, str]] = []
-        self.create_subscription(JointState, '/joint_states', self._on_joint, qos.OBSERVE)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, qos.COMMAND)
-
-    def _on_joint(self, msg: JointState) -> None:
-        self.samples.append((stamp_to_ns(msg.header.stamp), msg.effort[1], msg.velocity[0]))
-
-    def _on_diag(self, msg: DiagnosticArray) -> None:
-        self.reports += [(s.level, s.message) for s in msg.status if s.name == 'arm_plant']
-
-    def plant_errors(self) -> list[str]:
-        return [m for level, m in self.reports if level == DiagnosticStatus.ERROR]
-
-    def assisted(self) -> bool:
-        return any(t > 0.0 for _, t, _ in self.samples[-50:])
-
-
-PLANT = {'duration': 0.0, 'min_subscribers': 3, 'payload_mass': 3.0,
-         # With the cable gone nobody answers: keep stepping (with zero) instead of waiting.
-         'command_timeout': 0.05}
-
-
-@contextlib.contextmanager
-def running_suit(
-        plant: dict | None = None) -> Iterator[tuple[NodeGraph, Observer, SingleThreadedExecutor]]:
-    with graph_and_context({'arm_plant': {**PLANT, **(plant or {})}, **LOOP}) as (graph, ctx):
-        observer = Observer(ctx)
-        executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(observer)
-        spin_until(executor, observer.assisted, timeout=60, what='the suit assisting')
-        try:
-            yield graph, observer, executor
-        finally:
-            for node in list(executor.get_nodes()):
-                executor.remove_node(node)
-                node.destroy_node()
-            executor.shutdown()
-
-
-def stop(graph: NodeGraph, name: str, sig: int) -> None:
-    proc = next(p for p in graph.processes if p.name == name)
-    proc.signal(sig)
-    proc.popen.wait(timeout=15)
-    graph.processes.remove(proc)
-    proc.close()
-
-
-# The cable gone and impostors by its name (or the controller's): test_impostors.py.
+# The cable gone and impostors by its name (or the controller's): test_impostors.py; the suit,
+# its observer and the rogue stand-in: suitkit.py.
 
 
 def test_the_motor_rate_limit_holds_in_wall_time():
@@ -417,28 +335,19 @@ def test_the_motor_rate_limit_holds_in_wall_time():
 # -- 5: huge but finite values at the metabolic monitor ---------------------------------------
 def test_the_monitor_survives_huge_finite_values():
     with graph_and_context({'metabolic_monitor': {}}) as (graph, ctx):
-        plant = FakePlant(ctx, sensors=False)
-        # The monitor reads the truth, as the plant publishes it beside the measurements.
-        plant.pub_joint = plant.create_publisher(JointState, '/ground_truth/joint_states',
-                                                 qos.STATE)
-        plant.pub_human = plant.create_publisher(WrenchStamped, '/ground_truth/human_torque',
-                                                 qos.STATE)
-        plant.pub_accel = plant.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
-        energy: list[JointState] = []
-        plant.create_subscription(JointState, '/metabolic/energy', energy.append, qos.STATE)
+        plant = TruthPlant(ctx)
+        energy = plant.energy
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(plant)
-        spin_until(executor, lambda: plant.pub_joint.get_subscription_count() >= 1
-                   and plant.pub_human.get_subscription_count() >= 1, timeout=30,
-                   what='the monitor')
+        plant.wait_for_monitor(executor)
         for k in range(10):
-            publish_triple(plant, k * MS, angle=0.3, human=2.0)
+            publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
         with tried('elbow angle = -1e308 at the monitor'):
-            publish_triple(plant, 10 * MS, angle=-1e308, velocity=1e308, human=1e308)
+            publish_triple(plant, 10 * MS_NS, angle=-1e308, velocity=1e308, human=1e308)
             for k in range(11, 30):
-                publish_triple(plant, k * MS, angle=0.3, human=2.0)
+                publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
             spin_until(executor, lambda: energy and stamp_to_ns(energy[-1].header.stamp)
-                       == 29 * MS, timeout=20, what='energy up to the last sample')
+                       == 29 * MS_NS, timeout=20, what='energy up to the last sample')
             assert all(math.isfinite(v) for v in energy[-1].position)
             graph.check_alive()
         executor.remove_node(plant)

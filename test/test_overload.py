@@ -16,21 +16,18 @@ import importlib.util
 from pathlib import Path
 import time
 
-from conftest import spin_until
-from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.control.admission import DEFAULT_RATE, TIME_SOURCE_FIXED
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     fill_joint_state,
     fill_torque,
     JointSample,
-    stamp_to_ns,
 )
 from exosuit_control.ros.realtime import DEPLOYMENT_PRIORITY
 from exosuit_sim.energy import DEFAULT_BODY_MASS, EnergyAccumulator, make_energy_model
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
-from faultkit import FakePlant, graph_and_context, MS, tried
-from geometry_msgs.msg import AccelStamped, WrenchStamped
+from faultkit import graph_and_context, MS_NS, tried
+from geometry_msgs.msg import WrenchStamped
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
@@ -38,7 +35,8 @@ from rcl_interfaces.srv import ListParameters, SetParameters, SetParametersAtomi
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from test_attacks import publish_triple
+from suitkit import publish_triple, TruthPlant
+from waiting import spin_until
 
 BENCH = Path(__file__).resolve().parent.parent / 'bench' / 'overload.py'
 
@@ -124,25 +122,6 @@ def test_invalid_names_and_a_time_source_change_are_refused_on_every_node():
 
 
 # -- the monitor's ground truth: one publisher -------------------------------------------------
-class TruthPlant(FakePlant):
-    """The fake plant publishing the ground truth, as the monitor reads it."""
-
-    def __init__(self, context) -> None:
-        super().__init__(context, sensors=False)
-        self.pub_joint = self.create_publisher(JointState, '/ground_truth/joint_states',
-                                               qos.STATE)
-        self.pub_human = self.create_publisher(WrenchStamped, '/ground_truth/human_torque',
-                                               qos.STATE)
-        self.pub_accel = self.create_publisher(AccelStamped, '/elbow/acceleration', qos.STATE)
-        self.energy: list[JointState] = []
-        self.create_subscription(JointState, '/metabolic/energy', self.energy.append, qos.STATE)
-        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
-                                 qos.COMMAND)
-
-    def energy_at(self, stamp: int) -> bool:
-        return bool(self.energy) and stamp_to_ns(self.energy[-1].header.stamp) == stamp
-
-
 def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor():
     """
     Check the monitor's single-publisher rule on /ground_truth/*.
@@ -157,12 +136,10 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
         plant = TruthPlant(ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(plant)
-        spin_until(executor, lambda: plant.pub_joint.get_subscription_count() >= 1
-                   and plant.pub_human.get_subscription_count() >= 1, timeout=30,
-                   what='the monitor')
+        plant.wait_for_monitor(executor)
         for k in range(20):
-            publish_triple(plant, k * MS, angle=0.3, human=2.0)
-        spin_until(executor, lambda: plant.energy_at(19 * MS), timeout=20, what='energy')
+            publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
+        spin_until(executor, lambda: plant.energy_at(19 * MS_NS), timeout=20, what='energy')
         rival = Node('truth_rival', context=ctx)
         rival_joint = rival.create_publisher(JointState, '/ground_truth/joint_states', qos.STATE)
         rival_human = rival.create_publisher(WrenchStamped, '/ground_truth/human_torque',
@@ -174,9 +151,9 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
                    what='the rival matched')
         with tried('rival /ground_truth publisher at the monitor: integration kept'):
             for k in range(20, 40):
-                publish_triple(plant, k * MS, angle=0.3, human=2.0)
+                publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
                 for j in range(3):  # three that continue each other: a stream of its own
-                    stamp = 100_000 * MS + (3 * k + j) * MS
+                    stamp = 100_000 * MS_NS + (3 * k + j) * MS_NS
                     rival_human.publish(fill_torque(WrenchStamped(), stamp, 60.0))
                     rival_joint.publish(fill_joint_state(JointState(), JointSample(
                         stamp, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0)))
@@ -189,13 +166,13 @@ def test_a_rival_ground_truth_publisher_neither_restarts_nor_feeds_the_monitor()
             spin_until(executor, lambda: plant.count_publishers('/ground_truth/joint_states')
                        == 1, timeout=30, what='the rival gone')
             for k in range(40, 60):
-                publish_triple(plant, k * MS, angle=0.3, human=2.0)
-            spin_until(executor, lambda: plant.energy_at(59 * MS), timeout=20,
+                publish_triple(plant, k * MS_NS, angle=0.3, human=2.0)
+            spin_until(executor, lambda: plant.energy_at(59 * MS_NS), timeout=20,
                        what='energy up to the last sample')
             reference = EnergyAccumulator(make_energy_model(
                 'umberger2010', DEFAULT_BODY_MASS, ARM26_MINIMUM_ACTIVATION))
             for k in range(60):
-                reference.add(k * MS, 0.3, 0.0, 2.0)
+                reference.add(k * MS_NS, 0.3, 0.0, 2.0)
             total = plant.energy[-1].position[-1]
             assert total == pytest.approx(reference.total, rel=1e-9), (total, reference.total)
             spin_until(executor, lambda: 'restarts' in plant.last_report('metabolic_monitor')

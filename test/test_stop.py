@@ -97,7 +97,7 @@ class FakeNode:
             self.resume()
         try:
             await asyncio.wait_for(asyncio.shield(answered), timeout)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             return False, f'set_parameters: no answer within {timeout:g} s'
         return True, ''
 
