@@ -231,7 +231,7 @@ class BareController(Node):
     def __init__(self, **options) -> None:
         super().__init__('bare_controller', **options)
         self.pub_cmd = self.create_publisher(WrenchStamped, '/assist_torque_cmd', qos.COMMAND)
-        self.pub_est = self.create_publisher(JointState, '/agc/estimate', qos.OUTPUT)
+        self.pub_est = self.create_publisher(JointState, '/agc/estimate', qos.STATE)
         self.msg_cmd = WrenchStamped()
         self.msg_est = JointState(name=['inertia', 'damping', 'sigma', 'prediction_error'],
                                   position=[0.0] * 4)

@@ -16,6 +16,7 @@ from collections.abc import Iterator
 import contextlib
 import math
 import signal
+import time
 
 from conftest import spin_until
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -412,6 +413,52 @@ def test_the_motor_rate_limit_holds_in_wall_time():
         for node in (observer, rogue):
             executor.remove_node(node)
             node.destroy_node()
+
+
+# -- readers that come and go: the writers' matched events (issue 21) --------------------------
+def test_readers_coming_and_going_cost_a_bounded_number_of_reports(loop):
+    """
+    Check that readers made and destroyed in a flood cost the controller few reports.
+
+    The estimate's writer reports its matched readers at once when they change (``matched
+    /agc/estimate``, what a trial waits for before its first sample); any process can make
+    readers come and go, so those reports are limited (``nodes.common.MATCH_REPORTS``) and the
+    periodic one carries the count past the limit. The loop steps on, assisting.
+    """
+    from exosuit_control.ros.nodes.common import MATCH_REPORTS
+
+    graph, plant, executor = loop
+    rogue = Node('rogue_reader', context=plant.context)
+    executor.add_node(rogue)
+    reports = plant.diagnostics.setdefault('agc_controller', [])
+    with tried('readers of /agc/estimate coming and going: status reports limited, the loop '
+               'unaffected'):
+        before, start = len(reports), time.monotonic()
+        readers: list = []
+        torques: list[float | None] = []
+        made = 0
+        while time.monotonic() - start < 2.0:
+            readers.append(rogue.create_subscription(JointState, '/agc/estimate',
+                                                     lambda _: None, qos.OBSERVE))
+            made += 1
+            if len(readers) > 5:
+                rogue.destroy_subscription(readers.pop(0))
+            torques += plant.run(executor, 1, timeout=2.0)
+        for reader in readers:
+            rogue.destroy_subscription(reader)
+        flood = time.monotonic() - start
+        # The periodic report, past the limit, tells the count as it is: no reader left.
+        spin_until(executor, lambda: plant.last_report('agc_controller').get(
+            'matched /agc/estimate') == '0', timeout=5.0, what='the count back to 0')
+        sent = len(reports) - before
+        elapsed = time.monotonic() - start
+        print(f'{made} readers made and destroyed in {flood:.1f} s; {sent} status reports of '
+              f'the controller in {elapsed:.1f} s')
+        assert sent <= MATCH_REPORTS.burst + MATCH_REPORTS.rate * elapsed + elapsed + 2
+        assert all(t is not None and t > 0.0 for t in torques), torques
+        graph.check_alive()
+    executor.remove_node(rogue)
+    rogue.destroy_node()
 
 
 # -- 5: huge but finite values at the metabolic monitor ---------------------------------------

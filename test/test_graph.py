@@ -309,8 +309,8 @@ def echo_profile(node, topic: str):
     """
     Return the QoS `ros2 topic echo <topic>` subscribes with by default.
 
-    That is ros2cli's ``choose_qos``: the sensor-data preset, reliable and transient-local only
-    where every publisher offers it.
+    That is ros2cli's ``choose_qos`` (jazzy, ``ros2topic/verb/echo.py``): the sensor-data
+    preset (KEEP_LAST 5), reliable and transient-local only where every publisher offers it.
     """
     from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 
@@ -325,23 +325,38 @@ def echo_profile(node, topic: str):
     return profile
 
 
+ECHOED = {'/joint_states': 'sensor_msgs/msg/JointState',
+          '/human_torque': 'geometry_msgs/msg/WrenchStamped',
+          '/ground_truth/joint_states': 'sensor_msgs/msg/JointState',
+          '/agc/estimate': 'sensor_msgs/msg/JointState',
+          '/metabolic/energy': 'sensor_msgs/msg/JointState',
+          '/metabolic/reserve_torque': 'geometry_msgs/msg/WrenchStamped'}
+"""The loop's state topics a user echoes: the plant's samples and the derived streams."""
+
+
 def test_trial_runs_on_ros_domain_id_when_it_is_set(context, executor, ros_domain):
     """
     Check that a trial runs on ROS_DOMAIN_ID when it is set.
 
-    What a user watching with `ros2 topic echo /joint_states` on ROS_DOMAIN_ID sees: the trial's
-    current samples, none of its history, and no "message was lost" (issue 12).
+    What a user watching with `ros2 topic echo` on ROS_DOMAIN_ID sees, on the plant's samples
+    and on the derived streams (estimate, energy), when the trial has run for longer than a
+    writer's history: current samples, none of the history, and no "message was lost" (issues 12
+    and 21; transient-local derived streams gave a late echo their first sample 1.6 s old and
+    2 to 7 lost).
     """
     from exosuit_control.ros import qos
     from exosuit_control.ros.conversions import stamp_to_ns
+    from exosuit_control.ros.nodes.common import message_class
     from rclpy.event_handler import SubscriptionEventCallbacks
     from rclpy.node import Node
-    from sensor_msgs.msg import JointState
 
     watcher = Node('watcher', context=context)
     executor.add_node(watcher)
-    seen: list[JointState] = []
-    watcher.create_subscription(JointState, '/joint_states', seen.append, qos.OBSERVE)
+    seen: dict[str, list[int]] = {t: [] for t in ECHOED}
+    for topic, msgtype in ECHOED.items():
+        watcher.create_subscription(
+            message_class(msgtype), topic,
+            lambda m, got=seen[topic]: got.append(stamp_to_ns(m.header.stamp)), qos.OBSERVE)
     exe = package_prefix() / 'lib' / 'exosuit_control' / 'exosuit-trial'
     env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_domain)}
     env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)
@@ -356,21 +371,30 @@ def test_trial_runs_on_ros_domain_id_when_it_is_set(context, executor, ros_domai
             executor.spin_once(timeout_sec=0.05)
 
     try:
-        spin_while(lambda: not seen, 'no sample of the trial on ROS_DOMAIN_ID')
+        spin_while(lambda: not all(seen.values()), 'no sample of the trial on ROS_DOMAIN_ID')
         # More samples gone by than a writer's history holds: a writer keeping history would
         # now hand a new reader old samples, and report the first ones, gone, as lost.
-        spin_while(lambda: stamp_to_ns(seen[-1].header.stamp) < 3 * qos.OBSERVER_DEPTH * 10**6
-                   // 2, 'the trial')
-        newest_then = stamp_to_ns(seen[-1].header.stamp)
-        echoed: list[JointState] = []
-        lost: list[int] = []
-        watcher.create_subscription(
-            JointState, '/joint_states', echoed.append, echo_profile(watcher, '/joint_states'),
-            event_callbacks=SubscriptionEventCallbacks(
-                message_lost=lambda info: lost.append(info.total_count_change)))
-        spin_while(lambda: len(echoed) < 50, 'ros2 topic echo to print 50 samples')
-        assert not lost, f'{sum(lost)} messages reported lost to a new echo'
-        assert stamp_to_ns(echoed[0].header.stamp) >= newest_then  # current, not history
+        spin_while(lambda: min(got[-1] for got in seen.values()) < 3 * qos.OBSERVER_DEPTH
+                   * 10**6 // 2, 'the trial')
+        newest_then = {topic: got[-1] for topic, got in seen.items()}
+        echoed: dict[str, list[int]] = {t: [] for t in ECHOED}
+        lost: dict[str, int] = dict.fromkeys(ECHOED, 0)
+        for topic, msgtype in ECHOED.items():
+            def lost_some(info, topic=topic) -> None:
+                lost[topic] += info.total_count_change
+            watcher.create_subscription(
+                message_class(msgtype), topic,
+                lambda m, got=echoed[topic]: got.append(stamp_to_ns(m.header.stamp)),
+                echo_profile(watcher, topic),
+                event_callbacks=SubscriptionEventCallbacks(message_lost=lost_some))
+        spin_while(lambda: min(len(got) for got in echoed.values()) < 50,
+                   'ros2 topic echo to print 50 samples of each topic')
+        print('first echoed, ms after the newest sample seen when it subscribed:',
+              {t: (got[0] - newest_then[t]) / 1e6 for t, got in echoed.items()})
+        assert not any(lost.values()), f'messages reported lost to a new echo: {lost}'
+        # Current, not history: what the writer sends after matching the echo, newer than
+        # anything it had sent before the echo subscribed (an `--once` prints the first).
+        assert all(echoed[t][0] > newest_then[t] for t in ECHOED), (echoed, newest_then)
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=60)
         assert proc.returncode == 130

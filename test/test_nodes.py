@@ -73,8 +73,8 @@ class Probe(Node):
         for topic, kind, profile in (
                 ('/assist_torque_cmd', WrenchStamped, qos.COMMAND),
                 ('/motor_torque_cmd', WrenchStamped, qos.COMMAND),
-                ('/agc/estimate', JointState, qos.OUTPUT),
-                ('/metabolic/energy', JointState, qos.OUTPUT),
+                ('/agc/estimate', JointState, qos.OBSERVE),
+                ('/metabolic/energy', JointState, qos.OBSERVE),
                 ('/joint_states', JointState, qos.STATE),
                 ('/human_torque', WrenchStamped, qos.STATE),
                 ('/ground_truth/joint_states', JointState, qos.STATE),
@@ -573,8 +573,7 @@ def test_monitor_result_does_not_depend_on_how_samples_are_batched(context, exec
     samples = [(k * MS, 0.02 * k, 0.5 - 0.05 * k, 3.0 * math.sin(k)) for k in range(20)]
     totals = []
     for batched in (False, True):
-        # A fresh publisher each time: the state topics are transient-local, and a second monitor
-        # would otherwise be handed the first run's samples from history.
+        # A fresh probe and monitor each time: the second run starts from nothing.
         probe, node = Probe(context), MetabolicMonitorNode(context=context)
         connect(executor, probe, node, TRUTH)
         if batched:  # all joint states first, then all torques

@@ -3,24 +3,24 @@
 """
 Named QoS profiles for every topic of the graph, in one place.
 
-* ``STATE``: plant samples (joint state, acceleration, human torque, reference, the truth), for
-  their publishers and for passive observers (metabolic monitor, trial observer, recorder).
-  Reliable, so nothing is lost; ``OBSERVER_DEPTH`` samples of history, so a reliable writer can
-  still resend to an observer that fell behind for a while. Volatile: a reader that joins a
-  running trial (``ros2 topic echo /joint_states``) gets the current samples, not seconds-old
-  history, and no "message was lost" for history the writer no longer holds. So nothing is
+* ``STATE``: every sample stream of the loop, for its writers: the plant's samples (joint
+  state, acceleration, human torque, reference, the truth) and the streams derived from them
+  (the controller's estimate, the monitor's energy, activations and reserve torque). Reliable,
+  so nothing is lost; ``OBSERVER_DEPTH`` samples of history, so a reliable writer can still
+  resend to an observer that fell behind for a while. Volatile: a reader that joins a running
+  trial (``ros2 topic echo /agc/estimate``, which takes the durability its writers offer) gets
+  the current samples, not seconds-old history, and no "message was lost" for history the
+  writer no longer holds (transient-local derived streams did both: issue 21). So nothing is
   missed at the start of a trial, the plant starts stepping only once every subscriber the
-  graph shows has matched its writers (``arm_plant``'s ``autostart``, ``min_subscribers``).
-* ``OUTPUT``: the derived streams (estimate, metabolic state): the same, but transient-local.
-  Their writers (controller, monitor) cannot wait for their readers as the plant does, and a
-  reader can have matched a writer a moment before the writer has matched it: the first
-  samples then reach it from the writer's history. A reader joining later gets history too
-  (and, after ``OBSERVER_DEPTH`` samples, "lost" for what the writer no longer holds).
-* ``OBSERVE``: what passive observers (metabolic monitor, trial observer) read the state topics
-  with: as ``STATE``, but KEEP_ALL, so a reader starved of CPU for a while still loses nothing —
-  Fast DDS's own threads take samples into the reader's history whatever the Python side is
-  doing, and nothing is ever evicted from it unread. ``OBSERVE_OUTPUT``: the same for the
-  derived streams, transient-local to get their history.
+  graph shows has matched its writers (``arm_plant``'s ``autostart``, ``min_subscribers``);
+  the derived streams' writers cannot wait so (they answer the plant's samples), so they
+  report how many readers they have matched (``matched <topic>`` in /diagnostics, at once on
+  every change) and a trial starts the plant only once those cover every reader of the trial
+  (``trials.live.LiveTrial.start``).
+* ``OBSERVE``: what passive observers (metabolic monitor, trial observer) read the sample
+  streams with: as ``STATE``, but KEEP_ALL, so a reader starved of CPU for a while still loses
+  nothing — Fast DDS's own threads take samples into the reader's history whatever the Python
+  side is doing, and nothing is ever evicted from it unread.
 * ``LOOP_INPUT``: the same topics as read by the control loop (controller, cable): reliable and
   volatile, so a node that (re)starts mid-trial acts on fresh samples, never on history.
 * ``COMMAND``: torque commands and diagnostics. Reliable, volatile: the loop acts on the newest
@@ -47,15 +47,9 @@ RECORD_DEPTH = OBSERVER_DEPTH
 STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=OBSERVER_DEPTH,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
-OUTPUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=OBSERVER_DEPTH,
-                    reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
 OBSERVE = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=OBSERVER_DEPTH,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
-OBSERVE_OUTPUT = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=OBSERVER_DEPTH,
-                            reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LOOP_INPUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)

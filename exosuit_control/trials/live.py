@@ -306,6 +306,11 @@ class LiveTrial:
         if self.bag_path is not None:
             self.spin_until(lambda: self.status('trial_recorder').get('ready') == 'true',
                             'the recorder to connect')
+        # The derived streams are volatile and their writers do not wait for readers: the
+        # plant starts once they have matched the observer and the recorder (qos.STATE).
+        recorded = self.bag_path is not None
+        self.spin_until(lambda: self.observer.derived_matched(recorded),
+                        "the estimate's and the energy's writers to match the trial's readers")
         client = AsyncParameterClient(self.observer, 'arm_plant')
         self.spin_until(lambda: client.services_are_ready(), 'arm_plant parameter services')
         result = set_parameters(client, [Parameter('autostart', value=True)], self.spin_until,

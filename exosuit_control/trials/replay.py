@@ -135,6 +135,10 @@ def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParamete
 
             spin_until(lambda: status.get('trial_recorder', {}).get('ready') == 'true',
                        'the recorder and the nodes to connect')
+            # Volatile, and its writer does not wait for readers (qos.STATE): it must have
+            # matched the recorder and the watcher before the first sample.
+            spin_until(lambda: watcher.derived_matched(True, ['/agc/estimate']),
+                       "the estimate's writer to match the recorder")
             # The player is no motor stage: it does not wait for the chain to pair. So that
             # the first sample's command is not refused, wait until the controller is paired.
             spin_until(lambda: status.get('cable_transmission', {}).get('assist_paired')

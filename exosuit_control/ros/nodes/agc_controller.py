@@ -186,14 +186,16 @@ class AgcControllerNode(ManagedNode):
 
     * ``/assist_torque_cmd`` geometry_msgs/WrenchStamped, ``qos.COMMAND``: torque.z = requested
       τ_a ≥ 0 (N·m): 0 (``none``), σ·g·sin θ (``gc``), σ̂·g·sin θ (``agc``).
-    * ``/agc/estimate`` sensor_msgs/JointState, ``qos.OUTPUT``: named values (``position``) —
+    * ``/agc/estimate`` sensor_msgs/JointState, ``qos.STATE``: named values (``position``) —
       ``inertia`` I (kg·m²), ``damping`` b (N·m·s/rad), ``sigma`` σ (kg·m), ``prediction_error``
       ξ (N·m; ``filtered``: ξ_f), ``excitation`` (``filtered``: the smallest eigenvalue of the
       windowed information matrix R̄, units of Z_f²; −1 for an estimator without a monitor).
       JointState is used as a stamped, named array of doubles; no joint is implied; readers
       take the entries by name (a bag recorded before ``excitation`` still reads).
-    * ``/diagnostics`` at 1 Hz and on every change of state: counts, the estimate, and while
-      tripped the first fault's reason and the kinds of fault that followed; with
+    * ``/diagnostics`` at 1 Hz, on every change of state and of the readers the estimate's writer
+      has matched (``matched /agc/estimate``, ``nodes.common.CountingNode``): counts, the
+      estimate, and while tripped the first fault's reason and the kinds of fault that followed;
+      with
       ``filtered`` also ``excitation``, ``adaptation`` (``active``, ``frozen``, or frozen in
       some directions), ``frozen_samples``, ``dead_zone_samples`` and ``torque_offset``
       (ĉ, N·m: the constant sensor offset in τ_h + τ_a the estimator removes; not assisted).
@@ -270,7 +272,8 @@ class AgcControllerNode(ManagedNode):
         self._pub_cmd = self.create_publisher(WrenchStamped, 'assist_torque_cmd', qos.COMMAND)
         # Proves the key for this writer to the transmission (control.pairing).
         self._prover = CommandProver(self, self._pub_cmd, node_key(self, p['auth.key_file']))
-        self._pub_est = self.create_publisher(JointState, 'agc/estimate', qos.OUTPUT)
+        self._pub_est = self.create_publisher(JointState, 'agc/estimate', qos.STATE,
+                                              report_matches=True)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
         self._matches = Matches()
         self._subs: dict[str, Subscription] = {}

@@ -31,7 +31,12 @@ from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_sim.cable import CableParams
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
-from rclpy.event_handler import QoSSubscriptionMatchedInfo, SubscriptionEventCallbacks
+from rclpy.event_handler import (
+    PublisherEventCallbacks,
+    QoSPublisherMatchedInfo,
+    QoSSubscriptionMatchedInfo,
+    SubscriptionEventCallbacks,
+)
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
@@ -49,6 +54,8 @@ class CountingPublisher(Publisher):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.published = 0
+        self.reports_matches = False
+        """Its node's /diagnostics say how many readers it has matched (``matched <topic>``)."""
 
     def publish(self, msg: Any) -> None:
         super().publish(msg)
@@ -86,6 +93,15 @@ class CountingNode(Node):
     **Counting.** Its publishers, the parameter-event publisher included, count what they send;
     ``diagnostics()`` reports the counts (``published /topic``), which is what the trial
     recorder checks its bag against.
+
+    **Matches.** A publisher made with ``report_matches=True`` (a volatile derived stream,
+    ``qos.STATE``) also has its count of matched readers in ``diagnostics()``
+    (``matched /topic``), and a change of it publishes the node's status at once
+    (``_publish_diagnostics``), at most 10 a second, bursts of 20 (``MATCH_REPORTS``): a
+    reader cannot tell whether the writer has matched it yet, so a trial waits for the writer
+    to say so before its first sample (``trials.live``). Any process can make readers come and
+    go; a flood of them costs the node a report per event at most, and the reports past the
+    limit are carried by the next periodic one.
     """
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
@@ -99,6 +115,8 @@ class CountingNode(Node):
             if not getattr(service.callback, 'guarded', False):
                 service.callback = self._guard_service(service.callback,
                                                        f'service {service.srv_name}')
+        self.match_reports = RateLimit(MATCH_REPORTS)
+        """Status reports on changes of matches admitted (see the class)."""
         self.parameter_admission = ParameterAdmission()
         """The door of the set-parameters services (``control.admission``): rate, names,
         time source; its counts go to /diagnostics."""
@@ -158,9 +176,23 @@ class CountingNode(Node):
         if not self.exit_requested.done():
             self.exit_requested.set_result(None)
 
-    def create_publisher(self, *args: Any, **kwargs: Any) -> Publisher:
+    def create_publisher(self, *args: Any, report_matches: bool = False,
+                         **kwargs: Any) -> Publisher:
         kwargs.setdefault('publisher_class', CountingPublisher)
-        return super().create_publisher(*args, **kwargs)
+        if report_matches:
+            kwargs['event_callbacks'] = PublisherEventCallbacks(
+                matched=self.guarded(self._matches_changed, 'matched event of a publisher'))
+        publisher = super().create_publisher(*args, **kwargs)
+        if report_matches and isinstance(publisher, CountingPublisher):
+            publisher.reports_matches = True
+        return publisher
+
+    def _matches_changed(self, info: QoSPublisherMatchedInfo) -> None:
+        if self.match_reports.admit(time.monotonic()):
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        """Publish this node's /diagnostics status now (a node with a status overrides it)."""
 
     def create_subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
                             qos_profile: QoSProfile | int, **kwargs: Any) -> Subscription:
@@ -235,6 +267,10 @@ AUTOSTART = Param(
     '`ros2 run` users expect); false: wait unconfigured, commanding zero, for a lifecycle '
     'manager (`ros2 lifecycle set <node> configure`, then `activate`)')
 
+
+MATCH_REPORTS = RateSettings(rate=10.0, burst=20.0)
+"""Status reports a node publishes on changes of its writers' matches: a trial's start makes a
+few; a flood of readers coming and going gets the rest in the periodic report."""
 
 TRANSITION_RATE = RateSettings(rate=10.0, burst=20.0)
 """Lifecycle transitions a node admits: ``ros2 lifecycle set`` or a manager sends a few."""
@@ -375,21 +411,25 @@ class ManagedNode(CountingNode, LifecycleNode):
     def _emit(self, command: Any) -> None:
         raise NotImplementedError
 
-    def _publish_diagnostics(self) -> None:
-        raise NotImplementedError
+
+MATCHED_PREFIX = 'matched '
+"""A status value ``matched <topic>``: the readers that node's writer of the topic matched."""
 
 
 def publication_counts(node: Node) -> dict[str, int]:
     """
     Return how many messages each counting publisher of ``node`` has sent so far.
 
-    Keyed ``published <topic>``.
+    Keyed ``published <topic>``; and, for a publisher that reports its matches,
+    ``matched <topic>``: how many readers it has matched now.
     """
     counts: dict[str, int] = {}
     for pub in node.publishers:
         if isinstance(pub, CountingPublisher):
             key = f'published {pub.topic_name}'
             counts[key] = counts.get(key, 0) + pub.published
+            if pub.reports_matches:
+                counts[f'{MATCHED_PREFIX}{pub.topic_name}'] = pub.get_subscription_count()
     return counts
 
 

@@ -73,7 +73,8 @@ class MetabolicMonitorNode(CountingNode):
     and ``/ground_truth/human_torque`` (τ_h, N·m): the human's true effort, whatever the
     sensors the controller works with (``arm_plant``'s ``sensors.*``).
 
-    Publishes (``qos.OUTPUT``):
+    Publishes (``qos.STATE``: volatile; each writer's count of matched readers in /diagnostics,
+    ``matched <topic>``, reported at once when it changes, ``nodes.common.CountingNode``):
 
     * ``/metabolic/energy`` sensor_msgs/JointState as a stamped, named array: names ``basal``,
       ``activation``, ``maintenance``, ``shortening``, ``work``, ``total``; ``position`` is each
@@ -82,8 +83,9 @@ class MetabolicMonitorNode(CountingNode):
     * ``/metabolic/activation`` sensor_msgs/JointState: per-muscle activation (``position``, 0–1).
     * ``/metabolic/reserve_torque`` geometry_msgs/WrenchStamped: torque.z, the part of τ_h the
       muscles could not produce (N·m).
-    * ``/diagnostics`` diagnostic_msgs/DiagnosticArray, ``qos.COMMAND``, 1 Hz: counts; ERROR
-      naming the topic when samples were dropped for a second publisher since the last report.
+    * ``/diagnostics`` diagnostic_msgs/DiagnosticArray, ``qos.COMMAND``, 1 Hz and when a writer's
+      matches change: counts; ERROR naming the topic when samples were dropped for a second
+      publisher since the last report.
 
     Energy integrates the power of sample k over the step that ended at sample k, so the result
     depends only on the samples, never on how they were delivered or batched. With
@@ -120,10 +122,12 @@ class MetabolicMonitorNode(CountingNode):
         self.limits = InputLimits()
         self.counts = {'samples': 0, 'malformed': 0, 'stale': 0, 'implausible': 0,
                        'rejected_stamps': 0, 'restarts': 0}
-        self._pub_energy = self.create_publisher(JointState, 'metabolic/energy', qos.OUTPUT)
-        self._pub_act = self.create_publisher(JointState, 'metabolic/activation', qos.OUTPUT)
+        self._pub_energy = self.create_publisher(JointState, 'metabolic/energy', qos.STATE,
+                                                 report_matches=True)
+        self._pub_act = self.create_publisher(JointState, 'metabolic/activation', qos.STATE,
+                                              report_matches=True)
         self._pub_reserve = self.create_publisher(WrenchStamped, 'metabolic/reserve_torque',
-                                                  qos.OUTPUT)
+                                                  qos.STATE, report_matches=True)
         # The human torque first: discovery announces a participant's readers in order, so a
         # plant that has matched this node's joint-state reader (its ``min_subscribers``) has
         # seen the torque reader too, and waits for it (the topics are volatile).

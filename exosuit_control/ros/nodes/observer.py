@@ -4,17 +4,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.ros import qos
-from exosuit_control.ros.nodes.common import subscribe_parsed
+from exosuit_control.ros.nodes.common import MATCHED_PREFIX, subscribe_parsed
 from exosuit_control.trials.recording import record_diagnostics, Recording, STREAMS
 from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
+from rclpy.expand_topic_name import expand_topic_name
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 
 __all__ = ['Recording', 'TrialObserver']
@@ -22,9 +23,11 @@ _MESSAGE_CLASSES = {'sensor_msgs/msg/JointState': JointState,
                     'geometry_msgs/msg/WrenchStamped': WrenchStamped}
 
 
-DERIVED = frozenset({'/agc/estimate', '/metabolic/energy', '/metabolic/activation',
-                     '/metabolic/reserve_torque'})
-"""The streams the controller and the monitor publish (``qos.OUTPUT``: with history)."""
+DERIVED = {'/agc/estimate': 'agc_controller', '/metabolic/energy': 'metabolic_monitor',
+           '/metabolic/activation': 'metabolic_monitor',
+           '/metabolic/reserve_torque': 'metabolic_monitor'}
+"""The streams derived from the plant's samples, and the node that writes each: their writers
+answer samples, so they cannot wait for their readers as the plant does (``qos.STATE``)."""
 
 
 class TrialObserver(Node):
@@ -56,12 +59,11 @@ class TrialObserver(Node):
         """Statuses of this graph's nodes in /diagnostics start with it; others are not ours."""
         # Raw subscriptions where conversions reads the stream's bytes (the wire fast path);
         # the topics relative, so in this node's namespace, as the graph's nodes name them.
-        # The derived streams with their history (qos.OUTPUT); the truth's joint state last:
-        # discovery announces a participant's readers in order, so a plant that has matched
-        # that one (its min_subscribers) has seen the others too, and waits for them.
+        # The truth's joint state last: discovery announces a participant's readers in order,
+        # so a plant that has matched that one (its min_subscribers) has seen the others too,
+        # and waits for them. The derived streams' writers do not wait: ``derived_matched``.
         self.subs = [subscribe_parsed(self, _MESSAGE_CLASSES[msgtype], topic.lstrip('/'),
-                                      profile or (qos.OBSERVE_OUTPUT if topic in DERIVED
-                                                  else qos.OBSERVE),
+                                      profile or qos.OBSERVE,
                                       parse, getattr(self.recording, attr).__setitem__,
                                       self.counts)
                      for topic, msgtype, parse, attr in reversed(streams)]
@@ -71,6 +73,28 @@ class TrialObserver(Node):
     def connected(self) -> bool:
         """Every stream has at least one matched publisher."""
         return all(sub.get_publisher_count() > 0 for sub in self.subs)
+
+    def derived_matched(self, recorded: bool, topics: Iterable[str] = DERIVED) -> bool:
+        """
+        Return whether the writer of each derived stream of ``topics`` has matched its readers.
+
+        A reader cannot tell whether a writer has matched it yet, and what a volatile writer
+        sends before it has is lost to that reader (``qos.STATE``): so the writer's node says
+        how many it has matched (``matched <topic>`` in its status). Its readers are this
+        observer (if it reads the topic), a recorder (if ``recorded``) and every other reader
+        of the topic this node's graph shows that a volatile writer can match (a
+        transient-local reader, which it never matches, would be waited for in vain).
+        """
+        own = {sub.topic_name for sub in self.subs}
+        for topic in topics:
+            name = expand_topic_name(topic.lstrip('/'), self.get_name(), self.get_namespace())
+            status = self.recording.diagnostics.get(DERIVED[topic], {})
+            matched = status.get(f'{MATCHED_PREFIX}{name}')
+            shown = sum(1 for i in self.get_subscriptions_info_by_topic(name)
+                        if i.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL)
+            if matched is None or int(matched) < max((name in own) + recorded, shown):
+                return False
+        return True
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         record_diagnostics(self.recording, msg, self._prefix)
