@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 from exosuit_control.control.admission import (
+    LOCKSTEP_NOT_WALL_TIME,
     MAX_NAME_LENGTH,
     parameter_name_problem,
     ParameterAdmission,
@@ -14,6 +15,7 @@ from exosuit_control.control.admission import (
     RateSettings,
     Requested,
     TIME_SOURCE_FIXED,
+    time_source_problem,
 )
 import pytest
 
@@ -88,3 +90,19 @@ def test_a_refused_real_time_request_says_why_and_how_to_allow_it():
     line = realtime.request_fifo(100)  # beyond SCHED_FIFO's 1-99: refused by any OS
     assert line.startswith('real-time scheduling refused (SCHED_FIFO priority 100')
     assert 'CAP_SYS_NICE' in line and 'normal priority' in line
+
+
+@pytest.mark.parametrize('timing, timing_given, use_sim_time, refused', [
+    ('lockstep', False, False, True),  # `-p use_sim_time:=false` alone: "real time, please"
+    ('lockstep', False, None, False),  # nothing given: lockstep, as ever
+    ('lockstep', False, True, False),
+    ('lockstep', True, False, False),  # both given, as a param dump of a lockstep node has
+    ('realtime', True, False, False),
+    ('realtime', True, True, False),  # a real-time node following an outside /clock
+])
+def test_use_sim_time_false_on_a_node_lockstep_by_default_is_refused(
+        timing, timing_given, use_sim_time, refused):
+    reason = time_source_problem(timing, timing_given, use_sim_time)
+    assert (reason == LOCKSTEP_NOT_WALL_TIME) if refused else reason is None
+    if refused:
+        assert 'timing:=realtime' in reason and 'timing:=lockstep' in reason

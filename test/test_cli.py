@@ -200,6 +200,15 @@ def test_a_node_executables_help_lists_its_parameters_and_the_ros_args_syntax(no
     assert listed == [p.name for p in TABLES[node]]
 
 
+def test_a_lockstep_node_refuses_use_sim_time_false_alone_and_says_what_to_give(ros_domain):
+    """The rule as a ROS user meets it: exit status 2 and the reason, not a node that waits."""
+    result = _run('cable_transmission', '--ros-args', '-p', 'use_sim_time:=false')
+    assert result.returncode == 2, result.stderr
+    assert ('error: cable_transmission: use_sim_time:=false does not make this node real-time'
+            in result.stderr) and '-p timing:=realtime' in result.stderr
+    assert 'timing, not use_sim_time, chooses real time' in _run('arm_plant', '--help').stdout
+
+
 @pytest.mark.parametrize('tool', ['exosuit-trial', 'exosuit-sweep', 'exosuit-replay',
                                   'exosuit-report', 'arm_plant'])
 def test_the_tools_are_on_the_venvs_path_too(tool):

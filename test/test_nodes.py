@@ -679,6 +679,27 @@ def test_an_integer_for_a_double_at_start_up_and_choices_in_the_descriptor(conte
         AgcControllerNode(context=context, cli_args=['--ros-args', '-p', 'rate_hz:=0'])
 
 
+@pytest.mark.parametrize('node_class', [ArmPlantNode, AgcControllerNode, CableTransmissionNode])
+def test_use_sim_time_false_does_not_silently_give_a_lockstep_node(context, node_class):
+    """
+    The time-source rule (issue 21): ``timing``, not ``use_sim_time``, chooses real time.
+
+    ``-p use_sim_time:=false`` alone is refused with what to give instead; with ``timing`` given
+    too (lockstep, as a param dump has it, or realtime) the node starts so.
+    """
+    with pytest.raises(ParameterError, match=r'use_sim_time:=false does not make this node '
+                       r'real-time: .* -p timing:=realtime'):
+        node_class(context=context, cli_args=['--ros-args', '-p', 'use_sim_time:=false'])
+    for timing in ('lockstep', 'realtime'):
+        node = node_class(context=context, cli_args=[
+            '--ros-args', '-p', 'use_sim_time:=false', '-p', f'timing:={timing}'])
+        try:
+            assert node.params['timing'] == timing
+            assert node.get_parameter('use_sim_time').value is False
+        finally:
+            node.destroy_node()
+
+
 @pytest.mark.parametrize('overrides,words', [
     ({'acceleration_input': 'none'}, "'least_squares' regresses on θ̈"),
     ({'acceleration_input': 'none', 'estimator.kind': 'gradient'}, "'gradient' regresses"),

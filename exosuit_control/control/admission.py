@@ -12,7 +12,9 @@ cheap and a flood of requests costs the loop little:
   itself declares a parameter named ``''`` on any node.
 * ``TIME_SOURCE_PARAMETER``: ``use_sim_time`` is fixed at start-up: a change at run time is
   refused (``TIME_SOURCE_FIXED``). A client that could switch a node to ``/clock`` could let
-  whoever publishes ``/clock`` decide the node's time, and so which stamps are fresh.
+  whoever publishes ``/clock`` decide the node's time, and so which stamps are fresh. At
+  start-up, ``time_source_problem``: ``use_sim_time:=false`` does not make a lockstep node
+  real-time, so it is refused where the node would be lockstep only by default.
 * ``RateLimit``: parameter changes are admitted at a bounded rate (a token bucket counted in
   parameters): what a person, ``ros2 param set``/``load`` or a tuning tool sends is never
   refused, a flood is, each refused request answered at once with the reason.
@@ -33,6 +35,27 @@ TIME_SOURCE_PARAMETER = 'use_sim_time'
 TIME_SOURCE_FIXED = (
     "use_sim_time is fixed at start-up: a node's time source is part of its deployment "
     '(restart it with --ros-args -p use_sim_time:=<true|false>)')
+LOCKSTEP_NOT_WALL_TIME = (
+    'use_sim_time:=false does not make this node real-time: its timing is lockstep (the '
+    "default), which steps with the plant's samples, on sim time, whatever its clock. For "
+    'real time give -p timing:=realtime (to the plant, the controller and the transmission); '
+    'to keep lockstep with a wall-clock node clock, give -p timing:=lockstep as well')
+
+
+def time_source_problem(timing: str, timing_given: bool, use_sim_time: bool | None) -> str | None:
+    """
+    Return why a loop node (one with a ``timing`` parameter) must not start so, or None.
+
+    The rule (issue 21): ``timing`` alone chooses how the node steps; ``use_sim_time`` only
+    which clock the node reads (wall time, or ``/clock``). A ROS user passes
+    ``use_sim_time:=false`` to mean "real time, not a simulation"; on a node that is lockstep
+    by default that would silently give a node waiting for the plant's sim-time steps, so it
+    is refused (``LOCKSTEP_NOT_WALL_TIME``) — unless ``timing:=lockstep`` is given too, as a
+    ``ros2 param dump`` of a lockstep node does. ``use_sim_time`` None: not given.
+    """
+    if timing == 'lockstep' and not timing_given and use_sim_time is False:
+        return LOCKSTEP_NOT_WALL_TIME
+    return None
 
 
 def parameter_name_problem(name: str) -> str | None:

@@ -7,7 +7,9 @@ Each node lists its parameters once (name, default, unit, range or choices, desc
 or read-only). ``declare`` declares them all with ``ParameterDescriptor``s carrying the
 description and a ``FloatingPointRange``/``IntegerRange``; ``validate`` checks a set-parameters
 request against the table and refuses the first bad value with a reason a person can act on.
-Parameters a node does not own (``use_sim_time``, …) are never refused here.
+Parameters a node does not own (``use_sim_time``, …) are never refused here; at start-up a
+loop node (one with a ``timing`` row) refuses ``use_sim_time:=false`` where it would be lockstep
+only by default (``control.admission.time_source_problem``).
 
 rclpy checks a descriptor's range and read-only flag before any set-parameters callback and
 answers with its own terse reason; ``ParameterSet`` checks the table first, so a person reads
@@ -21,6 +23,7 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
+from exosuit_control.control.admission import TIME_SOURCE_PARAMETER, time_source_problem
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -100,7 +103,8 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
     Declare every parameter of ``table`` on ``node``; return their values.
 
     Raises ``ParameterError`` naming the first bad override, so a node refuses to start on a
-    bad YAML value instead of running with something nobody asked for.
+    bad YAML value instead of running with something nobody asked for; and, on a loop node, for
+    ``use_sim_time:=false`` with the default lockstep (``control.admission``).
     """
     values: dict[str, Value] = {}
     overrides = node._parameter_overrides  # rclpy keeps --ros-args -p values here until declared
@@ -122,7 +126,18 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
         if reason:
             raise ParameterError(f'{node.get_name()}: {reason}')
         values[p.name] = float(value) if isinstance(p.default, float) else value
+    if TIMING in values:
+        given = overrides.get(TIME_SOURCE_PARAMETER)
+        reason = time_source_problem(
+            str(values[TIMING]), TIMING in overrides,
+            given.value if given is not None and given.type_ == Parameter.Type.BOOL else None)
+        if reason:
+            raise ParameterError(f'{node.get_name()}: {reason}')
     return values
+
+
+TIMING = 'timing'
+"""The row of a loop node's stepping (lockstep or realtime): with it, the time-source rule."""
 
 
 def validate(table: Sequence[Param], parameters: Iterable[Parameter],
@@ -182,8 +197,13 @@ def help_text(executable: str, table: Sequence[Param]) -> str:
              f'  {executable} --ros-args -p NAME:=VALUE --params-file FILE.yaml '
              '-r __ns:=/left_arm',
              f'live parameters also change while it runs: ros2 param set /{executable} NAME '
-             'VALUE.',
-             '', 'parameters (default; unit; range or choices; live or read-only):']
+             'VALUE.']
+    if any(p.name == TIMING for p in table):
+        lines += ['timing, not use_sim_time, chooses real time (-p timing:=realtime); '
+                  'use_sim_time:=false',
+                  "alone is refused: the default timing, lockstep, steps on the plant's sim "
+                  'time.']
+    lines += ['', 'parameters (default; unit; range or choices; live or read-only):']
     for p in table:
         facts = [repr(p.default), p.unit, _allowed(p), 'live' if p.live else 'read-only']
         lines.append(f'  {p.name} ({"; ".join(f for f in facts if f)})')
