@@ -74,8 +74,8 @@ class Probe(Node):
         for topic, kind, profile in (
                 ('/assist_torque_cmd', WrenchStamped, qos.COMMAND),
                 ('/motor_torque_cmd', WrenchStamped, qos.COMMAND),
-                ('/agc/estimate', JointState, qos.OUTPUT),
-                ('/metabolic/energy', JointState, qos.OUTPUT),
+                ('/agc/estimate', JointState, qos.OBSERVE),
+                ('/metabolic/energy', JointState, qos.OBSERVE),
                 ('/joint_states', JointState, qos.STATE),
                 ('/human_torque', WrenchStamped, qos.STATE),
                 ('/ground_truth/joint_states', JointState, qos.STATE),
@@ -609,8 +609,7 @@ def test_monitor_result_does_not_depend_on_how_samples_are_batched(context, exec
     samples = [(k * MS_NS, 0.02 * k, 0.5 - 0.05 * k, 3.0 * math.sin(k)) for k in range(20)]
     totals = []
     for batched in (False, True):
-        # A fresh publisher each time: the state topics are transient-local, and a second monitor
-        # would otherwise be handed the first run's samples from history.
+        # A fresh probe and monitor each time: the second run starts from nothing.
         probe, node = Probe(context), MetabolicMonitorNode(context=context)
         connect(executor, probe, node, TRUTH)
         if batched:  # all joint states first, then all torques
@@ -714,6 +713,27 @@ def test_an_integer_for_a_double_at_start_up_and_choices_in_the_descriptor(conte
         node.destroy_node()
     with pytest.raises(ParameterError, match='rate_hz must be within'):
         AgcControllerNode(context=context, cli_args=['--ros-args', '-p', 'rate_hz:=0'])
+
+
+@pytest.mark.parametrize('node_class', [ArmPlantNode, AgcControllerNode, CableTransmissionNode])
+def test_use_sim_time_false_does_not_silently_give_a_lockstep_node(context, node_class):
+    """
+    The time-source rule (issue 21): ``timing``, not ``use_sim_time``, chooses real time.
+
+    ``-p use_sim_time:=false`` alone is refused with what to give instead; with ``timing`` given
+    too (lockstep, as a param dump has it, or realtime) the node starts so.
+    """
+    with pytest.raises(ParameterError, match=r'use_sim_time:=false does not make this node '
+                       r'real-time: .* -p timing:=realtime'):
+        node_class(context=context, cli_args=['--ros-args', '-p', 'use_sim_time:=false'])
+    for timing in ('lockstep', 'realtime'):
+        node = node_class(context=context, cli_args=[
+            '--ros-args', '-p', 'use_sim_time:=false', '-p', f'timing:={timing}'])
+        try:
+            assert node.params['timing'] == timing
+            assert node.get_parameter('use_sim_time').value is False
+        finally:
+            node.destroy_node()
 
 
 @pytest.mark.parametrize('overrides,words', [
