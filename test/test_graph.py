@@ -44,15 +44,23 @@ import pytest
 import table2
 
 PAYLOADS = (0.0, 3.0, 5.0, 10.0)
-_trials: dict[tuple[str, float, str], TrialSummary] = {}
+_trials: dict[tuple[str, float, str, str], TrialSummary] = {}
 
 
-def trial(controller: str, payload: float, estimator: str = 'least_squares') -> TrialSummary:
-    """Run (once per session) and return the summary of one 4 s trial at 1 kHz."""
-    key = (controller, payload, estimator)
+def trial(controller: str, payload: float, estimator: str = 'least_squares',
+          deployment: str = 'separate') -> TrialSummary:
+    """
+    Run (once per session) and return the summary of one 4 s trial at 1 kHz.
+
+    ``separate``: every node its own process, as the tests of processes and of graph = offline
+    loop need; ``in-process``: the same nodes and topics in the test's process, for what the
+    estimators learn across payloads (the graph's bits are the offline loop's either way:
+    test_nodes, and the separate trial below).
+    """
+    key = (controller, payload, estimator, deployment)
     if key not in _trials:
         _trials[key] = run_trial(TrialConfig(controller=controller, payload_kg=payload,
-                                             estimator=estimator))
+                                             estimator=estimator, deployment=deployment))
     return _trials[key]
 
 
@@ -77,7 +85,7 @@ def test_gc_cuts_rms_human_torque_by_more_than_90_percent():
 
 @pytest.mark.parametrize('payload', PAYLOADS)
 def test_default_estimator_learns_sigma(payload):
-    s = trial('agc', payload)
+    s = trial('agc', payload, deployment='in-process')
     assert s.estimator == 'least_squares'
     assert s.sigma_error_at_1s < 0.05
     assert s.sigma_error_final < 0.02
@@ -86,7 +94,7 @@ def test_default_estimator_learns_sigma(payload):
 
 @pytest.mark.parametrize('payload', PAYLOADS)
 def test_gradient_estimator_stays_bounded_at_1khz(payload):
-    s = trial('agc', payload, 'gradient')
+    s = trial('agc', payload, 'gradient', deployment='in-process')
     sigma = table2.sigma(payload)
     assert all(abs(v) < 10.0 for v in s.theta_hat_final)
     assert abs(s.sigma_hat_final - sigma) < sigma  # bounded and on the right side of 0
