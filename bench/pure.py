@@ -25,13 +25,13 @@ import time
 from exosuit_control.control.controllers import AssistController, Measurement
 from exosuit_control.control.drive import CableDrive, DriveLimits
 from exosuit_control.control.estimators import EstimatorParams
-from exosuit_control.control.offline import JointValues, LoopConfig, run_loop
 from exosuit_control.control.supervision import (
     CableSupervisor,
     ControllerSupervisor,
     LoopTiming,
     WatchdogSettings,
 )
+from exosuit_control.harness.offline import JointValues, LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.cable import CableParams
 from exosuit_sim.energy import EnergyAccumulator, make_energy_model, MODELS

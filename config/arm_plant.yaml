@@ -3,6 +3,8 @@
 # Left out, as their default derives from another parameter: sensors.elbow_encoder.bits, sensors.motor_encoder.bits, sensors.velocity.source, sensors.velocity.cutoff, sensors.gyro.noise, sensors.gyro.bias, sensors.gyro.bias_walk, sensors.acceleration.mode, sensors.acceleration.cutoff, sensors.human_torque.gain_noise, sensors.human_torque.noise, sensors.human_torque.bias, sensors.human_torque.cutoff, sensors.human_torque.delay, sensors.load_cell.noise, sensors.load_cell.offset, sensors.motor_command.delay.
 /**/arm_plant:
   ros__parameters:
+    plant:
+      model: "rigid_1dof"
     timing: "lockstep"
     rate_hz: 1000.0
     duration: 0.0

@@ -393,7 +393,10 @@ class OpenSimArm26:
 
     def step(self, sample: PlantSample, motor_torque: float, dt: float,
              time: float | None = None) -> PlantSample:
-        if self._last is None or sample is not self._last:
+        last = self._last
+        # The sample it returned last (its reference may have been replaced: a new reference).
+        if last is None or (sample is not last and (sample.time, sample.angle, sample.velocity)
+                            != (last.time, last.angle, last.velocity)):
             raise ValueError('OpenSimArm26.step needs the sample it returned last (it keeps the '
                              "muscles' state); call initial() first")
         model = self._model

@@ -28,10 +28,14 @@ Errors a plant node turns into faults (all ``PlantBackendError``):
 
 from __future__ import annotations
 
-from typing import Protocol
+from functools import cache
+from typing import Protocol, TYPE_CHECKING
 
-from exosuit_sim.arm import ArmState
+from exosuit_sim.arm import ArmParams, ArmState
 from exosuit_sim.plant import PlantModel, PlantSample
+
+if TYPE_CHECKING:  # OpenSim is imported only when its back end is built
+    from exosuit_sim.opensim_arm26 import OpenSimArm26
 
 PLANT_MODELS: tuple[str, ...] = ('rigid_1dof', 'opensim_arm26')
 """Back-end names, the values of a plant's ``plant.model`` parameter (first: the default)."""
@@ -105,3 +109,27 @@ def make_backend(name: str, model: PlantModel) -> PlantBackend:
         from exosuit_sim.opensim_arm26 import OpenSimArm26
         return OpenSimArm26(model)
     raise ValueError(f'plant model must be one of {PLANT_MODELS}, got {name!r}')
+
+
+def true_arm(name: str, arm: ArmParams) -> ArmParams:
+    """
+    Return the 1-DOF arm (Θ = [I, b, σ]) the back end ``name`` really is, for a plant's ``arm``.
+
+    ``rigid_1dof``: ``arm`` itself. ``opensim_arm26``: arm26's own forearm (its mass, centre
+    of mass and inertia about the elbow axis) with the payload ``arm.payload_mass`` at
+    l_e + l_w (``OpenSimArm26.equivalent_arm``); the rest of ``arm`` does not enter. What a
+    trial's σ̂ is compared with.
+    """
+    if name == 'rigid_1dof':
+        return arm
+    if name == 'opensim_arm26':
+        return _arm26(arm.forearm_length, arm.wrist_distance).equivalent_arm(arm.payload_mass)
+    raise ValueError(f'plant model must be one of {PLANT_MODELS}, got {name!r}')
+
+
+@cache
+def _arm26(forearm_length: float, wrist_distance: float) -> OpenSimArm26:
+    """Build arm26 once per payload lever (its mass properties do not change)."""
+    from exosuit_sim.opensim_arm26 import OpenSimArm26
+    return OpenSimArm26(PlantModel(ArmParams(forearm_length=forearm_length,
+                                             wrist_distance=wrist_distance)))

@@ -4,7 +4,7 @@
 The exosuit graph (arm plant, AGC controller, cable transmission, metabolic monitor).
 
     ros2 launch exosuit_control exosuit.launch.py [namespace:=/left_arm] [controller:=agc]
-        [payload:=3.0] [timing:=realtime] [deployment:=board]
+        [payload:=3.0] [timing:=realtime] [deployment:=board] [plant_model:=opensim_arm26]
 
 A thin description of the processes ``exosuit-trial`` starts: each node with its installed
 config (share/exosuit_control/config/<node>.yaml) and the arguments below on top; nodes that
@@ -29,13 +29,16 @@ ARGUMENTS = {
     'timing': ('realtime', 'realtime (wall-clock steps) or lockstep (one step per command)'),
     'deployment': ('separate', f'which nodes share a process: {", ".join(NAMED)} or a spec '
                    'such as plant,controller+cable,monitor'),
+    'plant_model': ('rigid_1dof', "the plant's dynamics back end: rigid_1dof or opensim_arm26 "
+                    '(needs OpenSim 4.6)'),
 }
 
 
-def node_overrides(controller: str, payload: float, timing: str) -> dict[str, dict[str, object]]:
+def node_overrides(controller: str, payload: float, timing: str,
+                   plant_model: str = 'rigid_1dof') -> dict[str, dict[str, object]]:
     """Return what the launch arguments set on each node, over its installed config."""
     return {
-        'arm_plant': {'timing': timing, 'payload_mass': payload},
+        'arm_plant': {'timing': timing, 'payload_mass': payload, 'plant.model': plant_model},
         'agc_controller': {'timing': timing, 'mode': controller, 'gc.payload_mass': payload},
         'cable_transmission': {'timing': timing},
         'metabolic_monitor': {},
@@ -45,7 +48,8 @@ def node_overrides(controller: str, payload: float, timing: str) -> dict[str, di
 def _processes(context):
     value = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     config = Path(get_package_share_directory(PACKAGE)) / 'config'
-    overrides = node_overrides(value['controller'], float(value['payload']), value['timing'])
+    overrides = node_overrides(value['controller'], float(value['payload']), value['timing'],
+                               value['plant_model'])
     actions = []
     for group in parse_deployment(value['deployment']):
         # Per node: its config file (keyed by node name), then its overrides (applied to

@@ -32,8 +32,8 @@ LAYERS = (
     'exosuit_sim',                # the plant's physics
     'exosuit_control',            # the package's own __init__
     'exosuit_control/control',    # control laws, estimators, gates, the nodes' decisions
-    'exosuit_control/harness',    # the simulation harness, ROS-free (while it is not there yet:
-                                  # a layer no module is in)
+    'exosuit_control/harness',    # the simulation harness, ROS-free: the plant's step, the
+                                  # offline loop
     'exosuit_control/ros',        # conversions, QoS, parameters: the ROS plumbing
     'exosuit_control/ros/nodes',  # the nodes
     'exosuit_control/trials',     # trials, sweeps, reports: the tooling that runs the nodes
@@ -109,7 +109,7 @@ class ImportGraph:
         while stack:
             chain = stack.pop()
             for name in self.imports(chain[-1], lazy):
-                if name.split('.')[0] in prefixes or name in prefixes:
+                if any(name == p or name.startswith(f'{p}.') for p in prefixes):
                     return [*chain, name]
                 for step in (*_parents(name), name):
                     if step.split('.')[0] in self.packages and step not in seen:

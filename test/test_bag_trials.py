@@ -11,7 +11,7 @@ Trials are 1 s at 1 kHz to keep the suite short; each holds its own ROS domain.
 
 from __future__ import annotations
 
-from dataclasses import asdict, replace
+from dataclasses import replace
 import json
 import math
 import os
@@ -326,8 +326,8 @@ def test_two_lockstep_trials_record_identical_messages(recorded, sweep):
     _, path = recorded
     root, _ = sweep
     first, second = read_bag(path), read_bag(root / 'sweep' / 'bags' / 'agc_least_squares_3kg')
-    assert trial_metadata(first) == asdict(CONFIG)
-    assert trial_metadata(second) == {**asdict(CONFIG), 'deployment': 'in-process',
+    assert trial_metadata(first) == CONFIG.to_json()  # a rigid trial's: no plant_model key
+    assert trial_metadata(second) == {**CONFIG.to_json(), 'deployment': 'in-process',
                                       'namespace': SWEEP_NAMESPACE}
     compared = set(first.topics) - set(WALL_CLOCK_TOPICS)
     assert {SWEEP_NAMESPACE + t for t in compared} == set(second.topics) - set(WALL_CLOCK_TOPICS)

@@ -21,7 +21,7 @@ from exosuit_control.control.envelope import (
 )
 from exosuit_control.control.estimators import EstimatorParams, MEASURED_RESET_TIME
 from exosuit_control.control.motor import MotorGuard, MotorLimits
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
 from exosuit_control.ros.params import ParameterError
 from exosuit_sim.arm import ArmParams, ArmState, JointLimit, rk4_step

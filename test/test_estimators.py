@@ -12,7 +12,7 @@ from exosuit_control.control.estimators import (
     LeastSquaresEstimator,
     make_estimator,
 )
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams, GRAVITY
 import pytest
 import table2

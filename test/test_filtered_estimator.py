@@ -21,7 +21,7 @@ from exosuit_control.control.estimators import (
     FilteredEstimator,
     symmetric_eigenvalues,
 )
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams, GRAVITY
 from exosuit_sim.cable import CableParams
 from exosuit_sim.human import HumanParams

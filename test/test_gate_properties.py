@@ -16,7 +16,6 @@ from exosuit_control.control.controllers import AssistController
 from exosuit_control.control.drive import CableDrive, DriveLimits
 from exosuit_control.control.estimators import EstimatorParams
 from exosuit_control.control.motor import MotorGuard, MotorLimits
-from exosuit_control.control.offline import JointValues
 from exosuit_control.control.safety import (
     Fault,
     NEW,
@@ -35,6 +34,7 @@ from exosuit_control.control.supervision import (
     LoopTiming,
     WatchdogSettings,
 )
+from exosuit_control.harness.offline import JointValues
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.cable import CableParams
 from hypothesis import given, HealthCheck, settings

@@ -24,7 +24,7 @@ import time
 from ament_index_python.packages import get_package_prefix
 from conftest import ament_prefix_path
 from exosuit_control.control.estimators import EstimatorParams, MEASURED_RESET_TIME
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.trials import graph as trials_graph
 from exosuit_control.trials import orphan_guard
 from exosuit_control.trials.config import TrialConfig

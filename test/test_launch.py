@@ -82,7 +82,8 @@ def _entry_points() -> set[str]:
 def test_it_declares_the_arguments_with_defaults(launch_file):
     declared, _ = _processes(launch_file)
     assert declared == {'namespace': '', 'controller': 'agc', 'payload': '0.0',
-                        'timing': 'realtime', 'deployment': 'separate'}
+                        'timing': 'realtime', 'deployment': 'separate',
+                        'plant_model': 'rigid_1dof'}
 
 
 @pytest.mark.parametrize('deployment, processes', [
@@ -95,7 +96,7 @@ def test_it_declares_the_arguments_with_defaults(launch_file):
 def test_each_process_starts_what_the_trial_starts_with_valid_parameters(
         launch_file, deployment, processes):
     _, nodes = _processes(launch_file, namespace='/left_arm', controller='gc', payload='3',
-                          timing='lockstep', deployment=deployment)
+                          timing='lockstep', deployment=deployment, plant_model='opensim_arm26')
     got = []
     for node in nodes:
         kw = node.kwargs
@@ -120,6 +121,7 @@ def test_each_process_starts_what_the_trial_starts_with_valid_parameters(
     everything = {k: v for n in nodes for k, v in n.kwargs['parameters'][-1].items()}
     assert everything['mode'] == 'gc' and everything['payload_mass'] == 3.0
     assert everything['gc.payload_mass'] == 3.0 and everything['timing'] == 'lockstep'
+    assert everything['plant.model'] == 'opensim_arm26'
 
 
 def test_a_bad_deployment_is_refused_with_the_trial_reason(launch_file):

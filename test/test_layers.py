@@ -8,9 +8,11 @@ The layers, checked on the import graph the source really has (``importgraph``).
   new file or folder cannot slip past. The arrows that still run back up are listed by name
   (``RUNS_BACK_UP``, issue 20) and the list can only shrink: a new one fails, and so does an
   entry that no longer happens. The checker itself is checked on a made-up tree.
-* ``exosuit_sim`` (the plant's physics: arm, human, reference, cable, muscles, metabolics) and
+* ``exosuit_sim`` (the plant's physics: arm, human, reference, cable, muscles, metabolics),
   ``exosuit_control.control`` (laws, estimators, drive, motor guard, gates, the nodes'
-  decisions) are pure: no ROS package, not even imported inside a function.
+  decisions) and ``exosuit_control.harness`` (the plant's step and the offline loop, between
+  control and ROS) are pure: no ROS package, not even imported inside a function; ``arm_plant``
+  and the offline loop both take their plant step from ``harness.stepper``.
 * The plant's physics depends on nothing of the control side; pure control on nothing of the
   ROS plumbing or the trial tooling.
 * ``exosuit-report`` loads no rclpy (it rebuilds results from bags alone).
@@ -38,7 +40,8 @@ from importgraph import (
 )
 import pytest
 
-PURE_LAYERS = [*modules('exosuit_sim'), *modules('exosuit_control.control')]
+PURE_LAYERS = [*modules('exosuit_sim'), *modules('exosuit_control.control'),
+               *modules('exosuit_control.harness')]
 EVERY_MODULE = [m for package in PACKAGES for m in modules(package)]
 
 
@@ -73,6 +76,13 @@ def test_the_plant_physics_needs_nothing_of_the_control_side(module):
 def test_pure_control_needs_no_plumbing_and_no_tooling(module):
     chain = reaches(module, ('exosuit_control.ros', 'exosuit_control.trials'), lazy=True)
     assert chain is None, ' -> '.join(chain)
+
+
+def test_both_plant_drivers_take_their_step_from_the_harness():
+    """``arm_plant`` and the offline loop import the one stepper (no second copy of it)."""
+    assert modules('exosuit_control.harness')  # the layer is not empty
+    for driver in ('exosuit_control.ros.nodes.arm_plant', 'exosuit_control.harness.offline'):
+        assert 'exosuit_control.harness.stepper' in imports(driver), driver
 
 
 def test_the_report_loads_no_rclpy():

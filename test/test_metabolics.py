@@ -6,7 +6,7 @@ import dataclasses
 import math
 import random
 
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.trials.metrics import reduction_percent
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.energetics import HeatOptions

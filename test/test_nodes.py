@@ -9,7 +9,7 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.control.admission import TIME_SOURCE_FIXED
 from exosuit_control.control.estimators import EstimatorParams
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     fill_acceleration,
@@ -661,7 +661,7 @@ def test_bad_parameters_are_refused_with_a_reason(context, executor):
     assert set_(plant_client, 'payload_mass', 5.0).successful
     assert set_(plant_client, 'payload_mass', 4).successful  # an integer for a double is fine
     assert node.params['payload_mass'] == 4.0
-    assert node._model.arm.payload_mass == 4.0
+    assert node.plant.backend.model.arm.payload_mass == 4.0
     # Not ours, but the time source: fixed at start-up (the same value again is no change).
     assert set_(plant_client, 'use_sim_time', True).reason == TIME_SOURCE_FIXED
     assert set_(plant_client, 'use_sim_time', False).successful

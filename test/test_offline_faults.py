@@ -3,7 +3,7 @@
 """
 The same sensor fault offline and through the node graph gives the same commands.
 
-The offline loop (``control.offline.run_loop``) runs the nodes' own decisions
+The offline loop (``harness.offline.run_loop``) runs the nodes' own decisions
 (``control.supervision``) and the motor guard; the plant's ``fault.*`` parameters inject the
 same fault into the real graph (plant, controller and cable as processes, lockstep). Every
 sample's first motor command (or its absence: the motor side then times out and applies zero)
@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import stamp_to_ns
 from exosuit_sim.arm import ArmParams

@@ -9,7 +9,7 @@ its Umberger2010 and Bhargava2004 probes give the energy. The basal rate uses Op
 mass (arm26 plus payload) on both sides.
 """
 
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.trials.metrics import rms
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.human import HumanParams

@@ -12,7 +12,7 @@ constant offset, which costs it some speed in the first lift).
 
 from __future__ import annotations
 
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import run_trial
 from exosuit_control.trials.metrics import reduction_percent

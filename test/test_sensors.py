@@ -14,7 +14,7 @@ import math
 import statistics
 import struct
 
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.plant import PlantSample
 from exosuit_sim.reference import ReferenceSample

@@ -38,9 +38,11 @@ FIGURES = [
     'sigma_hat_final', 'sigma_error_final', 'sigma_error_at_1s', 'sigma_convergence_time_s',
     'theta_true', 'theta_hat_final', 'missed_commands', 'stale_commands', 'resends',
     'metabolic_energy_j', 'metabolic_terms_j', 'lockstep_steps_per_s', 'sensors', 'sensor_seed',
-    'refused_samples', 'unestimated_samples', 'peak_velocity_rad_s', 'timing']
+    'refused_samples', 'unestimated_samples', 'peak_velocity_rad_s', 'timing', 'plant_model',
+    'probe_metabolic_energy_j', 'dynamics_faults', 'dynamics_fault']
 """The keys of a summary before it was typed, in their order (exosuit-trial --summary-json),
-and the sensors it ran with, its safety refusals and its timing (added after)."""
+and the sensors it ran with, its safety refusals, its timing and its plant's back end, probe
+energy and dynamics faults (added after)."""
 RUN = ['deployment', 'exit_codes', 'failure_logs', 'pids', 'processes']
 
 
@@ -85,12 +87,14 @@ def test_json_keys_are_those_of_the_untyped_summary_in_their_order():
     sensed = summarise(replace(CONFIG, sensors='harsh', seed=3), recording(CONFIG, SIGMA))
     assert (sensed.to_json()['sensors'], sensed.to_json()['sensor_seed']) == ('harsh', 3)
     added = ('sensors', 'sensor_seed', 'refused_samples', 'unestimated_samples',
-             'peak_velocity_rad_s', 'timing')
+             'peak_velocity_rad_s', 'timing', 'plant_model', 'probe_metabolic_energy_j',
+             'dynamics_faults', 'dynamics_fault')
     old = {k: v for k, v in sensed.to_json().items() if k not in added}
     back = TrialSummary.from_json(old)
-    assert math.isnan(back.peak_velocity_rad_s)
-    assert replace(back, peak_velocity_rad_s=0.1) == replace(sensed, sensors='ideal',
-                                                             sensor_seed=0)
+    assert math.isnan(back.peak_velocity_rad_s) and math.isnan(back.probe_metabolic_energy_j)
+    assert back.plant_model == 'rigid_1dof' and back.dynamics_faults == 0
+    assert replace(back, peak_velocity_rad_s=0.1, probe_metabolic_energy_j=0.0) == replace(
+        sensed, sensors='ideal', sensor_seed=0, probe_metabolic_energy_j=0.0)
     assert list(replace(s, run=RUN_FACTS).to_json()) == [*FIGURES, *RUN, 'bag']
     stepped = replace(CONFIG, payload_step=(1.0, 5.0))
     s = summarise(stepped, recording(stepped, SIGMA))
@@ -117,8 +121,10 @@ def test_from_json_reads_back_what_to_json_wrote(payload_step, run):
     back = TrialSummary.from_json(json.loads(text))
     assert json.dumps(back.to_json(), indent=2) == text
     assert math.isnan(back.sigma_convergence_time_s)  # NaN read back as NaN
-    assert replace(back, sigma_convergence_time_s=0.0, payload_step=None) == replace(
-        s, sigma_convergence_time_s=0.0, payload_step=None)
+    assert math.isnan(back.probe_metabolic_energy_j)  # a rigid plant has no muscles' probe
+    unknown = {'sigma_convergence_time_s': 0.0, 'probe_metabolic_energy_j': 0.0,
+               'payload_step': None}
+    assert replace(back, **unknown) == replace(s, **unknown)
 
 
 def test_from_json_takes_null_for_nan_as_summary_json_writes_it():

@@ -4,7 +4,7 @@
 """
 Trial metabolic energy for unassisted/GC/AGC at 0/3/5/10 kg, as docs/metabolic_model.md shows.
 
-Runs ``exosuit_control.control.offline.run_loop`` (4 s at 1 kHz, least-squares estimator, the
+Runs ``exosuit_control.harness.offline.run_loop`` (4 s at 1 kHz, least-squares estimator, the
 human's gravity feedforward only when unassisted), integrates ``exosuit_sim.metabolics`` over
 each trial and prints Markdown tables: energy by model and term, % reduction against
 unassisted, and with ``--opensim`` the same trials through OpenSim's probes (the opensim extra)
@@ -22,7 +22,7 @@ from pathlib import Path
 import time
 
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
-from exosuit_control.control.offline import LoopConfig, run_loop
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.trials.metrics import reduction_percent
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.arm26_model import arm26_model_path, Arm26ModelNotFound

@@ -8,7 +8,7 @@ reason it could not be parsed) with the time it arrived, the node's clock and wh
 says of its publishers; a timer hands the time. What comes back is the command to publish, if
 any. So every safety decision — stamps, publishers, plausibility, watchdogs, the drive's limits
 — can be run offline, tested and fuzzed without ROS (``test_gate_properties.py``,
-``offline.run_loop``).
+``harness.offline.run_loop``).
 
 Time: ``wall`` is monotonic seconds (real-time watchdogs, the plant-silence check); ``clock_ns``
 the node's ROS clock (only read in real time, where a stamp must be near it); in lockstep the

@@ -30,6 +30,7 @@ from exosuit_control.trials.summary import (
     PayloadStepTransient,
     TrialSummary,
 )
+from exosuit_sim.plant_backend import PLANT_MODELS
 
 TRIAL_OPTIONS = {
     'mode': '--controller', 'payload_mass': '--payload', 'gc.payload_mass': '--payload',
@@ -37,7 +38,7 @@ TRIAL_OPTIONS = {
     'estimator.kind': '--estimator', 'human.gravity_feedforward': '--human-gravity',
     'payload_step_time': '--payload-step', 'payload_step_mass': '--payload-step',
     'gc.payload_step_time': '--payload-step', 'gc.payload_step_mass': '--payload-step',
-    'sensors.preset': '--sensors', 'sensors.seed': '--seed',
+    'sensors.preset': '--sensors', 'sensors.seed': '--seed', 'plant.model': '--plant',
 }
 """Parameter (of ``config.node_parameters``) → the option of exosuit-trial it comes from."""
 
@@ -85,6 +86,14 @@ def check_node_parameters(parser: argparse.ArgumentParser, parameters: NodeParam
                 where = options.get(name)
                 parser.error(f'argument {where}: {reason}' if where
                              else f'{node} refuses its parameter {reason}')
+
+
+def add_plant_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--plant``: the plant's dynamics back end (its ``plant.model``)."""
+    parser.add_argument('--plant', choices=PLANT_MODELS, default=PLANT_MODELS[0],
+                        help="the plant's dynamics (docs/modelling.md): rigid_1dof, the paper's "
+                        "Eq. 1 with a computed-torque human, or opensim_arm26, OpenSim's arm26 "
+                        'driven by six muscles (needs OpenSim 4.6) (default: %(default)s)')
 
 
 def add_namespace_argument(parser: argparse.ArgumentParser) -> None:
@@ -241,6 +250,13 @@ def format_trial(s: TrialSummary) -> str:
                  f'{loop.tick_jitter_p99_ms:.2f} ms')
     if s.sensors != 'ideal':
         text += f'  sensors {s.sensors} (seed {s.sensor_seed})'
+    if s.plant_model != PLANT_MODELS[0]:
+        text += (f'\n      plant {s.plant_model}: muscles spent '
+                 f'{s.probe_metabolic_energy_j:.2f} J (Umberger 2010 probe; the monitor '
+                 f'estimates {s.metabolic_energy_j:.2f} J)')
+    if s.dynamics_faults:
+        text += (f'\n      PLANT DYNAMICS FAULTS: {s.dynamics_faults} (restarted from the last '
+                 f'good state, motor torque zeroed); last: {s.dynamics_fault}')
     step = s.payload_step
     if step is not None:
         text += f'\n      payload -> {step.payload_kg:g} kg at {step.time_s:g} s: ' + \

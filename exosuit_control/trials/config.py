@@ -18,6 +18,7 @@ from typing import Any
 
 from exosuit_control.control.estimators import MEASURED_RESET_TIME
 from exosuit_sim.arm import ArmParams
+from exosuit_sim.plant_backend import PLANT_MODELS
 from exosuit_sim.sensors import SENSOR_PRESETS
 
 ParameterValue = bool | int | float | str
@@ -81,6 +82,14 @@ class TrialConfig:
     namespace: str = ''
     """The graph's ROS namespace ('' : the root), e.g. ``/left_arm``: every node and topic
     under it, so two arms can run side by side on one domain."""
+    plant_model: str = PLANT_MODELS[0]
+    """The plant's dynamics back end (its ``plant.model``, ``exosuit_sim.plant_backend``):
+    ``rigid_1dof`` or ``opensim_arm26``."""
+
+    @property
+    def muscle_truth(self) -> bool:
+        """Return whether the plant publishes the muscles' truth (/ground_truth/activations...)."""
+        return self.plant_model == 'opensim_arm26'
 
     @property
     def human_gravity(self) -> bool:
@@ -117,6 +126,8 @@ class TrialConfig:
     def to_json(self) -> dict[str, Any]:
         """Return the fields, as a bag's custom data and ``summary.json`` hold them."""
         doc = asdict(self)
+        if self.plant_model == PLANT_MODELS[0]:
+            del doc['plant_model']  # the default: a rigid trial's bag as before the field
         if self.payload_step is not None:
             doc['payload_step'] = list(self.payload_step)
         return doc
@@ -175,9 +186,12 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
     # their default, so a lockstep trial's parameter files stay as they were.
     timing: dict[str, ParameterValue] = ({} if config.timing == 'lockstep'
                                          else {'timing': config.timing})
+    # Said only when it is not the default, so a rigid trial's parameter files stay as they were.
+    model: dict[str, ParameterValue] = ({} if config.plant_model == PLANT_MODELS[0]
+                                        else {'plant.model': config.plant_model})
     return {
         'arm_plant': {
-            'timing': config.timing, 'rate_hz': float(config.rate_hz),
+            **model, 'timing': config.timing, 'rate_hz': float(config.rate_hz),
             'duration': float(config.duration_s), 'autostart': False,
             'min_subscribers': 6 if recorder else 4,
             # Lockstep: a command that takes long on a loaded machine is late, not missing.

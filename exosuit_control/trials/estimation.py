@@ -5,7 +5,7 @@
 
 What each estimator does under each sensor preset, and whether it stays bounded.
 
-A run is the offline loop (``control.offline.run_loop``: the node graph's lockstep trial bit
+A run is the offline loop (``harness.offline.run_loop``: the node graph's lockstep trial bit
 for bit, test_graph.py), told what a trial tells the controller of the sensors (the τ_h delay,
 whether θ̈ is measured, the covariance reset time), with the estimator's inner state read
 after every sample: the unprojected Θ̂ the RLS laws keep (how far it lies outside the box is
@@ -22,8 +22,8 @@ from typing import Any
 
 from exosuit_control.control.controllers import AssistController
 from exosuit_control.control.estimators import EstimatorParams, MEASURED_RESET_TIME
-from exosuit_control.control.offline import LoopConfig, run_loop
 from exosuit_control.control.safety import InputLimits
+from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.trials.metrics import peak, relative_error, rms
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.reference import Reference

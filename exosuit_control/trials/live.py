@@ -44,7 +44,10 @@ from exosuit_control.trials.graph import (
 from exosuit_control.trials.procstat import CpuWindow, ProcessUsage
 from exosuit_control.trials.recording import (
     DEFAULT_TOPICS,
+    MUSCLE_TRUTH_STREAMS,
+    MUSCLE_TRUTH_TOPICS,
     Recording,
+    STREAMS,
     TRIAL_METADATA_KEY,
     TRIAL_TOPICS,
 )
@@ -179,7 +182,10 @@ class LiveTrial:
                     '--ros-args', *(['-r', f'__ns:={ns}'] if ns else []),
                     *parameter_args(name, keyed(name, parameters[name], self.graph.key_file),
                                     self.graph.workdir)])
-            self.observer = TrialObserver(context=self.context, namespace=ns)
+            self.observer = TrialObserver(
+                context=self.context, namespace=ns,
+                streams=(*STREAMS, *MUSCLE_TRUTH_STREAMS) if self.config.muscle_truth
+                else STREAMS)
             # Destroyed with the trial: a node left to the garbage collector keeps its DDS
             # participant, and the next trial on this domain would see it (a ghost observer).
             stack.callback(self.observer.destroy_node)
@@ -329,7 +335,8 @@ class LiveTrial:
             final = self.final_stamp
             if not (self.status('arm_plant').get('finished') == 'true' and final in rec.joints
                     and final in rec.human_torque and final in rec.reference
-                    and final in rec.energy):
+                    and final in rec.energy
+                    and (final in rec.metabolic_power or not self.config.muscle_truth)):
                 return False
             if final in rec.estimates or self.lockstep:
                 return final in rec.estimates
@@ -400,9 +407,10 @@ def recorder_parameters(config: TrialConfig, bag: Path,
 
     Sim time stamps, the trial description as metadata (and, in a namespace, its topics).
     """
-    topics = {} if not config.namespace else {'topics': ' '.join(
+    recorded = (*DEFAULT_TOPICS, *MUSCLE_TRUTH_TOPICS) if config.muscle_truth else DEFAULT_TOPICS
+    topics = {} if not config.namespace and recorded == DEFAULT_TOPICS else {'topics': ' '.join(
         t if t in ('/parameter_events', '/diagnostics') else f'{config.namespace}{t}'
-        for t in DEFAULT_TOPICS)}
+        for t in recorded)}
     return {'path': str(bag), 'storage': storage, 'use_sim_time': True, **topics,
             'custom_data': json.dumps({TRIAL_METADATA_KEY: json.dumps(config.to_json())})}
 

@@ -44,6 +44,9 @@ TRIAL_TOPICS = (
 """Every topic the trial's nodes exchange or report results on."""
 DEFAULT_TOPICS = (*TRIAL_TOPICS, '/clock', '/parameter_events', '/diagnostics')
 """What the trial recorder records unless told otherwise."""
+MUSCLE_TRUTH_TOPICS = ('/ground_truth/metabolic_power', '/ground_truth/activations')
+"""What a muscle-driven plant (``opensim_arm26``) publishes beyond ``TRIAL_TOPICS``: the
+muscles' metabolic power (Umberger 2010 probe, W) and activations; recorded when it runs."""
 TRIAL_METADATA_KEY = 'exosuit.trial'
 """Bag custom data: the trial's configuration (JSON), as ``TrialConfig`` fields."""
 RECORDER_METADATA_KEY = 'exosuit.recorder'
@@ -60,6 +63,8 @@ class Recording:
     estimates: dict[int, list[float]] = field(default_factory=dict)
     energy: dict[int, list[float]] = field(default_factory=dict)
     diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
+    metabolic_power: dict[int, float] = field(default_factory=dict)
+    """The plant's true metabolic power (W), a muscle-driven back end only."""
 
     def add_diagnostics(self, name: str, values: dict[str, str]) -> None:
         """
@@ -84,7 +89,12 @@ STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
      'energy'),
 )
 """(topic, type, parser, ``Recording`` field) of every sample stream a recording keeps."""
-_PARSERS = {topic: (parse, attr) for topic, _, parse, attr in STREAMS}
+MUSCLE_TRUTH_STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
+    ('/ground_truth/metabolic_power', 'sensor_msgs/msg/JointState',
+     named_value_parser('metabolic_power'), 'metabolic_power'),
+)
+"""The streams of ``MUSCLE_TRUTH_TOPICS`` a recording keeps (when the plant publishes them)."""
+_PARSERS = {topic: (parse, attr) for topic, _, parse, attr in (*STREAMS, *MUSCLE_TRUTH_STREAMS)}
 LEGACY_TOPICS = {'/ground_truth/joint_states': '/joint_states',
                  '/ground_truth/human_torque': '/human_torque'}
 """Truth topic → the measured topic that held the truth in bags recorded before it existed."""

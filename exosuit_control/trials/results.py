@@ -27,6 +27,7 @@ from exosuit_control.trials.metrics import reduction_percent
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
 from exosuit_control.trials.recording import Recording, recording_from_bag, trial_metadata
 from exosuit_control.trials.summary import summarise, TrialSummary
+from exosuit_sim.plant_backend import PLANT_MODELS, true_arm
 
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}
 
@@ -50,6 +51,8 @@ def trial_name(config: TrialConfig) -> str:
             else f'{config.controller}_{payload}')
     if config.sensors != 'ideal':
         name += f'_{config.sensors}'
+    if config.plant_model != PLANT_MODELS[0]:
+        name += f'_{config.plant_model}'
     if config.controller == 'gc':
         if config.gc_error:
             name += f'_arm{100.0 * config.gc_error:+g}pct'
@@ -118,7 +121,7 @@ class Series:
 
 def trial_series(config: TrialConfig, rec: Recording) -> Series:
     stamps = sorted(rec.joints)
-    theta = config.arm().theta
+    theta = true_arm(config.plant_model, config.arm()).theta
     return Series(
         time=[s * 1e-9 for s in stamps],
         angle=[rec.joints[s].angle for s in stamps],

@@ -34,6 +34,7 @@ from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
 from exosuit_control.trials.procstat import ProcessUsage
 from exosuit_control.trials.recording import RECORDER_METADATA_KEY, Recording
 from exosuit_sim.energy import ENERGY_NAMES
+from exosuit_sim.plant_backend import PLANT_MODELS, true_arm
 
 Theta = tuple[float, float, float]
 """Θ = [I (kg·m²), b (N·m·s/rad), σ (kg·m)]."""
@@ -208,6 +209,18 @@ class TrialSummary:
     peak_velocity_rad_s: float = math.nan
     """The largest true |θ̇| (NaN in summaries written before it)."""
     timing: str = 'lockstep'
+    plant_model: str = PLANT_MODELS[0]
+    """The plant's dynamics back end; ``sigma_true`` and ``theta_true`` are its own (arm26's
+    mass properties with the payload for ``opensim_arm26``)."""
+    probe_metabolic_energy_j: float = math.nan
+    """The energy the simulated muscles really spent: OpenSim's Umberger 2010 probe integrated
+    over the trial, beside the monitor's estimate ``metabolic_energy_j`` (NaN: the back end has
+    no muscles, as ``rigid_1dof``)."""
+    dynamics_faults: int = 0
+    """Steps whose plant dynamics failed (integrator error, non-finite state): each started the
+    back end again from the last good state, with zero motor torque over the next step."""
+    dynamics_fault: str = ''
+    """What the last of them was ('' : none)."""
     payload_step: PayloadStepTransient | None = None
     loop: LoopHealth | None = None
     """Real time: how the loop kept time (skipped and late ticks, on-time share, latency)."""
@@ -262,7 +275,8 @@ class TrialSummary:
 
 _NESTED = ('payload_step', 'loop', 'run')
 _ADDED = ('sensors', 'sensor_seed', 'refused_samples', 'unestimated_samples',
-          'peak_velocity_rad_s', 'timing')
+          'peak_velocity_rad_s', 'timing', 'plant_model', 'probe_metabolic_energy_j',
+          'dynamics_faults', 'dynamics_fault')
 """Fields summaries written before them lack (they ran with the defaults)."""
 
 
@@ -336,7 +350,8 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
     errors = [rec.joints[s].angle - rec.reference[s] for s in stamps]
     estimates = _held(rec.estimates, stamps)
     sigma_hat = [e[2] for e in estimates]
-    arm = config.arm()  # the plant's arm: the paper's unless its parameters say otherwise
+    # The plant's arm: the paper's unless its parameters say otherwise, arm26's for OpenSim.
+    arm = true_arm(config.plant_model, config.arm())
     sigma_start = sigma = arm.sigma
     per_second = round(1e9 / config.dt_ns)
     final = estimates[-1]
@@ -346,7 +361,7 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
     if config.payload_step is not None and round(config.payload_step[0] * per_second) < len(
             stamps) - 1:  # a change at or after the last sample never happened
         at, mass = config.payload_step
-        arm = config.arm(mass)
+        arm = true_arm(config.plant_model, config.arm(mass))
         sigma = arm.sigma
         first = round(at * per_second)
         window = [rec.human_torque[s] for s in stamps[first + 1:first + 1 + per_second]]
@@ -393,8 +408,25 @@ def summarise(config: TrialConfig, rec: Recording) -> TrialSummary:
         unestimated_samples=len(unestimated),
         peak_velocity_rad_s=peak([rec.joints[s].velocity for s in stamps]),
         timing=config.timing,
+        plant_model=config.plant_model,
+        probe_metabolic_energy_j=_probe_energy(rec.metabolic_power),
+        dynamics_faults=int(plant.get('dynamics_faults', 0)),
+        dynamics_fault=plant.get('dynamics_fault', ''),
         loop=None if config.timing == 'lockstep' else LoopHealth.of(plant),
     )
+
+
+def _probe_energy(power: Mapping[int, float]) -> float:
+    """
+    Return the energy of a sampled metabolic power (J): each sample's over the step before it.
+
+    Sample k's power is the muscles' over the step that ended at it (their excitations held);
+    NaN without samples.
+    """
+    stamps = sorted(power)
+    if len(stamps) < 2:
+        return math.nan
+    return math.fsum(power[b] * (b - a) * 1e-9 for a, b in zip(stamps, stamps[1:]))
 
 
 def _held(estimates: Mapping[int, list[float]], stamps: list[int]) -> list[list[float]]:

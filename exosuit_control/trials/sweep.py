@@ -30,6 +30,7 @@ from exosuit_control.trials.cli import (
     add_deployment_arguments,
     add_gc_arguments,
     add_namespace_argument,
+    add_plant_argument,
     add_sensor_arguments,
     check_deployment,
     check_node_parameters,
@@ -163,6 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help='reference trajectory of the elbow (default: %(default)s)')
     add_gc_arguments(parser, several=True)
     add_sensor_arguments(parser, several=True)
+    add_plant_argument(parser)
     parser.add_argument('--storage', choices=STORAGES, default='mcap',
                         help='bag storage plugin (default: %(default)s)')
     add_deployment_arguments(parser)
@@ -182,7 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     check_deployment(parser, args.deployment)
     base = TrialConfig(duration_s=args.duration, rate_hz=args.rate, reference=args.reference,
                        deployment=args.deployment, gc_payload=args.gc_payload, seed=args.seed,
-                       namespace=args.namespace)
+                       namespace=args.namespace, plant_model=args.plant)
     configs = conditions(args.payloads, args.controllers, args.estimators, base,
                          sensors=list(dict.fromkeys(args.sensors)),
                          gc_errors=list(dict.fromkeys(args.gc_error)))

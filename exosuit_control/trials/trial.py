@@ -26,6 +26,7 @@ from exosuit_control.trials.cli import (
     add_deployment_arguments,
     add_gc_arguments,
     add_namespace_argument,
+    add_plant_argument,
     add_sensor_arguments,
     check_deployment,
     check_node_parameters,
@@ -83,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_gc_arguments(parser)
     add_namespace_argument(parser)
     add_sensor_arguments(parser)
+    add_plant_argument(parser)
     parser.add_argument('--executor', choices=('events', 'single'), default='events',
                         help='rclpy executor of the node processes and of the trial '
                         '(default: %(default)s)')
@@ -128,7 +130,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                          executor=args.executor, deployment=args.deployment,
                          payload_step=args.payload_step, gc_error=args.gc_error,
                          gc_payload=args.gc_payload, sensors=args.sensors, seed=args.seed,
-                         namespace=args.namespace, timing=args.timing)
+                         namespace=args.namespace, timing=args.timing,
+                         plant_model=args.plant)
     check_node_parameters(parser, node_parameters(config), TRIAL_OPTIONS)
     check_positive(parser, '--duration', args.duration)
     check_payload_step(parser, args.payload_step, args.duration)

@@ -5,20 +5,19 @@
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import replace
 import math
 import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.control.envelope import (
-    DriverReading,
     ElbowEnvelope,
     EnvelopeLimits,
     REASONS,
 )
 from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.control.safety import Fault
+from exosuit_control.harness.stepper import PlantStepper
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     acceleration_out,
@@ -43,15 +42,15 @@ from exosuit_control.ros.nodes.common import (
 )
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.pairing import CommandVerifier, KEY_PARAMETER, node_key
-from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_control.ros.params import Param, ParameterError, ParameterSet
 from exosuit_sim.arm import ArmParams, ArmState, JointLimit, MAX_PAYLOAD_MASS
 from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel
+from exosuit_sim.plant_backend import make_backend, PLANT_MODELS, PlantBackendUnavailable
 from exosuit_sim.reference import Reference, REFERENCE_KINDS
 from exosuit_sim.sensors import (
     ACCELERATION_MODES,
-    Measurement,
     SENSOR_PRESET_NAMES,
     SENSOR_PRESETS,
     SensorParams,
@@ -65,6 +64,8 @@ from sensor_msgs.msg import JointState
 
 TIMING = ('lockstep', 'realtime')
 MOTOR_STOP = 'STOP latched at the motor stage (motor.stop true): zero motor torque'
+METABOLIC_POWER_NAMES = ('metabolic_power',)
+"""The one entry of /ground_truth/metabolic_power (position: W)."""
 IDEAL = SENSOR_PRESETS['ideal']
 SENSOR_FIELDS: dict[str, str] = {}
 """Parameter name → ``SensorParams`` field, of every sensor model's parameter."""
@@ -167,6 +168,10 @@ ENVELOPE_PARAMETERS = (
 
 
 PARAMETERS = (
+    Param('plant.model', PLANT_MODELS[0], 'The dynamics back end (docs/modelling.md): '
+          "rigid_1dof, the paper's Eq. 1 with a computed-torque human; opensim_arm26, "
+          "OpenSim's arm26 with six muscles (needs OpenSim 4.6 and the arm26 model); "
+          'read-only', choices=PLANT_MODELS),
     Param('timing', 'lockstep', 'lockstep: advance when the motor command for the current step '
           'arrives; realtime: advance on a wall timer and apply the latest command',
           choices=TIMING),
@@ -273,6 +278,11 @@ class ArmPlantNode(CountingNode):
     * ``/ground_truth/human_torque`` geometry_msgs/WrenchStamped, ``qos.STATE``: the true τ_h.
     * ``/human/reference`` sensor_msgs/JointState, ``qos.STATE``: ``elbow`` position θ^r (rad),
       velocity θ̇^r (rad/s) — what the simulated human is tracking.
+    * ``/ground_truth/metabolic_power`` sensor_msgs/JointState, ``qos.STATE`` (``opensim_arm26``
+      only): ``metabolic_power`` position = the muscles' metabolic power (W), OpenSim's
+      Umberger 2010 probe.
+    * ``/ground_truth/activations`` sensor_msgs/JointState, ``qos.STATE`` (``opensim_arm26``
+      only): the six arm26 muscles in ``name``, their activations (0–1) in ``position``.
     * ``/clock`` rosgraph_msgs/Clock (lockstep only): sim time, one tick per sample.
     * ``/diagnostics`` diagnostic_msgs/DiagnosticArray, 1 Hz and once when the trial ends:
       steps, missed/stale/malformed commands, resends; at the end also steps per wall second
@@ -321,6 +331,15 @@ class ArmPlantNode(CountingNode):
     times a second, and in every periodic report); it clears by itself at the first step
     none of its conditions holds.
 
+    Dynamics (``plant.model``, read-only): ``rigid_1dof`` (the paper's Eq. 1, the default) or
+    ``opensim_arm26`` (OpenSim's arm26, six muscles; ``exosuit_sim.plant_backend``), behind the
+    one plant step the offline loop also runs (``harness.stepper.PlantStepper``). Without OpenSim
+    or the arm26 model the node refuses ``opensim_arm26`` at start-up with one line saying what
+    to install or where the model was looked for. A dynamics fault (the integrator failed, a
+    state not finite) is an ERROR on ``/diagnostics`` at once (``dynamics_faults``,
+    ``dynamics_fault``, in every report after it); the back end starts again from the last good
+    state and the step after it applies zero motor torque.
+
     Range of motion: the elbow's joint limit (``joint_limit.*``, ``arm.JointLimit``, OpenSim's
     CoordinateLimitForce) acts beyond [``joint_limit.lower``, ``joint_limit.upper``]; inside it
     the plant is the paper's Eq. 1, bit for bit. ``initial_angle`` must be within it.
@@ -351,12 +370,21 @@ class ArmPlantNode(CountingNode):
         self._dt_ns = round(1e9 / p['rate_hz'])
         self._dt = self._dt_ns * 1e-9
         self._steps = round(p['duration'] * 1e9 / self._dt_ns) if p['duration'] > 0 else 0
-        self._model = self._make_model()
-        self._sample = self._model.initial(0.0, ArmState(p['initial_angle'], 0.0))
-        self._fault = SensorFault(p['fault.stream'], p['fault.kind'], p['fault.start'],
-                                  p['fault.duration'])
-        self.sensors = Sensors(sensor_params_of(p.values), p['sensors.seed'], self._dt)
-        self._measured: Measurement = self.sensors.measure(self._sample)
+        try:
+            backend = make_backend(p['plant.model'], self._make_model())
+        except PlantBackendUnavailable as error:
+            raise ParameterError(f'arm_plant: plant.model {p["plant.model"]}: {error}') from None
+        self.motor = MotorGuard(self._motor_limits(),
+                                ElbowEnvelope(self._envelope_limits(), cable_params(p)))
+        self.motor.stop.set_latched(p['motor.stop'], 0)  # started stopped: nothing moves the motor
+        # The plant's step (back end, sensors, injected fault, motor guard): the offline
+        # loop's very object (harness.stepper).
+        self.plant = PlantStepper(
+            backend, Sensors(sensor_params_of(p.values), p['sensors.seed'], self._dt),
+            self.motor, self._dt, SensorFault(p['fault.stream'], p['fault.kind'],
+                                              p['fault.start'], p['fault.duration']),
+            ArmState(p['initial_angle'], 0.0))
+        self.sensors = self.plant.sensors
 
         self._pub_joint = self.create_publisher(JointState, 'joint_states', qos.STATE)
         self._pub_accel = (None if p['sensors.acceleration.mode'] == 'none' else
@@ -369,6 +397,15 @@ class ArmPlantNode(CountingNode):
         self._pub_ref = self.create_publisher(JointState, 'human/reference', qos.STATE)
         self._pub_clock = (self.create_publisher(ClockMsg, 'clock', qos.CLOCK)
                            if self._lockstep else None)
+        # Only a back end that knows the muscles' truth has these (rigid_1dof does not).
+        truth = self.plant.ground_truth_available
+        self._pub_true_power = (self.create_publisher(
+            JointState, 'ground_truth/metabolic_power', qos.STATE) if truth else None)
+        self._pub_true_act = (self.create_publisher(
+            JointState, 'ground_truth/activations', qos.STATE) if truth else None)
+        self._msg_true_power, self._msg_true_act = JointState(), JointState()
+        self._dynamics_faults = 0
+        """Dynamics faults reported so far (a new one is reported at once)."""
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
         self._matches = Matches()
         self._cmd_sub = self.create_subscription(  # bytes on the wire path: see conversions
@@ -382,15 +419,11 @@ class ArmPlantNode(CountingNode):
         self._msg_human, self._msg_ref, self._msg_clock = WrenchStamped(), JointState(), ClockMsg()
         self._msg_true_joint, self._msg_true_human = JointState(), WrenchStamped()
 
-        self.step = 0
         self.started = False
         self.finished = False
         self.counts = {'missed_commands': 0, 'stale_commands': 0, 'malformed_commands': 0,
                        'resends': 0, 'refused_commands': 0, 'skipped_ticks': 0,
                        'late_ticks': 0, 'internal_errors': 0}
-        self.motor = MotorGuard(self._motor_limits(),
-                                ElbowEnvelope(self._envelope_limits(), cable_params(p)))
-        self.motor.stop.set_latched(p['motor.stop'], 0)  # started stopped: nothing moves the motor
         self._envelope_state = ''
         """The envelope's trip as last reported ('' : clear)."""
         self._envelope_reported = -math.inf
@@ -421,6 +454,11 @@ class ArmPlantNode(CountingNode):
         # Unpaired while running: keep asking (a publisher that is not sending is paired too).
         self.create_timer(0.02, self._pairing_watch, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+
+    @property
+    def step(self) -> int:
+        """Return the current sample's index k."""
+        return self.plant.step
 
     # -- model ---------------------------------------------------------------------------------
     def _make_model(self) -> PlantModel:
@@ -487,13 +525,9 @@ class ArmPlantNode(CountingNode):
         # Runs between callbacks, so between two steps: the next step uses the new model.
         self._handshake.resend_period = self.params['resend_period']
         self._handshake.timeout = self.params['command_timeout']
-        self._model = self._make_model()
+        self.plant.configure(self._make_model())
         if any(name.startswith('sensors.') for name in changed):
             self.sensors.update(sensor_params_of(self.params.values))
-        if changed & {'reference.kind', 'reference.amplitude', 'reference.frequency',
-                      'reference.rest'}:
-            self._sample = replace(self._sample,
-                                   reference=self._model.reference.sample(self._sample.time))
 
     def _stop_changed(self) -> None:
         """Latch or release the motor stage's STOP (``motor.stop``), between two steps."""
@@ -522,7 +556,8 @@ class ArmPlantNode(CountingNode):
                 < self.params['min_subscribers']):
             return False
         for pub in (self._pub_joint, self._pub_accel, self._pub_human, self._pub_true_joint,
-                    self._pub_true_human, self._pub_ref):
+                    self._pub_true_human, self._pub_ref, self._pub_true_power,
+                    self._pub_true_act):
             if pub is not None and (pub.get_subscription_count()
                                     < self.count_subscribers(pub.topic_name)):
                 return False
@@ -594,13 +629,13 @@ class ArmPlantNode(CountingNode):
             self._check_command_source()
 
     def _publish_sample(self, resend: bool = False) -> None:
-        s, m, stamp = self._sample, self._measured, self._stamp_ns()
+        plant = self.plant
+        s, m, stamp = plant.sample, plant.measured, self._stamp_ns()
         if self._pub_clock is not None:
             self._pub_clock.publish(clock_out(self._msg_clock, stamp))
         # An injected sensor fault (fault.*): that stream's value is NaN, or it is not sent.
-        faulty = self._fault.stream if self._fault.affects(self._fault.stream, self.step,
-                                                           self._dt) else ''
-        drop, nan = self._fault.kind == 'drop', math.nan
+        faulty = plant.faulty_stream()
+        drop, nan = plant.fault.kind == 'drop', math.nan
         human = joint = None
         if not (faulty == 'human' and drop):
             human = torque_out(self._msg_human, stamp,
@@ -628,6 +663,13 @@ class ArmPlantNode(CountingNode):
         self._pub_true_joint.publish(joint)
         self._pub_ref.publish(named_values_out(self._msg_ref, stamp, (ELBOW,),
                                                (s.reference.angle,), (s.reference.velocity,)))
+        truth = plant.ground_truth()
+        if truth is not None and self._pub_true_power is not None:
+            self._pub_true_power.publish(named_values_out(
+                self._msg_true_power, stamp, METABOLIC_POWER_NAMES, (truth.metabolic_power,)))
+        if truth is not None and self._pub_true_act is not None:
+            self._pub_true_act.publish(named_values_out(
+                self._msg_true_act, stamp, truth.muscle_names, truth.activations))
         now = time.perf_counter()
         if resend:
             self._handshake.resent(now)
@@ -643,16 +685,13 @@ class ArmPlantNode(CountingNode):
         stamp = 0 if self._lockstep else self.get_clock().now().nanoseconds
         now = self.step * self._dt if self._lockstep else (stamp - self._clock0) * 1e-9
         # The command travels to the driver (sensors.motor_command.delay) before its guard,
-        # which reads the arm with its own sensors: the current sample's measurement.
-        m = self._measured
-        motor_torque = self.motor.apply(self.sensors.delay_command(command), now,
-                                        DriverReading(m.angle, m.velocity, m.motor_velocity))
+        # which reads the arm with its own sensors: the current sample's measurement; the back
+        # end steps (harness.stepper: the offline loop's step).
+        motor_torque = self.plant.apply(command, now)
         self._note_envelope()
-        self.step += 1
+        self.plant.hold(motor_torque)
         self._stamp = self.step * self._dt_ns if self._lockstep else self._clock_stamp(stamp)
-        self._sample = self._model.step(self._sample, motor_torque, self._dt,
-                                        time=self.step * self._dt)
-        self._measured = self.sensors.measure(self._sample)
+        self._note_dynamics()
         self._pending = None
         self._publish_sample()
         if self._steps and self.step >= self._steps:
@@ -724,6 +763,16 @@ class ArmPlantNode(CountingNode):
             self.get_logger().info('envelope clear: motor torque as commanded again')
         self._publish_diagnostics()
 
+    def _note_dynamics(self) -> None:
+        """Report (and log) a dynamics fault of the back end as it happens: an ERROR."""
+        faults = self.plant.dynamics_faults
+        if faults == self._dynamics_faults:
+            return
+        self._dynamics_faults = faults
+        self.get_logger().error(f'{self.plant.dynamics_fault}; the back end started again '
+                                'from the last good state, motor torque zero for a step')
+        self._publish_diagnostics()
+
     def on_internal_error(self, fault: Fault) -> None:
         # The step whose command failed runs with zero when its command times out (lockstep)
         # or at the next tick (realtime): nothing to undo. Say so.
@@ -781,6 +830,10 @@ class ArmPlantNode(CountingNode):
         if stop.latched:
             values['motor stop after stamp'] = stop.after
             state, level = f'{state}; {MOTOR_STOP}', DiagnosticStatus.ERROR
+        if self.plant.dynamics_faults:  # said only once it happened: a trial's report as was
+            values['dynamics_faults'] = self.plant.dynamics_faults
+            values['dynamics_fault'] = self.plant.dynamics_fault
+            state, level = f'{state}; {self.plant.dynamics_fault}', DiagnosticStatus.ERROR
         if error:
             state, level = f'{state}; {error}', DiagnosticStatus.ERROR
         self._pub_diag.publish(diagnostics(self, state, values, level))

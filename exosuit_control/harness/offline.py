@@ -6,8 +6,9 @@ The whole closed loop in one Python function, no ROS: the reference the node gra
 Each step does exactly what the nodes do in lockstep, with the same pure pieces they run: the
 plant's sample k goes to the controller's supervisor (gates, estimate, request τ_a) and the
 cable's (gates, τ_m = G⁻¹·τ_a, limits), and the plant steps with what the motor guard applies
-of that τ_m (its limits and the elbow's envelope, from the sample's measurement). The graph
-test compares the nodes' trial with this, sample by sample.
+of that τ_m (its limits and the elbow's envelope, from the sample's measurement). The plant's
+side is ``harness.stepper.PlantStepper``, the very object ``arm_plant`` drives, so the graph
+test, which compares the nodes' trial with this sample by sample, tests the transport.
 
 The sensors are the plant's (``exosuit_sim.sensors``): the controller and the cable get the
 measurements of each sample, the motor the command through the same transport delay; the record
@@ -25,7 +26,7 @@ from exosuit_control.control.controllers import (
     delay_steps,
 )
 from exosuit_control.control.drive import CableDrive, DriveLimits
-from exosuit_control.control.envelope import DriverReading, ElbowEnvelope, EnvelopeLimits
+from exosuit_control.control.envelope import ElbowEnvelope, EnvelopeLimits
 from exosuit_control.control.estimators import EstimatorParams, Vector3
 from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.control.supervision import (
@@ -34,11 +35,13 @@ from exosuit_control.control.supervision import (
     LoopTiming,
     WatchdogSettings,
 )
+from exosuit_control.harness.stepper import GroundTruth, PlantStepper
 from exosuit_sim.arm import ArmParams, JointLimit
 from exosuit_sim.cable import CableParams
 from exosuit_sim.faults import SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel, PlantSample
+from exosuit_sim.plant_backend import make_backend, PlantBackend
 from exosuit_sim.reference import Reference
 from exosuit_sim.sensors import Measurement, SENSOR_PRESETS, SensorParams, Sensors
 
@@ -87,6 +90,9 @@ class LoopConfig:
     """The sensor models, as the plant's ``sensors.*`` parameters give them."""
     seed: int = 0
     """The sensor noise's seed (the plant's ``sensors.seed``)."""
+    plant_model: str = 'rigid_1dof'
+    """The dynamics back end (``exosuit_sim.plant_backend.PLANT_MODELS``; the plant's
+    ``plant.model``)."""
 
 
 @dataclass
@@ -106,21 +112,30 @@ class LoopRecord:
     """Whether a motor command came for the sample (else the motor side timed out: zero)."""
     envelope: dict[str, int] = field(default_factory=dict)
     """Steps the motor stage's envelope lowered, by reason, and its trips (``trips``)."""
+    ground_truth: list[GroundTruth] = field(default_factory=list)
+    """The back end's muscle truth of each sample (empty: it has none, as ``rigid_1dof``)."""
+    dynamics_faults: int = 0
+    """Steps whose dynamics failed (``PlantStepper``); ``dynamics_fault`` says the last."""
+    dynamics_fault: str = ''
 
 
 def run_loop(config: LoopConfig,
-             observe: Callable[[int, AssistController], None] | None = None) -> LoopRecord:
+             observe: Callable[[int, AssistController], None] | None = None,
+             backend: PlantBackend | None = None) -> LoopRecord:
     """
     Run the loop, calling ``observe(k, controller)`` (if given) at every sample.
 
     ``observe`` runs after the controller has taken sample k (to read the estimator's inner
-    state: its covariance, its unprojected Θ̂).
+    state: its covariance, its unprojected Θ̂). ``backend``: the plant's dynamics (default:
+    ``config.plant_model``'s for the config's plant), e.g. a faulty one in a test.
     """
     timing = LoopTiming(lockstep=True, rate_hz=config.rate_hz)
     dt_ns, dt = timing.step_ns, timing.dt
     steps = round(config.duration * 1e9 / dt_ns)
-    plant = PlantModel(config.arm, config.cable, config.human, config.reference,
-                       config.payload_step, config.joint_limit)
+    if backend is None:
+        backend = make_backend(config.plant_model, PlantModel(
+            config.arm, config.cable, config.human, config.reference, config.payload_step,
+            config.joint_limit))
     acceleration = acceleration_joined(config.acceleration_input, config.estimator)
     controller = ControllerSupervisor(
         AssistController(config.controller, config.arm, config.estimator,
@@ -132,14 +147,14 @@ def run_loop(config: LoopConfig,
     envelope = ElbowEnvelope(config.envelope, config.cable)
     motor = MotorGuard(config.motor, envelope)
     motor.reset(-dt)
-    sensors = Sensors(config.sensors, config.seed, dt)
+    plant = PlantStepper(backend, Sensors(config.sensors, config.seed, dt), motor, dt,
+                         config.sensor_fault)
     record = LoopRecord()
 
-    fault = config.sensor_fault
-    sample = plant.initial()
     for k in range(steps + 1):
         stamp = k * dt_ns
-        m = sensors.measure(sample)
+        sample, m, faulty = plant.sample, plant.measured, plant.faulty_stream()
+        kind = plant.fault.kind
         joint = JointValues(stamp, m.angle, m.velocity, m.assist_torque, m.motor_angle,
                             m.motor_velocity, m.motor_torque)
         # What the sensors publish, in the plant's order (a faulty stream: NaN, which the
@@ -153,8 +168,8 @@ def run_loop(config: LoopConfig,
                 continue  # not subscribed: whatever the plant publishes there goes unread
             if value is None:
                 continue  # not measured: the plant publishes nothing there
-            if fault.affects(name, k, dt):
-                if fault.kind == 'not_finite':
+            if faulty == name:
+                if kind == 'not_finite':
                     requests.append(controller.malformed(stream, f'{name} is not finite',
                                                          stamp, 0.0))
             else:
@@ -162,8 +177,8 @@ def run_loop(config: LoopConfig,
         # The cable: the joint state, then the controller's answers (the other order gives
         # the same first command: CableSupervisor.on_joint).
         commands = []
-        if fault.affects('joint', k, dt):
-            if fault.kind == 'not_finite':
+        if faulty == 'joint':
+            if kind == 'not_finite':
                 commands.append(cable.malformed('joint', 'elbow position is not finite',
                                                 stamp, 0.0))
         else:
@@ -183,12 +198,13 @@ def run_loop(config: LoopConfig,
         record.assist_requests.append(answered[0].torque if answered else 0.0)
         record.motor_commands.append(tau_m if tau_m is not None else 0.0)
         record.answered.append(tau_m is not None)
+        truth = plant.ground_truth()
+        if truth is not None:
+            record.ground_truth.append(truth)
         if observe is not None:
             observe(k, controller.controller)
         if k < steps:
-            # The driver's own reading of the arm: the sample's measurement, as the plant's.
-            reading = DriverReading(m.angle, m.velocity, m.motor_velocity)
-            applied = motor.apply(sensors.delay_command(tau_m), k * dt, reading)
-            sample = plant.step(sample, applied, dt, time=(k + 1) * dt)
+            plant.advance(tau_m, k * dt)  # the motor guard's time: sim seconds
     record.envelope = {**envelope.counts, 'trips': envelope.trips}
+    record.dynamics_faults, record.dynamics_fault = plant.dynamics_faults, plant.dynamics_fault
     return record
