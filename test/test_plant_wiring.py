@@ -21,7 +21,7 @@ from exosuit_control.ros.nodes import arm_plant
 from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
 from exosuit_control.ros.params import ParameterError
 from exosuit_control.trials.bags import decode, read_bag
-from exosuit_control.trials.config import node_parameters, TrialConfig
+from exosuit_control.trials.config import node_parameters, TrialConfig, TrialError
 from exosuit_control.trials.live import record_trial
 from exosuit_control.trials.metrics import rms
 from exosuit_control.trials.recording import MUSCLE_TRUTH_TOPICS
@@ -130,6 +130,15 @@ def test_the_plant_refuses_opensim_arm26_without_the_model_file(context, monkeyp
     message = str(refused.value)
     assert '\n' not in message
     assert 'has no arm26 model' in message and 'EXOSUIT_ARM26_MODEL' in message
+
+
+def test_a_trial_on_opensim_arm26_without_the_model_fails_with_the_plants_line(monkeypatch):
+    monkeypatch.setenv('EXOSUIT_ARM26_MODEL', '/nonexistent/arm26.osim')
+    with pytest.raises(TrialError) as refused:
+        record_trial(_in_process(plant_model='opensim_arm26'))
+    assert str(refused.value) == (
+        'arm_plant: plant.model opensim_arm26: the opensim_arm26 plant has no arm26 model: '
+        'EXOSUIT_ARM26_MODEL=/nonexistent/arm26.osim is not a file')
 
 
 def test_opensim_arm26_end_to_end_in_process(tmp_path: Path, arm26_model):

@@ -53,8 +53,11 @@ def has_ground_truth(backend: PlantBackend) -> bool:
 
 
 def _finite(s: PlantSample) -> bool:
-    return all(math.isfinite(v) for v in (s.time, s.angle, s.velocity, s.acceleration,
-                                          s.human_torque, s.assist_torque, s.motor_torque))
+    """Whether the sample's state and torques are finite (one sum: it is on every step)."""
+    # A NaN or an infinity makes the sum NaN or infinite; so would values near 1e308, which no
+    # arm has either.
+    return math.isfinite(s.angle + s.velocity + s.acceleration + s.human_torque
+                         + s.assist_torque + s.motor_torque)
 
 
 class PlantStepper:
@@ -96,6 +99,8 @@ class PlantStepper:
 
     def ground_truth(self) -> GroundTruth | None:
         """Return the back end's muscle truth at the current sample, None if it has none."""
+        if not self.ground_truth_available:
+            return None
         truth: Any = getattr(self.backend, 'truth', None)
         if truth is None:
             return None

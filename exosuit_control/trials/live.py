@@ -142,6 +142,7 @@ class LiveTrial:
         from exosuit_control.ros.nodes.observer import TrialObserver
         from exosuit_control.ros.nodes.registry import make_nodes
         from exosuit_control.ros.nodes.runner import make_executor
+        from exosuit_control.ros.params import ParameterError
         from rclpy.task import Future
 
         stack = self._stack
@@ -178,10 +179,13 @@ class LiveTrial:
             stack.callback(self._destroy_nodes)
             for name in (NODES if self.in_process else ()):
                 # The same parameter files a node process would get.
-                self.nodes += make_nodes([name], context=self.context, cli_args=[
-                    '--ros-args', *(['-r', f'__ns:={ns}'] if ns else []),
-                    *parameter_args(name, keyed(name, parameters[name], self.graph.key_file),
-                                    self.graph.workdir)])
+                try:
+                    self.nodes += make_nodes([name], context=self.context, cli_args=[
+                        '--ros-args', *(['-r', f'__ns:={ns}'] if ns else []),
+                        *parameter_args(name, keyed(name, parameters[name],
+                                                    self.graph.key_file), self.graph.workdir)])
+                except ParameterError as refused:  # a node process says it and exits with 2
+                    raise TrialError(str(refused)) from None
             self.observer = TrialObserver(
                 context=self.context, namespace=ns,
                 streams=(*STREAMS, *MUSCLE_TRUTH_STREAMS) if self.config.muscle_truth
