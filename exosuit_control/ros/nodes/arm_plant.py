@@ -47,7 +47,7 @@ from exosuit_sim.arm import ArmParams, ArmState, JointLimit, MAX_PAYLOAD_MASS
 from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel
-from exosuit_sim.plant_backend import make_backend, PLANT_MODELS, PlantBackendUnavailable
+from exosuit_sim.plant_backend import make_backend, PLANT_MODELS, PlantBackendError
 from exosuit_sim.reference import Reference, REFERENCE_KINDS
 from exosuit_sim.sensors import (
     ACCELERATION_MODES,
@@ -370,20 +370,21 @@ class ArmPlantNode(CountingNode):
         self._dt_ns = round(1e9 / p['rate_hz'])
         self._dt = self._dt_ns * 1e-9
         self._steps = round(p['duration'] * 1e9 / self._dt_ns) if p['duration'] > 0 else 0
-        try:
-            backend = make_backend(p['plant.model'], self._make_model())
-        except PlantBackendUnavailable as error:
-            raise ParameterError(f'arm_plant: plant.model {p["plant.model"]}: {error}') from None
         self.motor = MotorGuard(self._motor_limits(),
                                 ElbowEnvelope(self._envelope_limits(), cable_params(p)))
         self.motor.stop.set_latched(p['motor.stop'], 0)  # started stopped: nothing moves the motor
         # The plant's step (back end, sensors, injected fault, motor guard): the offline
-        # loop's very object (harness.stepper).
-        self.plant = PlantStepper(
-            backend, Sensors(sensor_params_of(p.values), p['sensors.seed'], self._dt),
-            self.motor, self._dt, SensorFault(p['fault.stream'], p['fault.kind'],
-                                              p['fault.start'], p['fault.duration']),
-            ArmState(p['initial_angle'], 0.0))
+        # loop's very object (harness.stepper). A back end that cannot be built (or start) is a
+        # refusal at start-up with its one line.
+        try:
+            self.plant = PlantStepper(
+                make_backend(p['plant.model'], self._make_model()),
+                Sensors(sensor_params_of(p.values), p['sensors.seed'], self._dt),
+                self.motor, self._dt, SensorFault(p['fault.stream'], p['fault.kind'],
+                                                  p['fault.start'], p['fault.duration']),
+                ArmState(p['initial_angle'], 0.0))
+        except PlantBackendError as error:
+            raise ParameterError(f'arm_plant: plant.model {p["plant.model"]}: {error}') from None
         self.sensors = self.plant.sensors
 
         self._pub_joint = self.create_publisher(JointState, 'joint_states', qos.STATE)
