@@ -236,5 +236,6 @@ def test_a_failing_trial_records_its_error_and_the_study_goes_on_with_bags(tmp_p
     assert first['status'] == 'ok' and first['error'] == '' and first['bag'] == good.bag
     assert read_bag(Path(good.bag)).complete
     assert second['status'] == 'failed' and second['bag'] == ''
-    assert second['error'] == ('ParameterError: arm_plant: forearm_mass must be within '
+    # Refused as a node process refuses it (it says why and exits with 2): a TrialError.
+    assert second['error'] == ('TrialError: arm_plant: forearm_mass must be within '
                                '[0.1, 10] kg, got 50.0')
