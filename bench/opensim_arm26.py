@@ -7,6 +7,8 @@ The ``opensim_arm26`` plant back end in-process: steps/s at 1 kHz, where the tim
     .venv/bin/python bench/opensim_arm26.py --profile        # + cProfile: time per OpenSim call
     .venv/bin/python bench/opensim_arm26.py --tracking       # RMS angle error, every reference,
                                                              # 0/3/5/10 kg, unassisted and GC
+    .venv/bin/python bench/opensim_arm26.py --trial          # + in-process lockstep AGC trials
+                                                             # on both back ends, alternated
 
 Each step is what a plant step does with this back end: the simulated human's tracking law,
 static optimisation over the six muscles at OpenSim's fibre state, inverse activation dynamics,
@@ -15,6 +17,11 @@ tendon forces, moment arms, the Umberger probe). The motor torque is gravity com
 arm26's true σ (what GC sends with the right parameters), so the cable is loaded as in a trial.
 Prints figures with the load average beside them; asserts nothing (the target, 300 steps/s on
 this two-core machine, is read off the output).
+
+``--trial``: the issue's figure, an AGC trial at the payload through the node graph in-process
+(lockstep, 1 kHz, no bag), ``opensim_arm26`` and ``rigid_1dof`` one after the other ``repeat``
+times: the summary's ``lockstep_steps_per_s`` (steps over the plant's stepping wall time) and
+the trial's whole wall time, start-up and wrap-up included.
 """
 
 from __future__ import annotations
@@ -77,6 +84,25 @@ def speed(seconds: float, payload: float, repeat: int) -> dict[str, Any]:
             'best': max(rates), 'median': statistics.median(rates),
             'steps_per_cpu_s': cpu_rates, 'best_per_cpu_s': max(cpu_rates),
             'load_average': os.getloadavg()}
+
+
+def trials(seconds: float, payload: float, repeat: int) -> dict[str, Any]:
+    from exosuit_control.trials.config import TrialConfig
+    from exosuit_control.trials.live import run_trial
+
+    figures: dict[str, dict[str, list[float]]] = {
+        model: {'steps_per_s': [], 'wall_s': []} for model in ('opensim_arm26', 'rigid_1dof')}
+    for _ in range(repeat):
+        for model, rows in figures.items():
+            start = time.perf_counter()
+            summary = run_trial(TrialConfig(controller='agc', payload_kg=payload,
+                                            duration_s=seconds, deployment='in-process',
+                                            plant_model=model))
+            rows['wall_s'].append(time.perf_counter() - start)
+            rows['steps_per_s'].append(summary.lockstep_steps_per_s)
+    return {'payload_kg': payload, 'seconds': seconds, 'load_average': os.getloadavg(),
+            **{model: {**rows, 'median_steps_per_s': statistics.median(rows['steps_per_s'])}
+               for model, rows in figures.items()}}
 
 
 GROUPS = {
@@ -146,6 +172,7 @@ def main() -> None:
     parser.add_argument('--repeat', type=int, default=3)
     parser.add_argument('--profile', action='store_true')
     parser.add_argument('--tracking', action='store_true')
+    parser.add_argument('--trial', action='store_true')
     parser.add_argument('--json', help='write the figures to this file')
     args = parser.parse_args()
     out: dict[str, Any] = {'speed': speed(args.seconds, args.payload, args.repeat)}
@@ -164,6 +191,15 @@ def main() -> None:
         print('\n| reference | payload kg | assist | RMS error rad | RMS after 0.5 s | max |')
         print('|---|---|---|---|---|---|')
         out['tracking'] = tracking(args.seconds)
+    if args.trial:
+        out['trial'] = trials(args.seconds, args.payload, args.repeat)
+        load = ', '.join(f'{v:.1f}' for v in out['trial']['load_average'])
+        for model in ('opensim_arm26', 'rigid_1dof'):
+            rows = out['trial'][model]
+            print(f'in-process lockstep AGC trial, {model}, {args.payload:g} kg, '
+                  f'{args.seconds:g} s: {rows["median_steps_per_s"]:.0f} steps/s median '
+                  f'(each: {", ".join(f"{v:.0f}" for v in rows["steps_per_s"])}), wall '
+                  f'{", ".join(f"{v:.1f}" for v in rows["wall_s"])} s (load average {load})')
     if args.json:
         with open(args.json, 'w') as file:
             json.dump(out, file, indent=1)
