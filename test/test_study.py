@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 import json
+import math
 import os
 from pathlib import Path
 import signal
@@ -26,6 +27,7 @@ import time
 from exosuit_control.trials.graph import package_prefix
 from exosuit_control.trials.study_engine import NAMES, RUNS, StudyTable, TABLE
 import pytest
+import table2
 
 STUDY = ['--wearers', '2', '--seed', '4', '--payloads', '2', '--controllers', 'none', 'gc', 'agc',
          '--sensors', 'ideal', 'realistic', '--duration', '1', '--rate', '200']
@@ -239,3 +241,28 @@ def test_a_failing_trial_records_its_error_and_the_study_goes_on_with_bags(tmp_p
     # Refused as a node process refuses it (it says why and exits with 2): a TrialError.
     assert second['error'] == ('TrialError: arm_plant: forearm_mass must be within '
                                '[0.1, 10] kg, got 50.0')
+
+
+def test_a_study_on_both_plant_back_ends_says_which_and_what_the_muscles_spent(tmp_path):
+    from exosuit_control.trials.study_engine import Progress, run_serial
+    from exosuit_control.trials.study_spec import StudySpec, trials
+    from exosuit_sim.plant_backend import true_arm
+
+    study = trials(StudySpec(plants=('rigid_1dof', 'opensim_arm26'), payloads=(3.0,),
+                             controllers=('agc',), duration=0.3))
+    table = StudyTable(tmp_path)
+    with table.appending() as add:
+        run_serial(study, add, Progress(total=2, stream=open(os.devnull, 'w')))
+    rigid, arm26 = table.rows()
+    assert (rigid['plant_model'], arm26['plant_model']) == ('rigid_1dof', 'opensim_arm26')
+    assert rigid['status'] == arm26['status'] == 'ok', (rigid['error'], arm26['error'])
+    # Each row's arm is the back end's own: arm26's forearm is not Table 2's (its inertia about
+    # the elbow axis ≈ 0.0705 kg·m², 3.5 × I_e: the parallel-axis term).
+    assert rigid['inertia'] == table2.INERTIA_KG_M2
+    assert rigid['sigma_true'] == pytest.approx(table2.sigma(3.0), rel=1e-12)
+    forearm = true_arm('opensim_arm26', study[1].config.arm(0.0))
+    assert arm26['inertia'] == forearm.inertia == pytest.approx(0.0705, abs=0.001)
+    assert arm26['sigma_true'] == true_arm('opensim_arm26', study[1].config.arm()).sigma
+    # The muscles' own energy: OpenSim's probe on arm26, none on the rigid arm.
+    assert math.isnan(rigid['probe_metabolic_energy_j'])
+    assert arm26['probe_metabolic_energy_j'] > 0.0

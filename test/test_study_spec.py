@@ -48,6 +48,9 @@ def _study(*args: str) -> subprocess.CompletedProcess[str]:
     ({'duration': 0}, 'duration: must be in (0, 600] s'),
     ({'seeds': [1.5]}, 'seeds: expected a whole number'),
     ({'rate': 'fast'}, 'rate: expected a number'),
+    ({'plants': ['mujoco']}, "plants: 'mujoco' is not one of rigid_1dof, opensim_arm26"),
+    ({'wearers': 2, 'plants': ['rigid_1dof', 'opensim_arm26']},
+     "plants: opensim_arm26 has one arm of its own (arm26's mass properties), not a wearer's"),
 ])
 def test_a_bad_spec_is_refused_naming_the_field(doc, message):
     with pytest.raises(SpecError) as caught:
@@ -122,6 +125,20 @@ def test_the_plant_gets_the_wearers_arm_gc_the_average_and_agc_nothing():
             assert t.config.controller_params == {} and t.config.gc_error == 0.0
         assert t.sigma_distance == pytest.approx((arm.sigma - average.sigma) / average.sigma)
     assert [t.key for t in trials(spec)] == [t.key for t in study]  # stable
+
+
+def test_each_plant_back_end_runs_the_grid_and_a_rigid_trial_keeps_its_key():
+    spec = StudySpec(plants=('rigid_1dof', 'opensim_arm26'), payloads=(0.0, 3.0),
+                     controllers=('none', 'agc'))
+    study = trials(spec)
+    assert [(t.config.plant_model, t.config.payload_kg, t.config.controller) for t in study] == [
+        (model, payload, law) for model in ('rigid_1dof', 'opensim_arm26')
+        for payload in (0.0, 3.0) for law in ('none', 'agc')]
+    assert len({t.key for t in study}) == len(study)
+    # A rigid trial's configuration is what it was before the field (its bag's metadata too):
+    # the same trial on the default back end has the same key with the field or without it.
+    rigid = trials(StudySpec(payloads=(0.0, 3.0), controllers=('none', 'agc')))
+    assert [t.key for t in study[:4]] == [t.key for t in rigid]
 
 
 def test_a_sample_keeps_that_many_of_the_grid_in_its_order():

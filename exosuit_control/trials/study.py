@@ -38,10 +38,12 @@ from exosuit_control.trials.study_spec import (
 from exosuit_control.trials.study_spec import (
     trials as expand,
 )
+from exosuit_sim.plant_backend import PLANT_MODELS
 from exosuit_sim.reference import REFERENCE_KINDS
 from exosuit_sim.sensors import SENSOR_PRESETS
 
-OPTIONS = {'wearers': '--wearers', 'seed': '--seed', 'payloads': '--payloads',
+OPTIONS = {'wearers': '--wearers', 'seed': '--seed', 'plants': '--plants',
+           'payloads': '--payloads',
            'controllers': '--controllers', 'estimators': '--estimators',
            'sensors': '--sensors', 'seeds': '--seeds', 'gc_errors': '--gc-error',
            'references': '--reference', 'duration': '--duration', 'rate': '--rate',
@@ -59,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
     add('--wearers', type=int, metavar='N', help='simulated wearers drawn from the adult '
         "population (0: the paper's arm alone; default: 0)")
     add('--seed', type=int, metavar='S', help="the population's seed (default: 0)")
+    add('--plants', nargs='+', metavar='MODEL', help=f'plant back ends, of '
+        f'{", ".join(PLANT_MODELS)}; {PLANT_MODELS[1]} with --wearers 0 only (arm26 is one '
+        f'arm) (default: {PLANT_MODELS[0]})')
     add('--payloads', type=float, nargs='+', metavar='KG', help='payloads, kg (default: 0)')
     add('--controllers', nargs='+', metavar='LAW', help=f'of {", ".join(MODES)} '
         '(default: gc agc)')

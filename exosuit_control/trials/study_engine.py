@@ -31,6 +31,7 @@ import time
 from typing import Any
 
 from exosuit_control.trials.study_spec import ARM_FIELDS, StudyTrial
+from exosuit_sim.plant_backend import PlantBackendError, true_arm
 
 COLUMNS: tuple[tuple[str, type], ...] = (
     ('key', str), ('index', int), ('wearer', int), ('sex', str), ('stature_m', float),
@@ -38,13 +39,14 @@ COLUMNS: tuple[tuple[str, type], ...] = (
     ('sigma_distance', float),
     ('controller', str), ('estimator', str), ('payload_kg', float), ('sensors', str),
     ('seed', int), ('gc_error', float), ('reference', str), ('duration_s', float),
-    ('rate_hz', float),
+    ('rate_hz', float), ('plant_model', str),
     ('status', str), ('error', str),
     ('rms_human_torque_nm', float), ('peak_human_torque_nm', float),
     ('rms_tracking_error_rad', float), ('max_tracking_error_rad', float),
     ('sigma_true', float), ('sigma_hat_final', float), ('sigma_error_final', float),
     ('sigma_error_at_1s', float), ('sigma_convergence_time_s', float),
-    ('metabolic_energy_j', float), ('missed_commands', int), ('refused_samples', int),
+    ('metabolic_energy_j', float), ('probe_metabolic_energy_j', float),
+    ('missed_commands', int), ('refused_samples', int),
     ('unestimated_samples', int), ('peak_velocity_rad_s', float),
     ('bag', str),
 )
@@ -59,7 +61,7 @@ TYPES = dict(COLUMNS)
 FIGURES = ('rms_human_torque_nm', 'peak_human_torque_nm', 'rms_tracking_error_rad',
            'max_tracking_error_rad', 'sigma_true', 'sigma_hat_final', 'sigma_error_final',
            'sigma_error_at_1s', 'sigma_convergence_time_s', 'metabolic_energy_j',
-           'missed_commands', 'refused_samples', 'unestimated_samples',
+           'probe_metabolic_energy_j', 'missed_commands', 'refused_samples', 'unestimated_samples',
            'peak_velocity_rad_s')
 """The columns a trial measures (NaN or -1 in a failed trial's row)."""
 TABLE = 'table.csv'
@@ -78,14 +80,18 @@ def _blank(name: str) -> Any:
 def trial_columns(trial: StudyTrial) -> dict[str, Any]:
     """Return the columns that say what a trial is (known before it runs)."""
     c = trial.config
-    arm = c.arm()
+    try:  # the forearm alone (no payload), arm26's own on opensim_arm26
+        arm = true_arm(c.plant_model, c.arm(0.0))
+    except (PlantBackendError, LookupError):  # not here: the trial fails and its row says why
+        arm = c.arm(0.0)
     return {'key': trial.key, 'index': trial.index, 'wearer': trial.wearer, 'sex': trial.sex,
             'stature_m': trial.stature_m, 'body_mass_kg': trial.body_mass_kg,
             **{name: float(getattr(arm, name)) for name in ARM_FIELDS},
             'sigma_distance': trial.sigma_distance,
             'controller': c.controller, 'estimator': c.estimator, 'payload_kg': c.payload_kg,
             'sensors': c.sensors, 'seed': c.seed, 'gc_error': c.gc_error,
-            'reference': c.reference, 'duration_s': c.duration_s, 'rate_hz': c.rate_hz}
+            'reference': c.reference, 'duration_s': c.duration_s, 'rate_hz': c.rate_hz,
+            'plant_model': c.plant_model}
 
 
 def failed_row(trial: StudyTrial, error: str) -> dict[str, Any]:

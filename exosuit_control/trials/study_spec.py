@@ -3,10 +3,11 @@
 """
 What a study is: its spec (YAML or the command line), checked, and the trials it expands to.
 
-A ``StudySpec`` is a grid over wearers × payloads × controllers (× estimators for AGC, × GC's
-errors for GC) × sensor presets × sensor seeds × references, optionally a random ``sample`` of
-it. ``trials`` expands it, in a fixed order, into ``StudyTrial``s: one ``TrialConfig`` each
-(in-process, lockstep), its wearer, and ``key``, the hash of all of it, which names its row.
+A ``StudySpec`` is a grid over wearers × plant back ends × payloads × controllers (× estimators
+for AGC, × GC's errors for GC) × sensor presets × sensor seeds × references, optionally a random
+``sample`` of it. ``trials`` expands it, in a fixed order, into ``StudyTrial``s: one
+``TrialConfig`` each (in-process, lockstep), its wearer, and ``key``, the hash of all of it,
+which names its row.
 
 ``check`` refuses a spec before anything runs, with the field in the message
 (``SpecError('payloads: 30 kg is outside [0, 25] kg')``). Nothing here imports rclpy.
@@ -17,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields, replace
 import hashlib
+import itertools
 import json
 import math
 from pathlib import Path
@@ -26,12 +28,13 @@ from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
 from exosuit_control.trials.config import TrialConfig
 from exosuit_sim.arm import ArmParams
+from exosuit_sim.plant_backend import PLANT_MODELS
 from exosuit_sim.population import average_arm, sample_wearers, Wearer
 from exosuit_sim.reference import REFERENCE_KINDS
 from exosuit_sim.sensors import SENSOR_PRESETS
 import numpy as np
 
-KEY_VERSION = 1
+KEY_VERSION = 2
 """Part of every trial's key: raised when what a row holds changes, so old rows don't match."""
 ARM_FIELDS = ('forearm_mass', 'forearm_length', 'com_distance', 'wrist_distance', 'inertia')
 """The ``ArmParams`` fields a wearer sets on the plant (and GC is told the average of)."""
@@ -52,6 +55,9 @@ class StudySpec:
     """Simulated wearers drawn from the population (0: the paper's arm, Table 2, alone)."""
     seed: int = 0
     """The population's seed (and the ``sample``'s)."""
+    plants: tuple[str, ...] = (PLANT_MODELS[0],)
+    """The plant's back ends (``exosuit_sim.plant_backend.PLANT_MODELS``), one trial each.
+    ``opensim_arm26`` is arm26's one arm: a population of wearers runs on ``rigid_1dof``."""
     payloads: tuple[float, ...] = (0.0,)
     controllers: tuple[str, ...] = ('gc', 'agc')
     estimators: tuple[str, ...] = ('least_squares',)
@@ -75,7 +81,7 @@ class StudySpec:
 
 
 SPEC_FIELDS = {f.name: f for f in fields(StudySpec)}
-_LISTS = {'payloads': float, 'controllers': str, 'estimators': str, 'sensors': str,
+_LISTS = {'plants': str, 'payloads': float, 'controllers': str, 'estimators': str, 'sensors': str,
           'seeds': int, 'gc_errors': float, 'references': str}
 _SCALARS = {'wearers': int, 'seed': int, 'duration': float, 'rate': float, 'sample': int}
 
@@ -141,6 +147,11 @@ def check(spec: StudySpec) -> StudySpec:
         raise SpecError(f'wearers: must be >= 0, got {spec.wearers}')
     if spec.seed < 0:
         raise SpecError(f'seed: must be >= 0, got {spec.seed}')
+    _choices('plants', spec.plants, PLANT_MODELS)
+    if spec.wearers and any(plant != PLANT_MODELS[0] for plant in spec.plants):
+        raise SpecError(f'plants: {", ".join(p for p in spec.plants if p != PLANT_MODELS[0])} '
+                        "has one arm of its own (arm26's mass properties), not a wearer's: "
+                        f'wearers run on {PLANT_MODELS[0]} only (wearers: 0 for the others)')
     if not spec.payloads:
         raise SpecError('payloads: needs at least one value')
     for payload in spec.payloads:
@@ -220,13 +231,27 @@ def wearers_of(spec: StudySpec) -> list[Wearer | None]:
     return list(sample_wearers(spec.wearers, spec.seed)) if spec.wearers else [None]
 
 
+def _laws(spec: StudySpec) -> list[tuple[str, str, float]]:
+    """
+    Return the laws as (controller, estimator, GC's error), in the sweep's order.
+
+    AGC once per estimator, GC once per error, unassisted once.
+    """
+    laws = []
+    for controller in (c for c in MODES if c in spec.controllers):
+        estimators = spec.estimators if controller == 'agc' else spec.estimators[:1]
+        errors = spec.gc_errors if controller == 'gc' else spec.gc_errors[:1]
+        laws += [(controller, e, g) for e in estimators for g in errors]
+    return laws
+
+
 def trials(spec: StudySpec) -> list[StudyTrial]:
     """
     Return every trial of the study, in the table's order.
 
-    Order: wearer, sensor preset, seed, reference, payload, controller (the sweep's order),
-    estimator or GC's error. A ``sample`` keeps that many of them, drawn with the spec's seed,
-    in that order.
+    Order: wearer, plant back end, sensor preset, seed, reference, payload, controller (the
+    sweep's order), estimator or GC's error. A ``sample`` keeps that many of them, drawn with
+    the spec's seed, in that order.
     """
     average = average_arm()
     base = TrialConfig(duration_s=spec.duration, rate_hz=spec.rate, deployment='in-process')
@@ -234,37 +259,21 @@ def trials(spec: StudySpec) -> list[StudyTrial]:
     for wearer in wearers_of(spec):
         plant: dict[str, float] = {} if wearer is None else arm_overrides(wearer.arm)
         told_arm = ArmParams() if wearer is None else average
-        for preset in spec.sensors:
-            for seed in spec.seeds:
-                for reference in spec.references:
-                    for payload in spec.payloads:
-                        for controller in MODES:
-                            if controller not in spec.controllers:
-                                continue
-                            estimators = (spec.estimators if controller == 'agc'
-                                          else spec.estimators[:1])
-                            errors = spec.gc_errors if controller == 'gc' else spec.gc_errors[:1]
-                            for estimator in estimators:
-                                for error in errors:
-                                    told = ({} if wearer is None or controller != 'gc'
-                                            else gc_told(told_arm, error))
-                                    config = replace(
-                                        base, controller=controller, payload_kg=float(payload),
-                                        estimator=estimator, sensors=preset, seed=seed,
-                                        reference=reference,
-                                        gc_error=float(error) if controller == 'gc' else 0.0,
-                                        plant=dict(plant), controller_params=dict(told))
-                                    out.append(StudyTrial(
-                                        index=len(out),
-                                        wearer=-1 if wearer is None else wearer.index,
-                                        config=config,
-                                        sex='' if wearer is None else wearer.sex,
-                                        stature_m=math.nan if wearer is None
-                                        else wearer.stature_m,
-                                        body_mass_kg=math.nan if wearer is None
-                                        else wearer.body_mass_kg,
-                                        sigma_distance=0.0 if wearer is None else
-                                        (wearer.arm.sigma - average.sigma) / average.sigma))
+        who: dict[str, Any] = {} if wearer is None else {
+            'sex': wearer.sex, 'stature_m': wearer.stature_m,
+            'body_mass_kg': wearer.body_mass_kg,
+            'sigma_distance': (wearer.arm.sigma - average.sigma) / average.sigma}
+        for model, preset, seed, reference, payload, (controller, estimator, error) in (
+                itertools.product(spec.plants, spec.sensors, spec.seeds, spec.references,
+                                  spec.payloads, _laws(spec))):
+            told = {} if wearer is None or controller != 'gc' else gc_told(told_arm, error)
+            config = replace(
+                base, controller=controller, payload_kg=float(payload), estimator=estimator,
+                sensors=preset, seed=seed, reference=reference,
+                gc_error=float(error) if controller == 'gc' else 0.0, plant=dict(plant),
+                controller_params=dict(told), plant_model=model)
+            out.append(StudyTrial(index=len(out), wearer=-1 if wearer is None else wearer.index,
+                                  config=config, **who))
     if spec.sample and spec.sample < len(out):
         rng = np.random.Generator(np.random.PCG64(spec.seed))
         chosen = sorted(int(k) for k in rng.choice(len(out), size=spec.sample, replace=False))
