@@ -77,12 +77,23 @@ INSTALL_OPENSIM = ('the opensim_arm26 plant needs OpenSim 4.6: `pip install open
                    '(requirements-test.txt installs it; scripts/bootstrap does)')
 
 
+NO_PASSIVE_STRAIN = 1e6
+"""``FmaxMuscleStrain`` for ``Arm26Options(passive_fibre_force=False)``: the passive curve
+(exp(k·(l̃−1)/strain) − 1)/(exp(k) − 1) is then ≈ k·(l̃−1)/(strain·(e^k − 1)), < 1e-7 for
+l̃ < 2 (k = 4)."""
+
+
 @dataclass(frozen=True)
 class Arm26Options:
     """How the arm26 co-simulation is built (not plant parameters: fixed per back end)."""
 
     muscles: bool = True
     """False: the six muscles removed, the human's torque applied by a coordinate actuator."""
+    passive_fibre_force: bool = True
+    """False: the Thelen 2003 muscles' passive fibre force switched off (an ablation): their
+    ``FmaxMuscleStrain`` (the fibre strain at which the passive force reaches Fmax, 0.6 in
+    arm26) set to ``NO_PASSIVE_STRAIN``, which leaves under 1e-6 of Fmax over the elbow's range.
+    The tendons stay elastic, the active force-length and force-velocity curves unchanged."""
     elbow_range: tuple[float, float] | None = None
     """(min, max) elbow angle (rad) beyond which the joint limit acts; None: arm26's range."""
     limit_stiffness: float = 10.0
@@ -226,6 +237,9 @@ class OpenSimArm26:
             raise PlantBackendUnavailable(
                 f'{self._path}: muscles {names}, expected arm26 {MUSCLE_NAMES}')
         thelen = [osim.Thelen2003Muscle.safeDownCast(m.getMuscles().get(n)) for n in names]
+        if not self.options.passive_fibre_force:
+            for t in thelen:
+                t.set_FmaxMuscleStrain(NO_PASSIVE_STRAIN)
         self._min_activation = min(t.getMinimumActivation() for t in thelen)
         self._activation_tc = tuple(t.get_activation_time_constant() for t in thelen)
         self._deactivation_tc = tuple(t.get_deactivation_time_constant() for t in thelen)
@@ -465,13 +479,12 @@ class OpenSimArm26:
         """Share ``demand`` at the state (static optimisation), invert activation dynamics."""
         s = self._state
         gains = []
-        passive = 0.0
         for muscle, arm, fmax in zip(self._muscles, self._arms, self._max_force):
             along = fmax * muscle.getCosPennationAngle(s) * arm
             gains.append(along * muscle.getActiveForceLengthMultiplier(s)
                          * muscle.getForceVelocityMultiplier(s))
-            passive += along * muscle.getPassiveForceMultiplier(s)
         count = len(gains)
+        passive = self.passive_moment()
         share = share_torque(gains, demand - passive, [self._min_activation] * count,
                              [1.0] * count)
         self._reserve = share.reserve_torque
@@ -483,6 +496,20 @@ class OpenSimArm26:
             excitation = now + tau * (target - now) / dt
             out.append(min(1.0, max(0.0, excitation)))
         return tuple(out)
+
+    def passive_moment(self) -> float:
+        """
+        Return the muscles' passive fibre forces' moment about the elbow at the last sample (N·m).
+
+        Σ Fmax·cos α·f_PE(l̃)·r over the six muscles (flexion positive): the part of τ_h that
+        needs no activation; 0 without muscles or with ``passive_fibre_force`` off.
+        """
+        s = self._state
+        passive = 0.0
+        for muscle, arm, fmax in zip(self._muscles, self._arms, self._max_force):
+            along = fmax * muscle.getCosPennationAngle(s) * arm
+            passive += along * muscle.getPassiveForceMultiplier(s)
+        return passive
 
     def _sample(self, time: float, demand: float, tau_m: float,
                 tension: float | None) -> PlantSample:

@@ -11,7 +11,9 @@ Regenerate config/<node>.yaml and every generated table in docs/, from committed
   takes them over);
 * docs/results.md: the results, payload-step, sensor, GC-mismatch and 60 s lift tables, from
   ``docs/results/sweep.csv``, ``payload_step.json``, ``sensors.json``, ``mismatch.json`` and
-  ``lifts.json`` (``tools/run_results.py`` writes them);
+  ``lifts.json``; the OpenSim arm26 tables from ``sweep_opensim.csv``,
+  ``sweep_opensim_trials.json`` and ``passive_ablation.json`` (``tools/run_results.py``
+  writes them all);
 * docs/performance.md: the bench tables, rendered by ``bench/perf.py`` from the raw results its
   section names (``bench/perf.py --write-docs`` writes the section and names them).
 
@@ -48,6 +50,7 @@ from exosuit_control.trials.cli import format_progress, format_swept, format_tri
 from exosuit_control.trials.config import TrialConfig  # noqa: E402
 from exosuit_control.trials.graph import parameter_yaml  # noqa: E402
 from exosuit_control.trials.summary import BagInfo, TrialSummary  # noqa: E402
+from exosuit_sim.arm import ArmParams, GRAVITY  # noqa: E402
 
 TABLES = {
     'arm_plant': arm_plant.PARAMETERS,
@@ -109,6 +112,170 @@ def results_table(csv_text: str) -> str:
               "paper's Fig. 8 levels off at 67 % (GC) and 63 % (AGC) metabolic reduction at "
               'high payloads.']
     return '\n'.join(lines)
+
+
+def _trial_key(s: dict[str, Any]) -> tuple[str, str, float]:
+    return (s['controller'], s['estimator'] if s['controller'] == 'agc' else '', s['payload_kg'])
+
+
+def _cut(value: float, base: float) -> float:
+    return 100.0 * (1.0 - value / base)
+
+
+def _pair(gc: float, agc: float) -> str:
+    return f'{gc:.1f} / {agc:.1f} %'
+
+
+def backends_table(rigid_csv: str, opensim_csv: str, trials: list[dict[str, Any]]) -> str:
+    """
+    Return Table 5 / Fig. 8 for both plant back ends beside the paper (docs/results.md).
+
+    From the two sweeps' summary.csv (docs/results/sweep.csv, sweep_opensim.csv) and the
+    OpenSim sweep's trial summaries (the probe's energy, which the table of a sweep omits).
+    """
+    rigid = {(r['estimator'], float(r['payload_kg'])): r
+             for r in csv.DictReader(io.StringIO(rigid_csv))}
+    arm26 = {(r['estimator'], float(r['payload_kg'])): r
+             for r in csv.DictReader(io.StringIO(opensim_csv))}
+    by = {_trial_key(s): s for s in trials}
+    lines = ['| payload | estimator | RMS τ_h reduction GC / AGC: rigid_1dof | opensim_arm26 | '
+             'paper (Table 5) | metabolic reduction GC / AGC: rigid_1dof | opensim_arm26, '
+             "the monitor's estimate | opensim_arm26, OpenSim's Umberger probe |",
+             '|---|---|---|---|---|---|---|---|']
+    for key in sorted(arm26, key=lambda k: ({'least_squares': 0, 'gradient': 1}.get(k[0], 2),
+                                            k[1])):
+        estimator, payload = key
+        r, o = rigid.get(key), arm26[key]
+        base = by[('none', '', payload)]['probe_metabolic_energy_j']
+        probe = [_cut(by[k]['probe_metabolic_energy_j'], base)
+                 for k in (('gc', '', payload), ('agc', estimator, payload))]
+
+        def reductions(row: dict[str, str] | None, what: str) -> str:
+            return ('–' if row is None else
+                    _pair(float(row[f'{what}_gc_pct']), float(row[f'{what}_agc_pct'])))
+        lines.append(
+            f'| {payload:g} kg | {estimator} | {reductions(r, "human_torque_reduction")} | '
+            f'{reductions(o, "human_torque_reduction")} | '
+            f'{float(o["paper_table5_gc_pct"]):g} / {float(o["paper_table5_agc_pct"]):g} % | '
+            f'{reductions(r, "metabolic_reduction")} | {reductions(o, "metabolic_reduction")} | '
+            f'{_pair(*probe)} |')
+    lines += ['', "The paper's Fig. 8 levels off at 67 % (GC) and 63 % (AGC) metabolic reduction "
+              'at high payloads.']
+    return '\n'.join(lines)
+
+
+def arm26_table(trials: list[dict[str, Any]]) -> str:
+    """
+    Return the OpenSim sweep's trials (docs/results.md): σ̂ against arm26's σ, energy by both.
+
+    σ is arm26's own m_e·l_c + M·(l_e + l_w) about its elbow axis (``true_arm``); the energy
+    the metabolic monitor estimates (it sees θ, θ̇ and τ_h) against the energy OpenSim's
+    Umberger 2010 probe says the simulated muscles spent.
+    """
+    lines = ['| payload | controller | RMS τ_h (N·m) | RMS angle error (rad) | σ of arm26 '
+             '(kg·m) | σ̂ at 4 s (error) | energy: monitor / OpenSim probe (J) | monitor − '
+             'probe | dynamics faults |', '|---|---|---|---|---|---|---|---|---|']
+    for s in trials:
+        name = {'none': 'unassisted', 'gc': 'GC'}.get(s['controller'], f'AGC {s["estimator"]}')
+        sigma = (f'{s["sigma_hat_final"]:.4f} ({100.0 * s["sigma_error_final"]:.2g} %)'
+                 if s['controller'] == 'agc' else '')
+        monitor, probe = s['metabolic_energy_j'], s['probe_metabolic_energy_j']
+        lines.append(
+            f'| {s["payload_kg"]:g} kg | {name} | {s["rms_human_torque_nm"]:.3f} | '
+            f'{s["rms_tracking_error_rad"]:.2g} | {s["sigma_true"]:.4f} | {sigma} | '
+            f'{monitor:.1f} / {probe:.1f} | {100.0 * (monitor / probe - 1.0):+.1f} % | '
+            f'{s["dynamics_faults"]} |')
+    return '\n'.join(lines)
+
+
+def passive_table(runs: list[dict[str, Any]], rigid_csv: str,
+                  trials: list[dict[str, Any]]) -> str:
+    """
+    Return the passive-fibre-force ablation (docs/results.md), from passive_ablation.json.
+
+    A row per condition, with and without the passive force side by side; then what the
+    numbers say about σ̂, τ_h and the energy, as sentences from the same numbers.
+    """
+    on = {(r['label'], r['payload_kg']): r for r in runs if r['passive_fibre_force']}
+    off = {(r['label'], r['payload_kg']): r for r in runs if not r['passive_fibre_force']}
+    lines = ['| payload | controller | RMS τ_h (N·m): with / without passive force | monitor '
+             'energy (J) | OpenSim probe energy (J) | σ̂ error at 4 s | passive moment mean / '
+             'RMS (N·m) | its fit a + c·sin θ (N·m) |', '|---|---|---|---|---|---|---|---|']
+    for key in on:
+        a, b = on[key], off[key]
+        agc = a['controller'] == 'agc'
+        fit = a['passive_moment_fit_nm']
+        lines.append(
+            f'| {key[1]:g} kg | {key[0]} | {a["rms_human_torque_nm"]:.3f} / '
+            f'{b["rms_human_torque_nm"]:.3f} | {a["metabolic_energy_j"]:.1f} / '
+            f'{b["metabolic_energy_j"]:.1f} | {a["probe_metabolic_energy_j"]:.1f} / '
+            f'{b["probe_metabolic_energy_j"]:.1f} | '
+            + (f'{_pct(a["sigma_error_final"])} / {_pct(b["sigma_error_final"])} | ' if agc
+               else '| ')
+            + f'{a["passive_moment_mean_nm"]:+.2f} / {a["passive_moment_rms_nm"]:.2f} | '
+            f'{fit["constant"]:+.2f} {fit["sin_theta"]:+.2f}·sin θ |')
+    lines += ['', _passive_text(on, off, rigid_csv, trials)]
+    return '\n'.join(lines)
+
+
+def _passive_text(on: dict[tuple[str, float], dict[str, Any]],
+                  off: dict[tuple[str, float], dict[str, Any]], rigid_csv: str,
+                  trials: list[dict[str, Any]]) -> str:
+    """Return what the ablation and the two sweeps show, as sentences from their numbers."""
+    payloads = sorted({k[1] for k in on})
+    rigid = {float(r['payload_kg']): float(r['rms_human_torque_gc_nm'])
+             for r in csv.DictReader(io.StringIO(rigid_csv))}
+    # arm26's inertia about the elbow with each payload (the sweep's trial summaries), the
+    # paper's arm's (the rigid plant's, Table 2: no payload inertia).
+    arm26 = {s['payload_kg']: s['theta_true'][0] for s in trials if s['controller'] == 'gc'}
+    paper = {p: ArmParams(payload_mass=p).theta[0] for p in payloads}
+    out = []
+    residual = '; '.join(
+        f'{p:g} kg: I = {arm26[p]:.4f} against {paper[p]:.4f} kg·m², so '
+        f'{arm26[p] / paper[p]:.3g} × the {rigid[p]:.3f} N·m on the rigid plant = '
+        f'{arm26[p] / paper[p] * rigid[p]:.3f} N·m expected; '
+        f'{off[("GC", p)]["rms_human_torque_nm"]:.3f} N·m measured without passive force, '
+        f'{on[("GC", p)]["rms_human_torque_nm"]:.3f} N·m with it' for p in payloads)
+    out.append(
+        '**What GC leaves on arm26.** GC cancels σ·g·sin θ, so the human is left with the '
+        "arm's inertia I·θ̈ on the same lift; arm26's forearm and the payload in its hand have "
+        "far more inertia about the elbow than the paper's I_e (Table 2, no payload inertia), "
+        f'and the RMS τ_h that GC leaves scales with it — {residual}.')
+    agc = [k for k in on if on[k]['controller'] == 'agc']
+
+    def shift(k: tuple[str, float]) -> float:
+        return abs(on[k]['sigma_hat_final'] - off[k]['sigma_hat_final']) / on[k]['sigma_true']
+    rls = [k for k in agc if on[k]['estimator'] == 'least_squares']
+    slow = [k for k in agc if on[k]['estimator'] == 'gradient']
+    fits = [on[k]['passive_moment_fit_nm']['sin_theta'] / (on[k]['sigma_true'] * GRAVITY)
+            for k in agc]
+    errors = ', '.join(f'{k[0]} at {k[1]:g} kg {_pct(on[k]["sigma_error_final"])} with, '
+                       f'{_pct(off[k]["sigma_error_final"])} without' for k in agc)
+    out.append(
+        f'**σ̂ and the passive moment.** The passive moment is not small — its sin θ part is '
+        f'{100.0 * min(fits):+.0f} … {100.0 * max(fits):+.0f} % of σ·g·sin θ in the AGC runs '
+        f"— yet switching it off moves the RLS estimate's final σ̂ by at most "
+        f"{100.0 * max(map(shift, rls)):.2g} % of arm26's σ = m_e·l_c + M·(l_e + l_w); the "
+        f"gradient law's, which has not converged in 4 s, by up to "
+        f'{100.0 * max(map(shift, slow)):.2g} % (σ̂ error: {errors}). The published τ_h is '
+        "the muscles' net moment, passive force included, so the passive moment is not a term "
+        'the 1-DOF regression τ_h + τ_a = I·θ̈ + b·θ̇ + σ·g·sin θ misses: it is part of the '
+        'measured human torque, and changes what the muscles do rather than what a converged '
+        'σ̂ is.')
+
+    def saving(runs: dict[tuple[str, float], dict[str, Any]], p: float, key: str) -> float:
+        return _cut(runs[('GC', p)][key], runs[('unassisted', p)][key])
+    probe = '; '.join(f'{p:g} kg: {saving(on, p, "probe_metabolic_energy_j"):.1f} % with, '
+                      f'{saving(off, p, "probe_metabolic_energy_j"):.1f} % without'
+                      for p in payloads)
+    monitor = '; '.join(f'{p:g} kg: {saving(on, p, "metabolic_energy_j"):.1f} % with, '
+                        f'{saving(off, p, "metabolic_energy_j"):.1f} % without'
+                        for p in payloads)
+    out.append(
+        "**Metabolic cost.** GC's saving by OpenSim's Umberger probe (the energy arm26's "
+        f'muscles spent): {probe}. By the metabolic monitor (its own muscle model with rigid '
+        f'tendons and its own load sharing, fed θ, θ̇ and τ_h): {monitor}.')
+    return '\n\n'.join(out)
 
 
 def payload_step_table(summaries: list[dict[str, Any]]) -> str:
@@ -264,8 +431,17 @@ def expected() -> dict[Path, str]:
         json.loads((RESULTS / 'sensors.json').read_text())))
     text = replace_between(text, 'mismatch', mismatch_table(
         json.loads((RESULTS / 'mismatch.json').read_text())))
-    files[results] = replace_between(text, 'lifts', lifts_table(
+    text = replace_between(text, 'lifts', lifts_table(
         json.loads((RESULTS / 'lifts.json').read_text())))
+    trials = json.loads((RESULTS / 'sweep_opensim_trials.json').read_text())
+    opensim_csv = (RESULTS / 'sweep_opensim.csv').read_text()
+    text = replace_between(text, 'backends', backends_table(
+        (RESULTS / 'sweep.csv').read_text(), opensim_csv, trials))
+    text = replace_between(text, 'results-opensim', results_table(opensim_csv))
+    text = replace_between(text, 'arm26-trials', arm26_table(trials))
+    files[results] = replace_between(text, 'passive', passive_table(
+        json.loads((RESULTS / 'passive_ablation.json').read_text()),
+        (RESULTS / 'sweep.csv').read_text(), trials))
     performance = docs / 'performance.md'
     files[performance] = performance_section(performance.read_text())
     readme = ROOT / 'README.md'

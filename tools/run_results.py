@@ -11,6 +11,12 @@ Run the trials behind the documented results and keep what they measured in docs
 * ``docs/results/sweep.csv``: the paper's sweep (unassisted, GC and AGC with both estimators at
   0, 3, 5 and 10 kg; 4 s, 1 kHz, lockstep), ``exosuit-sweep``'s own summary table;
 * ``docs/figures/``: the sweep's Fig. 7 and Fig. 8;
+* ``docs/results/sweep_opensim.csv``: the same sweep on the OpenSim arm26 plant
+  (``plant_model='opensim_arm26'``), with ``sweep_opensim_trials.json`` (each trial's summary:
+  σ̂ against arm26's σ, the monitor's and OpenSim's probe energy) and
+  ``docs/figures/opensim_fig7_*.png``, ``opensim_fig8_*.png`` (~6 min);
+* ``docs/results/passive_ablation.json``: arm26 with and without its muscles' passive fibre
+  force, unassisted, GC and AGC at 0 and 10 kg (the offline loop; needs sweep_opensim first);
 * ``docs/results/payload_step.json``: GC and AGC trials that pick up 7 kg and put 10 kg down
   mid-trial (``exosuit-trial --payload-step``), their summaries;
 * ``docs/results/sensors.json``: the suit's measured signals (``--sensors``) and a GC told the
@@ -41,6 +47,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import asdict
 import json
+import math
 from pathlib import Path
 import shutil
 import sys
@@ -52,17 +59,26 @@ sys.path.insert(0, str(ROOT))
 
 from exosuit_control.control.controllers import MODES  # noqa: E402
 from exosuit_control.control.estimators import EstimatorParams  # noqa: E402
+from exosuit_control.harness.offline import LoopConfig, run_loop  # noqa: E402
 from exosuit_control.trials.config import TrialConfig, TrialError  # noqa: E402
 from exosuit_control.trials.estimation import EstimationRun, run_estimation  # noqa: E402
 from exosuit_control.trials.live import record_trial, run_trial  # noqa: E402
+from exosuit_control.trials.metrics import relative_error, rms  # noqa: E402
 from exosuit_control.trials.plots import (  # noqa: E402
     excitation_figure,
     mismatch_figure,
     sensor_reduction_figure,
     sigma_error_figure,
 )
-from exosuit_control.trials.results import trial_name, write_results  # noqa: E402
+from exosuit_control.trials.results import trial_name, TrialData, write_results  # noqa: E402
+from exosuit_control.trials.summary import summarise  # noqa: E402
 from exosuit_control.trials.sweep import conditions, DEFAULT_PAYLOADS, run_sweep  # noqa: E402
+from exosuit_sim.arm import ArmParams  # noqa: E402
+from exosuit_sim.energy import ENERGY_NAMES, EnergyAccumulator, make_energy_model  # noqa: E402
+from exosuit_sim.human import HumanParams  # noqa: E402
+from exosuit_sim.opensim_arm26 import Arm26Options, OpenSimArm26  # noqa: E402
+from exosuit_sim.plant import PlantModel  # noqa: E402
+from exosuit_sim.plant_backend import true_arm  # noqa: E402
 
 RESULTS = ROOT / 'docs' / 'results'
 FIGURES = ROOT / 'docs' / 'figures'
@@ -75,6 +91,7 @@ SENSOR_STUDY = [  # (label, TrialConfig fields)
     ('AGC gradient', {'controller': 'agc', 'estimator': 'gradient'}),
 ]
 ESTIMATORS = ('filtered', 'least_squares', 'gradient')
+PAPER_PAYLOADS, PAPER_ESTIMATORS = (0.0, 3.0, 5.0, 10.0), ('least_squares', 'gradient')
 LIFTS = [  # (label, controller, estimator, estimator settings; None: as a trial sets them)
     ('GC', 'gc', 'least_squares', None),
     ('AGC filtered', 'agc', 'filtered', None),
@@ -99,15 +116,130 @@ PAYLOAD_STEPS = [('gc', 3.0, (1.5, 10.0)), ('gc', 10.0, (1.5, 0.0)),
 
 def sweep() -> None:
     """Run the paper's sweep, writing docs/results/sweep.csv and its two figures."""
+    _paper_sweep(TrialConfig(deployment='in-process'), 'sweep.csv', '')
+
+
+def sweep_opensim() -> None:
+    """
+    Run the paper's sweep on the OpenSim arm26 plant: docs/results/sweep_opensim.csv, figures.
+
+    Also ``sweep_opensim_trials.json``: each trial's summary (σ̂ against arm26's own σ, the
+    monitor's metabolic energy and OpenSim's Umberger probe's), which the sweep's table omits.
+    """
+    trials = _paper_sweep(TrialConfig(deployment='in-process', plant_model='opensim_arm26'),
+                          'sweep_opensim.csv', 'opensim_')
+    (RESULTS / 'sweep_opensim_trials.json').write_text(json.dumps(
+        [summarise(t.config, t.recording).to_json() for t in trials], indent=1) + '\n')
+
+
+def _paper_sweep(base: TrialConfig, table: str, prefix: str) -> list[TrialData]:
+    """Run the paper's sweep on ``base``; its summary.csv as ``table``, figures ``prefix``-ed."""
     with tempfile.TemporaryDirectory(prefix='exosuit-results-') as tmp:
         out = Path(tmp) / 'sweep'
-        configs = conditions((0.0, 3.0, 5.0, 10.0), ('none', 'gc', 'agc'),
-                             ('least_squares', 'gradient'), TrialConfig(deployment='in-process'))
+        configs = conditions(PAPER_PAYLOADS, ('none', 'gc', 'agc'), PAPER_ESTIMATORS, base)
         trials = run_sweep(configs, out)
         write_results(out, trials)
-        shutil.copyfile(out / 'summary.csv', RESULTS / 'sweep.csv')
+        shutil.copyfile(out / 'summary.csv', RESULTS / table)
         for figure in ('fig7_parameter_error.png', 'fig8_metabolic_reduction.png'):
-            shutil.copyfile(out / figure, FIGURES / figure)
+            shutil.copyfile(out / figure, FIGURES / (prefix + figure))
+    return trials
+
+
+PASSIVE_STUDY = [  # (label, controller, estimator) at each of PASSIVE_PAYLOADS
+    ('unassisted', 'none', 'least_squares'), ('GC', 'gc', 'least_squares'),
+    ('AGC least_squares', 'agc', 'least_squares'), ('AGC gradient', 'agc', 'gradient')]
+PASSIVE_PAYLOADS = (0.0, 10.0)
+
+
+def passive_ablation() -> None:
+    """
+    docs/results/passive_ablation.json: arm26 with and without its muscles' passive fibre force.
+
+    The offline loop (the graph's lockstep trial bit for bit) on ``opensim_arm26`` built with
+    ``Arm26Options(passive_fibre_force=...)``, which a trial's parameters do not reach. Each
+    run's figures are a trial summary's: RMS τ_h over samples 1…K, the metabolic monitor's
+    energy (its default model, fed the true θ, θ̇, τ_h of every sample), OpenSim's Umberger
+    probe energy, σ̂ at the end against arm26's σ; and the passive moment's mean and RMS and
+    its least-squares fit a + c·sin θ over the trial. The runs with passive force are
+    checked against the OpenSim sweep's graph trials (sweep_opensim_trials.json): their
+    figures (``SAME_AS_THE_GRAPH``) must be the same to the last bit.
+    """
+    graph = {(t['controller'], t['estimator'] if t['controller'] == 'agc' else '',
+              t['payload_kg']): t
+             for t in json.loads((RESULTS / 'sweep_opensim_trials.json').read_text())}
+    runs = []
+    for passive in (True, False):
+        for payload in PASSIVE_PAYLOADS:
+            for label, controller, estimator in PASSIVE_STUDY:
+                print(f'passive ablation: {label} at {payload:g} kg, passive fibre force '
+                      f'{"on" if passive else "off"}', flush=True)
+                run = _arm26_run(controller, estimator, payload, passive)
+                run['label'] = label
+                if passive:
+                    _check_against_the_sweep(run, graph[
+                        (controller, estimator if controller == 'agc' else '', payload)])
+                runs.append(run)
+    (RESULTS / 'passive_ablation.json').write_text(json.dumps(runs, indent=1) + '\n')
+
+
+def _arm26_run(controller: str, estimator: str, payload: float,
+               passive: bool) -> dict[str, object]:
+    """One offline 4 s flex trial on arm26 (ideal sensors), its figures (passive_ablation)."""
+    trial = TrialConfig(controller=controller, payload_kg=payload, estimator=estimator,
+                        plant_model='opensim_arm26')
+    config = LoopConfig(controller=controller, arm=ArmParams(payload_mass=payload),
+                        human=HumanParams(gravity_feedforward=trial.human_gravity),
+                        estimator=estimator, estimator_params=EstimatorParams(reset_time=0.0),
+                        plant_model=trial.plant_model)
+    backend = OpenSimArm26(PlantModel(config.arm, config.cable, config.human, config.reference,
+                                      config.payload_step, config.joint_limit),
+                           Arm26Options(passive_fibre_force=passive))
+    moments: list[float] = []
+    record = run_loop(config, lambda k, ctrl: moments.append(backend.passive_moment()),
+                      backend=backend)
+    dt_ns = round(1e9 / config.rate_hz)
+    energy = EnergyAccumulator(make_energy_model('umberger2010'))
+    for k, sample in enumerate(record.samples):
+        energy.add(k * dt_ns, sample.angle, sample.velocity, sample.human_torque)
+    sigma = true_arm('opensim_arm26', config.arm).sigma
+    sines = [math.sin(sample.angle) for sample in record.samples]
+    fit = _line_fit(sines, moments)
+    return {
+        'controller': controller, 'estimator': estimator if controller == 'agc' else '',
+        'payload_kg': payload, 'passive_fibre_force': passive,
+        'rms_human_torque_nm': rms([s.human_torque for s in record.samples[1:]]),
+        'rms_tracking_error_rad': rms([s.angle - s.reference.angle for s in record.samples]),
+        'metabolic_energy_j': dict(zip(ENERGY_NAMES, energy.energy))['total'],
+        'probe_metabolic_energy_j': math.fsum(  # each sample's power over the step before it
+            t.metabolic_power * dt_ns * 1e-9 for t in record.ground_truth[1:]),
+        'sigma_true': sigma, 'sigma_hat_final': record.estimates[-1][2],
+        'sigma_error_final': relative_error(record.estimates[-1][2], sigma),
+        'passive_moment_mean_nm': math.fsum(moments) / len(moments),
+        'passive_moment_rms_nm': rms(moments),
+        'passive_moment_fit_nm': {'constant': fit[0], 'sin_theta': fit[1]},
+        'dynamics_faults': record.dynamics_faults}
+
+
+def _line_fit(x: list[float], y: list[float]) -> tuple[float, float]:
+    """Least-squares (a, c) of y ≈ a + c·x."""
+    n, mx, my = len(x), math.fsum(x) / len(x), math.fsum(y) / len(y)
+    sxx = math.fsum((u - mx) ** 2 for u in x)
+    sxy = math.fsum((u - mx) * (v - my) for u, v in zip(x, y))
+    c = sxy / sxx if n > 1 and sxx > 0.0 else 0.0
+    return my - c * mx, c
+
+
+def _check_against_the_sweep(run: dict[str, object], trial: dict[str, object]) -> None:
+    """Exit unless the offline run gives the sweep's graph trial's figures, to the last bit."""
+    for key in SAME_AS_THE_GRAPH:
+        if run[key] != trial[key]:
+            raise SystemExit(f"{run['label']} at {run['payload_kg']:g} kg: the offline loop "
+                             f'gives {key} {run[key]!r}, the graph {trial[key]!r}')
+    print("      = the graph's trial", flush=True)
+
+
+SAME_AS_THE_GRAPH = ('rms_human_torque_nm', 'rms_tracking_error_rad', 'metabolic_energy_j',
+                     'probe_metabolic_energy_j', 'sigma_hat_final', 'dynamics_faults')
 
 
 def payload_steps() -> None:
@@ -226,7 +358,8 @@ def readme_example() -> None:
     (RESULTS / 'readme_example.json').write_text(json.dumps(doc, indent=1) + '\n')
 
 
-PARTS = {'sweep': sweep, 'payload-step': payload_steps, 'sensors': sensor_study,
+PARTS = {'sweep': sweep, 'sweep-opensim': sweep_opensim, 'passive': passive_ablation,
+         'payload-step': payload_steps, 'sensors': sensor_study,
          'lifts': lifts, 'mismatch': mismatch, 'readme': readme_example}
 
 
