@@ -43,8 +43,16 @@ def _in_process(**fields) -> TrialConfig:
     return TrialConfig(duration_s=DURATION, deployment='in-process', **fields)
 
 
-def test_both_drivers_step_the_one_stepper_and_agree_bit_for_bit(monkeypatch):
-    """Graph = offline loop for rigid_1dof, and both of them go through ``PlantStepper.hold``."""
+@pytest.fixture(params=PLANT_MODELS)
+def plant_model(request) -> str:
+    """Each back end; ``opensim_arm26`` fails the test saying how to install what it needs."""
+    if request.param == 'opensim_arm26':
+        request.getfixturevalue('arm26_model')
+    return request.param
+
+
+def test_both_drivers_step_the_one_stepper_and_agree_bit_for_bit(monkeypatch, plant_model):
+    """Graph = offline loop on each back end, both of them through ``PlantStepper.hold``."""
     steps = {'count': 0}
     hold = stepper_module.PlantStepper.hold
 
@@ -53,11 +61,12 @@ def test_both_drivers_step_the_one_stepper_and_agree_bit_for_bit(monkeypatch):
         return hold(self, applied)
 
     monkeypatch.setattr(stepper_module.PlantStepper, 'hold', counted)
-    result = record_trial(_in_process(controller='agc', payload_kg=3.0))
+    result = record_trial(_in_process(controller='agc', payload_kg=3.0,
+                                      plant_model=plant_model))
     graph_steps = steps['count']
     assert graph_steps == result.summary.steps == 300
     expected = run_loop(LoopConfig(controller='agc', arm=ArmParams(payload_mass=3.0),
-                                   duration=DURATION))
+                                   duration=DURATION, plant_model=plant_model))
     assert steps['count'] - graph_steps == 300  # the offline loop: the same object's step
     rec, dt_ns = result.recording, 1_000_000
     for k, sample in enumerate(expected.samples):
@@ -68,8 +77,11 @@ def test_both_drivers_step_the_one_stepper_and_agree_bit_for_bit(monkeypatch):
     assert result.summary.sigma_hat_final == expected.estimates[-1][2]
     assert result.summary.rms_human_torque_nm == rms(
         [s.human_torque for s in expected.samples[1:]])
-    assert result.summary.plant_model == 'rigid_1dof'
-    assert math.isnan(result.summary.probe_metabolic_energy_j)
+    assert result.summary.plant_model == plant_model
+    assert math.isnan(result.summary.probe_metabolic_energy_j) == (plant_model == 'rigid_1dof')
+    if plant_model != 'rigid_1dof':  # the probe's energy: the offline loop's muscle truth
+        assert result.summary.probe_metabolic_energy_j == math.fsum(
+            t.metabolic_power * dt_ns * 1e-9 for t in expected.ground_truth[1:])
     assert result.summary.dynamics_faults == 0
 
 
@@ -177,10 +189,14 @@ def test_opensim_arm26_end_to_end_in_process(tmp_path: Path, arm26_model):
 
 
 class NotFiniteAt:
-    """A rigid back end whose state turns NaN at one step (a diverged integrator)."""
+    """A back end whose state turns NaN at one step (a diverged integrator)."""
 
-    def __init__(self, model: PlantModel, step: int) -> None:
-        self.inner, self.at, self.steps = Rigid1Dof(model), step, 0
+    def __init__(self, model: PlantModel, step: int, name: str = 'rigid_1dof') -> None:
+        self.inner, self.at, self.steps = make_backend(name, model), step, 0
+
+    def __getattr__(self, name: str):
+        """The inner back end's ``truth`` and the rest (a muscle back end's ground truth)."""
+        return getattr(self.inner, name)
 
     @property
     def model(self) -> PlantModel:
@@ -203,10 +219,11 @@ class NotFiniteAt:
 FAULT_STEP = 150
 
 
-def test_a_not_finite_state_zeroes_the_motor_offline():
-    config = LoopConfig(controller='gc', arm=ArmParams(payload_mass=5.0), duration=DURATION)
+def test_a_not_finite_state_zeroes_the_motor_offline(plant_model):
+    config = LoopConfig(controller='gc', arm=ArmParams(payload_mass=5.0), duration=DURATION,
+                        plant_model=plant_model)
     backend = NotFiniteAt(PlantModel(config.arm, config.cable, config.human, config.reference),
-                          FAULT_STEP)
+                          FAULT_STEP, plant_model)
     record = run_loop(config, backend=backend)
     assert record.dynamics_faults == 1
     assert 'not finite' in record.dynamics_fault and 't=0.15 s' in record.dynamics_fault
@@ -218,14 +235,15 @@ def test_a_not_finite_state_zeroes_the_motor_offline():
     assert record.samples[FAULT_STEP + 2].motor_torque > 0.0  # back at once: no lock-out
 
 
-def test_a_not_finite_state_in_the_graph_is_reported_and_summarised(monkeypatch):
+def test_a_not_finite_state_in_the_graph_is_reported_and_summarised(monkeypatch, plant_model):
     def faulty(name, model):
-        assert name == 'rigid_1dof'
-        return NotFiniteAt(model, FAULT_STEP)
+        assert name == plant_model
+        return NotFiniteAt(model, FAULT_STEP, name)
 
     monkeypatch.setattr(arm_plant, 'make_backend', faulty)
     with tried('plant state not finite: motor zeroed, reported, the trial goes on'):
-        result = record_trial(_in_process(controller='gc', payload_kg=5.0))
+        result = record_trial(_in_process(controller='gc', payload_kg=5.0,
+                                          plant_model=plant_model))
         s = result.summary
         assert s.dynamics_faults == 1 and 'not finite' in s.dynamics_fault
         assert s.samples_observed == 301 and s.missed_commands == 0
