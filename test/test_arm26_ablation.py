@@ -1,11 +1,11 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-arm26 with its muscles' passive fibre force switched off (``Arm26Options``), the ablation of
-docs/results.md: the option removes the passive force and nothing else.
+arm26 with its muscles' passive fibre force off (``Arm26Options``): docs/results.md's ablation.
 
-``OpenSimArm26.passive_moment`` is checked against OpenSim's own passive fibre force along each
-tendon (a second way to the same moment).
+The option removes the passive force and leaves the active one; ``OpenSimArm26.passive_moment``
+is checked against OpenSim's own passive fibre force along each tendon (a second way to the
+same moment).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ ANGLES = (0.2, math.pi / 2.0, 2.0)
 
 
 def _moments(options: Arm26Options) -> list[tuple[float, float, float]]:
-    """(passive_moment, OpenSim's Σ passive force along tendon × moment arm, Σ active) per angle."""
+    """Return (passive_moment, OpenSim's Σ passive force × moment arm, Σ active) per angle."""
     plant = OpenSimArm26(PlantModel(ArmParams(payload_mass=0.0)), options)
     out = []
     for angle in ANGLES:

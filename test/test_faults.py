@@ -20,6 +20,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.ros import qos
+from exosuit_sim.plant_backend import PLANT_MODELS
 from faultkit import (
     FakePlant,
     FAULTS,
@@ -200,10 +201,13 @@ def test_controller_killed_and_restarted(loop):
     FAULTS['controller restart'] = (tried + 1, ok + 1)
 
 
-def test_plant_killed():
+@pytest.mark.parametrize('plant_model', PLANT_MODELS)
+def test_plant_killed(plant_model, request):
     """The real arm_plant in lockstep dies mid-trial: the cable sends zero and says why."""
-    nodes = {'arm_plant': {'duration': 0.0, 'min_subscribers': 3, 'payload_mass': 3.0},
-             **LOOP}
+    if plant_model == 'opensim_arm26':
+        request.getfixturevalue('arm26_model')  # fails saying how to install what it needs
+    nodes = {'arm_plant': {'duration': 0.0, 'min_subscribers': 3, 'payload_mass': 3.0,
+                           'plant.model': plant_model}, **LOOP}
     with graph_and_context(nodes) as (graph, ctx):
         probe = FakePlant(ctx, sensors=False)  # only listens here
         executor = SingleThreadedExecutor(context=ctx)

@@ -3,6 +3,8 @@
 """
 The same sensor fault offline and through the node graph gives the same commands.
 
+On each plant back end (``rigid_1dof``, ``opensim_arm26``).
+
 The offline loop (``harness.offline.run_loop``) runs the nodes' own decisions
 (``control.supervision``) and the motor guard; the plant's ``fault.*`` parameters inject the
 same fault into the real graph (plant, controller and cable as processes, lockstep). Every
@@ -20,6 +22,7 @@ from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import stamp_to_ns
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.faults import SensorFault
+from exosuit_sim.plant_backend import PLANT_MODELS
 from faultkit import graph_and_context
 from geometry_msgs.msg import WrenchStamped
 import pytest
@@ -64,8 +67,13 @@ class Listener(Node):
     SensorFault('joint', 'not_finite', 0.2, 0.005),
     SensorFault('joint', 'drop', 0.2, 0.003),
 ], ids=lambda f: f'{f.stream} {f.kind}')
-def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(fault):
+@pytest.mark.parametrize('plant_model', PLANT_MODELS)
+def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(
+        fault, plant_model, request):
+    if plant_model == 'opensim_arm26':
+        request.getfixturevalue('arm26_model')  # fails saying how to install what it needs
     plant = {'duration': DURATION, 'min_subscribers': 3, 'payload_mass': 3.0, 'autostart': False,
+             'plant.model': plant_model,
              # A sample nobody can answer (its joint state dropped) waits this long; any other
              # must never time out, however loaded the machine (lockstep: late is not lost).
              'command_timeout': 1.0 if fault.kind == 'drop' else 30.0,
@@ -102,7 +110,8 @@ def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(fault):
         executor.remove_node(listener)
         listener.destroy_node()
     expected = run_loop(LoopConfig(controller='agc', arm=ArmParams(payload_mass=3.0),
-                                   duration=DURATION, sensor_fault=fault))
+                                   duration=DURATION, sensor_fault=fault,
+                                   plant_model=plant_model))
     assert not all(expected.answered) or fault.kind == 'not_finite'
     # The listener's command reader may match the cable a moment after the plant started (a
     # volatile stream has no history): compare from the first command it heard on.

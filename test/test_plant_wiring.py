@@ -195,7 +195,7 @@ class NotFiniteAt:
         self.inner, self.at, self.steps = make_backend(name, model), step, 0
 
     def __getattr__(self, name: str):
-        """The inner back end's ``truth`` and the rest (a muscle back end's ground truth)."""
+        """Return the inner back end's ``truth`` and the rest (a muscle back end's truth)."""
         return getattr(self.inner, name)
 
     @property
