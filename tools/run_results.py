@@ -15,6 +15,8 @@ Run the trials behind the documented results and keep what they measured in docs
   (``plant_model='opensim_arm26'``), with ``sweep_opensim_trials.json`` (each trial's summary:
   σ̂ against arm26's σ, the monitor's and OpenSim's probe energy) and
   ``docs/figures/opensim_fig7_*.png``, ``opensim_fig8_*.png`` (~6 min);
+* ``docs/figures/fig8_backends.png`` (``--only backends``, also after sweep-opensim): Table 5
+  and Fig. 8 on both back ends beside the paper's, from those files;
 * ``docs/results/passive_ablation.json``: arm26 with and without its muscles' passive fibre
   force, unassisted, GC and AGC at 0 and 10 kg (the offline loop; needs sweep_opensim first);
 * ``docs/results/payload_step.json``: GC and AGC trials that pick up 7 kg and put 10 kg down
@@ -45,6 +47,7 @@ rendered from these files by ``tools/generate_docs.py``, and a test checks they 
 from __future__ import annotations
 
 import argparse
+import csv
 from dataclasses import asdict
 import json
 import math
@@ -64,6 +67,7 @@ from exosuit_control.trials.config import TrialConfig, TrialError  # noqa: E402
 from exosuit_control.trials.estimation import EstimationRun, run_estimation  # noqa: E402
 from exosuit_control.trials.live import record_trial, run_trial  # noqa: E402
 from exosuit_control.trials.metrics import relative_error, rms  # noqa: E402
+from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5  # noqa: E402
 from exosuit_control.trials.plots import (  # noqa: E402
     excitation_figure,
     mismatch_figure,
@@ -130,6 +134,7 @@ def sweep_opensim() -> None:
                           'sweep_opensim.csv', 'opensim_')
     (RESULTS / 'sweep_opensim_trials.json').write_text(json.dumps(
         [summarise(t.config, t.recording).to_json() for t in trials], indent=1) + '\n')
+    backends_figure()
 
 
 def _paper_sweep(base: TrialConfig, table: str, prefix: str) -> list[TrialData]:
@@ -143,6 +148,66 @@ def _paper_sweep(base: TrialConfig, table: str, prefix: str) -> list[TrialData]:
         for figure in ('fig7_parameter_error.png', 'fig8_metabolic_reduction.png'):
             shutil.copyfile(out / figure, FIGURES / (prefix + figure))
     return trials
+
+
+def backends_figure() -> None:
+    """
+    docs/figures/fig8_backends.png: Table 5 and Fig. 8 on both plant back ends, and the paper's.
+
+    Drawn from docs/results/sweep.csv, sweep_opensim.csv and sweep_opensim_trials.json (no trial
+    runs): RMS τ_h reduction, and metabolic reduction by the monitor on both plants and by
+    OpenSim's Umberger probe on arm26, for GC and AGC with each estimator of the sweep.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    def table(name: str) -> dict[tuple[str, float], dict[str, str]]:
+        with (RESULTS / name).open() as f:
+            return {(r['estimator'], float(r['payload_kg'])): r for r in csv.DictReader(f)}
+    rigid, arm26 = table('sweep.csv'), table('sweep_opensim.csv')
+    trials = {(t['controller'], t['estimator'] if t['controller'] == 'agc' else '',
+               t['payload_kg']): t
+              for t in json.loads((RESULTS / 'sweep_opensim_trials.json').read_text())}
+    fig, (torque, energy) = plt.subplots(1, 2, figsize=(13, 5))
+    payloads = sorted({p for _, p in arm26})
+    for estimator, dash in zip(PAPER_ESTIMATORS, ('-', '--')):
+        for controller, colour in (('gc', 'tab:blue'), ('agc', 'tab:red')):
+            if controller == 'gc' and estimator != PAPER_ESTIMATORS[0]:
+                continue
+            name = 'GC' if controller == 'gc' else f'AGC ({estimator.replace("_", " ")})'
+            for rows, marker, plant in ((rigid, 's', 'rigid_1dof'), (arm26, 'o', 'arm26')):
+                style = {'color': colour, 'marker': marker, 'linestyle': dash,
+                         'fillstyle': 'none'}
+                torque.plot(payloads, [float(rows[(estimator, p)][
+                    f'human_torque_reduction_{controller}_pct']) for p in payloads],
+                    label=f'{name}, {plant}', **style)
+                energy.plot(payloads, [float(rows[(estimator, p)][
+                    f'metabolic_reduction_{controller}_pct']) for p in payloads],
+                    label=f'{name}, {plant}, monitor', **style)
+            key = estimator if controller == 'agc' else ''
+            energy.plot(payloads, [100.0 * (1.0 - trials[(controller, key, p)][
+                'probe_metabolic_energy_j'] / trials[('none', '', p)][
+                'probe_metabolic_energy_j']) for p in payloads],
+                label=f"{name}, arm26, OpenSim's probe", color=colour, marker='^',
+                linestyle=dash if dash != '-' else '-.', fillstyle='full')
+    for k, (controller, colour) in enumerate((('gc', 'tab:blue'), ('agc', 'tab:red'))):
+        torque.plot(list(PAPER_TABLE_5), [v[k] for v in PAPER_TABLE_5.values()], color=colour,
+                    marker='*', markersize=11, linestyle=':',
+                    label=f'paper, Table 5, {controller.upper()}')
+        energy.axhline(PAPER_FIG_8_HIGH_PAYLOAD[k], color=colour, linestyle=':', linewidth=1.0,
+                       label=f'paper, Fig. 8, {controller.upper()} at high payloads '
+                             f'({PAPER_FIG_8_HIGH_PAYLOAD[k]:g} %)')
+    for ax, what in ((torque, 'RMS human torque'), (energy, 'metabolic energy')):
+        ax.set_xlabel('payload (kg)')
+        ax.set_ylabel(f'{what} reduction vs unassisted (%)')
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    torque.set_title('Table 5: RMS τ_h reduction, both plants and the paper')
+    energy.set_title('Fig. 8: metabolic reduction, both plants and the paper')
+    fig.tight_layout()
+    fig.savefig(FIGURES / 'fig8_backends.png', dpi=100, metadata={'Software': None})
+    plt.close(fig)
 
 
 PASSIVE_STUDY = [  # (label, controller, estimator) at each of PASSIVE_PAYLOADS
@@ -358,8 +423,8 @@ def readme_example() -> None:
     (RESULTS / 'readme_example.json').write_text(json.dumps(doc, indent=1) + '\n')
 
 
-PARTS = {'sweep': sweep, 'sweep-opensim': sweep_opensim, 'passive': passive_ablation,
-         'payload-step': payload_steps, 'sensors': sensor_study,
+PARTS = {'sweep': sweep, 'sweep-opensim': sweep_opensim, 'backends': backends_figure,
+         'passive': passive_ablation, 'payload-step': payload_steps, 'sensors': sensor_study,
          'lifts': lifts, 'mismatch': mismatch, 'readme': readme_example}
 
 
