@@ -49,6 +49,7 @@ from exosuit_control.ros.params import markdown_table  # noqa: E402
 from exosuit_control.trials.cli import format_progress, format_swept, format_trial  # noqa: E402
 from exosuit_control.trials.config import TrialConfig  # noqa: E402
 from exosuit_control.trials.graph import parameter_yaml  # noqa: E402
+from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5  # noqa: E402
 from exosuit_control.trials.summary import BagInfo, TrialSummary  # noqa: E402
 from exosuit_sim.arm import ArmParams, GRAVITY  # noqa: E402
 
@@ -159,8 +160,22 @@ def backends_table(rigid_csv: str, opensim_csv: str, trials: list[dict[str, Any]
             f'{float(o["paper_table5_gc_pct"]):g} / {float(o["paper_table5_agc_pct"]):g} % | '
             f'{reductions(r, "metabolic_reduction")} | {reductions(o, "metabolic_reduction")} | '
             f'{_pair(*probe)} |')
-    lines += ['', "The paper's Fig. 8 levels off at 67 % (GC) and 63 % (AGC) metabolic reduction "
-              'at high payloads.']
+    paper = [v for pair in PAPER_TABLE_5.values() for v in pair]
+
+    def span(rows: dict[tuple[str, float], dict[str, str]], column: str) -> str:
+        values = [float(r[column]) for r in rows.values()]
+        return f'{min(values):.1f}–{max(values):.1f} %'
+    top = max(p for _, p in arm26)
+    probe_gc = _cut(by[('gc', '', top)]['probe_metabolic_energy_j'],
+                    by[('none', '', top)]['probe_metabolic_energy_j'])
+    monitor_gc = float(arm26[('least_squares', top)]['metabolic_reduction_gc_pct'])
+    lines += ['', f'GC removes {span(arm26, "human_torque_reduction_gc_pct")} of the RMS τ_h on '
+              f'arm26, {span(rigid, "human_torque_reduction_gc_pct")} on the rigid plant; the '
+              f"paper's Table 5 has {min(paper):g}–{max(paper):g} % (GC and AGC). The paper's "
+              f'Fig. 8 levels off at {PAPER_FIG_8_HIGH_PAYLOAD[0]:g} % (GC) and '
+              f'{PAPER_FIG_8_HIGH_PAYLOAD[1]:g} % (AGC) metabolic reduction at high payloads; '
+              f"at {top:g} kg GC saves {monitor_gc:.1f} % of arm26's energy by the monitor, "
+              f"{probe_gc:.1f} % by OpenSim's probe."]
     return '\n'.join(lines)
 
 
