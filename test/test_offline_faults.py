@@ -123,15 +123,17 @@ def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(
         # A dropped joint state leaves two streams of its sample, which DDS does not order
         # across topics; which of them comes first decides whether the controller answers the
         # sample at once or the plant times it out, and so whether recovery starts one step
-        # earlier or later (seen under load: once in about five full runs). Exact up to the
-        # recovery; then it must come within one step of the offline loop's and hold.
+        # earlier or later (seen under load: once in about five full runs, and two steps later
+        # once, at load 5: each of the dropped samples may fall either way). Exact up to the
+        # recovery; then it must come within that many steps of the offline loop's and hold.
         def resumed(commands: list[float | None], start: int) -> int:
             return next(k for k in range(start, steps + 1) if (commands[k] or 0.0) > 0.0)
 
         after = round((fault.start + fault.duration) * 1000)
         graph_cmds = [listener.commands.get(k * MS_NS) for k in range(steps + 1)]
         offline, graph_at = resumed(expected.motor_commands, after), resumed(graph_cmds, after)
-        assert abs(graph_at - offline) <= 1, (graph_at, offline)
+        dropped = round(fault.duration * 1000)
+        assert abs(graph_at - offline) <= dropped, (graph_at, offline)
         assert all(c is not None and 0.0 < c < 1.0 for c in graph_cmds[graph_at:])
         last = min(offline, graph_at) - 1
     for k in range(first // MS_NS, last + 1):
