@@ -214,9 +214,15 @@ def running_loop(nodes: dict[str, dict]) -> Iterator[
                    and plant.count_publishers('/motor_torque_cmd') >= 1, timeout=30,
                    what='the graph')
         plant.run(executor, 1, timeout=30)  # start-up: discovery, matching
+        # AGC assists before any fault, so that a fault has something to stop: 200 steps, and
+        # more while the transmission has not yet paired with the controller (its challenge
+        # and the proof are answered between steps: on a loaded machine, a hundred steps
+        # later at times) and re-armed after it (recovery_steps valid commands).
         healthy = plant.run(executor, 200, timeout=5)
+        while not (healthy[-1] or 0.0) > 0.0 and len(healthy) < 2000:
+            healthy += plant.run(executor, 50, timeout=5)
         assert plant.missed == 0
-        assert (healthy[-1] or 0.0) > 0.0  # AGC assists: a fault has something to stop
+        assert (healthy[-1] or 0.0) > 0.0, f'no assistance after {len(healthy)} steps'
         yield graph, plant, executor
 
 
