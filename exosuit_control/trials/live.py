@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 import contextlib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 import gc
 import json
 import os
@@ -87,6 +87,8 @@ class TrialResult:
     summary: TrialSummary
     recording: Recording
     """What the observer saw, the summary's source (``results`` plots it)."""
+    phases: Mapping[str, float] = field(default_factory=dict)
+    """Wall time (s) of each phase of the trial, in order (``LiveTrial.phases``)."""
 
     @property
     def bag(self) -> BagInfo | None:
@@ -136,6 +138,20 @@ class LiveTrial:
         self.rivals_expected = False
         """A test that adds publishers of its own beside the graph's: no foreign-graph watch."""
         """Processes whose exit does not end the trial (a test that kills the recorder)."""
+        self.phases: dict[str, float] = {}
+        """Wall time (s) of each phase so far, in order: ``domain free`` (on a given domain:
+        the last trial's nodes gone from discovery), ``entered`` (processes started,
+        nodes made), ``connected`` (the observer matched every stream), ``recorder ready``,
+        ``started`` (the plant accepted autostart; in-process the nodes step in that spin
+        too), ``finished`` (the last sample seen), ``recorded``, ``stopped``; what the bench
+        (bench/trial_overhead.py) reports."""
+        self._phase_start = time.monotonic()
+
+    def mark(self, phase: str) -> None:
+        """Note the wall time since the last phase ended as ``phase``'s (``phases``)."""
+        now = time.monotonic()
+        self.phases[phase] = self.phases.get(phase, 0.0) + now - self._phase_start
+        self._phase_start = now
 
     def __enter__(self) -> LiveTrial:
         # Imported here so that `exosuit-trial --help` does not pay for rclpy.
@@ -158,6 +174,7 @@ class LiveTrial:
                 if reason is not None:
                     raise DomainBusy(f'{reason} (ROS domain {self.domain}): choose another '
                                      'ROS_DOMAIN_ID, or leave it unset for a free one')
+                self.mark('domain free')
             domain = (self.domain if self.domain is not None
                       else stack.enter_context(isolated_domain()))
             ns = self.config.namespace
@@ -206,6 +223,7 @@ class LiveTrial:
             self.pids = ({IN_PROCESS: os.getpid()} if self.in_process
                          else {p.name: p.pid for p in self.graph.processes})
             self.deadline = time.monotonic() + self.timeout
+            self.mark('entered')
         except BaseException:
             stack.close()
             raise
@@ -313,9 +331,11 @@ class LiveTrial:
         from rclpy.parameter_client import AsyncParameterClient
 
         self.spin_until(self.observer.connected, 'the graph to connect')
+        self.mark('connected')
         if self.bag_path is not None:
             self.spin_until(lambda: self.status('trial_recorder').get('ready') == 'true',
                             'the recorder to connect')
+            self.mark('recorder ready')
         # The derived streams are volatile and their writers do not wait for readers: the
         # plant starts once they have matched the observer and the recorder (qos.STATE).
         recorded = self.bag_path is not None
@@ -327,6 +347,7 @@ class LiveTrial:
                                 'arm_plant to accept autostart')
         if result is None or not result.results[0].successful:
             raise TrialError(f'arm_plant refused to start: {result}')
+        self.mark('started')
         self._usage = CpuWindow(self.pids)
         self._usage.start()
 
@@ -351,6 +372,7 @@ class LiveTrial:
             return time.monotonic() - grace[0] > 1.0
 
         self.spin_until(finished, f'the trial to finish ({self.config.steps} steps)')
+        self.mark('finished')
         if self._usage is not None:
             self.process_stats = self._usage.stop()  # while the processes still run
 
@@ -372,10 +394,13 @@ class LiveTrial:
             self.spin_until(self.recorded, 'the recorder', timeout)
         except TrialError:
             return False
+        finally:
+            self.mark('recorded')
         return True
 
     def stop(self) -> dict[str, int | None]:
         self.codes = self.graph.stop(last=('trial_recorder',))
+        self.mark('stopped')
         return self.codes
 
 
@@ -445,7 +470,10 @@ def record_trial(config: TrialConfig, bag: Path | str | None = None,
                    failure_logs=dict(trial.graph.failure_logs), pids=dict(trial.pids),
                    processes=dict(trial.process_stats),
                    bag=None if bag is None else bag_info(Path(bag)))
-    return TrialResult(replace(summarise(config, trial.recording), run=run), trial.recording)
+    trial.mark('closed')  # the trial's nodes, observer and context gone
+    summary = replace(summarise(config, trial.recording), run=run)
+    trial.mark('summary')
+    return TrialResult(summary, trial.recording, dict(trial.phases))
 
 
 def run_trial(config: TrialConfig, bag: Path | str | None = None,

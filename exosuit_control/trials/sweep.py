@@ -87,14 +87,16 @@ def taken_bags(configs: Sequence[TrialConfig], out: Path) -> str | None:
 
 def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
               log: Callable[..., object] = print, domain: int | None = None,
-              resume: bool = False) -> list[TrialData]:
+              resume: bool = False, bagged: bool = True,
+              on_result: Callable[[TrialResult], object] | None = None) -> list[TrialData]:
     """
     Run ``configs`` one after another, each recorded into ``out/bags``; return their data.
 
     ``domain``: every trial on it (``ROS_DOMAIN_ID``); None: each on a free one of its own, and a
     trial that finds another graph on its domain (``DomainBusy``) runs once more on another.
     ``resume``: a trial whose bag is complete is read from it, not run again; an incomplete one
-    (the sweep was interrupted while it ran) is run again.
+    (the sweep was interrupted while it ran) is run again. ``bagged`` false: no bags (the
+    bench's runs without a recorder); ``on_result`` hears of each trial run.
     """
     bags = out / 'bags'
     refusal = None if resume else taken_bags(configs, out)
@@ -111,9 +113,12 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
             trials.append(kept)
             continue
         began = time.perf_counter()
-        result = _record(config, bags / name, storage, domain, log)
-        assert result.bag is not None
-        log(format_swept(result.summary, result.bag, time.perf_counter() - began), flush=True)
+        result = _record(config, bags / name if bagged else None, storage, domain, log)
+        if result.bag is not None:
+            log(format_swept(result.summary, result.bag, time.perf_counter() - began),
+                flush=True)
+        if on_result is not None:
+            on_result(result)
         trials.append(TrialData(name, config, result.recording))
     log(f'{len(configs)} trials in {time.perf_counter() - start:.0f} s', flush=True)
     return trials
@@ -132,7 +137,7 @@ def _complete_trial(bag: Path) -> TrialData | None:
         return None
 
 
-def _record(config: TrialConfig, bag: Path, storage: str, domain: int | None,
+def _record(config: TrialConfig, bag: Path | None, storage: str, domain: int | None,
             log: Callable[..., object]) -> TrialResult:
     """Record one trial; on a domain another graph turned out to share, once more elsewhere."""
     try:
@@ -141,7 +146,7 @@ def _record(config: TrialConfig, bag: Path, storage: str, domain: int | None,
         if domain is not None:  # the user's domain: not ours to leave
             raise
         log(f'      {busy}; running it again on another domain', flush=True)
-        if bag.exists():
+        if bag is not None and bag.exists():
             shutil.rmtree(bag)
         return record_trial(config, bag, storage)
 
