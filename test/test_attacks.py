@@ -243,6 +243,45 @@ def test_distinct_joint_names_cost_bounded_memory(loop):
         assert torques
 
 
+# -- /diagnostics readers that come and go (issue 23's prompt reports) ------------------------
+def test_diagnostics_readers_coming_and_going_cost_bounded_reports(loop):
+    """
+    Readers of /diagnostics made one after another: each new one makes the nodes report.
+
+    Those prompt reports are bounded: one a look (``Reports.QUIET``) and ``common.REPORT_RATE``
+    (the rest wait for the period, counted ``reports refused``); the loop runs on meanwhile and
+    assistance holds.
+    """
+    from exosuit_control.ros.nodes.common import REPORT_RATE
+
+    graph, plant, executor = loop
+    churn = Node('diagnostics_churn', context=plant.context)
+    readers = []
+    nodes = ('agc_controller', 'cable_transmission')
+    try:
+        with tried('100 /diagnostics readers one after another: prompt reports bounded, loop '
+                   'runs on'):
+            before = {n: len(plant.diagnostics.get(n, [])) for n in nodes}
+            began = time.monotonic()
+            for _ in range(100):
+                readers.append(churn.create_subscription(
+                    DiagnosticArray, '/diagnostics', lambda _: None, qos.COMMAND))
+                plant.run(executor, 10, timeout=5)  # the loop runs on meanwhile
+            for reader in readers:
+                churn.destroy_subscription(reader)
+            alive_and_answering(graph, plant, executor)
+            assert (plant.run(executor, 20, timeout=5)[-1] or 0.0) > 0.0
+            elapsed = time.monotonic() - began
+            reports = {n: len(plant.diagnostics.get(n, [])) - before[n] for n in nodes}
+            refused = {n: plant.last_report(n).get('reports refused') for n in nodes}
+            print(f'100 readers in {elapsed:.1f} s: reports {reports}, refused {refused}')
+            # The burst and its refill, the 1 s period, and a few of the node's own events.
+            bound = REPORT_RATE.burst + (REPORT_RATE.rate + 1.0) * elapsed + 5
+            assert all(r <= bound for r in reports.values()), (reports, bound)
+    finally:
+        churn.destroy_node()
+
+
 # -- 2: parameter requests rclpy itself cannot take --------------------------------------------
 def bad_value() -> ParameterMsg:
     return ParameterMsg(name='payload_mass', value=ParameterValue(type=77, double_value=3.0))

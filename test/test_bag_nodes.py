@@ -25,6 +25,7 @@ from exosuit_control.ros.params import ParameterError
 from exosuit_control.trials.bags import BagWriter, decode, qos_profile, read_bag, Topic
 from exosuit_control.trials.graph import executable, ros_environment
 from exosuit_control.trials.recording import RECORDER_METADATA_KEY
+from faultkit import tried
 from geometry_msgs.msg import WrenchStamped
 import pytest
 from rclpy.clock import Clock, ClockType
@@ -112,6 +113,78 @@ def test_recorder_counts_a_loss_it_is_told_about(context, executor, tmp_path):
     rec.destroy_node()
     report = json.loads(read_bag(tmp_path / 'bag').custom_data[RECORDER_METADATA_KEY])
     assert not report['complete'] and report['topics']['/x']['lost'] == 4
+
+
+def test_recorder_opens_the_next_bag_when_told_but_never_while_a_trial_runs(
+        context, executor, tmp_path):
+    """
+    A new ``path`` closes the bag and opens the next (a warm sweep's recorder, issue 23).
+
+    Any process may ask: refused while the plant reports a trial running (the bag it records
+    goes on), for a path that exists and with custom data that is not a JSON object.
+    """
+    talker = Talker(context)
+    plant = CountingNode('arm_plant', context=context)  # only its status: running or not
+    plant_diag = plant.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
+    rec = recorder(context, tmp_path / 'first')
+    asker = CountingNode('asker', context=context)
+    client = AsyncParameterClient(asker, 'trial_recorder')
+    for node in (talker, plant, rec, asker):
+        executor.add_node(node)
+    spin_until(executor, rec.ready, what='the recorder to connect and see a report')
+    spin_until(executor, client.services_are_ready, what='the parameter services')
+
+    def plant_says(step: int, finished: bool) -> None:
+        plant_diag.publish(diagnostics(plant, 'plant', {'step': step,
+                                                        'finished': str(finished).lower()}))
+        spin_until(executor, lambda: rec._running.get('arm_plant') == (step > 0 and not finished),
+                   what='the recorder to read the plant status')
+
+    def ask(**values):
+        future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        spin_until(executor, future.done, what='an answer')
+        return future.result().results
+
+    plant_says(5, False)
+    for k in range(10):
+        talker.send(k)
+    with tried('trial_recorder: a new bag asked for while the trial runs: refused, the bag goes '
+               'on'):
+        (answer,) = ask(path=str(tmp_path / 'elsewhere'))
+        assert not answer.successful and 'running' in answer.reason
+        assert not (tmp_path / 'elsewhere').exists() and rec.path == tmp_path / 'first'
+        for k in range(10, 20):
+            talker.send(k)
+        spin_until(executor, lambda: rec.check.received.get('/x') == 20, what='the messages')
+    plant_says(1000, True)
+    with tried('trial_recorder: a new bag at a path that exists, or custom data not a JSON '
+               'object: refused'):
+        (tmp_path / 'taken').mkdir()
+        (answer,) = ask(path=str(tmp_path / 'taken'))
+        assert not answer.successful and 'exists' in answer.reason
+        (answer,) = ask(custom_data='[1, 2]')
+        assert not answer.successful and 'JSON object' in answer.reason
+        assert rec.path == tmp_path / 'first' and rec.writer is not None
+    spin_until(executor, rec.check.complete, what='a report covering the messages')
+    answers = ask(custom_data=json.dumps({'trial': 'second'}), path=str(tmp_path / 'second'))
+    assert all(a.successful for a in answers), answers
+    first = read_bag(tmp_path / 'first')
+    assert first.complete and len(list(first.on('/x'))) == 20
+    assert json.loads(first.custom_data[RECORDER_METADATA_KEY])['complete']
+    spin_until(executor, rec.ready, what='the recorder ready for the second bag')
+    for k in range(5):
+        talker.send(k)
+    spin_until(executor, lambda: rec.check.received.get('/x') == 5 and rec.check.complete(),
+               what="the second bag's messages and a report covering them")
+    (answer,) = ask(path='')
+    assert answer.successful and rec.writer is None and not rec.ready()
+    second = read_bag(tmp_path / 'second')
+    assert [m.data for m in second.on('/x')] == [wrench(k * MS, 0.25 * k) for k in range(5)]
+    assert second.custom_data['trial'] == 'second'
+    assert json.loads(second.custom_data[RECORDER_METADATA_KEY])['complete']
+    for node in (talker, plant, rec, asker):
+        executor.remove_node(node)
+        node.destroy_node()
 
 
 def test_recorder_refuses_an_existing_path(context, tmp_path):

@@ -847,3 +847,49 @@ def test_plant_refuses_rival_motor_commands(context, executor):
     assert probe.received['/joint_states'][-1].effort[1] == 0.0  # applied as zero
     assert node.motor.fault is not None and node.motor.fault.kind == 'rival_publisher'
     assert rival_pub is not None
+
+
+def test_a_node_reports_to_a_new_reader_and_once_quiet_within_its_rate(context, executor):
+    """
+    ``Reports``: a report for a new /diagnostics reader, one once the node has gone quiet.
+
+    The trial recorder is ready, and a finished trial's bag verified, with these reports rather
+    than a period later; a flood of them is bounded (``REPORT_RATE``).
+    """
+    from exosuit_control.ros.nodes.common import CountingNode, REPORT_RATE, Reports
+
+    node = CountingNode('reporting', context=context)
+    sent: list[int] = []
+    reports = Reports(node, lambda: sent.append(1))
+    executor.add_node(node)
+    pub = node.create_publisher(JointState, '/reporting/samples', qos.STATE)
+    reports._look()
+    reports.sent()  # as its own report does
+    reports._look()
+    assert not sent  # nothing published since its report
+    pub.publish(JointState())
+    reports._look()  # published since the last look: not quiet yet
+    assert not sent
+    reports._look()
+    assert len(sent) == 1  # quiet after publishing: one report
+    reports.sent()
+    reports._look()
+    assert len(sent) == 1
+
+    # A reader that comes: a report at the next look.
+    reader = Node('reader', context=context)
+    reader.create_subscription(DiagnosticArray, '/diagnostics', lambda _: None, qos.COMMAND)
+    spin_until(executor, lambda: reports.publisher.get_subscription_count() > 0,
+               what='the reader to match')
+    before = len(sent)
+    reports._look()
+    assert len(sent) == before + 1
+    reports._look()
+    assert len(sent) == before + 1  # the same reader: no more
+    reader.destroy_node()
+    for _ in range(int(REPORT_RATE.burst) * 3):
+        reports._prompt()
+    # The burst, and what the bucket refilled meanwhile (10 a second): far fewer than asked.
+    assert len(sent) < 2 + REPORT_RATE.burst * 2
+    assert reports.counts['reports refused'] > 0
+    node.destroy_node()

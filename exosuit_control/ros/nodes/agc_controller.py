@@ -8,7 +8,7 @@ from collections.abc import Callable
 import time
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.control.admission import sample_flood_limit
 from exosuit_control.control.controllers import (
     ACCELERATION_INPUTS,
@@ -41,7 +41,13 @@ from exosuit_control.ros.conversions import (
     torque_from_msg,
     torque_out,
 )
-from exosuit_control.ros.nodes.common import AUTOSTART, diagnostics, ManagedNode, Matches
+from exosuit_control.ros.nodes.common import (
+    AUTOSTART,
+    diagnostics,
+    ManagedNode,
+    Matches,
+    Reports,
+)
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.pairing import CommandProver, KEY_PARAMETER, node_key
 from exosuit_control.ros.params import Param, ParameterSet, Value
@@ -274,7 +280,8 @@ class AgcControllerNode(ManagedNode):
         self._prover = CommandProver(self, self._pub_cmd, node_key(self, p['auth.key_file']))
         self._pub_est = self.create_publisher(JointState, 'agc/estimate', qos.STATE,
                                               report_matches=True)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
+        self.reports = Reports(self, self._publish_diagnostics)
+        self._pub_diag = self.reports.publisher
         self._matches = Matches()
         self._subs: dict[str, Subscription] = {}
         for msg_type, topic, parse, stream in (

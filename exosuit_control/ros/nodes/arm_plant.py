@@ -9,7 +9,7 @@ import math
 import time
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.control.envelope import (
     ElbowEnvelope,
     EnvelopeLimits,
@@ -39,6 +39,7 @@ from exosuit_control.ros.nodes.common import (
     CountingNode,
     diagnostics,
     Matches,
+    Reports,
 )
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.pairing import CommandVerifier, KEY_PARAMETER, node_key
@@ -407,7 +408,8 @@ class ArmPlantNode(CountingNode):
         self._msg_true_power, self._msg_true_act = JointState(), JointState()
         self._dynamics_faults = 0
         """Dynamics faults reported so far (a new one is reported at once)."""
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
+        self.reports = Reports(self, self._publish_diagnostics)
+        self._pub_diag = self.reports.publisher
         self._matches = Matches()
         self._cmd_sub = self.create_subscription(  # bytes on the wire path: see conversions
             WrenchStamped, 'motor_torque_cmd', self._on_command, qos.COMMAND,

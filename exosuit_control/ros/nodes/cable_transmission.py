@@ -7,7 +7,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.control.admission import sample_flood_limit
 from exosuit_control.control.drive import CableDrive, DriveLimits
 from exosuit_control.control.safety import Fault, watch_period, Watchdog
@@ -34,6 +34,7 @@ from exosuit_control.ros.nodes.common import (
     diagnostics,
     ManagedNode,
     Matches,
+    Reports,
 )
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.pairing import CommandProver, CommandVerifier, KEY_PARAMETER, node_key
@@ -181,7 +182,8 @@ class CableTransmissionNode(ManagedNode):
         """The stamp of the message being handled (a failure answers it with zero)."""
         self._next_rival_check = 0.0
         self._pub = self.create_publisher(WrenchStamped, 'motor_torque_cmd', qos.COMMAND)
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
+        self.reports = Reports(self, self._publish_diagnostics)
+        self._pub_diag = self.reports.publisher
         # Raw subscriptions where the wire path reads the bytes (conversions.reader).
         self._matches = Matches()
         self._read_assist, raw = reader(torque_from_msg)

@@ -26,11 +26,13 @@ from exosuit_control.control.admission import (
     TIME_SOURCE_PARAMETER,
 )
 from exosuit_control.control.safety import Fault
+from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import MalformedMessage, wire_parser
 from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_sim.cable import CableParams
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import (
     PublisherEventCallbacks,
     QoSPublisherMatchedInfo,
@@ -60,6 +62,83 @@ class CountingPublisher(Publisher):
     def publish(self, msg: Any) -> None:
         super().publish(msg)
         self.published += 1
+
+
+class ReportPublisher(CountingPublisher):
+    """The /diagnostics publisher of ``Reports``: it tells them of every report sent."""
+
+    reports: Reports | None = None
+
+    def publish(self, msg: Any) -> None:
+        super().publish(msg)
+        if self.reports is not None:
+            self.reports.sent()
+
+
+REPORT_RATE = RateSettings(rate=10.0, burst=20.0)
+"""Reports ``Reports`` sends besides the node's own (on a new reader, once quiet) at most."""
+
+
+class Reports:
+    """
+    A node's ``/diagnostics`` publisher, and its report sent when a reader needs it, not later.
+
+    ``report()`` (the node's own ``_publish_diagnostics``) goes out on the node's period and on
+    its own events, and also here:
+
+    * **a new reader**: when more subscribers on ``/diagnostics`` have matched than at the
+      last look (a trial recorder that needs each publisher's counts before it is ``ready``,
+      an observer), within ``QUIET`` s rather than up to a period later;
+    * **once quiet**: when the node has published since its last report and then nothing for
+      ``QUIET`` s (a lockstep trial that finished: the recorder's count of the last messages is
+      complete only with a report made after them).
+
+    Both are bounded (``REPORT_RATE``): any process can make readers come and go, or stall the
+    loop; a refused one waits for the next period, and is counted (``reports refused``).
+    """
+
+    QUIET = 0.05
+    """s without a publication (after some) that make the node report: lockstep's end."""
+
+    def __init__(self, node: CountingNode, report: Callable[[], None]) -> None:
+        self.node, self.report = node, report
+        self.limit = RateLimit(REPORT_RATE)
+        self.publisher = node.create_publisher(
+            DiagnosticArray, '/diagnostics', qos.COMMAND, publisher_class=ReportPublisher)
+        assert isinstance(self.publisher, ReportPublisher)
+        self.publisher.reports = self
+        self._reported = self._seen = -1
+        """Messages the node had published at its last report, and at the last quiet look."""
+        self._readers = 0
+        """Readers of /diagnostics matched at the last look."""
+        # Looked at from a timer, not from the publisher's matched event: with that event a
+        # transmission stopped (SIGSTOP) past its DDS lease did not pair again after SIGCONT
+        # (test_impostors), and a look every QUIET s is soon enough.
+        node.create_timer(self.QUIET, self._look, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _published(self) -> int:
+        return sum(p.published for p in self.node.publishers
+                   if isinstance(p, CountingPublisher) and p is not self.publisher)
+
+    def sent(self) -> None:
+        self._reported = self._published()
+
+    def _prompt(self) -> None:
+        if self.limit.admit(time.monotonic()):
+            self.report()
+
+    def _look(self) -> None:
+        readers = self.publisher.get_subscription_count()
+        published = self._published()
+        if readers > self._readers or (published == self._seen
+                                       and published != self._reported):
+            self._prompt()
+        self._readers, self._seen = readers, published
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Its counts for /diagnostics: the prompt reports refused (rate)."""
+        return {'reports refused': self.limit.refused}
 
 
 def refusal(response: Any, request: Any, reason: str) -> Any:
@@ -536,6 +615,9 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
     The count for ``/diagnostics`` includes the array being made, which the caller publishes.
     """
     counts = publication_counts(node)
+    reports = getattr(node, 'reports', None)
+    if isinstance(reports, Reports):
+        counts = {**reports.counts, **counts}
     admission = getattr(node, 'parameter_admission', None)
     if admission is not None:
         counts = {**admission.counts, 'parameter_requests_admitted': admission.admitted,

@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.control.safety import (
     InputLimits,
     REJECTED,
@@ -26,7 +26,7 @@ from exosuit_control.ros.conversions import (
     torque_from_msg,
     torque_out,
 )
-from exosuit_control.ros.nodes.common import CountingNode, diagnostics, Matches
+from exosuit_control.ros.nodes.common import CountingNode, diagnostics, Matches, Reports
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_sim.energy import (
@@ -151,7 +151,8 @@ class MetabolicMonitorNode(CountingNode):
         self._msgs = (JointState(), JointState(), WrenchStamped())
         self._timer: Timer | None = None
         self._retime(set())
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
+        self.reports = Reports(self, self._publish_diagnostics)
+        self._pub_diag = self.reports.publisher
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 

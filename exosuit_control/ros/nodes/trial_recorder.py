@@ -11,11 +11,11 @@ import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from exosuit_control.ros import qos
 from exosuit_control.ros.nodes.common import (
     CountingNode,
     diagnostics,
     message_class,
+    Reports,
     starts_with_time,
 )
 from exosuit_control.ros.nodes.runner import run
@@ -32,7 +32,9 @@ from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 PARAMETERS = (
     Param('path', '', 'Bag directory to create (it must not exist); empty: '
-          'bag_<date>-<time> in the working directory'),
+          'bag_<date>-<time> in the working directory. Set while it runs: the bag is closed '
+          '(as on SIGINT) and, unless empty, a new one opened there (refused while the trial '
+          'it records runs, and for a path that exists)', live=True),
     Param('storage', 'mcap', 'rosbag2 storage plugin', choices=STORAGES),
     Param('topics', '', 'Topics to record, separated by spaces or commas; empty: every trial '
           'topic, /clock, /parameter_events and /diagnostics'),
@@ -43,7 +45,8 @@ PARAMETERS = (
     Param('discovery_period', 0.1, 'Wall time between looks at the graph for the topics to '
           'record', 's', 0.01, 10.0),
     Param('custom_data', '', 'JSON object of strings for the bag metadata custom_data (the '
-          'trial stores its configuration there)'),
+          'trial stores its configuration there); set while it runs: for the next bag',
+          live=True),
 )
 
 
@@ -81,12 +84,14 @@ class TrialRecorderNode(CountingNode):
     Timestamps are this node's clock at receipt: the graph's time, i.e. sim time with
     ``use_sim_time`` (lockstep trials set it), wall time otherwise; they never decrease.
 
-    Publishes ``/diagnostics`` diagnostic_msgs/DiagnosticArray, ``qos.COMMAND``, at 1 Hz and when
-    its state changes: ``connected`` (every topic subscribed and matched with every publisher),
-    ``ready`` (connected, and each topic's publisher has reported its count once), ``complete``
-    (every checked topic received exactly what its publisher reports sending, see
-    ``exosuit_control.trials.delivery``), ``lost``, ``unverified``, ``recorded``, and per topic
-    ``recorded <topic>`` and ``newest <topic>`` (newest header stamp, ns).
+    Publishes ``/diagnostics`` diagnostic_msgs/DiagnosticArray, ``qos.COMMAND``, at 1 Hz, to a
+    new reader (``common.Reports``) and when its state changes (complete again with more
+    recorded is a change: the newest stamps moved on): ``connected`` (every topic subscribed
+    and matched with every publisher), ``ready`` (connected, and each topic's publisher has
+    reported its count once), ``complete`` (every checked topic received exactly what its
+    publisher reports sending, see ``exosuit_control.trials.delivery``), ``lost``,
+    ``unverified``, ``recorded``, and per topic ``recorded <topic>`` and ``newest <topic>``
+    (newest header stamp, ns).
 
     Closing (SIGINT, SIGTERM, node destruction) first takes in what is still queued or on its way
     (``drain_on_stop``: until nothing came for 50 ms, at most 1 s), then writes the bag's index
@@ -107,40 +112,84 @@ class TrialRecorderNode(CountingNode):
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__('trial_recorder', **node_options)
-        self.params = ParameterSet(self, PARAMETERS)
+        self.writer: BagWriter | None = None
+        self.params = ParameterSet(self, PARAMETERS, on_change=self._rotate,
+                                   combined=self._check_rotation)
         p = self.params
         self.topics = tuple(p['topics'].replace(',', ' ').split()) or DEFAULT_TOPICS
-        try:
-            custom = json.loads(p['custom_data']) if p['custom_data'] else {}
-        except json.JSONDecodeError as exc:
-            raise ParameterError(f'trial_recorder: custom_data is not JSON: {exc}') from None
-        if not isinstance(custom, dict):
-            raise ParameterError('trial_recorder: custom_data must be a JSON object')
+        custom = _custom_data(p['custom_data'])
+        if isinstance(custom, str):
+            raise ParameterError(f'trial_recorder: {custom}')
         path = Path(p['path'] or f'bag_{datetime.now():%Y%m%d-%H%M%S}')
         if path.exists():
             raise ParameterError(f'trial_recorder: {path} exists; a bag is never overwritten')
+        self._ticks, self._slow = 0, max(1, round(1.0 / p['discovery_period']))
+        self.reports = Reports(self, self._publish_status)
+        self._pub_diag = self.reports.publisher
+        self._warned: set[str] = set()
+        self._open(path, custom)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(p['discovery_period'], self._discover, clock=steady)
+        self.create_timer(p['flush_period'], self._flush, clock=steady)
+        self.create_timer(1.0, self._publish_status, clock=steady)
+        self._discover()
+
+    def _open(self, path: Path, custom: dict[str, str]) -> None:
+        """Start a bag at ``path``: what the recorder knows of the graph starts afresh too."""
         self.path = path
-        self.writer: BagWriter | None = BagWriter(path, p['storage'],
-                                                  {str(k): str(v) for k, v in custom.items()})
+        self.writer = BagWriter(path, self.params['storage'],
+                                {str(k): str(v) for k, v in custom.items()})
         self.check = DeliveryCheck()
         self._subs: dict[str, Subscription] = {}
         self.newest: dict[str, int] = {}
         self._qos: dict[str, QoSProfile] = {}
         self._unnamed: set[str] = set()
         self._stamped: set[str] = set()
-        self._warned: set[str] = set()
-        self._state: tuple[bool, bool, bool] | None = None
-        self._ticks, self._slow = 0, max(1, round(1.0 / p['discovery_period']))
-        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.COMMAND)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(p['discovery_period'], self._discover, clock=steady)
-        self.create_timer(p['flush_period'], self._flush, clock=steady)
-        self.create_timer(1.0, self._publish_status, clock=steady)
-        self.get_logger().info(f'recording {len(self.topics)} topics to {path} ({p["storage"]})')
-        self._discover()
+        self._state: tuple[bool, bool, bool, int] | None = None
+        self._running: dict[str, bool] = {}
+        """Per plant (``.../arm_plant``) status: whether its newest report says it steps."""
+        self.get_logger().info(f'recording {len(self.topics)} topics to {path} '
+                               f'({self.params["storage"]})')
+
+    def _check_rotation(self, proposed: dict[str, Any]) -> str | None:
+        """Why a new ``path`` or ``custom_data`` is refused, or None (start-up: checked there)."""
+        if not hasattr(self, 'path'):
+            return None
+        custom = _custom_data(str(proposed['custom_data']))
+        if isinstance(custom, str):
+            return custom
+        new = str(proposed['path'])
+        if new == self.params['path']:
+            return None
+        running = sorted(name for name, steps in self._running.items() if steps)
+        if self.writer is not None and running:
+            return (f'path: {", ".join(running)} reports a trial running, which this bag '
+                    'records; a new bag once it has finished')
+        if new and Path(new).exists():
+            return f'path: {new} exists; a bag is never overwritten'
+        return None
+
+    def _rotate(self, changed: set[str]) -> None:
+        """Close the bag (and its subscriptions) on a new ``path``; open the next unless ''."""
+        if 'path' not in changed:
+            return
+        self.close()
+        for sub in self._subs.values():
+            self.destroy_subscription(sub)
+        self._subs = {}
+        if self.params['path']:
+            custom = _custom_data(self.params['custom_data'])
+            assert isinstance(custom, dict)  # checked before it was applied
+            self._open(Path(self.params['path']), custom)
+            self._discover()
+        else:
+            self.path = Path()
+        self._publish_status()
 
     # -- graph ----------------------------------------------------------------------------------
     def _discover(self) -> None:
+        if self.writer is None:  # closed, no next bag: nothing to subscribe to
+            return
         # Once connected, a look a second is enough (publishers that come later still match).
         self._ticks += 1
         if self._state is not None and self._state[0] and self._ticks % self._slow:
@@ -173,7 +222,10 @@ class TrialRecorderNode(CountingNode):
         self._update_state()
 
     def _update_state(self) -> None:
-        state = (self.connected(), self.ready(), self.check.complete())
+        # Complete again with more recorded: the newest stamps went on (a trial's end).
+        complete = self.check.complete()
+        state = (self.connected(), self.ready(), complete,
+                 sum(self.check.received.values()) if complete else -1)
         if state != self._state:
             self._state = state
             self._publish_status()
@@ -217,7 +269,8 @@ class TrialRecorderNode(CountingNode):
 
     def ready(self) -> bool:
         """Return whether connected and every single-publisher topic's publisher reported once."""
-        return self.connected() and not self.check.awaiting_reports(self.topics)
+        return (self.writer is not None and self.connected()
+                and not self.check.awaiting_reports(self.topics))
 
     # -- messages -------------------------------------------------------------------------------
     def _receiver(self, topic: str) -> Any:
@@ -243,8 +296,11 @@ class TrialRecorderNode(CountingNode):
         except Exception:  # noqa: BLE001 - a malformed array is recorded, just not read
             return
         for status in msg.status:
-            self.check.on_report(status.name, reported_counts(
-                {kv.key: kv.value for kv in status.values}))
+            values = {kv.key: kv.value for kv in status.values}
+            self.check.on_report(status.name, reported_counts(values))
+            if status.name.split('/')[-1] == 'arm_plant':
+                self._running[status.name] = (values.get('finished') == 'false'
+                                              and values.get('step', '0') != '0')
 
     def _flush(self) -> None:
         if self.writer is not None:
@@ -256,7 +312,8 @@ class TrialRecorderNode(CountingNode):
             return
         deliveries = self.check.deliveries()
         values: dict[str, object] = {
-            'path': self.path, 'connected': str(self.connected()).lower(),
+            'path': self.path if self.writer is not None else '',
+            'connected': str(self.connected()).lower(),
             'ready': str(self.ready()).lower(),
             'complete': str(all(d.lost == 0 and d.unverified == 0
                                 for d in deliveries.values())).lower(),
@@ -306,6 +363,17 @@ class TrialRecorderNode(CountingNode):
     def destroy_node(self) -> None:
         self.close()
         super().destroy_node()
+
+
+def _custom_data(text: str) -> dict[str, Any] | str:
+    """Return ``custom_data`` parsed, or why it is refused."""
+    try:
+        custom = json.loads(text) if text else {}
+    except json.JSONDecodeError as exc:
+        return f'custom_data is not JSON: {exc}'
+    if not isinstance(custom, dict):
+        return 'custom_data must be a JSON object'
+    return custom
 
 
 def main(args: list[str] | None = None) -> int:
