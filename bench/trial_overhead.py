@@ -4,13 +4,15 @@
 What a sweep's trial costs beside its stepping, phase by phase (issue 23): prints the figures.
 
     .venv/bin/python bench/trial_overhead.py [--trials 3] [--duration 1] [--rate 1000]
-        [--modes separate,in-process] [--bag both] [--domain fresh|fixed] [--json PATH]
+        [--modes separate,in-process] [--bag both] [--domain fresh|fixed] [--fresh-graphs]
+        [--json PATH]
 
 For each deployment of ``--modes`` (``separate``: the four node processes; ``in-process``)
 and with and without a bag, ``--trials`` trials (the sweep's controllers in turn at 3 kg) run
 one after another the way ``exosuit-sweep`` runs them (``sweep.run_sweep``); ``--domain fixed``
 puts them all on one ROS domain, as a sweep on ``ROS_DOMAIN_ID`` does, ``fresh`` gives each a
-free one. Per trial it reports the wall time of each phase (``LiveTrial.phases``), the
+free one. In-process trials share the sweep's warm graph (``live.WarmGraph``) unless
+``--fresh-graphs``. Per trial it reports the wall time of each phase (``LiveTrial.phases``), the
 stepping time (steps / the plant's ``lockstep_steps_per_s``) and the overhead (the trial's wall
 time − stepping); the table gives the mean and the range over the trials. In-process the plant
 steps inside the ``started`` phase (the spin that sends autostart runs every node), so
@@ -46,7 +48,7 @@ def _load() -> str:
 
 
 def measure(mode: str, bag: bool, trials: int, duration: float, rate: float,
-            domain: int | None) -> list[dict[str, Any]]:
+            domain: int | None, warm: bool = True) -> list[dict[str, Any]]:
     """Run ``trials`` trials as a sweep; return each one's phases, stepping and wall time."""
     base = TrialConfig(payload_kg=3.0, duration_s=duration, rate_hz=rate,
                        deployment='in-process' if mode == 'in-process' else 'separate')
@@ -56,7 +58,7 @@ def measure(mode: str, bag: bool, trials: int, duration: float, rate: float,
     with tempfile.TemporaryDirectory(prefix='exosuit-overhead-') as tmp:
         # The same loop exosuit-sweep runs; its progress lines are not printed.
         run_sweep(configs, Path(tmp), domain=domain, log=lambda *a, **k: None, bagged=bag,
-                  on_result=results.append)
+                  on_result=results.append, warm=warm)
     for config, result in zip(configs, results):
         phases = dict(result.phases)
         wall = sum(phases.values())
@@ -87,6 +89,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--domain', choices=('fresh', 'fixed'), default='fresh',
                         help='fresh: each trial on a free ROS domain; fixed: all on one, as '
                         'a sweep on ROS_DOMAIN_ID (default: %(default)s)')
+    parser.add_argument('--fresh-graphs', action='store_true',
+                        help="in-process: a fresh graph per trial, not the sweep's warm one")
     parser.add_argument('--json', type=Path, metavar='PATH')
     args = parser.parse_args(argv)
     interrupts.install()
@@ -100,9 +104,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             began = time.perf_counter()
             if args.domain == 'fixed':
                 with isolated_domain() as domain:
-                    rows = measure(mode, bag, args.trials, args.duration, args.rate, domain)
+                    rows = measure(mode, bag, args.trials, args.duration, args.rate, domain,
+                                   not args.fresh_graphs)
             else:
-                rows = measure(mode, bag, args.trials, args.duration, args.rate, None)
+                rows = measure(mode, bag, args.trials, args.duration, args.rate, None,
+                               not args.fresh_graphs)
             report(f'{label} ({time.perf_counter() - began:.1f} s in all)', rows)
             found['runs'][label] = rows
     if args.json:

@@ -108,8 +108,18 @@ class LiveTrial:
 
     def __init__(self, config: TrialConfig, bag: Path | str | None = None,
                  storage: str = 'mcap', domain: int | None = None,
-                 console: Mapping[str, ParameterValue] | None = None) -> None:
+                 console: Mapping[str, ParameterValue] | None = None,
+                 warm: WarmGraph | None = None) -> None:
         self.config = config
+        self.warm = warm
+        """The sweep's warm graph to run in (in-process only): its domain, context and
+        recorder; the trial's own nodes and observer are made afresh (``WarmGraph``)."""
+        if warm is not None and (config.deployment != IN_PROCESS or console is not None
+                                 or warm.namespace != config.namespace
+                                 or warm.executor != config.executor
+                                 or (bag is not None and warm.storage != storage)):
+            raise TrialError('a warm graph runs in-process trials of its namespace, executor '
+                             'and storage, without a console')
         self.console = None if console is None else dict(console)
         """With it, an operator console (``exosuit_console``) starts beside the graph with
         these parameters (``port`` etc.); ``console_url`` is then its URL with the token."""
@@ -138,6 +148,8 @@ class LiveTrial:
         self.rivals_expected = False
         """A test that adds publishers of its own beside the graph's: no foreign-graph watch."""
         """Processes whose exit does not end the trial (a test that kills the recorder)."""
+        self._bag_opened = False
+        """The recorder has (or has been started with) this trial's bag."""
         self.phases: dict[str, float] = {}
         """Wall time (s) of each phase so far, in order: ``domain free`` (on a given domain:
         the last trial's nodes gone from discovery), ``entered`` (processes started,
@@ -163,36 +175,34 @@ class LiveTrial:
 
         stack = self._stack
         try:
-            if self.domain is not None:  # given (ROS_DOMAIN_ID): no other graph on it
-                from exosuit_control.ros.domain import foreign_graph
-
-                # Waited out for a while: on a domain given to every trial of a sweep, the last
-                # trial's nodes may still be in discovery data a moment after they ended.
-                reason = probe_domain(self.domain, lambda node: foreign_graph(
-                    node, self.config.namespace, WATCHED_TOPICS, own=0),
-                    patience=GHOST_TIME)
-                if reason is not None:
-                    raise DomainBusy(f'{reason} (ROS domain {self.domain}): choose another '
-                                     'ROS_DOMAIN_ID, or leave it unset for a free one')
-                self.mark('domain free')
-            domain = (self.domain if self.domain is not None
-                      else stack.enter_context(isolated_domain()))
+            warm = self.warm
+            if warm is not None:  # its domain probed once, its graph watched by each trial
+                domain = warm.domain
+                self.graph = warm.graph
+            else:
+                domain = self._domain(stack)
+                self.graph = stack.enter_context(NodeGraph(
+                    domain, extra_args=['--executor', self.config.executor],
+                    namespace=self.config.namespace))
             ns = self.config.namespace
-            self.graph = stack.enter_context(NodeGraph(
-                domain, extra_args=['--executor', self.config.executor], namespace=ns))
             if self.bag_path is not None:
                 if self.bag_path.exists():
                     raise TrialError(f'{self.bag_path} exists; a bag is never overwritten')
-                # Sim time from this graph's plant (its clock is in the namespace too).
-                self.graph.start('trial_recorder', recorder_parameters(
-                    self.config, self.bag_path, self.storage),
-                    remaps=[f'/clock:={ns}/clock'] if ns else [])
+                if warm is None or not warm.recording:
+                    # Sim time from this graph's plant (its clock is in the namespace too).
+                    self.graph.start('trial_recorder', recorder_parameters(
+                        self.config, self.bag_path, self.storage),
+                        remaps=[f'/clock:={ns}/clock'] if ns else [])
+                    self._bag_opened = True
+                    if warm is not None:
+                        warm.recording = True
             parameters = node_parameters(self.config, recorder=self.bag_path is not None)
             for group in self.processes:
                 self.graph.start_group({name: parameters[name] for name in group})
             if self.console is not None:
                 self._start_console()
-            self.context = stack.enter_context(ros_context(domain))
+            self.context = (warm.context if warm is not None
+                            else stack.enter_context(ros_context(domain)))
             stack.callback(self._destroy_nodes)
             for name in (NODES if self.in_process else ()):
                 # The same parameter files a node process would get.
@@ -231,6 +241,14 @@ class LiveTrial:
 
     def __exit__(self, *exc: object) -> None:
         self._stack.close()
+
+    def _domain(self, stack: contextlib.ExitStack) -> int:
+        """Return the domain to run on: the given one once free of other graphs, or a free one."""
+        if self.domain is None:
+            return stack.enter_context(isolated_domain())
+        free_domain(self.domain, self.config.namespace)
+        self.mark('domain free')
+        return self.domain
 
     CONSOLE_NICE = 5
     """The console's process runs this much nicer than the graph's: the loop wins the CPU."""
@@ -333,7 +351,11 @@ class LiveTrial:
         self.spin_until(self.observer.connected, 'the graph to connect')
         self.mark('connected')
         if self.bag_path is not None:
-            self.spin_until(lambda: self.status('trial_recorder').get('ready') == 'true',
+            if not self._bag_opened:  # a warm recorder: it closed the last bag, opens ours
+                self._recorder_path(str(self.bag_path), custom_data=str(recorder_parameters(
+                    self.config, self.bag_path, self.storage)['custom_data']))
+                self._bag_opened = True
+            self.spin_until(lambda: self._recorder_status().get('ready') == 'true',
                             'the recorder to connect')
             self.mark('recorder ready')
         # The derived streams are volatile and their writers do not wait for readers: the
@@ -376,13 +398,33 @@ class LiveTrial:
         if self._usage is not None:
             self.process_stats = self._usage.stop()  # while the processes still run
 
+    def _recorder_status(self) -> dict[str, str]:
+        """Return the recorder's newest status if it is of this trial's bag, else {}."""
+        status = self.status('trial_recorder')
+        return status if status.get('path') == str(self.bag_path) else {}
+
+    def _recorder_path(self, path: str, **more: str) -> None:
+        """Set the warm recorder's ``path`` (``more`` first): close its bag, open ``path``'s."""
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+
+        client = AsyncParameterClient(self.observer, 'trial_recorder')
+        self.spin_until(lambda: client.services_are_ready(), 'trial_recorder parameter services')
+        parameters = [Parameter(k, value=v) for k, v in {**more, 'path': path}.items()]
+        result = set_parameters(client, parameters, self.spin_until,
+                                f'trial_recorder to take path {path!r}')
+        refused = [r.reason for r in (result.results if result is not None else [])
+                   if not r.successful]
+        if result is None or refused:
+            raise TrialError(f'trial_recorder refused path {path!r}: {refused or result}')
+
     def recorded(self) -> bool:
         """
         Return whether the recorder holds what the trial published.
 
         That is the last sample of every stream and all that was reported.
         """
-        status = self.status('trial_recorder')
+        status = self._recorder_status()
         return status.get('complete') == 'true' and all(
             int(status.get(f'newest {topic}', -1)) >= self.final_stamp
             for topic in RECORDED_STREAMS
@@ -399,9 +441,73 @@ class LiveTrial:
         return True
 
     def stop(self) -> dict[str, int | None]:
-        self.codes = self.graph.stop(last=('trial_recorder',))
+        """
+        Stop every process (the recorder last); return their exit codes.
+
+        On a warm graph nothing stops: the recorder closes this trial's bag and waits for the
+        next (``WarmGraph``); the nodes go when the trial's ``with`` ends.
+        """
+        if self.warm is None:
+            self.codes = self.graph.stop(last=('trial_recorder',))
+        elif self.bag_path is not None and self._bag_opened:
+            self._recorder_path('')  # answered once the bag is closed
+            self.codes = {}
         self.mark('stopped')
         return self.codes
+
+
+def free_domain(domain: int, namespace: str) -> None:
+    """
+    Raise ``DomainBusy`` if another graph publishes the trial topics on ``domain`` (given).
+
+    Waited out for a while (``GHOST_TIME``): on a domain given to every trial of a sweep, the
+    last trial's nodes may still be in discovery data a moment after they ended.
+    """
+    from exosuit_control.ros.domain import foreign_graph
+
+    reason = probe_domain(domain, lambda node: foreign_graph(
+        node, namespace, WATCHED_TOPICS, own=0), patience=GHOST_TIME)
+    if reason is not None:
+        raise DomainBusy(f'{reason} (ROS domain {domain}): choose another ROS_DOMAIN_ID, or '
+                         'leave it unset for a free one')
+
+
+class WarmGraph:
+    """
+    One ROS domain, rclpy context and trial recorder for a sweep's in-process trials (issue 23).
+
+    Each trial on it (``LiveTrial(..., warm=graph)``) makes its nodes and observer afresh in
+    this context, on their own executor, as on a fresh graph: same parameters, same state from
+    zero, so the same messages bit for bit. What it saves is what does not change between
+    trials: the domain probe (once here; each trial watches the domain as it runs), the
+    context, and the recorder process's start-up (``trial_recorder`` closes a trial's bag and
+    opens the next one when its ``path`` is set; it refuses that while a plant reports a trial
+    running). A trial that fails or trips a fault should not leave anything behind for the
+    next: ``run_sweep`` then starts another warm graph.
+    """
+
+    def __init__(self, namespace: str = '', executor: str = 'events', storage: str = 'mcap',
+                 domain: int | None = None) -> None:
+        self.namespace, self.executor, self.storage = namespace, executor, storage
+        self._given = domain
+        self.recording = False
+        """The recorder process runs (started by the first trial with a bag)."""
+        self._stack = contextlib.ExitStack()
+
+    def __enter__(self) -> WarmGraph:
+        with contextlib.ExitStack() as stack:  # all undone if a step fails
+            if self._given is not None:
+                free_domain(self._given, self.namespace)
+            self.domain = (self._given if self._given is not None
+                           else stack.enter_context(isolated_domain()))
+            self.graph = stack.enter_context(NodeGraph(
+                self.domain, extra_args=['--executor', self.executor], namespace=self.namespace))
+            self.context = stack.enter_context(ros_context(self.domain))
+            self._stack = stack.pop_all()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stack.close()
 
 
 def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],
@@ -447,14 +553,15 @@ def recorder_parameters(config: TrialConfig, bag: Path,
 def record_trial(config: TrialConfig, bag: Path | str | None = None,
                  storage: str = 'mcap', domain: int | None = None,
                  console: Mapping[str, ParameterValue] | None = None,
-                 announce: Callable[[str], object] = print) -> TrialResult:
+                 announce: Callable[[str], object] = print,
+                 warm: WarmGraph | None = None) -> TrialResult:
     """
     Run one trial through the node graph (recording it into ``bag``); return summary and data.
 
     With ``console`` (its parameters), an operator console watches it; its URL with the token
-    is ``announce``d before the trial starts.
+    is ``announce``d before the trial starts. With ``warm``, on that sweep's warm graph.
     """
-    with LiveTrial(config, bag, storage, domain, console) as trial:
+    with LiveTrial(config, bag, storage, domain, console, warm) as trial:
         if trial.console_url is not None:
             announce(f'console: {trial.console_url}  (the token in it steers the suit; '
                      'the page without it is read-only)')

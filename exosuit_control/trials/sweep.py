@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Sequence
+import contextlib
 from dataclasses import replace
 from pathlib import Path
 import shutil
@@ -42,7 +43,8 @@ from exosuit_control.trials.cli import (
     TRIAL_OPTIONS,
 )
 from exosuit_control.trials.config import DomainBusy, node_parameters, TrialConfig, TrialError
-from exosuit_control.trials.live import record_trial, TrialResult
+from exosuit_control.trials.deployment import IN_PROCESS
+from exosuit_control.trials.live import record_trial, TrialResult, WarmGraph
 from exosuit_control.trials.results import load_trial, trial_name, TrialData, write_results
 from exosuit_control.trials.summary import summarise
 from exosuit_sim.reference import REFERENCE_KINDS
@@ -88,7 +90,8 @@ def taken_bags(configs: Sequence[TrialConfig], out: Path) -> str | None:
 def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
               log: Callable[..., object] = print, domain: int | None = None,
               resume: bool = False, bagged: bool = True,
-              on_result: Callable[[TrialResult], object] | None = None) -> list[TrialData]:
+              on_result: Callable[[TrialResult], object] | None = None,
+              warm: bool = True) -> list[TrialData]:
     """
     Run ``configs`` one after another, each recorded into ``out/bags``; return their data.
 
@@ -97,6 +100,11 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
     ``resume``: a trial whose bag is complete is read from it, not run again; an incomplete one
     (the sweep was interrupted while it ran) is run again. ``bagged`` false: no bags (the
     bench's runs without a recorder); ``on_result`` hears of each trial run.
+
+    ``warm``: in-process trials run one after another on one warm graph (``live.WarmGraph``:
+    its domain, context and recorder kept, each trial's nodes made afresh, the same bags bit
+    for bit); a trial that fails, misses a command or leaves its bag incomplete gets the next
+    one a fresh warm graph. Trials in node processes always start their own.
     """
     bags = out / 'bags'
     refusal = None if resume else taken_bags(configs, out)
@@ -104,24 +112,74 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
         raise TrialError(refusal)
     trials = []
     start = time.perf_counter()
-    for k, config in enumerate(configs, start=1):
-        name = trial_name(config)
-        log(format_progress(k, len(configs), config), flush=True)
-        kept = _complete_trial(bags / name) if resume else None
-        if kept is not None:
-            log('      kept: its bag is complete (--resume)', flush=True)
-            trials.append(kept)
-            continue
-        began = time.perf_counter()
-        result = _record(config, bags / name if bagged else None, storage, domain, log)
-        if result.bag is not None:
-            log(format_swept(result.summary, result.bag, time.perf_counter() - began),
-                flush=True)
-        if on_result is not None:
-            on_result(result)
-        trials.append(TrialData(name, config, result.recording))
+    with contextlib.ExitStack() as held:
+        graphs = _WarmGraphs(held, storage, domain) if warm else None
+        for k, config in enumerate(configs, start=1):
+            trial = _sweep_trial(k, config, configs, bags, storage, domain, log, resume,
+                                 bagged, on_result, graphs)
+            trials.append(trial)
     log(f'{len(configs)} trials in {time.perf_counter() - start:.0f} s', flush=True)
     return trials
+
+
+class _WarmGraphs:
+    """The sweep's warm graph, started for the first in-process trial, replaced after a fault."""
+
+    def __init__(self, held: contextlib.ExitStack, storage: str, domain: int | None) -> None:
+        self.held, self.storage, self.domain = held, storage, domain
+        self.graph: WarmGraph | None = None
+        self._stack: contextlib.ExitStack | None = None
+
+    def for_trial(self, config: TrialConfig) -> WarmGraph | None:
+        """Return the warm graph ``config`` runs on (None: a fresh graph of its own)."""
+        if config.deployment != IN_PROCESS:
+            return None
+        graph = self.graph
+        if graph is not None and (graph.namespace, graph.executor) != (config.namespace,
+                                                                       config.executor):
+            self.drop()
+        if self.graph is None:
+            self._stack = self.held.enter_context(contextlib.ExitStack())
+            self.graph = self._stack.enter_context(WarmGraph(
+                config.namespace, config.executor, self.storage, self.domain))
+        return self.graph
+
+    def drop(self) -> None:
+        """Stop the warm graph: the next in-process trial starts another."""
+        if self._stack is not None:
+            self._stack.close()
+        self.graph, self._stack = None, None
+
+
+def _sweep_trial(k: int, config: TrialConfig, configs: Sequence[TrialConfig], bags: Path,
+                 storage: str, domain: int | None, log: Callable[..., object], resume: bool,
+                 bagged: bool, on_result: Callable[[TrialResult], object] | None,
+                 graphs: _WarmGraphs | None) -> TrialData:
+    """Run (or, resumed, keep) the ``k``-th trial of the sweep; return its data."""
+    name = trial_name(config)
+    log(format_progress(k, len(configs), config), flush=True)
+    kept = _complete_trial(bags / name) if resume else None
+    if kept is not None:
+        log('      kept: its bag is complete (--resume)', flush=True)
+        return kept
+    began = time.perf_counter()
+    warm = None if graphs is None else graphs.for_trial(config)
+    try:
+        result = _record(config, bags / name if bagged else None, storage, domain, log,
+                         warm, graphs)
+    except BaseException:
+        if graphs is not None:
+            graphs.drop()
+        raise
+    if graphs is not None and (result.summary.missed_commands or (
+            result.bag is not None and not (result.bag.complete and result.bag.lost == 0))):
+        graphs.drop()  # a fault: nothing of this graph for the next trial
+    if result.bag is not None:
+        log(format_swept(result.summary, result.bag, time.perf_counter() - began),
+            flush=True)
+    if on_result is not None:
+        on_result(result)
+    return TrialData(name, config, result.recording)
 
 
 def _complete_trial(bag: Path) -> TrialData | None:
@@ -138,14 +196,17 @@ def _complete_trial(bag: Path) -> TrialData | None:
 
 
 def _record(config: TrialConfig, bag: Path | None, storage: str, domain: int | None,
-            log: Callable[..., object]) -> TrialResult:
+            log: Callable[..., object], warm: WarmGraph | None = None,
+            graphs: _WarmGraphs | None = None) -> TrialResult:
     """Record one trial; on a domain another graph turned out to share, once more elsewhere."""
     try:
-        return record_trial(config, bag, storage, domain)
+        return record_trial(config, bag, storage, domain, warm=warm)
     except DomainBusy as busy:
         if domain is not None:  # the user's domain: not ours to leave
             raise
         log(f'      {busy}; running it again on another domain', flush=True)
+        if graphs is not None:
+            graphs.drop()  # its recorder closes the bag; the next warm graph elsewhere
         if bag is not None and bag.exists():
             shutil.rmtree(bag)
         return record_trial(config, bag, storage)
@@ -177,6 +238,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--out', type=Path, required=True, metavar='DIR',
                         help='where to write: DIR/bags/<trial>, DIR/summary.json, '
                         'DIR/summary.csv and the figures (required)')
+    parser.add_argument('--fresh-graphs', action='store_true',
+                        help='with --in-process: start a fresh graph (domain, context, '
+                        'recorder) for every trial instead of one warm graph for the sweep; '
+                        'the same results and bags, slower')
     parser.add_argument('--resume', action='store_true',
                         help='go on with a sweep into DIR that was interrupted or failed: '
                         'trials whose bags are complete are kept, the others run')
@@ -206,7 +271,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f'exosuit-sweep: {len(configs)} trials ({args.duration:g} s at {args.rate:g} Hz, '
           f'lockstep) into {args.out}', flush=True)
     trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage,
-                                                   domain=domain, resume=args.resume))
+                                                   domain=domain, resume=args.resume,
+                                                   warm=not args.fresh_graphs))
     if trials is None:
         return status
     files = write_results(args.out, trials)
