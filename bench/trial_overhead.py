@@ -8,15 +8,15 @@ What a sweep's trial costs beside its stepping, phase by phase (issue 23): print
         [--json PATH]
 
 For each deployment of ``--modes`` (``separate``: the four node processes; ``in-process``)
-and with and without a bag, ``--trials`` trials (the sweep's controllers in turn at 3 kg) run
-one after another the way ``exosuit-sweep`` runs them (``sweep.run_sweep``); ``--domain fixed``
-puts them all on one ROS domain, as a sweep on ``ROS_DOMAIN_ID`` does, ``fresh`` gives each a
-free one. In-process trials share the sweep's warm graph (``live.WarmGraph``) unless
-``--fresh-graphs``. Per trial it reports the wall time of each phase (``LiveTrial.phases``), the
-stepping time (steps / the plant's ``lockstep_steps_per_s``) and the overhead (the trial's wall
-time − stepping); the table gives the mean and the range over the trials. In-process the plant
-steps inside the ``started`` phase (the spin that sends autostart runs every node), so
-``started`` + ``finished`` hold the stepping there.
+and with and without a bag, ``--trials`` trials (the sweep's controllers in turn at 3 kg, then
+4 kg, ...) run one after another the way ``exosuit-sweep`` runs them (``sweep.run_sweep``);
+``--domain fixed`` puts them all on one ROS domain, as a sweep on ``ROS_DOMAIN_ID`` does,
+``fresh`` gives each a free one. In-process trials share the sweep's warm graph
+(``live.WarmGraph``) unless ``--fresh-graphs``. Per trial it reports the wall time of each
+phase (``LiveTrial.phases``), the stepping time (steps / the plant's ``lockstep_steps_per_s``)
+and the overhead (the trial's wall time − stepping); the table gives the mean and the range
+over the trials. In-process the plant steps inside the ``started`` phase (the spin that sends
+autostart runs every node), so ``started`` + ``finished`` hold the stepping there.
 
 Nothing here is a test: it prints what it measures. The machine is shared: the load average is
 printed with the figures.
@@ -52,7 +52,8 @@ def measure(mode: str, bag: bool, trials: int, duration: float, rate: float,
     """Run ``trials`` trials as a sweep; return each one's phases, stepping and wall time."""
     base = TrialConfig(payload_kg=3.0, duration_s=duration, rate_hz=rate,
                        deployment='in-process' if mode == 'in-process' else 'separate')
-    configs = [replace(base, controller=MODES[k % len(MODES)]) for k in range(trials)]
+    configs = [replace(base, controller=MODES[k % len(MODES)], payload_kg=3.0 + k // len(MODES))
+               for k in range(trials)]
     rows: list[dict[str, Any]] = []
     results: list[TrialResult] = []
     with tempfile.TemporaryDirectory(prefix='exosuit-overhead-') as tmp:
@@ -69,9 +70,10 @@ def measure(mode: str, bag: bool, trials: int, duration: float, rate: float,
 
 
 def report(label: str, rows: Sequence[dict[str, Any]]) -> None:
-    phases = list(dict.fromkeys(p for row in rows for p in row['phases']))
+    longest = max(rows, key=lambda row: len(row['phases']))['phases']  # in the trial's order
+    phases = list(dict.fromkeys([*longest, *(p for row in rows for p in row['phases'])]))
     print(f'\n{label}: {len(rows)} trials (load {_load()})')
-    print('| phase | mean s | min s | max s |\n|---|---|---|---|')
+    print('| phase | mean s | min s | max s |\n|---|---|---|---|')  # a phase absent: 0 s
     for name, values in ([(p, [row['phases'].get(p, 0.0) for row in rows]) for p in phases]
                          + [(k, [row[k] for row in rows])
                             for k in ('wall', 'stepping', 'overhead')]):

@@ -224,6 +224,9 @@ class LiveTrial:
             stack.callback(self.executor.shutdown)
             for node in (*self.nodes, self.observer):
                 self.executor.add_node(node)
+            if warm is not None:  # spun by this trial's executor while it runs
+                self.executor.add_node(warm.node)
+                stack.callback(self.executor.remove_node, warm.node)
             # Done only when the watch finds another graph: spin_until_future_complete runs its
             # timeout otherwise (and in-process, with events always queued, the whole trial:
             # hence the watch is a timer of the observer's, not a look between two spins).
@@ -355,6 +358,7 @@ class LiveTrial:
                 self._recorder_path(str(self.bag_path), custom_data=str(recorder_parameters(
                     self.config, self.bag_path, self.storage)['custom_data']))
                 self._bag_opened = True
+                self.mark('recorder told')
             self.spin_until(lambda: self._recorder_status().get('ready') == 'true',
                             'the recorder to connect')
             self.mark('recorder ready')
@@ -408,7 +412,8 @@ class LiveTrial:
         from rclpy.parameter import Parameter
         from rclpy.parameter_client import AsyncParameterClient
 
-        client = AsyncParameterClient(self.observer, 'trial_recorder')
+        client = (self.warm.recorder if self.warm is not None
+                  else AsyncParameterClient(self.observer, 'trial_recorder'))
         self.spin_until(lambda: client.services_are_ready(), 'trial_recorder parameter services')
         parameters = [Parameter(k, value=v) for k, v in {**more, 'path': path}.items()]
         result = set_parameters(client, parameters, self.spin_until,
@@ -503,6 +508,15 @@ class WarmGraph:
             self.graph = stack.enter_context(NodeGraph(
                 self.domain, extra_args=['--executor', self.executor], namespace=self.namespace))
             self.context = stack.enter_context(ros_context(self.domain))
+            import rclpy
+            from rclpy.parameter_client import AsyncParameterClient
+
+            # The recorder's parameter client, kept: matched once, not once a trial. Hidden
+            # (underscore): no visible node of another graph to the domain checks.
+            self.node = rclpy.create_node('_exosuit_warm_graph', context=self.context,
+                                          namespace=self.namespace or None)
+            stack.callback(self.node.destroy_node)
+            self.recorder = AsyncParameterClient(self.node, 'trial_recorder')
             self._stack = stack.pop_all()
         return self
 

@@ -301,6 +301,8 @@ class TrialRecorderNode(CountingNode):
             if status.name.split('/')[-1] == 'arm_plant':
                 self._running[status.name] = (values.get('finished') == 'false'
                                               and values.get('step', '0') != '0')
+        # A report can make the recorder ready or complete: said now, not at the next look.
+        self._update_state()
 
     def _flush(self) -> None:
         if self.writer is not None:
