@@ -166,6 +166,11 @@ def test_recorder_opens_the_next_bag_when_told_but_never_while_a_trial_runs(
         assert not answer.successful and 'JSON object' in answer.reason
         assert rec.path == tmp_path / 'first' and rec.writer is not None
     spin_until(executor, rec.check.complete, what='a report covering the messages')
+    # Complete, nothing new: its status goes out on its period, not on its own status coming
+    # back to it on /diagnostics (that fed itself once: the drain on stop never went quiet).
+    sent, began = rec._pub_diag.published, time.monotonic()
+    spin_until(executor, lambda: time.monotonic() - began > 0.5, what='half a second')
+    assert rec._pub_diag.published - sent <= 3
     answers = ask(custom_data=json.dumps({'trial': 'second'}), path=str(tmp_path / 'second'))
     assert all(a.successful for a in answers), answers
     first = read_bag(tmp_path / 'first')

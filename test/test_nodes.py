@@ -863,17 +863,17 @@ def test_a_node_reports_to_a_new_reader_and_once_quiet_within_its_rate(context, 
     reports = Reports(node, lambda: sent.append(1))
     executor.add_node(node)
     pub = node.create_publisher(JointState, '/reporting/samples', qos.STATE)
-    reports._look()
+    reports.look()
     reports.sent()  # as its own report does
-    reports._look()
+    reports.look()
     assert not sent  # nothing published since its report
     pub.publish(JointState())
-    reports._look()  # published since the last look: not quiet yet
+    reports.look()  # published since the last look: not quiet yet
     assert not sent
-    reports._look()
+    reports.look()
     assert len(sent) == 1  # quiet after publishing: one report
     reports.sent()
-    reports._look()
+    reports.look()
     assert len(sent) == 1
 
     # A reader that comes: a report at the next look.
@@ -882,9 +882,9 @@ def test_a_node_reports_to_a_new_reader_and_once_quiet_within_its_rate(context, 
     spin_until(executor, lambda: reports.publisher.get_subscription_count() > 0,
                what='the reader to match')
     before = len(sent)
-    reports._look()
+    reports.look()
     assert len(sent) == before + 1
-    reports._look()
+    reports.look()
     assert len(sent) == before + 1  # the same reader: no more
     reader.destroy_node()
     for _ in range(int(REPORT_RATE.burst) * 3):

@@ -100,7 +100,8 @@ class Reports:
     QUIET = 0.05
     """s without a publication (after some) that make the node report: lockstep's end."""
 
-    def __init__(self, node: CountingNode, report: Callable[[], None]) -> None:
+    def __init__(self, node: CountingNode, report: Callable[[], None],
+                 timer: bool = True) -> None:
         self.node, self.report = node, report
         self.limit = RateLimit(REPORT_RATE)
         self.publisher = node.create_publisher(
@@ -114,7 +115,9 @@ class Reports:
         # Looked at from a timer, not from the publisher's matched event: with that event a
         # transmission stopped (SIGSTOP) past its DDS lease did not pair again after SIGCONT
         # (test_impostors), and a look every QUIET s is soon enough.
-        node.create_timer(self.QUIET, self._look, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if timer:  # else the node calls look() from a timer of its own
+            node.create_timer(self.QUIET, self.look,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _published(self) -> int:
         return sum(p.published for p in self.node.publishers
@@ -127,7 +130,8 @@ class Reports:
         if self.limit.admit(time.monotonic()):
             self.report()
 
-    def _look(self) -> None:
+    def look(self) -> None:
+        """Report if a reader came or the node went quiet since the last look."""
         readers = self.publisher.get_subscription_count()
         published = self._published()
         if readers > self._readers or (published == self._seen

@@ -85,9 +85,9 @@ class TrialRecorderNode(CountingNode):
     ``use_sim_time`` (lockstep trials set it), wall time otherwise; they never decrease.
 
     Publishes ``/diagnostics`` diagnostic_msgs/DiagnosticArray, ``qos.COMMAND``, at 1 Hz, to a
-    new reader (``common.Reports``) and when its state changes (complete again with more
-    recorded is a change: the newest stamps moved on): ``connected`` (every topic subscribed
-    and matched with every publisher), ``ready`` (connected, and each topic's publisher has
+    new reader (``common.Reports``) and when its state changes (complete again with the
+    newest stamps moved on is a change): ``connected`` (every topic subscribed and matched
+    with every publisher), ``ready`` (connected, and each topic's publisher has
     reported its count once), ``complete`` (every checked topic received exactly what its
     publisher reports sending, see ``exosuit_control.trials.delivery``), ``lost``,
     ``unverified``, ``recorded``, and per topic ``recorded <topic>`` and ``newest <topic>``
@@ -124,7 +124,9 @@ class TrialRecorderNode(CountingNode):
         if path.exists():
             raise ParameterError(f'trial_recorder: {path} exists; a bag is never overwritten')
         self._ticks, self._slow = 0, max(1, round(1.0 / p['discovery_period']))
-        self.reports = Reports(self, self._publish_status)
+        # Looked from _discover, not from a 50 ms timer of its own: the drain on stop ends
+        # once nothing came for 50 ms, which such a timer would never let happen.
+        self.reports = Reports(self, self._publish_status, timer=False)
         self._pub_diag = self.reports.publisher
         self._warned: set[str] = set()
         self._open(path, custom)
@@ -145,7 +147,7 @@ class TrialRecorderNode(CountingNode):
         self._qos: dict[str, QoSProfile] = {}
         self._unnamed: set[str] = set()
         self._stamped: set[str] = set()
-        self._state: tuple[bool, bool, bool, int] | None = None
+        self._state: tuple[bool, bool, bool, tuple[tuple[str, int], ...]] | None = None
         self._running: dict[str, bool] = {}
         """Per plant (``.../arm_plant``) status: whether its newest report says it steps."""
         self.get_logger().info(f'recording {len(self.topics)} topics to {path} '
@@ -188,6 +190,7 @@ class TrialRecorderNode(CountingNode):
 
     # -- graph ----------------------------------------------------------------------------------
     def _discover(self) -> None:
+        self.reports.look()
         if self.writer is None:  # closed, no next bag: nothing to subscribe to
             return
         # Once connected, a look a second is enough (publishers that come later still match).
@@ -222,10 +225,11 @@ class TrialRecorderNode(CountingNode):
         self._update_state()
 
     def _update_state(self) -> None:
-        # Complete again with more recorded: the newest stamps went on (a trial's end).
+        # Complete again with the newest stamps moved on (a trial's end) is news too; not what
+        # it received (its own status comes back on /diagnostics: that would never end).
         complete = self.check.complete()
         state = (self.connected(), self.ready(), complete,
-                 sum(self.check.received.values()) if complete else -1)
+                 tuple(sorted(self.newest.items())) if complete else ())
         if state != self._state:
             self._state = state
             self._publish_status()
