@@ -16,7 +16,7 @@ import math
 import signal
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     fill_acceleration,

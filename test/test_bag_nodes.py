@@ -184,7 +184,7 @@ def test_recorder_opens_the_next_bag_when_told_but_never_while_a_trial_runs(
     (answer,) = ask(path='')
     assert answer.successful and rec.writer is None and not rec.ready()
     second = read_bag(tmp_path / 'second')
-    assert [m.data for m in second.on('/x')] == [wrench(k * MS, 0.25 * k) for k in range(5)]
+    assert [m.data for m in second.on('/x')] == [wrench(k * MS_NS, 0.25 * k) for k in range(5)]
     assert second.custom_data['trial'] == 'second'
     assert json.loads(second.custom_data[RECORDER_METADATA_KEY])['complete']
     for node in (talker, plant, rec, asker):
