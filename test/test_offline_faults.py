@@ -133,7 +133,10 @@ def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(
         graph_cmds = [listener.commands.get(k * MS_NS) for k in range(steps + 1)]
         offline, graph_at = resumed(expected.motor_commands, after), resumed(graph_cmds, after)
         dropped = round(fault.duration * 1000)
-        assert abs(graph_at - offline) <= dropped, (graph_at, offline)
+        assert abs(graph_at - offline) <= dropped, (
+            graph_at, offline, 'where they differ (step, graph, offline):',
+            [(k, graph_cmds[k], expected.motor_commands[k]) for k in range(after, graph_at + 1)
+             if graph_cmds[k] != expected.motor_commands[k]], 'the nodes:', reports)
         assert all(c is not None and 0.0 < c < 1.0 for c in graph_cmds[graph_at:])
         last = min(offline, graph_at) - 1
     for k in range(first // MS_NS, last + 1):
