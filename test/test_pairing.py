@@ -173,6 +173,18 @@ def test_a_new_epoch_needs_a_new_proof_even_from_the_same_writer():
     assert verifier.trusted(1, 2) and verifier.counts['pairings'] == 2
 
 
+def test_a_writer_the_graph_lists_twice_is_one_writer_and_is_paired():
+    # Rediscovered after a stall past its lease, a participant's endpoint can be listed twice
+    # for a while (under its node's name and without it): it is still the one writer.
+    verifier = Verifier(KEY, TOPIC, token=counter_nonces())
+    prover = prover_for()
+    challenges = verifier.on_graph([GID, GID], 2, now=5.0)
+    assert challenges == [Challenge(bytes(16), GID)]  # asked once, not once per listing
+    assert verifier.on_proof(prover.answer(challenges[0], 5.0), 5.0) is None
+    verifier.on_graph([GID, GID], 2, 5.001)
+    assert verifier.pinned == GID and verifier.trusted(1, 2)
+
+
 def test_a_restarted_prover_with_a_new_writer_is_paired_and_the_old_pin_dropped():
     verifier = Verifier(KEY, TOPIC, token=counter_nonces())
     answer_all(verifier, prover_for(), [GID], 1, 0.0)

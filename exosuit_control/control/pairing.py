@@ -274,7 +274,10 @@ class Verifier:
         most every ``retry`` to a writer: to each one that has not proved the key in this epoch,
         and, while several writers are there, to every one (which of them still lives).
         """
-        gids = [bytes(g) for g in gids]
+        # One writer, one GID: the graph may list an endpoint twice for a moment (a participant
+        # rediscovered after its lease ran out, once under its name and once without), and
+        # counted twice it could never be the one live writer.
+        gids = list(dict.fromkeys(bytes(g) for g in gids))
         if matches != self._round:
             self._round, self._proved, self._pending, self._asked = matches, set(), {}, {}
         self._decide(gids, matches, now)
