@@ -67,11 +67,18 @@ def shared_loop(one_loop):
     graph.check_alive()
     resumes(plant, executor)
     nodes = ('agc_controller', 'cable_transmission')
-    for _ in range(100):  # 1 s of steps at most: the nodes report at least that often
-        if all(plant.diagnostics.get(n) and plant.diagnostics[n][-1][0] == DiagnosticStatus.OK
-               for n in nodes):
-            break
+
+    def reporting_ok():
+        return all(plant.diagnostics.get(n) and plant.diagnostics[n][-1][0] == DiagnosticStatus.OK
+                   for n in nodes)
+
+    # Both nodes report every second of wall time (and at once on a change): step until each
+    # has said OK since the last fault, within a deadline.
+    deadline = time.monotonic() + 10.0
+    while not reporting_ok() and time.monotonic() < deadline:
         plant.run(executor, 10, timeout=2.0)
+    # Not OK again: the last fault is not over, and the next test's would be mistaken for it.
+    assert reporting_ok(), {n: plant.diagnostics.get(n, [])[-1:] for n in nodes}
     plant.diagnostics.clear()
     yield one_loop
 
