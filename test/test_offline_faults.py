@@ -114,9 +114,11 @@ def test_a_fault_offline_and_through_the_graph_gives_the_same_commands(
                                    plant_model=plant_model))
     assert not all(expected.answered) or fault.kind == 'not_finite'
     # The listener's command reader may match the cable a moment after the plant started (a
-    # volatile stream has no history): compare from the first command it heard on.
+    # volatile stream has no history; the listener seeing the cable's writer does not mean the
+    # writer has seen the listener: 75 ms late once in CI): compare from the first command it
+    # heard on, which must leave at least 50 steps before the fault.
     first = min(listener.commands)
-    assert first < 50 * MS_NS
+    assert first // MS_NS <= round(fault.start * 1000) - 50, first
     zeros = 0
     last = steps
     if fault.kind == 'drop':
