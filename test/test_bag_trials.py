@@ -317,32 +317,41 @@ def test_report_regenerates_the_sweep_identically_from_its_bags(sweep):
 
 def test_a_warm_sweep_and_fresh_graphs_give_the_same_summary_and_bags(sweep, tmp_path):
     """
-    The sweep's in-process trials on one warm graph (the default) against a fresh one each.
+    The sweep's trials on one warm graph (the default) against a fresh one each.
 
     ``--fresh-graphs`` starts every trial's domain, context and recorder anew: summary.csv is
-    the same bytes, and every bag the same messages on every topic but the wall-clock ones.
+    the same bytes, and every bag the same messages on every topic but the wall-clock ones. The
+    same for a warm graph of node processes (``exosuit_suit --warm``, one a process of the
+    deployment, each trial's nodes made afresh in them), whose bags differ from the in-process
+    ones only in the deployment named in their metadata.
     """
     root, output = sweep
-    fresh = tmp_path / 'fresh'
-    run = subprocess.run([_exe('exosuit-sweep'), '--payloads', '3', '--duration', '1',
-                          '--in-process', '--namespace', SWEEP_NAMESPACE, '--fresh-graphs',
-                          '--out', str(fresh)], env=_env(), capture_output=True, text=True,
-                         timeout=600)
-    assert run.returncode == 0, run.stdout + run.stderr
-    print(output.splitlines()[-2], '(warm);', run.stdout.splitlines()[-2], '(fresh graphs)')
     warm = root / 'sweep'
-    assert (fresh / 'summary.csv').read_bytes() == (warm / 'summary.csv').read_bytes()
-    names = sorted(p.name for p in (warm / 'bags').iterdir())
-    assert names == sorted(p.name for p in (fresh / 'bags').iterdir())
-    for name in names:
-        first, second = read_bag(warm / 'bags' / name), read_bag(fresh / 'bags' / name)
-        assert trial_metadata(first) == trial_metadata(second)
-        compared = set(first.topics) - set(WALL_CLOCK_TOPICS)
-        assert compared == set(second.topics) - set(WALL_CLOCK_TOPICS)
-        assert compared >= {SWEEP_NAMESPACE + t for t in (*TRIAL_TOPICS, '/clock')}
-        for topic in sorted(compared):  # each stamp's first message (resends are wall-clock)
-            assert first_by_stamp(first, topic) == first_by_stamp(second, topic), (name, topic)
-        assert json.loads(first.custom_data[RECORDER_METADATA_KEY])['complete'], name
+    runs = {}
+    for name, options in (('fresh', ['--in-process', '--fresh-graphs']),
+                          ('processes', ['--deployment', 'separate'])):
+        out = tmp_path / name
+        run = subprocess.run([_exe('exosuit-sweep'), '--payloads', '3', '--duration', '1',
+                              '--namespace', SWEEP_NAMESPACE, *options, '--out', str(out)],
+                             env=_env(), capture_output=True, text=True, timeout=600)
+        assert run.returncode == 0, run.stdout + run.stderr
+        runs[name] = run.stdout.splitlines()[-2]
+        assert (out / 'summary.csv').read_bytes() == (warm / 'summary.csv').read_bytes(), name
+        names = sorted(p.name for p in (warm / 'bags').iterdir())
+        assert names == sorted(p.name for p in (out / 'bags').iterdir())
+        for trial in names:
+            first, second = read_bag(warm / 'bags' / trial), read_bag(out / 'bags' / trial)
+            assert trial_metadata(first) == {**trial_metadata(second),
+                                             'deployment': 'in-process'}
+            compared = set(first.topics) - set(WALL_CLOCK_TOPICS)
+            assert compared == set(second.topics) - set(WALL_CLOCK_TOPICS)
+            assert compared >= {SWEEP_NAMESPACE + t for t in (*TRIAL_TOPICS, '/clock')}
+            for topic in sorted(compared):  # each stamp's first message (resends: wall-clock)
+                assert first_by_stamp(first, topic) == first_by_stamp(second, topic), (
+                    name, trial, topic)
+            assert json.loads(second.custom_data[RECORDER_METADATA_KEY])['complete'], trial
+    print(output.splitlines()[-2], '(warm);', runs['fresh'], '(fresh graphs);',
+          runs['processes'], '(warm node processes)')
 
 
 def test_two_lockstep_trials_record_identical_messages(recorded, sweep):

@@ -27,6 +27,7 @@ import json
 import os
 from pathlib import Path
 import random
+import select
 import signal
 import subprocess
 import sys
@@ -364,7 +365,65 @@ class NodeProcess:
         return ''
 
     def close(self) -> None:
+        for pipe in (self.popen.stdin, self.popen.stdout):
+            if pipe is not None:
+                with contextlib.suppress(OSError):
+                    pipe.close()
         self._log.close()
+
+
+class WarmHost:
+    """
+    A warm node process of a graph (``NodeGraph.start_host``): its nodes made per trial.
+
+    ``order`` writes one order to its standard input and reads its answer (module
+    ``exosuit_control.ros.nodes.host`` for both).
+    """
+
+    def __init__(self, process: NodeProcess, nodes: tuple[str, ...]) -> None:
+        self.process, self.nodes = process, nodes
+        self._pending = b''
+
+    def order(self, timeout: float, **order: object) -> dict[str, Any]:
+        """Send ``order``; return the host's answer (``answer``)."""
+        self.send(**order)
+        return self.answer(timeout)
+
+    def send(self, **order: object) -> None:
+        """Send ``order`` (its answer comes from ``answer``)."""
+        popen = self.process.popen
+        assert popen.stdin is not None
+        try:
+            popen.stdin.write(json.dumps(order).encode() + b'\n')
+            popen.stdin.flush()
+        except OSError:
+            pass  # it has gone: ``answer`` says so
+
+    def answer(self, timeout: float) -> dict[str, Any]:
+        """
+        Return the host's answer to the oldest order not yet answered.
+
+        Raises ``RuntimeError`` (with the end of its log) if the host exits or does not answer
+        within ``timeout`` s.
+        """
+        popen = self.process.popen
+        assert popen.stdout is not None
+        deadline = time.monotonic() + timeout
+        fd = popen.stdout.fileno()
+        while b'\n' not in self._pending:
+            left = deadline - time.monotonic()
+            ready = select.select([fd], [], [], max(0.0, min(left, 0.1)))[0]
+            chunk = os.read(fd, 65536) if ready else b''
+            if ready and not chunk or not ready and not self.process.alive():
+                raise RuntimeError(f'{self.process.name} exited with status '
+                                   f'{popen.poll()}:\n{self.process.log_tail()}')
+            if not ready and left <= 0:
+                raise RuntimeError(f'{self.process.name} did not answer within {timeout:g} s:'
+                                   f'\n{self.process.log_tail()}')
+            self._pending += chunk
+        line, self._pending = self._pending.split(b'\n', 1)
+        answer: dict[str, Any] = json.loads(line)
+        return answer
 
 
 class NodeGraph:
@@ -421,17 +480,32 @@ class NodeGraph:
             cmd += parameter_args(name, parameters, self.workdir, self.env)
         return self.start_command('+'.join(nodes), cmd)
 
-    def start_command(self, name: str, cmd: Sequence[str]) -> NodeProcess:
+    def start_host(self, nodes: Sequence[str]) -> WarmHost:
+        """
+        Start a warm process for ``nodes`` (``exosuit_suit --warm``): it makes them on orders.
+
+        Each trial ``build``s them with its parameters and ``clear``s them at its end
+        (``WarmHost``, ``exosuit_control.ros.nodes.host``).
+        """
+        cmd = [*executable('exosuit_suit', self.env), '--nodes', ','.join(nodes), '--warm',
+               *self.extra_args, '--ros-args', *self._namespace_args()]
+        return WarmHost(self.start_command('+'.join(nodes), cmd, orders=True), tuple(nodes))
+
+    def start_command(self, name: str, cmd: Sequence[str], orders: bool = False) -> NodeProcess:
         """
         Start ``cmd`` (any program) in this graph's environment, stopped with the graph.
 
         In its own process group; it gets SIGTERM if the thread calling this ends first (this
-        process SIGKILLed, say), so call it from the thread that owns the graph.
+        process SIGKILLed, say), so call it from the thread that owns the graph. ``orders``:
+        its standard input and output are pipes to this process (a ``WarmHost``), its log is
+        what it writes to standard error.
         """
         log_path = self.workdir / f'{name}.log'
         log = open(log_path, 'wb')
         popen = subprocess.Popen(dying_with_this_process(cmd), env=self.env,
-                                 stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                 stdin=subprocess.PIPE if orders else subprocess.DEVNULL,
+                                 stdout=subprocess.PIPE if orders else log,
+                                 stderr=log if orders else subprocess.STDOUT,
                                  process_group=0)
         proc = NodeProcess(name, popen, log_path, log)
         self.processes.append(proc)

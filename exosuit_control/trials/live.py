@@ -19,7 +19,7 @@ import json
 import os
 from pathlib import Path
 import time
-from typing import TYPE_CHECKING
+from typing import Any, TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
@@ -40,6 +40,7 @@ from exosuit_control.trials.graph import (
     parameter_args,
     probe_domain,
     ros_context,
+    WarmHost,
 )
 from exosuit_control.trials.procstat import CpuWindow, ProcessUsage
 from exosuit_control.trials.recording import (
@@ -114,11 +115,11 @@ class LiveTrial:
         self.warm = warm
         """The sweep's warm graph to run in (in-process only): its domain, context and
         recorder; the trial's own nodes and observer are made afresh (``WarmGraph``)."""
-        if warm is not None and (config.deployment != IN_PROCESS or console is not None
+        if warm is not None and (config.deployment != warm.deployment or console is not None
                                  or warm.namespace != config.namespace
                                  or warm.executor != config.executor
                                  or (bag is not None and warm.storage != storage)):
-            raise TrialError('a warm graph runs in-process trials of its namespace, executor '
+            raise TrialError('a warm graph runs trials of its deployment, namespace, executor '
                              'and storage, without a console')
         self.console = None if console is None else dict(console)
         """With it, an operator console (``exosuit_console``) starts beside the graph with
@@ -149,6 +150,8 @@ class LiveTrial:
         """A test that adds publishers of its own beside the graph's: no foreign-graph watch."""
         """Processes whose exit does not end the trial (a test that kills the recorder)."""
         self._bag_opened = False
+        self._built: list[WarmHost] = []
+        """The warm graph's processes that hold this trial's nodes (``_build_hosts``)."""
         """The recorder has (or has been started with) this trial's bag."""
         self.phases: dict[str, float] = {}
         """Wall time (s) of each phase so far, in order: ``domain free`` (on a given domain:
@@ -197,8 +200,12 @@ class LiveTrial:
                     if warm is not None:
                         warm.recording = True
             parameters = node_parameters(self.config, recorder=self.bag_path is not None)
-            for group in self.processes:
-                self.graph.start_group({name: parameters[name] for name in group})
+            if warm is not None and warm.hosts:
+                stack.callback(self._clear_hosts, quietly=True)
+                self._build_hosts(parameters)
+            else:
+                for group in self.processes:
+                    self.graph.start_group({name: parameters[name] for name in group})
             if self.console is not None:
                 self._start_console()
             self.context = (warm.context if warm is not None
@@ -284,13 +291,53 @@ class LiveTrial:
             with urllib.request.urlopen(f'{base}api/state', timeout=30) as answer:
                 self.foxglove_url = json.loads(answer.read()).get('foxglove')
 
+    HOST_TIMEOUT = 120.0
+    """s a warm node process may take to make or destroy a trial's nodes (OpenSim's model)."""
+
+    def _build_hosts(self, parameters: Mapping[str, Mapping[str, Any]]) -> None:
+        """Have the warm graph's processes make this trial's nodes, all at once."""
+        assert self.warm is not None
+        hosts = self.warm.hosts
+        for host in hosts:
+            host.send(build={name: ['--ros-args', *parameter_args(
+                name, parameters[name], self.graph.workdir, self.graph.env)]
+                for name in host.nodes})
+        self._built = list(hosts)
+        errors = []
+        for host in hosts:
+            try:
+                answer = host.answer(self.HOST_TIMEOUT)
+            except RuntimeError as lost:
+                self.warm.broken = True
+                raise TrialError(str(lost)) from None
+            if 'error' in answer:  # a node process says it and exits with 2
+                errors.append(str(answer['error']))
+        if errors:
+            raise TrialError('; '.join(errors))
+
+    def _clear_hosts(self, quietly: bool = False) -> None:
+        """Have the warm graph's processes destroy this trial's nodes (once)."""
+        built, self._built = self._built, []
+        for host in built:
+            host.send(clear=True)
+        for host in built:
+            try:
+                host.answer(self.HOST_TIMEOUT)
+            except RuntimeError:
+                assert self.warm is not None
+                self.warm.broken = True  # the sweep starts another warm graph
+                if not quietly:
+                    raise
+
     def _destroy_nodes(self) -> None:
-        for node in self.nodes:
-            node.destroy_node()
-        self.nodes = []
+        nodes, self.nodes = self.nodes, []
+        while nodes:  # no name left on a node here for the collection below to miss it
+            nodes.pop().destroy_node()
         # A destroyed lifecycle node (controller, cable) stays in the ROS graph until the
         # garbage collector has its Python object (rclpy's state machine, in a reference
-        # cycle, holds it): the next trial on the domain would see it as another graph's.
+        # cycle, holds it): the next trial on the domain would see it as another graph's, and
+        # on a warm graph its late end would take the next trial's node of the same name out
+        # of the ROS graph (``ros.nodes.host``).
         gc.collect()
 
     @property
@@ -454,8 +501,10 @@ class LiveTrial:
         """
         if self.warm is None:
             self.codes = self.graph.stop(last=('trial_recorder',))
-        elif self.bag_path is not None and self._bag_opened:
-            self._recorder_path('')  # answered once the bag is closed
+        else:
+            if self.bag_path is not None and self._bag_opened:
+                self._recorder_path('')  # answered once the bag is closed
+            self._clear_hosts()
             self.codes = {}
         self.mark('stopped')
         return self.codes
@@ -479,24 +528,33 @@ def free_domain(domain: int, namespace: str) -> None:
 
 class WarmGraph:
     """
-    One ROS domain, rclpy context and trial recorder for a sweep's in-process trials (issue 23).
+    One ROS domain, rclpy context and trial recorder for a sweep's trials (issue 23).
 
-    Each trial on it (``LiveTrial(..., warm=graph)``) makes its nodes and observer afresh in
-    this context, on their own executor, as on a fresh graph: same parameters, same state from
-    zero, so the same messages bit for bit. What it saves is what does not change between
-    trials: the domain probe (once here; each trial watches the domain as it runs), the
-    context, and the recorder process's start-up (``trial_recorder`` closes a trial's bag and
-    opens the next one when its ``path`` is set; it refuses that while a plant reports a trial
-    running). A trial that fails or trips a fault should not leave anything behind for the
-    next: ``run_sweep`` then starts another warm graph.
+    Each trial on it (``LiveTrial(..., warm=graph)``) has its nodes made afresh, as on a fresh
+    graph: same parameters, same state from zero, so the same messages bit for bit. In-process
+    they are made in this context, on the trial's own executor; in node processes
+    (``deployment``), by warm processes started once here (``exosuit_suit --warm``,
+    ``ros.nodes.host``), one per process of the deployment, which make a trial's nodes on its
+    orders and destroy them at its end. What it saves is what does not change between trials:
+    the domain probe (once here; each trial watches the domain as it runs), the context, the
+    node processes' start-up (imports, rclpy, their DDS participants) and the recorder's
+    (``trial_recorder`` closes a trial's bag and opens the next one when its ``path`` is set;
+    it refuses that while a plant reports a trial running). A trial that fails or trips a
+    fault should not leave anything behind for the next: ``run_sweep`` then starts another warm
+    graph (and so does a warm process that stopped answering: ``broken``).
     """
 
     def __init__(self, namespace: str = '', executor: str = 'events', storage: str = 'mcap',
-                 domain: int | None = None) -> None:
+                 domain: int | None = None, deployment: str = IN_PROCESS) -> None:
         self.namespace, self.executor, self.storage = namespace, executor, storage
+        self.deployment = deployment
         self._given = domain
         self.recording = False
         """The recorder process runs (started by the first trial with a bag)."""
+        self.hosts: list[WarmHost] = []
+        """The warm node processes (none in-process)."""
+        self.broken = False
+        """A warm process failed to make or destroy a trial's nodes: start another graph."""
         self._stack = contextlib.ExitStack()
 
     def __enter__(self) -> WarmGraph:
@@ -507,6 +565,9 @@ class WarmGraph:
                            else stack.enter_context(isolated_domain()))
             self.graph = stack.enter_context(NodeGraph(
                 self.domain, extra_args=['--executor', self.executor], namespace=self.namespace))
+            if self.deployment != IN_PROCESS:  # starting while this process sets up
+                self.hosts = [self.graph.start_host(group)
+                              for group in parse_deployment(self.deployment)]
             self.context = stack.enter_context(ros_context(self.domain))
             import rclpy
             from rclpy.parameter_client import AsyncParameterClient

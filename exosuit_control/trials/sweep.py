@@ -43,7 +43,6 @@ from exosuit_control.trials.cli import (
     TRIAL_OPTIONS,
 )
 from exosuit_control.trials.config import DomainBusy, node_parameters, TrialConfig, TrialError
-from exosuit_control.trials.deployment import IN_PROCESS
 from exosuit_control.trials.live import record_trial, TrialResult, WarmGraph
 from exosuit_control.trials.results import load_trial, trial_name, TrialData, write_results
 from exosuit_control.trials.summary import summarise
@@ -101,10 +100,10 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
     (the sweep was interrupted while it ran) is run again. ``bagged`` false: no bags (the
     bench's runs without a recorder); ``on_result`` hears of each trial run.
 
-    ``warm``: in-process trials run one after another on one warm graph (``live.WarmGraph``:
-    its domain, context and recorder kept, each trial's nodes made afresh, the same bags bit
+    ``warm``: trials run one after another on one warm graph (``live.WarmGraph``: its domain,
+    context, recorder and node processes kept, each trial's nodes made afresh, the same bags bit
     for bit); a trial that fails, misses a command or leaves its bag incomplete gets the next
-    one a fresh warm graph. Trials in node processes always start their own.
+    one a fresh warm graph.
     """
     bags = out / 'bags'
     refusal = None if resume else taken_bags(configs, out)
@@ -123,7 +122,7 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
 
 
 class _WarmGraphs:
-    """The sweep's warm graph, started for the first in-process trial, replaced after a fault."""
+    """The sweep's warm graph, started for the first trial, replaced after a fault."""
 
     def __init__(self, held: contextlib.ExitStack, storage: str, domain: int | None) -> None:
         self.held, self.storage, self.domain = held, storage, domain
@@ -132,20 +131,20 @@ class _WarmGraphs:
 
     def for_trial(self, config: TrialConfig) -> WarmGraph | None:
         """Return the warm graph ``config`` runs on (None: a fresh graph of its own)."""
-        if config.deployment != IN_PROCESS:
-            return None
         graph = self.graph
-        if graph is not None and (graph.namespace, graph.executor) != (config.namespace,
-                                                                       config.executor):
+        if graph is not None and (graph.broken or (
+                graph.namespace, graph.executor, graph.deployment) != (
+                config.namespace, config.executor, config.deployment)):
             self.drop()
         if self.graph is None:
             self._stack = self.held.enter_context(contextlib.ExitStack())
             self.graph = self._stack.enter_context(WarmGraph(
-                config.namespace, config.executor, self.storage, self.domain))
+                config.namespace, config.executor, self.storage, self.domain,
+                config.deployment))
         return self.graph
 
     def drop(self) -> None:
-        """Stop the warm graph: the next in-process trial starts another."""
+        """Stop the warm graph: the next trial starts another."""
         if self._stack is not None:
             self._stack.close()
         self.graph, self._stack = None, None
@@ -239,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help='where to write: DIR/bags/<trial>, DIR/summary.json, '
                         'DIR/summary.csv and the figures (required)')
     parser.add_argument('--fresh-graphs', action='store_true',
-                        help='with --in-process: start a fresh graph (domain, context, '
+                        help='start a fresh graph (domain, node processes or context, '
                         'recorder) for every trial instead of one warm graph for the sweep; '
                         'the same results and bags, slower')
     parser.add_argument('--resume', action='store_true',

@@ -180,6 +180,15 @@ def apply_process_options(options: argparse.Namespace) -> None:
         os.nice(options.nice)
 
 
+def start_process(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.Namespace:
+    """Parse the process options (and ``parser``'s own), apply them, init; return them."""
+    add_process_options(parser)
+    options = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
+    apply_process_options(options)
+    init(argv)
+    return options
+
+
 def run(make_node: Callable[[], Node], args: Sequence[str] | None = None,
         parameters: Sequence[Param] = ()) -> int:
     """Run a single-node executable: its ``main``; ``--help`` lists its ``parameters``."""
@@ -202,10 +211,7 @@ def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
 
     ``build`` gets the parsed options and, if it fails midway, destroys what it built.
     """
-    add_process_options(parser)
-    options = parser.parse_args(rclpy.utilities.remove_ros_args(argv)[1:])
-    apply_process_options(options)
-    init(argv)
+    options = start_process(parser, argv)
     nodes: list[Node] = []
     executor: Executor | None = None
     status = 0

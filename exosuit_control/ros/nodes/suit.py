@@ -22,9 +22,11 @@ from __future__ import annotations
 import argparse
 import sys
 
+from exosuit_control.ros.nodes.host import serve
 from exosuit_control.ros.nodes.registry import make_nodes
-from exosuit_control.ros.nodes.runner import run_nodes
+from exosuit_control.ros.nodes.runner import run_nodes, start_process
 from exosuit_control.trials.deployment import NODES, SHORT_NAMES
+import rclpy.utilities
 
 
 def _node_list(text: str) -> list[str]:
@@ -41,6 +43,13 @@ def main(args: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='exosuit_suit', description=__doc__.split('\n\n')[0])
     parser.add_argument('--nodes', type=_node_list, default=list(NODES),
                         help='comma-separated nodes to run (default: all four)')
+    parser.add_argument('--warm', action='store_true',
+                        help='a warm process for a sweep: make and destroy the nodes on orders '
+                        'read from standard input, one trial at a time (exosuit_control.ros.'
+                        'nodes.host); for the trial tools, not for use by hand')
+    if '--warm' in rclpy.utilities.remove_ros_args(argv)[1:]:
+        options = start_process(parser, argv)
+        return serve(options.nodes, options.executor)
     return run_nodes(lambda options: make_nodes(options.nodes), parser, argv)
 
 

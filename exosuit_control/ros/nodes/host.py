@@ -1,0 +1,189 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A warm node process: one sweep's trials, one after another, each on nodes made afresh.
+
+``exosuit_suit --nodes ... --warm`` starts like any node process (imports, ``rclpy.init``, its
+DDS participant) and then takes its orders from the process that started it, one JSON object a
+line on standard input, answering one a line on its standard output (anything else the process
+prints goes to standard error, its log):
+
+``{"build": {NODE: [ARG, ...], ...}}``
+    Make these nodes (of the process's ``--nodes``) with these node arguments (``--ros-args
+    --params-file ...``, what a fresh process would get), add them to the executor and spin
+    them. Answer ``{"up": [NODE, ...]}``, or ``{"error": REASON}`` (a refused parameter: what a
+    fresh process prints before it exits with 2).
+``{"clear": true}``
+    Destroy the nodes. Answer ``{"idle": true}`` once they are gone (collected too: a destroyed
+    lifecycle node stays in the ROS graph until its Python object is).
+end of input
+    Destroy the nodes and exit 0 (as do SIGINT and SIGTERM, at any time).
+
+What is kept from one trial to the next is what does not depend on it: the interpreter with its
+imports, the context and its participant (discovery of the next trial's nodes is of endpoints
+only). Every node starts from its parameters as in a new process; the sweep's warm-graph test
+checks that the bags and the summary are the same bit for bit.
+
+Orders come through a pipe only the parent holds, never over ROS: no process on the domain can
+make a host build, clear or reconfigure anything.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+import gc
+import json
+import os
+import queue
+import sys
+import threading
+from typing import Any, IO
+
+from exosuit_control.ros import interrupts
+from exosuit_control.ros.nodes.registry import make_nodes
+from exosuit_control.ros.nodes.runner import make_executor
+from exosuit_control.ros.params import ParameterError
+import rclpy
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.node import Node
+from rclpy.task import Future
+
+WAIT = 0.05
+"""s an idle host waits for an order, and a spinning one spins between two looks at them."""
+
+
+def _answers() -> IO[str]:
+    """Return the pipe to the parent (standard output); standard output goes to the log now."""
+    answers = os.fdopen(os.dup(sys.stdout.fileno()), 'w', buffering=1)
+    sys.stdout.flush()
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+    return answers
+
+
+def _read_orders(source: IO[bytes], orders: queue.SimpleQueue[Any]) -> None:
+    """Put each line of ``source`` on ``orders`` (None at its end)."""
+    for line in source:
+        if line.strip():
+            orders.put(line)
+    orders.put(None)
+
+
+class Host:
+    """The nodes of one trial, made and destroyed on orders (``serve``)."""
+
+    def __init__(self, names: Sequence[str], executor_kind: str, answers: IO[str]) -> None:
+        self.names, self.executor_kind, self.answers = list(names), executor_kind, answers
+        self.nodes: list[Node] = []
+        self.executor: Executor | None = None
+        """The trial's own executor, made with its nodes: one that has had nodes removed and
+        others added crashed the process here (rclpy 7.1.6's EventsExecutor, SIGSEGV)."""
+
+    def answer(self, **reply: Any) -> None:
+        self.answers.write(json.dumps(reply) + '\n')
+
+    def obey(self, line: bytes) -> None:
+        """Carry out one order; any mistake in it is answered, never raised."""
+        try:
+            order = json.loads(line)
+        except ValueError:
+            self.answer(error=f'not JSON: {line[:80]!r}')
+            return
+        if not isinstance(order, dict):
+            self.answer(error=f'an order is a JSON object, got {line[:80]!r}')
+        elif 'build' in order:
+            self.build(order['build'])
+        elif order.get('clear') is True:
+            self.clear()
+            self.answer(idle=True)
+        else:
+            self.answer(error=f'unknown order {sorted(order)}; orders: build, clear')
+
+    def build(self, nodes: object) -> None:
+        if self.nodes:
+            self.answer(error='nodes already built: clear them first')
+            return
+        if not (isinstance(nodes, dict) and set(nodes) <= set(self.names) and nodes
+                and all(isinstance(a, list) and all(isinstance(s, str) for s in a)
+                        for a in nodes.values())):
+            self.answer(error=f'build takes {{NODE: [ARG, ...]}} of {self.names}')
+            return
+        try:
+            for name, args in nodes.items():
+                self.nodes += make_nodes([name], cli_args=args)
+        except ParameterError as refused:
+            self.clear()
+            self.answer(error=str(refused))
+            return
+        self.executor = make_executor(self.executor_kind)
+        for node in self.nodes:
+            self.executor.add_node(node)
+        # As a node process does once (runner.freeze_start_up_objects), undone by ``clear``.
+        gc.collect()
+        gc.freeze()
+        self.answer(up=[n.get_name() for n in self.nodes])
+
+    def clear(self) -> None:
+        gc.unfreeze()  # so that the collector can have the nodes destroyed below
+        if self.executor is not None:  # first, as a trial in-process does (trials.live)
+            self.executor.shutdown()
+            self.executor = None
+        nodes, self.nodes = self.nodes, []
+        while nodes:  # no name left on a node here for the collection below to miss it
+            nodes.pop().destroy_node()
+        # A lifecycle node is in a reference cycle, and its rmw node goes with its Python object:
+        # left to a later collection, it would go after the next trial's node of the same name
+        # had been made, and take that one's name out of the ROS graph with it (rmw's graph
+        # cache removes a node by name: its endpoints then show as _NODE_NAME_UNKNOWN_).
+        gc.collect()
+
+    def failed(self, exc: Exception) -> None:
+        """Hand an exception out of the executor to the nodes, as ``runner.spin`` does."""
+        for node in self.nodes:
+            callback_failed: Callable[[str, Exception], None] | None = getattr(
+                node, 'callback_failed', None)
+            if callback_failed is not None:
+                callback_failed('the executor', exc)
+
+
+def serve(names: Sequence[str], executor_kind: str) -> int:
+    """Take orders on standard input until it ends or a signal comes (module docstring)."""
+    answers = _answers()
+    orders: queue.SimpleQueue[Any] = queue.SimpleQueue()
+    threading.Thread(target=_read_orders, args=(sys.stdin.buffer, orders),
+                     daemon=True).start()
+    host = Host(names, executor_kind, answers)
+    stop: Future = Future()
+
+    def end(_: object = None) -> None:
+        if not stop.done():
+            stop.set_result(None)
+
+    try:
+        while rclpy.ok() and not stop.done():
+            if host.executor is not None:
+                with interrupts.deferred(wake=end):
+                    try:
+                        host.executor.spin_until_future_complete(stop, timeout_sec=WAIT)
+                    except ExternalShutdownException:
+                        raise
+                    except Exception as exc:  # the process boundary, as in runner.spin
+                        if not rclpy.ok():
+                            raise
+                        host.failed(exc)
+                wait = 0.0
+            else:
+                wait = WAIT
+            try:
+                line = orders.get(timeout=wait) if wait else orders.get_nowait()
+            except queue.Empty:
+                continue
+            if line is None:
+                break
+            host.obey(line)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        interrupts.shutting_down()
+        host.clear()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,99 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A warm node process (``exosuit_suit --warm``): orders obeyed, bad ones answered, never fatal.
+
+A sweep's warm graph (``trials.live.WarmGraph``) makes each trial's nodes in processes started
+once; test_bag_trials checks that its trials give the same bags as fresh ones. Here: the order
+protocol itself (``exosuit_control.ros.nodes.host``), against a real host process.
+"""
+
+from __future__ import annotations
+
+import json
+
+from exosuit_control.ros.domain import visible_nodes
+from exosuit_control.trials.graph import isolated_domain, NodeGraph, ros_context
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from waiting import spin_until
+
+NODE = 'metabolic_monitor'
+LIFECYCLE_NODE = 'agc_controller'
+
+
+@pytest.fixture(scope='module')
+def host():
+    with isolated_domain() as domain, NodeGraph(domain) as graph, ros_context(domain) as ctx:
+        warm = graph.start_host([NODE, LIFECYCLE_NODE])
+        probe = rclpy.create_node('_host_probe', context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(probe)
+        try:
+            yield warm, probe, executor
+        finally:
+            executor.shutdown()
+            probe.destroy_node()
+
+
+def names_seen(probe, executor):
+    executor.spin_once(timeout_sec=0.05)
+    return {name.lstrip('/') for name in visible_nodes(probe)}
+
+
+@pytest.mark.parametrize('line, words', [
+    (b'not json', 'not JSON'),
+    (b'[1, 2]', 'an order is a JSON object'),
+    (b'{"launch": true}', 'unknown order'),
+    (b'{"build": {"cable_transmission": []}}', 'build takes'),
+    (b'{"build": {"metabolic_monitor": "--ros-args"}}', 'build takes'),
+    (b'{"build": {}}', 'build takes'),
+    (b'{"clear": 1}', 'unknown order'),
+])
+def test_a_bad_order_is_answered_and_the_host_goes_on(host, line, words):
+    warm, probe, executor = host
+    popen = warm.process.popen
+    popen.stdin.write(line + b'\n')
+    popen.stdin.flush()
+    answer = warm.answer(timeout=60)
+    assert words in answer['error'], answer
+    assert warm.process.alive()
+
+
+def test_a_refused_parameter_is_the_answer_and_nothing_is_left_built(host, tmp_path):
+    warm, probe, executor = host
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(f'/**/{NODE}:\n  ros__parameters:\n    publish_rate_hz: -5.0\n')
+    answer = warm.order(60, build={NODE: ['--ros-args', '--params-file', str(bad)]})
+    assert 'publish_rate_hz' in answer['error'], answer
+    assert warm.order(60, build={NODE: []}) == {'up': [NODE]}  # nothing was left built
+
+
+def test_nodes_built_cleared_and_built_again_are_in_the_graph_each_time(host):
+    """
+    A lifecycle node made again is in the graph under its name each time.
+
+    Left to a later collection, the first one's rmw node took the second's name out of the ROS
+    graph with it: its endpoints then had no node (so it failed with a name left on the node
+    in ``Host.clear``).
+    """
+    warm, probe, executor = host
+    warm.order(60, clear=True)
+    for _ in range(3):
+        assert warm.order(60, build={NODE: [], LIFECYCLE_NODE: []}) == {
+            'up': [NODE, LIFECYCLE_NODE]}
+        assert json.dumps(warm.order(60, build={NODE: []})).count('already built') == 1
+        spin_until(executor, lambda: {NODE, LIFECYCLE_NODE} <= names_seen(probe, executor),
+                   timeout=30, what='both nodes in the graph')
+        assert warm.order(60, clear=True) == {'idle': True}
+        spin_until(executor, lambda: not {NODE, LIFECYCLE_NODE} & names_seen(probe, executor),
+                   timeout=30, what='both nodes gone from the graph')
+
+
+def test_the_end_of_its_orders_ends_the_host(tmp_path):
+    with isolated_domain() as domain, NodeGraph(domain) as graph:
+        warm = graph.start_host([NODE])
+        assert warm.order(60, build={NODE: []}) == {'up': [NODE]}
+        warm.process.popen.stdin.close()
+        assert warm.process.popen.wait(timeout=60) == 0
