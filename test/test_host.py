@@ -14,6 +14,7 @@ import json
 
 from exosuit_control.ros.domain import visible_nodes
 from exosuit_control.trials.graph import isolated_domain, NodeGraph, ros_context
+from faultkit import tried
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -54,20 +55,22 @@ def names_seen(probe, executor):
 def test_a_bad_order_is_answered_and_the_host_goes_on(host, line, words):
     warm, probe, executor = host
     popen = warm.process.popen
-    popen.stdin.write(line + b'\n')
-    popen.stdin.flush()
-    answer = warm.answer(timeout=60)
-    assert words in answer['error'], answer
-    assert warm.process.alive()
+    with tried(f'warm node process: bad order ({words}): answered, the process goes on'):
+        popen.stdin.write(line + b'\n')
+        popen.stdin.flush()
+        answer = warm.answer(timeout=60)
+        assert words in answer['error'], answer
+        assert warm.process.alive()
 
 
 def test_a_refused_parameter_is_the_answer_and_nothing_is_left_built(host, tmp_path):
     warm, probe, executor = host
     bad = tmp_path / 'bad.yaml'
     bad.write_text(f'/**/{NODE}:\n  ros__parameters:\n    publish_rate_hz: -5.0\n')
-    answer = warm.order(60, build={NODE: ['--ros-args', '--params-file', str(bad)]})
-    assert 'publish_rate_hz' in answer['error'], answer
-    assert warm.order(60, build={NODE: []}) == {'up': [NODE]}  # nothing was left built
+    with tried('warm node process: a refused parameter: answered, nothing left built'):
+        answer = warm.order(60, build={NODE: ['--ros-args', '--params-file', str(bad)]})
+        assert 'publish_rate_hz' in answer['error'], answer
+        assert warm.order(60, build={NODE: []}) == {'up': [NODE]}  # nothing was left built
 
 
 def test_nodes_built_cleared_and_built_again_are_in_the_graph_each_time(host):
