@@ -418,8 +418,10 @@ class WarmHost:
                 raise RuntimeError(f'{self.process.name} exited with status '
                                    f'{popen.poll()}:\n{self.process.log_tail()}')
             if not ready and left <= 0:
+                self.process.signal(signal.SIGUSR1)  # the host writes where it is to its log
+                time.sleep(0.5)
                 raise RuntimeError(f'{self.process.name} did not answer within {timeout:g} s:'
-                                   f'\n{self.process.log_tail()}')
+                                   f'\n{self.process.log_tail(60)}')
             self._pending += chunk
         line, self._pending = self._pending.split(b'\n', 1)
         answer: dict[str, Any] = json.loads(line)

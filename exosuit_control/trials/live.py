@@ -201,7 +201,7 @@ class LiveTrial:
                         warm.recording = True
             parameters = node_parameters(self.config, recorder=self.bag_path is not None)
             if warm is not None and warm.hosts:
-                stack.callback(self._clear_hosts, quietly=True)
+                stack.callback(self._clear_hosts)
                 self._build_hosts(parameters)
             else:
                 for group in self.processes:
@@ -292,7 +292,9 @@ class LiveTrial:
                 self.foxglove_url = json.loads(answer.read()).get('foxglove')
 
     HOST_TIMEOUT = 120.0
-    """s a warm node process may take to make or destroy a trial's nodes (OpenSim's model)."""
+    """s a warm node process may take to make a trial's nodes (OpenSim's model loads)."""
+    CLEAR_TIMEOUT = 30.0
+    """s it may take to destroy them (~0.1 s unloaded)."""
 
     def _build_hosts(self, parameters: Mapping[str, Mapping[str, Any]]) -> None:
         """Have the warm graph's processes make this trial's nodes, all at once."""
@@ -315,19 +317,23 @@ class LiveTrial:
         if errors:
             raise TrialError('; '.join(errors))
 
-    def _clear_hosts(self, quietly: bool = False) -> None:
-        """Have the warm graph's processes destroy this trial's nodes (once)."""
+    def _clear_hosts(self) -> None:
+        """
+        Have the warm graph's processes destroy this trial's nodes (once).
+
+        One that does not (its log's end kept in the graph's ``failure_logs``) breaks the warm
+        graph: the sweep starts another for the next trial. This trial's results stand.
+        """
         built, self._built = self._built, []
         for host in built:
             host.send(clear=True)
         for host in built:
             try:
-                host.answer(self.HOST_TIMEOUT)
-            except RuntimeError:
+                host.answer(self.CLEAR_TIMEOUT)
+            except RuntimeError as lost:
                 assert self.warm is not None
-                self.warm.broken = True  # the sweep starts another warm graph
-                if not quietly:
-                    raise
+                self.warm.broken = True
+                self.graph.failure_logs[host.process.name] = str(lost)
 
     def _destroy_nodes(self) -> None:
         nodes, self.nodes = self.nodes, []

@@ -31,10 +31,12 @@ make a host build, clear or reconfigure anything.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+import faulthandler
 import gc
 import json
 import os
 import queue
+import signal
 import sys
 import threading
 from typing import Any, IO
@@ -148,6 +150,7 @@ class Host:
 def serve(names: Sequence[str], executor_kind: str) -> int:
     """Take orders on standard input until it ends or a signal comes (module docstring)."""
     answers = _answers()
+    faulthandler.register(signal.SIGUSR1)  # where it is, in its log, should it stop answering
     orders: queue.SimpleQueue[Any] = queue.SimpleQueue()
     threading.Thread(target=_read_orders, args=(sys.stdin.buffer, orders),
                      daemon=True).start()
