@@ -18,7 +18,7 @@ import os
 import signal
 import time
 
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.ros import qos
 from exosuit_sim.plant_backend import PLANT_MODELS
 from faultkit import (
@@ -72,8 +72,8 @@ def shared_loop(one_loop):
         return all(plant.diagnostics.get(n) and plant.diagnostics[n][-1][0] == DiagnosticStatus.OK
                    for n in nodes)
 
-    # Both nodes report every second of wall time (and at once on a change): step until each
-    # has said OK since the last fault, within a deadline.
+    caught_up_with_a_new_report(plant, executor, nodes)
+    # Not OK in that report: step until each says OK (at once on a change), within a deadline.
     deadline = time.monotonic() + 10.0
     while not reporting_ok() and time.monotonic() < deadline:
         plant.run(executor, 10, timeout=2.0)
@@ -81,6 +81,32 @@ def shared_loop(one_loop):
     assert reporting_ok(), {n: plant.diagnostics.get(n, [])[-1:] for n in nodes}
     plant.diagnostics.clear()
     yield one_loop
+
+
+def caught_up_with_a_new_report(plant, executor, nodes, timeout=10.0):
+    """
+    Return once the plant holds a report of each of ``nodes`` made after this call began.
+
+    A new reader of /diagnostics makes each node report within 50 ms (``common.Reports``), not
+    up to its 1 s period later; once the plant's own reader has that report too, it has every
+    report sent before it (one writer, reliable, in order): none of an earlier fault still on
+    its way. Past ``timeout`` the caller's wait goes on by the nodes' periods.
+    """
+    fresh: dict[str, dict[str, str]] = {}
+
+    def heard(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            fresh.setdefault(status.name, {kv.key: kv.value for kv in status.values})
+
+    reader = plant.create_subscription(DiagnosticArray, '/diagnostics', heard, qos.COMMAND)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not all(
+                n in fresh and any(values == fresh[n] for *_, values in plant.diagnostics.get(n, []))
+                for n in nodes):
+            executor.spin_once(timeout_sec=0.01)
+    finally:
+        plant.destroy_subscription(reader)
 
 
 FIELDS = {
