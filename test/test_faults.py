@@ -101,9 +101,11 @@ def caught_up_with_a_new_report(plant, executor, nodes, timeout=10.0):
     reader = plant.create_subscription(DiagnosticArray, '/diagnostics', heard, qos.COMMAND)
     try:
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and not all(
-                n in fresh and any(values == fresh[n] for *_, values in plant.diagnostics.get(n, []))
-                for n in nodes):
+        def held(node: str) -> bool:
+            return node in fresh and any(values == fresh[node]
+                                         for *_, values in plant.diagnostics.get(node, []))
+
+        while time.monotonic() < deadline and not all(held(n) for n in nodes):
             executor.spin_once(timeout_sec=0.01)
     finally:
         plant.destroy_subscription(reader)
