@@ -101,6 +101,7 @@ def caught_up_with_a_new_report(plant, executor, nodes, timeout=10.0):
     reader = plant.create_subscription(DiagnosticArray, '/diagnostics', heard, qos.COMMAND)
     try:
         deadline = time.monotonic() + timeout
+
         def held(node: str) -> bool:
             return node in fresh and any(values == fresh[node]
                                          for *_, values in plant.diagnostics.get(node, []))
