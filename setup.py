@@ -12,7 +12,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=['exosuit_control', 'exosuit_control.console', 'exosuit_control.control',
-              'exosuit_control.harness', 'exosuit_control.ros',
+              'exosuit_control.harness', 'exosuit_control.params', 'exosuit_control.ros',
               'exosuit_control.ros.nodes', 'exosuit_control.trials', 'exosuit_sim'],
     package_data={'exosuit_control': ['py.typed', 'ros/fastdds_profile.xml'],
                   'exosuit_control.console': ['static/*'],

@@ -10,16 +10,16 @@ The layers, checked on the import graph the source really has (``importgraph``).
   entry that no longer happens. The checker itself is checked on a made-up tree.
 * ``exosuit_sim`` (the plant's physics: arm, human, reference, cable, muscles, metabolics),
   ``exosuit_control.control`` (laws, estimators, drive, motor guard, gates, the nodes'
-  decisions) and ``exosuit_control.harness`` (the plant's step and the offline loop, between
-  control and ROS) are pure: no ROS package, not even imported inside a function; ``arm_plant``
+  decisions), ``exosuit_control.harness`` (the plant's step and the offline loop, between
+  control and ROS) and ``exosuit_control.params`` (every node's parameter table) are pure: no
+  ROS package, not even imported inside a function; ``arm_plant``
   and the offline loop both take their plant step from ``harness.stepper``.
 * The plant's physics depends on nothing of the control side; pure control on nothing of the
   ROS plumbing or the trial tooling.
 * ``exosuit-report`` loads no rclpy (it rebuilds results from bags alone).
 * No module imports a command-line module (one that defines ``main``) — for a constant, a type
-  or a helper — but for the node modules: ``ros.nodes.suit`` (it builds the nodes) and
-  ``trials.tables`` (the nodes' parameter tables, which live beside each node's class) may
-  import those.
+  or a helper — but for the node modules: ``ros.nodes.suit`` (it builds the nodes) may import
+  those. The nodes' parameter tables are ROS-free (``exosuit_control.params``), below ``ros/``.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ from importgraph import (
 import pytest
 
 PURE_LAYERS = [*modules('exosuit_sim'), *modules('exosuit_control.control'),
-               *modules('exosuit_control.harness')]
+               *modules('exosuit_control.harness'), *modules('exosuit_control.params')]
 EVERY_MODULE = [m for package in PACKAGES for m in modules(package)]
 
 
@@ -56,7 +56,6 @@ NODE_MODULES = [m for m in COMMAND_LINE_MODULES if m.startswith('exosuit_control
                 and m != 'exosuit_control.ros.nodes.suit']
 MAY_IMPORT = {
     'exosuit_control.ros.nodes.suit': NODE_MODULES,  # it builds node classes
-    'exosuit_control.trials.tables': NODE_MODULES,  # the nodes' parameter tables
 }
 
 
@@ -85,6 +84,14 @@ def test_both_plant_drivers_take_their_step_from_the_harness():
         assert 'exosuit_control.harness.stepper' in imports(driver), driver
 
 
+@pytest.mark.parametrize('module', ['exosuit_control.trials.tables',
+                                    'exosuit_control.trials.config'])
+def test_the_command_lines_parameter_checks_load_no_ros(module):
+    """The tooling checks node parameters against the tables before any node (or rclpy)."""
+    chain = reaches(module, ROS, lazy=True)
+    assert chain is None, ' -> '.join(chain)
+
+
 def test_the_report_loads_no_rclpy():
     chain = reaches('exosuit_control.trials.report', ('rclpy',))
     assert chain is None, ' -> '.join(chain)
@@ -104,8 +111,7 @@ def test_the_checker_finds_the_command_line_modules():
                 'exosuit_control.ros.nodes.suit', 'exosuit_control.ros.nodes.agc_controller'):
         assert cli in COMMAND_LINE_MODULES, cli
     assert 'exosuit_control.trials.cli' not in COMMAND_LINE_MODULES  # shared, has no main
-    # ... and sees an import of one, including one made inside a function.
-    assert 'exosuit_control.ros.nodes.agc_controller' in imports('exosuit_control.trials.tables')
+    # ... and sees imports, including one made inside a function.
     assert 'exosuit_control.ros.nodes.registry' in imports('exosuit_control.trials.live',
                                                            lazy=True)
 

@@ -33,18 +33,11 @@ from exosuit_control.control.pairing import (
     Verifier,
 )
 from exosuit_control.ros import qos
-from exosuit_control.ros.params import Param, ParameterError
+from exosuit_control.ros.params import ParameterError
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.subscription import Subscription
 from std_msgs.msg import String
-
-KEY_PARAMETER = Param(
-    'auth.key_file', '', 'The deployment key that proves a command publisher may command the '
-    'motor (docs/safety.md); empty: $EXOSUIT_KEY_FILE, else $ROS_HOME/exosuit_control/'
-    'deployment.key (ROS_HOME defaults to ~/.ros). Created with mode 0600 if it does not exist; '
-    'a file the group or others may read is refused')
-"""The parameter every node on a command hop declares (read-only)."""
 
 
 def node_key(node: Node, parameter: str) -> bytes:

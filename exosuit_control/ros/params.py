@@ -1,12 +1,13 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Declarative parameter tables: one row per parameter, descriptors and validation from it.
+The parameter tables on the ROS side: descriptors, declaration and validation from the rows.
 
-Each node lists its parameters once (name, default, unit, range or choices, description, live
-or read-only). ``declare`` declares them all with ``ParameterDescriptor``s carrying the
-description and a ``FloatingPointRange``/``IntegerRange``; ``validate`` checks a set-parameters
-request against the table and refuses the first bad value with a reason a person can act on.
+Each node lists its parameters once, ROS-free (``exosuit_control.params``: name, default, unit,
+range or choices, description, live or read-only). ``declare`` declares them all with
+``ParameterDescriptor``s carrying the description and a ``FloatingPointRange``/``IntegerRange``;
+``validate`` checks a set-parameters request against the table and refuses the first bad
+value with a reason a person can act on.
 Parameters a node does not own (``use_sim_time``, …) are never refused here; at start-up a
 loop node (one with a ``timing`` row) refuses ``use_sim_time:=false`` where it would be lockstep
 only by default (``control.admission.time_source_problem``).
@@ -18,12 +19,11 @@ answers with its own terse reason; ``ParameterSet`` checks the table first, so a
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
-import math
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from exosuit_control.control.admission import TIME_SOURCE_PARAMETER, time_source_problem
+from exosuit_control.params.table import Param, TIMING, Value
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -34,64 +34,24 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-Value = bool | int | float | str
 
-
-@dataclass(frozen=True)
-class Param:
-    name: str
-    default: Value
-    description: str
-    unit: str = ''
-    low: float | None = None
-    high: float | None = None
-    choices: tuple[str, ...] = ()
-    live: bool = False
-    """May change while the node runs; otherwise read-only after start-up."""
-    default_from: Callable[[Mapping[str, Value]], Value] | None = None
-    """The default as a function of the parameters declared before this one (e.g. a preset's
-    value for it); ``default`` is then what the table documents, the default of the default."""
-
-    def check(self, value: Any) -> str | None:
-        """Why ``value`` is not acceptable, or None."""
-        expected = type(self.default)
-        if expected is float and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if not isinstance(value, expected) or (expected is int and isinstance(value, bool)):
-            return (f'{self.name} must be a {expected.__name__}, '
-                    f'got {type(value).__name__} {value!r}')
-        unit = f' {self.unit}' if self.unit else ''
-        if isinstance(value, float) and not math.isfinite(value):
-            return f'{self.name} must be finite, got {value}'
-        if (isinstance(value, (int, float)) and self.low is not None and self.high is not None
-                and not self.low <= value <= self.high):
-            return (f'{self.name} must be within [{_number(self.low)}, {_number(self.high)}]'
-                    f'{unit}, got {value}')
-        if self.choices and value not in self.choices:
-            return f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}'
-        return None
-
-    def descriptor(self) -> ParameterDescriptor:
-        unit = f' [{self.unit}]' if self.unit else ''
-        extra = f' One of: {", ".join(self.choices)}.' if self.choices else ''
-        live = '' if self.live else ' Read-only at runtime.'
-        d = ParameterDescriptor(name=self.name, description=f'{self.description}{unit}.{extra}'
-                                f'{live}', read_only=not self.live)
-        if self.choices:  # what `ros2 param describe` shows as "Constraints"
-            d.additional_constraints = f'one of: {", ".join(self.choices)}'
-        if isinstance(self.default, float) and self.low is not None and self.high is not None:
-            d.floating_point_range = [FloatingPointRange(
-                from_value=float(self.low), to_value=float(self.high), step=0.0)]
-        elif (isinstance(self.default, int) and not isinstance(self.default, bool)
-              and self.low is not None and self.high is not None):
-            d.integer_range = [IntegerRange(
-                from_value=int(self.low), to_value=int(self.high), step=1)]
-        return d
-
-
-def _number(x: float) -> str:
-    """Format a bound as a person reads it: 0.001, 1e+06, and an integer's every digit."""
-    return str(x) if isinstance(x, int) else f'{x:g}'
+def descriptor(p: Param) -> ParameterDescriptor:
+    """Return the ``ParameterDescriptor`` of row ``p``: description, unit, range, read-only."""
+    unit = f' [{p.unit}]' if p.unit else ''
+    extra = f' One of: {", ".join(p.choices)}.' if p.choices else ''
+    live = '' if p.live else ' Read-only at runtime.'
+    d = ParameterDescriptor(name=p.name, description=f'{p.description}{unit}.{extra}{live}',
+                            read_only=not p.live)
+    if p.choices:  # what `ros2 param describe` shows as "Constraints"
+        d.additional_constraints = f'one of: {", ".join(p.choices)}'
+    if isinstance(p.default, float) and p.low is not None and p.high is not None:
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(p.low), to_value=float(p.high), step=0.0)]
+    elif (isinstance(p.default, int) and not isinstance(p.default, bool)
+          and p.low is not None and p.high is not None):
+        d.integer_range = [IntegerRange(
+            from_value=int(p.low), to_value=int(p.high), step=1)]
+    return d
 
 
 class ParameterError(ValueError):
@@ -119,7 +79,7 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
         if reason:  # before rclpy's descriptor check, whose reason is terser
             raise ParameterError(f'{node.get_name()}: {reason}')
         try:
-            value = node.declare_parameter(p.name, default, p.descriptor()).value
+            value = node.declare_parameter(p.name, default, descriptor(p)).value
         except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
             raise ParameterError(f'{node.get_name()}: {exc}') from None
         reason = p.check(value)
@@ -134,10 +94,6 @@ def declare(node: Node, table: Sequence[Param]) -> dict[str, Value]:
         if reason:
             raise ParameterError(f'{node.get_name()}: {reason}')
     return values
-
-
-TIMING = 'timing'
-"""The row of a loop node's stepping (lockstep or realtime): with it, the time-source rule."""
 
 
 def validate(table: Sequence[Param], parameters: Iterable[Parameter],
@@ -165,50 +121,6 @@ def validate(table: Sequence[Param], parameters: Iterable[Parameter],
         if reason:
             return SetParametersResult(successful=False, reason=reason)
     return SetParametersResult(successful=True)
-
-
-def _allowed(p: Param) -> str:
-    """Return the values ``p`` takes as the tables show them: its choices or its range."""
-    if p.choices:
-        return ', '.join(p.choices)
-    if p.low is not None and p.high is not None:
-        return f'[{_number(p.low)}, {_number(p.high)}]'
-    return ''
-
-
-def markdown_table(node_name: str, table: Sequence[Param]) -> str:
-    """docs/parameters.md's table for one node, from the same rows."""
-    lines = [f'**{node_name}**', '', '| name | default | unit | range | live | description |',
-             '|---|---|---|---|---|---|']
-    for p in table:
-        allowed = _allowed(p)
-        lines.append(f'| `{p.name}` | `{p.default}` | {p.unit} | {allowed} | '
-                     f'{"yes" if p.live else "no"} | {p.description} |')
-    return '\n'.join(lines)
-
-
-def help_text(executable: str, table: Sequence[Param]) -> str:
-    """
-    Return a node executable's ``--help`` epilogue: how to set parameters, and every parameter.
-
-    From the same rows as the node's declarations and docs/parameters.md.
-    """
-    lines = ['ROS arguments follow --ros-args, e.g.:',
-             f'  {executable} --ros-args -p NAME:=VALUE --params-file FILE.yaml '
-             '-r __ns:=/left_arm',
-             f'live parameters also change while it runs: ros2 param set /{executable} NAME '
-             'VALUE.']
-    if any(p.name == TIMING for p in table):
-        lines += ['timing, not use_sim_time, chooses real time (-p timing:=realtime); '
-                  'use_sim_time:=false',
-                  "alone is refused: the default timing, lockstep, steps on the plant's sim "
-                  'time.']
-    lines += ['', 'parameters (default; unit; range or choices; live or read-only):']
-    for p in table:
-        facts = [repr(p.default), p.unit, _allowed(p), 'live' if p.live else 'read-only']
-        lines.append(f'  {p.name} ({"; ".join(f for f in facts if f)})')
-        lines.append(f'      {p.description}')
-    return '\n'.join(lines)
 
 
 class ParameterSet:

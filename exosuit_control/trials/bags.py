@@ -33,6 +33,7 @@ import sqlite3
 import struct
 from typing import Any, BinaryIO, cast, Final, Literal, TYPE_CHECKING
 
+from exosuit_control.params.trial_recorder import STORAGES
 from mcap.exceptions import EndOfFile
 from mcap.records import Channel, McapRecord, Message, Schema
 from mcap.stream_reader import StreamReader
@@ -57,7 +58,6 @@ from ruamel.yaml import YAML
 if TYPE_CHECKING:
     from rosbags.rosbag2.writer import StorageWriter
 
-STORAGES = ('mcap', 'sqlite3')
 BAG_VERSION: Final[Literal[9]] = 9
 """rosbag2 metadata version that Jazzy writes."""
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

@@ -75,7 +75,7 @@ def check_node_parameters(parser: argparse.ArgumentParser, parameters: NodeParam
     [0, 25] kg, got 30.0``. A node would refuse the same value at start-up, after the other
     processes had started.
     """
-    from exosuit_control.trials.tables import TABLES  # the node modules, hence rclpy
+    from exosuit_control.trials.tables import TABLES  # ROS-free, but the models' defaults
 
     for node, values in parameters.items():
         rows = {p.name: p for p in TABLES[node]}

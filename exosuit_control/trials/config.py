@@ -17,18 +17,13 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from exosuit_control.control.estimators import MEASURED_RESET_TIME
+from exosuit_control.params.table import Value as ParameterValue
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.plant_backend import PLANT_MODELS
 from exosuit_sim.sensors import SENSOR_PRESETS
 
-ParameterValue = bool | int | float | str
-"""A node parameter's value (``ros.params.Value``, without importing rclpy)."""
 NodeParameters = dict[str, dict[str, ParameterValue]]
 """Node name → parameter name → value."""
-
-
-TIMINGS = ('lockstep', 'realtime')
-"""How the plant steps (its ``timing`` parameter)."""
 
 
 class TrialError(RuntimeError):

@@ -3,15 +3,13 @@
 """
 The nodes' parameter tables, for the trial tooling to check values before a node starts.
 
-A node's table lives in the node's own module, beside the class whose datasheet it is
-(``ros.params``); this is the one module of the tooling that imports node modules, for nothing
-but those tables. It brings rclpy: import it where a value is checked, not at the top of a
-command-line module (``exosuit-trial --help`` stays fast).
+The tables are ROS-free (``exosuit_control.params``): importing this loads no rclpy, so
+``exosuit-trial`` checks a value before any node starts and ``--help`` stays fast.
 """
 
 from __future__ import annotations
 
-from exosuit_control.ros.nodes import (
+from exosuit_control.params import (
     agc_controller,
     arm_plant,
     cable_transmission,
@@ -19,7 +17,7 @@ from exosuit_control.ros.nodes import (
     trial_player,
     trial_recorder,
 )
-from exosuit_control.ros.params import Param
+from exosuit_control.params.table import Param
 
 TABLES: dict[str, tuple[Param, ...]] = {
     'arm_plant': arm_plant.PARAMETERS,

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
+from exosuit_control.params.table import TIMINGS
 from exosuit_control.ros import interrupts
 from exosuit_control.trials.bags import STORAGES
 from exosuit_control.trials.cli import (
@@ -43,7 +44,6 @@ from exosuit_control.trials.cli import (
 from exosuit_control.trials.config import (
     node_parameters,
     ParameterValue,
-    TIMINGS,
     TrialConfig,
 )
 from exosuit_control.trials.live import compare, REALTIME_BAGS, run_trial

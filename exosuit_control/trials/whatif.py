@@ -22,7 +22,7 @@ from exosuit_control.trials.metrics import relative_error, rms
 from exosuit_control.trials.recording import ESTIMATE_NAMES
 
 if TYPE_CHECKING:  # the tables come from the nodes; this module stays free of rclpy
-    from exosuit_control.ros.params import Param, Value
+    from exosuit_control.params.table import Param, Value
 
 INPUT_TOPICS = ('/clock', '/joint_states', '/elbow/acceleration', '/human_torque',
                 '/human/reference')

@@ -11,17 +11,12 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.control.admission import sample_flood_limit
 from exosuit_control.control.controllers import (
-    ACCELERATION_INPUTS,
     acceleration_joined,
     AssistController,
     delay_steps,
-    MAX_DELAY_STEPS,
-    MODES,
 )
 from exosuit_control.control.estimators import (
-    ESTIMATOR_KINDS,
     EstimatorParams,
-    NEEDS_ACCELERATION,
 )
 from exosuit_control.control.safety import Fault, watch_period
 from exosuit_control.control.supervision import (
@@ -31,6 +26,7 @@ from exosuit_control.control.supervision import (
     LoopTiming,
     WatchdogSettings,
 )
+from exosuit_control.params.agc_controller import check_combination, PARAMETERS
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     acceleration_from_msg,
@@ -42,15 +38,14 @@ from exosuit_control.ros.conversions import (
     torque_out,
 )
 from exosuit_control.ros.nodes.common import (
-    AUTOSTART,
     diagnostics,
     ManagedNode,
     Matches,
     Reports,
 )
 from exosuit_control.ros.nodes.runner import run
-from exosuit_control.ros.pairing import CommandProver, KEY_PARAMETER, node_key
-from exosuit_control.ros.params import Param, ParameterSet, Value
+from exosuit_control.ros.pairing import CommandProver, node_key
+from exosuit_control.ros.params import ParameterSet
 from exosuit_sim.arm import ArmParams
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
@@ -62,104 +57,6 @@ from sensor_msgs.msg import JointState
 ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error', 'excitation')
 """Entries of /agc/estimate: Θ̂ = [I (kg·m²), b (N·m·s/rad), σ (kg·m)], ξ (N·m) and the
 excitation (``filtered``: smallest eigenvalue of R̄; −1: the estimator has no monitor)."""
-
-PARAMETERS = (
-    Param('mode', 'agc', 'Assistance law', choices=MODES, live=True),
-    Param('rate_hz', 1000.0, 'Nominal sample rate (step size of the first sample)', 'Hz',
-          1.0, 10000.0),
-    Param('max_assist_torque', 80.0, 'Largest elbow torque requested', 'N·m', 0.0, 200.0,
-          live=True),
-    Param('timing', 'lockstep', 'lockstep: the watchdog counts plant steps; realtime: wall time',
-          choices=('lockstep', 'realtime')),
-    Param('watchdog_timeout', WatchdogSettings.watchdog_timeout,
-          'Realtime: no valid sample for this long trips the '
-          'watchdog (zero assistance)', 's', 1e-4, 10.0, live=True),
-    Param('recovery_hold', WatchdogSettings.recovery_hold,
-          'Realtime: fresh valid input needed before assistance resumes',
-          's', 0.0, 60.0, live=True),
-    Param('recovery_steps', WatchdogSettings.recovery_steps,
-          'Lockstep: valid samples needed before assistance resumes', '',
-          0, 100000, live=True),
-    Param('watchdog_steps', WatchdogSettings.watchdog_steps,
-          'Lockstep: incomplete samples (a sensor stream missing) in a '
-          'row that trip the watchdog', '', 1, 10000, live=True),
-    Param('stamp_tolerance', LoopTiming.stamp_tolerance,
-          "Realtime: a sample stamped farther than this from the node's "
-          'clock is refused', 's', 1e-3, 10.0),
-    Param('estimator.kind', 'least_squares', 'Parameter estimator', choices=ESTIMATOR_KINDS),
-    Param('estimator.initial_inertia', EstimatorParams.initial[0],
-          'Θ̂₁(0), inertia', 'kg·m²', 0.0, 5.0),
-    Param('estimator.initial_damping', EstimatorParams.initial[1],
-          'Θ̂₂(0), damping', 'N·m·s/rad', 0.0, 5.0),
-    Param('estimator.initial_sigma', EstimatorParams.initial[2], 'Θ̂₃(0), σ', 'kg·m', 0.0, 10.0),
-    Param('estimator.gain_weight', EstimatorParams.gain_weight,
-          'Λ = diag(gain_weight); gradient gain Λ⁻¹, RLS P(0)',
-          '', 1e-6, 1e3, live=True),
-    Param('estimator.forgetting_time', EstimatorParams.forgetting_time,
-          'RLS forgetting time constant T_f', 's', 1e-3, 1e4,
-          live=True),
-    Param('estimator.covariance_max', EstimatorParams.covariance_max,
-          'RLS covariance bound p_max', '', 1e-6, 1e9,
-          live=True),
-    Param('estimator.covariance_min', EstimatorParams.covariance_min,
-          'RLS covariance floor p_min', '', 1e-12, 1e6,
-          live=True),
-    Param('estimator.reset_error', EstimatorParams.reset_error,
-          'RLS covariance reset when |ξ| exceeds this (the arm '
-          'changed, e.g. a new payload); 0 turns it off. Keep it above the noise of τ_h + τ_a',
-          'N·m', 0.0, 1e3, live=True),
-    Param('estimator.reset_time', EstimatorParams.reset_time,
-          'RLS covariance reset only once |ξ| has stayed above reset_error this long (a changed '
-          'arm keeps it up, sensor noise does not); 0: at the first such sample. Trials on '
-          'measured signals (sensors other than ideal) set it to 0.1 s', 's', 0.0, 60.0,
-          live=True),
-    Param('estimator.filter_cutoff', EstimatorParams.filter_cutoff,
-          'filtered: cutoff f_c of the regression filter H(s) = a/(s + a), a = 2π·f_c', 'Hz',
-          1e-3, 1e3, live=True),
-    Param('estimator.noise_level', EstimatorParams.noise_level,
-          'filtered: standard deviation of the per-sample noise in τ_h + τ_a; no update while '
-          '|ξ_f| is within 3 of its standard deviations after the filter; 0: no dead zone',
-          'N·m', 0.0, 1e3, live=True),
-    Param('estimator.excitation_time', EstimatorParams.excitation_time,
-          'filtered: window T_w of the excitation monitor (information matrix R̄)', 's',
-          1e-3, 1e4, live=True),
-    Param('estimator.excitation_threshold', EstimatorParams.excitation_threshold,
-          'filtered: eigenvalue of R̄ at or below which a direction of Θ̂ is frozen', '',
-          0.0, 1e6, live=True),
-    Param('estimator.offset_time', EstimatorParams.offset_time,
-          'filtered: memory T_o of the constant torque offset (a bias of the τ_h estimate or '
-          'load cell) removed from the regression and reported as ĉ; 0: none (taken as 0)', 's',
-          0.0, 1e4, live=True),
-    Param('estimator.delay', 0.0, "The τ_h estimate's known delay: the regression pairs "
-          'each τ_h with Z and τ_a of this much earlier (rounded to samples at rate_hz); '
-          '0: no alignment', 's', 0.0, MAX_DELAY_STEPS / 10000.0),
-    Param('acceleration_input', 'topic', 'topic: join /elbow/acceleration (θ̈); none: do not '
-          "subscribe to it (estimator.kind 'filtered' only)", choices=ACCELERATION_INPUTS),
-    Param('gc.payload_mass', 0.0, 'Payload GC is told about', 'kg', 0.0, 25.0, live=True),
-    Param('gc.payload_step_time', -1.0, 'Sim time at which GC is told the payload becomes '
-          "gc.payload_step_mass (the plant's payload_step_time); < 0: never", 's', -1.0, 1e6,
-          live=True),
-    Param('gc.payload_step_mass', 0.0, 'Payload GC is told about from gc.payload_step_time',
-          'kg', 0.0, 25.0, live=True),
-    Param('gc.forearm_mass', ArmParams.forearm_mass, 'm_e GC is told about', 'kg', 0.1, 10.0),
-    Param('gc.forearm_length', ArmParams.forearm_length, 'l_e GC is told about', 'm', 0.05, 1.0),
-    Param('gc.com_distance', ArmParams.com_distance, 'l_c GC is told about', 'm', 0.01, 1.0),
-    Param('gc.wrist_distance', ArmParams.wrist_distance, 'l_w GC is told about', 'm', 0.0, 0.5),
-    KEY_PARAMETER,
-    AUTOSTART,
-)
-
-
-def _check_combination(values: dict[str, Value]) -> str | None:
-    low, high = values['estimator.covariance_min'], values['estimator.covariance_max']
-    if low > high:  # type: ignore[operator]
-        return (f'estimator.covariance_min ({low}) must not exceed '
-                f'estimator.covariance_max ({high})')
-    kind = values['estimator.kind']
-    if values['acceleration_input'] == 'none' and kind in NEEDS_ACCELERATION:
-        return (f'estimator.kind {kind!r} regresses on θ̈ and needs acceleration_input '
-                "'topic'; with acceleration_input 'none' use estimator.kind 'filtered'")
-    return None
 
 
 def _excitation_report(estimator: Any) -> dict[str, str]:
@@ -259,7 +156,7 @@ class AgcControllerNode(ManagedNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__('agc_controller', **node_options)
         self.params = ParameterSet(self, PARAMETERS, on_change=self._reconfigure,
-                                   combined=_check_combination)
+                                   combined=check_combination)
         p = self.params
         self._lockstep = p['timing'] == 'lockstep'
         controller = AssistController(p['mode'], self._known_arm(), p['estimator.kind'],

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 import importlib
-import math
 import time
 import traceback
 from typing import Any
@@ -28,7 +27,7 @@ from exosuit_control.control.admission import (
 from exosuit_control.control.safety import Fault
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import MalformedMessage, wire_parser
-from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_control.ros.params import ParameterSet
 from exosuit_sim.cable import CableParams
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
@@ -352,12 +351,6 @@ class CountingNode(Node):
         return sum(self.__dict__.get('callback_failures', {}).values())
 
 
-AUTOSTART = Param(
-    'autostart', True, 'Configure and activate at start-up, as an unmanaged node would (what '
-    '`ros2 run` users expect); false: wait unconfigured, commanding zero, for a lifecycle '
-    'manager (`ros2 lifecycle set <node> configure`, then `activate`)')
-
-
 MATCH_REPORTS = RateSettings(rate=10.0, burst=20.0)
 """Status reports a node publishes on changes of its writers' matches: a trial's start makes a
 few; a flood of readers coming and going gets the rest in the periodic report."""
@@ -634,20 +627,6 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
     array = DiagnosticArray(status=[status])
     array.header.stamp = node.get_clock().now().to_msg()
     return array
-
-
-CABLE_PARAMETERS = (
-    Param('strap_half_width', CableParams.strap_half_width,
-          'a, half width of the forearm at the strap', 'm', 0.005, 0.2),
-    Param('strap_distance', CableParams.strap_distance, 'b, elbow to strap', 'm', 0.01, 0.5),
-    Param('spool_radius', CableParams.spool_radius, 'R_m, spool radius', 'm', 0.001, 0.2),
-    Param('gear_ratio', CableParams.gear_ratio, 'N, gear ratio', '', 1.0, 500.0),
-    Param('friction', CableParams.friction, 'μ, cable-sheath friction coefficient', '', 0.0, 1.0),
-    Param('sheath_curvature', CableParams.sheath_curvature,
-          'φ, sheath wrap angle', 'rad', 0.0, 4.0 * math.pi),
-)
-"""The cable's geometry and drive (Table 2), read-only: the plant's true cable and the drive's
-model of it are declared from the same rows."""
 
 
 def cable_params(values: ParameterSet) -> CableParams:

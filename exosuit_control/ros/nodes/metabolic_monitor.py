@@ -17,6 +17,7 @@ from exosuit_control.control.safety import (
     StampRules,
 )
 from exosuit_control.control.sync import StampJoin
+from exosuit_control.params.metabolic_monitor import PARAMETERS
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     MalformedMessage,
@@ -28,36 +29,18 @@ from exosuit_control.ros.conversions import (
 )
 from exosuit_control.ros.nodes.common import CountingNode, diagnostics, Matches, Reports
 from exosuit_control.ros.nodes.runner import run
-from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_control.ros.params import ParameterSet
 from exosuit_sim.energy import (
-    DEFAULT_BODY_MASS,
     ENERGY_NAMES,
     EnergyAccumulator,
     make_energy_model,
-    MODELS,
 )
-from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
-
-PARAMETERS = (
-    Param('model', 'umberger2010', 'Metabolic energy model: the six-muscle arm26 model with '
-          'Umberger 2010 or Bhargava 2004 heat rates, or the first, joint-level lumped model',
-          choices=MODELS),
-    Param('body_mass', DEFAULT_BODY_MASS, "Mass the basal rate applies to (arm26's arm, "
-          'without payload: a held load does not raise the basal rate)', 'kg', 0.0, 300.0),
-    Param('minimum_activation', ARM26_MINIMUM_ACTIVATION, 'Lower bound of every muscle '
-          'activation in the load sharing (arm26: 0.01)', '', 0.0, 0.5),
-    Param('publish_rate_hz', 0.0, 'Publish rate; 0 publishes every sample (lockstep)', 'Hz',
-          0.0, 10000.0, live=True),
-    Param('max_stamp_jump', 1.0, 'A sample stamped more than this after the newest is refused '
-          'unless the next one continues from it (a restart, or samples lost)', 's', 1e-3,
-          3600.0),
-)
 
 
 class MetabolicMonitorNode(CountingNode):

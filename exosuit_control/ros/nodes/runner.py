@@ -31,9 +31,10 @@ import os
 import sys
 import time
 
+from exosuit_control.params.table import help_text, Param
 from exosuit_control.ros import interrupts, realtime
 from exosuit_control.ros.dds import use_suit_profile
-from exosuit_control.ros.params import help_text, Param, ParameterError
+from exosuit_control.ros.params import ParameterError
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor

@@ -11,6 +11,7 @@ import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
+from exosuit_control.params.trial_recorder import PARAMETERS
 from exosuit_control.ros.nodes.common import (
     CountingNode,
     diagnostics,
@@ -19,9 +20,9 @@ from exosuit_control.ros.nodes.common import (
     starts_with_time,
 )
 from exosuit_control.ros.nodes.runner import run
-from exosuit_control.ros.params import Param, ParameterError, ParameterSet
+from exosuit_control.ros.params import ParameterError, ParameterSet
 from exosuit_control.ros.wire import cdr_stamp
-from exosuit_control.trials.bags import BagWriter, qos_profile, STORAGES, Topic
+from exosuit_control.trials.bags import BagWriter, qos_profile, Topic
 from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
 from exosuit_control.trials.recording import DEFAULT_TOPICS, RECORDER_METADATA_KEY
 from rclpy.clock import Clock, ClockType
@@ -29,26 +30,6 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from rclpy.topic_endpoint_info import TopicEndpointInfo
-
-PARAMETERS = (
-    Param('path', '', 'Bag directory to create (it must not exist); empty: '
-          'bag_<date>-<time> in the working directory. Set while it runs: the bag is closed '
-          '(as on SIGINT) and, unless empty, a new one opened there (refused while the trial '
-          'it records runs, and for a path that exists)', live=True),
-    Param('storage', 'mcap', 'rosbag2 storage plugin', choices=STORAGES),
-    Param('topics', '', 'Topics to record, separated by spaces or commas; empty: every trial '
-          'topic, /clock, /parameter_events and /diagnostics'),
-    Param('flush_period', 0.5, 'Wall time between flushes to disk: at most what a hard kill '
-          'loses', 's', 0.01, 60.0),
-    Param('history_depth', 10000, 'History depth of every subscription: how many messages the '
-          'recorder may fall behind a publisher before it loses one', '', 1, 1000000),
-    Param('discovery_period', 0.1, 'Wall time between looks at the graph for the topics to '
-          'record', 's', 0.01, 10.0),
-    Param('custom_data', '', 'JSON object of strings for the bag metadata custom_data (the '
-          'trial stores its configuration there); set while it runs: for the next bag',
-          live=True),
-)
-
 
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
