@@ -77,3 +77,46 @@ def test_one_python_version_across_mypy_ruff_and_setup():
 
 def test_config_files_and_readme_tables_are_generated_from_the_parameter_tables():
     run(sys.executable, 'tools/generate_docs.py', '--check')
+
+
+def _string_keyed_reads(path: Path, names: set[str]) -> list[str]:
+    """Return ``line: text`` of every ``x['name']`` / ``x.get('name')`` read of a parameter."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        key = None
+        if isinstance(node, ast.Subscript) and isinstance(node.ctx, ast.Load):
+            key = node.slice
+        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+              and node.func.attr == 'get' and node.args):
+            key = node.args[0]
+        if isinstance(key, ast.Constant) and key.value in names:
+            found.append(f'{path.name}:{node.lineno}: {ast.unparse(node)}')
+    return found
+
+
+def test_nodes_read_their_parameters_typed_never_by_string_key():
+    """
+    A node reads ``self.params.payload_mass`` (typed, mypy-checked), not ``p['payload_mass']``.
+
+    Checked on every node module (and the console's server): no subscript or ``.get`` whose key
+    is the name of one of its parameters; the shared modules are checked against every table.
+    """
+    from exosuit_control.params.registry import NODES
+
+    every = {p.name for n in NODES for p in n.table}
+    modules = {module_path(n.module): {p.name for p in n.table} for n in NODES if n.table}
+    shared = [ROOT / 'exosuit_control/ros/nodes/common.py',
+              ROOT / 'exosuit_control/ros/nodes/runner.py']
+    assert len(modules) == 7, modules  # six nodes and the console
+    found = [read for path, names in modules.items() for read in _string_keyed_reads(path, names)]
+    found += [read for path in shared for read in _string_keyed_reads(path, every)]
+    assert not found, 'string-keyed parameter reads:\n' + '\n'.join(found)
+
+
+def test_the_string_key_check_sees_a_read(tmp_path):
+    node = tmp_path / 'node.py'
+    node.write_text("p = {}\nx = p['payload_mass']\ny = p.get('payload_mass', 0.0)\n"
+                    "p['payload_mass'] = 1.0\nz = p['rate_hz']\n")
+    found = _string_keyed_reads(node, {'payload_mass'})
+    assert [read.split(': ', 1)[1] for read in found] == [
+        "p['payload_mass']", "p.get('payload_mass', 0.0)"], found

@@ -517,7 +517,7 @@ def test_plant_finish_ends_a_running_trial_and_never_restarts_it(context, execut
     assert not early.successful and early.reason == (
         'finish: the trial has not started, so there is nothing to finish (autostart true '
         'starts it)')
-    assert not node.started and not node.finished and node.params['finish'] is False
+    assert not node.started and not node.finished and node.params.finish is False
     future = client.set_parameters([Parameter('autostart', value=True)])
     spin_until(executor, future.done, what='set autostart')
     assert future.result().results[0].successful
@@ -531,7 +531,7 @@ def test_plant_finish_ends_a_running_trial_and_never_restarts_it(context, execut
 
     done = set_(True)
     assert done.successful, done.reason
-    assert node.finished and node.step == 3 and node.params['finish'] is True
+    assert node.finished and node.step == 3 and node.params.finish is True
     spin_until(executor, lambda: logged('finish requested: the trial ends at step 3')
                and logged('trial finished: 3 steps'), what='the end on the terminal')
     spin_until(executor, lambda: any(
@@ -547,7 +547,7 @@ def test_plant_finish_ends_a_running_trial_and_never_restarts_it(context, execut
     assert not again.successful and again.reason == (
         'finish: the trial has finished, and a finished trial does not restart (start a new '
         'plant for a new trial)')
-    assert node.finished and node.params['finish'] is True
+    assert node.finished and node.params.finish is True
     assert set_(True).successful  # the same value again (a resent request): nothing changes
     assert node.finished and node.step == 3
 
@@ -657,10 +657,10 @@ def test_bad_parameters_are_refused_with_a_reason(context, executor):
     assert read_only.reason.startswith('rate_hz is read-only while the node runs')
     assert not set_(plant_client, 'human.kp', float('nan')).successful
     assert not set_(plant_client, 'reference.kind', 'square').successful
-    assert node.params['payload_mass'] == 0.0
+    assert node.params.payload_mass == 0.0
     assert set_(plant_client, 'payload_mass', 5.0).successful
     assert set_(plant_client, 'payload_mass', 4).successful  # an integer for a double is fine
-    assert node.params['payload_mass'] == 4.0
+    assert node.params.payload_mass == 4.0
     assert node.plant.backend.model.arm.payload_mass == 4.0
     # Not ours, but the time source: fixed at start-up (the same value again is no change).
     assert set_(plant_client, 'use_sim_time', True).reason == TIME_SOURCE_FIXED
@@ -704,7 +704,7 @@ def test_an_integer_for_a_double_at_start_up_and_choices_in_the_descriptor(conte
     node = AgcControllerNode(context=context, cli_args=[
         '--ros-args', '-p', 'rate_hz:=200', '-p', 'estimator.gain_weight:=1'])
     try:
-        assert node.params['rate_hz'] == 200.0 and isinstance(node.params['rate_hz'], float)
+        assert node.params.rate_hz == 200.0 and isinstance(node.params.rate_hz, float)
         assert node.get_parameter('rate_hz').type_ == Parameter.Type.DOUBLE
         assert node.get_parameter('estimator.gain_weight').value == 1.0
         # What `ros2 param describe` shows as the constraints of a parameter with choices.
@@ -730,7 +730,7 @@ def test_use_sim_time_false_does_not_silently_give_a_lockstep_node(context, node
         node = node_class(context=context, cli_args=[
             '--ros-args', '-p', 'use_sim_time:=false', '-p', f'timing:={timing}'])
         try:
-            assert node.params['timing'] == timing
+            assert node.params.timing == timing
             assert node.get_parameter('use_sim_time').value is False
         finally:
             node.destroy_node()

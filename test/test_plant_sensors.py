@@ -72,7 +72,7 @@ def test_measurements_on_the_control_topics_truth_on_ground_truth(context, execu
                what='the trial')
     # Acceleration 'none': no publisher at all (and the plant started without one).
     assert probe.count_publishers('/elbow/acceleration') == 0
-    assert node.params['sensors.gyro.noise'] == 0.01  # the preset's, not ideal's
+    assert node.params.sensors_gyro_noise == 0.01  # the preset's, not ideal's
     assert node.counts['missed_commands'] == 0
 
     dt = MS_NS * 1e-9

@@ -102,7 +102,7 @@ def test_plant_model_is_read_only_and_refuses_unknown_values(context):
             Parameter('plant.model', value='mujoco_arm')])
     node = ArmPlantNode(context=context)
     try:
-        assert node.params['plant.model'] == PLANT_MODELS[0] == 'rigid_1dof'
+        assert node.params.plant_model == PLANT_MODELS[0] == 'rigid_1dof'
         assert isinstance(node.plant.backend, Rigid1Dof)
         with tried('plant.model changed at runtime: refused, the back end kept'):
             result = node.set_parameters([Parameter('plant.model', value='opensim_arm26')])[0]

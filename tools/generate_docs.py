@@ -37,15 +37,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from exosuit_control.params import (  # noqa: E402
-    agc_controller,
-    arm_plant,
-    cable_transmission,
-    metabolic_monitor,
-    trial_player,
-    trial_recorder,
-)
-from exosuit_control.params.table import markdown_table  # noqa: E402
+from exosuit_control.params.registry import NODES, TABLES  # noqa: E402
+from exosuit_control.params.table import markdown_table, typed_module  # noqa: E402
 from exosuit_control.trials.cli import format_progress, format_swept, format_trial  # noqa: E402
 from exosuit_control.trials.config import TrialConfig  # noqa: E402
 from exosuit_control.trials.graph import parameter_yaml  # noqa: E402
@@ -53,14 +46,6 @@ from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
 from exosuit_control.trials.summary import BagInfo, TrialSummary  # noqa: E402
 from exosuit_sim.arm import ArmParams, GRAVITY  # noqa: E402
 
-TABLES = {
-    'arm_plant': arm_plant.PARAMETERS,
-    'agc_controller': agc_controller.PARAMETERS,
-    'cable_transmission': cable_transmission.PARAMETERS,
-    'metabolic_monitor': metabolic_monitor.PARAMETERS,
-    'trial_recorder': trial_recorder.PARAMETERS,
-    'trial_player': trial_player.PARAMETERS,
-}
 BEGIN, END = '<!-- parameters:begin -->', '<!-- parameters:end -->'
 RESULTS = ROOT / 'docs' / 'results'
 CATALOGUE = RESULTS / 'fault_catalogue.json'
@@ -428,6 +413,8 @@ def expected() -> dict[Path, str]:
                        f'{", ".join(derived)}.\n')
         files[ROOT / 'config' / f'{node}.yaml'] = header + parameter_yaml(
             node, {p.name: p.default for p in table if p.default_from is None})
+    files[ROOT / 'exosuit_control' / 'params' / 'typed.py'] = typed_module(
+        [(n.typed_class, n.name, n.table) for n in NODES if n.table])
     docs = ROOT / 'docs'
     tables = '\n\n'.join(markdown_table(node, table) for node, table in TABLES.items())
     parameters = docs / 'parameters.md'

@@ -50,6 +50,7 @@ from exosuit_control.console.bridge import (
 )
 from exosuit_control.console.stop import STOP_PATHS, StopPath, StopPaths
 from exosuit_control.params.console import PARAMETERS
+from exosuit_control.params.typed import ConsoleParameters
 from exosuit_control.ros.params import ParameterSet
 
 TOKEN_ENV = 'EXOSUIT_CONSOLE_TOKEN'
@@ -578,13 +579,13 @@ def console_token() -> str:
     return secrets.token_urlsafe(24)
 
 
-async def serve(node: ConsoleNode, bridge: Bridge, params: ParameterSet, token: str,
+async def serve(node: ConsoleNode, bridge: Bridge, params: ConsoleParameters, token: str,
                 foxglove_url: str | None = None) -> None:
     logger = node.get_logger()
-    server = ConsoleServer(bridge, token, params['host'], params['port'],
-                           params['update_rate'], Path(params['bag_dir']),
+    server = ConsoleServer(bridge, token, params.host, params.port,
+                           params.update_rate, Path(params.bag_dir),
                            log=logger.info, warn=logger.warning,
-                           stop_deadline=params['stop_deadline'])
+                           stop_deadline=params.stop_deadline)
     server.foxglove_url = foxglove_url
     url = await server.start()
     stop = asyncio.Event()
@@ -599,11 +600,11 @@ async def serve(node: ConsoleNode, bridge: Bridge, params: ParameterSet, token: 
           f'  (POST /api/stop and /api/release with "Authorization: Bearer {token}")'
           + (f'\n  Foxglove:   {foxglove_url}  (read-only)' if foxglove_url else ''),
           flush=True)
-    if params['host'] not in ('127.0.0.1', 'localhost', '::1'):
-        logger.warning(f'serving beyond this machine on {params["host"]}: anyone who reaches '
+    if params.host not in ('127.0.0.1', 'localhost', '::1'):
+        logger.warning(f'serving beyond this machine on {params.host}: anyone who reaches '
                        'it can watch the trial (steering still needs the token)')
-    if params['url_file']:  # with the token: readable by this user only
-        path = Path(params['url_file'])
+    if params.url_file:  # with the token: readable by this user only
+        path = Path(params.url_file)
         fd = os.open(path.with_name(path.name + '.part'), os.O_WRONLY | os.O_CREAT | os.O_TRUNC,
                      0o600)
         with os.fdopen(fd, 'w') as f:
@@ -634,13 +635,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = bridge = endpoint = None
     try:
         node = ConsoleNode()
-        params = ParameterSet(node, PARAMETERS)
+        params = ParameterSet(node, PARAMETERS, ConsoleParameters).current  # none is live
         token = console_token()
-        bridge = Bridge(node.context, node, params['spin_rate'])
-        if params['foxglove']:
+        bridge = Bridge(node.context, node, params.spin_rate)
+        if params.foxglove:
             from exosuit_control.console.foxglove_endpoint import FoxgloveEndpoint
 
-            endpoint = FoxgloveEndpoint(params['host'], params['foxglove_port'])
+            endpoint = FoxgloveEndpoint(params.host, params.foxglove_port)
             bridge.on_spin = functools.partial(endpoint.publish, node.latest)
             node.get_logger().info(f'Foxglove endpoint on {endpoint.url}')
         bridge.start()

@@ -12,7 +12,8 @@ from exosuit_control.control.estimators import (
 )
 from exosuit_control.control.supervision import LoopTiming, WatchdogSettings
 from exosuit_control.params.common import AUTOSTART, KEY_PARAMETER
-from exosuit_control.params.table import Param, TIMINGS, Value
+from exosuit_control.params.table import Param, TIMINGS
+from exosuit_control.params.typed import AgcControllerParameters
 from exosuit_sim.arm import ArmParams
 
 PARAMETERS = (
@@ -102,13 +103,14 @@ PARAMETERS = (
 )
 
 
-def check_combination(values: dict[str, Value]) -> str | None:
-    low, high = values['estimator.covariance_min'], values['estimator.covariance_max']
-    if low > high:  # type: ignore[operator]
+def check_combination(values: AgcControllerParameters) -> str | None:
+    """Why the estimator's parameters do not fit together, or None."""
+    low, high = values.estimator_covariance_min, values.estimator_covariance_max
+    if low > high:
         return (f'estimator.covariance_min ({low}) must not exceed '
                 f'estimator.covariance_max ({high})')
-    kind = values['estimator.kind']
-    if values['acceleration_input'] == 'none' and kind in NEEDS_ACCELERATION:
+    kind = values.estimator_kind
+    if values.acceleration_input == 'none' and kind in NEEDS_ACCELERATION:
         return (f'estimator.kind {kind!r} regresses on θ̈ and needs acceleration_input '
                 "'topic'; with acceleration_input 'none' use estimator.kind 'filtered'")
     return None

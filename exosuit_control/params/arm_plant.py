@@ -4,12 +4,11 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from exosuit_control.control.envelope import EnvelopeLimits
 from exosuit_control.control.motor import MotorLimits
 from exosuit_control.params.common import CABLE_PARAMETERS, KEY_PARAMETER
-from exosuit_control.params.table import Param, TIMINGS
+from exosuit_control.params.table import field_name, Param, TIMINGS
+from exosuit_control.params.typed import ArmPlantParameters
 from exosuit_sim.arm import ArmParams, JointLimit, MAX_PAYLOAD_MASS
 from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
 from exosuit_sim.human import HumanParams
@@ -84,9 +83,10 @@ SENSOR_PARAMETERS = (
 preset's value."""
 
 
-def sensor_params_of(values: dict[str, Any]) -> SensorParams:
-    """Return the sensor models the parameters ``values`` describe."""
-    return SensorParams(**{field: values[name] for name, field in SENSOR_FIELDS.items()})
+def sensor_params_of(params: ArmPlantParameters) -> SensorParams:
+    """Return the sensor models the parameters describe."""
+    return SensorParams(**{field: getattr(params, field_name(name))
+                           for name, field in SENSOR_FIELDS.items()})
 
 
 JOINT_LIMIT_PARAMETERS = (
@@ -213,16 +213,16 @@ PARAMETERS = (
 )
 
 
-def check_limits(values: dict[str, Any]) -> str | None:
+def check_limits(values: ArmPlantParameters) -> str | None:
     """Why the joint limit and the envelope parameters do not fit together, or None."""
-    lower, upper = values['joint_limit.lower'], values['joint_limit.upper']
+    lower, upper = values.joint_limit_lower, values.joint_limit_upper
     if not lower < upper:
         return (f'joint_limit.lower must be below joint_limit.upper, got {lower:g} >= '
                 f'{upper:g} rad')
-    if not lower <= values['initial_angle'] <= upper:
+    if not lower <= values.initial_angle <= upper:
         return (f'initial_angle must be within the joint limits [{lower:g}, {upper:g}] rad, '
-                f'got {values["initial_angle"]:g}')
-    rom_lower, rom_upper = values['motor.rom_lower'], values['motor.rom_upper']
+                f'got {values.initial_angle:g}')
+    rom_lower, rom_upper = values.motor_rom_lower, values.motor_rom_upper
     if not rom_lower < rom_upper:
         return (f'motor.rom_lower must be below motor.rom_upper, got {rom_lower:g} >= '
                 f'{rom_upper:g} rad')

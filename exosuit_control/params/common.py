@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 from exosuit_control.params.table import Param
+from exosuit_control.params.typed import ArmPlantParameters, CableTransmissionParameters
 from exosuit_sim.cable import CableParams
 
 AUTOSTART = Param(
@@ -34,3 +35,11 @@ CABLE_PARAMETERS = (
 )
 """The cable's geometry and drive (Table 2), read-only: the plant's true cable and the drive's
 model of it are declared from the same rows."""
+
+
+def cable_params(p: ArmPlantParameters | CableTransmissionParameters) -> CableParams:
+    """Return the cable that a node's ``CABLE_PARAMETERS`` describe."""
+    return CableParams(
+        strap_half_width=p.strap_half_width, strap_distance=p.strap_distance,
+        spool_radius=p.spool_radius, gear_ratio=p.gear_ratio,
+        friction=p.friction, sheath_curvature=p.sheath_curvature)

@@ -19,6 +19,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 import keyword
 import math
+import textwrap
 from typing import TypeVar
 
 Value = bool | int | float | str
@@ -145,3 +146,49 @@ def help_text(executable: str, table: Sequence[Param]) -> str:
         lines.append(f'  {p.name} ({"; ".join(f for f in facts if f)})')
         lines.append(f'      {p.description}')
     return '\n'.join(lines)
+
+
+def dataclass_source(class_name: str, node_name: str, table: Sequence[Param]) -> str:
+    """
+    Return the source of ``node_name``'s typed parameters: a frozen dataclass, a field a row.
+
+    Each field is typed as its row's default and documented from the row (its name on the wire,
+    unit, range or choices, live or not), so mypy checks every read of a parameter in a node.
+    ``tools/generate_docs.py`` writes ``params/typed.py`` from this; ``--check`` fails when a
+    table and its dataclass drift.
+    """
+    lines = ['@dataclass(frozen=True)', f'class {class_name}:',
+             f'    """{node_name}\'s parameters, typed: one field per row of its table."""', '']
+    for name, field in field_names(table).items():
+        row = next(p for p in table if p.name == name)
+        facts = [row.unit, allowed(row), 'live' if row.live else 'read-only']
+        text = f'``{name}`` ({"; ".join(f for f in facts if f)}): {row.description}.'
+        kind = (f'Literal[{", ".join(repr(c) for c in row.choices)}]' if row.choices
+                else type(row.default).__name__)
+        lines.append(f'    {field}: {kind}')
+        wrapped = textwrap.wrap(text, 99 - 7, break_on_hyphens=False)
+        if len(wrapped) == 1 and len(wrapped[0]) <= 99 - 10:
+            lines.append(f'    """{wrapped[0]}"""')
+        else:
+            lines += ['    """', *(f'    {w}' for w in wrapped), '    """']
+    return '\n'.join(lines) + '\n'
+
+
+def typed_module(classes: Sequence[tuple[str, str, Sequence[Param]]]) -> str:
+    """Return ``params/typed.py``: a dataclass (``dataclass_source``) per (class, node, table)."""
+    head = ['# Copyright 2026 exosuit_control developers',
+            '# SPDX-License-Identifier: Apache-2.0',
+            '"""',
+            "The nodes' typed parameters, generated from their tables by tools/generate_docs.py.",
+            '',
+            'Do not edit: change the table (``exosuit_control/params/<node>.py``) and regenerate.',
+            'A node holds a fresh frozen instance after each accepted change (``ros.params``);',
+            "a parameter's field is its name with each dot an underscore (``table.field_name``).",
+            '"""',
+            '',
+            'from __future__ import annotations',
+            '',
+            'from dataclasses import dataclass',
+            'from typing import Literal',
+            '']
+    return '\n'.join(head) + ''.join(f'\n\n{dataclass_source(*c)}' for c in classes)

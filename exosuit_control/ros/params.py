@@ -20,10 +20,10 @@ answers with its own terse reason; ``ParameterSet`` checks the table first, so a
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from typing import Any
+from typing import Any, Generic
 
 from exosuit_control.control.admission import TIME_SOURCE_PARAMETER, time_source_problem
-from exosuit_control.params.table import Param, TIMING, Value
+from exosuit_control.params.table import field_names, Param, TIMING, Typed, typed_values, Value
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -123,25 +123,32 @@ def validate(table: Sequence[Param], parameters: Iterable[Parameter],
     return SetParametersResult(successful=True)
 
 
-class ParameterSet:
+class ParameterSet(Generic[Typed]):
     """
     A node's declared parameters, kept current: validated before and applied after a set.
 
-    ``on_change(names)`` runs after a successful set, in the executor's thread, i.e. between two
-    callbacks and so always at a step boundary, never in the middle of one.
+    ``current`` is the node's typed parameters (``typed``, a frozen dataclass of
+    ``params.typed``), a fresh instance after each accepted change; nodes read
+    ``current.payload_mass``, never a string key. ``combined`` checks the values together on
+    the typed parameters a request would give. ``on_change(names)`` runs after a successful
+    set, in the executor's thread, i.e. between two callbacks and so always at a step boundary,
+    never in the middle of one; ``names`` are the changed parameters' names on the wire.
     """
 
-    def __init__(self, node: Node, table: Sequence[Param],
+    def __init__(self, node: Node, table: Sequence[Param], typed: Callable[..., Typed],
                  on_change: Callable[[set[str]], None] | None = None,
-                 combined: Callable[[dict[str, Value]], str | None] | None = None) -> None:
+                 combined: Callable[[Typed], str | None] | None = None) -> None:
         self._node = node
         self._table = tuple(table)
         self._rows = {p.name: p for p in table}
+        self._typed = typed
+        field_names(self._table)  # every row has a field of its own
         self._on_change = on_change
         self._combined = combined
-        self.values = declare(node, table)
+        self._values = declare(node, table)
+        self.current: Typed = typed_values(typed, self._table, self._values)
         if combined is not None:
-            reason = combined(self.values)
+            reason = combined(self.current)
             if reason:
                 raise ParameterError(f'{node.get_name()}: {reason}')
         node.add_pre_set_parameters_callback(self._coerce)
@@ -163,8 +170,10 @@ class ParameterSet:
 
         node._apply_descriptors = checked  # type: ignore[method-assign, assignment]
 
-    def __getitem__(self, name: str) -> Any:
-        return self.values[name]
+    def _combined_reason(self, proposed: dict[str, Value]) -> str | None:
+        if self._combined is None:
+            return None
+        return self._combined(typed_values(self._typed, self._table, proposed))
 
     def _refuse(self, parameters: list[Parameter]) -> SetParametersResult | None:
         for parameter in parameters:
@@ -189,7 +198,7 @@ class ParameterSet:
                 for p in parameters]
 
     def _validate(self, parameters: list[Parameter]) -> SetParametersResult:
-        result = validate(self._table, parameters, self._combined, self.values)
+        result = validate(self._table, parameters, self._combined_reason, self._values)
         if not result.successful:
             self._node.get_logger().warning(f'refused parameter change: {result.reason}')
         return result
@@ -201,10 +210,12 @@ class ParameterSet:
             if row is None:
                 continue
             value = float(parameter.value) if isinstance(row.default, float) else parameter.value
-            if self.values.get(row.name) != value:
+            if self._values.get(row.name) != value:
                 self._node.get_logger().info(
-                    f'{row.name}: {self.values.get(row.name)!r} -> {value!r}')
-                self.values[row.name] = value
+                    f'{row.name}: {self._values.get(row.name)!r} -> {value!r}')
+                self._values[row.name] = value
                 changed.add(row.name)
+        if changed:
+            self.current = typed_values(self._typed, self._table, self._values)
         if changed and self._on_change is not None:
             self._on_change(changed)

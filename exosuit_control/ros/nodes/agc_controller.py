@@ -27,6 +27,7 @@ from exosuit_control.control.supervision import (
     WatchdogSettings,
 )
 from exosuit_control.params.agc_controller import check_combination, PARAMETERS
+from exosuit_control.params.typed import AgcControllerParameters
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     acceleration_from_msg,
@@ -153,17 +154,22 @@ class AgcControllerNode(ManagedNode):
     Parameters: see ``PARAMETERS``.
     """
 
+    @property
+    def params(self) -> AgcControllerParameters:
+        """Return the node's parameters, typed: a fresh frozen instance after each change."""
+        return self.parameter_set.current
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__('agc_controller', **node_options)
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._reconfigure,
-                                   combined=check_combination)
+        self.parameter_set = ParameterSet(self, PARAMETERS, AgcControllerParameters,
+                                          on_change=self._reconfigure, combined=check_combination)
         p = self.params
-        self._lockstep = p['timing'] == 'lockstep'
-        controller = AssistController(p['mode'], self._known_arm(), p['estimator.kind'],
-                                      self._estimator_params(), p['max_assist_torque'],
-                                      delay_steps(p['estimator.delay'], p['rate_hz']))
-        timing = LoopTiming(self._lockstep, p['rate_hz'], p['stamp_tolerance'])
-        acceleration = acceleration_joined(p['acceleration_input'], p['estimator.kind'])
+        self._lockstep = p.timing == 'lockstep'
+        controller = AssistController(p.mode, self._known_arm(), p.estimator_kind,
+                                      self._estimator_params(), p.max_assist_torque,
+                                      delay_steps(p.estimator_delay, p.rate_hz))
+        timing = LoopTiming(self._lockstep, p.rate_hz, p.stamp_tolerance)
+        acceleration = acceleration_joined(p.acceleration_input, p.estimator_kind)
         self.supervisor = ControllerSupervisor(controller, timing, self._watchdog_settings(),
                                                acceleration)
         self.supervisor.payload_step = self._payload_step()
@@ -174,7 +180,7 @@ class AgcControllerNode(ManagedNode):
 
         self._pub_cmd = self.create_publisher(WrenchStamped, 'assist_torque_cmd', qos.COMMAND)
         # Proves the key for this writer to the transmission (control.pairing).
-        self._prover = CommandProver(self, self._pub_cmd, node_key(self, p['auth.key_file']))
+        self._prover = CommandProver(self, self._pub_cmd, node_key(self, p.auth_key_file))
         self._pub_est = self.create_publisher(JointState, 'agc/estimate', qos.STATE,
                                               report_matches=True)
         self.reports = Reports(self, self._publish_diagnostics)
@@ -196,9 +202,9 @@ class AgcControllerNode(ManagedNode):
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         if not self._lockstep:
             self.watch_timer = self.create_timer(
-                watch_period(p['watchdog_timeout']), self._watch, clock=steady)
+                watch_period(p.watchdog_timeout), self._watch, clock=steady)
         self.supervisor.start(time.monotonic())
-        self.start_lifecycle(p['autostart'])
+        self.start_lifecycle(p.autostart)
 
     @property
     def controller(self) -> AssistController:
@@ -210,44 +216,44 @@ class AgcControllerNode(ManagedNode):
 
     def _known_arm(self) -> ArmParams:
         p = self.params
-        return ArmParams(forearm_mass=p['gc.forearm_mass'], forearm_length=p['gc.forearm_length'],
-                         com_distance=p['gc.com_distance'], wrist_distance=p['gc.wrist_distance'],
-                         payload_mass=p['gc.payload_mass'])
+        return ArmParams(forearm_mass=p.gc_forearm_mass, forearm_length=p.gc_forearm_length,
+                         com_distance=p.gc_com_distance, wrist_distance=p.gc_wrist_distance,
+                         payload_mass=p.gc_payload_mass)
 
     def _payload_step(self) -> tuple[float, float] | None:
-        at = self.params['gc.payload_step_time']
-        return None if at < 0.0 else (at, self.params['gc.payload_step_mass'])
+        at = self.params.gc_payload_step_time
+        return None if at < 0.0 else (at, self.params.gc_payload_step_mass)
 
     def _estimator_params(self) -> EstimatorParams:
         p = self.params
         return EstimatorParams(
-            initial=(p['estimator.initial_inertia'], p['estimator.initial_damping'],
-                     p['estimator.initial_sigma']),
-            gain_weight=p['estimator.gain_weight'],
-            forgetting_time=p['estimator.forgetting_time'],
-            covariance_max=p['estimator.covariance_max'],
-            covariance_min=p['estimator.covariance_min'],
-            reset_error=p['estimator.reset_error'],
-            reset_time=p['estimator.reset_time'],
-            filter_cutoff=p['estimator.filter_cutoff'],
-            noise_level=p['estimator.noise_level'],
-            excitation_time=p['estimator.excitation_time'],
-            excitation_threshold=p['estimator.excitation_threshold'],
-            offset_time=p['estimator.offset_time'])
+            initial=(p.estimator_initial_inertia, p.estimator_initial_damping,
+                     p.estimator_initial_sigma),
+            gain_weight=p.estimator_gain_weight,
+            forgetting_time=p.estimator_forgetting_time,
+            covariance_max=p.estimator_covariance_max,
+            covariance_min=p.estimator_covariance_min,
+            reset_error=p.estimator_reset_error,
+            reset_time=p.estimator_reset_time,
+            filter_cutoff=p.estimator_filter_cutoff,
+            noise_level=p.estimator_noise_level,
+            excitation_time=p.estimator_excitation_time,
+            excitation_threshold=p.estimator_excitation_threshold,
+            offset_time=p.estimator_offset_time)
 
     def _watchdog_settings(self) -> WatchdogSettings:
         p = self.params
-        return WatchdogSettings(p['watchdog_steps'], p['watchdog_timeout'], p['recovery_steps'],
-                                p['recovery_hold'])
+        return WatchdogSettings(p.watchdog_steps, p.watchdog_timeout, p.recovery_steps,
+                                p.recovery_hold)
 
     def _reconfigure(self, changed: set[str]) -> None:
         self.supervisor.configure_watchdog(self._watchdog_settings())
         timer = getattr(self, 'watch_timer', None)
         if timer is not None:
-            timer.timer_period_ns = round(watch_period(self.params['watchdog_timeout']) * 1e9)
+            timer.timer_period_ns = round(watch_period(self.params.watchdog_timeout) * 1e9)
         c = self.controller
-        c.mode = self.params['mode']
-        c.max_assist = self.params['max_assist_torque']
+        c.mode = self.params.mode
+        c.max_assist = self.params.max_assist_torque
         c.known_arm = self._known_arm()
         self.supervisor.payload_step = self._payload_step()
         if any(name.startswith('estimator.') for name in changed):
@@ -266,7 +272,7 @@ class AgcControllerNode(ManagedNode):
                     read: Callable[[Any], tuple[int, Any]]) -> Callable[[Any], None]:
         supervisor, matches, subs = self.supervisor, self._matches.total, self._subs
         monotonic, clock_ns, emit = time.monotonic, self._clock_ns, self._emit
-        flood = None if self._lockstep else sample_flood_limit(self.params['rate_hz'])
+        flood = None if self._lockstep else sample_flood_limit(self.params.rate_hz)
         counts = supervisor.counts
 
         def callback(msg: Any) -> None:

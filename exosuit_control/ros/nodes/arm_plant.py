@@ -19,6 +19,8 @@ from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.control.safety import Fault
 from exosuit_control.harness.stepper import PlantStepper
 from exosuit_control.params.arm_plant import check_limits, PARAMETERS, sensor_params_of
+from exosuit_control.params.common import cable_params
+from exosuit_control.params.typed import ArmPlantParameters
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     acceleration_out,
@@ -35,7 +37,6 @@ from exosuit_control.ros.conversions import (
 from exosuit_control.ros.lockstep import Handshake, MISSED, RESEND
 from exosuit_control.ros.looptiming import LoopTiming, TickCount
 from exosuit_control.ros.nodes.common import (
-    cable_params,
     CountingNode,
     diagnostics,
     Matches,
@@ -168,34 +169,40 @@ class ArmPlantNode(CountingNode):
 
     STOP_PARAMETERS = frozenset({'motor.stop'})
 
+    @property
+    def params(self) -> ArmPlantParameters:
+        """Return the node's parameters, typed: a fresh frozen instance after each change."""
+        return self.parameter_set.current
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__('arm_plant', **node_options)
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._rebuild_model,
-                                   combined=self._check_combined)
+        self.parameter_set = ParameterSet(self, PARAMETERS, ArmPlantParameters,
+                                          on_change=self._rebuild_model,
+                                          combined=self._check_combined)
         p = self.params
-        self._lockstep = p['timing'] == 'lockstep'
-        self._dt_ns = round(1e9 / p['rate_hz'])
+        self._lockstep = p.timing == 'lockstep'
+        self._dt_ns = round(1e9 / p.rate_hz)
         self._dt = self._dt_ns * 1e-9
-        self._steps = round(p['duration'] * 1e9 / self._dt_ns) if p['duration'] > 0 else 0
+        self._steps = round(p.duration * 1e9 / self._dt_ns) if p.duration > 0 else 0
         self.motor = MotorGuard(self._motor_limits(),
                                 ElbowEnvelope(self._envelope_limits(), cable_params(p)))
-        self.motor.stop.set_latched(p['motor.stop'], 0)  # started stopped: nothing moves the motor
+        self.motor.stop.set_latched(p.motor_stop, 0)  # started stopped: nothing moves the motor
         # The plant's step (back end, sensors, injected fault, motor guard): the offline
         # loop's very object (harness.stepper). A back end that cannot be built (or start) is a
         # refusal at start-up with its one line.
         try:
             self.plant = PlantStepper(
-                make_backend(p['plant.model'], self._make_model()),
-                Sensors(sensor_params_of(p.values), p['sensors.seed'], self._dt),
-                self.motor, self._dt, SensorFault(p['fault.stream'], p['fault.kind'],
-                                                  p['fault.start'], p['fault.duration']),
-                ArmState(p['initial_angle'], 0.0))
+                make_backend(p.plant_model, self._make_model()),
+                Sensors(sensor_params_of(p), p.sensors_seed, self._dt),
+                self.motor, self._dt, SensorFault(p.fault_stream, p.fault_kind,
+                                                  p.fault_start, p.fault_duration),
+                ArmState(p.initial_angle, 0.0))
         except PlantBackendError as error:
-            raise ParameterError(f'arm_plant: plant.model {p["plant.model"]}: {error}') from None
+            raise ParameterError(f'arm_plant: plant.model {p.plant_model}: {error}') from None
         self.sensors = self.plant.sensors
 
         self._pub_joint = self.create_publisher(JointState, 'joint_states', qos.STATE)
-        self._pub_accel = (None if p['sensors.acceleration.mode'] == 'none' else
+        self._pub_accel = (None if p.sensors_acceleration_mode == 'none' else
                            self.create_publisher(AccelStamped, 'elbow/acceleration', qos.STATE))
         self._pub_human = self.create_publisher(WrenchStamped, 'human_torque', qos.STATE)
         self._pub_true_joint = self.create_publisher(JointState, 'ground_truth/joint_states',
@@ -222,7 +229,7 @@ class ArmPlantNode(CountingNode):
             raw=wire_enabled(), event_callbacks=self._matches.events(
                 'motor_torque_cmd', on_change=self._source_changed))
         self._verifier = CommandVerifier(self, self._cmd_sub, self._matches.total,
-                                         'motor_torque_cmd', node_key(self, p['auth.key_file']),
+                                         'motor_torque_cmd', node_key(self, p.auth_key_file),
                                          on_paired=self._source_changed)
         self._msg_joint, self._msg_accel = JointState(), AccelStamped()
         self._msg_human, self._msg_ref, self._msg_clock = WrenchStamped(), JointState(), ClockMsg()
@@ -250,7 +257,7 @@ class ArmPlantNode(CountingNode):
         """Realtime: what answered the current sample ((None,): a refused command)."""
         self._refusal = ''
         """The kind of fault for which motor commands are refused now ('' : followed)."""
-        self._handshake = Handshake(p['resend_period'], p['command_timeout'])
+        self._handshake = Handshake(p.resend_period, p.command_timeout)
         # Realtime: tick/publish/answer times of the last ≤ 65536 samples, allocated once.
         capacity = min(self._steps + 1, 1 << 16) if self._steps else 1 << 16
         self.timing = None if self._lockstep else LoopTiming(self._dt, capacity)
@@ -273,42 +280,42 @@ class ArmPlantNode(CountingNode):
     def _make_model(self) -> PlantModel:
         p = self.params
         arm = ArmParams(
-            forearm_mass=p['forearm_mass'], forearm_length=p['forearm_length'],
-            com_distance=p['com_distance'], wrist_distance=p['wrist_distance'],
-            inertia=p['inertia'], damping=p['damping'], payload_mass=p['payload_mass'],
-            payload_inertia=p['payload_inertia'])
+            forearm_mass=p.forearm_mass, forearm_length=p.forearm_length,
+            com_distance=p.com_distance, wrist_distance=p.wrist_distance,
+            inertia=p.inertia, damping=p.damping, payload_mass=p.payload_mass,
+            payload_inertia=p.payload_inertia)
         cable = cable_params(p)
-        human = HumanParams(kp=p['human.kp'], kd=p['human.kd'],
-                            gravity_feedforward=p['human.gravity_feedforward'])
-        reference = Reference(p['reference.kind'], p['reference.amplitude'],
-                              p['reference.frequency'], p['reference.rest'])
-        at = p['payload_step_time']
-        limit = JointLimit(p['joint_limit.lower'], p['joint_limit.upper'],
-                           p['joint_limit.lower_stiffness'], p['joint_limit.upper_stiffness'],
-                           p['joint_limit.damping'], p['joint_limit.transition'])
+        human = HumanParams(kp=p.human_kp, kd=p.human_kd,
+                            gravity_feedforward=p.human_gravity_feedforward)
+        reference = Reference(p.reference_kind, p.reference_amplitude,
+                              p.reference_frequency, p.reference_rest)
+        at = p.payload_step_time
+        limit = JointLimit(p.joint_limit_lower, p.joint_limit_upper,
+                           p.joint_limit_lower_stiffness, p.joint_limit_upper_stiffness,
+                           p.joint_limit_damping, p.joint_limit_transition)
         return PlantModel(arm, cable, human, reference,
-                          None if at < 0.0 else (at, p['payload_step_mass']), limit)
+                          None if at < 0.0 else (at, p.payload_step_mass), limit)
 
     def _motor_limits(self) -> MotorLimits:
         p = self.params
-        return MotorLimits(max_torque=p['motor.max_torque'],
-                           max_torque_rate=p['motor.max_torque_rate'],
-                           source_hold=p['motor.source_hold'])
+        return MotorLimits(max_torque=p.motor_max_torque,
+                           max_torque_rate=p.motor_max_torque_rate,
+                           source_hold=p.motor_source_hold)
 
     def _envelope_limits(self) -> EnvelopeLimits:
         p = self.params
-        return EnvelopeLimits(max_elbow_torque=p['motor.max_elbow_torque'],
-                              rom_lower=p['motor.rom_lower'], rom_upper=p['motor.rom_upper'],
-                              max_elbow_speed=p['motor.max_elbow_speed'])
+        return EnvelopeLimits(max_elbow_torque=p.motor_max_elbow_torque,
+                              rom_lower=p.motor_rom_lower, rom_upper=p.motor_rom_upper,
+                              max_elbow_speed=p.motor_max_elbow_speed)
 
-    def _check_combined(self, proposed: dict[str, Any]) -> str | None:
+    def _check_combined(self, proposed: ArmPlantParameters) -> str | None:
         return check_limits(proposed) or self._check_finish(proposed)
 
-    def _check_finish(self, proposed: dict[str, Any]) -> str | None:
+    def _check_finish(self, proposed: ArmPlantParameters) -> str | None:
         """Refuse a change of ``finish`` the trial's state does not allow, with the reason."""
-        params = getattr(self, 'params', None)  # None while the parameters are declared
-        current = False if params is None else params['finish']
-        wanted = proposed.get('finish', current)
+        declared = getattr(self, 'parameter_set', None)  # None while they are declared
+        current = False if declared is None else declared.current.finish
+        wanted = proposed.finish
         if wanted == current:
             return None
         if not wanted:
@@ -324,7 +331,7 @@ class ArmPlantNode(CountingNode):
             self._stop_changed()
             if changed == {'motor.stop'}:
                 return
-        if 'finish' in changed and self.params['finish']:
+        if 'finish' in changed and self.params.finish:
             # Between two callbacks, so at a step boundary: this step is the last.
             if not self.finished:
                 self.get_logger().info(f'finish requested: the trial ends at step {self.step}')
@@ -332,15 +339,15 @@ class ArmPlantNode(CountingNode):
             if changed == {'finish'}:
                 return
         # Runs between callbacks, so between two steps: the next step uses the new model.
-        self._handshake.resend_period = self.params['resend_period']
-        self._handshake.timeout = self.params['command_timeout']
+        self._handshake.resend_period = self.params.resend_period
+        self._handshake.timeout = self.params.command_timeout
         self.plant.configure(self._make_model())
         if any(name.startswith('sensors.') for name in changed):
-            self.sensors.update(sensor_params_of(self.params.values))
+            self.sensors.update(sensor_params_of(self.params))
 
     def _stop_changed(self) -> None:
         """Latch or release the motor stage's STOP (``motor.stop``), between two steps."""
-        if self.motor.stop.set_latched(self.params['motor.stop'], self._stamp):
+        if self.motor.stop.set_latched(self.params.motor_stop, self._stamp):
             if self.motor.stop.latched:
                 self.get_logger().error(f'STOP latched at the motor stage (motor.stop true) '
                                         f'after the sample stamped {self._stamp}: zero motor '
@@ -362,7 +369,7 @@ class ArmPlantNode(CountingNode):
         """
         if (self._pub_joint.get_subscription_count()
                 + self._pub_true_joint.get_subscription_count()
-                < self.params['min_subscribers']):
+                < self.params.min_subscribers):
             return False
         for pub in (self._pub_joint, self._pub_accel, self._pub_human, self._pub_true_joint,
                     self._pub_true_human, self._pub_ref, self._pub_true_power,
@@ -376,7 +383,7 @@ class ArmPlantNode(CountingNode):
         return self._check_command_source()
 
     def _try_start(self) -> None:
-        if self.started or not self.params['autostart'] or not self._connected():
+        if self.started or not self.params.autostart or not self._connected():
             return
         self._start_timer.cancel()
         self.started = True
@@ -394,8 +401,8 @@ class ArmPlantNode(CountingNode):
             self._ticks = TickCount(self._dt, self.wall_start)
             self.create_timer(self._dt, self._realtime_tick, clock=self._steady)
         self.get_logger().info(
-            f'started: {self.params["timing"]} at {self.params["rate_hz"]:g} Hz, '
-            f'{self._steps or "unlimited"} steps, payload {self.params["payload_mass"]:g} kg')
+            f'started: {self.params.timing} at {self.params.rate_hz:g} Hz, '
+            f'{self._steps or "unlimited"} steps, payload {self.params.payload_mass:g} kg')
         self._publish_sample()
 
     # -- stepping -------------------------------------------------------------------------------

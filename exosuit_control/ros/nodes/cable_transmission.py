@@ -19,6 +19,8 @@ from exosuit_control.control.supervision import (
     WatchdogSettings,
 )
 from exosuit_control.params.cable_transmission import PARAMETERS
+from exosuit_control.params.common import cable_params
+from exosuit_control.params.typed import CableTransmissionParameters
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     MalformedMessage,
@@ -28,7 +30,6 @@ from exosuit_control.ros.conversions import (
     torque_out,
 )
 from exosuit_control.ros.nodes.common import (
-    cable_params,
     diagnostics,
     ManagedNode,
     Matches,
@@ -113,15 +114,21 @@ class CableTransmissionNode(ManagedNode):
 
     STOP_PARAMETERS = frozenset({'estop'})
 
+    @property
+    def params(self) -> CableTransmissionParameters:
+        """Return the node's parameters, typed: a fresh frozen instance after each change."""
+        return self.parameter_set.current
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__('cable_transmission', **node_options)
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._reconfigure)
+        self.parameter_set = ParameterSet(self, PARAMETERS, CableTransmissionParameters,
+                                          on_change=self._reconfigure)
         p = self.params
-        self._lockstep = p['timing'] == 'lockstep'
-        timing = LoopTiming(self._lockstep, p['rate_hz'], p['stamp_tolerance'])
+        self._lockstep = p.timing == 'lockstep'
+        timing = LoopTiming(self._lockstep, p.rate_hz, p.stamp_tolerance)
         self.supervisor = CableSupervisor(CableDrive(cable_params(p), self._drive_limits()),
                                           timing, self._watchdog_settings(),
-                                          p['silence_timeout'])
+                                          p.silence_timeout)
         self.counts = self.supervisor.counts
         self.counts['watchdog_trips'] = 0
         self._reported = False
@@ -140,24 +147,24 @@ class CableTransmissionNode(ManagedNode):
             WrenchStamped, 'assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw,
             event_callbacks=self._matches.events('assist_torque_cmd',
                                                  on_change=self._assist_changed))
-        key = node_key(self, p['auth.key_file'])
+        key = node_key(self, p.auth_key_file)
         self._assist_source = CommandVerifier(self, self._assist_sub, self._matches.total,
                                               'assist_torque_cmd', key,
                                               on_paired=self._assist_paired)
         self._next_source_check = 0.0
         self._prover = CommandProver(self, self._pub, key, ready=self._assist_source.trusted)
         self._read_joint, raw = reader(stamped_joint_sample)
-        self._joint_flood = None if self._lockstep else sample_flood_limit(p['rate_hz'])
+        self._joint_flood = None if self._lockstep else sample_flood_limit(p.rate_hz)
         self._joint_sub = self.create_subscription(
             JointState, 'joint_states', self._on_joint, qos.LOOP_INPUT, raw=raw,
             event_callbacks=self._matches.events('joint_states'))
         self._msg = WrenchStamped()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        period = 0.02 if self._lockstep else watch_period(p['watchdog_timeout'])
+        period = 0.02 if self._lockstep else watch_period(p.watchdog_timeout)
         self.watch_timer = self.create_timer(period, self._watch, clock=steady)
         self.supervisor.start(time.monotonic())
-        self.start_lifecycle(p['autostart'])
+        self.start_lifecycle(p.autostart)
 
     @property
     def watchdog(self) -> Watchdog:
@@ -169,26 +176,26 @@ class CableTransmissionNode(ManagedNode):
 
     def _drive_limits(self) -> DriveLimits:
         p = self.params
-        return DriveLimits(max_motor_torque=p['max_motor_torque'],
-                           max_torque_rate=p['max_torque_rate'],
-                           slack_tolerance=p['slack_tolerance'],
-                           slack_samples=p['slack_samples'])
+        return DriveLimits(max_motor_torque=p.max_motor_torque,
+                           max_torque_rate=p.max_torque_rate,
+                           slack_tolerance=p.slack_tolerance,
+                           slack_samples=p.slack_samples)
 
     def _watchdog_settings(self) -> WatchdogSettings:
         p = self.params
-        return WatchdogSettings(p['watchdog_steps'], p['watchdog_timeout'], p['recovery_steps'],
-                                p['recovery_hold'])
+        return WatchdogSettings(p.watchdog_steps, p.watchdog_timeout, p.recovery_steps,
+                                p.recovery_hold)
 
     def _reconfigure(self, changed: set[str]) -> None:
         if 'estop' in changed:
             self._estop_changed()
         sup = self.supervisor
         sup.drive.cable, sup.drive.limits = cable_params(self.params), self._drive_limits()
-        sup.silence_timeout = self.params['silence_timeout']
+        sup.silence_timeout = self.params.silence_timeout
         sup.configure_watchdog(self._watchdog_settings())
         if not self._lockstep:
             self.watch_timer.timer_period_ns = round(
-                watch_period(self.params['watchdog_timeout']) * 1e9)
+                watch_period(self.params.watchdog_timeout) * 1e9)
 
     # -- inputs ---------------------------------------------------------------------------------
     def _clock_ns(self) -> int:
@@ -272,10 +279,10 @@ class CableTransmissionNode(ManagedNode):
         counts, (limited, rate_limited) = self.counts, self._limited_seen
         logger, p = self.get_logger(), self.params
         if counts['limited'] > limited:
-            logger.warning(f'motor torque held at max_motor_torque {p["max_motor_torque"]:g} N·m '
+            logger.warning(f'motor torque held at max_motor_torque {p.max_motor_torque:g} N·m '
                            f'({counts["limited"]} commands so far)', throttle_duration_sec=1.0)
         if counts['rate_limited'] > rate_limited:
-            logger.warning(f'motor torque rise held at max_torque_rate {p["max_torque_rate"]:g} '
+            logger.warning(f'motor torque rise held at max_torque_rate {p.max_torque_rate:g} '
                            f'N·m/s ({counts["rate_limited"]} commands so far)',
                            throttle_duration_sec=1.0)
         self._limited_seen = (counts['limited'], counts['rate_limited'])
@@ -286,7 +293,7 @@ class CableTransmissionNode(ManagedNode):
     @property
     def stopped(self) -> bool:
         """STOP is latched (``estop``)."""
-        return bool(self.params['estop'])
+        return bool(self.params.estop)
 
     def _estop_changed(self) -> None:
         """

@@ -27,8 +27,6 @@ from exosuit_control.control.admission import (
 from exosuit_control.control.safety import Fault
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import MalformedMessage, wire_parser
-from exosuit_control.ros.params import ParameterSet
-from exosuit_sim.cable import CableParams
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.clock import Clock, ClockType
@@ -627,10 +625,3 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
     array = DiagnosticArray(status=[status])
     array.header.stamp = node.get_clock().now().to_msg()
     return array
-
-
-def cable_params(values: ParameterSet) -> CableParams:
-    return CableParams(
-        strap_half_width=values['strap_half_width'], strap_distance=values['strap_distance'],
-        spool_radius=values['spool_radius'], gear_ratio=values['gear_ratio'],
-        friction=values['friction'], sheath_curvature=values['sheath_curvature'])

@@ -18,6 +18,7 @@ from exosuit_control.control.safety import (
 )
 from exosuit_control.control.sync import StampJoin
 from exosuit_control.params.metabolic_monitor import PARAMETERS
+from exosuit_control.params.typed import MetabolicMonitorParameters
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     MalformedMessage,
@@ -91,14 +92,20 @@ class MetabolicMonitorNode(CountingNode):
     Parameters: see ``PARAMETERS``.
     """
 
+    @property
+    def params(self) -> MetabolicMonitorParameters:
+        """Return the node's parameters, typed: a fresh frozen instance after each change."""
+        return self.parameter_set.current
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__('metabolic_monitor', **node_options)
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._retime)
-        self.model = make_energy_model(self.params['model'], self.params['body_mass'],
-                                       self.params['minimum_activation'])
+        self.parameter_set = ParameterSet(self, PARAMETERS, MetabolicMonitorParameters,
+                                          on_change=self._retime)
+        self.model = make_energy_model(self.params.model, self.params.body_mass,
+                                       self.params.minimum_activation)
         self.energy = EnergyAccumulator(self.model)
         self._join = StampJoin(('joint', 'human'))
-        rules = StampRules(max_jump_ns=round(self.params['max_stamp_jump'] * 1e9))
+        rules = StampRules(max_jump_ns=round(self.params.max_stamp_jump * 1e9))
         self._stamps = {'joint': StampGate(rules), 'human': StampGate(rules)}
         self._last = -1
         """The stamp last integrated; -1 before the first (and after a restart)."""
@@ -174,7 +181,7 @@ class MetabolicMonitorNode(CountingNode):
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
-        rate = self.params['publish_rate_hz']
+        rate = self.params.publish_rate_hz
         if rate > 0.0:
             self._timer = self.create_timer(1.0 / rate, self._publish,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))

@@ -9,6 +9,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.params.trial_player import PARAMETERS
+from exosuit_control.params.typed import TrialPlayerParameters
 from exosuit_control.ros import qos
 from exosuit_control.ros.lockstep import Handshake, MISSED, RESEND
 from exosuit_control.ros.nodes.common import (
@@ -98,27 +99,33 @@ class TrialPlayerNode(CountingNode):
     Parameters: see ``PARAMETERS``.
     """
 
+    @property
+    def params(self) -> TrialPlayerParameters:
+        """Return the node's parameters, typed: a fresh frozen instance after each change."""
+        return self.parameter_set.current
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__('trial_player', **node_options)
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._retime)
+        self.parameter_set = ParameterSet(self, PARAMETERS, TrialPlayerParameters,
+                                          on_change=self._retime)
         p = self.params
         try:
-            self.bag = read_bag(p['bag'])
+            self.bag = read_bag(p.bag)
         except (OSError, ValueError) as exc:
-            raise ParameterError(f'trial_player: cannot read bag {p["bag"]!r}: {exc}') from None
-        chosen = _split(p['topics']) or [t for t in self.bag.topics if t not in NOT_REPLAYED]
+            raise ParameterError(f'trial_player: cannot read bag {p.bag!r}: {exc}') from None
+        chosen = _split(p.topics) or [t for t in self.bag.topics if t not in NOT_REPLAYED]
         missing = [t for t in chosen if t not in self.bag.topics]
         if missing:
             raise ParameterError(f'trial_player: the bag has no {", ".join(missing)} '
                                  f'(it has {", ".join(sorted(self.bag.topics))})')
         self.remap: dict[str, str] = {}
-        for rule in _split(p['remap']):
+        for rule in _split(p.remap):
             source, sep, target = rule.partition(':=')
             if not sep or not source or not target:
                 raise ParameterError(f'trial_player: remap rules are FROM:=TO, got {rule!r}')
             self.remap[source] = target
-        self.lockstep = p['mode'] == 'lockstep'
-        self._handshake = Handshake(p['resend_period'], p['lockstep_timeout'], first_waits=True)
+        self.lockstep = p.mode == 'lockstep'
+        self._handshake = Handshake(p.resend_period, p.lockstep_timeout, first_waits=True)
         self.counts = {'missed': 0, 'stale': 0, 'resends': 0}
         self.started = self.finished = False
         self.position = 0
@@ -127,12 +134,12 @@ class TrialPlayerNode(CountingNode):
             info = self.bag.topics[topic]
             self._pubs[topic] = self.create_publisher(
                 message_class(info.msgtype), self.remap.get(topic, topic), _replay_qos(info))
-        offset_ns = round(p['start_offset'] * 1e9)
+        offset_ns = round(p.start_offset * 1e9)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:
             unstamped = [t for t in chosen
                          if not starts_with_time(message_class(self.bag.topics[t].msgtype))]
-            answer = p['lockstep_topic']
+            answer = p.lockstep_topic
             if unstamped or answer in (self.remap.get(t, t) for t in chosen):
                 raise ParameterError(
                     'trial_player: lockstep needs stamped topics other than lockstep_topic '
@@ -154,7 +161,7 @@ class TrialPlayerNode(CountingNode):
         self._start_timer = self.create_timer(0.01, self._try_start, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.get_logger().info(
-            f'{p["mode"]} play of {len(chosen)} topics from {p["bag"]}: '
+            f'{p.mode} play of {len(chosen)} topics from {p.bag}: '
             f'{len(self.steps) if self.lockstep else len(self.schedule)} '
             f'{"samples" if self.lockstep else "messages"}')
 
@@ -165,13 +172,13 @@ class TrialPlayerNode(CountingNode):
     def _connected(self) -> bool:
         for topic, pub in self._pubs.items():
             matched = pub.get_subscription_count()
-            if (matched < self.params['min_subscribers']
+            if (matched < self.params.min_subscribers
                     or matched < self.count_subscribers(self.remap.get(topic, topic))):
                 return False
         return not self.lockstep or self._answer.get_publisher_count() > 0
 
     def _try_start(self) -> None:
-        if self.started or not self.params['autostart'] or not self._connected():
+        if self.started or not self.params.autostart or not self._connected():
             return
         self._start_timer.cancel()
         self.started = True
@@ -186,7 +193,7 @@ class TrialPlayerNode(CountingNode):
     def _play_due(self) -> None:
         if not self.started or self.finished:
             return
-        elapsed_ns = (time.perf_counter() - self._t0_wall) * 1e9 * self.params['rate']
+        elapsed_ns = (time.perf_counter() - self._t0_wall) * 1e9 * self.params.rate
         while (self.position < len(self.schedule)
                and self.schedule[self.position].timestamp - self._t0_bag <= elapsed_ns):
             m = self.schedule[self.position]
@@ -196,8 +203,8 @@ class TrialPlayerNode(CountingNode):
             self._finish()
 
     def _retime(self, changed: set[str]) -> None:
-        self._handshake.resend_period = self.params['resend_period']
-        self._handshake.timeout = self.params['lockstep_timeout']
+        self._handshake.resend_period = self.params.resend_period
+        self._handshake.timeout = self.params.lockstep_timeout
 
     # -- lockstep -------------------------------------------------------------------------------
     def _send_step(self, resend: bool = False) -> None:
@@ -243,13 +250,13 @@ class TrialPlayerNode(CountingNode):
             self._tick.cancel()
         self.get_logger().info(f'finished: {self.position} of {self.total}, counts {self.counts}')
         self._publish_diagnostics()
-        if self.params['exit_when_done']:
-            self._exit_timer = self.create_timer(self.params['exit_grace'], self._exit,
+        if self.params.exit_when_done:
+            self._exit_timer = self.create_timer(self.params.exit_grace, self._exit,
                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _exit(self) -> None:
         self._exit_timer.cancel()
-        if self.params['exit_when_done']:  # unless turned off during the grace
+        if self.params.exit_when_done:  # unless turned off during the grace
             self.get_logger().info('exiting: the play has finished (exit_when_done)')
             self.request_exit()
 

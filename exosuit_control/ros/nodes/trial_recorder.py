@@ -12,6 +12,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.params.trial_recorder import PARAMETERS
+from exosuit_control.params.typed import TrialRecorderParameters
 from exosuit_control.ros.nodes.common import (
     CountingNode,
     diagnostics,
@@ -91,20 +92,25 @@ class TrialRecorderNode(CountingNode):
     drain_on_stop = True
     """On SIGINT/SIGTERM the executable spins on until the queues are empty (``runner``)."""
 
+    @property
+    def params(self) -> TrialRecorderParameters:
+        """Return the node's parameters, typed: a fresh frozen instance after each change."""
+        return self.parameter_set.current
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__('trial_recorder', **node_options)
         self.writer: BagWriter | None = None
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._rotate,
-                                   combined=self._check_rotation)
+        self.parameter_set = ParameterSet(self, PARAMETERS, TrialRecorderParameters,
+                                          on_change=self._rotate, combined=self._check_rotation)
         p = self.params
-        self.topics = tuple(p['topics'].replace(',', ' ').split()) or DEFAULT_TOPICS
-        custom = _custom_data(p['custom_data'])
+        self.topics = tuple(p.topics.replace(',', ' ').split()) or DEFAULT_TOPICS
+        custom = _custom_data(p.custom_data)
         if isinstance(custom, str):
             raise ParameterError(f'trial_recorder: {custom}')
-        path = Path(p['path'] or f'bag_{datetime.now():%Y%m%d-%H%M%S}')
+        path = Path(p.path or f'bag_{datetime.now():%Y%m%d-%H%M%S}')
         if path.exists():
             raise ParameterError(f'trial_recorder: {path} exists; a bag is never overwritten')
-        self._ticks, self._slow = 0, max(1, round(1.0 / p['discovery_period']))
+        self._ticks, self._slow = 0, max(1, round(1.0 / p.discovery_period))
         # Looked from _discover, not from a 50 ms timer of its own: the drain on stop ends
         # once nothing came for 50 ms, which such a timer would never let happen.
         self.reports = Reports(self, self._publish_status, timer=False)
@@ -112,15 +118,15 @@ class TrialRecorderNode(CountingNode):
         self._warned: set[str] = set()
         self._open(path, custom)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(p['discovery_period'], self._discover, clock=steady)
-        self.create_timer(p['flush_period'], self._flush, clock=steady)
+        self.create_timer(p.discovery_period, self._discover, clock=steady)
+        self.create_timer(p.flush_period, self._flush, clock=steady)
         self.create_timer(1.0, self._publish_status, clock=steady)
         self._discover()
 
     def _open(self, path: Path, custom: dict[str, str]) -> None:
         """Start a bag at ``path``: what the recorder knows of the graph starts afresh too."""
         self.path = path
-        self.writer = BagWriter(path, self.params['storage'],
+        self.writer = BagWriter(path, self.params.storage,
                                 {str(k): str(v) for k, v in custom.items()})
         self.check = DeliveryCheck()
         self._subs: dict[str, Subscription] = {}
@@ -132,17 +138,17 @@ class TrialRecorderNode(CountingNode):
         self._running: dict[str, bool] = {}
         """Per plant (``.../arm_plant``) status: whether its newest report says it steps."""
         self.get_logger().info(f'recording {len(self.topics)} topics to {path} '
-                               f'({self.params["storage"]})')
+                               f'({self.params.storage})')
 
-    def _check_rotation(self, proposed: dict[str, Any]) -> str | None:
+    def _check_rotation(self, proposed: TrialRecorderParameters) -> str | None:
         """Why a new ``path`` or ``custom_data`` is refused, or None (start-up: checked there)."""
         if not hasattr(self, 'path'):
             return None
-        custom = _custom_data(str(proposed['custom_data']))
+        custom = _custom_data(proposed.custom_data)
         if isinstance(custom, str):
             return custom
-        new = str(proposed['path'])
-        if new == self.params['path']:
+        new = proposed.path
+        if new == self.params.path:
             return None
         running = sorted(name for name, steps in self._running.items() if steps)
         if self.writer is not None and running:
@@ -160,10 +166,10 @@ class TrialRecorderNode(CountingNode):
         for sub in self._subs.values():
             self.destroy_subscription(sub)
         self._subs = {}
-        if self.params['path']:
-            custom = _custom_data(self.params['custom_data'])
+        if self.params.path:
+            custom = _custom_data(self.params.custom_data)
             assert isinstance(custom, dict)  # checked before it was applied
-            self._open(Path(self.params['path']), custom)
+            self._open(Path(self.params.path), custom)
             self._discover()
         else:
             self.path = Path()
@@ -222,7 +228,7 @@ class TrialRecorderNode(CountingNode):
                        'not recorded')
             return
         msgtype = types.pop()
-        profile = _record_qos(infos, self.params['history_depth'])
+        profile = _record_qos(infos, self.params.history_depth)
         offered = tuple(qos_profile(
             i.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
             i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL) for i in infos)
