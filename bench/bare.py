@@ -4,8 +4,9 @@
 Bare rclpy baseline: the graph's control loop with nothing but rclpy in it.
 
 Three nodes with the graph's loop topics, message types and QoS profiles
-(``exosuit_control.ros.qos``; the only other project module used is ``looptiming``, which
-measures the loop exactly as the plant does) and no model, parsing, validation or logging:
+(``exosuit_control.ros.qos``; the only other project modules used are ``looptiming``, which
+measures the loop exactly as the plant does, and ``params.table`` for the timing choices) and
+no model, parsing, validation or logging:
 
 * ``bare_plant`` publishes /clock, /human_torque, /elbow/acceleration, /joint_states and
   /human/reference, in the plant's order (same types, same array sizes) and subscribes
@@ -38,6 +39,7 @@ import struct
 import sys
 import time
 
+from exosuit_control.params.table import TIMINGS
 from exosuit_control.ros import qos, wire
 from exosuit_control.ros.looptiming import LoopTiming
 from geometry_msgs.msg import AccelStamped, WrenchStamped
@@ -299,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--nodes', default=','.join(ROLES),
                         help=f'comma-separated roles in this process, of {ROLES}')
-    parser.add_argument('--timing', choices=('lockstep', 'realtime'), default='lockstep')
+    parser.add_argument('--timing', choices=TIMINGS, default='lockstep')
     parser.add_argument('--rate', type=float, default=1000.0)
     parser.add_argument('--steps', type=int, default=4000)
     parser.add_argument('--executor', choices=('events', 'single'), default='events')

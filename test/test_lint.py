@@ -120,3 +120,51 @@ def test_the_string_key_check_sees_a_read(tmp_path):
     found = _string_keyed_reads(node, {'payload_mass'})
     assert [read.split(': ', 1)[1] for read in found] == [
         "p['payload_mass']", "p.get('payload_mass', 0.0)"], found
+
+
+def _param_rows(path: Path) -> list[tuple[str, int, object, object]]:
+    """
+    Return (name, line, range, choices) of every ``Param(...)`` row written in ``path``.
+
+    ``range`` is the (low, high) literals or None (a named range: ``*PAYLOAD_RANGE``);
+    ``choices`` the literal tuple or None (a named list, e.g. ``TIMINGS``).
+    """
+    rows = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if not (isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'Param'
+                and node.args and isinstance(node.args[0], ast.Constant)):
+            continue
+        bounds = node.args[4:6]
+        literal = (len(bounds) == 2 and not any(isinstance(b, ast.Starred) for b in bounds)
+                   and all(isinstance(b, (ast.Constant, ast.UnaryOp)) for b in bounds))
+        choices = next((k.value for k in node.keywords if k.arg == 'choices'), None)
+        rows.append((node.args[0].value, node.lineno,
+                     tuple(ast.literal_eval(b) for b in bounds) if literal else None,
+                     ast.unparse(choices) if isinstance(choices, (ast.Tuple, ast.List))
+                     else None))
+    return rows
+
+
+def test_every_limit_and_choice_list_is_written_once():
+    """
+    One quantity's limits are one named range; a choice list is always a named constant.
+
+    Two rows of one quantity (the same last name part: ``payload_mass``, ``gc.payload_mass``)
+    with the same literal bounds are one limit written twice: it is named in ``params.common``
+    (``PAYLOAD_RANGE``) instead. A literal tuple of choices would be a second copy of a list the
+    model already has (``MODES``, ``TIMINGS``, ...).
+    """
+    rows = [(path.name, *row) for path in sorted((ROOT / 'exosuit_control/params').glob('*.py'))
+            for row in _param_rows(path)]
+    assert len(rows) > 100, len(rows)  # the check reads the tables
+    seen: dict[tuple[str, object], str] = {}
+    twice = []
+    for file, name, line, bounds, choices in rows:
+        assert choices is None, f'{file}:{line}: {name} lists its choices inline: {choices}'
+        if bounds is None:
+            continue
+        key = (name.rsplit('.', 1)[-1], bounds)
+        if key in seen:
+            twice.append(f'{file}:{line}: {name} {bounds}, as {seen[key]}')
+        seen.setdefault(key, f'{file}:{line}')
+    assert not twice, 'a limit written twice (name it in params.common):\n' + '\n'.join(twice)

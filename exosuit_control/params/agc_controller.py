@@ -11,7 +11,22 @@ from exosuit_control.control.estimators import (
     NEEDS_ACCELERATION,
 )
 from exosuit_control.control.supervision import LoopTiming, WatchdogSettings
-from exosuit_control.params.common import AUTOSTART, KEY_PARAMETER
+from exosuit_control.params.common import (
+    AUTOSTART,
+    COM_DISTANCE_RANGE,
+    FOREARM_LENGTH_RANGE,
+    FOREARM_MASS_RANGE,
+    KEY_PARAMETER,
+    PAYLOAD_RANGE,
+    PAYLOAD_STEP_TIME_RANGE,
+    RATE_RANGE,
+    RECOVERY_HOLD_RANGE,
+    RECOVERY_STEPS_RANGE,
+    STAMP_TOLERANCE_RANGE,
+    WATCHDOG_STEPS_RANGE,
+    WATCHDOG_TIMEOUT_RANGE,
+    WRIST_DISTANCE_RANGE,
+)
 from exosuit_control.params.table import Param, TIMINGS
 from exosuit_control.params.typed import AgcControllerParameters
 from exosuit_sim.arm import ArmParams
@@ -19,26 +34,26 @@ from exosuit_sim.arm import ArmParams
 PARAMETERS = (
     Param('mode', 'agc', 'Assistance law', choices=MODES, live=True),
     Param('rate_hz', 1000.0, 'Nominal sample rate (step size of the first sample)', 'Hz',
-          1.0, 10000.0),
+          *RATE_RANGE),
     Param('max_assist_torque', 80.0, 'Largest elbow torque requested', 'N·m', 0.0, 200.0,
           live=True),
     Param('timing', 'lockstep', 'lockstep: the watchdog counts plant steps; realtime: wall time',
           choices=TIMINGS),
     Param('watchdog_timeout', WatchdogSettings.watchdog_timeout,
           'Realtime: no valid sample for this long trips the '
-          'watchdog (zero assistance)', 's', 1e-4, 10.0, live=True),
+          'watchdog (zero assistance)', 's', *WATCHDOG_TIMEOUT_RANGE, live=True),
     Param('recovery_hold', WatchdogSettings.recovery_hold,
           'Realtime: fresh valid input needed before assistance resumes',
-          's', 0.0, 60.0, live=True),
+          's', *RECOVERY_HOLD_RANGE, live=True),
     Param('recovery_steps', WatchdogSettings.recovery_steps,
           'Lockstep: valid samples needed before assistance resumes', '',
-          0, 100000, live=True),
+          *RECOVERY_STEPS_RANGE, live=True),
     Param('watchdog_steps', WatchdogSettings.watchdog_steps,
           'Lockstep: incomplete samples (a sensor stream missing) in a '
-          'row that trip the watchdog', '', 1, 10000, live=True),
+          'row that trip the watchdog', '', *WATCHDOG_STEPS_RANGE, live=True),
     Param('stamp_tolerance', LoopTiming.stamp_tolerance,
           "Realtime: a sample stamped farther than this from the node's "
-          'clock is refused', 's', 1e-3, 10.0),
+          'clock is refused', 's', *STAMP_TOLERANCE_RANGE),
     Param('estimator.kind', 'least_squares', 'Parameter estimator', choices=ESTIMATOR_KINDS),
     Param('estimator.initial_inertia', EstimatorParams.initial[0],
           'Θ̂₁(0), inertia', 'kg·m²', 0.0, 5.0),
@@ -88,16 +103,21 @@ PARAMETERS = (
           '0: no alignment', 's', 0.0, MAX_DELAY_STEPS / 10000.0),
     Param('acceleration_input', 'topic', 'topic: join /elbow/acceleration (θ̈); none: do not '
           "subscribe to it (estimator.kind 'filtered' only)", choices=ACCELERATION_INPUTS),
-    Param('gc.payload_mass', 0.0, 'Payload GC is told about', 'kg', 0.0, 25.0, live=True),
+    Param('gc.payload_mass', 0.0, 'Payload GC is told about', 'kg', *PAYLOAD_RANGE, live=True),
     Param('gc.payload_step_time', -1.0, 'Sim time at which GC is told the payload becomes '
-          "gc.payload_step_mass (the plant's payload_step_time); < 0: never", 's', -1.0, 1e6,
+          "gc.payload_step_mass (the plant's payload_step_time); < 0: never",
+          's', *PAYLOAD_STEP_TIME_RANGE,
           live=True),
     Param('gc.payload_step_mass', 0.0, 'Payload GC is told about from gc.payload_step_time',
-          'kg', 0.0, 25.0, live=True),
-    Param('gc.forearm_mass', ArmParams.forearm_mass, 'm_e GC is told about', 'kg', 0.1, 10.0),
-    Param('gc.forearm_length', ArmParams.forearm_length, 'l_e GC is told about', 'm', 0.05, 1.0),
-    Param('gc.com_distance', ArmParams.com_distance, 'l_c GC is told about', 'm', 0.01, 1.0),
-    Param('gc.wrist_distance', ArmParams.wrist_distance, 'l_w GC is told about', 'm', 0.0, 0.5),
+          'kg', *PAYLOAD_RANGE, live=True),
+    Param('gc.forearm_mass', ArmParams.forearm_mass, 'm_e GC is told about',
+          'kg', *FOREARM_MASS_RANGE),
+    Param('gc.forearm_length', ArmParams.forearm_length, 'l_e GC is told about',
+          'm', *FOREARM_LENGTH_RANGE),
+    Param('gc.com_distance', ArmParams.com_distance, 'l_c GC is told about',
+          'm', *COM_DISTANCE_RANGE),
+    Param('gc.wrist_distance', ArmParams.wrist_distance, 'l_w GC is told about',
+          'm', *WRIST_DISTANCE_RANGE),
     KEY_PARAMETER,
     AUTOSTART,
 )

@@ -6,10 +6,23 @@ from __future__ import annotations
 
 from exosuit_control.control.envelope import EnvelopeLimits
 from exosuit_control.control.motor import MotorLimits
-from exosuit_control.params.common import CABLE_PARAMETERS, KEY_PARAMETER
+from exosuit_control.params.common import (
+    ANSWER_TIMEOUT_RANGE,
+    CABLE_PARAMETERS,
+    COM_DISTANCE_RANGE,
+    FOREARM_LENGTH_RANGE,
+    FOREARM_MASS_RANGE,
+    KEY_PARAMETER,
+    PAYLOAD_RANGE,
+    PAYLOAD_STEP_TIME_RANGE,
+    RATE_RANGE,
+    RESEND_PERIOD_RANGE,
+    SUBSCRIBERS_RANGE,
+    WRIST_DISTANCE_RANGE,
+)
 from exosuit_control.params.table import field_name, Param, TIMINGS
 from exosuit_control.params.typed import ArmPlantParameters
-from exosuit_sim.arm import ArmParams, JointLimit, MAX_PAYLOAD_MASS
+from exosuit_sim.arm import ArmParams, JointLimit
 from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant_backend import PLANT_MODELS
@@ -132,7 +145,7 @@ PARAMETERS = (
     Param('timing', 'lockstep', 'lockstep: advance when the motor command for the current step '
           'arrives; realtime: advance on a wall timer and apply the latest command',
           choices=TIMINGS),
-    Param('rate_hz', 1000.0, 'Simulation and sample rate', 'Hz', 1.0, 10000.0),
+    Param('rate_hz', 1000.0, 'Simulation and sample rate', 'Hz', *RATE_RANGE),
     Param('duration', 0.0, 'Trial length; 0 runs until stopped', 's', 0.0, 86400.0),
     Param('autostart', True, 'Start stepping as soon as the graph is connected (its readers '
           'matched, and one motor command publisher, paired by the deployment key); set it true '
@@ -142,29 +155,32 @@ PARAMETERS = (
           'and false is refused once it has finished (a finished trial does not restart)',
           live=True),
     Param('min_subscribers', 1, 'Wait for at least this many matched subscribers of '
-          '/joint_states and /ground_truth/joint_states together before the first step', '', 0,
-          64),
+          '/joint_states and /ground_truth/joint_states together before the first step',
+          '', *SUBSCRIBERS_RANGE),
     Param('command_timeout', 1.0, "Lockstep: wall time to wait for a step's motor command "
-          'before counting it missed and stepping with zero torque', 's', 0.001, 60.0, live=True),
+          'before counting it missed and stepping with zero torque',
+          's', *ANSWER_TIMEOUT_RANGE, live=True),
     Param('resend_period', 0.05, 'Lockstep: republish the current sample if its command has not '
-          'come back within this wall time (covers discovery at start-up)', 's', 0.001, 10.0,
+          'come back within this wall time (covers discovery at start-up)',
+          's', *RESEND_PERIOD_RANGE,
           live=True),
     Param('initial_angle', 0.0, 'Elbow angle at t = 0', 'rad', -1.0, 2.4),
-    Param('payload_mass', 0.0, 'Payload M held in the hand', 'kg', 0.0, MAX_PAYLOAD_MASS,
+    Param('payload_mass', 0.0, 'Payload M held in the hand', 'kg', *PAYLOAD_RANGE,
           live=True),
     Param('payload_step_time', -1.0, 'Sim time at which the payload becomes payload_step_mass '
-          '(picked up or put down); < 0: never', 's', -1.0, 1e6, live=True),
-    Param('payload_step_mass', 0.0, 'Payload from payload_step_time on', 'kg', 0.0,
-          MAX_PAYLOAD_MASS, live=True),
+          '(picked up or put down); < 0: never', 's', *PAYLOAD_STEP_TIME_RANGE, live=True),
+    Param('payload_step_mass', 0.0, 'Payload from payload_step_time on',
+          'kg', *PAYLOAD_RANGE, live=True),
     Param('payload_inertia', ArmParams.payload_inertia,
           "Add the payload's point-mass inertia M·(l_e + l_w)² "
           "(not in the paper's Eq. 1)"),
-    Param('forearm_mass', ArmParams.forearm_mass, 'm_e, forearm mass', 'kg', 0.1, 10.0),
-    Param('forearm_length', ArmParams.forearm_length, 'l_e, forearm length', 'm', 0.05, 1.0),
+    Param('forearm_mass', ArmParams.forearm_mass, 'm_e, forearm mass', 'kg', *FOREARM_MASS_RANGE),
+    Param('forearm_length', ArmParams.forearm_length, 'l_e, forearm length',
+          'm', *FOREARM_LENGTH_RANGE),
     Param('com_distance', ArmParams.com_distance,
-          'l_c, elbow to forearm centre of gravity', 'm', 0.01, 1.0),
+          'l_c, elbow to forearm centre of gravity', 'm', *COM_DISTANCE_RANGE),
     Param('wrist_distance', ArmParams.wrist_distance,
-          'l_w, end of forearm to wrist centre', 'm', 0.0, 0.5),
+          'l_w, end of forearm to wrist centre', 'm', *WRIST_DISTANCE_RANGE),
     Param('inertia', ArmParams.inertia,
           'I_e, forearm inertia about the elbow', 'kg·m²', 1e-4, 5.0),
     Param('damping', ArmParams.damping, 'b_e, elbow damping', 'N·m·s/rad', 0.0, 5.0),

@@ -6,13 +6,23 @@ from __future__ import annotations
 
 from exosuit_control.control.drive import DriveLimits
 from exosuit_control.control.supervision import LoopTiming, SILENCE_TIMEOUT, WatchdogSettings
-from exosuit_control.params.common import AUTOSTART, CABLE_PARAMETERS, KEY_PARAMETER
+from exosuit_control.params.common import (
+    AUTOSTART,
+    CABLE_PARAMETERS,
+    KEY_PARAMETER,
+    RATE_RANGE,
+    RECOVERY_HOLD_RANGE,
+    RECOVERY_STEPS_RANGE,
+    STAMP_TOLERANCE_RANGE,
+    WATCHDOG_STEPS_RANGE,
+    WATCHDOG_TIMEOUT_RANGE,
+)
 from exosuit_control.params.table import Param, TIMINGS
 
 PARAMETERS = (
     Param('timing', 'lockstep', 'lockstep: the watchdog counts plant steps; realtime: wall time',
           choices=TIMINGS),
-    Param('rate_hz', 1000.0, 'Nominal sample rate', 'Hz', 1.0, 10000.0),
+    Param('rate_hz', 1000.0, 'Nominal sample rate', 'Hz', *RATE_RANGE),
     Param('max_motor_torque', DriveLimits.max_motor_torque,
           'Largest motor torque ever sent', 'N·m', 0.0, 20.0,
           live=True),
@@ -29,22 +39,22 @@ PARAMETERS = (
           "sample of the elbow gyro's noise is not a slack cable)", '', 1, 1000, live=True),
     Param('watchdog_timeout', WatchdogSettings.watchdog_timeout,
           'Realtime: input older than this trips the watchdog', 's',
-          1e-4, 10.0, live=True),
+          *WATCHDOG_TIMEOUT_RANGE, live=True),
     Param('recovery_hold', WatchdogSettings.recovery_hold,
           'Realtime: fresh valid input needed before torque resumes', 's',
-          0.0, 60.0, live=True),
+          *RECOVERY_HOLD_RANGE, live=True),
     Param('watchdog_steps', WatchdogSettings.watchdog_steps,
           'Lockstep: steps without a valid command that trip the watchdog',
-          '', 1, 10000, live=True),
+          '', *WATCHDOG_STEPS_RANGE, live=True),
     Param('recovery_steps', WatchdogSettings.recovery_steps,
-          'Lockstep: valid steps needed before torque resumes', '', 0,
-          100000, live=True),
+          'Lockstep: valid steps needed before torque resumes',
+          '', *RECOVERY_STEPS_RANGE, live=True),
     Param('silence_timeout', SILENCE_TIMEOUT, 'Lockstep: a running plant silent this long '
           '(wall time, no sample or resend) trips the watchdog and takes the last command back',
           's', 1e-3, 60.0, live=True),
     Param('stamp_tolerance', LoopTiming.stamp_tolerance,
           "Realtime: input stamped farther than this from the node's "
-          'clock is refused', 's', 1e-3, 10.0),
+          'clock is refused', 's', *STAMP_TOLERANCE_RANGE),
     Param('estop', False, 'STOP: true holds the motor torque at zero from the next answer '
           'on, latched whatever else happens (lifecycle transitions, recoveries, a console '
           'that dies), until it is set false on purpose; then torque resumes through the '

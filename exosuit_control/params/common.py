@@ -8,7 +8,55 @@ import math
 
 from exosuit_control.params.table import Param
 from exosuit_control.params.typed import ArmPlantParameters, CableTransmissionParameters
+from exosuit_sim.arm import MAX_PAYLOAD_MASS
 from exosuit_sim.cable import CableParams
+
+Range = tuple[float, float]
+"""A row's (low, high): the limits several rows share are named here, each written once."""
+
+PAYLOAD_RANGE: Range = (0.0, MAX_PAYLOAD_MASS)
+"""kg: the payload the plant may hold and GC may be told about."""
+PAYLOAD_STEP_TIME_RANGE: Range = (-1.0, 1e6)
+"""s of sim time: when the payload steps (< 0: never), in the plant and as GC is told."""
+FOREARM_MASS_RANGE: Range = (0.1, 10.0)
+"""kg: m_e, of the plant's forearm and of the one GC is told about."""
+FOREARM_LENGTH_RANGE: Range = (0.05, 1.0)
+"""m: l_e."""
+COM_DISTANCE_RANGE: Range = (0.01, 1.0)
+"""m: l_c, elbow to the forearm's centre of gravity."""
+WRIST_DISTANCE_RANGE: Range = (0.0, 0.5)
+"""m: l_w, end of the forearm to the wrist centre."""
+RATE_RANGE: Range = (1.0, 10000.0)
+"""Hz: the loop's sample rate, in every loop node."""
+WATCHDOG_TIMEOUT_RANGE: Range = (1e-4, 10.0)
+"""s: realtime watchdog timeout (controller and cable)."""
+RECOVERY_HOLD_RANGE: Range = (0.0, 60.0)
+"""s: realtime recovery hold."""
+WATCHDOG_STEPS_RANGE: Range = (1, 10000)
+"""Lockstep: steps that trip the watchdog."""
+RECOVERY_STEPS_RANGE: Range = (0, 100000)
+"""Lockstep: valid steps before the output resumes."""
+STAMP_TOLERANCE_RANGE: Range = (1e-3, 10.0)
+"""s: realtime stamp tolerance."""
+ANSWER_TIMEOUT_RANGE: Range = (0.001, 60.0)
+"""s of wall time: a lockstep sender's wait for its answer (plant, player)."""
+RESEND_PERIOD_RANGE: Range = (0.001, 10.0)
+"""s of wall time: a lockstep sender's resend period (plant, player)."""
+SUBSCRIBERS_RANGE: Range = (0, 64)
+"""Matched subscribers a sender waits for."""
+
+
+PAYLOAD_HELD, PAYLOAD_TOLD = 'payload_mass', 'gc.payload_mass'
+"""The payload's two parameters: what the plant holds, what GC is told about (kg). The command
+line's ``--payload`` / ``--gc-payload``, the launch file's ``payload`` and a study's ``payloads``
+all become these two, through ``payload_parameters``."""
+
+
+def payload_parameters(held: float, told: float | None = None) -> dict[str, dict[str, float]]:
+    """Return the payload as the nodes take it: the plant holds ``held``, GC is told ``told``."""
+    return {'arm_plant': {PAYLOAD_HELD: float(held)},
+            'agc_controller': {PAYLOAD_TOLD: float(held if told is None else told)}}
+
 
 AUTOSTART = Param(
     'autostart', True, 'Configure and activate at start-up, as an unmanaged node would (what '

@@ -4,6 +4,11 @@
 
 from __future__ import annotations
 
+from exosuit_control.params.common import (
+    ANSWER_TIMEOUT_RANGE,
+    RESEND_PERIOD_RANGE,
+    SUBSCRIBERS_RANGE,
+)
 from exosuit_control.params.table import Param
 
 MODES = ('timed', 'lockstep')
@@ -23,15 +28,17 @@ PARAMETERS = (
     Param('lockstep_topic', 'motor_torque_cmd', 'lockstep: the answer that lets the next sample '
           'go (a stamped message carrying the current sample stamp)'),
     Param('lockstep_timeout', 1.0, 'lockstep: wall time to wait for an answer before counting it '
-          'missed and going on (the first sample waits until answered)', 's', 0.001, 60.0,
+          'missed and going on (the first sample waits until answered)',
+          's', *ANSWER_TIMEOUT_RANGE,
           live=True),
     Param('resend_period', 0.05, 'lockstep: publish the current sample again if its answer has '
-          'not come within this wall time (covers discovery at start-up)', 's', 0.001, 10.0,
+          'not come within this wall time (covers discovery at start-up)',
+          's', *RESEND_PERIOD_RANGE,
           live=True),
     Param('autostart', True, 'Start when every known subscriber has matched; set it true at '
           'runtime to start a player launched with autostart false', live=True),
     Param('min_subscribers', 0, 'Also wait for at least this many matched subscribers on every '
-          'played topic', '', 0, 64),
+          'played topic', '', *SUBSCRIBERS_RANGE),
     Param('exit_when_done', True, 'End the process once the play has finished (after a grace '
           'of exit_grace for the last messages to be delivered); false: keep the node up, '
           'e.g. for a tool that watches its diagnostics and stops it itself', live=True),

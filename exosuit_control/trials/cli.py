@@ -21,6 +21,7 @@ from pathlib import Path
 import sys
 from typing import Any, TypeVar
 
+from exosuit_control.params.common import PAYLOAD_RANGE
 from exosuit_control.trials.config import NodeParameters, TrialConfig, TrialError
 from exosuit_control.trials.deployment import IN_PROCESS, NAMED, parse_deployment
 from exosuit_control.trials.results import LABELS
@@ -75,7 +76,7 @@ def check_node_parameters(parser: argparse.ArgumentParser, parameters: NodeParam
     [0, 25] kg, got 30.0``. A node would refuse the same value at start-up, after the other
     processes had started.
     """
-    from exosuit_control.trials.tables import TABLES  # ROS-free, but the models' defaults
+    from exosuit_control.params.registry import TABLES  # ROS-free, but the models' defaults
 
     for node, values in parameters.items():
         rows = {p.name: p for p in TABLES[node]}
@@ -166,8 +167,9 @@ def _gc_payload(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f'expected kg, got {text!r}') from None
-    if not 0.0 <= value <= 25.0:
-        raise argparse.ArgumentTypeError(f'must be within [0, 25] kg, got {value}')
+    low, high = PAYLOAD_RANGE
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f'must be within [{low:g}, {high:g}] kg, got {value}')
     return value
 
 

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 from exosuit_control.control.estimators import MEASURED_RESET_TIME
+from exosuit_control.params.common import payload_parameters
 from exosuit_control.params.table import Value as ParameterValue
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.plant_backend import PLANT_MODELS
@@ -159,9 +160,9 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
         at, mass = float(config.payload_step[0]), float(config.payload_step[1])
         step = {'arm_plant': {'payload_step_time': at, 'payload_step_mass': mass},
                 'agc_controller': {'gc.payload_step_time': at, 'gc.payload_step_mass': mass}}
-    told: dict[str, ParameterValue] = {'gc.payload_mass': float(config.payload_kg)}
+    payload = payload_parameters(config.payload_kg, config.gc_payload)
+    told: dict[str, ParameterValue] = {**payload['agc_controller']}
     if config.gc_payload is not None:  # GC is told this, and nothing of a step
-        told = {'gc.payload_mass': float(config.gc_payload)}
         step['agc_controller'] = {}
     if config.gc_error:
         told['gc.forearm_mass'] = ArmParams.forearm_mass * (1.0 + config.gc_error)
@@ -191,7 +192,7 @@ def node_parameters(config: TrialConfig, recorder: bool = False) -> NodeParamete
             'min_subscribers': 6 if recorder else 4,
             # Lockstep: a command that takes long on a loaded machine is late, not missing.
             'command_timeout': 5.0,
-            'payload_mass': float(config.payload_kg), 'reference.kind': config.reference,
+            **payload['arm_plant'], 'reference.kind': config.reference,
             'human.gravity_feedforward': config.human_gravity,
             'sensors.preset': config.sensors, 'sensors.seed': int(config.seed),
             **step['arm_plant'],

@@ -26,6 +26,7 @@ from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
+from exosuit_control.params.common import PAYLOAD_RANGE
 from exosuit_control.trials.config import TrialConfig
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.plant_backend import PLANT_MODELS
@@ -38,8 +39,6 @@ KEY_VERSION = 2
 """Part of every trial's key: raised when what a row holds changes, so old rows don't match."""
 ARM_FIELDS = ('forearm_mass', 'forearm_length', 'com_distance', 'wrist_distance', 'inertia')
 """The ``ArmParams`` fields a wearer sets on the plant (and GC is told the average of)."""
-MAX_PAYLOAD_KG = 25.0
-"""arm_plant's ``payload_mass`` range is [0, 25] kg."""
 BAG_CHOICES = ('none', 'failed', 'all')
 
 
@@ -155,8 +154,9 @@ def check(spec: StudySpec) -> StudySpec:
     if not spec.payloads:
         raise SpecError('payloads: needs at least one value')
     for payload in spec.payloads:
-        if not 0.0 <= payload <= MAX_PAYLOAD_KG:
-            raise SpecError(f'payloads: {payload:g} kg is outside [0, {MAX_PAYLOAD_KG:g}] kg')
+        low, high = PAYLOAD_RANGE  # arm_plant's payload_mass
+        if not low <= payload <= high:
+            raise SpecError(f'payloads: {payload:g} kg is outside [{low:g}, {high:g}] kg')
     _choices('controllers', spec.controllers, MODES)
     _choices('estimators', spec.estimators, ESTIMATOR_KINDS)
     _choices('sensors', spec.sensors, tuple(SENSOR_PRESETS))
