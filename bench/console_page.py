@@ -42,7 +42,7 @@ class StandIn:
 
     def __init__(self, sim_rate: float) -> None:
         from exosuit_control.console.bridge import GRAPH_NODES
-        from exosuit_control.trials.tables import TABLES
+        from exosuit_control.params.registry import TABLES
 
         self.sim_rate, self.began = sim_rate, time.monotonic()
         self.node = type('Node', (), {})()

@@ -15,6 +15,8 @@ stopped (``duration`` 0) and the plant starts stepping as soon as its graph is c
 from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
+from exosuit_control.params.common import payload_parameters
+from exosuit_control.params.registry import GRAPH
 from exosuit_control.trials.deployment import NAMED, parse_deployment
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
@@ -36,13 +38,19 @@ ARGUMENTS = {
 
 def node_overrides(controller: str, payload: float, timing: str,
                    plant_model: str = 'rigid_1dof') -> dict[str, dict[str, object]]:
-    """Return what the launch arguments set on each node, over its installed config."""
-    return {
-        'arm_plant': {'timing': timing, 'payload_mass': payload, 'plant.model': plant_model},
-        'agc_controller': {'timing': timing, 'mode': controller, 'gc.payload_mass': payload},
-        'cable_transmission': {'timing': timing},
-        'metabolic_monitor': {},
-    }
+    """
+    Return what the launch arguments set on each node, over its installed config.
+
+    Every node of the graph (``params.registry.GRAPH``) has an entry; the payload goes to the
+    plant and to GC as a trial gives it (``params.common.payload_parameters``).
+    """
+    overrides: dict[str, dict[str, object]] = {name: {} for name in GRAPH}
+    held = payload_parameters(payload)
+    overrides['arm_plant'].update(timing=timing, **held['arm_plant'])
+    overrides['arm_plant']['plant.model'] = plant_model
+    overrides['agc_controller'].update(timing=timing, mode=controller, **held['agc_controller'])
+    overrides['cable_transmission'].update(timing=timing)
+    return overrides
 
 
 def _processes(context):

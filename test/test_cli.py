@@ -188,7 +188,7 @@ def test_a_payload_step_figure_that_could_not_be_computed_says_why_not_nan(step_
 @pytest.mark.parametrize('node', ['arm_plant', 'agc_controller', 'cable_transmission',
                                   'metabolic_monitor', 'trial_recorder', 'trial_player'])
 def test_a_node_executables_help_lists_its_parameters_and_the_ros_args_syntax(node):
-    from exosuit_control.trials.tables import TABLES
+    from exosuit_control.params.registry import TABLES
 
     result = _run(node, '--help')
     assert result.returncode == 0, result.stderr

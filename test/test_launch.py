@@ -19,7 +19,7 @@ from pathlib import Path
 import sys
 import types
 
-from exosuit_control.trials.tables import TABLES
+from exosuit_control.params.registry import TABLES
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -131,3 +131,9 @@ def test_a_bad_deployment_is_refused_with_the_trial_reason(launch_file):
 
 def test_setup_installs_the_launch_file():
     assert "glob('launch/*.launch.py')" in (ROOT / 'setup.py').read_text()
+
+
+def test_the_launch_file_sets_every_graph_node_and_only_those(launch_file):
+    from exosuit_control.params.registry import GRAPH
+
+    assert tuple(launch_file.node_overrides('agc', 2.0, 'lockstep')) == GRAPH

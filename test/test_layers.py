@@ -84,7 +84,7 @@ def test_both_plant_drivers_take_their_step_from_the_harness():
         assert 'exosuit_control.harness.stepper' in imports(driver), driver
 
 
-@pytest.mark.parametrize('module', ['exosuit_control.trials.tables',
+@pytest.mark.parametrize('module', ['exosuit_control.params.registry',
                                     'exosuit_control.trials.config'])
 def test_the_command_lines_parameter_checks_load_no_ros(module):
     """The tooling checks node parameters against the tables before any node (or rclpy)."""
@@ -125,8 +125,6 @@ def test_the_checker_sees_a_violation():
 RUNS_BACK_UP = {
     # The nodes' ROS-free shared parts still in trials/ (issue 20: they move below ros/).
     ('exosuit_control.ros.nodes.observer', 'exosuit_control.trials.recording'),
-    ('exosuit_control.ros.nodes.registry', 'exosuit_control.trials.deployment'),
-    ('exosuit_control.ros.nodes.suit', 'exosuit_control.trials.deployment'),
     ('exosuit_control.ros.nodes.trial_player', 'exosuit_control.trials.bags'),
     ('exosuit_control.ros.nodes.trial_recorder', 'exosuit_control.trials.bags'),
     ('exosuit_control.ros.nodes.trial_recorder', 'exosuit_control.trials.delivery'),

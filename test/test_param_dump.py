@@ -15,10 +15,10 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from exosuit_control.params.registry import TABLES
 from exosuit_control.ros.nodes.registry import node_class
 from exosuit_control.ros.nodes.trial_player import TrialPlayerNode
 from exosuit_control.ros.nodes.trial_recorder import TrialRecorderNode
-from exosuit_control.trials.tables import TABLES
 import pytest
 import yaml
 

@@ -4,7 +4,8 @@
 Regenerate config/<node>.yaml and every generated table in docs/, from committed sources.
 
 * docs/parameters.md: the nodes' parameter tables (and config/*.yaml);
-* README.md: its example output, from ``docs/results/readme_example.json`` (a real run:
+* README.md: the table of nodes, from ``exosuit_control/params/registry.py``; its example
+  output, from ``docs/results/readme_example.json`` (a real run:
   ``tools/run_results.py --only readme``);
 * docs/safety.md: the fault catalogue, from ``docs/results/fault_catalogue.json``, the
   tried/survived counts a full test run wrote to ``build/fault_catalogue.json`` (``--faults``
@@ -401,6 +402,12 @@ def replace_between(text: str, name: str, content: str) -> str:
                   lambda _: f'{begin}\n{content}\n{end}', text, flags=re.S)
 
 
+def nodes_table() -> str:
+    """Return README's table of the node executables, from ``params.registry.NODES``."""
+    return '\n'.join(['| executable | does |', '|---|---|',
+                      *(f'| `{n.name}` | {n.description} |' for n in NODES)])
+
+
 def expected() -> dict[Path, str]:
     files: dict[Path, str] = {}
     for node, table in TABLES.items():
@@ -447,8 +454,10 @@ def expected() -> dict[Path, str]:
     performance = docs / 'performance.md'
     files[performance] = performance_section(performance.read_text())
     readme = ROOT / 'README.md'
-    files[readme] = readme_examples(readme.read_text(),
-                                    json.loads((RESULTS / 'readme_example.json').read_text()))
+    files[readme] = replace_between(
+        readme_examples(readme.read_text(),
+                        json.loads((RESULTS / 'readme_example.json').read_text())),
+        'nodes', nodes_table())
     return files
 
 

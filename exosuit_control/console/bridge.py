@@ -30,6 +30,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.console.stop import STOP_PATHS
+from exosuit_control.params.registry import GRAPH
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     MalformedMessage,
@@ -50,7 +51,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-GRAPH_NODES = ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_monitor')
+GRAPH_NODES = GRAPH
 """The nodes of a graph the console watches and steers (in its namespace)."""
 MANAGED_NODES = ('cable_transmission',)
 """Nodes with the standard lifecycle services."""
@@ -364,7 +365,7 @@ class Bridge:
                 self._fetch_parameters(name)
 
     def _fetch_parameters(self, name: str) -> None:
-        from exosuit_control.trials.tables import TABLES
+        from exosuit_control.params.registry import TABLES
 
         names = [p.name for p in TABLES[name]]
         result: concurrent.futures.Future[Any] = concurrent.futures.Future()
@@ -594,7 +595,7 @@ def typed(node: str, name: str, value: Any) -> Parameter:
     A JSON number for a double is a double, as ``ros2 param set`` makes it; anything else goes
     as it comes, for the node to refuse with its reason.
     """
-    from exosuit_control.trials.tables import TABLES
+    from exosuit_control.params.registry import TABLES
 
     row = next((p for p in TABLES.get(node, ()) if p.name == name), None)
     if (row is not None and isinstance(row.default, float) and isinstance(value, int)

@@ -368,7 +368,7 @@ class ConsoleServer:
 
     async def _tables(self, request: web.Request) -> web.Response:
         """Serve the graph's nodes' parameter tables (name, unit, range, live, description)."""
-        from exosuit_control.trials.tables import TABLES
+        from exosuit_control.params.registry import TABLES
 
         return web.json_response({node: [
             {'name': p.name, 'unit': p.unit, 'live': p.live, 'low': p.low, 'high': p.high,

@@ -18,11 +18,10 @@ board, hence ``board``::
 
 from __future__ import annotations
 
-NODES: tuple[str, ...] = ('arm_plant', 'agc_controller', 'cable_transmission',
-                          'metabolic_monitor')
-SHORT_NAMES = {'plant': 'arm_plant', 'controller': 'agc_controller',
-               'cable': 'cable_transmission', 'transmission': 'cable_transmission',
-               'monitor': 'metabolic_monitor'}
+from exosuit_control.params.registry import GRAPH, SHORT_NAMES
+
+NODES: tuple[str, ...] = GRAPH
+"""The graph's four nodes (``params.registry``: the one list)."""
 NAMED: dict[str, str] = {
     'separate': 'plant,controller,cable,monitor',
     'board': 'plant,controller+cable,monitor',

@@ -35,6 +35,8 @@ import time
 from typing import Any, IO, TYPE_CHECKING
 
 from exosuit_control.control.pairing import create_key, KEY_ENV
+from exosuit_control.params.common import KEY_PARAMETER
+from exosuit_control.params.registry import TABLES
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.dds import PROFILE_VARIABLES, use_suit_profile
 
@@ -310,8 +312,8 @@ def parameter_args(name: str, parameters: Mapping[str, Any] | None, workdir: Pat
     return args
 
 
-KEYED_NODES = ('arm_plant', 'agc_controller', 'cable_transmission')
-"""The nodes on the command hops, which declare ``auth.key_file`` (``ros.pairing``)."""
+KEYED_NODES = tuple(name for name, table in TABLES.items() if KEY_PARAMETER in table)
+"""The nodes on the command hops: those whose table declares ``auth.key_file``."""
 
 
 def keyed(name: str, parameters: Mapping[str, Any] | None,
@@ -324,7 +326,7 @@ def keyed(name: str, parameters: Mapping[str, Any] | None,
     """
     if name not in KEYED_NODES:
         return parameters
-    return {**(parameters or {}), 'auth.key_file': str(key_file)}
+    return {**(parameters or {}), KEY_PARAMETER.name: str(key_file)}
 
 
 _ORPHAN_GUARD = Path(__file__).resolve().with_name('orphan_guard.py')

@@ -53,7 +53,7 @@ REPLAYED_NODES = ('agc_controller', 'cable_transmission')
 def replay_parameters(bag: Bag, controller: str | None,
                       overrides: Sequence[str]) -> tuple[TrialConfig, NodeParameters]:
     """Return the recorded trial's config and the replay's controller and cable parameters."""
-    from exosuit_control.trials.tables import TABLES
+    from exosuit_control.params.registry import TABLES
 
     config = TrialConfig.from_json(trial_metadata(bag))
     if controller is not None:
@@ -188,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from exosuit_control.trials.tables import TABLES  # after parsing: --help stays fast
+    from exosuit_control.params.registry import TABLES  # after parsing: --help stays fast
 
     tables = {name: TABLES[name] for name in REPLAYED_NODES}
     for text in args.param:  # before the bag is read: a typo is told at once

@@ -15,17 +15,11 @@ from collections.abc import Sequence
 import importlib
 from typing import Any
 
-from exosuit_control.trials.deployment import SHORT_NAMES
+from exosuit_control.params.registry import NODES, SHORT_NAMES
 from rclpy.node import Node
 
-NODE_CLASSES = {
-    'arm_plant': ('exosuit_control.ros.nodes.arm_plant', 'ArmPlantNode'),
-    'agc_controller': ('exosuit_control.ros.nodes.agc_controller', 'AgcControllerNode'),
-    'cable_transmission': ('exosuit_control.ros.nodes.cable_transmission',
-                           'CableTransmissionNode'),
-    'metabolic_monitor': ('exosuit_control.ros.nodes.metabolic_monitor', 'MetabolicMonitorNode'),
-}
-"""Node name → (module, class), imported on demand."""
+NODE_CLASSES = {n.name: (n.module, n.node_class) for n in NODES if n.graph}
+"""Node name → (module, class), imported on demand (from ``params.registry``)."""
 
 
 def node_class(name: str) -> Any:

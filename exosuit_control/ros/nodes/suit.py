@@ -22,24 +22,24 @@ from __future__ import annotations
 import argparse
 import sys
 
+from exosuit_control.params.registry import GRAPH, SHORT_NAMES
 from exosuit_control.ros.nodes.registry import make_nodes
 from exosuit_control.ros.nodes.runner import run_nodes
-from exosuit_control.trials.deployment import NODES, SHORT_NAMES
 
 
 def _node_list(text: str) -> list[str]:
     names = [SHORT_NAMES.get(n.strip(), n.strip()) for n in text.split(',') if n.strip()]
-    unknown = [n for n in names if n not in NODES]
+    unknown = [n for n in names if n not in GRAPH]
     if unknown or not names or len(set(names)) != len(names):
         raise argparse.ArgumentTypeError(
-            f'--nodes takes distinct names out of {", ".join(NODES)}, got {text!r}')
+            f'--nodes takes distinct names out of {", ".join(GRAPH)}, got {text!r}')
     return names
 
 
 def main(args: list[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(prog='exosuit_suit', description=__doc__.split('\n\n')[0])
-    parser.add_argument('--nodes', type=_node_list, default=list(NODES),
+    parser.add_argument('--nodes', type=_node_list, default=list(GRAPH),
                         help='comma-separated nodes to run (default: all four)')
     return run_nodes(lambda options: make_nodes(options.nodes), parser, argv)
 
