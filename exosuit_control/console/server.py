@@ -49,7 +49,9 @@ from exosuit_control.console.bridge import (
     MANAGED_NODES,
 )
 from exosuit_control.console.stop import STOP_PATHS, StopPath, StopPaths
-from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_control.params.console import PARAMETERS
+from exosuit_control.params.typed import ConsoleParameters
+from exosuit_control.ros.params import ParameterSet
 
 TOKEN_ENV = 'EXOSUIT_CONSOLE_TOKEN'
 """A token to use instead of a fresh random one (at least 16 characters)."""
@@ -57,26 +59,6 @@ LOOPBACK = ('127.0.0.1', 'localhost', '[::1]')
 STATIC = importlib.resources.files('exosuit_control.console') / 'static'
 SLOW_PARTS = ('nodes', 'parameters')
 """Parts of a snapshot that change about once a second: a page is sent them when they do."""
-
-PARAMETERS = (
-    Param('host', '127.0.0.1', 'Address to serve the page on; anything but a loopback address '
-          'exposes the page (read-only without the token) beyond this machine'),
-    Param('port', 8080, 'TCP port; 0 picks a free one (logged)', '', 0, 65535),
-    Param('update_rate', 25.0, 'Page updates per second (each the newest sample of every '
-          'stream)', 'Hz', 1.0, 100.0),
-    Param('spin_rate', 30.0, 'Wake-ups per second of the ROS side, which takes the newest '
-          'sample of each stream (DDS drops the rest)', 'Hz', 1.0, 1000.0),
-    Param('url_file', '', 'Once serving, write the page URL with its token into this file '
-          '(readable by this user only), for the tools that start a console; empty: do not'),
-    Param('bag_dir', '.', 'Directory the bags recorded from the page go in'),
-    Param('foxglove', False, 'Also serve the live trial on a read-only Foxglove WebSocket '
-          'endpoint (foxglove-sdk) on host, foxglove_port (docs/console.md)'),
-    Param('foxglove_port', 8765, 'TCP port of the Foxglove endpoint; 0 picks a free one '
-          '(logged)', '', 0, 65535),
-    Param('stop_deadline', 3.0, 'How long POST /api/stop and /api/release wait for each STOP '
-          'path to confirm before answering 503 naming the path that did not (an unconfirmed '
-          'STOP is retried meanwhile, each attempt this long at most)', 's', 0.1, 30.0),
-)
 
 
 def plotly_js() -> Path:
@@ -386,7 +368,7 @@ class ConsoleServer:
 
     async def _tables(self, request: web.Request) -> web.Response:
         """Serve the graph's nodes' parameter tables (name, unit, range, live, description)."""
-        from exosuit_control.trials.tables import TABLES
+        from exosuit_control.params.registry import TABLES
 
         return web.json_response({node: [
             {'name': p.name, 'unit': p.unit, 'live': p.live, 'low': p.low, 'high': p.high,
@@ -597,13 +579,13 @@ def console_token() -> str:
     return secrets.token_urlsafe(24)
 
 
-async def serve(node: ConsoleNode, bridge: Bridge, params: ParameterSet, token: str,
+async def serve(node: ConsoleNode, bridge: Bridge, params: ConsoleParameters, token: str,
                 foxglove_url: str | None = None) -> None:
     logger = node.get_logger()
-    server = ConsoleServer(bridge, token, params['host'], params['port'],
-                           params['update_rate'], Path(params['bag_dir']),
+    server = ConsoleServer(bridge, token, params.host, params.port,
+                           params.update_rate, Path(params.bag_dir),
                            log=logger.info, warn=logger.warning,
-                           stop_deadline=params['stop_deadline'])
+                           stop_deadline=params.stop_deadline)
     server.foxglove_url = foxglove_url
     url = await server.start()
     stop = asyncio.Event()
@@ -618,11 +600,11 @@ async def serve(node: ConsoleNode, bridge: Bridge, params: ParameterSet, token: 
           f'  (POST /api/stop and /api/release with "Authorization: Bearer {token}")'
           + (f'\n  Foxglove:   {foxglove_url}  (read-only)' if foxglove_url else ''),
           flush=True)
-    if params['host'] not in ('127.0.0.1', 'localhost', '::1'):
-        logger.warning(f'serving beyond this machine on {params["host"]}: anyone who reaches '
+    if params.host not in ('127.0.0.1', 'localhost', '::1'):
+        logger.warning(f'serving beyond this machine on {params.host}: anyone who reaches '
                        'it can watch the trial (steering still needs the token)')
-    if params['url_file']:  # with the token: readable by this user only
-        path = Path(params['url_file'])
+    if params.url_file:  # with the token: readable by this user only
+        path = Path(params.url_file)
         fd = os.open(path.with_name(path.name + '.part'), os.O_WRONLY | os.O_CREAT | os.O_TRUNC,
                      0o600)
         with os.fdopen(fd, 'w') as f:
@@ -653,13 +635,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = bridge = endpoint = None
     try:
         node = ConsoleNode()
-        params = ParameterSet(node, PARAMETERS)
+        params = ParameterSet(node, PARAMETERS, ConsoleParameters).current  # none is live
         token = console_token()
-        bridge = Bridge(node.context, node, params['spin_rate'])
-        if params['foxglove']:
+        bridge = Bridge(node.context, node, params.spin_rate)
+        if params.foxglove:
             from exosuit_control.console.foxglove_endpoint import FoxgloveEndpoint
 
-            endpoint = FoxgloveEndpoint(params['host'], params['foxglove_port'])
+            endpoint = FoxgloveEndpoint(params.host, params.foxglove_port)
             bridge.on_spin = functools.partial(endpoint.publish, node.latest)
             node.get_logger().info(f'Foxglove endpoint on {endpoint.url}')
         bridge.start()

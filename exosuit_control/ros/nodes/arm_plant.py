@@ -18,6 +18,9 @@ from exosuit_control.control.envelope import (
 from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.control.safety import Fault
 from exosuit_control.harness.stepper import PlantStepper
+from exosuit_control.params.arm_plant import check_limits, PARAMETERS, sensor_params_of
+from exosuit_control.params.common import cable_params
+from exosuit_control.params.typed import ArmPlantParameters
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     acceleration_out,
@@ -34,227 +37,31 @@ from exosuit_control.ros.conversions import (
 from exosuit_control.ros.lockstep import Handshake, MISSED, RESEND
 from exosuit_control.ros.looptiming import LoopTiming, TickCount
 from exosuit_control.ros.nodes.common import (
-    CABLE_PARAMETERS,
-    cable_params,
     CountingNode,
     diagnostics,
     Matches,
     Reports,
 )
 from exosuit_control.ros.nodes.runner import run
-from exosuit_control.ros.pairing import CommandVerifier, KEY_PARAMETER, node_key
-from exosuit_control.ros.params import Param, ParameterError, ParameterSet
-from exosuit_sim.arm import ArmParams, ArmState, JointLimit, MAX_PAYLOAD_MASS
-from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
+from exosuit_control.ros.pairing import CommandVerifier, node_key
+from exosuit_control.ros.params import ParameterError, ParameterSet
+from exosuit_sim.arm import ArmParams, ArmState, JointLimit
+from exosuit_sim.faults import SensorFault
 from exosuit_sim.human import HumanParams
 from exosuit_sim.plant import PlantModel
-from exosuit_sim.plant_backend import make_backend, PLANT_MODELS, PlantBackendError
-from exosuit_sim.reference import Reference, REFERENCE_KINDS
+from exosuit_sim.plant_backend import make_backend, PlantBackendError
+from exosuit_sim.reference import Reference
 from exosuit_sim.sensors import (
-    ACCELERATION_MODES,
-    SENSOR_PRESET_NAMES,
-    SENSOR_PRESETS,
-    SensorParams,
     Sensors,
-    VELOCITY_SOURCES,
 )
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
-TIMING = ('lockstep', 'realtime')
 MOTOR_STOP = 'STOP latched at the motor stage (motor.stop true): zero motor torque'
 METABOLIC_POWER_NAMES = ('metabolic_power',)
 """The one entry of /ground_truth/metabolic_power (position: W)."""
-IDEAL = SENSOR_PRESETS['ideal']
-SENSOR_FIELDS: dict[str, str] = {}
-"""Parameter name → ``SensorParams`` field, of every sensor model's parameter."""
-
-
-def _sensor(name: str, field: str, description: str, unit: str = '', low: float | None = None,
-            high: float | None = None, choices: tuple[str, ...] = (),
-            live: bool = True) -> Param:
-    """Declare a sensor model's parameter: its default is the value of ``sensors.preset``."""
-    SENSOR_FIELDS[f'sensors.{name}'] = field
-    return Param(f'sensors.{name}', getattr(IDEAL, field),
-                 f"{description} (default: the value of the preset; the table shows ideal's)",
-                 unit, low, high, choices, live,
-                 default_from=lambda values: getattr(SENSOR_PRESETS[str(values['sensors.preset'])],
-                                                     field))
-
-
-SENSOR_PARAMETERS = (
-    Param('sensors.preset', 'ideal', 'Sensor models the control topics are measured with '
-          '(docs/sensors.md): ideal (the truth, exactly), realistic or harsh; the sensors.* '
-          'parameters below default to its values', choices=SENSOR_PRESET_NAMES),
-    Param('sensors.seed', 0, 'Seed of the sensor noise (same seed, same measurements)', '', 0,
-          2**31 - 1),
-    _sensor('elbow_encoder.bits', 'elbow_encoder_bits', 'Elbow encoder resolution per turn; '
-            '0: exact', 'bit', 0, 32),
-    _sensor('motor_encoder.bits', 'motor_encoder_bits', 'Motor encoder resolution per turn; '
-            '0: exact', 'bit', 0, 32),
-    _sensor('velocity.source', 'velocity_source', 'Elbow velocity from the rate gyro or the '
-            'differentiated elbow encoder', choices=VELOCITY_SOURCES, live=False),
-    _sensor('velocity.cutoff', 'velocity_cutoff', 'Low-pass cutoff of the differentiated '
-            'encoder (velocity.source encoder); 0: none', 'Hz', 0.0, 5000.0),
-    _sensor('gyro.noise', 'gyro_noise', 'Gyro white noise σ per sample', 'rad/s', 0.0, 10.0),
-    _sensor('gyro.bias', 'gyro_bias', 'Gyro constant bias', 'rad/s', -10.0, 10.0),
-    _sensor('gyro.bias_walk', 'gyro_bias_walk', 'Gyro bias random walk', 'rad/s/√s', 0.0, 1.0),
-    _sensor('acceleration.mode', 'acceleration', 'Elbow acceleration on /elbow/acceleration: '
-            'exact (ideal only), finite_difference of the measured velocity (low-passed), or '
-            'none (not published)', choices=ACCELERATION_MODES, live=False),
-    _sensor('acceleration.cutoff', 'acceleration_cutoff', 'Low-pass cutoff of the finite '
-            'difference; 0: none', 'Hz', 0.0, 5000.0),
-    _sensor('human_torque.gain_noise', 'human_torque_gain_noise', 'Multiplicative white noise '
-            'of the human-torque estimate (1σ fraction)', '', 0.0, 2.0),
-    _sensor('human_torque.noise', 'human_torque_noise', 'Additive white noise σ of the '
-            'human-torque estimate', 'N·m', 0.0, 50.0),
-    _sensor('human_torque.bias', 'human_torque_bias', 'Bias of the human-torque estimate',
-            'N·m', -50.0, 50.0),
-    _sensor('human_torque.cutoff', 'human_torque_cutoff', 'Low-pass cutoff of the human-torque '
-            'estimate; 0: none', 'Hz', 0.0, 5000.0),
-    _sensor('human_torque.delay', 'human_torque_delay', 'Delay of the human-torque estimate '
-            '(whole samples)', 's', 0.0, 1.0, live=False),
-    _sensor('load_cell.noise', 'load_cell_noise', 'Cable load cell white noise σ on τ_a '
-            '(/joint_states elbow effort)', 'N·m', 0.0, 50.0),
-    _sensor('load_cell.offset', 'load_cell_offset', 'Cable load cell offset on τ_a', 'N·m',
-            -50.0, 50.0),
-    _sensor('motor_command.delay', 'command_delay', 'Motor command transport delay: the '
-            'command for sample k is applied this much later (whole steps; zero before the '
-            'first)', 's', 0.0, 0.1, live=False),
-)
-"""The sensor layer's parameters (``exosuit_sim.sensors``); each model's defaults to the
-preset's value."""
-
-
-def sensor_params_of(values: dict[str, Any]) -> SensorParams:
-    """Return the sensor models the parameters ``values`` describe."""
-    return SensorParams(**{field: values[name] for name, field in SENSOR_FIELDS.items()})
-
-
-JOINT_LIMIT_PARAMETERS = (
-    Param('joint_limit.lower', JointLimit.lower, "θ_l, the elbow's extension limit: beyond "
-          "it a stiff, damped torque pushes back (OpenSim's CoordinateLimitForce; "
-          'docs/modelling.md); read-only, as every joint_limit.* (no request can remove '
-          "the elbow's range of motion)", 'rad', -1.0, 1.0),
-    Param('joint_limit.upper', JointLimit.upper, "θ_u, the elbow's flexion limit",
-          'rad', 0.5, 3.1),
-    Param('joint_limit.lower_stiffness', JointLimit.lower_stiffness, 'K_l, stiffness '
-          'beyond the extension limit, once past the transition', 'N·m/rad', 100.0, 1e5),
-    Param('joint_limit.upper_stiffness', JointLimit.upper_stiffness, 'K_u, stiffness '
-          'beyond the flexion limit, once past the transition', 'N·m/rad', 100.0, 1e5),
-    Param('joint_limit.damping', JointLimit.damping, 'd, damping beyond either limit, once '
-          'past the transition', 'N·m·s/rad', 0.0, 1000.0),
-    Param('joint_limit.transition', JointLimit.transition, 'w, the angle beyond a limit '
-          'over which its stiffness and damping ramp in', 'rad', 1e-3, 0.5),
-)
-"""The elbow's range of motion in the plant (``arm.JointLimit``), read-only."""
-
-ENVELOPE_PARAMETERS = (
-    Param('motor.max_elbow_torque', EnvelopeLimits.max_elbow_torque, "The motor stage's "
-          "elbow-torque cap: the elbow torque G·τ_m (the cable's gain at the measured "
-          'angle and motor speed) is at most this, whatever the motor is sent; default '
-          '1.1 × the gravity moment of the default forearm with the largest payload '
-          '(docs/safety.md); read-only, as every envelope parameter', 'N·m', 0.0, 200.0),
-    Param('motor.rom_lower', EnvelopeLimits.rom_lower, "The envelope's extension end: "
-          'below it flexion torque is allowed (it pulls the elbow back) but capped with the '
-          'gain at this angle', 'rad', -0.5, 1.0),
-    Param('motor.rom_upper', EnvelopeLimits.rom_upper, "The envelope's flexion end: no "
-          'motor torque at or beyond it (at most joint_limit.upper)', 'rad', 0.5, 3.1),
-    Param('motor.max_elbow_speed', EnvelopeLimits.max_elbow_speed, 'Zero motor torque '
-          'while the measured elbow speed |θ̇| is above this', 'rad/s', 0.0, 50.0),
-)
-"""The motor stage's envelope (``envelope.EnvelopeLimits``), read-only."""
-
-
-PARAMETERS = (
-    Param('plant.model', PLANT_MODELS[0], 'The dynamics back end (docs/modelling.md): '
-          "rigid_1dof, the paper's Eq. 1 with a computed-torque human; opensim_arm26, "
-          "OpenSim's arm26 with six muscles (needs OpenSim 4.6 and the arm26 model); "
-          'read-only', choices=PLANT_MODELS),
-    Param('timing', 'lockstep', 'lockstep: advance when the motor command for the current step '
-          'arrives; realtime: advance on a wall timer and apply the latest command',
-          choices=TIMING),
-    Param('rate_hz', 1000.0, 'Simulation and sample rate', 'Hz', 1.0, 10000.0),
-    Param('duration', 0.0, 'Trial length; 0 runs until stopped', 's', 0.0, 86400.0),
-    Param('autostart', True, 'Start stepping as soon as the graph is connected (its readers '
-          'matched, and one motor command publisher, paired by the deployment key); set it true '
-          'at runtime to start a node launched with autostart false', live=True),
-    Param('finish', False, 'Set true on a running plant to end the trial at the current step, '
-          'as reaching duration does (no more samples); refused before the trial has started, '
-          'and false is refused once it has finished (a finished trial does not restart)',
-          live=True),
-    Param('min_subscribers', 1, 'Wait for at least this many matched subscribers of '
-          '/joint_states and /ground_truth/joint_states together before the first step', '', 0,
-          64),
-    Param('command_timeout', 1.0, "Lockstep: wall time to wait for a step's motor command "
-          'before counting it missed and stepping with zero torque', 's', 0.001, 60.0, live=True),
-    Param('resend_period', 0.05, 'Lockstep: republish the current sample if its command has not '
-          'come back within this wall time (covers discovery at start-up)', 's', 0.001, 10.0,
-          live=True),
-    Param('initial_angle', 0.0, 'Elbow angle at t = 0', 'rad', -1.0, 2.4),
-    Param('payload_mass', 0.0, 'Payload M held in the hand', 'kg', 0.0, MAX_PAYLOAD_MASS,
-          live=True),
-    Param('payload_step_time', -1.0, 'Sim time at which the payload becomes payload_step_mass '
-          '(picked up or put down); < 0: never', 's', -1.0, 1e6, live=True),
-    Param('payload_step_mass', 0.0, 'Payload from payload_step_time on', 'kg', 0.0,
-          MAX_PAYLOAD_MASS, live=True),
-    Param('payload_inertia', ArmParams.payload_inertia,
-          "Add the payload's point-mass inertia M·(l_e + l_w)² "
-          "(not in the paper's Eq. 1)"),
-    Param('forearm_mass', ArmParams.forearm_mass, 'm_e, forearm mass', 'kg', 0.1, 10.0),
-    Param('forearm_length', ArmParams.forearm_length, 'l_e, forearm length', 'm', 0.05, 1.0),
-    Param('com_distance', ArmParams.com_distance,
-          'l_c, elbow to forearm centre of gravity', 'm', 0.01, 1.0),
-    Param('wrist_distance', ArmParams.wrist_distance,
-          'l_w, end of forearm to wrist centre', 'm', 0.0, 0.5),
-    Param('inertia', ArmParams.inertia,
-          'I_e, forearm inertia about the elbow', 'kg·m²', 1e-4, 5.0),
-    Param('damping', ArmParams.damping, 'b_e, elbow damping', 'N·m·s/rad', 0.0, 5.0),
-    *JOINT_LIMIT_PARAMETERS,
-    *CABLE_PARAMETERS,
-    Param('human.kp', HumanParams.kp,
-          'Human tracking position gain k_p', '1/s²', 0.0, 1e6, live=True),
-    Param('human.kd', HumanParams.kd,
-          'Human tracking velocity gain k_d', '1/s', 0.0, 1e4, live=True),
-    Param('human.gravity_feedforward', HumanParams.gravity_feedforward,
-          'The human also supplies the gravity moment '
-          '(needed without assistance)', live=True),
-    Param('reference.kind', Reference.kind,
-          'Reference trajectory', choices=REFERENCE_KINDS, live=True),
-    Param('reference.amplitude', Reference.amplitude, 'θ_max', 'rad', 0.0, 2.4, live=True),
-    Param('reference.frequency', Reference.frequency, 'ω', 'rad/s', 0.0, 20.0, live=True),
-    Param('reference.rest', Reference.rest, 'lifts: time at rest (arm hanging) after each lift',
-          's', 0.0, 3600.0, live=True),
-    Param('fault.stream', SensorFault.stream, 'Inject a sensor fault into this stream (a test '
-          'of the safety chain): none, joint (elbow angle), acceleration or human (torque)',
-          choices=FAULT_STREAMS),
-    Param('fault.kind', SensorFault.kind, 'not_finite: publish the value as NaN; drop: publish '
-          'nothing',
-          choices=FAULT_KINDS),
-    Param('fault.start', SensorFault.start, 'Sim time of the first faulty sample', 's', 0.0,
-          1e6),
-    Param('fault.duration', SensorFault.duration, 'How long the fault lasts; 0: none', 's', 0.0,
-          1e6),
-    *ENVELOPE_PARAMETERS,
-    Param('motor.max_torque', MotorLimits.max_torque, "The motor driver's own torque limit, "
-          'whatever it is sent (read-only: no request can raise it)', 'N·m', 0.0, 20.0),
-    Param('motor.max_torque_rate', MotorLimits.max_torque_rate, "The motor driver's own limit "
-          'on the rise of the torque it applies, per second of sim time (lockstep) or wall '
-          'time (realtime)', 'N·m/s', 0.0, 1e6),
-    Param('motor.source_hold', MotorLimits.source_hold, 'A new motor command publisher must be '
-          'the only one, unchanged, for this long before its commands are followed', 's', 0.0,
-          60.0),
-    Param('motor.stop', False, "STOP at the motor stage (the driver's own, independent of "
-          "cable_transmission's estop): true applies zero motor torque from the next step on, "
-          'latched until it is set false on purpose, whatever the commands; then torque rises '
-          'from zero within motor.max_torque_rate. Set by POST /api/stop with estop, or '
-          '`ros2 param set <ns>/arm_plant motor.stop true` (docs/safety.md: who may release)',
-          live=True),
-    KEY_PARAMETER,
-    *SENSOR_PARAMETERS,
-)
 
 
 class ArmPlantNode(CountingNode):
@@ -362,34 +169,40 @@ class ArmPlantNode(CountingNode):
 
     STOP_PARAMETERS = frozenset({'motor.stop'})
 
+    @property
+    def params(self) -> ArmPlantParameters:
+        """Return the node's parameters, typed: a fresh frozen instance after each change."""
+        return self.parameter_set.current
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__('arm_plant', **node_options)
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._rebuild_model,
-                                   combined=self._check_combined)
+        self.parameter_set = ParameterSet(self, PARAMETERS, ArmPlantParameters,
+                                          on_change=self._rebuild_model,
+                                          combined=self._check_combined)
         p = self.params
-        self._lockstep = p['timing'] == 'lockstep'
-        self._dt_ns = round(1e9 / p['rate_hz'])
+        self._lockstep = p.timing == 'lockstep'
+        self._dt_ns = round(1e9 / p.rate_hz)
         self._dt = self._dt_ns * 1e-9
-        self._steps = round(p['duration'] * 1e9 / self._dt_ns) if p['duration'] > 0 else 0
+        self._steps = round(p.duration * 1e9 / self._dt_ns) if p.duration > 0 else 0
         self.motor = MotorGuard(self._motor_limits(),
                                 ElbowEnvelope(self._envelope_limits(), cable_params(p)))
-        self.motor.stop.set_latched(p['motor.stop'], 0)  # started stopped: nothing moves the motor
+        self.motor.stop.set_latched(p.motor_stop, 0)  # started stopped: nothing moves the motor
         # The plant's step (back end, sensors, injected fault, motor guard): the offline
         # loop's very object (harness.stepper). A back end that cannot be built (or start) is a
         # refusal at start-up with its one line.
         try:
             self.plant = PlantStepper(
-                make_backend(p['plant.model'], self._make_model()),
-                Sensors(sensor_params_of(p.values), p['sensors.seed'], self._dt),
-                self.motor, self._dt, SensorFault(p['fault.stream'], p['fault.kind'],
-                                                  p['fault.start'], p['fault.duration']),
-                ArmState(p['initial_angle'], 0.0))
+                make_backend(p.plant_model, self._make_model()),
+                Sensors(sensor_params_of(p), p.sensors_seed, self._dt),
+                self.motor, self._dt, SensorFault(p.fault_stream, p.fault_kind,
+                                                  p.fault_start, p.fault_duration),
+                ArmState(p.initial_angle, 0.0))
         except PlantBackendError as error:
-            raise ParameterError(f'arm_plant: plant.model {p["plant.model"]}: {error}') from None
+            raise ParameterError(f'arm_plant: plant.model {p.plant_model}: {error}') from None
         self.sensors = self.plant.sensors
 
         self._pub_joint = self.create_publisher(JointState, 'joint_states', qos.STATE)
-        self._pub_accel = (None if p['sensors.acceleration.mode'] == 'none' else
+        self._pub_accel = (None if p.sensors_acceleration_mode == 'none' else
                            self.create_publisher(AccelStamped, 'elbow/acceleration', qos.STATE))
         self._pub_human = self.create_publisher(WrenchStamped, 'human_torque', qos.STATE)
         self._pub_true_joint = self.create_publisher(JointState, 'ground_truth/joint_states',
@@ -416,7 +229,7 @@ class ArmPlantNode(CountingNode):
             raw=wire_enabled(), event_callbacks=self._matches.events(
                 'motor_torque_cmd', on_change=self._source_changed))
         self._verifier = CommandVerifier(self, self._cmd_sub, self._matches.total,
-                                         'motor_torque_cmd', node_key(self, p['auth.key_file']),
+                                         'motor_torque_cmd', node_key(self, p.auth_key_file),
                                          on_paired=self._source_changed)
         self._msg_joint, self._msg_accel = JointState(), AccelStamped()
         self._msg_human, self._msg_ref, self._msg_clock = WrenchStamped(), JointState(), ClockMsg()
@@ -444,7 +257,7 @@ class ArmPlantNode(CountingNode):
         """Realtime: what answered the current sample ((None,): a refused command)."""
         self._refusal = ''
         """The kind of fault for which motor commands are refused now ('' : followed)."""
-        self._handshake = Handshake(p['resend_period'], p['command_timeout'])
+        self._handshake = Handshake(p.resend_period, p.command_timeout)
         # Realtime: tick/publish/answer times of the last ≤ 65536 samples, allocated once.
         capacity = min(self._steps + 1, 1 << 16) if self._steps else 1 << 16
         self.timing = None if self._lockstep else LoopTiming(self._dt, capacity)
@@ -467,42 +280,42 @@ class ArmPlantNode(CountingNode):
     def _make_model(self) -> PlantModel:
         p = self.params
         arm = ArmParams(
-            forearm_mass=p['forearm_mass'], forearm_length=p['forearm_length'],
-            com_distance=p['com_distance'], wrist_distance=p['wrist_distance'],
-            inertia=p['inertia'], damping=p['damping'], payload_mass=p['payload_mass'],
-            payload_inertia=p['payload_inertia'])
+            forearm_mass=p.forearm_mass, forearm_length=p.forearm_length,
+            com_distance=p.com_distance, wrist_distance=p.wrist_distance,
+            inertia=p.inertia, damping=p.damping, payload_mass=p.payload_mass,
+            payload_inertia=p.payload_inertia)
         cable = cable_params(p)
-        human = HumanParams(kp=p['human.kp'], kd=p['human.kd'],
-                            gravity_feedforward=p['human.gravity_feedforward'])
-        reference = Reference(p['reference.kind'], p['reference.amplitude'],
-                              p['reference.frequency'], p['reference.rest'])
-        at = p['payload_step_time']
-        limit = JointLimit(p['joint_limit.lower'], p['joint_limit.upper'],
-                           p['joint_limit.lower_stiffness'], p['joint_limit.upper_stiffness'],
-                           p['joint_limit.damping'], p['joint_limit.transition'])
+        human = HumanParams(kp=p.human_kp, kd=p.human_kd,
+                            gravity_feedforward=p.human_gravity_feedforward)
+        reference = Reference(p.reference_kind, p.reference_amplitude,
+                              p.reference_frequency, p.reference_rest)
+        at = p.payload_step_time
+        limit = JointLimit(p.joint_limit_lower, p.joint_limit_upper,
+                           p.joint_limit_lower_stiffness, p.joint_limit_upper_stiffness,
+                           p.joint_limit_damping, p.joint_limit_transition)
         return PlantModel(arm, cable, human, reference,
-                          None if at < 0.0 else (at, p['payload_step_mass']), limit)
+                          None if at < 0.0 else (at, p.payload_step_mass), limit)
 
     def _motor_limits(self) -> MotorLimits:
         p = self.params
-        return MotorLimits(max_torque=p['motor.max_torque'],
-                           max_torque_rate=p['motor.max_torque_rate'],
-                           source_hold=p['motor.source_hold'])
+        return MotorLimits(max_torque=p.motor_max_torque,
+                           max_torque_rate=p.motor_max_torque_rate,
+                           source_hold=p.motor_source_hold)
 
     def _envelope_limits(self) -> EnvelopeLimits:
         p = self.params
-        return EnvelopeLimits(max_elbow_torque=p['motor.max_elbow_torque'],
-                              rom_lower=p['motor.rom_lower'], rom_upper=p['motor.rom_upper'],
-                              max_elbow_speed=p['motor.max_elbow_speed'])
+        return EnvelopeLimits(max_elbow_torque=p.motor_max_elbow_torque,
+                              rom_lower=p.motor_rom_lower, rom_upper=p.motor_rom_upper,
+                              max_elbow_speed=p.motor_max_elbow_speed)
 
-    def _check_combined(self, proposed: dict[str, Any]) -> str | None:
+    def _check_combined(self, proposed: ArmPlantParameters) -> str | None:
         return check_limits(proposed) or self._check_finish(proposed)
 
-    def _check_finish(self, proposed: dict[str, Any]) -> str | None:
+    def _check_finish(self, proposed: ArmPlantParameters) -> str | None:
         """Refuse a change of ``finish`` the trial's state does not allow, with the reason."""
-        params = getattr(self, 'params', None)  # None while the parameters are declared
-        current = False if params is None else params['finish']
-        wanted = proposed.get('finish', current)
+        declared = getattr(self, 'parameter_set', None)  # None while they are declared
+        current = False if declared is None else declared.current.finish
+        wanted = proposed.finish
         if wanted == current:
             return None
         if not wanted:
@@ -518,7 +331,7 @@ class ArmPlantNode(CountingNode):
             self._stop_changed()
             if changed == {'motor.stop'}:
                 return
-        if 'finish' in changed and self.params['finish']:
+        if 'finish' in changed and self.params.finish:
             # Between two callbacks, so at a step boundary: this step is the last.
             if not self.finished:
                 self.get_logger().info(f'finish requested: the trial ends at step {self.step}')
@@ -526,15 +339,15 @@ class ArmPlantNode(CountingNode):
             if changed == {'finish'}:
                 return
         # Runs between callbacks, so between two steps: the next step uses the new model.
-        self._handshake.resend_period = self.params['resend_period']
-        self._handshake.timeout = self.params['command_timeout']
+        self._handshake.resend_period = self.params.resend_period
+        self._handshake.timeout = self.params.command_timeout
         self.plant.configure(self._make_model())
         if any(name.startswith('sensors.') for name in changed):
-            self.sensors.update(sensor_params_of(self.params.values))
+            self.sensors.update(sensor_params_of(self.params))
 
     def _stop_changed(self) -> None:
         """Latch or release the motor stage's STOP (``motor.stop``), between two steps."""
-        if self.motor.stop.set_latched(self.params['motor.stop'], self._stamp):
+        if self.motor.stop.set_latched(self.params.motor_stop, self._stamp):
             if self.motor.stop.latched:
                 self.get_logger().error(f'STOP latched at the motor stage (motor.stop true) '
                                         f'after the sample stamped {self._stamp}: zero motor '
@@ -556,7 +369,7 @@ class ArmPlantNode(CountingNode):
         """
         if (self._pub_joint.get_subscription_count()
                 + self._pub_true_joint.get_subscription_count()
-                < self.params['min_subscribers']):
+                < self.params.min_subscribers):
             return False
         for pub in (self._pub_joint, self._pub_accel, self._pub_human, self._pub_true_joint,
                     self._pub_true_human, self._pub_ref, self._pub_true_power,
@@ -570,7 +383,7 @@ class ArmPlantNode(CountingNode):
         return self._check_command_source()
 
     def _try_start(self) -> None:
-        if self.started or not self.params['autostart'] or not self._connected():
+        if self.started or not self.params.autostart or not self._connected():
             return
         self._start_timer.cancel()
         self.started = True
@@ -588,8 +401,8 @@ class ArmPlantNode(CountingNode):
             self._ticks = TickCount(self._dt, self.wall_start)
             self.create_timer(self._dt, self._realtime_tick, clock=self._steady)
         self.get_logger().info(
-            f'started: {self.params["timing"]} at {self.params["rate_hz"]:g} Hz, '
-            f'{self._steps or "unlimited"} steps, payload {self.params["payload_mass"]:g} kg')
+            f'started: {self.params.timing} at {self.params.rate_hz:g} Hz, '
+            f'{self._steps or "unlimited"} steps, payload {self.params.payload_mass:g} kg')
         self._publish_sample()
 
     # -- stepping -------------------------------------------------------------------------------
@@ -852,25 +665,6 @@ def envelope_values(envelope: ElbowEnvelope) -> dict[str, object]:
     }
     values.update((f'envelope then {reason}', n) for reason, n in envelope.then.items() if n)
     return values
-
-
-def check_limits(values: dict[str, Any]) -> str | None:
-    """Why the joint limit and the envelope parameters do not fit together, or None."""
-    lower, upper = values['joint_limit.lower'], values['joint_limit.upper']
-    if not lower < upper:
-        return (f'joint_limit.lower must be below joint_limit.upper, got {lower:g} >= '
-                f'{upper:g} rad')
-    if not lower <= values['initial_angle'] <= upper:
-        return (f'initial_angle must be within the joint limits [{lower:g}, {upper:g}] rad, '
-                f'got {values["initial_angle"]:g}')
-    rom_lower, rom_upper = values['motor.rom_lower'], values['motor.rom_upper']
-    if not rom_lower < rom_upper:
-        return (f'motor.rom_lower must be below motor.rom_upper, got {rom_lower:g} >= '
-                f'{rom_upper:g} rad')
-    if rom_upper > upper:
-        return (f'motor.rom_upper must be at most joint_limit.upper ({upper:g} rad): the motor '
-                f'must stop assisting before the elbow reaches its limit, got {rom_upper:g}')
-    return None
 
 
 def main(args: list[str] | None = None) -> int:
