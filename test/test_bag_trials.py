@@ -464,6 +464,29 @@ def test_what_if_replay_with_a_higher_adaptation_gain_learns_faster(recorded, tm
     assert replay_config['controller_params'] == {'estimator.gain_weight': 0.01}
 
 
+def test_a_replay_of_an_opensim_arm26_trial_judges_sigma_by_arm26(arm26_model, tmp_path):
+    """
+    A bag of ``opensim_arm26`` replays as recorded (no --plant: its samples are replayed).
+
+    Its σ̂ error is against arm26's own σ, as the trial's summary has it, not the paper's arm
+    (1.2368 against 1.2385 kg·m at 3 kg: the recorded σ̂ error would be 0.14 %, not ~1e-8).
+    """
+    config = replace(CONFIG, duration_s=0.3, deployment='in-process',
+                     plant_model='opensim_arm26')
+    trial = record_trial(config, tmp_path / 'arm26')
+    summary = tmp_path / 'replay.json'
+    run = subprocess.run([_exe('exosuit-replay'), str(tmp_path / 'arm26'), '--summary-json',
+                          str(summary)], env=_env(), capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert 'plant: opensim_arm26, as recorded' in run.stdout
+    report = json.loads(summary.read_text())
+    assert report['identical'] and report['plant_model'] == 'opensim_arm26', report
+    assert report['sigma_error']['recorded'] == pytest.approx(
+        trial.summary.sigma_error_final, rel=1e-9, abs=1e-12)
+    assert report['sigma_error']['replayed'] == report['sigma_error']['recorded']
+
+
 def test_new_executables_are_installed_where_ros2_run_looks():
     for name in ('trial_recorder', 'trial_player', 'exosuit-replay', 'exosuit-sweep',
                  'exosuit-report'):

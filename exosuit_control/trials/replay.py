@@ -8,6 +8,11 @@ to a new ``agc_controller`` and ``cable_transmission``, with the recorded trial'
 changed by ``--controller`` and ``--param``; a ``trial_recorder`` records what they command and
 the replay reports how that differs from the recorded commands. The plant is not simulated
 again: a different command cannot change the samples that follow it.
+
+So a replay has no ``--plant``: its samples are those of the plant back end that recorded the
+bag (``rigid_1dof`` or ``opensim_arm26``, its ``plant.model`` in the bag's trial metadata),
+whichever back end this machine could run. The report names that back end, and σ̂ is compared
+with its true σ (arm26's own for ``opensim_arm26``: ``exosuit_sim.plant_backend.true_arm``).
 """
 
 from __future__ import annotations
@@ -42,7 +47,7 @@ from exosuit_control.trials.whatif import (
     OUTPUT_TOPICS,
     parse_override,
 )
-from exosuit_sim.arm import ArmParams
+from exosuit_sim.plant_backend import true_arm
 
 REPLAY_METADATA_KEY = 'exosuit.replay'
 """Bag custom data of a replay's bag: the source bag and the overrides (JSON)."""
@@ -70,6 +75,16 @@ def replay_parameters(bag: Bag, controller: str | None,
                      controller_params={**config.controller_params, **controller_changes},
                      cable={**config.cable, **cable_changes})
     return config, nodes
+
+
+def replay_sigma(config: TrialConfig) -> float:
+    """
+    Return the true σ (kg·m) of the recorded trial's plant at its starting payload.
+
+    The recorded plant's own: a bag of ``opensim_arm26`` holds arm26's samples, whose σ is its
+    forearm's and payload's (``true_arm``), not the paper's arm that ``config.arm()`` is.
+    """
+    return true_arm(config.plant_model, config.arm()).sigma
 
 
 def _changed(before: Mapping[str, ParameterValue],
@@ -166,7 +181,12 @@ def run_replay(source: Path, out: Path, config: TrialConfig, nodes: NodeParamete
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog='exosuit-replay', description=__doc__.split('\n\n')[0])
+    parser = argparse.ArgumentParser(
+        prog='exosuit-replay', description=__doc__.split('\n\n')[0],
+        epilog='Open loop: the plant is not simulated again, so there is no --plant: the '
+        'samples are those of the plant back end that recorded the bag (its plant.model, '
+        'rigid_1dof or opensim_arm26, read from the bag and reported), and sigma^ is compared '
+        "with that back end's true sigma.")
     parser.add_argument('bag', type=Path, metavar='BAG', help='a bag exosuit-trial recorded')
     parser.add_argument('--controller', choices=MODES, default=None,
                         help='assistance law of the fresh controller (default: the recorded one)')
@@ -214,9 +234,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             lambda: run_replay(args.bag, out, config, nodes, args.storage))
         if player is None:
             return status
-        report = compare_outputs(source, read_bag(out), ArmParams(
-            payload_mass=config.payload_kg).sigma, args.window, config.namespace)
+        report = compare_outputs(source, read_bag(out), replay_sigma(config), args.window,
+                                 config.namespace)
     report['bag'] = str(args.out) if args.out else None
+    report['plant_model'] = config.plant_model
     report['overrides'] = list(args.param)
     report['controller'] = config.controller
     report['player'] = {k: player.get(k) for k in ('missed', 'resends', 'stale')}

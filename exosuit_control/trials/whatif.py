@@ -191,5 +191,8 @@ def format_report(report: dict[str, Any], changes: Sequence[str] = ()) -> str:
     else:
         lines.append(f'commands differ from the recording in {differing} of {samples} samples, '
                      'with the recorded parameters: they should have reproduced it exactly')
+    if 'plant_model' in report:
+        lines.append(f"plant: {report['plant_model']}, as recorded (its samples replayed, not "
+                     'simulated again)')
     lines.append(report['note'])
     return '\n'.join(lines)
