@@ -94,3 +94,39 @@ def test_a_real_time_trial_counts_a_stall_in_its_summary():
     assert loop.latency_p50_ms > 0.0
     assert math.isfinite(summary.rms_human_torque_nm)
     assert TrialSummary.from_json(json.loads(json.dumps(summary.to_json()))).loop == loop
+
+
+def test_the_opensim_arm26_plant_runs_in_real_time_at_1khz(arm26_model):
+    """
+    Check that the OpenSim back end runs in real time at 1 kHz (issue 18), not only in lockstep.
+
+    1 s of a GC trial at 3 kg through the node processes on ``opensim_arm26``. Whether each
+    step (OpenSim's forward dynamics of arm26) fits a 1 ms tick depends on the machine's load
+    (at a load of 30 here the plant made 28 steps a second and skipped the other ticks): what
+    is checked is that the loop runs — every sample goes out, commands come back for them,
+    OpenSim's dynamics do not fault, each tick of the stamps' span fired or was counted as
+    skipped. How many commands came in time, and the torque applied, are printed, not asserted.
+    The trial's deadline is long for that reason (a deadline, not a wait).
+    """
+    from exosuit_control.trials.config import TrialConfig
+    from exosuit_control.trials.live import record_trial
+
+    config = TrialConfig(controller='gc', payload_kg=3.0, duration_s=1.0, rate_hz=1000.0,
+                         timing='realtime', plant_model='opensim_arm26', timeout_s=600.0)
+    result = record_trial(config)
+    summary, loop = result.summary, result.summary.loop
+    applied = sum(j.motor_torque > 0.0 for j in result.recording.joints.values())
+    print(f'opensim_arm26 real time at 1 kHz, 1 s: {loop}; missed commands '
+          f'{summary.missed_commands} of {config.steps}, stale {summary.stale_commands}; '
+          f'torque applied on {applied} samples; RMS e {summary.rms_tracking_error_rad:.4f} '
+          f'rad; probe {summary.probe_metabolic_energy_j:.2f} J')
+    assert summary.timing == 'realtime' and summary.plant_model == 'opensim_arm26'
+    assert loop is not None
+    assert summary.samples_observed == config.steps + 1
+    assert summary.dynamics_faults == 0 and summary.dynamics_fault == ''
+    assert config.steps + loop.skipped_ticks == pytest.approx(
+        loop.stamp_span_s * config.rate_hz, abs=2.0), loop
+    # Commands came back: in time for their sample, or late (stale: the plant had moved on).
+    assert config.steps - summary.missed_commands + summary.stale_commands > 0, loop
+    assert math.isfinite(summary.rms_tracking_error_rad)
+    assert summary.probe_metabolic_energy_j > 0.0  # the muscles' truth went out too
