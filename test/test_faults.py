@@ -278,26 +278,46 @@ BAD_VALUES = {
 }
 
 
-def test_invalid_parameters_are_refused_and_nodes_keep_their_values():
+OTHER_PLANTS = {model: f'/{model}' for model in PLANT_MODELS[1:]}
+"""The other back ends' plants, started beside the default one under a namespace each."""
+BAD_BACKEND_VALUES = [('plant.model', PLANT_MODELS[0]), ('plant.model', 'mujoco_arm')]
+"""What each other back end's plant is also sent: read-only, and a back end that is none."""
+
+
+def test_invalid_parameters_are_refused_and_nodes_keep_their_values(request):
+    """
+    Every node refuses each bad value and keeps the one it had; the plant on every back end.
+
+    The plants of the other back ends (``opensim_arm26``) run in the same graph under their own
+    namespace (one graph for all), not started: their parameters are all this test touches.
+    """
+    request.getfixturevalue('arm26_model')  # fails saying how to install what it needs
     nodes = {name: {} for name in BAD_VALUES}
     nodes['arm_plant'] = {'autostart': False}
+    targets = list(BAD_VALUES.items())
+    targets += [(f'{ns}/arm_plant', BAD_VALUES['arm_plant'] + BAD_BACKEND_VALUES)
+                for ns in OTHER_PLANTS.values()]
     with graph_and_context(nodes) as (graph, ctx):
+        for model, ns in OTHER_PLANTS.items():
+            graph.start('arm_plant', {'autostart': False, 'plant.model': model},
+                        remaps=[f'__ns:={ns}'])
         probe = Node('param_probe', context=ctx)
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(probe)
-        for node, cases in BAD_VALUES.items():
-            client = AsyncParameterClient(probe, node)
+        for path, cases in targets:
+            client = AsyncParameterClient(probe, path)
             spin_until(executor, client.services_are_ready, timeout=30,
-                       what=f'{node} parameter services')
+                       what=f'{path} parameter services')
             for name, value in cases:
+                # Deadlines of 30 s: a plant starting OpenSim beside them slows the others.
                 before = client.get_parameters([name])
-                spin_until(executor, before.done, what='get')
+                spin_until(executor, before.done, timeout=30, what=f'get {path} {name}')
                 future = client.set_parameters([Parameter(name, value=value)])
-                spin_until(executor, future.done, what=f'set {name}')
+                spin_until(executor, future.done, timeout=30, what=f'set {path} {name}')
                 result = future.result().results[0]
                 after = client.get_parameters([name])
-                spin_until(executor, after.done, what='get')
-                fault = f'parameter {node}.{name} = {value!r}'
+                spin_until(executor, after.done, timeout=30, what=f'get {path} {name}')
+                fault = f'parameter {path.lstrip("/")}.{name} = {value!r}'
                 tried, ok = FAULTS.get('invalid parameter values', (0, 0))
                 FAULTS['invalid parameter values'] = (tried + 1, ok)
                 assert not result.successful, fault
