@@ -42,7 +42,10 @@ cable's geometry. Ground truth beyond the sample: ``truth`` (``Arm26Truth``).
 
 ``Arm26Options(muscles=False)`` removes the muscles and applies the human's torque with a
 ``CoordinateActuator`` instead: the check that the co-simulation reproduces a rigid 1-DOF model
-with arm26's own inertia and mass properties (``equivalent_arm``).
+with arm26's own inertia and mass properties (``equivalent_arm``). The ablations of
+docs/results.md: ``passive_fibre_force=False`` (no passive fibre force), and
+``muscle_model='millard2012'`` with ``rigid_tendons`` (Millard 2012 muscles made from arm26's
+Thelen ones, whose tendons, unlike Thelen's in OpenSim 4.6, can be made rigid).
 
 Errors (``exosuit_sim.plant_backend``): no OpenSim, no model file → ``PlantBackendUnavailable``
 from the constructor; an integrator failure or a non-finite state → ``PlantDynamicsFault`` from
@@ -77,6 +80,8 @@ INSTALL_OPENSIM = ('the opensim_arm26 plant needs OpenSim 4.6: `pip install open
                    '(requirements-test.txt installs it; scripts/bootstrap does)')
 
 
+MUSCLE_MODELS = ('thelen2003', 'millard2012')
+"""``Arm26Options.muscle_model``'s values."""
 NO_PASSIVE_STRAIN = 1e6
 """``FmaxMuscleStrain`` for ``Arm26Options(passive_fibre_force=False)``: the passive curve
 (exp(k·(l̃−1)/strain) − 1)/(exp(k) − 1) is then ≈ k·(l̃−1)/(strain·(e^k − 1)), < 1e-7 for
@@ -94,6 +99,19 @@ class Arm26Options:
     ``FmaxMuscleStrain`` (the fibre strain at which the passive force reaches Fmax, 0.6 in
     arm26) set to ``NO_PASSIVE_STRAIN``, which leaves under 1e-6 of Fmax over the elbow's range.
     The tendons stay elastic, the active force-length and force-velocity curves unchanged."""
+    muscle_model: str = 'thelen2003'
+    """``'thelen2003'``: arm26's own muscles. ``'millard2012'`` (an ablation): each replaced by a
+    ``Millard2012EquilibriumMuscle`` with its F_max, l_o, l_s, α_o, v_max, minimum activation
+    and activation time constants, the strains at which its tendon and passive fibre curves
+    reach F_max set to Thelen's (``FmaxTendonStrain``, ``FmaxMuscleStrain``) and no fibre
+    damping (Thelen's muscle has none); its active force-length and force-velocity curves are
+    Millard's own. Its activation dynamics are Thelen's first-order law (both use OpenSim's
+    ``MuscleFirstOrderActivationDynamicModel``), so the human's excitations are made the same
+    way. The muscle that lets the tendons be rigid (``rigid_tendons``)."""
+    rigid_tendons: bool = False
+    """True (``'millard2012'`` only): inextensible tendons (``ignore_tendon_compliance``: no
+    fibre-length states; the fibre follows the joint). OpenSim 4.6's Thelen2003Muscle refuses
+    the flag (``initSystem``: "ignore_tendon_compliance flag is not currently implemented")."""
     elbow_range: tuple[float, float] | None = None
     """(min, max) elbow angle (rad) beyond which the joint limit acts; None: arm26's range."""
     limit_stiffness: float = 10.0
@@ -112,6 +130,17 @@ class Arm26Options:
     """Umberger 2010 probe settings (aerobic factor, slow-twitch ratios, basal rate)."""
     model_path: Path | None = None
     """arm26 ``.osim``; None: ``exosuit_sim.arm26_model.arm26_model_path()``."""
+
+    def __post_init__(self) -> None:
+        if self.muscle_model not in MUSCLE_MODELS:
+            raise ValueError(f'muscle_model must be one of {MUSCLE_MODELS}, got '
+                             f'{self.muscle_model!r}')
+        if self.rigid_tendons and self.muscle_model != 'millard2012':
+            raise ValueError("rigid_tendons needs muscle_model='millard2012': OpenSim 4.6's "
+                             'Thelen2003Muscle does not implement ignore_tendon_compliance')
+        if not self.passive_fibre_force and self.muscle_model != 'thelen2003':
+            raise ValueError("passive_fibre_force=False is made with Thelen 2003's "
+                             "FmaxMuscleStrain: it needs muscle_model='thelen2003'")
 
 
 @dataclass(frozen=True)
@@ -244,6 +273,12 @@ class OpenSimArm26:
         self._activation_tc = tuple(t.get_activation_time_constant() for t in thelen)
         self._deactivation_tc = tuple(t.get_deactivation_time_constant() for t in thelen)
         self._max_force = tuple(t.getMaxIsometricForce() for t in thelen)
+        if self.options.muscle_model == 'millard2012':
+            millard = [self._millard_copy(t) for t in thelen]
+            for name in names:
+                forces.remove(forces.getIndex(name))
+            for muscle in millard:
+                m.addForce(muscle)
         actuators: list[str] = []
         if self.options.muscles:
             actuators.extend(names)
@@ -273,6 +308,24 @@ class OpenSimArm26:
         self.osim_model = m
         self._actuator_names = tuple(actuators)
         self._init_system()
+
+    def _millard_copy(self, thelen: Any) -> Any:
+        """Return a Millard 2012 muscle made from a Thelen 2003 one (``Arm26Options``)."""
+        millard = self._osim.Millard2012EquilibriumMuscle(
+            thelen.getName(), thelen.getMaxIsometricForce(), thelen.getOptimalFiberLength(),
+            thelen.getTendonSlackLength(), thelen.getPennationAngleAtOptimalFiberLength())
+        millard.set_path(thelen.get_path())
+        millard.setMaxContractionVelocity(thelen.getMaxContractionVelocity())
+        millard.set_minimum_activation(thelen.getMinimumActivation())
+        millard.set_activation_time_constant(thelen.get_activation_time_constant())
+        millard.set_deactivation_time_constant(thelen.get_deactivation_time_constant())
+        millard.upd_TendonForceLengthCurve().set_strain_at_one_norm_force(
+            thelen.get_FmaxTendonStrain())
+        millard.upd_FiberForceLengthCurve().set_strain_at_one_norm_force(
+            thelen.get_FmaxMuscleStrain())
+        millard.set_fiber_damping(0.0)
+        millard.set_ignore_tendon_compliance(self.options.rigid_tendons)
+        return millard
 
     def _init_system(self) -> None:
         m = self.osim_model

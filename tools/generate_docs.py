@@ -12,8 +12,8 @@ Regenerate config/<node>.yaml and every generated table in docs/, from committed
 * docs/results.md: the results, payload-step, sensor, GC-mismatch and 60 s lift tables, from
   ``docs/results/sweep.csv``, ``payload_step.json``, ``sensors.json``, ``mismatch.json`` and
   ``lifts.json``; the OpenSim arm26 tables from ``sweep_opensim.csv``,
-  ``sweep_opensim_trials.json`` and ``passive_ablation.json`` (``tools/run_results.py``
-  writes them all);
+  ``sweep_opensim_trials.json``, ``passive_ablation.json`` and ``tendon_ablation.json``
+  (``tools/run_results.py`` writes them all);
 * docs/performance.md: the bench tables, rendered by ``bench/perf.py`` from the raw results its
   section names (``bench/perf.py --write-docs`` writes the section and names them).
 
@@ -293,6 +293,112 @@ def _passive_text(on: dict[tuple[str, float], dict[str, Any]],
     return '\n\n'.join(out)
 
 
+TENDON_VARIANTS = ('Thelen 2003, elastic', 'Millard 2012, elastic', 'Millard 2012, rigid')
+"""The tendon ablation's three arm26s, in the table's order (``_tendon_variants``)."""
+
+
+def _tendon_variants(tendons: list[dict[str, Any]], passive: list[dict[str, Any]]) -> list[
+        dict[tuple[str, float], dict[str, Any]]]:
+    """Return the runs per variant of TENDON_VARIANTS, keyed (label, payload)."""
+    thelen = {(r['label'], r['payload_kg']): r for r in passive if r['passive_fibre_force']}
+    return [thelen] + [{(r['label'], r['payload_kg']): r for r in tendons
+                        if r['rigid_tendons'] == rigid} for rigid in (False, True)]
+
+
+def _monitor_gap(run: dict[str, Any]) -> float:
+    """Return how far the monitor's energy is from the probe's (%; +: the monitor's more)."""
+    return 100.0 * (run['metabolic_energy_j'] / run['probe_metabolic_energy_j'] - 1.0)
+
+
+def tendon_table(tendons: list[dict[str, Any]], passive: list[dict[str, Any]]) -> str:
+    """
+    Return the tendon ablation (docs/results.md), from tendon_ablation.json.
+
+    Beside each condition's run on arm26 as it is (passive_ablation.json's runs with passive
+    force); then what the numbers say, as sentences from the same numbers.
+    """
+    variants = _tendon_variants(tendons, passive)
+    lines = ['| payload | controller | RMS τ_h (N·m) | RMS angle error (rad) | monitor energy (J) '
+             '| OpenSim probe energy (J) | monitor − probe | σ̂ error at 4 s | passive moment '
+             'RMS (N·m) | dynamics faults |', '|---|---|---|---|---|---|---|---|---|---|']
+
+    def each(key: tuple[str, float], show: Any) -> str:
+        return ' / '.join(show(v[key]) for v in variants)
+    for key in variants[0]:
+        agc = key[0].startswith('AGC')
+        lines.append(
+            f'| {key[1]:g} kg | {key[0]} | '
+            + ' | '.join([
+                each(key, lambda r: f'{r["rms_human_torque_nm"]:.3f}'),
+                each(key, lambda r: f'{r["rms_tracking_error_rad"]:.2g}'),
+                each(key, lambda r: f'{r["metabolic_energy_j"]:.1f}'),
+                each(key, lambda r: f'{r["probe_metabolic_energy_j"]:.1f}'),
+                each(key, lambda r: f'{_monitor_gap(r):+.1f} %'),
+                each(key, lambda r: _pct(r['sigma_error_final'])) if agc else '',
+                each(key, lambda r: f'{r["passive_moment_rms_nm"]:.2f}'),
+                each(key, lambda r: str(r['dynamics_faults']))]) + ' |')
+    lines += ['', f'Each cell: {" / ".join(TENDON_VARIANTS)}.', '',
+              _tendon_text(variants)]
+    return '\n'.join(lines)
+
+
+def _tendon_text(variants: list[dict[tuple[str, float], dict[str, Any]]]) -> str:
+    """Return what the tendon ablation shows, as sentences from its numbers."""
+    payloads = sorted({k[1] for k in variants[0]})
+    paper = [gc for gc, _ in PAPER_TABLE_5.values()]
+
+    def cut(runs: dict[tuple[str, float], dict[str, Any]], p: float, key: str,
+            who: str = 'GC') -> float:
+        return _cut(runs[(who, p)][key], runs[('unassisted', p)][key])
+
+    def three(show: Any) -> str:
+        return '; '.join(f'{p:g} kg: ' + ' / '.join(show(v, p) for v in variants)
+                         for p in payloads)
+    torque = three(lambda v, p: f'{cut(v, p, "rms_human_torque_nm"):.1f} %')
+    left = three(lambda v, p: f'{v[("GC", p)]["rms_human_torque_nm"]:.3f}')
+    probe = three(lambda v, p: f'{cut(v, p, "probe_metabolic_energy_j"):.1f} %')
+    monitor = three(lambda v, p: f'{cut(v, p, "metabolic_energy_j"):.1f} %')
+    gaps = '; '.join(
+        f'{who} at {p:g} kg: '
+        + ' / '.join(f'{_monitor_gap(v[(who, p)]):+.1f} %' for v in variants)
+        for p in payloads for who in ('unassisted', 'GC'))
+    thelen, elastic, rigid = variants
+
+    def moved(a: dict[tuple[str, float], dict[str, Any]],
+              b: dict[tuple[str, float], dict[str, Any]], key: str) -> float:
+        return max(abs(cut(a, p, key) - cut(b, p, key)) for p in payloads)
+    top = payloads[-1]
+    gap_rigid, gap_thelen = _monitor_gap(rigid[('GC', top)]), _monitor_gap(thelen[('GC', top)])
+    kept = abs(gap_rigid) > 0.5 * abs(gap_thelen)
+    removed = [cut(v, p, 'rms_human_torque_nm') for v in variants for p in payloads]
+    reading = (
+        "**What it says.** Rigid against elastic tendons moves GC's RMS τ_h reduction by at "
+        f'most {moved(rigid, elastic, "rms_human_torque_nm"):.1f} points and its saving by the '
+        f'probe by at most {moved(rigid, elastic, "probe_metabolic_energy_j"):.1f} points '
+        '(Thelen against elastic Millard curves: '
+        f'{moved(thelen, elastic, "rms_human_torque_nm"):.1f} and '
+        f'{moved(thelen, elastic, "probe_metabolic_energy_j"):.1f}). With rigid tendons, the '
+        f"monitor's own assumption, its energy is still {gap_rigid:+.1f} % off the probe's "
+        f"with GC at {top:g} kg ({gap_thelen:+.1f} % on arm26 as it is): the tendons' "
+        f'elasticity is {"not" if kept else "most of"} what separates the two. GC removes '
+        f'{min(removed):.1f}–{max(removed):.1f} % of the RMS τ_h on the three arm26s, the '
+        f"paper's Table 5 {min(paper):g}–{max(paper):g} %.")
+    worst = max(r['rms_tracking_error_rad'] for v in variants for r in v.values())
+    faults = sum(r['dynamics_faults'] for v in variants for r in v.values())
+    order = ' / '.join(TENDON_VARIANTS)
+    return '\n\n'.join([
+        f'**RMS τ_h.** GC removes ({order}) {torque} of the unassisted RMS τ_h (it leaves '
+        f"{left} N·m): rigid against elastic Millard tendons is what the tendons' "
+        'elasticity does, Thelen against elastic Millard what the change of muscle curves '
+        f"alone does. The paper's Table 5 has {min(paper):g}–{max(paper):g} % for GC.",
+        f"**Metabolic cost.** GC's saving by OpenSim's Umberger probe ({order}): {probe}; by "
+        f'the metabolic monitor: {monitor}. The monitor (fed θ, θ̇ and τ_h) models rigid '
+        f"tendons; its energy against the probe's (monitor − probe, same order): {gaps}.",
+        reading,
+        f'Every run tracked its reference within {worst:.2g} rad RMS; {faults} dynamics '
+        'faults in all.'])
+
+
 def payload_step_table(summaries: list[dict[str, Any]]) -> str:
     """Return the payload-step table (docs/results.md), from the trials' summaries."""
     lines = ['| controller | payload | σ̂ error 1 s after the step | σ̂ within 5 % after | '
@@ -454,9 +560,11 @@ def expected() -> dict[Path, str]:
         (RESULTS / 'sweep.csv').read_text(), opensim_csv, trials))
     text = replace_between(text, 'results-opensim', results_table(opensim_csv))
     text = replace_between(text, 'arm26-trials', arm26_table(trials))
-    files[results] = replace_between(text, 'passive', passive_table(
-        json.loads((RESULTS / 'passive_ablation.json').read_text()),
-        (RESULTS / 'sweep.csv').read_text(), trials))
+    passive = json.loads((RESULTS / 'passive_ablation.json').read_text())
+    text = replace_between(text, 'passive', passive_table(
+        passive, (RESULTS / 'sweep.csv').read_text(), trials))
+    files[results] = replace_between(text, 'tendons', tendon_table(
+        json.loads((RESULTS / 'tendon_ablation.json').read_text()), passive))
     performance = docs / 'performance.md'
     files[performance] = performance_section(performance.read_text())
     readme = ROOT / 'README.md'

@@ -19,6 +19,8 @@ Run the trials behind the documented results and keep what they measured in docs
   and Fig. 8 on both back ends beside the paper's, from those files;
 * ``docs/results/passive_ablation.json``: arm26 with and without its muscles' passive fibre
   force, unassisted, GC and AGC at 0 and 10 kg (the offline loop; needs sweep_opensim first);
+* ``docs/results/tendon_ablation.json``: arm26's muscles as Millard 2012 muscles with elastic
+  and with rigid tendons, the same runs as the passive ablation (needs it first);
 * ``docs/results/payload_step.json``: GC and AGC trials that pick up 7 kg and put 10 kg down
   mid-trial (``exosuit-trial --payload-step``), their summaries;
 * ``docs/results/sensors.json``: the suit's measured signals (``--sensors``) and a GC told the
@@ -47,6 +49,7 @@ rendered from these files by ``tools/generate_docs.py``, and a test checks they 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterator
 import csv
 from dataclasses import asdict
 import json
@@ -233,23 +236,53 @@ def passive_ablation() -> None:
               t['payload_kg']): t
              for t in json.loads((RESULTS / 'sweep_opensim_trials.json').read_text())}
     runs = []
-    for passive in (True, False):
-        for payload in PASSIVE_PAYLOADS:
-            for label, controller, estimator in PASSIVE_STUDY:
-                print(f'passive ablation: {label} at {payload:g} kg, passive fibre force '
-                      f'{"on" if passive else "off"}', flush=True)
-                run = _arm26_run(controller, estimator, payload, passive)
-                run['label'] = label
-                if passive:
-                    _check_against_the_sweep(run, graph[
-                        (controller, estimator if controller == 'agc' else '', payload)])
-                runs.append(run)
+    for options, run in _ablation('passive ablation', [
+            (f'passive fibre force {"on" if on else "off"}', Arm26Options(passive_fibre_force=on))
+            for on in (True, False)]):
+        if options.passive_fibre_force:
+            _check_against_the_sweep(run, graph[(run['controller'], run['estimator'],
+                                                 run['payload_kg'])])
+        runs.append(run)
     (RESULTS / 'passive_ablation.json').write_text(json.dumps(runs, indent=1) + '\n')
 
 
+def _ablation(what: str, variants: list[tuple[str, Arm26Options]]) -> Iterator[
+        tuple[Arm26Options, dict[str, object]]]:
+    """Yield each variant's labelled runs (``_arm26_run``) of PASSIVE_STUDY at PASSIVE_PAYLOADS."""
+    for name, options in variants:
+        for payload in PASSIVE_PAYLOADS:
+            for label, controller, estimator in PASSIVE_STUDY:
+                print(f'{what}: {label} at {payload:g} kg, {name}', flush=True)
+                run = _arm26_run(controller, estimator, payload, options)
+                run['label'] = label
+                yield options, run
+
+
+def tendon_ablation() -> None:
+    """
+    docs/results/tendon_ablation.json: arm26's muscles with elastic and with rigid tendons.
+
+    OpenSim 4.6's Thelen2003Muscle cannot ignore tendon compliance (``initSystem`` refuses it),
+    so each muscle becomes a Millard 2012 equilibrium muscle (``Arm26Options(muscle_model=
+    'millard2012')``, which can), once with elastic tendons and once with rigid ones
+    (``rigid_tendons``): rigid against elastic is the tendons' part, elastic Millard against
+    arm26's Thelen muscles (passive_ablation.json's runs with passive force, the sweep's graph
+    trials) what the change of muscle model alone does. The same conditions and figures as
+    ``passive_ablation`` (its offline loop); needs passive first.
+    """
+    runs = []
+    for options, run in _ablation('tendon ablation', [
+            (f'Millard 2012 muscles, {"rigid" if rigid else "elastic"} tendons',
+             Arm26Options(muscle_model='millard2012', rigid_tendons=rigid))
+            for rigid in (False, True)]):
+        run.update(muscle_model=options.muscle_model, rigid_tendons=options.rigid_tendons)
+        runs.append(run)
+    (RESULTS / 'tendon_ablation.json').write_text(json.dumps(runs, indent=1) + '\n')
+
+
 def _arm26_run(controller: str, estimator: str, payload: float,
-               passive: bool) -> dict[str, object]:
-    """One offline 4 s flex trial on arm26 (ideal sensors), its figures (passive_ablation)."""
+               options: Arm26Options) -> dict[str, object]:
+    """One offline 4 s flex trial on arm26 built with ``options`` (ideal sensors), its figures."""
     trial = TrialConfig(controller=controller, payload_kg=payload, estimator=estimator,
                         plant_model='opensim_arm26')
     config = LoopConfig(controller=controller, arm=ArmParams(payload_mass=payload),
@@ -258,7 +291,7 @@ def _arm26_run(controller: str, estimator: str, payload: float,
                         plant_model=trial.plant_model)
     backend = OpenSimArm26(PlantModel(config.arm, config.cable, config.human, config.reference,
                                       config.payload_step, config.joint_limit),
-                           Arm26Options(passive_fibre_force=passive))
+                           options)
     moments: list[float] = []
     record = run_loop(config, lambda k, ctrl: moments.append(backend.passive_moment()),
                       backend=backend)
@@ -271,7 +304,7 @@ def _arm26_run(controller: str, estimator: str, payload: float,
     fit = _line_fit(sines, moments)
     return {
         'controller': controller, 'estimator': estimator if controller == 'agc' else '',
-        'payload_kg': payload, 'passive_fibre_force': passive,
+        'payload_kg': payload, 'passive_fibre_force': options.passive_fibre_force,
         'rms_human_torque_nm': rms([s.human_torque for s in record.samples[1:]]),
         'rms_tracking_error_rad': rms([s.angle - s.reference.angle for s in record.samples]),
         'metabolic_energy_j': dict(zip(ENERGY_NAMES, energy.energy))['total'],
@@ -424,8 +457,8 @@ def readme_example() -> None:
 
 
 PARTS = {'sweep': sweep, 'sweep-opensim': sweep_opensim, 'backends': backends_figure,
-         'passive': passive_ablation, 'payload-step': payload_steps, 'sensors': sensor_study,
-         'lifts': lifts, 'mismatch': mismatch, 'readme': readme_example}
+         'passive': passive_ablation, 'tendons': tendon_ablation, 'payload-step': payload_steps,
+         'sensors': sensor_study, 'lifts': lifts, 'mismatch': mismatch, 'readme': readme_example}
 
 
 def main(argv: list[str] | None = None) -> int:
