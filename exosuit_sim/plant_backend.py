@@ -40,6 +40,17 @@ if TYPE_CHECKING:  # OpenSim is imported only when its back end is built
 PLANT_MODELS: tuple[str, ...] = ('rigid_1dof', 'opensim_arm26')
 """Back-end names, the values of a plant's ``plant.model`` parameter (first: the default)."""
 
+ARM26_ELBOW_RANGE: tuple[float, float] = (0.0, 2.26892803)
+"""arm26's elbow coordinate range (rad; 0–130°, as the model file writes it), where its stiff
+damped stop begins (``opensim_arm26`` reads it from the file; test_opensim_arm26 checks the two
+agree, so the motor stage's envelope can be set from it without loading OpenSim). The
+``joint_limit.*`` parameters are the rigid model's; on arm26 this is the elbow's range."""
+
+
+def flexion_limit(model: str, rigid_upper: float) -> float:
+    """Return the angle (rad) where back end ``model``'s elbow meets its flexion stop."""
+    return ARM26_ELBOW_RANGE[1] if model == 'opensim_arm26' else rigid_upper
+
 
 class PlantBackendError(RuntimeError):
     """Base of every error a plant back end raises on purpose."""

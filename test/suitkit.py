@@ -77,6 +77,8 @@ class Observer(Node):
         super().__init__('observer', context=context)
         self.samples: list[tuple[int, float, float]] = []  # stamp, τ_m applied, θ̇
         self.reports: list[tuple[bytes, str]] = []
+        self.latest: dict[str, tuple[bytes, str, dict[str, str]]] = {}
+        """Each node's newest status (level, message, values): what a failing test prints."""
         self.create_subscription(JointState, '/joint_states', self._on_joint, qos.OBSERVE)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, qos.COMMAND)
 
@@ -85,6 +87,9 @@ class Observer(Node):
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         self.reports += [(s.level, s.message) for s in msg.status if s.name == 'arm_plant']
+        for status in msg.status:
+            self.latest[status.name] = (status.level, status.message,
+                                        {kv.key: kv.value for kv in status.values})
 
     def plant_errors(self) -> list[str]:
         return [m for level, m in self.reports if level == DiagnosticStatus.ERROR]

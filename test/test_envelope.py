@@ -22,6 +22,10 @@ from exosuit_control.control.envelope import (
 from exosuit_control.control.estimators import EstimatorParams, MEASURED_RESET_TIME
 from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.harness.offline import LoopConfig, run_loop
+from exosuit_control.params.arm_plant import check_limits
+from exosuit_control.params.arm_plant import PARAMETERS as PLANT_PARAMETERS
+from exosuit_control.params.table import typed_values
+from exosuit_control.params.typed import ArmPlantParameters
 from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
 from exosuit_control.ros.params import ParameterError
 from exosuit_sim.arm import ArmParams, ArmState, JointLimit, rk4_step
@@ -351,3 +355,29 @@ def test_the_console_shows_a_trip_with_its_first_reason_and_the_counts():
     assert envelope_status(cleared)['tripped'] is False
     assert envelope_status(cleared)['message'] == ''
     assert envelope_status({'step': '3'}) is None  # a plant that never reported it
+
+
+def _plant_defaults(model: str, changed: dict[str, float] | None = None) -> ArmPlantParameters:
+    """Return the plant's parameters at their defaults on ``model``, as it declares them."""
+    values: dict[str, object] = {'plant.model': model}
+    for p in PLANT_PARAMETERS[1:]:
+        values[p.name] = p.default if p.default_from is None else p.default_from(values)
+    return typed_values(ArmPlantParameters, PLANT_PARAMETERS, {**values, **(changed or {})})
+
+
+def test_on_arm26_the_motor_stops_assisting_before_the_elbow_meets_arm26s_stop():
+    """
+    arm26's elbow stop is at 130° (2.269 rad), the rigid model's at 150°.
+
+    The envelope's 2.5 rad default would let the motor pull against arm26's stop: on arm26 its
+    default is as far below that stop as 2.5 rad is below 150°, and a flexion end beyond the
+    stop is refused at start-up with the reason; the rigid plant's are as they were.
+    """
+    assert PLANT_PARAMETERS[0].name == 'plant.model'
+    rigid, arm26 = _plant_defaults('rigid_1dof'), _plant_defaults('opensim_arm26')
+    assert rigid.motor_rom_upper == 2.5
+    assert arm26.motor_rom_upper == pytest.approx(2.26892803 - (math.radians(150) - 2.5))
+    assert check_limits(rigid) is None and check_limits(arm26) is None
+    assert check_limits(_plant_defaults('rigid_1dof', {'motor.rom_upper': 2.4})) is None
+    reason = check_limits(_plant_defaults('opensim_arm26', {'motor.rom_upper': 2.4}))
+    assert reason is not None and "opensim_arm26's flexion stop (2.26893 rad)" in reason

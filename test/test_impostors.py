@@ -288,6 +288,8 @@ def test_a_transmission_stalled_past_its_lease_is_paired_again_and_assists():
                            what='assistance after SIGCONT')
             except BaseException:
                 print(logs(graph))
+                for name, status in sorted(observer.latest.items()):
+                    print(name, status)
                 raise
             seconds = time.monotonic() - resumed
             print(f'assistance back {seconds:.2f} s after SIGCONT (8 s SIGSTOP)')

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import math
 
+from exosuit_control.control.envelope import envelope_for
 from exosuit_sim.arm import ArmParams, ArmState, GRAVITY
 from exosuit_sim.cable import assist_torque, extension, gain, moment_arm
 from exosuit_sim.human import HumanParams
 from exosuit_sim.opensim_arm26 import Arm26Options, OpenSimArm26
 from exosuit_sim.plant import PlantModel
-from exosuit_sim.plant_backend import make_backend, PlantDynamicsFault
+from exosuit_sim.plant_backend import ARM26_ELBOW_RANGE, make_backend, PlantDynamicsFault
 from exosuit_sim.reference import Reference
 import pytest
 
@@ -62,6 +63,19 @@ def _rms(values):
 @pytest.fixture(scope='module')
 def arm(arm26_model):
     return OpenSimArm26(_model(payload=3.0), Arm26Options(model_path=arm26_model))
+
+
+def test_the_elbow_range_the_envelope_is_set_from_is_the_model_files(arm):
+    """
+    Check ``ARM26_ELBOW_RANGE`` against the model file's elbow range.
+
+    It is what the motor stage's default envelope keeps inside, with no OpenSim loaded; the
+    envelope's default flexion end is below it by the rigid default's margin (150° − 2.5 rad).
+    """
+    assert arm.elbow_range == ARM26_ELBOW_RANGE
+    assert envelope_for('opensim_arm26').rom_upper == pytest.approx(
+        2.26892803 - (math.radians(150.0) - 2.5), abs=1e-6)
+    assert envelope_for('rigid_1dof').rom_upper == 2.5
 
 
 def test_the_cable_path_follows_h_and_its_moment_arm_over_the_elbows_range(arm):

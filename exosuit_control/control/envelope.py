@@ -32,8 +32,9 @@ from dataclasses import dataclass
 import math
 
 from exosuit_control.control.safety import Fault
-from exosuit_sim.arm import ArmParams, GRAVITY, MAX_PAYLOAD_MASS
+from exosuit_sim.arm import ArmParams, GRAVITY, JointLimit, MAX_PAYLOAD_MASS
 from exosuit_sim.cable import CableParams, gain
+from exosuit_sim.plant_backend import flexion_limit
 
 ELBOW_TORQUE_MARGIN = 0.10
 """Margin of the elbow-torque cap over the largest payload's gravity moment: it covers the
@@ -70,6 +71,18 @@ class EnvelopeLimits:
                              f'rom_upper ({self.rom_upper:g} rad)')
         if self.max_elbow_torque < 0.0 or self.max_elbow_speed < 0.0:
             raise ValueError('envelope max_elbow_torque and max_elbow_speed must be >= 0')
+
+
+def envelope_for(model: str) -> EnvelopeLimits:
+    """
+    Return the default envelope on plant back end ``model``.
+
+    Its flexion end as far below that back end's flexion stop (``plant_backend.flexion_limit``:
+    the rigid model's 150°, arm26's 130°) as the default 2.5 rad is below the rigid one, so that
+    the motor stops assisting before the elbow meets its stop on either.
+    """
+    margin = JointLimit.upper - EnvelopeLimits.rom_upper
+    return EnvelopeLimits(rom_upper=round(flexion_limit(model, JointLimit.upper) - margin, 6))
 
 
 @dataclass(frozen=True)

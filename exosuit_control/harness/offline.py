@@ -26,7 +26,7 @@ from exosuit_control.control.controllers import (
     delay_steps,
 )
 from exosuit_control.control.drive import CableDrive, DriveLimits
-from exosuit_control.control.envelope import ElbowEnvelope, EnvelopeLimits
+from exosuit_control.control.envelope import ElbowEnvelope, envelope_for, EnvelopeLimits
 from exosuit_control.control.estimators import EstimatorParams, Vector3
 from exosuit_control.control.motor import MotorGuard, MotorLimits
 from exosuit_control.control.supervision import (
@@ -71,8 +71,9 @@ class LoopConfig:
     max_assist_torque: float = 80.0
     drive: DriveLimits = DriveLimits()
     motor: MotorLimits = MotorLimits()
-    envelope: EnvelopeLimits = EnvelopeLimits()
-    """The motor stage's envelope (the plant's ``motor.*`` envelope parameters)."""
+    envelope: EnvelopeLimits | None = None
+    """The motor stage's envelope (the plant's ``motor.*`` envelope parameters); None: the
+    plant's default on ``plant_model`` (``envelope.envelope_for``)."""
     joint_limit: JointLimit = JointLimit()
     """The plant's elbow range of motion (its ``joint_limit.*`` parameters)."""
     duration: float = 4.0
@@ -144,7 +145,7 @@ def run_loop(config: LoopConfig,
         timing, WatchdogSettings(), acceleration)
     controller.payload_step = config.payload_step
     cable = CableSupervisor(CableDrive(config.cable, config.drive), timing, WatchdogSettings())
-    envelope = ElbowEnvelope(config.envelope, config.cable)
+    envelope = ElbowEnvelope(config.envelope or envelope_for(config.plant_model), config.cable)
     motor = MotorGuard(config.motor, envelope)
     motor.reset(-dt)
     plant = PlantStepper(backend, Sensors(config.sensors, config.seed, dt), motor, dt,

@@ -4,7 +4,7 @@
 
 from __future__ import annotations
 
-from exosuit_control.control.envelope import EnvelopeLimits
+from exosuit_control.control.envelope import envelope_for, EnvelopeLimits
 from exosuit_control.control.motor import MotorLimits
 from exosuit_control.params.common import (
     ANSWER_TIMEOUT_RANGE,
@@ -25,7 +25,7 @@ from exosuit_control.params.typed import ArmPlantParameters
 from exosuit_sim.arm import ArmParams, JointLimit
 from exosuit_sim.faults import FAULT_KINDS, FAULT_STREAMS, SensorFault
 from exosuit_sim.human import HumanParams
-from exosuit_sim.plant_backend import PLANT_MODELS
+from exosuit_sim.plant_backend import flexion_limit, PLANT_MODELS
 from exosuit_sim.reference import Reference, REFERENCE_KINDS
 from exosuit_sim.sensors import (
     ACCELERATION_MODES,
@@ -130,7 +130,10 @@ ENVELOPE_PARAMETERS = (
           'below it flexion torque is allowed (it pulls the elbow back) but capped with the '
           'gain at this angle', 'rad', -0.5, 1.0),
     Param('motor.rom_upper', EnvelopeLimits.rom_upper, "The envelope's flexion end: no "
-          'motor torque at or beyond it (at most joint_limit.upper)', 'rad', 0.5, 3.1),
+          'motor torque at or beyond it (at most the flexion stop: joint_limit.upper, or '
+          "arm26's 130° on opensim_arm26); default: as far below that stop as 2.5 rad is "
+          'below 150° (the rigid default)', 'rad', 0.5, 3.1,
+          default_from=lambda values: envelope_for(str(values['plant.model'])).rom_upper),
     Param('motor.max_elbow_speed', EnvelopeLimits.max_elbow_speed, 'Zero motor torque '
           'while the measured elbow speed |θ̇| is above this', 'rad/s', 0.0, 50.0),
 )
@@ -245,4 +248,9 @@ def check_limits(values: ArmPlantParameters) -> str | None:
     if rom_upper > upper:
         return (f'motor.rom_upper must be at most joint_limit.upper ({upper:g} rad): the motor '
                 f'must stop assisting before the elbow reaches its limit, got {rom_upper:g}')
+    stop = flexion_limit(values.plant_model, upper)
+    if rom_upper > stop:
+        return (f"motor.rom_upper must be at most {values.plant_model}'s flexion stop "
+                f'({stop:g} rad): the motor must stop assisting before the elbow reaches it, '
+                f'got {rom_upper:g}')
     return None

@@ -181,7 +181,9 @@ class ArmPlantParameters:
     motor_rom_upper: float
     """
     ``motor.rom_upper`` (rad; [0.5, 3.1]; read-only): The envelope's flexion end: no motor
-    torque at or beyond it (at most joint_limit.upper).
+    torque at or beyond it (at most the flexion stop: joint_limit.upper, or arm26's 130° on
+    opensim_arm26); default: as far below that stop as 2.5 rad is below 150° (the rigid
+    default).
     """
     motor_max_elbow_speed: float
     """
