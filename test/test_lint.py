@@ -1,6 +1,6 @@
 # Copyright 2026 exosuit_control developers
 # SPDX-License-Identifier: Apache-2.0
-"""Code quality gates that CI enforces: ruff, mypy (strict on the pure modules), generated docs."""
+"""Code quality gates that CI enforces: ruff, strict mypy, the Any ceiling, generated docs."""
 
 import ast
 import configparser
@@ -10,7 +10,6 @@ import subprocess
 import sys
 import tomllib
 
-from importgraph import module_path, pure_modules
 from lint_scope import PENDING
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,20 +30,93 @@ def test_ruff():
         run(sys.executable, '-m', 'ruff', 'check', '--ignore', 'I,D,C4,A', *PENDING)
 
 
-def test_mypy_strict_on_every_pure_module():
+PACKAGES = ('exosuit_control', 'exosuit_sim')
+
+
+def test_mypy_strict_on_the_whole_package():
     """
-    Check strict typing wherever the import graph finds no ROS.
+    Check strict typing on both packages, with mypy.ini's configuration only.
 
-    That is exosuit_sim, exosuit_control.control and the pure modules of the other layers (wire
-    codec, bags, results, ...).
+    The strictness lives in mypy.ini (``strict = True``), not on this command line, so that
+    ``mypy`` run by hand checks what CI checks; the test fails if mypy.ini stops saying so.
     """
-    paths = [str(module_path(m).relative_to(ROOT)) for m in pure_modules()]
-    assert 'exosuit_control/control/supervision.py' in paths and 'exosuit_sim/plant.py' in paths
-    run(sys.executable, '-m', 'mypy', '--strict', *paths)
+    config = configparser.ConfigParser()
+    config.read(ROOT / 'mypy.ini')
+    assert config.getboolean('mypy', 'strict', fallback=False), 'mypy.ini must set strict = True'
+    run(sys.executable, '-m', 'mypy', *PACKAGES)
 
 
-def test_mypy_on_everything():
-    run(sys.executable, '-m', 'mypy', 'exosuit_control', 'exosuit_sim')
+ANY_CEILING = 307
+"""Explicit ``Any`` in the package's annotations, aliases and casts: at most this many. It only
+goes down: type the code (TypedDicts, dataclasses, Protocols, ``object``) rather than raise it;
+``Any`` is for the rclpy boundary (message and service types, which ship no stubs)."""
+
+
+def _any_nodes(tree: ast.AST) -> int:
+    """Count the references to ``Any`` (``Any`` or ``typing.Any``) in a tree, imports aside."""
+    count = 0
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and node.id == 'Any':
+            count += 1
+        elif isinstance(node, ast.Attribute) and node.attr == 'Any':
+            count += 1
+        elif isinstance(node, (ast.arg, ast.AnnAssign, ast.FunctionDef, ast.AsyncFunctionDef)):
+            # A quoted annotation ('dict[str, Any]') is a string: parse it.
+            annotation = node.returns if isinstance(
+                node, (ast.FunctionDef, ast.AsyncFunctionDef)) else node.annotation
+            if isinstance(annotation, ast.Constant) and isinstance(annotation.value, str):
+                count += _any_nodes(ast.parse(annotation.value, mode='eval'))
+    return count
+
+
+def explicit_any(source: str) -> int:
+    """Return how many times the module ``source`` names ``typing.Any`` outside its imports."""
+    return _any_nodes(ast.parse(source))
+
+
+def any_by_file() -> dict[str, int]:
+    """Return the explicit ``Any`` count of each module of the package that has one."""
+    counts = {}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob('*.py')):
+            count = explicit_any(path.read_text())
+            if count:
+                counts[str(path.relative_to(ROOT))] = count
+    return counts
+
+
+def test_the_any_counter_counts_annotations_aliases_and_casts():
+    source = """
+import typing
+from typing import Any, cast
+
+Row = dict[str, Any]
+
+
+def f(x: Any, *args: Any, **kwargs: 'list[Any]') -> typing.Any:
+    y: 'Any' = cast(Any, x)
+    return y
+
+
+class C:
+    value: Any = None
+"""
+    # x, *args, **kwargs' string, the return, y's string, the cast, the alias, the attribute.
+    assert explicit_any(source) == 8
+    assert explicit_any('from typing import Any\n\nx: int = 1\n') == 0
+
+
+def test_explicit_any_stays_under_a_ceiling_that_only_goes_down():
+    counts = any_by_file()
+    total = sum(counts.values())
+    worst = ', '.join(f'{path} {n}' for path, n in
+                      sorted(counts.items(), key=lambda item: -item[1])[:8])
+    assert total <= ANY_CEILING, (
+        f'{total} explicit Any in the package, more than the ceiling of {ANY_CEILING}: give '
+        f'the new code real types (most: {worst})')
+    assert total == ANY_CEILING, (
+        f'{total} explicit Any in the package, fewer than the ceiling: lower ANY_CEILING in '
+        f'test/test_lint.py to {total}')
 
 
 def python_versions() -> dict[str, str]:

@@ -680,7 +680,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             endpoint.stop()
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        rclpy.utilities.try_shutdown()
     return 0
 
 

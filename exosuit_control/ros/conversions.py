@@ -22,9 +22,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 import math
 import os
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
-from builtin_interfaces.msg import Time
 from exosuit_control.ros import wire
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
@@ -49,12 +48,19 @@ class MalformedMessage(ValueError):
         self.stamp_ns = stamp_ns
 
 
-def stamp_to_ns(stamp: Time) -> int:
+class Stamp(Protocol):
+    """A header's stamp as the parsers read it (``builtin_interfaces/Time`` has no stubs)."""
+
+    sec: int
+    nanosec: int
+
+
+def stamp_to_ns(stamp: Stamp) -> int:
     """Return the stamp in ns as it is, unchecked (the parsers below use ``valid_stamp_ns``)."""
     return stamp.sec * NS_PER_S + stamp.nanosec
 
 
-def valid_stamp_ns(stamp: Time) -> int:
+def valid_stamp_ns(stamp: Stamp) -> int:
     """
     Return the stamp in ns; raise ``MalformedMessage`` if the graph cannot use it.
 
@@ -68,7 +74,7 @@ def valid_stamp_ns(stamp: Time) -> int:
     return sec * NS_PER_S + nanosec
 
 
-def set_stamp(stamp: Time, ns: int) -> None:
+def set_stamp(stamp: Stamp, ns: int) -> None:
     stamp.sec, stamp.nanosec = divmod(ns, NS_PER_S)
 
 

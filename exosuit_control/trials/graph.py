@@ -149,14 +149,16 @@ def ros_context(domain: int) -> Iterator[Context]:
     environment (another test's domain) stays as it was.
     """
     import rclpy
+    from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import try_shutdown
 
     def ours(key: str) -> bool:  # what rcl and Fast DDS read at init (the DDS profile too)
         return key.startswith('ROS_') or key in PROFILE_VARIABLES
 
     wanted = {k: v for k, v in ros_environment(domain).items() if ours(k)}
     saved = {k: v for k, v in os.environ.items() if ours(k)}
-    context = rclpy.Context()
+    context = Context()
     try:
         for key in saved.keys() - wanted.keys():
             del os.environ[key]
@@ -170,7 +172,7 @@ def ros_context(domain: int) -> Iterator[Context]:
     try:
         yield context
     finally:
-        rclpy.try_shutdown(context=context)
+        try_shutdown(context=context)
 
 
 PROBE_TIME = 0.3

@@ -32,8 +32,8 @@ from exosuit_control.trials.config import (
     TrialConfig,
     TrialError,
 )
-from exosuit_control.trials.graph import isolated_domain, NodeGraph
-from exosuit_control.trials.live import ros_context, set_parameters
+from exosuit_control.trials.graph import isolated_domain, NodeGraph, ros_context
+from exosuit_control.trials.live import set_parameters
 from exosuit_control.trials.recording import trial_metadata, TRIAL_METADATA_KEY
 from exosuit_control.trials.whatif import (
     compare_outputs,

@@ -107,10 +107,11 @@ free one per trial."""
 
 def _quiet_nodes() -> None:
     """Let the in-process nodes log warnings and errors only (a study runs thousands)."""
+    from rclpy.impl.logging_severity import LoggingSeverity
     import rclpy.logging
 
     for name in NODE_LOGGERS:
-        rclpy.logging.set_logger_level(name, rclpy.logging.LoggingSeverity.WARN)
+        rclpy.logging.set_logger_level(name, LoggingSeverity.WARN)
 
 
 RUN_COUNTS = ('stale_commands', 'resends')

@@ -53,7 +53,8 @@ from exosuit_control.ros.pairing import CommandProver, KEY_PARAMETER, node_key
 from exosuit_control.ros.params import Param, ParameterSet, Value
 from exosuit_sim.arm import ArmParams
 from geometry_msgs.msg import AccelStamped, WrenchStamped
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.lifecycle import State as LifecycleState
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.subscription import Subscription
@@ -255,6 +256,8 @@ class AgcControllerNode(ManagedNode):
 
     Parameters: see ``PARAMETERS``.
     """
+
+    supervisor: ControllerSupervisor
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__('agc_controller', **node_options)

@@ -59,7 +59,8 @@ from exosuit_sim.sensors import (
     VELOCITY_SOURCES,
 )
 from geometry_msgs.msg import AccelStamped, WrenchStamped
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
@@ -361,6 +362,9 @@ class ArmPlantNode(CountingNode):
     """
 
     STOP_PARAMETERS = frozenset({'motor.stop'})
+
+    _dt: float
+    """The step in s: the period of ``rate_hz``."""
 
     def __init__(self, **node_options: Any) -> None:
         super().__init__('arm_plant', **node_options)

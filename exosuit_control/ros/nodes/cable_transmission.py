@@ -40,7 +40,8 @@ from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.pairing import CommandProver, CommandVerifier, KEY_PARAMETER, node_key
 from exosuit_control.ros.params import Param, ParameterSet
 from geometry_msgs.msg import WrenchStamped
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from sensor_msgs.msg import JointState
 
 TIMING = ('lockstep', 'realtime')
@@ -161,6 +162,8 @@ class CableTransmissionNode(ManagedNode):
 
     Parameters: see ``PARAMETERS``.
     """
+
+    supervisor: CableSupervisor
 
     STOP_PARAMETERS = frozenset({'estop'})
 

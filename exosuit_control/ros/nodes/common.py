@@ -26,13 +26,16 @@ from exosuit_control.control.admission import (
     TIME_SOURCE_PARAMETER,
 )
 from exosuit_control.control.safety import Fault
+from exosuit_control.control.supervision import CableSupervisor, ControllerSupervisor
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import MalformedMessage, wire_parser
 from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_control.ros.typed_node import TypedLifecycleNode, TypedNode
 from exosuit_sim.cable import CableParams
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.event_handler import (
     PublisherEventCallbacks,
     QoSPublisherMatchedInfo,
@@ -40,7 +43,7 @@ from rclpy.event_handler import (
     SubscriptionEventCallbacks,
 )
 from rclpy.expand_topic_name import expand_topic_name
-from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
@@ -155,7 +158,7 @@ def refusal(response: Any, request: Any, reason: str) -> Any:
     return response
 
 
-class CountingNode(Node):
+class CountingNode(TypedNode):
     """
     A node whose callbacks cannot end it and whose publishers count what they send.
 
@@ -369,7 +372,7 @@ INACTIVE = Fault('inactive', 'not active (lifecycle state)')
 """The fault a managed node's watchdog holds while the node is not ``active``."""
 
 
-class ManagedNode(CountingNode, LifecycleNode):
+class ManagedNode(CountingNode, TypedLifecycleNode):
     """
     A ``CountingNode`` with the standard lifecycle (``rclpy.lifecycle``).
 
@@ -388,7 +391,7 @@ class ManagedNode(CountingNode, LifecycleNode):
     and ``_publish_diagnostics()``.
     """
 
-    supervisor: Any
+    supervisor: ControllerSupervisor | CableSupervisor
 
     active = False
     """In the ``active`` state: only then is a non-zero torque commanded."""

@@ -38,7 +38,8 @@ from exosuit_sim.energy import (
 )
 from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
 from geometry_msgs.msg import WrenchStamped
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer

@@ -10,11 +10,11 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.ros import qos
 from exosuit_control.ros.nodes.common import MATCHED_PREFIX, subscribe_parsed
+from exosuit_control.ros.typed_node import TypedNode
 from exosuit_control.trials.recording import record_diagnostics, Recording, STREAMS
 from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
 from rclpy.expand_topic_name import expand_topic_name
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 
@@ -30,7 +30,7 @@ DERIVED = {'/agc/estimate': 'agc_controller', '/metabolic/energy': 'metabolic_mo
 answer samples, so they cannot wait for their readers as the plant does (``qos.STATE``)."""
 
 
-class TrialObserver(Node):
+class TrialObserver(TypedNode):
     """
     Observer of a trial: what the nodes publish, recorded in ``recording``.
 

@@ -37,10 +37,11 @@ from exosuit_control.ros.params import help_text, Param, ParameterError
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
-from rclpy.experimental import EventsExecutor
+from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
+from rclpy.utilities import try_shutdown
 
 EXECUTORS = ('events', 'single')
 
@@ -230,5 +231,5 @@ def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
         interrupts.shutting_down()  # no KeyboardInterrupt inside rclpy's destroy and shutdown
         for node in nodes:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return status

@@ -20,7 +20,8 @@ from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import Param, ParameterError, ParameterSet
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import Bag, BagMessage, read_bag, Topic
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import QosDurability, QosReliability

@@ -24,7 +24,8 @@ from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import BagWriter, qos_profile, STORAGES, Topic
 from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
 from exosuit_control.trials.recording import DEFAULT_TOPICS, RECORDER_METADATA_KEY
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
