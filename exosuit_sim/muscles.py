@@ -224,7 +224,7 @@ class Arm26Muscles:
     paths: ElbowPathTable
     model_mass: float
     """Total mass of the arm26 model (kg): humerus and forearm-hand, no payload."""
-    source: Mapping[str, Any]
+    source: Mapping[str, object]
     """Provenance of the figures (model name, file hash, OpenSim version, fixed coordinates)."""
 
     @property

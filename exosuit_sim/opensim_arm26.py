@@ -442,7 +442,7 @@ class OpenSimArm26:
         return out
 
     # -- internals ------------------------------------------------------------------------------
-    def _new_manager(self, state: Any) -> Any:
+    def _new_manager(self, state: object) -> Any:
         manager = self._osim.Manager(self.osim_model)
         manager.setIntegratorAccuracy(self.options.accuracy)
         manager.initialize(state)

@@ -80,7 +80,7 @@ class Latest:
         self.count = 0
         self._events = events
 
-    def __setitem__(self, stamp: int, value: Any) -> None:
+    def __setitem__(self, stamp: int, value: object) -> None:
         self.stamp, self.value = stamp, value
         self.count += 1
         self._events[0] += 1
@@ -101,11 +101,11 @@ def energy_and_power(msg: Any) -> tuple[int, EnergyValue]:
     return stamp_to_ns(msg.header.stamp), (float(msg.position[i]), float(msg.velocity[i]), terms)
 
 
-_CONSOLE_PARSERS: dict[str, Callable[[Any], tuple[int, Any]]] = {
+_CONSOLE_PARSERS: dict[str, Callable[[Any], tuple[int, object]]] = {
     '/agc/estimate': named_values_parser(ESTIMATE_NAMES),
     '/metabolic/energy': energy_and_power,
 }
-CONSOLE_STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
+CONSOLE_STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, object]], str], ...] = (
     *((topic, msgtype, _CONSOLE_PARSERS.get(topic, parse), attr)
       for topic, msgtype, parse, attr in STREAMS),
 )
@@ -167,7 +167,7 @@ class ConsoleNode(TrialObserver):
         ns = self.get_namespace().rstrip('/')
         self.graph_namespace = ns
         self._prefix = f'{ns.strip("/")}/' if ns else ''
-        self.parameters: dict[str, dict[str, Any]] = {n: {} for n in GRAPH_NODES}
+        self.parameters: dict[str, dict[str, object]] = {n: {} for n in GRAPH_NODES}
         """The graph's nodes' parameters as last heard (GetParameters, /parameter_events)."""
         self.parameter_names: dict[str, list[str]] = {}
         self.set_clients = {n: self.create_client(SetParameters, f'{n}/set_parameters')
@@ -210,7 +210,7 @@ class ConsoleNode(TrialObserver):
 class _Call:
     """One service call in flight: its request, the rclpy future, the caller's future."""
 
-    def __init__(self, client: Any, request: Any, result: concurrent.futures.Future[Any],
+    def __init__(self, client: Any, request: object, result: concurrent.futures.Future[object],
                  resend: bool, timeout: float = CALL_TIMEOUT) -> None:
         self.client, self.request, self.result = client, request, result
         self.futures = [client.call_async(request)]
@@ -245,7 +245,7 @@ class Bridge:
         self.executor.add_node(node)
         self._jobs: queue.SimpleQueue[Callable[[], None]] = queue.SimpleQueue()
         self._calls: list[_Call] = []
-        self._waiting: list[tuple[Any, Any, concurrent.futures.Future[Any], bool, float,
+        self._waiting: list[tuple[Any, object, concurrent.futures.Future[object], bool, float,
                                   float]] = []
         """Requests for a service discovery has not shown yet: (client, request, result,
         resend, until when to wait, how long the call may take then)."""
@@ -259,7 +259,7 @@ class Bridge:
         self.on_spin: Callable[[], None] | None = None
         """Called in this thread after each wake-up's samples were taken (the Foxglove
         endpoint's ``publish``)."""
-        self.latest: tuple[float, dict[str, Any]] | None = None
+        self.latest: tuple[float, dict[str, object]] | None = None
         """(when, snapshot): the newest snapshot, made in this thread; the web side only reads
         the reference, so a page never waits for the ROS thread."""
 
@@ -367,7 +367,7 @@ class Bridge:
         from exosuit_control.trials.tables import TABLES
 
         names = [p.name for p in TABLES[name]]
-        result: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        result: concurrent.futures.Future[object] = concurrent.futures.Future()
 
         def fetched(f: concurrent.futures.Future[Any]) -> None:
             if f.exception() is None:
@@ -380,7 +380,7 @@ class Bridge:
                                  GetParameters.Request(names=names), result, resend=True))
 
     # -- for the web side -----------------------------------------------------------------------
-    def watched_snapshot(self, max_age: float) -> dict[str, Any] | None:
+    def watched_snapshot(self, max_age: float) -> dict[str, object] | None:
         """
         Return the newest snapshot if it is at most ``max_age`` old (s), else None.
 
@@ -392,9 +392,9 @@ class Bridge:
             return None
         return dict(latest[1])
 
-    def submit(self, job: Callable[[], Any]) -> concurrent.futures.Future[Any]:
+    def submit(self, job: Callable[[], object]) -> concurrent.futures.Future[Any]:
         """Run ``job`` in the ROS thread; its result (or exception)."""
-        done: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        done: concurrent.futures.Future[object] = concurrent.futures.Future()
 
         def run() -> None:
             try:
@@ -404,8 +404,8 @@ class Bridge:
         self._jobs.put(run)
         return done
 
-    def _call(self, client: Any, request: Any, resend: bool,
-              timeout: float | None = None) -> concurrent.futures.Future[Any]:
+    def _call(self, client: object, request: object, resend: bool,
+              timeout: float | None = None) -> concurrent.futures.Future[object]:
         """
         Call ``client`` with ``request`` from the ROS thread; the answer's future.
 
@@ -413,7 +413,7 @@ class Bridge:
         and ``CALL_TIMEOUT``), after which the future fails with a ``ConsoleError`` naming the
         service.
         """
-        result: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        result: concurrent.futures.Future[object] = concurrent.futures.Future()
 
         def start() -> None:
             self._waiting.append((client, request, result, resend,
@@ -423,7 +423,7 @@ class Bridge:
         self._jobs.put(start)
         return result
 
-    def set_parameter(self, node: str, name: str, value: Any,
+    def set_parameter(self, node: str, name: str, value: object,
                       timeout: float | None = None) -> concurrent.futures.Future[Any]:
         """
         Set a node's parameter, as ``ros2 param set <ns>/node name value`` does.
@@ -443,10 +443,10 @@ class Bridge:
         request = ChangeState.Request(transition=Transition(label=transition))
         return self._call(self.node.change_clients[node], request, resend=False)
 
-    def get_state(self, node: str) -> concurrent.futures.Future[Any]:
+    def get_state(self, node: str) -> concurrent.futures.Future[object]:
         return self._call(self.node.state_clients[node], GetState.Request(), resend=True)
 
-    def snapshot(self) -> dict[str, Any]:
+    def snapshot(self) -> dict[str, object]:
         """
         Return what the page shows, now.
 
@@ -454,9 +454,9 @@ class Bridge:
         the parameters, the loop's health.
         """
         node, rec = self.node, self.node.latest
-        samples: dict[str, Any] = {}
+        samples: dict[str, object] = {}
 
-        def put(key: str, latest: Latest, value: Any) -> None:
+        def put(key: str, latest: Latest, value: object) -> None:
             if latest.stamp is not None:
                 samples[key] = [latest.stamp * 1e-9, value]
 
@@ -501,7 +501,7 @@ class Bridge:
             }
         plant = rec.diagnostics.get('arm_plant', {})
         cable = rec.diagnostics.get('cable_transmission', {})
-        loop: dict[str, Any] = {key: plant.get(key) for key in (
+        loop: dict[str, object] = {key: plant.get(key) for key in (
             'step', 'steps', 'finished', 'missed_commands', 'stale_commands', 'refused_commands',
             'skipped_ticks', 'lockstep_steps_per_s')}
         step, missed = _int(plant.get('step')), _int(plant.get('missed_commands'))
@@ -529,14 +529,14 @@ STOP_REPORTS = {'cable_transmission': 'estop', 'arm_plant': 'motor stop'}
 """The /diagnostics key in which each STOP path's node reports its latch."""
 
 
-def latched(parameter: Any, report: str | None) -> bool | None:
+def latched(parameter: object, report: str | None) -> bool | None:
     """Return whether a STOP path is latched: its parameter as last heard, else its report."""
     if isinstance(parameter, bool):
         return parameter
     return None if report is None else report == 'true'
 
 
-def envelope_status(plant: dict[str, str]) -> dict[str, Any] | None:
+def envelope_status(plant: dict[str, str]) -> dict[str, object] | None:
     """
     Return the motor stage's envelope as the plant last reported it (None: never reported).
 
@@ -587,7 +587,7 @@ def true_sigma(plant: dict[str, Any], time_s: float | None) -> float | None:
         return None
 
 
-def typed(node: str, name: str, value: Any) -> Parameter:
+def typed(node: str, name: str, value: object) -> Parameter:
     """
     Return ``value`` as the parameter type the node's table gives ``name``.
 

@@ -27,7 +27,7 @@ _STAMP = {'type': 'object', 'title': 'time', 'properties': {
     'sec': {'type': 'integer'}, 'nsec': {'type': 'integer'}}}
 
 
-def _schema(title: str, **properties: Any) -> dict[str, Any]:
+def _schema(title: str, **properties: object) -> dict[str, object]:
     return {'type': 'object', 'title': title,
             'properties': {'timestamp': _STAMP, **properties}}
 
@@ -38,7 +38,7 @@ JOINT_FIELDS = ('angle', 'velocity', 'assist_torque', 'motor_angle', 'motor_velo
 ESTIMATE_FIELDS = ('inertia', 'damping', 'sigma', 'prediction_error', 'excitation')
 """/agc/estimate's entries (``console.bridge.ESTIMATE_NAMES``); excitation < 0: not measured."""
 
-CHANNELS: dict[str, dict[str, Any]] = {
+CHANNELS: dict[str, dict[str, object]] = {
     '/ground_truth/joint_states': _schema(
         'exosuit.JointState', **dict.fromkeys(JOINT_FIELDS, _NUMBER)),
     '/ground_truth/human_torque': _schema('exosuit.Torque', torque=_NUMBER),
@@ -60,25 +60,25 @@ def timestamp(stamp_ns: int) -> dict[str, int]:
     return {'sec': stamp_ns // 1_000_000_000, 'nsec': stamp_ns % 1_000_000_000}
 
 
-def joint_message(stamp_ns: int, sample: JointSample) -> dict[str, Any]:
+def joint_message(stamp_ns: int, sample: JointSample) -> dict[str, object]:
     return {'timestamp': timestamp(stamp_ns),
             **{name: getattr(sample, name) for name in JOINT_FIELDS}}
 
 
-def estimate_message(stamp_ns: int, values: list[float]) -> dict[str, Any]:
+def estimate_message(stamp_ns: int, values: list[float]) -> dict[str, object]:
     return {'timestamp': timestamp(stamp_ns), **dict(zip(ESTIMATE_FIELDS, values))}
 
 
-def energy_message(stamp_ns: int, terms: dict[str, tuple[float, float]]) -> dict[str, Any]:
+def energy_message(stamp_ns: int, terms: dict[str, tuple[float, float]]) -> dict[str, object]:
     """``terms``: name → (energy J, power W), as ``console.bridge.energy_and_power`` reads."""
-    message: dict[str, Any] = {'timestamp': timestamp(stamp_ns)}
+    message: dict[str, object] = {'timestamp': timestamp(stamp_ns)}
     for name, (energy, power) in terms.items():
         message[f'{name}_energy'], message[f'{name}_power'] = energy, power
     return message
 
 
 def diagnostics_message(stamp_ns: int, reports: dict[str, dict[str, str]],
-                        levels: dict[str, int]) -> dict[str, Any]:
+                        levels: dict[str, int]) -> dict[str, object]:
     return {'timestamp': timestamp(stamp_ns), 'status': [
         {'name': name, 'level': levels.get(name, 3), 'message': values.get('_message', ''),
          'values': {k: v for k, v in values.items() if not k.startswith('_')}}
@@ -115,7 +115,7 @@ class FoxgloveEndpoint:
         self._logged[key] = count
         return True
 
-    def _log(self, topic: str, stamp_ns: int, message: dict[str, Any]) -> None:
+    def _log(self, topic: str, stamp_ns: int, message: dict[str, object]) -> None:
         self.channels[topic].log(message, log_time=stamp_ns)
         self.messages += 1
 

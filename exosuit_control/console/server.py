@@ -273,7 +273,7 @@ class ConsoleServer:
             given = auth[len('Bearer '):]
         return bool(given) and hmac.compare_digest(given.encode(), self.token.encode())
 
-    def _guarded(self, action: Callable[[dict[str, Any]], Awaitable[dict[str, Any]]],
+    def _guarded(self, action: Callable[[dict[str, object]], Awaitable[dict[str, Any]]],
                  what: str, sequenced: bool = True
                  ) -> Callable[[web.Request], Awaitable[web.Response]]:
         """Return a control endpoint: origin, token, session and sequence checked; logged."""
@@ -362,7 +362,7 @@ class ConsoleServer:
         return web.Response(text=resource.read_text(), content_type=kind,
                             headers={'Cache-Control': 'no-store'})
 
-    async def snapshot(self) -> dict[str, Any]:
+    async def snapshot(self) -> dict[str, object]:
         """
         Return the ROS thread's newest snapshot, or a fresh one when there is none that recent.
 
@@ -450,14 +450,14 @@ class ConsoleServer:
             await asyncio.sleep(max(0.0, self.period - (time.monotonic() - began)))
 
     # -- controls -------------------------------------------------------------------------------
-    async def _session(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _session(self, body: dict[str, object]) -> dict[str, object]:
         session = secrets.token_hex(8)
         self.sessions[session] = 0
         while len(self.sessions) > 64:
             self.sessions.popitem(last=False)
         return {'ok': True, 'session': session, 'console': self.console_id}
 
-    async def _set(self, node: str, name: str, value: Any) -> dict[str, Any]:
+    async def _set(self, node: str, name: str, value: object) -> dict[str, object]:
         future = self.bridge.set_parameter(node, name, value)
         try:
             response = await asyncio.wrap_future(future)
@@ -469,7 +469,7 @@ class ConsoleServer:
         return {'ok': bool(result.successful), 'reason': result.reason,
                 'node': node, 'name': name, 'value': value}
 
-    async def _param(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _param(self, body: dict[str, object]) -> dict[str, object]:
         node, name = str(body['node']), str(body['name'])
         if 'value' not in body:
             raise ConsoleError('a parameter change names its value ("value"): never a toggle')
@@ -478,7 +478,7 @@ class ConsoleServer:
                                '(both paths together, confirmed)')
         return await self._set(node, name, body['value'])
 
-    async def _lifecycle(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _lifecycle(self, body: dict[str, object]) -> dict[str, object]:
         node, transition = str(body['node']), str(body['transition'])
         if transition not in ('configure', 'activate', 'deactivate', 'cleanup'):
             raise ConsoleError(f'transition must be configure, activate, deactivate or '
@@ -505,27 +505,27 @@ class ConsoleServer:
         return bool(result.successful), '' if result.successful else \
             f'{path.node} refused: {result.reason}'
 
-    async def _stop(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _stop(self, body: dict[str, object]) -> dict[str, object]:
         status, result = await self.stops.stop()
         return {**result, 'status': status}
 
-    async def _release(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _release(self, body: dict[str, object]) -> dict[str, object]:
         status, result = await self.stops.release()
         return {**result, 'status': status}
 
-    async def _stop_cancel(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _stop_cancel(self, body: dict[str, object]) -> dict[str, object]:
         return self.stops.cancel()
 
-    async def _trial_start(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _trial_start(self, body: dict[str, object]) -> dict[str, object]:
         return await self._set('arm_plant', 'autostart', True)
 
-    async def _trial_stop(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _trial_stop(self, body: dict[str, object]) -> dict[str, object]:
         result = await self._set('arm_plant', 'finish', True)
         if result['ok']:
             result['reason'] = 'the trial ends at the current step (arm_plant finish true)'
         return result
 
-    async def _record_start(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _record_start(self, body: dict[str, object]) -> dict[str, object]:
         if self.recorder.running:
             raise ConsoleError(f'already recording into {self.recorder.path}')
         name = str(body.get('path') or time.strftime('console-%Y%m%d-%H%M%S'))
@@ -539,7 +539,7 @@ class ConsoleServer:
         self.recorder.start(path, self.bridge.node.graph_namespace, lockstep)
         return {'ok': True, 'path': str(path), 'reason': f'recording into {path}'}
 
-    async def _record_stop(self, body: dict[str, Any]) -> dict[str, Any]:
+    async def _record_stop(self, body: dict[str, object]) -> dict[str, object]:
         if not self.recorder.running:
             raise ConsoleError('not recording')
         path = self.recorder.path
@@ -549,7 +549,7 @@ class ConsoleServer:
                 else f'the recorder ended with status {code}'}
 
 
-def stop_paths(stops: StopPaths, reported: dict[str, bool | None]) -> dict[str, dict[str, Any]]:
+def stop_paths(stops: StopPaths, reported: dict[str, bool | None]) -> dict[str, dict[str, object]]:
     """
     Return each STOP path as the page shows it: ``state`` latched, not reached or released.
 
@@ -572,12 +572,12 @@ def _join(parts: dict[str, str]) -> str:
     return '{' + ','.join(f'{json.dumps(key)}:{text}' for key, text in parts.items()) + '}'
 
 
-def _brief(body: dict[str, Any]) -> str:
+def _brief(body: dict[str, object]) -> str:
     text = json.dumps(body, separators=(',', ':'))
     return text if len(text) <= 200 else text[:200] + '...'
 
 
-def _finite(value: Any) -> Any:
+def _finite(value: object) -> Any:
     """JSON without NaN/inf (the browser's JSON.parse refuses them): null instead."""
     if isinstance(value, float):
         return value if math.isfinite(value) else None

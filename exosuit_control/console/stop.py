@@ -29,7 +29,6 @@ from __future__ import annotations
 import asyncio
 from collections.abc import Awaitable, Callable
 from dataclasses import dataclass
-from typing import Any
 
 LATCHED, RELEASED, NOT_REACHED = 'latched', 'released', 'not reached'
 """What the page shows of a path: its latch confirmed set, confirmed clear, or not confirmed."""
@@ -96,7 +95,7 @@ class StopPaths:
         """Counts the operator's STOP and release requests: the newest decides."""
 
     # -- the operator's requests ----------------------------------------------------------------
-    async def stop(self) -> tuple[int, dict[str, Any]]:
+    async def stop(self) -> tuple[int, dict[str, object]]:
         """Latch every path; (HTTP status, answer): 200 every path confirmed, else 503."""
         if not await self._ask(True, retry=True):
             return 409, self._answer(False, 'STOP superseded by a later request while its '
@@ -114,7 +113,7 @@ class StopPaths:
             + f'retrying {", ".join(p.node for p in missing)} until it confirms or STOP is '
             'cancelled (POST /api/stop/cancel)'))
 
-    async def release(self) -> tuple[int, dict[str, Any]]:
+    async def release(self) -> tuple[int, dict[str, object]]:
         """Release every path; 200 when all confirmed, else STOP set again on all and 503."""
         if not await self._ask(False, retry=False):
             return 409, self._answer(False, 'release superseded by a STOP while its answers '
@@ -134,7 +133,7 @@ class StopPaths:
             + (f'latched: {", ".join(p.name for p in latched)}' if latched else 'none latched')
             + (f'; retrying {", ".join(p.node for p in still)}' if still else '')))
 
-    def cancel(self) -> dict[str, Any]:
+    def cancel(self) -> dict[str, object]:
         """Stop retrying unconfirmed STOP paths (they stay as they are: not reached)."""
         cancelled = [node for node, task in self._tasks.items() if not task.done()]
         for node in cancelled:
@@ -150,7 +149,7 @@ class StopPaths:
             task.cancel()
         await asyncio.gather(*self._tasks.values(), return_exceptions=True)
 
-    def view(self) -> dict[str, dict[str, Any]]:
+    def view(self) -> dict[str, dict[str, object]]:
         """Each path as the console knows it: wanted, confirmed, reason, attempts, retrying."""
         return {p.node: {'parameter': p.parameter, 'what': p.what,
                          'wanted': None if s.wanted is None else (LATCHED if s.wanted
@@ -235,5 +234,5 @@ class StopPaths:
     def _alone(latched: list[StopPath]) -> str:
         return 'it alone holds' if len(latched) == 1 else 'they hold'
 
-    def _answer(self, ok: bool, reason: str) -> dict[str, Any]:
+    def _answer(self, ok: bool, reason: str) -> dict[str, object]:
         return {'ok': ok, 'reason': reason, 'paths': self.view()}

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 import math
-from typing import Any, NamedTuple, Protocol
+from typing import NamedTuple, Protocol
 
 from exosuit_control.control.controllers import AssistController, ControlOutput, Measurement
 from exosuit_control.control.drive import CableDrive
@@ -243,7 +243,7 @@ class ControllerSupervisor(_Supervisor):
         self._join.discard_after(stamp)
         self.last_stamp = self.first_stamp = None
 
-    def offer(self, stream: str, stamp: int, value: Any, wall: float, clock_ns: int = 0,
+    def offer(self, stream: str, stamp: int, value: object, wall: float, clock_ns: int = 0,
               source: Source = SOLE) -> Command | None:
         """
         Take one parsed message; return the command to publish, if any.

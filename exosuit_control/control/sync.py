@@ -25,11 +25,11 @@ class StampJoin:
     def __init__(self, names: Sequence[str], max_pending: int = 4096) -> None:
         self._index = {name: i for i, name in enumerate(names)}
         self._size = len(names)
-        self._pending: dict[int, list[Any]] = {}
+        self._pending: dict[int, list[object]] = {}
         self._max_pending = max_pending
         self.dropped = 0
 
-    def put(self, name: str, stamp: int, value: Any) -> tuple[Any, ...] | None:
+    def put(self, name: str, stamp: int, value: object) -> tuple[Any, ...] | None:
         entry = self._pending.get(stamp)
         if entry is None:
             if len(self._pending) >= self._max_pending:

@@ -213,7 +213,7 @@ message objects everywhere)."""
 Parsed = TypeVar('Parsed')
 
 
-def _from_wire(msg_type: Any, read: Callable[[bytes], Any], build: Callable[[Any], Parsed],
+def _from_wire(msg_type: object, read: Callable[[bytes], object], build: Callable[[Any], Parsed],
                from_msg: Callable[[Any], Parsed]) -> Callable[[bytes], Parsed]:
     def parse(data: bytes) -> Parsed:
         try:
@@ -242,7 +242,7 @@ def _z_from_values(what: str) -> Callable[[tuple[int, float]], tuple[int, float]
     return lambda values: (values[0], _finite(values[1], what, values[0]))
 
 
-_WIRE_PARSERS: dict[Callable[[Any], Any], Callable[[bytes], Any]] = {
+_WIRE_PARSERS: dict[Callable[[Any], object], Callable[[bytes], Any]] = {
     stamped_joint_sample: _from_wire(JointState, wire.read_joint_state, _joint_from_values,
                                      stamped_joint_sample),
     torque_from_msg: _from_wire(WrenchStamped, wire.read_stamped_last,

@@ -443,7 +443,7 @@ def decode(msgtype: str, data: bytes) -> Any:
     return TYPESTORE.deserialize_cdr(data, msgtype)
 
 
-def message_stamp(msg: Any) -> int | None:
+def message_stamp(msg: object) -> int | None:
     """Header stamp, or a ``rosgraph_msgs/Clock``'s time, in ns; None if it has neither."""
     stamp = getattr(getattr(msg, 'header', None), 'stamp', None) or getattr(msg, 'clock', None)
     if stamp is None:

@@ -19,7 +19,7 @@ import math
 import os
 from pathlib import Path
 import sys
-from typing import Any, TypeVar
+from typing import TypeVar
 
 from exosuit_control.trials.config import NodeParameters, TrialConfig, TrialError
 from exosuit_control.trials.deployment import IN_PROCESS, NAMED, parse_deployment
@@ -226,7 +226,7 @@ def run_guarded(work: Callable[[], Result]) -> tuple[Result | None, int]:
         return None, 1
 
 
-def write_json(path: Path, doc: Mapping[str, Any]) -> None:
+def write_json(path: Path, doc: Mapping[str, object]) -> None:
     """Write ``doc`` as indented JSON into ``path`` (NaN as ``NaN``, as Python's json does)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(doc, indent=2) + '\n')

@@ -123,7 +123,7 @@ class TrialConfig:
     def steps(self) -> int:
         return round(self.duration_s * 1e9 / self.dt_ns)
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> dict[str, object]:
         """Return the fields, as a bag's custom data and ``summary.json`` hold them."""
         doc = asdict(self)
         if self.plant_model == PLANT_MODELS[0]:

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field
-from typing import Any
 
 DIAGNOSTICS = '/diagnostics'
 PUBLISHED_PREFIX = 'published '
@@ -48,7 +47,7 @@ class Delivery:
     def unverified(self) -> int:
         return max(0, self.received_in_window - self.expected) if self.checked else 0
 
-    def as_dict(self) -> dict[str, Any]:
+    def as_dict(self) -> dict[str, object]:
         return {**asdict(self), 'lost': self.lost, 'unverified': self.unverified}
 
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 import math
-from typing import Any
 
 from exosuit_control.control.controllers import AssistController
 from exosuit_control.control.estimators import EstimatorParams, MEASURED_RESET_TIME
@@ -75,7 +74,7 @@ class EstimationRun:
     rms_human_torque_nm: float
     peak_velocity_rad_s: float
 
-    def to_json(self, series: bool = False) -> dict[str, Any]:
+    def to_json(self, series: bool = False) -> dict[str, object]:
         """Return the figures (NaN as null); with ``series`` the series too."""
         doc = {k: (None if isinstance(v, float) and math.isnan(v) else v)
                for k, v in asdict(self).items()

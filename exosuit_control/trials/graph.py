@@ -255,7 +255,7 @@ def config_file(node: str, env: Mapping[str, str] | None = None) -> Path | None:
     return next((c for c in candidates if c.is_file()), None)
 
 
-def _yaml_scalar(value: Any) -> str:
+def _yaml_scalar(value: object) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, float):
@@ -265,7 +265,7 @@ def _yaml_scalar(value: Any) -> str:
     return str(value)
 
 
-def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
+def parameter_yaml(node: str, values: Mapping[str, object]) -> str:
     """
     Return a ``--params-file`` document for ``node`` in any namespace.
 
@@ -293,7 +293,7 @@ def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
     return '\n'.join([f'/**/{node}:', '  ros__parameters:', *emit(tree, 4)]) + '\n'
 
 
-def parameter_args(name: str, parameters: Mapping[str, Any] | None, workdir: Path,
+def parameter_args(name: str, parameters: Mapping[str, object] | None, workdir: Path,
                    env: Mapping[str, str] | None = None) -> list[str]:
     """
     Return the ``--params-file`` arguments for node ``name``.
@@ -316,8 +316,8 @@ KEYED_NODES = ('arm_plant', 'agc_controller', 'cable_transmission')
 """The nodes on the command hops, which declare ``auth.key_file`` (``ros.pairing``)."""
 
 
-def keyed(name: str, parameters: Mapping[str, Any] | None,
-          key_file: Path) -> Mapping[str, Any] | None:
+def keyed(name: str, parameters: Mapping[str, object] | None,
+          key_file: Path) -> Mapping[str, object] | None:
     """
     Return ``parameters`` of node ``name`` with ``auth.key_file`` set to ``key_file``.
 
@@ -391,7 +391,7 @@ class NodeGraph:
         self.failure_logs: dict[str, str] = {}
         """The end of the log of each process that stopped with a status other than 0."""
 
-    def start(self, name: str, parameters: Mapping[str, Any] | None = None,
+    def start(self, name: str, parameters: Mapping[str, object] | None = None,
               node_args: Sequence[str] = (), remaps: Sequence[str] = ()) -> NodeProcess:
         """
         Start executable ``name`` with its default config overlaid by ``parameters``.
@@ -406,7 +406,7 @@ class NodeGraph:
     def _namespace_args(self) -> list[str]:
         return ['-r', f'__ns:={self.namespace}'] if self.namespace else []
 
-    def start_group(self, nodes: Mapping[str, Mapping[str, Any] | None],
+    def start_group(self, nodes: Mapping[str, Mapping[str, object] | None],
                     node_args: Sequence[str] = ()) -> NodeProcess:
         """
         Start several nodes in one ``exosuit_suit`` process (one executor).

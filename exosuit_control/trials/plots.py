@@ -99,7 +99,7 @@ def _line(controller: str, estimator: str) -> dict[str, Any]:
             'marker': MARKERS.get(estimator if agc else controller, 'o')}
 
 
-def _style(config: TrialConfig) -> dict[str, Any]:
+def _style(config: TrialConfig) -> dict[str, object]:
     """Return a time series' style: its line and a few markers along it."""
     return {**_line(config.controller, config.estimator), 'linewidth': 1.2,
             'markevery': 1.0 / MARKS_PER_LINE, 'markersize': 4}
@@ -225,7 +225,7 @@ def figure_9(trials: Trials, path: Path) -> Path:
 
 
 def write_figures(out: Path, trials: Trials,
-                  table: Sequence[dict[str, Any]]) -> list[Path]:
+                  table: Sequence[dict[str, object]]) -> list[Path]:
     files = []
     for payload in sorted({c.payload_kg for c, _ in trials}):
         files.append(figure_6(payload, [(c, s) for c, s in trials if c.payload_kg == payload],

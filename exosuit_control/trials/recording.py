@@ -78,7 +78,7 @@ class Recording:
         self.diagnostics[name] = values
 
 
-STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
+STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, object]], str], ...] = (
     ('/ground_truth/joint_states', 'sensor_msgs/msg/JointState', stamped_joint_sample, 'joints'),
     ('/ground_truth/human_torque', 'geometry_msgs/msg/WrenchStamped', torque_from_msg,
      'human_torque'),
@@ -89,7 +89,7 @@ STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
      'energy'),
 )
 """(topic, type, parser, ``Recording`` field) of every sample stream a recording keeps."""
-MUSCLE_TRUTH_STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, Any]], str], ...] = (
+MUSCLE_TRUTH_STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, object]], str], ...] = (
     ('/ground_truth/metabolic_power', 'sensor_msgs/msg/JointState',
      named_value_parser('metabolic_power'), 'metabolic_power'),
 )
@@ -100,7 +100,7 @@ LEGACY_TOPICS = {'/ground_truth/joint_states': '/joint_states',
 """Truth topic → the measured topic that held the truth in bags recorded before it existed."""
 
 
-def record_sample(rec: Recording, topic: str, msg: Any) -> None:
+def record_sample(rec: Recording, topic: str, msg: object) -> None:
     """
     Parse one sample message (an rclpy or a rosbags message) into ``rec``.
 
@@ -129,7 +129,7 @@ def record_diagnostics(rec: Recording, msg: Any, prefix: str = '') -> None:
         rec.add_diagnostics(status.name, values)
 
 
-def record_message(rec: Recording, topic: str, msg: Any) -> None:
+def record_message(rec: Recording, topic: str, msg: object) -> None:
     if topic == '/diagnostics':
         record_diagnostics(rec, msg)
     elif topic in _PARSERS:
@@ -156,7 +156,7 @@ def recording_from_bag(bag: Bag) -> Recording:
     return rec
 
 
-def trial_metadata(bag: Bag) -> dict[str, Any]:
+def trial_metadata(bag: Bag) -> dict[str, object]:
     """Return the trial configuration stored in ``bag`` (``TrialConfig`` fields)."""
     text = bag.custom_data.get(TRIAL_METADATA_KEY)
     if text is None:

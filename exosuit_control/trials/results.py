@@ -134,7 +134,7 @@ def trial_series(config: TrialConfig, rec: Recording) -> Series:
                           rec.estimates[s][2] - theta[2]) for s in stamps])
 
 
-def _finite(value: Any) -> Any:
+def _finite(value: object) -> Any:
     """JSON has no NaN: None instead, recursively."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -145,7 +145,7 @@ def _finite(value: Any) -> Any:
     return value
 
 
-def sweep_table(trials: Sequence[tuple[TrialData, TrialSummary]]) -> list[dict[str, Any]]:
+def sweep_table(trials: Sequence[tuple[TrialData, TrialSummary]]) -> list[dict[str, object]]:
     """One row per payload and estimator: Table 5 and Fig. 8 measures, σ̂ convergence."""
     by_key = {(t.config.payload_kg, t.config.controller, t.config.estimator): s
               for t, s in trials}
@@ -165,7 +165,7 @@ def sweep_table(trials: Sequence[tuple[TrialData, TrialSummary]]) -> list[dict[s
             none = present.get('none')
             paper = PAPER_TABLE_5.get(float(payload))
             agc = present.get('agc')
-            row: dict[str, Any] = {
+            row: dict[str, object] = {
                 'payload_kg': payload, 'estimator': estimator,
                 'rms_human_torque_nm': {c: s.rms_human_torque_nm for c, s in present.items()},
                 'metabolic_energy_j': {c: s.metabolic_energy_j for c, s in present.items()},
@@ -198,7 +198,7 @@ CSV_COLUMNS = (
 )
 
 
-def _csv_row(row: dict[str, Any]) -> dict[str, Any]:
+def _csv_row(row: dict[str, Any]) -> dict[str, object]:
     def pct(value: float | None) -> float | None:
         return None if value is None else 100.0 * value
 

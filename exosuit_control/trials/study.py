@@ -17,12 +17,13 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from concurrent.futures import CancelledError
+import contextlib
 from dataclasses import replace
 import os
 from pathlib import Path
 import sys
 import time
-from typing import Any
+from typing import TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
@@ -41,6 +42,9 @@ from exosuit_control.trials.study_spec import (
 from exosuit_sim.plant_backend import PLANT_MODELS
 from exosuit_sim.reference import REFERENCE_KINDS
 from exosuit_sim.sensors import SENSOR_PRESETS
+
+if TYPE_CHECKING:
+    from distributed import Client  # only with a cluster: Dask is imported then
 
 OPTIONS = {'wearers': '--wearers', 'seed': '--seed', 'plants': '--plants',
            'payloads': '--payloads',
@@ -97,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def spec_of(parser: argparse.ArgumentParser, args: argparse.Namespace) -> StudySpec:
     """Return the study the file and the options say; argparse's error naming the field."""
-    doc: dict[str, Any] = {}
+    doc: dict[str, object] = {}
     try:
         if args.spec is not None:
             doc = load_spec(args.spec).to_json()
@@ -157,7 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     where = (f'the scheduler at {args.scheduler}' if args.scheduler
              else 'this process' if args.workers == 0
              else f'a local cluster of {args.workers} workers')
-    client_ctx: Any = None
+    client_ctx: contextlib.AbstractContextManager[Client] | None = None
     try:
         if args.scheduler is not None or args.workers > 0:
             from exosuit_control.trials.study_dask import connect

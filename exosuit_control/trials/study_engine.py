@@ -28,7 +28,7 @@ from pathlib import Path
 import socket
 import sys
 import time
-from typing import Any
+from typing import IO
 
 from exosuit_control.trials.study_spec import ARM_FIELDS, StudyTrial
 from exosuit_sim.plant_backend import PlantBackendError, true_arm
@@ -58,6 +58,14 @@ command or request that came late, twice, with no effect on the trial) go to ``r
 """
 NAMES = tuple(name for name, _ in COLUMNS)
 TYPES = dict(COLUMNS)
+Cell = float | int | str
+"""A cell of the table: of its column's type (``COLUMNS``)."""
+Row = dict[str, Cell]
+"""A row of the table, by column name."""
+Facts = dict[str, object]
+"""How a trial ran (a line of ``runs.jsonl``): host, pid, domain, wall time, counts."""
+Add = Callable[[Row, Facts], bool]
+"""Append a trial's row and facts to the study (False: its key was there already)."""
 FIGURES = ('rms_human_torque_nm', 'peak_human_torque_nm', 'rms_tracking_error_rad',
            'max_tracking_error_rad', 'sigma_true', 'sigma_hat_final', 'sigma_error_final',
            'sigma_error_at_1s', 'sigma_convergence_time_s', 'metabolic_energy_j',
@@ -72,12 +80,17 @@ NODE_LOGGERS = ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_
                 'trial_observer')
 
 
-def _blank(name: str) -> Any:
+def row_key(row: Row) -> str:
+    """Return the row's ``key`` (a str column)."""
+    return str(row['key'])
+
+
+def _blank(name: str) -> Cell:
     kind = TYPES[name]
     return math.nan if kind is float else -1 if kind is int else ''
 
 
-def trial_columns(trial: StudyTrial) -> dict[str, Any]:
+def trial_columns(trial: StudyTrial) -> Row:
     """Return the columns that say what a trial is (known before it runs)."""
     c = trial.config
     try:  # the forearm alone (no payload), arm26's own on opensim_arm26
@@ -94,7 +107,7 @@ def trial_columns(trial: StudyTrial) -> dict[str, Any]:
             'plant_model': c.plant_model}
 
 
-def failed_row(trial: StudyTrial, error: str) -> dict[str, Any]:
+def failed_row(trial: StudyTrial, error: str) -> Row:
     """Return the row of a trial that did not finish, with its error."""
     return {**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
             'status': 'failed', 'error': error}
@@ -118,7 +131,7 @@ RUN_COUNTS = ('stale_commands', 'resends')
 """The summary's counts that depend on the wall clock: run facts, not results."""
 
 
-def _run(trial: StudyTrial, bag: str | None) -> tuple[dict[str, Any], dict[str, Any]]:
+def _run(trial: StudyTrial, bag: str | None) -> tuple[Row, Facts]:
     from exosuit_control.trials.live import record_trial
 
     result = record_trial(trial.config, bag, domain=worker_domain[0] if worker_domain else None,
@@ -129,7 +142,7 @@ def _run(trial: StudyTrial, bag: str | None) -> tuple[dict[str, Any], dict[str, 
             {name: getattr(s, name) for name in RUN_COUNTS})
 
 
-def run_row(trial: StudyTrial) -> tuple[dict[str, Any], dict[str, Any]]:
+def run_row(trial: StudyTrial) -> tuple[Row, Facts]:
     """
     Run ``trial`` here (in-process, lockstep) and return (its row, its run facts).
 
@@ -140,7 +153,7 @@ def run_row(trial: StudyTrial) -> tuple[dict[str, Any], dict[str, Any]]:
     _quiet_nodes()
     began = time.perf_counter()
     bag = trial.bag if trial.bag and not trial.record_failed else None
-    counts: dict[str, Any] = {}
+    counts: Facts = {}
     try:
         row, counts = _run(trial, bag)
     except Exception as exc:  # noqa: BLE001 - any failure is the trial's, recorded in its row
@@ -156,13 +169,13 @@ def run_row(trial: StudyTrial) -> tuple[dict[str, Any], dict[str, Any]]:
     return row, facts
 
 
-def _text(value: Any) -> str:
+def _text(value: Cell) -> str:
     if isinstance(value, float):
         return repr(value)  # round-trips exactly: the table is the same bit for bit
     return str(value)
 
 
-def _parse(name: str, text: str) -> Any:
+def _parse(name: str, text: str) -> Cell:
     kind = TYPES[name]
     return float(text) if kind is float else int(text) if kind is int else text
 
@@ -173,9 +186,9 @@ class StudyTable:
     def __init__(self, directory: Path) -> None:
         self.path = directory / TABLE
         self.runs_path = directory / RUNS
-        self.keys: set[str] = {row['key'] for row in self.rows()}
+        self.keys: set[str] = {row_key(row) for row in self.rows()}
 
-    def rows(self) -> list[dict[str, Any]]:
+    def rows(self) -> list[Row]:
         """Return the rows in the study's order, the first of each key, whole rows only."""
         if not self.path.is_file():
             return []
@@ -190,7 +203,7 @@ class StudyTable:
         if tuple(header) != NAMES:
             raise ValueError(f'{self.path} is not a study table of this version (its columns: '
                              f'{", ".join(header[:5])}, ...)')
-        rows: dict[str, dict[str, Any]] = {}
+        rows: dict[str, Row] = {}
         for values in reader:
             if len(values) != len(NAMES):
                 continue
@@ -198,7 +211,7 @@ class StudyTable:
                 row = {name: _parse(name, v) for name, v in zip(NAMES, values)}
             except ValueError:
                 continue
-            rows.setdefault(row['key'], row)
+            rows.setdefault(row_key(row), row)
         return sorted(rows.values(), key=lambda r: r['index'])
 
     def _open_for_append(self) -> io.TextIOWrapper:
@@ -216,12 +229,12 @@ class StudyTable:
         return handle
 
     @contextlib.contextmanager
-    def appending(self) -> Iterator[Callable[[dict[str, Any], dict[str, Any]], bool]]:
+    def appending(self) -> Iterator[Add]:
         """Yield ``add(row, facts)``: append a row unless its key is there (False then)."""
         with self._open_for_append() as handle, self.runs_path.open('a') as runs:
             writer = csv.writer(handle, lineterminator='\n')
 
-            def add(row: dict[str, Any], facts: dict[str, Any]) -> bool:
+            def add(row: Row, facts: Facts) -> bool:
                 runs.write(json.dumps({**facts, 'counted': row['key'] not in self.keys})
                            + '\n')
                 runs.flush()
@@ -230,7 +243,7 @@ class StudyTable:
                 writer.writerow([_text(row[name]) for name in NAMES])
                 handle.flush()
                 os.fsync(handle.fileno())
-                self.keys.add(row['key'])
+                self.keys.add(row_key(row))
                 return True
 
             yield add
@@ -256,7 +269,7 @@ class Progress:
     total: int
     already: int = 0
     """Done before this run (``--resume``)."""
-    stream: Any = sys.stdout
+    stream: IO[str] = sys.stdout
     done: int = 0
     failed: int = 0
     started: float = 0.0
@@ -288,9 +301,6 @@ class Progress:
         elif last or now - self._last >= 5.0 or self.done == 1:
             self._last = now
             print(self.line(), file=self.stream, flush=True)
-
-
-Add = Callable[[dict[str, Any], dict[str, Any]], bool]
 
 
 def run_serial(trials: Iterable[StudyTrial], add: Add, progress: Progress) -> None:

@@ -26,6 +26,7 @@ from typing import Any
 
 from exosuit_control.trials.study_engine import StudyTable, TABLE
 import matplotlib
+from matplotlib.axes import Axes
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
@@ -46,7 +47,7 @@ def is_study(path: Path) -> bool:
     return (path / TABLE).is_file()
 
 
-def _match(row: Row) -> tuple[Any, ...]:
+def _match(row: Row) -> tuple[object, ...]:
     """Return what makes two rows the same wearer, load and conditions (controller aside)."""
     return (row['wearer'], row['payload_kg'], row['sensors'], row['seed'], row['reference'],
             row['duration_s'], row['rate_hz'])
@@ -118,7 +119,7 @@ def _write_summary(out: Path, summary: Sequence[Row]) -> list[Path]:
     return [csv_path, md_path]
 
 
-def _distributions(ax: Any, groups: Sequence[tuple[str, list[float]]], ylabel: str) -> None:
+def _distributions(ax: Axes, groups: Sequence[tuple[str, list[float]]], ylabel: str) -> None:
     """Box plots with every value as a point beside (not only means: the spread is the point)."""
     data = [values or [math.nan] for _, values in groups]
     ax.boxplot(data, showfliers=False)

@@ -75,7 +75,7 @@ class StudySpec:
     sample: int = 0
     """Run a random sample of this many of the grid's trials (0: all of them)."""
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> dict[str, object]:
         return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
                 for f in fields(self)}
 
@@ -86,7 +86,7 @@ _LISTS = {'plants': str, 'payloads': float, 'controllers': str, 'estimators': st
 _SCALARS = {'wearers': int, 'seed': int, 'duration': float, 'rate': float, 'sample': int}
 
 
-def _typed(name: str, value: object, kind: type) -> Any:
+def _typed(name: str, value: object, kind: type) -> str | int | float:
     if kind is str:
         if not isinstance(value, str):
             raise SpecError(f'{name}: expected a name, got {value!r}')
@@ -102,7 +102,7 @@ def _typed(name: str, value: object, kind: type) -> Any:
     return float(value)
 
 
-def spec_from_mapping(doc: Mapping[str, Any]) -> StudySpec:
+def spec_from_mapping(doc: Mapping[str, object]) -> StudySpec:
     """Return the checked spec a mapping (a YAML file's) gives; SpecError naming the field."""
     if not isinstance(doc, Mapping):
         raise SpecError(f'the spec must be a mapping of field: value, got {type(doc).__name__}')

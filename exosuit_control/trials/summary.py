@@ -137,8 +137,8 @@ class TrialRun:
     """CPU % and peak RSS of each process over the stepping loop."""
     bag: BagInfo | None = None
 
-    def to_json(self) -> dict[str, Any]:
-        doc: dict[str, Any] = {
+    def to_json(self) -> dict[str, object]:
+        doc: dict[str, object] = {
             'deployment': self.deployment, 'exit_codes': dict(self.exit_codes),
             'failure_logs': dict(self.failure_logs), 'pids': dict(self.pids),
             'processes': {name: asdict(usage) for name, usage in self.processes.items()}}
@@ -227,9 +227,9 @@ class TrialSummary:
     run: TrialRun | None = None
     """How it ran; None for a summary of a recording alone (``summarise``)."""
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> dict[str, object]:
         """Return the flat JSON form (key order: the transient, the figures, the run's facts)."""
-        doc: dict[str, Any] = {}
+        doc: dict[str, object] = {}
         if self.payload_step is not None:
             doc['payload_step'] = asdict(self.payload_step)
         if self.loop is not None:
@@ -464,7 +464,7 @@ class Comparison:
     """The paper's Table 5 at this payload (None: a payload it did not test)."""
     paper_fig_8_high_payload_pct: dict[str, float]
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> dict[str, object]:
         return {'payload_kg': self.payload_kg,
                 'trials': {c: s.to_json() for c, s in self.trials.items()},
                 'reduction': {c: asdict(r) for c, r in self.reduction.items()},

@@ -110,7 +110,7 @@ def _difference(old: Sequence[float], new: Sequence[float]) -> SeriesDifference:
 
 
 def compare_outputs(recorded: Bag, replayed: Bag, sigma_true: float | None = None,
-                    window_s: float | None = None, namespace: str = '') -> dict[str, Any]:
+                    window_s: float | None = None, namespace: str = '') -> dict[str, object]:
     """
     Per output topic and field, how the replayed commands differ from the recorded ones.
 
