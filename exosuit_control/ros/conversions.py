@@ -233,7 +233,7 @@ def _from_wire(msg_type: object, read: Callable[[bytes], object], build: Callabl
     return parse
 
 
-def _joint_from_values(values: Any) -> tuple[int, JointSample]:
+def _joint_from_values(values: wire.JointStateFields) -> tuple[int, JointSample]:
     sample = _joint_sample(*values)
     return sample.stamp_ns, sample
 

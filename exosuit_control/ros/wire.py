@@ -298,8 +298,12 @@ def _names(buf: bytes, order: str, offset: int) -> tuple[tuple[str, ...], int]:
     return tuple(names), offset
 
 
-def read_joint_state(buf: bytes) -> tuple[int, tuple[str, ...], tuple[float, ...],
-                                          tuple[float, ...], tuple[float, ...]]:
+JointStateFields = tuple[int, tuple[str, ...], tuple[float, ...], tuple[float, ...],
+                         tuple[float, ...]]
+"""A sensor_msgs/JointState read from the wire: (stamp ns, name, position, velocity, effort)."""
+
+
+def read_joint_state(buf: bytes) -> JointStateFields:
     """(stamp ns, name, position, velocity, effort) of a sensor_msgs/JointState."""
     size = len(buf)
     known = None

@@ -40,6 +40,8 @@ from exosuit_control.ros.dds import PROFILE_VARIABLES, use_suit_profile
 
 if TYPE_CHECKING:  # rclpy is imported where it is used
     from rclpy.context import Context
+    from rclpy.executors import Executor
+    from rclpy.node import Node
 
 PACKAGE = 'exosuit_control'
 NODE_MODULES = {
@@ -185,7 +187,7 @@ GHOST_TIME = 8.0
 (5 s, ``ros/fastdds_profile.xml``) and its announcement period, with a margin."""
 
 
-def probe_domain(domain: int, check: Callable[[Any], str | None] | None = None,
+def probe_domain(domain: int, check: Callable[[Node], str | None] | None = None,
                  wait: float = PROBE_TIME, patience: float = 0.0) -> str | None:
     """
     Listen to ``domain`` for ``wait`` seconds; return why it is not free, or None.
@@ -199,7 +201,7 @@ def probe_domain(domain: int, check: Callable[[Any], str | None] | None = None,
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    def any_node(node: Any) -> str | None:
+    def any_node(node: Node) -> str | None:
         found = visible_nodes(node)
         return f'nodes {", ".join(found)} on it' if found else None
 
@@ -439,7 +441,7 @@ class NodeGraph:
         self.processes.append(proc)
         return proc
 
-    def spin_until(self, executor: Any, condition: Callable[[], bool], what: str,
+    def spin_until(self, executor: Executor, condition: Callable[[], bool], what: str,
                    deadline: float) -> None:
         """
         Spin ``executor`` until ``condition`` holds; raise if a node exits or time runs out first.

@@ -33,7 +33,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 import math
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, TYPE_CHECKING, TypedDict
 
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.estimation import EstimationRun
@@ -42,6 +42,11 @@ import matplotlib
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+    import numpy as np
+    import numpy.typing as npt
 
 
 class TrialSeries(Protocol):
@@ -91,7 +96,18 @@ def _label(config: TrialConfig, several_estimators: bool) -> str:
     return label
 
 
-def _line(controller: str, estimator: str) -> dict[str, Any]:
+class LineStyle(TypedDict, total=False):
+    """A line's look, as matplotlib's ``plot`` keywords."""
+
+    color: str
+    linestyle: str
+    marker: str
+    markevery: float
+    markersize: float
+    linewidth: float
+
+
+def _line(controller: str, estimator: str) -> LineStyle:
     """Colour, line style and marker of a controller (and AGC's estimator)."""
     agc = controller == 'agc'
     return {'color': COLOURS[controller],
@@ -99,13 +115,13 @@ def _line(controller: str, estimator: str) -> dict[str, Any]:
             'marker': MARKERS.get(estimator if agc else controller, 'o')}
 
 
-def _style(config: TrialConfig) -> dict[str, object]:
+def _style(config: TrialConfig) -> LineStyle:
     """Return a time series' style: its line and a few markers along it."""
     return {**_line(config.controller, config.estimator), 'linewidth': 1.2,
             'markevery': 1.0 / MARKS_PER_LINE, 'markersize': 4}
 
 
-def _save(fig: Any, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     fig.savefig(path, dpi=DPI, metadata=_METADATA)
     plt.close(fig)
     return path
@@ -243,14 +259,14 @@ and ``MARKERS``)."""
 SENSOR_PRESET_ORDER = ('ideal', 'realistic', 'harsh')
 
 
-def _estimator_line(estimator: str) -> dict[str, Any]:
+def _estimator_line(estimator: str) -> LineStyle:
     return {'color': ESTIMATOR_COLOURS.get(estimator, 'tab:red'),
             'linestyle': ESTIMATOR_STYLES.get(estimator, '-'),
             'marker': MARKERS.get(estimator, 'o'), 'markevery': 1.0 / MARKS_PER_LINE,
             'markersize': 4, 'linewidth': 1.2}
 
 
-def _grid(rows: int, columns: int) -> tuple[Any, Any]:
+def _grid(rows: int, columns: int) -> tuple[Figure, npt.NDArray[np.object_]]:
     fig, axes = plt.subplots(rows, columns, figsize=(max(5 * columns, 8), 3.6 * rows),
                              squeeze=False, sharex=True)
     return fig, axes
@@ -273,7 +289,7 @@ def sigma_error_figure(runs: Sequence[EstimationRun], path: Path, title: str) ->
                 if r.payload_kg == payload and r.sensors == preset:
                     style = _estimator_line(r.estimator)
                     if ', ' in r.label:  # a variant ('AGC least_squares, reset at once')
-                        style.update(color='tab:olive', marker='P', linestyle='-')
+                        style.update({'color': 'tab:olive', 'marker': 'P', 'linestyle': '-'})
                     ax.plot(r.time, [max(100.0 * abs(e), 1e-6) for e in r.sigma_error],
                             label=r.label.replace('_', ' '), **style)
             ax.set_yscale('log')
@@ -335,10 +351,10 @@ def mismatch_figure(study: Sequence[dict[str, Any]], path: Path) -> Path:
     for ax, (key, ylabel) in zip(axes[0], measures):
         def cut(summary: dict[str, Any], key: str = key) -> float:
             return 100.0 * (1.0 - float(summary[key]) / float(base[key]))
-        for label, style in (('GC told the payload', {'color': 'tab:blue', 'marker': 'o',
-                                                      'linestyle': '-'}),
-                             ('GC not told the payload', {'color': 'tab:purple', 'marker': 'X',
-                                                          'linestyle': '-'})):
+        for label, style in (('GC told the payload', LineStyle(color='tab:blue', marker='o',
+                                                               linestyle='-')),
+                             ('GC not told the payload', LineStyle(color='tab:purple', marker='X',
+                                                                   linestyle='-'))):
             rows = sorted((r['gc_error'], cut(r['summary'])) for r in study
                           if r['label'] == label)
             ax.plot([100.0 * e for e, _ in rows], [v for _, v in rows], label=label,
@@ -346,9 +362,9 @@ def mismatch_figure(study: Sequence[dict[str, Any]], path: Path) -> Path:
         for r in study:
             if r['label'].startswith('AGC'):
                 estimator = r['label'].split()[-1]
-                style = {k: v for k, v in _estimator_line(estimator).items()
+                level = {k: v for k, v in _estimator_line(estimator).items()
                          if k not in ('markevery', 'marker', 'markersize')}
-                ax.axhline(cut(r['summary']), label=f"{r['label']} (told nothing)", **style)
+                ax.axhline(cut(r['summary']), label=f"{r['label']} (told nothing)", **level)
         ax.set_xticks([100.0 * e for e in errors])
         ax.set_xlabel("GC's forearm mass and centre-of-mass error (%)")
         ax.set_ylabel(ylabel)

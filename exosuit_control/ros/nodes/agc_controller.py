@@ -23,7 +23,7 @@ from exosuit_control.control.estimators import (
     EstimatorParams,
     NEEDS_ACCELERATION,
 )
-from exosuit_control.control.safety import Fault, watch_period
+from exosuit_control.control.safety import Fault, watch_period, Watchdog
 from exosuit_control.control.supervision import (
     Command,
     ControllerSupervisor,
@@ -311,7 +311,7 @@ class AgcControllerNode(ManagedNode):
         return self.supervisor.controller
 
     @property
-    def watchdog(self) -> Any:
+    def watchdog(self) -> Watchdog:
         return self.supervisor.watchdog
 
     def _known_arm(self) -> ArmParams:
@@ -369,7 +369,7 @@ class AgcControllerNode(ManagedNode):
         return 0 if self._lockstep else self.get_clock().now().nanoseconds
 
     def _on_message(self, stream: str, topic: str,
-                    read: Callable[[Any], tuple[int, Any]]) -> Callable[[Any], None]:
+                    read: Callable[[Any], tuple[int, object]]) -> Callable[[Any], None]:
         supervisor, matches, subs = self.supervisor, self._matches.total, self._subs
         monotonic, clock_ns, emit = time.monotonic, self._clock_ns, self._emit
         flood = None if self._lockstep else sample_flood_limit(self.params['rate_hz'])

@@ -366,7 +366,7 @@ class ArmPlantNode(CountingNode):
     _dt: float
     """The step in s: the period of ``rate_hz``."""
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('arm_plant', **node_options)
         self.params = ParameterSet(self, PARAMETERS, on_change=self._rebuild_model,
                                    combined=self._check_combined)

@@ -5,7 +5,6 @@
 from __future__ import annotations
 
 import time
-from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.control.admission import sample_flood_limit
@@ -167,7 +166,7 @@ class CableTransmissionNode(ManagedNode):
 
     STOP_PARAMETERS = frozenset({'estop'})
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('cable_transmission', **node_options)
         self.params = ParameterSet(self, PARAMETERS, on_change=self._reconfigure)
         p = self.params

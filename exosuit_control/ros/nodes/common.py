@@ -28,7 +28,7 @@ from exosuit_control.control.admission import (
 from exosuit_control.control.safety import Fault
 from exosuit_control.control.supervision import CableSupervisor, ControllerSupervisor
 from exosuit_control.ros import qos
-from exosuit_control.ros.conversions import MalformedMessage, wire_parser
+from exosuit_control.ros.conversions import MalformedMessage, Parsed, wire_parser
 from exosuit_control.ros.params import Param, ParameterSet
 from exosuit_control.ros.typed_node import TypedLifecycleNode, TypedNode
 from exosuit_sim.cable import CableParams
@@ -62,7 +62,7 @@ class CountingPublisher(Publisher):
         self.reports_matches = False
         """Its node's /diagnostics say how many readers it has matched (``matched <topic>``)."""
 
-    def publish(self, msg: Any) -> None:
+    def publish(self, msg: object) -> None:
         super().publish(msg)
         self.published += 1
 
@@ -72,7 +72,7 @@ class ReportPublisher(CountingPublisher):
 
     reports: Reports | None = None
 
-    def publish(self, msg: Any) -> None:
+    def publish(self, msg: object) -> None:
         super().publish(msg)
         if self.reports is not None:
             self.reports.sent()
@@ -148,7 +148,7 @@ class Reports:
         return {'reports refused': self.limit.refused}
 
 
-def refusal(response: Any, request: Any, reason: str) -> Any:
+def refusal(response: object, request: object, reason: str) -> object:
     """Return ``response`` filled as a refusal where its type can say so (parameter services)."""
     if hasattr(response, 'results') and hasattr(request, 'parameters'):  # SetParameters
         response.results = [SetParametersResult(successful=False, reason=reason)
@@ -287,7 +287,7 @@ class CountingNode(TypedNode):
     def _publish_diagnostics(self) -> None:
         """Publish this node's /diagnostics status now (a node with a status overrides it)."""
 
-    def create_subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None],
+    def create_subscription(self, msg_type: object, topic: str, callback: Callable[[Any], None],
                             qos_profile: QoSProfile | int, **kwargs: Any) -> Subscription:
         events = kwargs.get('event_callbacks')
         name = expand_topic_name(topic, self.get_name(), self.get_namespace())  # as ROS shows it
@@ -297,7 +297,7 @@ class CountingNode(TypedNode):
             msg_type, topic, self.guarded(callback, f'subscription {name}'), qos_profile,
             **kwargs)
 
-    def create_timer(self, timer_period_sec: float, callback: Callable[[], Any],
+    def create_timer(self, timer_period_sec: float, callback: Callable[[], object],
                      *args: Any, **kwargs: Any) -> Timer:
         return super().create_timer(timer_period_sec, self.guarded(callback, 'timer'), *args,
                                     **kwargs)
@@ -309,7 +309,7 @@ class CountingNode(TypedNode):
 
     def guarded(self, callback: Callable[..., Any], where: str) -> Callable[..., Any]:
         """Return ``callback`` inside the node boundary (see the class)."""
-        def call(*args: Any) -> Any:
+        def call(*args: object) -> object:
             try:
                 return callback(*args)
             except Exception as exc:  # the node boundary: nothing may end the node
@@ -396,7 +396,7 @@ class ManagedNode(CountingNode, TypedLifecycleNode):
     active = False
     """In the ``active`` state: only then is a non-zero torque commanded."""
 
-    def __init__(self, node_name: str, **kwargs: Any) -> None:
+    def __init__(self, node_name: str, **kwargs: object) -> None:
         super().__init__(node_name, **kwargs)
         # Any process may call ~/change_state: a transition the current state does not have is
         # refused here, with a reason in the log (rclpy would raise, and the node boundary
@@ -526,10 +526,11 @@ def publication_counts(node: Node) -> dict[str, int]:
     return counts
 
 
-def message_class(msgtype: str) -> Any:
+def message_class(msgtype: str) -> type:
     """Return the rclpy message class of ``package/msg/Type``."""
     package, kind, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+    message: type = getattr(importlib.import_module(f'{package}.{kind}'), name)
+    return message
 
 
 def starts_with_time(msg_class: Any) -> bool:
@@ -572,9 +573,9 @@ class Matches:
         return SubscriptionEventCallbacks(matched=matched)
 
 
-def subscribe_parsed(node: Node, msg_type: Any, topic: str, profile: QoSProfile,
-                     parse: Callable[[Any], tuple[int, Any]],
-                     handle: Callable[[int, Any], None],
+def subscribe_parsed(node: Node, msg_type: object, topic: str, profile: QoSProfile,
+                     parse: Callable[[Any], tuple[int, Parsed]],
+                     handle: Callable[[int, Parsed], None],
                      counts: dict[str, int],
                      rejected: Callable[[MalformedMessage], None] | None = None
                      ) -> Subscription:

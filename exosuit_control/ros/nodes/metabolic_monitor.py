@@ -109,7 +109,7 @@ class MetabolicMonitorNode(CountingNode):
     Parameters: see ``PARAMETERS``.
     """
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('metabolic_monitor', **node_options)
         self.params = ParameterSet(self, PARAMETERS, on_change=self._retime)
         self.model = make_energy_model(self.params['model'], self.params['body_mass'],
@@ -157,7 +157,7 @@ class MetabolicMonitorNode(CountingNode):
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _on_message(self, stream: str, read: Callable[[Any], tuple[int, Any]]
+    def _on_message(self, stream: str, read: Callable[[Any], tuple[int, object]]
                     ) -> Callable[[Any], None]:
         total = self._matches.total
 

@@ -49,7 +49,7 @@ class TrialObserver(TypedNode):
 
     def __init__(self, context: Context | None = None, namespace: str = '',
                  name: str = 'trial_observer', recording: Any = None,
-                 streams: Sequence[tuple[str, str, Callable[[Any], tuple[int, Any]], str]]
+                 streams: Sequence[tuple[str, str, Callable[[Any], tuple[int, object]], str]]
                  = STREAMS, profile: QoSProfile | None = None,
                  cli_args: list[str] | None = None) -> None:
         super().__init__(name, context=context, namespace=namespace or None, cli_args=cli_args)

@@ -33,7 +33,7 @@ def node_class(name: str) -> Any:
     return getattr(importlib.import_module(module), cls)
 
 
-def make_nodes(names: Sequence[str], **node_options: Any) -> list[Node]:
+def make_nodes(names: Sequence[str], **node_options: object) -> list[Node]:
     """Build the named nodes (``node_options`` go to each); on failure destroy those built."""
     nodes: list[Node] = []
     try:

@@ -129,7 +129,7 @@ class TrialPlayerNode(CountingNode):
     Parameters: see ``PARAMETERS``.
     """
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('trial_player', **node_options)
         self.params = ParameterSet(self, PARAMETERS, on_change=self._retime)
         p = self.params

@@ -111,7 +111,7 @@ class TrialRecorderNode(CountingNode):
     drain_on_stop = True
     """On SIGINT/SIGTERM the executable spins on until the queues are empty (``runner``)."""
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('trial_recorder', **node_options)
         self.writer: BagWriter | None = None
         self.params = ParameterSet(self, PARAMETERS, on_change=self._rotate,
