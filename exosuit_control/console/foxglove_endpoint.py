@@ -17,10 +17,13 @@ parameters, no services, no assets), so what a client sends is dropped by foxglo
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 from exosuit_control.ros.conversions import JointSample
 from exosuit_sim.energy import ENERGY_NAMES
+
+if TYPE_CHECKING:  # the bridge imports rclpy; this module does not
+    from exosuit_control.console.bridge import LatestRecording
 
 _NUMBER = {'type': 'number'}
 _STAMP = {'type': 'object', 'title': 'time', 'properties': {
@@ -119,8 +122,8 @@ class FoxgloveEndpoint:
         self.channels[topic].log(message, log_time=stamp_ns)
         self.messages += 1
 
-    def publish(self, latest: Any) -> None:
-        """Log what ``latest`` (a ``LatestRecording``) holds that was not logged yet."""
+    def publish(self, latest: LatestRecording) -> None:
+        """Log what ``latest`` holds that was not logged yet."""
         newest = 0
         streams = (('/ground_truth/joint_states', latest.joints, joint_message),
                    ('/ground_truth/human_torque', latest.human_torque,

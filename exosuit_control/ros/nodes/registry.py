@@ -11,9 +11,8 @@ muscle model.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 import importlib
-from typing import Any
 
 from exosuit_control.trials.deployment import SHORT_NAMES
 from rclpy.node import Node
@@ -28,9 +27,10 @@ NODE_CLASSES = {
 """Node name → (module, class), imported on demand."""
 
 
-def node_class(name: str) -> Any:
+def node_class(name: str) -> Callable[..., Node]:
     module, cls = NODE_CLASSES[SHORT_NAMES.get(name, name)]
-    return getattr(importlib.import_module(module), cls)
+    node: Callable[..., Node] = getattr(importlib.import_module(module), cls)
+    return node
 
 
 def make_nodes(names: Sequence[str], **node_options: object) -> list[Node]:
