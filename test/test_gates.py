@@ -193,6 +193,30 @@ def test_controller_answers_a_sample_and_a_far_future_human_torque_blocks_nothin
     assert sup.counts['bad_stamps'] == 1 and sup.counts['samples'] == 6
 
 
+def test_controller_zeroes_a_sample_once_a_stream_is_more_than_watchdog_steps_behind():
+    """
+    Check that lockstep zeroes the samples once a stream lags the others by more than 2 steps.
+
+    A stream not heard at all yet is not behind (the join waits for it instead); a stream that
+    stopped is, once the others are more than ``watchdog_steps`` (2) samples ahead of it.
+    """
+    sup = controller()
+    for k in range(4):  # no human torque ever: nothing to compare, no stale fault
+        assert sup.offer('accel', k * MS_NS, 0.0, 0.0) is None
+        assert sup.offer('joint', k * MS_NS, joint(k * MS_NS), 0.0) is None
+    assert 'stale' not in (sup.watchdog.reason or '')
+
+    sup = controller()
+    for k in range(3):
+        assert offer_sample(sup, k * MS_NS).torque > 0.0
+    for k in (3, 4):  # the human torque stopped at 2 ms: 1, then 2 steps behind
+        assert sup.offer('accel', k * MS_NS, 0.0, 0.0) is None
+        assert sup.offer('joint', k * MS_NS, joint(k * MS_NS), 0.0) is None
+    command = sup.offer('accel', 5 * MS_NS, 0.0, 0.0)  # 3 steps behind
+    assert command is not None and command.stamp == 5 * MS_NS and command.torque == 0.0
+    assert sup.watchdog.reason == '/human_torque stale (3 steps behind)'
+
+
 def test_controller_zeroes_a_second_publisher_and_the_estimator_never_sees_it():
     sup = controller(recovery_steps=2)
     offer_sample(sup, 0)

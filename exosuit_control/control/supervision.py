@@ -325,10 +325,9 @@ class ControllerSupervisor(_Supervisor):
 
     def _lagging(self) -> Fault | None:
         """Lockstep: a stream more than ``watchdog_steps`` behind the others."""
-        newest = [gate.newest for gate in self._stamp_gates]
-        if None in newest:
+        stamps = [gate.newest for gate in self._stamp_gates if gate.newest is not None]
+        if len(stamps) < len(self._stamp_gates):
             return None
-        stamps: list[int] = newest  # type: ignore[assignment]
         lag = (max(stamps) - min(stamps)) * 1e-9 / self._dt
         if lag > self.watch.watchdog_steps:
             lagging = tuple(self.topics.values())[stamps.index(min(stamps))]

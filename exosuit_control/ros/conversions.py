@@ -307,7 +307,8 @@ def reader(parse: Callable[[Any], Parsed]) -> tuple[Callable[[Any], Parsed], boo
 def torque_from_data(data: WrenchStamped | bytes) -> tuple[int, float]:
     """``torque_from_msg`` for a message or its serialised bytes (a raw subscription)."""
     if isinstance(data, bytes):
-        return _WIRE_PARSERS[torque_from_msg](data)  # type: ignore[no-any-return]
+        from_wire: Callable[[bytes], tuple[int, float]] = _WIRE_PARSERS[torque_from_msg]
+        return from_wire(data)
     return torque_from_msg(data)
 
 

@@ -25,7 +25,7 @@ from exosuit_control.control.safety import InputLimits
 from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.trials.metrics import peak, relative_error, rms
 from exosuit_sim.arm import ArmParams
-from exosuit_sim.reference import Reference
+from exosuit_sim.reference import Reference, ReferenceKind
 from exosuit_sim.sensors import SENSOR_PRESETS
 
 FIRST_LIFT_S = 2.0 * math.pi / Reference().frequency
@@ -84,7 +84,7 @@ class EstimationRun:
 
 def run_estimation(label: str, controller: str, estimator: str, payload_kg: float,
                    sensors: str, seed: int = 0, duration_s: float = 4.0,
-                   reference: str = 'flex', params: EstimatorParams | None = None,
+                   reference: ReferenceKind = 'flex', params: EstimatorParams | None = None,
                    every: int = 10) -> EstimationRun:
     """
     Run the loop and watch its estimator (see the module).
@@ -99,7 +99,7 @@ def run_estimation(label: str, controller: str, estimator: str, payload_kg: floa
     arm = ArmParams(payload_mass=payload_kg)
     config = LoopConfig(
         controller=controller, arm=arm, estimator=estimator, estimator_params=params,
-        duration=duration_s, reference=Reference(kind=reference),  # type: ignore[arg-type]
+        duration=duration_s, reference=Reference(kind=reference),
         sensors=preset, seed=seed, estimator_delay=preset.human_torque_delay,
         acceleration_input='none' if preset.acceleration == 'none' else 'topic')
     dt = 1.0 / config.rate_hz

@@ -380,8 +380,11 @@ class NodeGraph:
         self.namespace = namespace
         """Every node's namespace ('' : the root), as ``-r __ns:=`` gives it."""
         self.env = ros_environment(domain)
-        self._tmp = None if workdir else tempfile.TemporaryDirectory(prefix='exosuit-graph-')
-        self.workdir = workdir or Path(self._tmp.name)  # type: ignore[union-attr]
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        if workdir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix='exosuit-graph-')
+            workdir = Path(self._tmp.name)
+        self.workdir = workdir
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.key_file = self.workdir / 'deployment.key'
         """This graph's own deployment key (``control.pairing``), made for it, 0600; every
