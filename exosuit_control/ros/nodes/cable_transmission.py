@@ -15,9 +15,11 @@ from exosuit_control.control.supervision import (
     Command,
     later_faults,
     LoopTiming,
-    SILENCE_TIMEOUT,
     WatchdogSettings,
 )
+from exosuit_control.params.cable_transmission import PARAMETERS
+from exosuit_control.params.common import cable_params
+from exosuit_control.params.typed import CableTransmissionParameters
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     MalformedMessage,
@@ -27,70 +29,18 @@ from exosuit_control.ros.conversions import (
     torque_out,
 )
 from exosuit_control.ros.nodes.common import (
-    AUTOSTART,
-    CABLE_PARAMETERS,
-    cable_params,
     diagnostics,
     ManagedNode,
     Matches,
     Reports,
 )
 from exosuit_control.ros.nodes.runner import run
-from exosuit_control.ros.pairing import CommandProver, CommandVerifier, KEY_PARAMETER, node_key
-from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_control.ros.pairing import CommandProver, CommandVerifier, node_key
+from exosuit_control.ros.params import ParameterSet
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from sensor_msgs.msg import JointState
-
-TIMING = ('lockstep', 'realtime')
-
-PARAMETERS = (
-    Param('timing', 'lockstep', 'lockstep: the watchdog counts plant steps; realtime: wall time',
-          choices=TIMING),
-    Param('rate_hz', 1000.0, 'Nominal sample rate', 'Hz', 1.0, 10000.0),
-    Param('max_motor_torque', DriveLimits.max_motor_torque,
-          'Largest motor torque ever sent', 'N·m', 0.0, 20.0,
-          live=True),
-    Param('max_torque_rate', DriveLimits.max_torque_rate,
-          'Largest rise of motor torque, from what the motor applied '
-          'over the last step (the friction switch at a reversal of motion is a legitimate step '
-          'of up to 55 %); falls are never held back', 'N·m/s', 0.0, 1e5,
-          live=True),
-    Param('slack_tolerance', DriveLimits.slack_tolerance,
-          'Motor speed it may pay out beyond what the elbow explains '
-          'before the cable counts as slack', 'rad/s', 0.0, 1e4, live=True),
-    Param('slack_samples', DriveLimits.slack_samples,
-          'Consecutive samples beyond slack_tolerance before the cable counts as slack (one '
-          "sample of the elbow gyro's noise is not a slack cable)", '', 1, 1000, live=True),
-    Param('watchdog_timeout', WatchdogSettings.watchdog_timeout,
-          'Realtime: input older than this trips the watchdog', 's',
-          1e-4, 10.0, live=True),
-    Param('recovery_hold', WatchdogSettings.recovery_hold,
-          'Realtime: fresh valid input needed before torque resumes', 's',
-          0.0, 60.0, live=True),
-    Param('watchdog_steps', WatchdogSettings.watchdog_steps,
-          'Lockstep: steps without a valid command that trip the watchdog',
-          '', 1, 10000, live=True),
-    Param('recovery_steps', WatchdogSettings.recovery_steps,
-          'Lockstep: valid steps needed before torque resumes', '', 0,
-          100000, live=True),
-    Param('silence_timeout', SILENCE_TIMEOUT, 'Lockstep: a running plant silent this long '
-          '(wall time, no sample or resend) trips the watchdog and takes the last command back',
-          's', 1e-3, 60.0, live=True),
-    Param('stamp_tolerance', LoopTiming.stamp_tolerance,
-          "Realtime: input stamped farther than this from the node's "
-          'clock is refused', 's', 1e-3, 10.0),
-    Param('estop', False, 'STOP: true holds the motor torque at zero from the next answer '
-          'on, latched whatever else happens (lifecycle transitions, recoveries, a console '
-          'that dies), until it is set false on purpose; then torque resumes through the '
-          "watchdog's recovery, ramping up at max_torque_rate. `ros2 param set "
-          "<ns>/cable_transmission estop true`, the console's STOP button and POST /api/stop "
-          "all set it; one of STOP's two paths, with arm_plant's motor.stop", live=True),
-    *CABLE_PARAMETERS,
-    KEY_PARAMETER,
-    AUTOSTART,
-)
 
 ESTOP = Fault('estop', 'STOP latched (estop true): zero until estop is set false')
 
@@ -166,15 +116,21 @@ class CableTransmissionNode(ManagedNode):
 
     STOP_PARAMETERS = frozenset({'estop'})
 
+    @property
+    def params(self) -> CableTransmissionParameters:
+        """Return the node's parameters, typed: a fresh frozen instance after each change."""
+        return self.parameter_set.current
+
     def __init__(self, **node_options: object) -> None:
         super().__init__('cable_transmission', **node_options)
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._reconfigure)
+        self.parameter_set = ParameterSet(self, PARAMETERS, CableTransmissionParameters,
+                                          on_change=self._reconfigure)
         p = self.params
-        self._lockstep = p['timing'] == 'lockstep'
-        timing = LoopTiming(self._lockstep, p['rate_hz'], p['stamp_tolerance'])
+        self._lockstep = p.timing == 'lockstep'
+        timing = LoopTiming(self._lockstep, p.rate_hz, p.stamp_tolerance)
         self.supervisor = CableSupervisor(CableDrive(cable_params(p), self._drive_limits()),
                                           timing, self._watchdog_settings(),
-                                          p['silence_timeout'])
+                                          p.silence_timeout)
         self.counts = self.supervisor.counts
         self.counts['watchdog_trips'] = 0
         self._reported = False
@@ -193,24 +149,24 @@ class CableTransmissionNode(ManagedNode):
             WrenchStamped, 'assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw,
             event_callbacks=self._matches.events('assist_torque_cmd',
                                                  on_change=self._assist_changed))
-        key = node_key(self, p['auth.key_file'])
+        key = node_key(self, p.auth_key_file)
         self._assist_source = CommandVerifier(self, self._assist_sub, self._matches.total,
                                               'assist_torque_cmd', key,
                                               on_paired=self._assist_paired)
         self._next_source_check = 0.0
         self._prover = CommandProver(self, self._pub, key, ready=self._assist_source.trusted)
         self._read_joint, raw = reader(stamped_joint_sample)
-        self._joint_flood = None if self._lockstep else sample_flood_limit(p['rate_hz'])
+        self._joint_flood = None if self._lockstep else sample_flood_limit(p.rate_hz)
         self._joint_sub = self.create_subscription(
             JointState, 'joint_states', self._on_joint, qos.LOOP_INPUT, raw=raw,
             event_callbacks=self._matches.events('joint_states'))
         self._msg = WrenchStamped()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        period = 0.02 if self._lockstep else watch_period(p['watchdog_timeout'])
+        period = 0.02 if self._lockstep else watch_period(p.watchdog_timeout)
         self.watch_timer = self.create_timer(period, self._watch, clock=steady)
         self.supervisor.start(time.monotonic())
-        self.start_lifecycle(p['autostart'])
+        self.start_lifecycle(p.autostart)
 
     @property
     def watchdog(self) -> Watchdog:
@@ -222,26 +178,26 @@ class CableTransmissionNode(ManagedNode):
 
     def _drive_limits(self) -> DriveLimits:
         p = self.params
-        return DriveLimits(max_motor_torque=p['max_motor_torque'],
-                           max_torque_rate=p['max_torque_rate'],
-                           slack_tolerance=p['slack_tolerance'],
-                           slack_samples=p['slack_samples'])
+        return DriveLimits(max_motor_torque=p.max_motor_torque,
+                           max_torque_rate=p.max_torque_rate,
+                           slack_tolerance=p.slack_tolerance,
+                           slack_samples=p.slack_samples)
 
     def _watchdog_settings(self) -> WatchdogSettings:
         p = self.params
-        return WatchdogSettings(p['watchdog_steps'], p['watchdog_timeout'], p['recovery_steps'],
-                                p['recovery_hold'])
+        return WatchdogSettings(p.watchdog_steps, p.watchdog_timeout, p.recovery_steps,
+                                p.recovery_hold)
 
     def _reconfigure(self, changed: set[str]) -> None:
         if 'estop' in changed:
             self._estop_changed()
         sup = self.supervisor
         sup.drive.cable, sup.drive.limits = cable_params(self.params), self._drive_limits()
-        sup.silence_timeout = self.params['silence_timeout']
+        sup.silence_timeout = self.params.silence_timeout
         sup.configure_watchdog(self._watchdog_settings())
         if not self._lockstep:
             self.watch_timer.timer_period_ns = round(
-                watch_period(self.params['watchdog_timeout']) * 1e9)
+                watch_period(self.params.watchdog_timeout) * 1e9)
 
     # -- inputs ---------------------------------------------------------------------------------
     def _clock_ns(self) -> int:
@@ -325,10 +281,10 @@ class CableTransmissionNode(ManagedNode):
         counts, (limited, rate_limited) = self.counts, self._limited_seen
         logger, p = self.get_logger(), self.params
         if counts['limited'] > limited:
-            logger.warning(f'motor torque held at max_motor_torque {p["max_motor_torque"]:g} N·m '
+            logger.warning(f'motor torque held at max_motor_torque {p.max_motor_torque:g} N·m '
                            f'({counts["limited"]} commands so far)', throttle_duration_sec=1.0)
         if counts['rate_limited'] > rate_limited:
-            logger.warning(f'motor torque rise held at max_torque_rate {p["max_torque_rate"]:g} '
+            logger.warning(f'motor torque rise held at max_torque_rate {p.max_torque_rate:g} '
                            f'N·m/s ({counts["rate_limited"]} commands so far)',
                            throttle_duration_sec=1.0)
         self._limited_seen = (counts['limited'], counts['rate_limited'])
@@ -339,7 +295,7 @@ class CableTransmissionNode(ManagedNode):
     @property
     def stopped(self) -> bool:
         """STOP is latched (``estop``)."""
-        return bool(self.params['estop'])
+        return bool(self.params.estop)
 
     def _estop_changed(self) -> None:
         """

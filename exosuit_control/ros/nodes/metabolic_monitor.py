@@ -17,6 +17,8 @@ from exosuit_control.control.safety import (
     StampRules,
 )
 from exosuit_control.control.sync import StampJoin
+from exosuit_control.params.metabolic_monitor import PARAMETERS
+from exosuit_control.params.typed import MetabolicMonitorParameters
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import (
     MalformedMessage,
@@ -28,15 +30,12 @@ from exosuit_control.ros.conversions import (
 )
 from exosuit_control.ros.nodes.common import CountingNode, diagnostics, Matches, Reports
 from exosuit_control.ros.nodes.runner import run
-from exosuit_control.ros.params import Param, ParameterSet
+from exosuit_control.ros.params import ParameterSet
 from exosuit_sim.energy import (
-    DEFAULT_BODY_MASS,
     ENERGY_NAMES,
     EnergyAccumulator,
     make_energy_model,
-    MODELS,
 )
-from exosuit_sim.metabolics import ARM26_MINIMUM_ACTIVATION
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
@@ -44,21 +43,6 @@ from rclpy.expand_topic_name import expand_topic_name
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
-
-PARAMETERS = (
-    Param('model', 'umberger2010', 'Metabolic energy model: the six-muscle arm26 model with '
-          'Umberger 2010 or Bhargava 2004 heat rates, or the first, joint-level lumped model',
-          choices=MODELS),
-    Param('body_mass', DEFAULT_BODY_MASS, "Mass the basal rate applies to (arm26's arm, "
-          'without payload: a held load does not raise the basal rate)', 'kg', 0.0, 300.0),
-    Param('minimum_activation', ARM26_MINIMUM_ACTIVATION, 'Lower bound of every muscle '
-          'activation in the load sharing (arm26: 0.01)', '', 0.0, 0.5),
-    Param('publish_rate_hz', 0.0, 'Publish rate; 0 publishes every sample (lockstep)', 'Hz',
-          0.0, 10000.0, live=True),
-    Param('max_stamp_jump', 1.0, 'A sample stamped more than this after the newest is refused '
-          'unless the next one continues from it (a restart, or samples lost)', 's', 1e-3,
-          3600.0),
-)
 
 
 class MetabolicMonitorNode(CountingNode):
@@ -109,14 +93,20 @@ class MetabolicMonitorNode(CountingNode):
     Parameters: see ``PARAMETERS``.
     """
 
+    @property
+    def params(self) -> MetabolicMonitorParameters:
+        """Return the node's parameters, typed: a fresh frozen instance after each change."""
+        return self.parameter_set.current
+
     def __init__(self, **node_options: object) -> None:
         super().__init__('metabolic_monitor', **node_options)
-        self.params = ParameterSet(self, PARAMETERS, on_change=self._retime)
-        self.model = make_energy_model(self.params['model'], self.params['body_mass'],
-                                       self.params['minimum_activation'])
+        self.parameter_set = ParameterSet(self, PARAMETERS, MetabolicMonitorParameters,
+                                          on_change=self._retime)
+        self.model = make_energy_model(self.params.model, self.params.body_mass,
+                                       self.params.minimum_activation)
         self.energy = EnergyAccumulator(self.model)
         self._join = StampJoin(('joint', 'human'))
-        rules = StampRules(max_jump_ns=round(self.params['max_stamp_jump'] * 1e9))
+        rules = StampRules(max_jump_ns=round(self.params.max_stamp_jump * 1e9))
         self._stamps = {'joint': StampGate(rules), 'human': StampGate(rules)}
         self._last = -1
         """The stamp last integrated; -1 before the first (and after a restart)."""
@@ -192,7 +182,7 @@ class MetabolicMonitorNode(CountingNode):
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
-        rate = self.params['publish_rate_hz']
+        rate = self.params.publish_rate_hz
         if rate > 0.0:
             self._timer = self.create_timer(1.0 / rate, self._publish,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
