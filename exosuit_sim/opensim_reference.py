@@ -66,7 +66,7 @@ _BHARGAVA_TERMS = {
     'basal': 'basal_rate_on'}
 
 
-def _rigid_tendon_copy(old: Any) -> Any:
+def _rigid_tendon_copy(old: Any) -> object:
     new = opensim.Millard2012EquilibriumMuscle(
         old.getName(), old.getMaxIsometricForce(), old.getOptimalFiberLength(),
         old.getTendonSlackLength(), old.getPennationAngleAtOptimalFiberLength())
@@ -131,7 +131,7 @@ class OpenSimMetabolics:
 
     @staticmethod
     def _add_probe(model: Any, kind: str, params: MetabolicParams, only: str | None,
-                   switches: dict[str, str]) -> Any:
+                   switches: dict[str, str]) -> object:
         if kind == 'umberger2010':
             probe = opensim.Umberger2010MuscleMetabolicsProbe()
             probe.set_aerobic_factor(params.heat.aerobic_factor)

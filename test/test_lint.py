@@ -47,7 +47,7 @@ def test_mypy_strict_on_the_whole_package():
     run(sys.executable, '-m', 'mypy', *PACKAGES)
 
 
-ANY_CEILING = 138
+ANY_CEILING = 129
 """Explicit ``Any`` in the package's annotations, aliases and casts: at most this many. It only
 goes down: type the code (TypedDicts, dataclasses, Protocols, ``object``) rather than raise it;
 ``Any`` is for the rclpy boundary (message and service types, which ship no stubs)."""

@@ -285,7 +285,7 @@ def parameter_yaml(node: str, values: Mapping[str, object]) -> str:
             level = level.setdefault(part, {})
         level[leaf] = value
 
-    def emit(mapping: Mapping[str, Any], indent: int) -> list[str]:
+    def emit(mapping: Mapping[str, object], indent: int) -> list[str]:
         lines = []
         for key, value in mapping.items():
             if isinstance(value, Mapping):
@@ -390,7 +390,7 @@ class WarmHost:
         self.process, self.nodes = process, nodes
         self._pending = b''
 
-    def order(self, timeout: float, **order: object) -> dict[str, Any]:
+    def order(self, timeout: float, **order: object) -> dict[str, object]:
         """Send ``order``; return the host's answer (``answer``)."""
         self.send(**order)
         return self.answer(timeout)
@@ -405,7 +405,7 @@ class WarmHost:
         except OSError:
             pass  # it has gone: ``answer`` says so
 
-    def answer(self, timeout: float) -> dict[str, Any]:
+    def answer(self, timeout: float) -> dict[str, object]:
         """
         Return the host's answer to the oldest order not yet answered.
 
@@ -430,7 +430,7 @@ class WarmHost:
                                    f'\n{self.process.log_tail(60)}')
             self._pending += chunk
         line, self._pending = self._pending.split(b'\n', 1)
-        answer: dict[str, Any] = json.loads(line)
+        answer: dict[str, object] = json.loads(line)
         return answer
 
 

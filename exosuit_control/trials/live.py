@@ -19,7 +19,7 @@ import json
 import os
 from pathlib import Path
 import time
-from typing import Any, TYPE_CHECKING
+from typing import TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
@@ -296,7 +296,7 @@ class LiveTrial:
     CLEAR_TIMEOUT = 30.0
     """s it may take to destroy them (~0.1 s unloaded)."""
 
-    def _build_hosts(self, parameters: Mapping[str, Mapping[str, Any]]) -> None:
+    def _build_hosts(self, parameters: Mapping[str, Mapping[str, object]]) -> None:
         """Have the warm graph's processes make this trial's nodes, all at once."""
         assert self.warm is not None
         hosts = self.warm.hosts

@@ -62,7 +62,7 @@ def _answers() -> IO[str]:
     return answers
 
 
-def _read_orders(source: IO[bytes], orders: queue.SimpleQueue[Any]) -> None:
+def _read_orders(source: IO[bytes], orders: queue.SimpleQueue[object]) -> None:
     """Put each line of ``source`` on ``orders`` (None at its end)."""
     for line in source:
         if line.strip():
@@ -80,7 +80,7 @@ class Host:
         """The trial's own executor, made with its nodes: one that has had nodes removed and
         others added crashed the process here (rclpy 7.1.6's EventsExecutor, SIGSEGV)."""
 
-    def answer(self, **reply: Any) -> None:
+    def answer(self, **reply: object) -> None:
         self.answers.write(json.dumps(reply) + '\n')
 
     def obey(self, line: bytes) -> None:
