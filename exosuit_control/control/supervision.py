@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 import math
-from typing import Any, NamedTuple, Protocol
+from typing import NamedTuple, Protocol
 
 from exosuit_control.control.controllers import AssistController, ControlOutput, Measurement
 from exosuit_control.control.drive import CableDrive
@@ -243,7 +243,7 @@ class ControllerSupervisor(_Supervisor):
         self._join.discard_after(stamp)
         self.last_stamp = self.first_stamp = None
 
-    def offer(self, stream: str, stamp: int, value: Any, wall: float, clock_ns: int = 0,
+    def offer(self, stream: str, stamp: int, value: object, wall: float, clock_ns: int = 0,
               source: Source = SOLE) -> Command | None:
         """
         Take one parsed message; return the command to publish, if any.
@@ -325,10 +325,9 @@ class ControllerSupervisor(_Supervisor):
 
     def _lagging(self) -> Fault | None:
         """Lockstep: a stream more than ``watchdog_steps`` behind the others."""
-        newest = [gate.newest for gate in self._stamp_gates]
-        if None in newest:
+        stamps = [gate.newest for gate in self._stamp_gates if gate.newest is not None]
+        if len(stamps) < len(self._stamp_gates):
             return None
-        stamps: list[int] = newest  # type: ignore[assignment]
         lag = (max(stamps) - min(stamps)) * 1e-9 / self._dt
         if lag > self.watch.watchdog_steps:
             lagging = tuple(self.topics.values())[stamps.index(min(stamps))]

@@ -22,9 +22,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 import math
 import os
-from typing import Any, TypeVar
+from typing import Any, Protocol, TypeVar
 
-from builtin_interfaces.msg import Time
 from exosuit_control.ros import wire
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
@@ -49,12 +48,19 @@ class MalformedMessage(ValueError):
         self.stamp_ns = stamp_ns
 
 
-def stamp_to_ns(stamp: Time) -> int:
+class Stamp(Protocol):
+    """A header's stamp as the parsers read it (``builtin_interfaces/Time`` has no stubs)."""
+
+    sec: int
+    nanosec: int
+
+
+def stamp_to_ns(stamp: Stamp) -> int:
     """Return the stamp in ns as it is, unchecked (the parsers below use ``valid_stamp_ns``)."""
     return stamp.sec * NS_PER_S + stamp.nanosec
 
 
-def valid_stamp_ns(stamp: Time) -> int:
+def valid_stamp_ns(stamp: Stamp) -> int:
     """
     Return the stamp in ns; raise ``MalformedMessage`` if the graph cannot use it.
 
@@ -68,7 +74,7 @@ def valid_stamp_ns(stamp: Time) -> int:
     return sec * NS_PER_S + nanosec
 
 
-def set_stamp(stamp: Time, ns: int) -> None:
+def set_stamp(stamp: Stamp, ns: int) -> None:
     stamp.sec, stamp.nanosec = divmod(ns, NS_PER_S)
 
 
@@ -207,7 +213,7 @@ message objects everywhere)."""
 Parsed = TypeVar('Parsed')
 
 
-def _from_wire(msg_type: Any, read: Callable[[bytes], Any], build: Callable[[Any], Parsed],
+def _from_wire(msg_type: object, read: Callable[[bytes], object], build: Callable[[Any], Parsed],
                from_msg: Callable[[Any], Parsed]) -> Callable[[bytes], Parsed]:
     def parse(data: bytes) -> Parsed:
         try:
@@ -227,7 +233,7 @@ def _from_wire(msg_type: Any, read: Callable[[bytes], Any], build: Callable[[Any
     return parse
 
 
-def _joint_from_values(values: Any) -> tuple[int, JointSample]:
+def _joint_from_values(values: wire.JointStateFields) -> tuple[int, JointSample]:
     sample = _joint_sample(*values)
     return sample.stamp_ns, sample
 
@@ -236,7 +242,7 @@ def _z_from_values(what: str) -> Callable[[tuple[int, float]], tuple[int, float]
     return lambda values: (values[0], _finite(values[1], what, values[0]))
 
 
-_WIRE_PARSERS: dict[Callable[[Any], Any], Callable[[bytes], Any]] = {
+_WIRE_PARSERS: dict[Callable[[Any], object], Callable[[bytes], Any]] = {
     stamped_joint_sample: _from_wire(JointState, wire.read_joint_state, _joint_from_values,
                                      stamped_joint_sample),
     torque_from_msg: _from_wire(WrenchStamped, wire.read_stamped_last,
@@ -301,7 +307,8 @@ def reader(parse: Callable[[Any], Parsed]) -> tuple[Callable[[Any], Parsed], boo
 def torque_from_data(data: WrenchStamped | bytes) -> tuple[int, float]:
     """``torque_from_msg`` for a message or its serialised bytes (a raw subscription)."""
     if isinstance(data, bytes):
-        return _WIRE_PARSERS[torque_from_msg](data)  # type: ignore[no-any-return]
+        from_wire: Callable[[bytes], tuple[int, float]] = _WIRE_PARSERS[torque_from_msg]
+        return from_wire(data)
     return torque_from_msg(data)
 
 

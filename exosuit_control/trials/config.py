@@ -18,11 +18,13 @@ from typing import Any
 
 from exosuit_control.control.estimators import MEASURED_RESET_TIME
 from exosuit_control.params.common import payload_parameters
-from exosuit_control.params.table import Value as ParameterValue
+from exosuit_control.params.table import Value
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.plant_backend import PLANT_MODELS
 from exosuit_sim.sensors import SENSOR_PRESETS
 
+ParameterValue = Value
+"""A parameter's value on the trial side (``params.table.Value``)."""
 NodeParameters = dict[str, dict[str, ParameterValue]]
 """Node name → parameter name → value."""
 
@@ -119,7 +121,7 @@ class TrialConfig:
     def steps(self) -> int:
         return round(self.duration_s * 1e9 / self.dt_ns)
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> dict[str, object]:
         """Return the fields, as a bag's custom data and ``summary.json`` hold them."""
         doc = asdict(self)
         if self.plant_model == PLANT_MODELS[0]:

@@ -43,6 +43,8 @@ from exosuit_control.ros.dds import PROFILE_VARIABLES, use_suit_profile
 
 if TYPE_CHECKING:  # rclpy is imported where it is used
     from rclpy.context import Context
+    from rclpy.executors import Executor
+    from rclpy.node import Node
 
 PACKAGE = 'exosuit_control'
 NODE_MODULES = {
@@ -152,14 +154,16 @@ def ros_context(domain: int) -> Iterator[Context]:
     environment (another test's domain) stays as it was.
     """
     import rclpy
+    from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import try_shutdown
 
     def ours(key: str) -> bool:  # what rcl and Fast DDS read at init (the DDS profile too)
         return key.startswith('ROS_') or key in PROFILE_VARIABLES
 
     wanted = {k: v for k, v in ros_environment(domain).items() if ours(k)}
     saved = {k: v for k, v in os.environ.items() if ours(k)}
-    context = rclpy.Context()
+    context = Context()
     try:
         for key in saved.keys() - wanted.keys():
             del os.environ[key]
@@ -173,7 +177,7 @@ def ros_context(domain: int) -> Iterator[Context]:
     try:
         yield context
     finally:
-        rclpy.try_shutdown(context=context)
+        try_shutdown(context=context)
 
 
 PROBE_TIME = 0.3
@@ -186,7 +190,7 @@ GHOST_TIME = 8.0
 (5 s, ``ros/fastdds_profile.xml``) and its announcement period, with a margin."""
 
 
-def probe_domain(domain: int, check: Callable[[Any], str | None] | None = None,
+def probe_domain(domain: int, check: Callable[[Node], str | None] | None = None,
                  wait: float = PROBE_TIME, patience: float = 0.0) -> str | None:
     """
     Listen to ``domain`` for ``wait`` seconds; return why it is not free, or None.
@@ -200,7 +204,7 @@ def probe_domain(domain: int, check: Callable[[Any], str | None] | None = None,
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    def any_node(node: Any) -> str | None:
+    def any_node(node: Node) -> str | None:
         found = visible_nodes(node)
         return f'nodes {", ".join(found)} on it' if found else None
 
@@ -256,7 +260,7 @@ def config_file(node: str, env: Mapping[str, str] | None = None) -> Path | None:
     return next((c for c in candidates if c.is_file()), None)
 
 
-def _yaml_scalar(value: Any) -> str:
+def _yaml_scalar(value: object) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, float):
@@ -266,7 +270,7 @@ def _yaml_scalar(value: Any) -> str:
     return str(value)
 
 
-def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
+def parameter_yaml(node: str, values: Mapping[str, object]) -> str:
     """
     Return a ``--params-file`` document for ``node`` in any namespace.
 
@@ -281,7 +285,7 @@ def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
             level = level.setdefault(part, {})
         level[leaf] = value
 
-    def emit(mapping: Mapping[str, Any], indent: int) -> list[str]:
+    def emit(mapping: Mapping[str, object], indent: int) -> list[str]:
         lines = []
         for key, value in mapping.items():
             if isinstance(value, Mapping):
@@ -294,7 +298,7 @@ def parameter_yaml(node: str, values: Mapping[str, Any]) -> str:
     return '\n'.join([f'/**/{node}:', '  ros__parameters:', *emit(tree, 4)]) + '\n'
 
 
-def parameter_args(name: str, parameters: Mapping[str, Any] | None, workdir: Path,
+def parameter_args(name: str, parameters: Mapping[str, object] | None, workdir: Path,
                    env: Mapping[str, str] | None = None) -> list[str]:
     """
     Return the ``--params-file`` arguments for node ``name``.
@@ -317,8 +321,8 @@ KEYED_NODES = tuple(name for name, table in TABLES.items() if KEY_PARAMETER in t
 """The nodes on the command hops: those whose table declares ``auth.key_file``."""
 
 
-def keyed(name: str, parameters: Mapping[str, Any] | None,
-          key_file: Path) -> Mapping[str, Any] | None:
+def keyed(name: str, parameters: Mapping[str, object] | None,
+          key_file: Path) -> Mapping[str, object] | None:
     """
     Return ``parameters`` of node ``name`` with ``auth.key_file`` set to ``key_file``.
 
@@ -386,7 +390,7 @@ class WarmHost:
         self.process, self.nodes = process, nodes
         self._pending = b''
 
-    def order(self, timeout: float, **order: object) -> dict[str, Any]:
+    def order(self, timeout: float, **order: object) -> dict[str, object]:
         """Send ``order``; return the host's answer (``answer``)."""
         self.send(**order)
         return self.answer(timeout)
@@ -401,7 +405,7 @@ class WarmHost:
         except OSError:
             pass  # it has gone: ``answer`` says so
 
-    def answer(self, timeout: float) -> dict[str, Any]:
+    def answer(self, timeout: float) -> dict[str, object]:
         """
         Return the host's answer to the oldest order not yet answered.
 
@@ -426,7 +430,7 @@ class WarmHost:
                                    f'\n{self.process.log_tail(60)}')
             self._pending += chunk
         line, self._pending = self._pending.split(b'\n', 1)
-        answer: dict[str, Any] = json.loads(line)
+        answer: dict[str, object] = json.loads(line)
         return answer
 
 
@@ -439,8 +443,11 @@ class NodeGraph:
         self.namespace = namespace
         """Every node's namespace ('' : the root), as ``-r __ns:=`` gives it."""
         self.env = ros_environment(domain)
-        self._tmp = None if workdir else tempfile.TemporaryDirectory(prefix='exosuit-graph-')
-        self.workdir = workdir or Path(self._tmp.name)  # type: ignore[union-attr]
+        self._tmp: tempfile.TemporaryDirectory[str] | None = None
+        if workdir is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix='exosuit-graph-')
+            workdir = Path(self._tmp.name)
+        self.workdir = workdir
         self.workdir.mkdir(parents=True, exist_ok=True)
         self.key_file = self.workdir / 'deployment.key'
         """This graph's own deployment key (``control.pairing``), made for it, 0600; every
@@ -452,7 +459,7 @@ class NodeGraph:
         self.failure_logs: dict[str, str] = {}
         """The end of the log of each process that stopped with a status other than 0."""
 
-    def start(self, name: str, parameters: Mapping[str, Any] | None = None,
+    def start(self, name: str, parameters: Mapping[str, object] | None = None,
               node_args: Sequence[str] = (), remaps: Sequence[str] = ()) -> NodeProcess:
         """
         Start executable ``name`` with its default config overlaid by ``parameters``.
@@ -467,7 +474,7 @@ class NodeGraph:
     def _namespace_args(self) -> list[str]:
         return ['-r', f'__ns:={self.namespace}'] if self.namespace else []
 
-    def start_group(self, nodes: Mapping[str, Mapping[str, Any] | None],
+    def start_group(self, nodes: Mapping[str, Mapping[str, object] | None],
                     node_args: Sequence[str] = ()) -> NodeProcess:
         """
         Start several nodes in one ``exosuit_suit`` process (one executor).
@@ -515,7 +522,7 @@ class NodeGraph:
         self.processes.append(proc)
         return proc
 
-    def spin_until(self, executor: Any, condition: Callable[[], bool], what: str,
+    def spin_until(self, executor: Executor, condition: Callable[[], bool], what: str,
                    deadline: float) -> None:
         """
         Spin ``executor`` until ``condition`` holds; raise if a node exits or time runs out first.

@@ -25,8 +25,8 @@ import time
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
+from exosuit_control.params.trial_recorder import STORAGES
 from exosuit_control.ros import interrupts
-from exosuit_control.trials.bags import STORAGES
 from exosuit_control.trials.cli import (
     add_deployment_arguments,
     add_gc_arguments,

@@ -18,7 +18,7 @@ from exosuit_control.control.controllers import (
 from exosuit_control.control.estimators import (
     EstimatorParams,
 )
-from exosuit_control.control.safety import Fault, watch_period
+from exosuit_control.control.safety import Fault, watch_period, Watchdog
 from exosuit_control.control.supervision import (
     Command,
     ControllerSupervisor,
@@ -49,7 +49,8 @@ from exosuit_control.ros.pairing import CommandProver, node_key
 from exosuit_control.ros.params import ParameterSet
 from exosuit_sim.arm import ArmParams
 from geometry_msgs.msg import AccelStamped, WrenchStamped
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.lifecycle import State as LifecycleState
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.subscription import Subscription
@@ -154,6 +155,8 @@ class AgcControllerNode(ManagedNode):
     Parameters: see ``PARAMETERS``.
     """
 
+    supervisor: ControllerSupervisor
+
     @property
     def params(self) -> AgcControllerParameters:
         """Return the node's parameters, typed: a fresh frozen instance after each change."""
@@ -211,7 +214,7 @@ class AgcControllerNode(ManagedNode):
         return self.supervisor.controller
 
     @property
-    def watchdog(self) -> Any:
+    def watchdog(self) -> Watchdog:
         return self.supervisor.watchdog
 
     def _known_arm(self) -> ArmParams:
@@ -269,7 +272,7 @@ class AgcControllerNode(ManagedNode):
         return 0 if self._lockstep else self.get_clock().now().nanoseconds
 
     def _on_message(self, stream: str, topic: str,
-                    read: Callable[[Any], tuple[int, Any]]) -> Callable[[Any], None]:
+                    read: Callable[[Any], tuple[int, object]]) -> Callable[[Any], None]:
         supervisor, matches, subs = self.supervisor, self._matches.total, self._subs
         monotonic, clock_ns, emit = time.monotonic, self._clock_ns, self._emit
         flood = None if self._lockstep else sample_flood_limit(self.params.rate_hz)

@@ -7,7 +7,6 @@ from __future__ import annotations
 from collections import OrderedDict
 import math
 import time
-from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.control.envelope import (
@@ -55,7 +54,8 @@ from exosuit_sim.sensors import (
     Sensors,
 )
 from geometry_msgs.msg import AccelStamped, WrenchStamped
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
@@ -169,12 +169,15 @@ class ArmPlantNode(CountingNode):
 
     STOP_PARAMETERS = frozenset({'motor.stop'})
 
+    _dt: float
+    """The step in s: the period of ``rate_hz``."""
+
     @property
     def params(self) -> ArmPlantParameters:
         """Return the node's parameters, typed: a fresh frozen instance after each change."""
         return self.parameter_set.current
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('arm_plant', **node_options)
         self.parameter_set = ParameterSet(self, PARAMETERS, ArmPlantParameters,
                                           on_change=self._rebuild_model,

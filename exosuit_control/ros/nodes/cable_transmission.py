@@ -5,7 +5,6 @@
 from __future__ import annotations
 
 import time
-from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from exosuit_control.control.admission import sample_flood_limit
@@ -39,7 +38,8 @@ from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.pairing import CommandProver, CommandVerifier, node_key
 from exosuit_control.ros.params import ParameterSet
 from geometry_msgs.msg import WrenchStamped
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from sensor_msgs.msg import JointState
 
 ESTOP = Fault('estop', 'STOP latched (estop true): zero until estop is set false')
@@ -112,6 +112,8 @@ class CableTransmissionNode(ManagedNode):
     Parameters: see ``PARAMETERS``.
     """
 
+    supervisor: CableSupervisor
+
     STOP_PARAMETERS = frozenset({'estop'})
 
     @property
@@ -119,7 +121,7 @@ class CableTransmissionNode(ManagedNode):
         """Return the node's parameters, typed: a fresh frozen instance after each change."""
         return self.parameter_set.current
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('cable_transmission', **node_options)
         self.parameter_set = ParameterSet(self, PARAMETERS, CableTransmissionParameters,
                                           on_change=self._reconfigure)

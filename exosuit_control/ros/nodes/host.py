@@ -45,10 +45,10 @@ from exosuit_control.ros import interrupts
 from exosuit_control.ros.nodes.registry import make_nodes
 from exosuit_control.ros.nodes.runner import make_executor
 from exosuit_control.ros.params import ParameterError
-import rclpy
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
+from rclpy.utilities import ok, try_shutdown
 
 WAIT = 0.05
 """s an idle host waits for an order, and a spinning one spins between two looks at them."""
@@ -62,7 +62,7 @@ def _answers() -> IO[str]:
     return answers
 
 
-def _read_orders(source: IO[bytes], orders: queue.SimpleQueue[Any]) -> None:
+def _read_orders(source: IO[bytes], orders: queue.SimpleQueue[object]) -> None:
     """Put each line of ``source`` on ``orders`` (None at its end)."""
     for line in source:
         if line.strip():
@@ -80,7 +80,7 @@ class Host:
         """The trial's own executor, made with its nodes: one that has had nodes removed and
         others added crashed the process here (rclpy 7.1.6's EventsExecutor, SIGSEGV)."""
 
-    def answer(self, **reply: Any) -> None:
+    def answer(self, **reply: object) -> None:
         self.answers.write(json.dumps(reply) + '\n')
 
     def obey(self, line: bytes) -> None:
@@ -162,7 +162,7 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
             stop.set_result(None)
 
     try:
-        while rclpy.ok() and not stop.done():
+        while ok() and not stop.done():
             if host.executor is not None:
                 with interrupts.deferred(wake=end):
                     try:
@@ -170,7 +170,7 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
                     except ExternalShutdownException:
                         raise
                     except Exception as exc:  # the process boundary, as in runner.spin
-                        if not rclpy.ok():
+                        if not ok():
                             raise
                         host.failed(exc)
                 wait = 0.0
@@ -188,5 +188,5 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
     finally:
         interrupts.shutting_down()
         host.clear()
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0

@@ -37,7 +37,8 @@ from exosuit_sim.energy import (
     make_energy_model,
 )
 from geometry_msgs.msg import WrenchStamped
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.expand_topic_name import expand_topic_name
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
@@ -97,7 +98,7 @@ class MetabolicMonitorNode(CountingNode):
         """Return the node's parameters, typed: a fresh frozen instance after each change."""
         return self.parameter_set.current
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('metabolic_monitor', **node_options)
         self.parameter_set = ParameterSet(self, PARAMETERS, MetabolicMonitorParameters,
                                           on_change=self._retime)
@@ -146,7 +147,7 @@ class MetabolicMonitorNode(CountingNode):
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def _on_message(self, stream: str, read: Callable[[Any], tuple[int, Any]]
+    def _on_message(self, stream: str, read: Callable[[Any], tuple[int, object]]
                     ) -> Callable[[Any], None]:
         total = self._matches.total
 

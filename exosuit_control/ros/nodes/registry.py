@@ -11,9 +11,8 @@ muscle model.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 import importlib
-from typing import Any
 
 from exosuit_control.params.registry import NODES, SHORT_NAMES
 from rclpy.node import Node
@@ -22,12 +21,13 @@ NODE_CLASSES = {n.name: (n.module, n.node_class) for n in NODES if n.graph}
 """Node name → (module, class), imported on demand (from ``params.registry``)."""
 
 
-def node_class(name: str) -> Any:
+def node_class(name: str) -> Callable[..., Node]:
     module, cls = NODE_CLASSES[SHORT_NAMES.get(name, name)]
-    return getattr(importlib.import_module(module), cls)
+    node: Callable[..., Node] = getattr(importlib.import_module(module), cls)
+    return node
 
 
-def make_nodes(names: Sequence[str], **node_options: Any) -> list[Node]:
+def make_nodes(names: Sequence[str], **node_options: object) -> list[Node]:
     """Build the named nodes (``node_options`` go to each); on failure destroy those built."""
     nodes: list[Node] = []
     try:

@@ -22,7 +22,8 @@ from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import ParameterError, ParameterSet
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import Bag, BagMessage, read_bag, Topic
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import QosDurability, QosReliability
@@ -104,7 +105,7 @@ class TrialPlayerNode(CountingNode):
         """Return the node's parameters, typed: a fresh frozen instance after each change."""
         return self.parameter_set.current
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('trial_player', **node_options)
         self.parameter_set = ParameterSet(self, PARAMETERS, TrialPlayerParameters,
                                           on_change=self._retime)

@@ -26,7 +26,8 @@ from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.bags import BagWriter, qos_profile, Topic
 from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
 from exosuit_control.trials.recording import DEFAULT_TOPICS, RECORDER_METADATA_KEY
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
@@ -97,7 +98,7 @@ class TrialRecorderNode(CountingNode):
         """Return the node's parameters, typed: a fresh frozen instance after each change."""
         return self.parameter_set.current
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, **node_options: object) -> None:
         super().__init__('trial_recorder', **node_options)
         self.writer: BagWriter | None = None
         self.parameter_set = ParameterSet(self, PARAMETERS, TrialRecorderParameters,
