@@ -280,7 +280,7 @@ _ADDED = ('sensors', 'sensor_seed', 'refused_samples', 'unestimated_samples',
 """Fields summaries written before them lack (they ran with the defaults)."""
 
 
-def _float(value: Any) -> float:
+def _float(value: float | str | None) -> float:
     return math.nan if value is None else float(value)
 
 

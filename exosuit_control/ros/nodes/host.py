@@ -39,7 +39,7 @@ import queue
 import signal
 import sys
 import threading
-from typing import Any, IO
+from typing import IO
 
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.nodes.registry import make_nodes
@@ -62,7 +62,7 @@ def _answers() -> IO[str]:
     return answers
 
 
-def _read_orders(source: IO[bytes], orders: queue.SimpleQueue[object]) -> None:
+def _read_orders(source: IO[bytes], orders: queue.SimpleQueue[bytes | None]) -> None:
     """Put each line of ``source`` on ``orders`` (None at its end)."""
     for line in source:
         if line.strip():
@@ -151,7 +151,7 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
     """Take orders on standard input until it ends or a signal comes (module docstring)."""
     answers = _answers()
     faulthandler.register(signal.SIGUSR1)  # where it is, in its log, should it stop answering
-    orders: queue.SimpleQueue[Any] = queue.SimpleQueue()
+    orders: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
     threading.Thread(target=_read_orders, args=(sys.stdin.buffer, orders),
                      daemon=True).start()
     host = Host(names, executor_kind, answers)
