@@ -18,7 +18,7 @@ import hashlib
 from pathlib import Path
 import sys
 
-from exosuit_control.trials.bags import read_bag
+from exosuit_control.data.bags import read_bag
 from exosuit_control.trials.whatif import first_by_stamp
 
 WALL_CLOCK_TOPICS = ('/diagnostics', '/parameter_events')

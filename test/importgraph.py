@@ -34,6 +34,7 @@ LAYERS = (
     'exosuit_control/control',    # control laws, estimators, gates, the nodes' decisions
     'exosuit_control/harness',    # the simulation harness, ROS-free: the plant's step, the
                                   # offline loop
+    'exosuit_control/data',       # bag layout and delivery bookkeeping, ROS-free
     'exosuit_control/params',     # every node's parameter table and typed parameters, ROS-free
     'exosuit_control/ros',        # conversions, QoS, parameters: the ROS plumbing
     'exosuit_control/ros/nodes',  # the nodes

@@ -16,15 +16,15 @@ import subprocess
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from exosuit_control.data.bags import BagWriter, decode, qos_profile, read_bag, Topic
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import fill_torque, stamp_to_ns
 from exosuit_control.ros.nodes.common import CountingNode, diagnostics
 from exosuit_control.ros.nodes.trial_player import TrialPlayerNode
 from exosuit_control.ros.nodes.trial_recorder import TrialRecorderNode
 from exosuit_control.ros.params import ParameterError
-from exosuit_control.trials.bags import BagWriter, decode, qos_profile, read_bag, Topic
+from exosuit_control.ros.recording import RECORDER_METADATA_KEY
 from exosuit_control.trials.graph import executable, ros_environment
-from exosuit_control.trials.recording import RECORDER_METADATA_KEY
 from faultkit import tried
 from geometry_msgs.msg import WrenchStamped
 import pytest

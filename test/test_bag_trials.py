@@ -20,18 +20,18 @@ import signal
 import sqlite3
 import subprocess
 
-from exosuit_control.ros.wire import cdr_stamp
-from exosuit_control.trials.bags import decode, read_bag, recover
-from exosuit_control.trials.config import TrialConfig
-from exosuit_control.trials.delivery import reported_counts
-from exosuit_control.trials.graph import isolated_domain, package_prefix
-from exosuit_control.trials.live import LiveTrial, record_trial, ros_context
-from exosuit_control.trials.recording import (
+from exosuit_control.data.bags import decode, read_bag, recover
+from exosuit_control.data.delivery import reported_counts
+from exosuit_control.ros.recording import (
     RECORDER_METADATA_KEY,
     recording_from_bag,
     trial_metadata,
     TRIAL_TOPICS,
 )
+from exosuit_control.ros.wire import cdr_stamp
+from exosuit_control.trials.config import TrialConfig
+from exosuit_control.trials.graph import isolated_domain, package_prefix
+from exosuit_control.trials.live import LiveTrial, record_trial, ros_context
 from exosuit_control.trials.replay import replay_parameters, run_replay
 from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_control.trials.whatif import compare_outputs, first_by_stamp, OUTPUT_TOPICS

@@ -14,10 +14,8 @@ import os
 from pathlib import Path
 import shutil
 
-from exosuit_control.ros.nodes import agc_controller, cable_transmission
-from exosuit_control.ros.wire import cdr_stamp
-from exosuit_control.trials import bags
-from exosuit_control.trials.bags import (
+from exosuit_control.data import bags
+from exosuit_control.data.bags import (
     BagWriter,
     decode,
     message_stamp,
@@ -29,8 +27,10 @@ from exosuit_control.trials.bags import (
     Topic,
     TYPESTORE,
 )
-from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
-from exosuit_control.trials.recording import ESTIMATE_NAMES
+from exosuit_control.data.delivery import DeliveryCheck, reported_counts
+from exosuit_control.ros.nodes import agc_controller, cable_transmission
+from exosuit_control.ros.recording import ESTIMATE_NAMES
+from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.whatif import compare_outputs, format_report, parse_override
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
@@ -391,7 +391,7 @@ def test_a_recording_reads_the_truth_and_an_old_bag_its_measured_topics():
     newer ones are read from the truth topics, whatever the measured ones say.
     """
     from exosuit_control.ros.conversions import fill_joint_state, fill_torque, JointSample
-    from exosuit_control.trials.recording import recording_from_bag
+    from exosuit_control.ros.recording import recording_from_bag
     from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState

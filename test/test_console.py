@@ -33,9 +33,9 @@ import urllib.error
 import urllib.request
 
 from exosuit_control.control.supervision import WatchdogSettings
+from exosuit_control.data.bags import decode, read_bag
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import stamp_to_ns
-from exosuit_control.trials.bags import decode, read_bag
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.live import LiveTrial
 from exosuit_sim.energy import ENERGY_NAMES

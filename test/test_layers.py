@@ -5,9 +5,9 @@ The layers, checked on the import graph the source really has (``importgraph``).
 
 * One folder, one layer: no module imports (not even inside a function) a module of a folder
   above its own in ``importgraph.LAYERS``, and every folder with a module is in that list, so a
-  new file or folder cannot slip past. The arrows that still run back up are listed by name
-  (``RUNS_BACK_UP``, issue 20) and the list can only shrink: a new one fails, and so does an
-  entry that no longer happens. The checker itself is checked on a made-up tree.
+  new file or folder cannot slip past: no arrow runs back up (the last ones, the nodes'
+  ROS-free bag and delivery code in trials/, moved to ``data``, issue 20). The checker itself
+  is checked on a made-up tree.
 * ``exosuit_sim`` (the plant's physics: arm, human, reference, cable, muscles, metabolics),
   ``exosuit_control.control`` (laws, estimators, drive, motor guard, gates, the nodes'
   decisions), ``exosuit_control.harness`` (the plant's step and the offline loop, between
@@ -122,29 +122,14 @@ def test_the_checker_sees_a_violation():
     assert reaches('exosuit_control.trials.trial', ROS, lazy=True) is not None
 
 
-RUNS_BACK_UP = {
-    # The nodes' ROS-free shared parts still in trials/ (issue 20: they move below ros/).
-    ('exosuit_control.ros.nodes.observer', 'exosuit_control.trials.recording'),
-    ('exosuit_control.ros.nodes.trial_player', 'exosuit_control.trials.bags'),
-    ('exosuit_control.ros.nodes.trial_recorder', 'exosuit_control.trials.bags'),
-    ('exosuit_control.ros.nodes.trial_recorder', 'exosuit_control.trials.delivery'),
-    ('exosuit_control.ros.nodes.trial_recorder', 'exosuit_control.trials.recording'),
-}
-"""Imports of a higher folder that are known and waiting to be moved; nothing may join them."""
-
-
 def test_every_folder_is_a_layer():
     assert len(set(LAYERS)) == len(LAYERS), LAYERS
     assert PROJECT.unplaced_folders(LAYERS) == [], 'add the folder to importgraph.LAYERS'
 
 
 def test_no_module_imports_a_higher_folder():
-    upward = set(PROJECT.upward_imports(LAYERS))
-    new = sorted(upward - RUNS_BACK_UP)
-    assert not new, 'imports of a higher layer: ' + ', '.join(f'{a} -> {b}' for a, b in new)
-    gone = sorted(RUNS_BACK_UP - upward)
-    assert not gone, 'no longer imported, remove from RUNS_BACK_UP: ' + ', '.join(
-        f'{a} -> {b}' for a, b in gone)
+    upward = sorted(PROJECT.upward_imports(LAYERS))
+    assert not upward, 'imports of a higher layer: ' + ', '.join(f'{a} -> {b}' for a, b in upward)
 
 
 def _tree(root: Path, files: dict[str, str]) -> ImportGraph:

@@ -24,7 +24,7 @@ from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
 from exosuit_control.ros.nodes.cable_transmission import CableTransmissionNode
 from exosuit_control.ros.nodes.metabolic_monitor import MetabolicMonitorNode
 from exosuit_control.ros.params import ParameterError
-from exosuit_control.trials.recording import record_sample, Recording
+from exosuit_control.ros.recording import record_sample, Recording
 from exosuit_sim.arm import ArmParams, GRAVITY
 from exosuit_sim.cable import CableParams, gain, motor_velocity
 from exosuit_sim.energy import ENERGY_NAMES

@@ -15,16 +15,16 @@ import importlib
 import math
 from pathlib import Path
 
+from exosuit_control.data.bags import decode, read_bag
 from exosuit_control.harness import stepper as stepper_module
 from exosuit_control.harness.offline import LoopConfig, run_loop
 from exosuit_control.ros.nodes import arm_plant
 from exosuit_control.ros.nodes.arm_plant import ArmPlantNode
 from exosuit_control.ros.params import ParameterError
-from exosuit_control.trials.bags import decode, read_bag
+from exosuit_control.ros.recording import MUSCLE_TRUTH_TOPICS
 from exosuit_control.trials.config import node_parameters, TrialConfig, TrialError
 from exosuit_control.trials.live import record_trial
 from exosuit_control.trials.metrics import rms
-from exosuit_control.trials.recording import MUSCLE_TRUTH_TOPICS
 from exosuit_sim import opensim_arm26
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.arm26_model import Arm26ModelNotFound

@@ -222,7 +222,7 @@ def test_an_interrupted_study_resumes_and_runs_only_what_is_missing(cluster, ser
 def test_a_failing_trial_records_its_error_and_the_study_goes_on_with_bags(tmp_path):
     from dataclasses import replace
 
-    from exosuit_control.trials.bags import read_bag
+    from exosuit_control.data.bags import read_bag
     from exosuit_control.trials.study_engine import Progress, run_serial
     from exosuit_control.trials.study_spec import StudySpec, trials
 

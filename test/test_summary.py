@@ -17,9 +17,9 @@ import json
 import math
 
 from exosuit_control.ros.conversions import JointSample
+from exosuit_control.ros.recording import Recording
 from exosuit_control.trials.config import TrialConfig, TrialError
 from exosuit_control.trials.procstat import ProcessUsage
-from exosuit_control.trials.recording import Recording
 from exosuit_control.trials.summary import (
     BagInfo,
     comparison,

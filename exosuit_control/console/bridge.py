@@ -38,8 +38,8 @@ from exosuit_control.ros.conversions import (
     stamp_to_ns,
 )
 from exosuit_control.ros.nodes.observer import TrialObserver
+from exosuit_control.ros.recording import STREAMS
 from exosuit_control.ros.requests import answered_any, Resends
-from exosuit_control.trials.recording import STREAMS
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.energy import ENERGY_NAMES
 from lifecycle_msgs.msg import Transition
@@ -110,7 +110,7 @@ CONSOLE_STREAMS: tuple[tuple[str, str, Callable[[Any], tuple[int, object]], str]
     *((topic, msgtype, _CONSOLE_PARSERS.get(topic, parse), attr)
       for topic, msgtype, parse, attr in STREAMS),
 )
-"""The trial observer's streams (``trials.recording.STREAMS``), the estimate read with the
+"""The trial observer's streams (``ros.recording.STREAMS``), the estimate read with the
 excitation measure and the metabolic stream for its total energy and power. Not the loop's own
 topics (``/joint_states``, ``/assist_torque_cmd``, ``/motor_torque_cmd``): every reader of a
 topic costs its writer a send, and those writers are the loop's critical path (a lockstep trial

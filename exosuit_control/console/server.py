@@ -88,12 +88,12 @@ class Recorder:
         return self.proc is not None and self.proc.poll() is None
 
     def start(self, path: Path, namespace: str, lockstep: bool) -> None:
+        from exosuit_control.ros.recording import DEFAULT_TOPICS
         from exosuit_control.trials.graph import (
             dying_with_this_process,
             executable,
             parameter_args,
         )
-        from exosuit_control.trials.recording import DEFAULT_TOPICS
 
         topics = ' '.join(t if t in ('/parameter_events', '/diagnostics') else f'{namespace}{t}'
                           for t in DEFAULT_TOPICS)

@@ -4,10 +4,8 @@
 
 from __future__ import annotations
 
+from exosuit_control.data.storages import STORAGES
 from exosuit_control.params.table import Param
-
-STORAGES = ('mcap', 'sqlite3')
-"""The rosbag2 storage plugins the recorder writes (``trials.bags``)."""
 
 PARAMETERS = (
     Param('path', '', 'Bag directory to create (it must not exist); empty: '

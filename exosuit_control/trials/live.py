@@ -23,6 +23,15 @@ from typing import TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
+from exosuit_control.ros.recording import (
+    DEFAULT_TOPICS,
+    MUSCLE_TRUTH_STREAMS,
+    MUSCLE_TRUTH_TOPICS,
+    Recording,
+    STREAMS,
+    TRIAL_METADATA_KEY,
+    TRIAL_TOPICS,
+)
 from exosuit_control.ros.requests import answered_any, Resends
 from exosuit_control.trials.config import (
     DomainBusy,
@@ -43,15 +52,6 @@ from exosuit_control.trials.graph import (
     WarmHost,
 )
 from exosuit_control.trials.procstat import CpuWindow, ProcessUsage
-from exosuit_control.trials.recording import (
-    DEFAULT_TOPICS,
-    MUSCLE_TRUTH_STREAMS,
-    MUSCLE_TRUTH_TOPICS,
-    Recording,
-    STREAMS,
-    TRIAL_METADATA_KEY,
-    TRIAL_TOPICS,
-)
 from exosuit_control.trials.summary import (
     bag_info,
     BagInfo,

@@ -26,10 +26,11 @@ import tempfile
 import time
 
 from exosuit_control.control.controllers import MODES
-from exosuit_control.params.trial_recorder import STORAGES
+from exosuit_control.data.bags import Bag, read_bag
+from exosuit_control.data.storages import STORAGES
 from exosuit_control.ros import interrupts
+from exosuit_control.ros.recording import trial_metadata, TRIAL_METADATA_KEY
 from exosuit_control.ros.wire import cdr_stamp
-from exosuit_control.trials.bags import Bag, read_bag
 from exosuit_control.trials.cli import check_positive, run_guarded, write_json
 from exosuit_control.trials.config import (
     node_parameters,
@@ -40,7 +41,6 @@ from exosuit_control.trials.config import (
 )
 from exosuit_control.trials.graph import isolated_domain, NodeGraph, ros_context
 from exosuit_control.trials.live import set_parameters
-from exosuit_control.trials.recording import trial_metadata, TRIAL_METADATA_KEY
 from exosuit_control.trials.whatif import (
     compare_outputs,
     format_report,

@@ -21,11 +21,11 @@ from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
-from exosuit_control.trials.bags import read_bag
+from exosuit_control.data.bags import read_bag
+from exosuit_control.ros.recording import Recording, recording_from_bag, trial_metadata
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.metrics import reduction_percent
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
-from exosuit_control.trials.recording import Recording, recording_from_bag, trial_metadata
 from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_sim.plant_backend import PLANT_MODELS, true_arm
 
@@ -352,6 +352,6 @@ def load_trial(path: Path) -> TrialData:
     bag = read_bag(path)
     if not bag.complete:
         raise ValueError(f'{path} was never closed (its recorder was killed); '
-                         'exosuit_control.trials.bags.recover reads what it kept')
+                         'exosuit_control.data.bags.recover reads what it kept')
     return TrialData(path.name, TrialConfig.from_json(trial_metadata(bag)),
                      recording_from_bag(bag))

@@ -21,7 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from exosuit_control.control.safety import InputLimits
-from exosuit_control.trials.bags import read_metadata
+from exosuit_control.data.bags import read_metadata
+from exosuit_control.ros.recording import RECORDER_METADATA_KEY, Recording
 from exosuit_control.trials.config import TrialConfig, TrialError
 from exosuit_control.trials.metrics import (
     convergence_time,
@@ -32,7 +33,6 @@ from exosuit_control.trials.metrics import (
 )
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
 from exosuit_control.trials.procstat import ProcessUsage
-from exosuit_control.trials.recording import RECORDER_METADATA_KEY, Recording
 from exosuit_sim.energy import ENERGY_NAMES
 from exosuit_sim.plant_backend import PLANT_MODELS, true_arm
 

@@ -25,7 +25,7 @@ import time
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
-from exosuit_control.params.trial_recorder import STORAGES
+from exosuit_control.data.storages import STORAGES
 from exosuit_control.ros import interrupts
 from exosuit_control.trials.cli import (
     add_deployment_arguments,

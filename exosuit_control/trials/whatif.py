@@ -16,10 +16,10 @@ from dataclasses import asdict, dataclass
 import math
 from typing import Any, TYPE_CHECKING
 
+from exosuit_control.data.bags import Bag, decode
+from exosuit_control.ros.recording import ESTIMATE_NAMES
 from exosuit_control.ros.wire import cdr_stamp
-from exosuit_control.trials.bags import Bag, decode
 from exosuit_control.trials.metrics import relative_error, rms
-from exosuit_control.trials.recording import ESTIMATE_NAMES
 
 if TYPE_CHECKING:  # the tables come from the nodes; this module stays free of rclpy
     from exosuit_control.params.table import Param, Value

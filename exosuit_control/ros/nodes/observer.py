@@ -10,8 +10,8 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from exosuit_control.ros import qos
 from exosuit_control.ros.nodes.common import MATCHED_PREFIX, subscribe_parsed
+from exosuit_control.ros.recording import record_diagnostics, Recording, STREAMS
 from exosuit_control.ros.typed_node import TypedNode
-from exosuit_control.trials.recording import record_diagnostics, Recording, STREAMS
 from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
 from rclpy.expand_topic_name import expand_topic_name
@@ -37,7 +37,7 @@ class TrialObserver(TypedNode):
     It subscribes to the plant's samples, the controller's estimate, the monitor's energy and
     ``/diagnostics`` (all reliable, observer depth) and records them in ``recording``.
 
-    The streams and their parsing are ``exosuit_control.trials.recording``'s, the same that
+    The streams and their parsing are ``exosuit_control.ros.recording``'s, the same that
     read a bag.
     A malformed message is counted in ``counts['malformed']`` and dropped.
 

@@ -8,6 +8,7 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
+from exosuit_control.data.bags import Bag, BagMessage, read_bag, Topic
 from exosuit_control.params.trial_player import PARAMETERS
 from exosuit_control.params.typed import TrialPlayerParameters
 from exosuit_control.ros import qos
@@ -21,7 +22,6 @@ from exosuit_control.ros.nodes.common import (
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import ParameterError, ParameterSet
 from exosuit_control.ros.wire import cdr_stamp
-from exosuit_control.trials.bags import Bag, BagMessage, read_bag, Topic
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.publisher import Publisher

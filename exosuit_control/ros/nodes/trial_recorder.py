@@ -11,6 +11,8 @@ import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
+from exosuit_control.data.bags import BagWriter, qos_profile, Topic
+from exosuit_control.data.delivery import DeliveryCheck, reported_counts
 from exosuit_control.params.trial_recorder import PARAMETERS
 from exosuit_control.params.typed import TrialRecorderParameters
 from exosuit_control.ros.nodes.common import (
@@ -22,10 +24,8 @@ from exosuit_control.ros.nodes.common import (
 )
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import ParameterError, ParameterSet
+from exosuit_control.ros.recording import DEFAULT_TOPICS, RECORDER_METADATA_KEY
 from exosuit_control.ros.wire import cdr_stamp
-from exosuit_control.trials.bags import BagWriter, qos_profile, Topic
-from exosuit_control.trials.delivery import DeliveryCheck, reported_counts
-from exosuit_control.trials.recording import DEFAULT_TOPICS, RECORDER_METADATA_KEY
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -72,7 +72,7 @@ class TrialRecorderNode(CountingNode):
     newest stamps moved on is a change): ``connected`` (every topic subscribed and matched
     with every publisher), ``ready`` (connected, and each topic's publisher has
     reported its count once), ``complete`` (every checked topic received exactly what its
-    publisher reports sending, see ``exosuit_control.trials.delivery``), ``lost``,
+    publisher reports sending, see ``exosuit_control.data.delivery``), ``lost``,
     ``unverified``, ``recorded``, and per topic ``recorded <topic>`` and ``newest <topic>``
     (newest header stamp, ns).
 
@@ -81,7 +81,7 @@ class TrialRecorderNode(CountingNode):
     and ``metadata.yaml`` with custom data ``exosuit.recorder``: per-topic received / expected /
     lost / unverified, logged too. Every ``flush_period`` the bag is flushed (an MCAP chunk
     closed, an sqlite3 transaction committed), so a SIGKILL leaves everything up to the last
-    flush readable (``exosuit_control.trials.bags.read_bag``, ``recover``).
+    flush readable (``exosuit_control.data.bags.read_bag``, ``recover``).
 
     Bad input: a ``path`` that exists, unknown ``storage`` or bad ``custom_data`` JSON refuse
     start-up (exit status 2); a topic whose publishers disagree on its type is not recorded

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import json
 from typing import Any
 
+from exosuit_control.data.bags import Bag, decode
 from exosuit_control.ros.conversions import (
     ELBOW,
     JointSample,
@@ -30,7 +31,6 @@ from exosuit_control.ros.conversions import (
     stamped_joint_sample,
     torque_from_msg,
 )
-from exosuit_control.trials.bags import Bag, decode
 from exosuit_sim.energy import ENERGY_NAMES
 
 ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error')

@@ -33,7 +33,7 @@ import sqlite3
 import struct
 from typing import Any, BinaryIO, cast, Final, Literal, TYPE_CHECKING
 
-from exosuit_control.params.trial_recorder import STORAGES
+from exosuit_control.data.storages import STORAGES
 from mcap.exceptions import EndOfFile
 from mcap.records import Channel, McapRecord, Message, Schema
 from mcap.stream_reader import StreamReader
