@@ -47,9 +47,21 @@ SUBSCRIBERS_RANGE: Range = (0, 64)
 
 
 PAYLOAD_HELD, PAYLOAD_TOLD = 'payload_mass', 'gc.payload_mass'
-"""The payload's two parameters: what the plant holds, what GC is told about (kg). The command
-line's ``--payload`` / ``--gc-payload``, the launch file's ``payload`` and a study's ``payloads``
-all become these two, through ``payload_parameters``."""
+"""The payload's two parameters: what the plant holds, what GC is told about (kg). The one map
+of the payload's names, from the command line to the model:
+
+==============================================  ==========================  =====================
+command line, launch file, study spec           ``TrialConfig``             node parameter
+==============================================  ==========================  =====================
+``--payload`` (``--payloads``), ``payload``,    ``payload_kg``              ``payload_mass``
+``payloads``                                                                (``ArmParams.
+                                                                            payload_mass``), and
+                                                                            ``gc.payload_mass``
+``--gc-payload``                                ``gc_payload`` (None: the   ``gc.payload_mass``
+                                                held one)
+==============================================  ==========================  =====================
+
+all through ``payload_parameters``."""
 
 
 def payload_parameters(held: float, told: float | None = None) -> dict[str, dict[str, float]]:
