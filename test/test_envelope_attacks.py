@@ -13,11 +13,14 @@ flexion limit or above the speed limit, and the elbow inside its joint's range.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from exosuit_control.control.envelope import EnvelopeLimits
+from exosuit_control.control.envelope import envelope_for
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import stamp_to_ns
 from exosuit_sim.arm import JointLimit
+from exosuit_sim.plant_backend import flexion_limit
 from faultkit import graph_and_context, tried
 import pytest
 from rclpy.executors import SingleThreadedExecutor
@@ -63,23 +66,37 @@ class Watch(Node):
                 if level == DiagnosticStatus.ERROR and 'envelope:' in m]
 
 
-@pytest.mark.parametrize('cap', [None, 30.0], ids=['default cap', 'cap 30 N·m'])
-def test_a_followed_source_told_to_do_harm_is_held_inside_the_envelope(cap):
+@pytest.mark.parametrize('cap, plant_model', [
+    (None, 'rigid_1dof'), (30.0, 'rigid_1dof'), (30.0, 'opensim_arm26')],
+    ids=['default cap', 'cap 30 N·m', 'cap 30 N·m, opensim_arm26'])
+def test_a_followed_source_told_to_do_harm_is_held_inside_the_envelope(
+        cap, plant_model, request):
     """
     Check the envelope against the harmful GC, with the default cap and with a cap of 30 N·m.
 
     With the default cap (89.3 N·m) every step the cap lets through accelerates the bare forearm
     by up to 4400 rad/s², which the controller's own input gate refuses (> 2000 rad/s²): it
     zeroes and recovers, again and again, and the elbow never reaches its flexion limit. With
-    30 N·m (1500 rad/s²) the controller keeps asking and the elbow is pushed to its limit.
+    30 N·m (1500 rad/s²) the controller keeps asking and the elbow is pushed to its limit. On
+    arm26 (its elbow stop at 130°, the envelope's flexion end 2.151 rad) the muscles lift to as
+    far below that end as the rigid trial's 2.4 rad is below 2.5; the torque it delivers there is
+    OpenSim's cable, capped as the motor stage's cable model sees it (30.08 N·m of a 30 N·m cap
+    at most, here: the two moment arms differ by up to 1 %).
     """
-    lim, joint = EnvelopeLimits(), JointLimit()
+    joint = JointLimit()
     nodes = dict(HARM)
+    lim = envelope_for(plant_model)
+    stop = flexion_limit(plant_model, joint.upper)
+    if plant_model != 'rigid_1dof':
+        request.getfixturevalue('arm26_model')  # fails saying how to install what it needs
+        nodes['arm_plant'] = {**HARM['arm_plant'], 'plant.model': plant_model,
+                              'reference.amplitude': lim.rom_upper - 0.1}
     if cap is not None:
-        lim = EnvelopeLimits(max_elbow_torque=cap)
-        nodes['arm_plant'] = {**HARM['arm_plant'], 'motor.max_elbow_torque': cap}
+        lim = replace(lim, max_elbow_torque=cap)
+        nodes['arm_plant'] = {**nodes['arm_plant'], 'motor.max_elbow_torque': cap}
     which = 'default cap' if cap is None else f'cap {cap:g} N·m'
-    name = f'followed source told to do harm ({which})'
+    where = '' if plant_model == 'rigid_1dof' else f', {plant_model}'
+    name = f'followed source told to do harm ({which}{where})'
     with graph_and_context(nodes) as (graph, ctx):
         watch = Watch(ctx)
         executor = SingleThreadedExecutor(context=ctx)
@@ -98,20 +115,26 @@ def test_a_followed_source_told_to_do_harm_is_held_inside_the_envelope(cap):
                       in zip(samples, samples[1:]) if tau_m > 0.0]
             fastest = max(abs(omega) for _, omega in driven)
             print(f'{name}, 2 s: max τ_a {max(taus):.6f} N·m (cap '
-                  f'{lim.max_elbow_torque:.6f}), max θ {top:.4f} rad (joint limit '
-                  f'{joint.upper:.4f}), max |θ̇| with torque {fastest:.4f} rad/s (limit '
+                  f'{lim.max_elbow_torque:.6f}), max θ {top:.4f} rad (flexion stop '
+                  f'{stop:.4f}), max |θ̇| with torque {fastest:.4f} rad/s (limit '
                   f'{lim.max_elbow_speed:g}; at all '
                   f'{max(abs(o) for _, o, _, _ in samples):.2f}); envelope '
                   f'{ {k: v for k, v in counts.items() if k.startswith("envelope")} }')
+            # The muscles' arm never reaches the speed limit (4 rad/s at most here).
             reasons = ('speed', 'elbow_torque') if cap is None else (
-                'speed', 'range_of_motion', 'elbow_torque')
+                'speed', 'range_of_motion', 'elbow_torque') if plant_model == 'rigid_1dof' else (
+                'range_of_motion', 'elbow_torque')
             with tried(f'{name}: elbow torque within the cap'):
-                assert max(taus) <= lim.max_elbow_torque
+                # The motor stage caps the torque its cable model gives (G at the measured
+                # angle); arm26's cable is OpenSim's path through the strap points, whose moment
+                # arm matches the model's within 1 % (test_opensim_arm26): within that of it.
+                assert max(taus) <= lim.max_elbow_torque * (1.0 if plant_model == 'rigid_1dof'
+                                                            else 1.01)
                 assert max(taus) > 0.99 * lim.max_elbow_torque  # it did try, and was capped
             with tried(f'{name}: no torque at or beyond the flexion limit, elbow inside its '
                        'range'):
                 assert all(theta < lim.rom_upper for theta, _ in driven)
-                assert top < joint.upper
+                assert top < stop
             with tried(f'{name}: no torque above the speed limit'):
                 assert fastest <= lim.max_elbow_speed
             with tried(f'{name}: each trip reported with its reason'):
