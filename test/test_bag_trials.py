@@ -308,8 +308,17 @@ def _nan_as_null(value):
 
 
 def test_report_regenerates_the_sweep_identically_from_its_bags(sweep):
+    """
+    Every result file of the sweep, made again from its bags alone, is the same bytes.
+
+    The study engine's files (its table of rows, its runs with wall times, its spec) are the
+    sweep's record of how it ran, which the report does not make.
+    """
     root, _ = sweep
-    made = sorted(p.name for p in (root / 'sweep').iterdir() if p.is_file())
+    engine = {'table.csv', 'runs.jsonl', 'sweep.yaml'}
+    files = {p.name for p in (root / 'sweep').iterdir() if p.is_file()}
+    assert engine <= files
+    made = sorted(files - engine)
     assert sorted(p.name for p in (root / 'report').iterdir()) == made
     for name in made:
         assert (root / 'report' / name).read_bytes() == (root / 'sweep' / name).read_bytes(), name
@@ -330,19 +339,58 @@ def test_a_warm_sweep_and_fresh_graphs_give_the_same_summary_and_bags(sweep, tmp
                          timeout=600)
     assert run.returncode == 0, run.stdout + run.stderr
     print(output.splitlines()[-2], '(warm);', run.stdout.splitlines()[-2], '(fresh graphs)')
-    warm = root / 'sweep'
-    assert (fresh / 'summary.csv').read_bytes() == (warm / 'summary.csv').read_bytes()
-    names = sorted(p.name for p in (warm / 'bags').iterdir())
-    assert names == sorted(p.name for p in (fresh / 'bags').iterdir())
+    _same_sweep(root / 'sweep', fresh)
+
+
+def _same_sweep(first_dir: Path, second_dir: Path) -> list[str]:
+    """
+    Assert two sweeps' summary.csv are the same bytes and their bags the same messages.
+
+    Every topic but the wall-clock ones, each stamp's first message (resends are wall-clock).
+    Return the bags' names.
+    """
+    assert (second_dir / 'summary.csv').read_bytes() == (first_dir / 'summary.csv').read_bytes()
+    names = sorted(p.name for p in (first_dir / 'bags').iterdir())
+    assert names == sorted(p.name for p in (second_dir / 'bags').iterdir())
     for name in names:
-        first, second = read_bag(warm / 'bags' / name), read_bag(fresh / 'bags' / name)
+        first, second = read_bag(first_dir / 'bags' / name), read_bag(second_dir / 'bags' / name)
         assert trial_metadata(first) == trial_metadata(second)
         compared = set(first.topics) - set(WALL_CLOCK_TOPICS)
         assert compared == set(second.topics) - set(WALL_CLOCK_TOPICS)
         assert compared >= {SWEEP_NAMESPACE + t for t in (*TRIAL_TOPICS, '/clock')}
-        for topic in sorted(compared):  # each stamp's first message (resends are wall-clock)
+        for topic in sorted(compared):
             assert first_by_stamp(first, topic) == first_by_stamp(second, topic), (name, topic)
         assert json.loads(first.custom_data[RECORDER_METADATA_KEY])['complete'], name
+    return names
+
+
+def test_a_sweep_on_two_workers_gives_the_serial_sweep_bit_for_bit(sweep, tmp_path):
+    """
+    The sweep through the study engine on a local Dask cluster of two worker processes.
+
+    Each trial on a fresh graph on a worker, its bag written there; summary.csv (made from
+    the bags) the serial sweep's bytes, every bag the same messages, and the table the same
+    rows (in the order they finished: compared by key), every trial once.
+    """
+    from exosuit_control.trials.study_engine import RUNS, StudyTable
+
+    root, _ = sweep
+    out = tmp_path / 'workers'
+    run = subprocess.run([_exe('exosuit-sweep'), '--payloads', '3', '--duration', '1',
+                          '--in-process', '--namespace', SWEEP_NAMESPACE, '--workers', '2',
+                          '--out', str(out)], env=_env(), capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    serial = root / 'sweep'
+    names = _same_sweep(serial, out)
+    rows, again = StudyTable(serial).rows(), StudyTable(out).rows()
+    assert [r['status'] for r in rows] == ['ok'] * 3 and len({r['key'] for r in rows}) == 3
+    assert [{k: repr(v) for k, v in r.items()} for r in rows] == [  # repr: NaN is NaN
+        {k: repr(v) for k, v in r.items()} for r in again]
+    assert sorted(r['bag'] for r in rows) == sorted(f'bags/{n}' for n in names)
+    runs = [json.loads(line) for line in (out / RUNS).read_text().splitlines()]
+    assert len(runs) == 3 and all(r['counted'] for r in runs)
+    print('two workers:', run.stdout.splitlines()[-2])
 
 
 def test_two_lockstep_trials_record_identical_messages(recorded, sweep):

@@ -121,6 +121,21 @@ def test_sweep_refuses_a_bad_payload_and_says_what_to_do_with_an_out_that_holds_
 
 
 @pytest.mark.parametrize('args, error', [
+    (['--duration', '700'], 'argument --duration: must be in (0, 600] s, got 700'),
+    (['--gc-error', '6'], 'argument --gc-error: must be within [-0.9, 5], got 6.0'),
+    (['--workers', '-1'], 'argument --workers: must be >= 0, got -1'),
+])
+def test_sweep_refuses_what_its_study_spec_refuses_naming_the_option(
+        tmp_path, capsys, args, error):
+    """The sweep's grid is a study spec: the study's check, in the sweep's options' names."""
+    with pytest.raises(SystemExit) as exit_:
+        sweep.main([*args, '--out', str(tmp_path / 'new')])
+    assert exit_.value.code == 2
+    assert capsys.readouterr().err.splitlines()[-1] == f'exosuit-sweep: error: {error}'
+    assert not (tmp_path / 'new').exists()
+
+
+@pytest.mark.parametrize('args, error', [
     (['--param', 'estimator.gain_weight=-1'],
      'argument --param: estimator.gain_weight must be within [1e-06, 1000], got -1.0'),
     (['--param', 'estimator.gain_weight=nan'],

@@ -14,6 +14,7 @@ import shutil
 from exosuit_control.trials import report
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.results import write_results
+from exosuit_control.trials.study_engine import RUNS, StudyTable
 from exosuit_control.trials.sweep import conditions, run_sweep
 import pytest
 
@@ -46,6 +47,14 @@ def test_resume_keeps_complete_bags_and_runs_the_rest(swept, tmp_path):
     again = json.loads((out / 'summary.json').read_text())
     first = json.loads((done / 'summary.json').read_text())
     assert again['table'] == first['table']
+    # The table: the kept trial's row as it was, the GC trial's row replaced by its new run's.
+    rows = StudyTable(out).rows()
+    assert [(r['controller'], r['status'], r['bag']) for r in rows] == [
+        ('none', 'ok', 'bags/none_3kg'), ('gc', 'ok', 'bags/gc_3kg')]
+    assert [r['rms_human_torque_nm'] for r in rows] == [
+        t['summary']['rms_human_torque_nm'] for t in first['trials']]
+    runs = [json.loads(line) for line in (out / RUNS).read_text().splitlines()]
+    assert [r['status'] for r in runs] == ['ok', 'ok', 'ok']  # two first, then GC again
 
 
 def test_a_sweep_that_would_overwrite_bags_refuses_without_resume(swept, tmp_path):

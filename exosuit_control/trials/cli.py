@@ -21,7 +21,12 @@ from pathlib import Path
 import sys
 from typing import Any, TypeVar
 
-from exosuit_control.trials.config import NodeParameters, TrialConfig, TrialError
+from exosuit_control.trials.config import (
+    GC_ERROR_RANGE,
+    NodeParameters,
+    TrialConfig,
+    TrialError,
+)
 from exosuit_control.trials.deployment import IN_PROCESS, NAMED, parse_deployment
 from exosuit_control.trials.results import LABELS
 from exosuit_control.trials.summary import (
@@ -156,8 +161,9 @@ def _gc_error(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f'expected a fraction, e.g. 0.2, got {text!r}') from None
-    if not -0.9 <= value <= 5.0:
-        raise argparse.ArgumentTypeError(f'must be within [-0.9, 5], got {value}')
+    low, high = GC_ERROR_RANGE
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f'must be within [{low:g}, {high:g}], got {value}')
     return value
 
 

@@ -39,6 +39,11 @@ class DomainBusy(TrialError):
     """Another ROS graph shares the trial's domain: the trial could not be its own."""
 
 
+GC_ERROR_RANGE = (-0.9, 5.0)
+"""The fractions GC's m_e and l_c may be off by (``TrialConfig.gc_error``): a sweep's and a
+study's bound."""
+
+
 @dataclass(frozen=True)
 class TrialConfig:
     """One trial: what it runs and how. Stored in its bag as JSON (``to_json``)."""

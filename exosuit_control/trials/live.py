@@ -524,6 +524,47 @@ class WarmGraph:
         self._stack.close()
 
 
+class WarmGraphs:
+    """
+    A run's warm graph, started for its first in-process trial and replaced after a fault.
+
+    A sweep's, or a study worker's for its trials without a bag. ``held`` holds it (closed
+    with it); a trial of another namespace or executor gets another. ``after`` drops it when a
+    trial missed a command or left its bag incomplete: nothing of that graph for the next trial.
+    """
+
+    def __init__(self, held: contextlib.ExitStack, storage: str, domain: int | None) -> None:
+        self.held, self.storage, self.domain = held, storage, domain
+        self.graph: WarmGraph | None = None
+        self._stack: contextlib.ExitStack | None = None
+
+    def for_trial(self, config: TrialConfig) -> WarmGraph | None:
+        """Return the warm graph ``config`` runs on (None: a fresh graph of its own)."""
+        if config.deployment != IN_PROCESS:
+            return None
+        graph = self.graph
+        if graph is not None and (graph.namespace, graph.executor) != (config.namespace,
+                                                                       config.executor):
+            self.drop()
+        if self.graph is None:
+            self._stack = self.held.enter_context(contextlib.ExitStack())
+            self.graph = self._stack.enter_context(WarmGraph(
+                config.namespace, config.executor, self.storage, self.domain))
+        return self.graph
+
+    def drop(self) -> None:
+        """Stop the warm graph: the next in-process trial starts another."""
+        if self._stack is not None:
+            self._stack.close()
+        self.graph, self._stack = None, None
+
+    def after(self, result: TrialResult) -> None:
+        """Drop the graph if ``result``'s trial tripped a fault (a missed command, a bag lost)."""
+        if result.summary.missed_commands or (
+                result.bag is not None and not (result.bag.complete and result.bag.lost == 0)):
+            self.drop()
+
+
 def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],
                    spin_until: Callable[[Callable[[], bool], str], object],
                    what: str) -> SetParameters.Response | None:

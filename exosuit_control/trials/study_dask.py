@@ -100,12 +100,13 @@ def dashboard_link(client: Any) -> str | None:
 
 
 def run_dask(client: Any, trials: Sequence[StudyTrial], add: Add, progress: Progress,
-             in_flight: int = 0) -> None:
+             in_flight: int = 0, storage: str = 'mcap') -> None:
     """
     Run the trials on the client's cluster, appending each row as it comes back.
 
     At most ``in_flight`` tasks are submitted at a time (0: twice the workers' threads, at
     least 4): the client keeps nothing per trial but those few futures and their trials.
+    ``storage``: the bags' storage plugin (a trial with a ``bag``).
     """
     client.register_plugin(WorkerDomain(), name=WorkerDomain.name)
     if not in_flight:
@@ -121,8 +122,8 @@ def run_dask(client: Any, trials: Sequence[StudyTrial], add: Add, progress: Prog
         by_key[trial.key] = trial
         # A task name of its own per submission: a resumed study never gets a result the
         # scheduler still holds from before.
-        return client.submit(run_row, trial, key=f'trial-{trial.key}-{time.time_ns()}',
-                             pure=False)
+        return client.submit(run_row, trial, storage,
+                             key=f'trial-{trial.key}-{time.time_ns()}', pure=False)
 
     futures = as_completed([f for f in (submit() for _ in range(in_flight)) if f is not None])
     for future in futures:

@@ -16,6 +16,7 @@ How a study runs: one trial to one row, the table that survives, serially or on 
 
 from __future__ import annotations
 
+import atexit
 from collections.abc import Callable, Iterable, Iterator
 import contextlib
 import csv
@@ -31,6 +32,7 @@ import time
 from typing import Any
 
 from exosuit_control.trials.study_spec import ARM_FIELDS, StudyTrial
+from exosuit_control.trials.summary import TrialSummary
 from exosuit_sim.plant_backend import PlantBackendError, true_arm
 
 COLUMNS: tuple[tuple[str, type], ...] = (
@@ -68,6 +70,8 @@ TABLE = 'table.csv'
 PARQUET = 'table.parquet'
 RUNS = 'runs.jsonl'
 SPEC = 'study.yaml'
+SWEEP_SPEC = 'sweep.yaml'
+"""An ``exosuit-sweep`` DIR's spec: its table is of the paper's grid, its report from its bags."""
 NODE_LOGGERS = ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_monitor',
                 'trial_observer')
 
@@ -117,42 +121,92 @@ RUN_COUNTS = ('stale_commands', 'resends')
 """The summary's counts that depend on the wall clock: run facts, not results."""
 
 
-def _run(trial: StudyTrial, bag: str | None) -> tuple[dict[str, Any], dict[str, Any]]:
-    from exosuit_control.trials.live import record_trial
-
-    result = record_trial(trial.config, bag, domain=worker_domain[0] if worker_domain else None,
-                          announce=lambda _text: None)
-    s = result.summary
+def row_of(trial: StudyTrial, summary: TrialSummary,
+           bag: str | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Return (the row, the wall-clock counts) of a trial that finished with ``summary``."""
     return ({**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
-             'status': 'ok', **{name: getattr(s, name) for name in FIGURES}, 'bag': bag or ''},
-            {name: getattr(s, name) for name in RUN_COUNTS})
+             'status': 'ok', **{name: getattr(summary, name) for name in FIGURES},
+             'bag': bag or ''},
+            {name: getattr(summary, name) for name in RUN_COUNTS})
 
 
-def run_row(trial: StudyTrial) -> tuple[dict[str, Any], dict[str, Any]]:
+def run_facts(trial: StudyTrial, row: dict[str, Any], wall_s: float,
+              counts: dict[str, Any]) -> dict[str, Any]:
+    """Return a trial run's facts for ``runs.jsonl``: where and how long it ran, not results."""
+    return {'key': trial.key, 'index': trial.index, 'status': row['status'],
+            'host': socket.gethostname(), 'pid': os.getpid(),
+            'domain': worker_domain[0] if worker_domain else -1, 'wall_s': wall_s, **counts}
+
+
+_warm: list[Any] = []
+"""This process's ``live.WarmGraphs`` for its in-process trials without a bag (``close_warm``;
+``Any``: live imports rclpy, which the report, importing this module, must not)."""
+
+
+def close_warm() -> None:
+    """Stop this process's warm graph, if it has one (at exit, and at a serial study's end)."""
+    while _warm:
+        with contextlib.suppress(Exception):  # at exit rclpy may have gone first
+            _warm.pop().held.close()
+
+
+atexit.register(close_warm)
+
+
+def _run(trial: StudyTrial, bag: str | None, storage: str,
+         warm: bool = True) -> tuple[dict[str, Any], dict[str, Any]]:
     """
-    Run ``trial`` here (in-process, lockstep) and return (its row, its run facts).
+    Run ``trial``; return its row and counts.
 
+    Without a bag (and ``warm``), on this process's warm graph (``live.WarmGraphs``: its domain,
+    context and graph kept from one trial to the next, the same results bit for bit as on a
+    fresh one), dropped after a trial that raised or tripped a fault. A trial with a bag runs
+    on a fresh graph: a warm graph's recorder process would be tied to the thread that started
+    it (``orphan_guard``), a Dask worker's task thread.
+    """
+    from exosuit_control.trials.live import record_trial, WarmGraphs
+
+    domain = worker_domain[0] if worker_domain else None
+    graphs = None
+    if warm and bag is None:
+        if not _warm:
+            _warm.append(WarmGraphs(contextlib.ExitStack(), storage, domain))
+        graphs = _warm[0]
+    try:
+        result = record_trial(trial.config, bag, storage, domain=domain,
+                              announce=lambda _text: None,
+                              warm=None if graphs is None else graphs.for_trial(trial.config))
+    except BaseException:
+        if graphs is not None:
+            close_warm()
+        raise
+    if graphs is not None:
+        graphs.after(result)
+    return row_of(trial, result.summary, bag)
+
+
+def run_row(trial: StudyTrial, storage: str = 'mcap') -> tuple[dict[str, Any], dict[str, Any]]:
+    """
+    Run ``trial`` here (lockstep, as its config deploys it) and return (its row, its run facts).
+
+    A study's trials are in-process (private context); a sweep's may start node processes.
     A trial that raises gives a failed row with the error (and, with ``record_failed``, is
     run again with its bag recorded: a lockstep trial fails the same way twice). Only
-    KeyboardInterrupt and SystemExit go through.
+    KeyboardInterrupt and SystemExit go through. ``storage``: the bag's storage plugin.
     """
     _quiet_nodes()
     began = time.perf_counter()
     bag = trial.bag if trial.bag and not trial.record_failed else None
     counts: dict[str, Any] = {}
     try:
-        row, counts = _run(trial, bag)
+        row, counts = _run(trial, bag, storage)
     except Exception as exc:  # noqa: BLE001 - any failure is the trial's, recorded in its row
         row = failed_row(trial, f'{type(exc).__name__}: {exc}'.strip())
         if trial.bag and trial.record_failed:
             with contextlib.suppress(Exception):
-                _run(trial, trial.bag)
+                _run(trial, trial.bag, storage, warm=False)
             row['bag'] = trial.bag if Path(trial.bag).exists() else ''
-    facts = {'key': trial.key, 'index': trial.index, 'status': row['status'],
-             'host': socket.gethostname(), 'pid': os.getpid(),
-             'domain': worker_domain[0] if worker_domain else -1,
-             'wall_s': time.perf_counter() - began, **counts}
-    return row, facts
+    return row, run_facts(trial, row, time.perf_counter() - began, counts)
 
 
 def _text(value: Any) -> str:
@@ -199,6 +253,27 @@ class StudyTable:
                 continue
             rows.setdefault(row['key'], row)
         return sorted(rows.values(), key=lambda r: r['index'])
+
+    def forget(self, keys: Iterable[str]) -> None:
+        """
+        Drop the rows of ``keys`` (a sweep runs them again): the file rewritten, then replaced.
+
+        Only a sweep's trials are run again by key (its bag was incomplete); a study's
+        ``--resume`` runs only keys missing from the table.
+        """
+        gone = set(keys) & self.keys
+        if not gone:
+            return
+        kept = [row for row in self.rows() if row['key'] not in gone]
+        fresh = self.path.with_name(self.path.name + '.new')
+        with fresh.open('w', newline='') as handle:
+            writer = csv.writer(handle, lineterminator='\n')
+            writer.writerow(NAMES)
+            writer.writerows([_text(row[name]) for name in NAMES] for row in kept)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(fresh, self.path)
+        self.keys -= gone
 
     def _open_for_append(self) -> io.TextIOWrapper:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -294,7 +369,10 @@ Add = Callable[[dict[str, Any], dict[str, Any]], bool]
 
 def run_serial(trials: Iterable[StudyTrial], add: Add, progress: Progress) -> None:
     """Run each trial here, one after another, appending its row."""
-    for trial in trials:
-        row, facts = run_row(trial)
-        add(row, facts)
-        progress.update(row['status'] == 'ok')
+    try:
+        for trial in trials:
+            row, facts = run_row(trial)
+            add(row, facts)
+            progress.update(row['status'] == 'ok')
+    finally:
+        close_warm()

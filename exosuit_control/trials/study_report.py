@@ -24,7 +24,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from exosuit_control.trials.study_engine import StudyTable, TABLE
+from exosuit_control.trials.study_engine import SPEC, StudyTable, TABLE
 import matplotlib
 
 matplotlib.use('Agg')
@@ -43,7 +43,13 @@ SUMMARY_FIGURES = {
 
 
 def is_study(path: Path) -> bool:
-    return (path / TABLE).is_file()
+    """
+    Return whether ``path`` is exosuit-study's DIR: its table and spec (``study.yaml``).
+
+    An exosuit-sweep's DIR has a table too (and ``sweep.yaml``): its report is the paper's,
+    from its bags.
+    """
+    return (path / TABLE).is_file() and (path / SPEC).is_file()
 
 
 def _match(row: Row) -> tuple[Any, ...]:

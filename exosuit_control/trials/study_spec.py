@@ -26,7 +26,7 @@ from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
-from exosuit_control.trials.config import TrialConfig
+from exosuit_control.trials.config import GC_ERROR_RANGE, TrialConfig
 from exosuit_sim.arm import ArmParams
 from exosuit_sim.plant_backend import PLANT_MODELS
 from exosuit_sim.population import average_arm, sample_wearers, Wearer
@@ -169,8 +169,9 @@ def check(spec: StudySpec) -> StudySpec:
     if not spec.gc_errors:
         raise SpecError('gc_errors: needs at least one value')
     for error in spec.gc_errors:
-        if not -0.9 <= error <= 2.0:
-            raise SpecError(f'gc_errors: {error:g} is outside [-0.9, 2]')
+        low, high = GC_ERROR_RANGE
+        if not low <= error <= high:
+            raise SpecError(f'gc_errors: {error:g} is outside [{low:g}, {high:g}]')
     if not 0.0 < spec.duration <= 600.0:
         raise SpecError(f'duration: must be in (0, 600] s, got {spec.duration:g}')
     if not 1.0 <= spec.rate <= 10000.0:
@@ -245,16 +246,22 @@ def _laws(spec: StudySpec) -> list[tuple[str, str, float]]:
     return laws
 
 
-def trials(spec: StudySpec) -> list[StudyTrial]:
+def trials(spec: StudySpec, base: TrialConfig | None = None) -> list[StudyTrial]:
     """
     Return every trial of the study, in the table's order.
 
     Order: wearer, plant back end, sensor preset, seed, reference, payload, controller (the
     sweep's order), estimator or GC's error. A ``sample`` keeps that many of them, drawn with
     the spec's seed, in that order.
+
+    ``base`` gives what the spec does not say: how each trial runs (deployment, namespace,
+    executor, timing) and the payload GC is told (``gc_payload``, GC's trials only); the
+    default is a study's, in-process. Unassisted and AGC trials take neither GC's error nor
+    its payload: they do not depend on them (``results.condition``).
     """
     average = average_arm()
-    base = TrialConfig(duration_s=spec.duration, rate_hz=spec.rate, deployment='in-process')
+    base = replace(TrialConfig(deployment='in-process') if base is None else base,
+                   duration_s=spec.duration, rate_hz=spec.rate)
     out: list[StudyTrial] = []
     for wearer in wearers_of(spec):
         plant: dict[str, float] = {} if wearer is None else arm_overrides(wearer.arm)
@@ -270,8 +277,10 @@ def trials(spec: StudySpec) -> list[StudyTrial]:
             config = replace(
                 base, controller=controller, payload_kg=float(payload), estimator=estimator,
                 sensors=preset, seed=seed, reference=reference,
-                gc_error=float(error) if controller == 'gc' else 0.0, plant=dict(plant),
-                controller_params=dict(told), plant_model=model)
+                gc_error=float(error) if controller == 'gc' else 0.0,
+                gc_payload=base.gc_payload if controller == 'gc' else None,
+                plant={**base.plant, **plant},
+                controller_params={**base.controller_params, **told}, plant_model=model)
             out.append(StudyTrial(index=len(out), wearer=-1 if wearer is None else wearer.index,
                                   config=config, **who))
     if spec.sample and spec.sample < len(out):

@@ -11,17 +11,27 @@ observer recorded. ``exosuit-report DIR`` rebuilds the same files from the bags 
 With several ``--sensors`` presets or ``--gc-error`` values (or a report of several sweeps)
 the paper's table and figures are of the first condition, and ``DIR/study.json``,
 ``DIR/study.csv`` and the study figures compare them all (``results.write_study``).
+
+The sweep is a study of the paper's grid: its trials are a ``study_spec.StudySpec``
+(``paper_spec``: the paper's arm, payloads × controllers × estimators × presets × GC's errors)
+expanded by the study's ``trials``, and each trial's row goes to ``DIR/table.csv`` (and its run
+to ``DIR/runs.jsonl``) through the study engine's table as it finishes. By default the trials
+run here, one after another (in node processes, or on one warm graph with ``--in-process``);
+``--workers N`` runs them through the study engine on a local Dask cluster of N worker
+processes, each trial on a fresh graph and recording its bag, and the summary and figures are
+then made from the bags (as ``exosuit-report`` makes them): the same files.
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 import contextlib
 from dataclasses import replace
 from pathlib import Path
 import shutil
 import time
+from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
@@ -43,38 +53,53 @@ from exosuit_control.trials.cli import (
     TRIAL_OPTIONS,
 )
 from exosuit_control.trials.config import DomainBusy, node_parameters, TrialConfig, TrialError
-from exosuit_control.trials.deployment import IN_PROCESS
-from exosuit_control.trials.live import record_trial, TrialResult, WarmGraph
+from exosuit_control.trials.live import record_trial, TrialResult, WarmGraph, WarmGraphs
 from exosuit_control.trials.results import load_trial, trial_name, TrialData, write_results
-from exosuit_control.trials.summary import summarise
+from exosuit_control.trials.study_engine import (
+    Add,
+    failed_row,
+    Progress,
+    row_of,
+    run_facts,
+    StudyTable,
+    SWEEP_SPEC,
+)
+from exosuit_control.trials.study_spec import check, SpecError, StudySpec, StudyTrial
+from exosuit_control.trials.study_spec import trials as study_trials
+from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_sim.reference import REFERENCE_KINDS
 
 DEFAULT_PAYLOADS = (0.0, 3.0, 5.0, 10.0)
+
+
+def paper_spec(payloads: Sequence[float], controllers: Sequence[str],
+               estimators: Sequence[str], base: TrialConfig, sensors: Sequence[str] = (),
+               gc_errors: Sequence[float] = ()) -> StudySpec:
+    """
+    Return the sweep's grid as a study spec: the paper's arm (Table 2, no wearers).
+
+    Under each of ``sensors`` (default: the base's preset); GC once for each of ``gc_errors``
+    (default: the base's); ``base``'s seed, reference, duration, rate and plant back end.
+    """
+    return StudySpec(wearers=0, plants=(base.plant_model,),
+                     payloads=tuple(float(p) for p in payloads),
+                     controllers=tuple(controllers), estimators=tuple(estimators),
+                     sensors=tuple(sensors or [base.sensors]), seeds=(base.seed,),
+                     gc_errors=tuple(float(e) for e in gc_errors or [base.gc_error]),
+                     references=(base.reference,), duration=base.duration_s, rate=base.rate_hz)
 
 
 def conditions(payloads: Sequence[float], controllers: Sequence[str],
                estimators: Sequence[str], base: TrialConfig,
                sensors: Sequence[str] = (), gc_errors: Sequence[float] = ()) -> list[TrialConfig]:
     """
-    Every trial of the sweep, in the order it runs.
+    Every trial of the sweep, in the order it runs: the study ``paper_spec`` gives, on ``base``.
 
-    Under each of ``sensors`` (default: the base's preset); GC once for each of ``gc_errors``
-    (default: the base's), which unassisted and AGC do not depend on (they run once, with the
-    first).
+    AGC once per estimator, GC once per error; unassisted and AGC take neither GC's error nor
+    the payload it is told (``study_spec.trials``).
     """
-    configs = []
-    errors = list(gc_errors) or [base.gc_error]
-    for preset in sensors or [base.sensors]:
-        for payload in payloads:
-            for controller in MODES:
-                if controller not in controllers:
-                    continue
-                for estimator in (estimators if controller == 'agc' else estimators[:1]):
-                    for error in (errors if controller == 'gc' else errors[:1]):
-                        configs.append(replace(base, controller=controller,
-                                               payload_kg=float(payload), estimator=estimator,
-                                               sensors=preset, gc_error=float(error)))
-    return configs
+    spec = paper_spec(payloads, controllers, estimators, base, sensors, gc_errors)
+    return [t.config for t in study_trials(spec, base)]
 
 
 def taken_bags(configs: Sequence[TrialConfig], out: Path) -> str | None:
@@ -91,9 +116,12 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
               log: Callable[..., object] = print, domain: int | None = None,
               resume: bool = False, bagged: bool = True,
               on_result: Callable[[TrialResult], object] | None = None,
-              warm: bool = True) -> list[TrialData]:
+              warm: bool = True, workers: int = 0) -> list[TrialData]:
     """
-    Run ``configs`` one after another, each recorded into ``out/bags``; return their data.
+    Run ``configs``, each recorded into ``out/bags``; return their data.
+
+    Each trial's row (``study_engine``) is appended to ``out/table.csv`` as it finishes, its
+    run to ``out/runs.jsonl``; a trial run again replaces its row.
 
     ``domain``: every trial on it (``ROS_DOMAIN_ID``); None: each on a free one of its own, and a
     trial that finds another graph on its domain (``DomainBusy``) runs once more on another.
@@ -105,91 +133,123 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
     its domain, context and recorder kept, each trial's nodes made afresh, the same bags bit
     for bit); a trial that fails, misses a command or leaves its bag incomplete gets the next
     one a fresh warm graph. Trials in node processes always start their own.
+
+    ``workers`` > 0: the trials run on a local Dask cluster of that many worker processes
+    (``study_dask``; each worker on a ROS domain of its own, ``domain`` unused), every trial on
+    a fresh graph, bagged; their data is then read from their bags. Trials that fail are
+    all run first, then a TrialError names them (``--resume`` runs them again).
     """
     bags = out / 'bags'
     refusal = None if resume else taken_bags(configs, out)
     if refusal is not None:
         raise TrialError(refusal)
-    trials = []
+    if workers and (not bagged or on_result is not None):
+        raise ValueError('a sweep on workers records every bag and hears of no result')
+    table = StudyTable(out)
+    planned = [StudyTrial(index=k, wearer=-1, config=c) for k, c in enumerate(configs)]
     start = time.perf_counter()
-    with contextlib.ExitStack() as held:
-        graphs = _WarmGraphs(held, storage, domain) if warm else None
-        for k, config in enumerate(configs, start=1):
-            trial = _sweep_trial(k, config, configs, bags, storage, domain, log, resume,
-                                 bagged, on_result, graphs)
-            trials.append(trial)
+    kept = {t.index: found for t in planned if resume and (
+        found := _complete_trial(bags / trial_name(t.config))) is not None}
+    table.forget(t.key for t in planned if t.index not in kept)  # before the table is opened
+    if workers:
+        trials = _sweep_on_workers(planned, bags, storage, kept, table, workers)
+    else:
+        trials = []
+        with contextlib.ExitStack() as held, table.appending() as add:
+            graphs = WarmGraphs(held, storage, domain) if warm else None
+            for k, trial in enumerate(planned, start=1):
+                trials.append(_sweep_trial(k, trial, len(planned), bags, storage, domain, log,
+                                           kept.get(trial.index), bagged, on_result, graphs,
+                                           table, add))
     log(f'{len(configs)} trials in {time.perf_counter() - start:.0f} s', flush=True)
     return trials
 
 
-class _WarmGraphs:
-    """The sweep's warm graph, started for the first in-process trial, replaced after a fault."""
-
-    def __init__(self, held: contextlib.ExitStack, storage: str, domain: int | None) -> None:
-        self.held, self.storage, self.domain = held, storage, domain
-        self.graph: WarmGraph | None = None
-        self._stack: contextlib.ExitStack | None = None
-
-    def for_trial(self, config: TrialConfig) -> WarmGraph | None:
-        """Return the warm graph ``config`` runs on (None: a fresh graph of its own)."""
-        if config.deployment != IN_PROCESS:
-            return None
-        graph = self.graph
-        if graph is not None and (graph.namespace, graph.executor) != (config.namespace,
-                                                                       config.executor):
-            self.drop()
-        if self.graph is None:
-            self._stack = self.held.enter_context(contextlib.ExitStack())
-            self.graph = self._stack.enter_context(WarmGraph(
-                config.namespace, config.executor, self.storage, self.domain))
-        return self.graph
-
-    def drop(self) -> None:
-        """Stop the warm graph: the next in-process trial starts another."""
-        if self._stack is not None:
-            self._stack.close()
-        self.graph, self._stack = None, None
+def _with_bag(row: dict[str, Any], config: TrialConfig) -> dict[str, Any]:
+    """Return ``row`` with its bag as the sweep's DIR names it (``bags/<trial>``), if any."""
+    return {**row, 'bag': f'bags/{trial_name(config)}' if row['bag'] else ''}
 
 
-def _sweep_trial(k: int, config: TrialConfig, configs: Sequence[TrialConfig], bags: Path,
-                 storage: str, domain: int | None, log: Callable[..., object], resume: bool,
-                 bagged: bool, on_result: Callable[[TrialResult], object] | None,
-                 graphs: _WarmGraphs | None) -> TrialData:
-    """Run (or, resumed, keep) the ``k``-th trial of the sweep; return its data."""
+def _sweep_on_workers(planned: Sequence[StudyTrial], bags: Path, storage: str,
+                      kept: Mapping[int, tuple[TrialData, TrialSummary]], table: StudyTable,
+                      workers: int) -> list[TrialData]:
+    """Run the trials not ``kept`` on ``workers`` local workers; read all the bags."""
+    from exosuit_control.trials.study_dask import connect, run_dask
+
+    to_run = [replace(t, bag=str((bags / trial_name(t.config)).resolve()))
+              for t in planned if t.index not in kept]
+    failed: list[str] = []
+    with connect(workers, None) as client, table.appending() as add:
+        for trial in planned:
+            if trial.index in kept and trial.key not in table.keys:
+                row, counts = row_of(trial, kept[trial.index][1],
+                                     str(bags / trial_name(trial.config)))
+                add(_with_bag(row, trial.config), run_facts(trial, row, 0.0, counts))
+        names = {t.key: trial_name(t.config) for t in to_run}
+        configs = {t.key: t.config for t in to_run}
+
+        def append(row: dict[str, Any], facts: dict[str, Any]) -> bool:
+            if row['status'] != 'ok':
+                failed.append(f'{names[row["key"]]}: {row["error"]}')
+            return add(_with_bag(row, configs[row['key']]), facts)
+
+        run_dask(client, to_run, append, Progress(total=len(planned), already=len(kept)),
+                 storage=storage)
+    if failed:
+        raise TrialError(f'{len(failed)} of {len(to_run)} trials failed ({"; ".join(failed)}); '
+                         'their rows in the table say so, and --resume runs them again')
+    return [kept[t.index][0] if t.index in kept else load_trial(bags / trial_name(t.config))
+            for t in planned]
+
+
+def _sweep_trial(k: int, trial: StudyTrial, count: int, bags: Path, storage: str,
+                 domain: int | None, log: Callable[..., object],
+                 found: tuple[TrialData, TrialSummary] | None, bagged: bool,
+                 on_result: Callable[[TrialResult], object] | None,
+                 graphs: WarmGraphs | None, table: StudyTable, add: Add) -> TrialData:
+    """Run (or keep, ``found`` in its complete bag) the sweep's ``k``-th trial; add its row."""
+    config = trial.config
     name = trial_name(config)
-    log(format_progress(k, len(configs), config), flush=True)
-    kept = _complete_trial(bags / name) if resume else None
-    if kept is not None:
+    log(format_progress(k, count, config), flush=True)
+    if found is not None:
         log('      kept: its bag is complete (--resume)', flush=True)
+        kept, summary = found
+        if trial.key not in table.keys:  # a sweep from before the table: its row from the bag
+            row, counts = row_of(trial, summary, str(bags / name))
+            add(_with_bag(row, config), run_facts(trial, row, 0.0, counts))
         return kept
     began = time.perf_counter()
     warm = None if graphs is None else graphs.for_trial(config)
     try:
         result = _record(config, bags / name if bagged else None, storage, domain, log,
                          warm, graphs)
-    except BaseException:
+    except BaseException as exc:
         if graphs is not None:
             graphs.drop()
+        if isinstance(exc, Exception):  # the sweep ends; its row says why
+            row = failed_row(trial, f'{type(exc).__name__}: {exc}'.strip())
+            add(row, run_facts(trial, row, time.perf_counter() - began, {}))
         raise
-    if graphs is not None and (result.summary.missed_commands or (
-            result.bag is not None and not (result.bag.complete and result.bag.lost == 0))):
-        graphs.drop()  # a fault: nothing of this graph for the next trial
+    if graphs is not None:
+        graphs.after(result)
+    wall = time.perf_counter() - began
     if result.bag is not None:
-        log(format_swept(result.summary, result.bag, time.perf_counter() - began),
-            flush=True)
+        log(format_swept(result.summary, result.bag, wall), flush=True)
+    row, counts = row_of(trial, result.summary, str(bags / name) if bagged else None)
+    add(_with_bag(row, config), run_facts(trial, row, wall, counts))
     if on_result is not None:
         on_result(result)
     return TrialData(name, config, result.recording)
 
 
-def _complete_trial(bag: Path) -> TrialData | None:
-    """Return a finished trial's data from its bag; None (the bag removed) if it is incomplete."""
+def _complete_trial(bag: Path) -> tuple[TrialData, TrialSummary] | None:
+    """Return a finished trial's data and summary from its bag; None (removed) if incomplete."""
     if not bag.exists():
         return None
     try:
         trial = load_trial(bag)
-        summarise(trial.config, trial.recording)  # a bag cut short has samples missing
-        return trial
+        summary = summarise(trial.config, trial.recording)  # a bag cut short has samples missing
+        return trial, summary
     except (OSError, ValueError, TrialError):
         shutil.rmtree(bag)
         return None
@@ -197,7 +257,7 @@ def _complete_trial(bag: Path) -> TrialData | None:
 
 def _record(config: TrialConfig, bag: Path | None, storage: str, domain: int | None,
             log: Callable[..., object], warm: WarmGraph | None = None,
-            graphs: _WarmGraphs | None = None) -> TrialResult:
+            graphs: WarmGraphs | None = None) -> TrialResult:
     """Record one trial; on a domain another graph turned out to share, once more elsewhere."""
     try:
         return record_trial(config, bag, storage, domain, warm=warm)
@@ -245,7 +305,29 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--resume', action='store_true',
                         help='go on with a sweep into DIR that was interrupted or failed: '
                         'trials whose bags are complete are kept, the others run')
+    parser.add_argument('--workers', type=int, default=0, metavar='N',
+                        help='run the trials on a local Dask cluster of N worker processes (the '
+                        "study engine's, docs/studies.md), each on a fresh graph and a ROS "
+                        'domain of its own (ROS_DOMAIN_ID unused); 0: here, one after another '
+                        '(default: %(default)s)')
     return parser
+
+
+SPEC_OPTIONS = {'payloads': '--payloads', 'controllers': '--controllers',
+                'estimators': '--estimators', 'sensors': '--sensors', 'seeds': '--seed',
+                'gc_errors': '--gc-error', 'references': '--reference',
+                'duration': '--duration', 'rate': '--rate', 'plants': '--plant'}
+"""The option each of the sweep's spec fields comes from."""
+
+
+def _save_spec(path: Path, spec: StudySpec, base: TrialConfig) -> None:
+    import yaml
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    told = '' if base.gc_payload is None else f', GC told {base.gc_payload:g} kg'
+    path.write_text(f"# exosuit-sweep: the paper's grid as a study spec (docs/studies.md), "
+                    f"deployment {base.deployment}, namespace '{base.namespace}'{told}\n"
+                    + yaml.safe_dump(spec.to_json(), sort_keys=False))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -255,14 +337,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     base = TrialConfig(duration_s=args.duration, rate_hz=args.rate, reference=args.reference,
                        deployment=args.deployment, gc_payload=args.gc_payload, seed=args.seed,
                        namespace=args.namespace, plant_model=args.plant)
-    configs = conditions(args.payloads, args.controllers, args.estimators, base,
-                         sensors=list(dict.fromkeys(args.sensors)),
-                         gc_errors=list(dict.fromkeys(args.gc_error)))
+    spec = paper_spec(args.payloads, args.controllers, args.estimators, base,
+                      sensors=list(dict.fromkeys(args.sensors)),
+                      gc_errors=list(dict.fromkeys(args.gc_error)))
+    configs = [t.config for t in study_trials(spec, base)]
     options = {**TRIAL_OPTIONS, 'payload_mass': '--payloads', 'gc.payload_mass': '--payloads',
                'mode': '--controllers', 'estimator.kind': '--estimators'}
     for config in configs:
         check_node_parameters(parser, node_parameters(config), options)
     check_positive(parser, '--duration', args.duration)
+    try:  # what the nodes accept, a study may still refuse (a trial over 600 s)
+        check(spec)
+    except SpecError as exc:
+        field, why = str(exc).split(':', 1)
+        parser.error(f'argument {SPEC_OPTIONS.get(field, field)}:{why}')
+    if args.workers < 0:
+        parser.error(f'argument --workers: must be >= 0, got {args.workers}')
     refusal = None if args.resume else taken_bags(configs, args.out)
     if refusal is not None:
         parser.error(f'argument --out: {refusal}, or add --resume to keep the complete ones')
@@ -270,9 +360,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupts.install()
     print(f'exosuit-sweep: {len(configs)} trials ({args.duration:g} s at {args.rate:g} Hz, '
           f'lockstep) into {args.out}', flush=True)
+    _save_spec(args.out / SWEEP_SPEC, spec, base)
     trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage,
                                                    domain=domain, resume=args.resume,
-                                                   warm=not args.fresh_graphs))
+                                                   warm=not args.fresh_graphs,
+                                                   workers=args.workers))
     if trials is None:
         return status
     files = write_results(args.out, trials)
