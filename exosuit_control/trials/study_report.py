@@ -24,7 +24,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from exosuit_control.trials.study_engine import SPEC, StudyTable, TABLE
+from exosuit_control.trials.study_engine import StudyTable, SWEEP_SPEC, TABLE
 import matplotlib
 
 matplotlib.use('Agg')
@@ -44,12 +44,12 @@ SUMMARY_FIGURES = {
 
 def is_study(path: Path) -> bool:
     """
-    Return whether ``path`` is exosuit-study's DIR: its table and spec (``study.yaml``).
+    Return whether ``path`` is a study's DIR: a table, and not a sweep's.
 
-    An exosuit-sweep's DIR has a table too (and ``sweep.yaml``): its report is the paper's,
+    An exosuit-sweep's DIR has a table too, and ``sweep.yaml``: its report is the paper's,
     from its bags.
     """
-    return (path / TABLE).is_file() and (path / SPEC).is_file()
+    return (path / TABLE).is_file() and not (path / SWEEP_SPEC).is_file()
 
 
 def _match(row: Row) -> tuple[Any, ...]:

@@ -116,12 +116,14 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
               log: Callable[..., object] = print, domain: int | None = None,
               resume: bool = False, bagged: bool = True,
               on_result: Callable[[TrialResult], object] | None = None,
-              warm: bool = True, workers: int = 0) -> list[TrialData]:
+              warm: bool = True, workers: int = 0,
+              spec: StudySpec | None = None) -> list[TrialData]:
     """
     Run ``configs``, each recorded into ``out/bags``; return their data.
 
     Each trial's row (``study_engine``) is appended to ``out/table.csv`` as it finishes, its
-    run to ``out/runs.jsonl``; a trial run again replaces its row.
+    run to ``out/runs.jsonl``; a trial run again replaces its row. ``out/sweep.yaml`` has
+    ``spec``, the study the configs are of (``paper_spec``), when given.
 
     ``domain``: every trial on it (``ROS_DOMAIN_ID``); None: each on a free one of its own, and a
     trial that finds another graph on its domain (``DomainBusy``) runs once more on another.
@@ -145,6 +147,7 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
         raise TrialError(refusal)
     if workers and (not bagged or on_result is not None):
         raise ValueError('a sweep on workers records every bag and hears of no result')
+    _save_spec(out / SWEEP_SPEC, spec, configs)
     table = StudyTable(out)
     planned = [StudyTrial(index=k, wearer=-1, config=c) for k, c in enumerate(configs)]
     start = time.perf_counter()
@@ -320,14 +323,22 @@ SPEC_OPTIONS = {'payloads': '--payloads', 'controllers': '--controllers',
 """The option each of the sweep's spec fields comes from."""
 
 
-def _save_spec(path: Path, spec: StudySpec, base: TrialConfig) -> None:
+def _save_spec(path: Path, spec: StudySpec | None, configs: Sequence[TrialConfig]) -> None:
+    """
+    Write ``DIR/sweep.yaml``: the sweep's spec (if it has one), and what says it is a sweep.
+
+    ``exosuit-report DIR`` of a DIR with it makes the paper's report from the bags, not a
+    study's from the table.
+    """
     import yaml
 
     path.parent.mkdir(parents=True, exist_ok=True)
+    base = configs[0] if configs else TrialConfig()
     told = '' if base.gc_payload is None else f', GC told {base.gc_payload:g} kg'
     path.write_text(f"# exosuit-sweep: the paper's grid as a study spec (docs/studies.md), "
-                    f"deployment {base.deployment}, namespace '{base.namespace}'{told}\n"
-                    + yaml.safe_dump(spec.to_json(), sort_keys=False))
+                    f'{len(configs)} trials, deployment {base.deployment}, namespace '
+                    f"'{base.namespace}'{told}\n"
+                    + ('' if spec is None else yaml.safe_dump(spec.to_json(), sort_keys=False)))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -360,11 +371,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupts.install()
     print(f'exosuit-sweep: {len(configs)} trials ({args.duration:g} s at {args.rate:g} Hz, '
           f'lockstep) into {args.out}', flush=True)
-    _save_spec(args.out / SWEEP_SPEC, spec, base)
     trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage,
                                                    domain=domain, resume=args.resume,
                                                    warm=not args.fresh_graphs,
-                                                   workers=args.workers))
+                                                   workers=args.workers, spec=spec))
     if trials is None:
         return status
     files = write_results(args.out, trials)
