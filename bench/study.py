@@ -11,7 +11,10 @@ exosuit-study's throughput and overhead against the serial sweep, measured: prin
 The same trials (a study of ``--trials`` wearers, GC only: one trial per wearer) run
 
 * ``serial``: one after another in this process through ``live.record_trial`` (in-process,
-  what the sweep does per trial, no engine), the reference;
+  a fresh graph each: ``exosuit-sweep --in-process --fresh-graphs`` per trial, no engine), the
+  reference;
+* ``serial sweep, warm graph``: the same through ``sweep.run_sweep`` without bags, on one warm
+  graph (``exosuit-sweep --in-process``'s default);
 * ``study N``: ``exosuit-study`` as a command on a local cluster of N workers (start-up and the
   cluster's included), for each N of ``--workers`` (0: the engine without Dask, serially).
 
@@ -71,6 +74,21 @@ def serial(spec: StudySpec) -> dict[str, float]:
             'median_trial_s': statistics.median(walls)}
 
 
+def serial_warm(spec: StudySpec) -> dict[str, float]:
+    """Run the study's trials as ``exosuit-sweep --in-process`` runs them: one warm graph."""
+    from exosuit_control.trials.sweep import run_sweep
+
+    walls: list[float] = []
+    began = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix='bench-study-warm-') as tmp:
+        run_sweep([t.config for t in trials(spec)], Path(tmp), log=lambda *a, **k: None,
+                  bagged=False, on_result=lambda _r: walls.append(time.perf_counter()))
+    wall = time.perf_counter() - began
+    each = [b - a for a, b in zip([began, *walls], walls)]
+    return {'wall_s': wall, 'mean_trial_s': statistics.fmean(each),
+            'median_trial_s': statistics.median(each)}
+
+
 def study(spec: StudySpec, workers: int, out: Path) -> dict[str, Any]:
     """Run ``exosuit-study`` on ``workers`` local workers into ``out``; its wall and memory."""
     prefix = package_prefix()
@@ -127,6 +145,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         results['serial'] = ref = serial(spec)
         print(f'serial: {ref["wall_s"]:.1f} s, {60.0 * n / ref["wall_s"]:.1f} trials/min, '
               f'{ref["mean_trial_s"]:.2f} s a trial; load {_load()}', flush=True)
+        results['serial_warm'] = warm = serial_warm(spec)
+        print(f'serial sweep, warm graph: {warm["wall_s"]:.1f} s, '
+              f'{60.0 * n / warm["wall_s"]:.1f} trials/min, {warm["mean_trial_s"]:.2f} s a '
+              f'trial; load {_load()}', flush=True)
     with tempfile.TemporaryDirectory(prefix='bench-study-') as tmp:
         for workers in args.workers:
             got = study(spec, workers, Path(tmp) / f'w{workers}')
@@ -141,6 +163,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 line += (f'; {ref["wall_s"] / wall:.2f}× serial; overhead {overhead:+.2f} s a '
                          f'trial ({100.0 * overhead / ref["mean_trial_s"]:+.1f} % of a serial '
                          f'trial), on the worker {mean - ref["mean_trial_s"]:+.3f} s')
+            if 'serial_warm' in results:
+                line += f'; {results["serial_warm"]["wall_s"] / wall:.2f}× the warm sweep'
             print(line + f'; load {_load()}', flush=True)
     results['load_after'] = _load()
     if args.json is not None:
