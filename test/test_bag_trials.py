@@ -308,8 +308,17 @@ def _nan_as_null(value):
 
 
 def test_report_regenerates_the_sweep_identically_from_its_bags(sweep):
+    """
+    Every result file of the sweep, made again from its bags alone, is the same bytes.
+
+    The study engine's files (its table of rows, its runs with wall times, its spec) are the
+    sweep's record of how it ran, which the report does not make.
+    """
     root, _ = sweep
-    made = sorted(p.name for p in (root / 'sweep').iterdir() if p.is_file())
+    engine = {'table.csv', 'runs.jsonl', 'sweep.yaml'}
+    files = {p.name for p in (root / 'sweep').iterdir() if p.is_file()}
+    assert engine <= files
+    made = sorted(files - engine)
     assert sorted(p.name for p in (root / 'report').iterdir()) == made
     for name in made:
         assert (root / 'report' / name).read_bytes() == (root / 'sweep' / name).read_bytes(), name
@@ -326,7 +335,6 @@ def test_a_warm_sweep_and_fresh_graphs_give_the_same_summary_and_bags(sweep, tmp
     ones only in the deployment named in their metadata.
     """
     root, output = sweep
-    warm = root / 'sweep'
     runs = {}
     for name, options in (('fresh', ['--in-process', '--fresh-graphs']),
                           ('processes', ['--deployment', 'separate'])):
@@ -336,22 +344,63 @@ def test_a_warm_sweep_and_fresh_graphs_give_the_same_summary_and_bags(sweep, tmp
                              env=_env(), capture_output=True, text=True, timeout=600)
         assert run.returncode == 0, run.stdout + run.stderr
         runs[name] = run.stdout.splitlines()[-2]
-        assert (out / 'summary.csv').read_bytes() == (warm / 'summary.csv').read_bytes(), name
-        names = sorted(p.name for p in (warm / 'bags').iterdir())
-        assert names == sorted(p.name for p in (out / 'bags').iterdir())
-        for trial in names:
-            first, second = read_bag(warm / 'bags' / trial), read_bag(out / 'bags' / trial)
-            assert trial_metadata(first) == {**trial_metadata(second),
-                                             'deployment': 'in-process'}
-            compared = set(first.topics) - set(WALL_CLOCK_TOPICS)
-            assert compared == set(second.topics) - set(WALL_CLOCK_TOPICS)
-            assert compared >= {SWEEP_NAMESPACE + t for t in (*TRIAL_TOPICS, '/clock')}
-            for topic in sorted(compared):  # each stamp's first message (resends: wall-clock)
-                assert first_by_stamp(first, topic) == first_by_stamp(second, topic), (
-                    name, trial, topic)
-            assert json.loads(second.custom_data[RECORDER_METADATA_KEY])['complete'], trial
+        _same_sweep(root / 'sweep', out, deployment='in-process')
     print(output.splitlines()[-2], '(warm);', runs['fresh'], '(fresh graphs);',
           runs['processes'], '(warm node processes)')
+
+
+def _same_sweep(first_dir: Path, second_dir: Path, deployment: str | None = None) -> list[str]:
+    """
+    Assert two sweeps' summary.csv are the same bytes and their bags the same messages.
+
+    Every topic but the wall-clock ones, each stamp's first message (resends are wall-clock);
+    the trials' metadata the same but for the second's deployment, taken as ``deployment`` if
+    given. Return the bags' names.
+    """
+    assert (second_dir / 'summary.csv').read_bytes() == (first_dir / 'summary.csv').read_bytes()
+    names = sorted(p.name for p in (first_dir / 'bags').iterdir())
+    assert names == sorted(p.name for p in (second_dir / 'bags').iterdir())
+    for name in names:
+        first, second = read_bag(first_dir / 'bags' / name), read_bag(second_dir / 'bags' / name)
+        assert trial_metadata(first) == {
+            **trial_metadata(second), **({'deployment': deployment} if deployment else {})}
+        compared = set(first.topics) - set(WALL_CLOCK_TOPICS)
+        assert compared == set(second.topics) - set(WALL_CLOCK_TOPICS)
+        assert compared >= {SWEEP_NAMESPACE + t for t in (*TRIAL_TOPICS, '/clock')}
+        for topic in sorted(compared):
+            assert first_by_stamp(first, topic) == first_by_stamp(second, topic), (name, topic)
+        for bag in (first, second):
+            assert json.loads(bag.custom_data[RECORDER_METADATA_KEY])['complete'], name
+    return names
+
+
+def test_a_sweep_on_two_workers_gives_the_serial_sweep_bit_for_bit(sweep, tmp_path):
+    """
+    The sweep through the study engine on a local Dask cluster of two worker processes.
+
+    Each trial on a fresh graph on a worker, its bag written there; summary.csv (made from
+    the bags) the serial sweep's bytes, every bag the same messages, and the table the same
+    rows (in the order they finished: compared by key), every trial once.
+    """
+    from exosuit_control.trials.study_engine import RUNS, StudyTable
+
+    root, _ = sweep
+    out = tmp_path / 'workers'
+    run = subprocess.run([_exe('exosuit-sweep'), '--payloads', '3', '--duration', '1',
+                          '--in-process', '--namespace', SWEEP_NAMESPACE, '--workers', '2',
+                          '--out', str(out)], env=_env(), capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    serial = root / 'sweep'
+    names = _same_sweep(serial, out)
+    rows, again = StudyTable(serial).rows(), StudyTable(out).rows()
+    assert [r['status'] for r in rows] == ['ok'] * 3 and len({r['key'] for r in rows}) == 3
+    assert [{k: repr(v) for k, v in r.items()} for r in rows] == [  # repr: NaN is NaN
+        {k: repr(v) for k, v in r.items()} for r in again]
+    assert sorted(r['bag'] for r in rows) == sorted(f'bags/{n}' for n in names)
+    runs = [json.loads(line) for line in (out / RUNS).read_text().splitlines()]
+    assert len(runs) == 3 and all(r['counted'] for r in runs)
+    print('two workers:', run.stdout.splitlines()[-2])
 
 
 def test_two_lockstep_trials_record_identical_messages(recorded, sweep):

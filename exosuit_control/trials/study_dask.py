@@ -16,17 +16,18 @@ A worker lost mid-trial: the scheduler runs its task again on another worker (up
 from __future__ import annotations
 
 import atexit
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from concurrent.futures import CancelledError
 import contextlib
 import math
 import os
 import time
+from typing import Any
 
-from distributed import as_completed, Client, Future, LocalCluster
+from distributed import as_completed, Client, LocalCluster
 from distributed.diagnostics.plugin import WorkerPlugin
 from exosuit_control.trials import study_engine
-from exosuit_control.trials.study_engine import Add, Facts, failed_row, Progress, Row, run_row
+from exosuit_control.trials.study_engine import Add, failed_row, Progress, run_row
 from exosuit_control.trials.study_spec import StudyTrial
 
 
@@ -67,7 +68,7 @@ def _dashboard() -> str | None:
 
 
 @contextlib.contextmanager
-def connect(workers: int, scheduler: str | None, timeout_s: float = 10.0) -> Iterator[Client]:
+def connect(workers: int, scheduler: str | None, timeout_s: float = 10.0) -> Any:
     """
     Yield a Dask client: of the scheduler at ``scheduler``, or of a local cluster.
 
@@ -88,7 +89,7 @@ def connect(workers: int, scheduler: str | None, timeout_s: float = 10.0) -> Ite
         yield client
 
 
-def dashboard_link(client: Client) -> str | None:
+def dashboard_link(client: Any) -> str | None:
     """Return the cluster's dashboard URL, if it serves one."""
     try:
         info = client.scheduler_info()
@@ -98,13 +99,14 @@ def dashboard_link(client: Client) -> str | None:
     return None if port is None else client.dashboard_link
 
 
-def run_dask(client: Client, trials: Sequence[StudyTrial], add: Add, progress: Progress,
-             in_flight: int = 0) -> None:
+def run_dask(client: Any, trials: Sequence[StudyTrial], add: Add, progress: Progress,
+             in_flight: int = 0, storage: str = 'mcap') -> None:
     """
     Run the trials on the client's cluster, appending each row as it comes back.
 
     At most ``in_flight`` tasks are submitted at a time (0: twice the workers' threads, at
     least 4): the client keeps nothing per trial but those few futures and their trials.
+    ``storage``: the bags' storage plugin (a trial with a ``bag``).
     """
     client.register_plugin(WorkerDomain(), name=WorkerDomain.name)
     if not in_flight:
@@ -113,15 +115,15 @@ def run_dask(client: Client, trials: Sequence[StudyTrial], add: Add, progress: P
     pending = iter(trials)
     by_key: dict[str, StudyTrial] = {}
 
-    def submit() -> Future[tuple[Row, Facts]] | None:
+    def submit() -> Any | None:
         trial = next(pending, None)
         if trial is None:
             return None
         by_key[trial.key] = trial
         # A task name of its own per submission: a resumed study never gets a result the
         # scheduler still holds from before.
-        return client.submit(run_row, trial, key=f'trial-{trial.key}-{time.time_ns()}',
-                             pure=False)
+        return client.submit(run_row, trial, storage,
+                             key=f'trial-{trial.key}-{time.time_ns()}', pure=False)
 
     futures = as_completed([f for f in (submit() for _ in range(in_flight)) if f is not None])
     for future in futures:

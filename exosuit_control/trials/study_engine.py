@@ -16,6 +16,7 @@ How a study runs: one trial to one row, the table that survives, serially or on 
 
 from __future__ import annotations
 
+import atexit
 from collections.abc import Callable, Iterable, Iterator
 import contextlib
 import csv
@@ -28,9 +29,10 @@ from pathlib import Path
 import socket
 import sys
 import time
-from typing import IO
+from typing import Any
 
 from exosuit_control.trials.study_spec import ARM_FIELDS, StudyTrial
+from exosuit_control.trials.summary import TrialSummary
 from exosuit_sim.plant_backend import PlantBackendError, true_arm
 
 COLUMNS: tuple[tuple[str, type], ...] = (
@@ -58,14 +60,6 @@ command or request that came late, twice, with no effect on the trial) go to ``r
 """
 NAMES = tuple(name for name, _ in COLUMNS)
 TYPES = dict(COLUMNS)
-Cell = float | int | str
-"""A cell of the table: of its column's type (``COLUMNS``)."""
-Row = dict[str, Cell]
-"""A row of the table, by column name."""
-Facts = dict[str, object]
-"""How a trial ran (a line of ``runs.jsonl``): host, pid, domain, wall time, counts."""
-Add = Callable[[Row, Facts], bool]
-"""Append a trial's row and facts to the study (False: its key was there already)."""
 FIGURES = ('rms_human_torque_nm', 'peak_human_torque_nm', 'rms_tracking_error_rad',
            'max_tracking_error_rad', 'sigma_true', 'sigma_hat_final', 'sigma_error_final',
            'sigma_error_at_1s', 'sigma_convergence_time_s', 'metabolic_energy_j',
@@ -76,21 +70,18 @@ TABLE = 'table.csv'
 PARQUET = 'table.parquet'
 RUNS = 'runs.jsonl'
 SPEC = 'study.yaml'
+SWEEP_SPEC = 'sweep.yaml'
+"""An ``exosuit-sweep`` DIR's spec: its table is of the paper's grid, its report from its bags."""
 NODE_LOGGERS = ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_monitor',
                 'trial_observer')
 
 
-def row_key(row: Row) -> str:
-    """Return the row's ``key`` (a str column)."""
-    return str(row['key'])
-
-
-def _blank(name: str) -> Cell:
+def _blank(name: str) -> Any:
     kind = TYPES[name]
     return math.nan if kind is float else -1 if kind is int else ''
 
 
-def trial_columns(trial: StudyTrial) -> Row:
+def trial_columns(trial: StudyTrial) -> dict[str, Any]:
     """Return the columns that say what a trial is (known before it runs)."""
     c = trial.config
     try:  # the forearm alone (no payload), arm26's own on opensim_arm26
@@ -107,7 +98,7 @@ def trial_columns(trial: StudyTrial) -> Row:
             'plant_model': c.plant_model}
 
 
-def failed_row(trial: StudyTrial, error: str) -> Row:
+def failed_row(trial: StudyTrial, error: str) -> dict[str, Any]:
     """Return the row of a trial that did not finish, with its error."""
     return {**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
             'status': 'failed', 'error': error}
@@ -120,8 +111,8 @@ free one per trial."""
 
 def _quiet_nodes() -> None:
     """Let the in-process nodes log warnings and errors only (a study runs thousands)."""
-    from rclpy.impl.logging_severity import LoggingSeverity
     import rclpy.logging
+    from rclpy.impl.logging_severity import LoggingSeverity
 
     for name in NODE_LOGGERS:
         rclpy.logging.set_logger_level(name, LoggingSeverity.WARN)
@@ -131,51 +122,101 @@ RUN_COUNTS = ('stale_commands', 'resends')
 """The summary's counts that depend on the wall clock: run facts, not results."""
 
 
-def _run(trial: StudyTrial, bag: str | None) -> tuple[Row, Facts]:
-    from exosuit_control.trials.live import record_trial
-
-    result = record_trial(trial.config, bag, domain=worker_domain[0] if worker_domain else None,
-                          announce=lambda _text: None)
-    s = result.summary
+def row_of(trial: StudyTrial, summary: TrialSummary,
+           bag: str | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Return (the row, the wall-clock counts) of a trial that finished with ``summary``."""
     return ({**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
-             'status': 'ok', **{name: getattr(s, name) for name in FIGURES}, 'bag': bag or ''},
-            {name: getattr(s, name) for name in RUN_COUNTS})
+             'status': 'ok', **{name: getattr(summary, name) for name in FIGURES},
+             'bag': bag or ''},
+            {name: getattr(summary, name) for name in RUN_COUNTS})
 
 
-def run_row(trial: StudyTrial) -> tuple[Row, Facts]:
+def run_facts(trial: StudyTrial, row: dict[str, Any], wall_s: float,
+              counts: dict[str, Any]) -> dict[str, Any]:
+    """Return a trial run's facts for ``runs.jsonl``: where and how long it ran, not results."""
+    return {'key': trial.key, 'index': trial.index, 'status': row['status'],
+            'host': socket.gethostname(), 'pid': os.getpid(),
+            'domain': worker_domain[0] if worker_domain else -1, 'wall_s': wall_s, **counts}
+
+
+_warm: list[Any] = []
+"""This process's ``live.WarmGraphs`` for its in-process trials without a bag (``close_warm``;
+``Any``: live imports rclpy, which the report, importing this module, must not)."""
+
+
+def close_warm() -> None:
+    """Stop this process's warm graph, if it has one (at exit, and at a serial study's end)."""
+    while _warm:
+        with contextlib.suppress(Exception):  # at exit rclpy may have gone first
+            _warm.pop().held.close()
+
+
+atexit.register(close_warm)
+
+
+def _run(trial: StudyTrial, bag: str | None, storage: str,
+         warm: bool = True) -> tuple[dict[str, Any], dict[str, Any]]:
     """
-    Run ``trial`` here (in-process, lockstep) and return (its row, its run facts).
+    Run ``trial``; return its row and counts.
 
+    Without a bag (and ``warm``), on this process's warm graph (``live.WarmGraphs``: its domain,
+    context and graph kept from one trial to the next, the same results bit for bit as on a
+    fresh one), dropped after a trial that raised or tripped a fault. A trial with a bag runs
+    on a fresh graph: a warm graph's recorder process would be tied to the thread that started
+    it (``orphan_guard``), a Dask worker's task thread.
+    """
+    from exosuit_control.trials.live import record_trial, WarmGraphs
+
+    domain = worker_domain[0] if worker_domain else None
+    graphs = None
+    if warm and bag is None:
+        if not _warm:
+            _warm.append(WarmGraphs(contextlib.ExitStack(), storage, domain))
+        graphs = _warm[0]
+    try:
+        result = record_trial(trial.config, bag, storage, domain=domain,
+                              announce=lambda _text: None,
+                              warm=None if graphs is None else graphs.for_trial(trial.config))
+    except BaseException:
+        if graphs is not None:
+            close_warm()
+        raise
+    if graphs is not None:
+        graphs.after(result)
+    return row_of(trial, result.summary, bag)
+
+
+def run_row(trial: StudyTrial, storage: str = 'mcap') -> tuple[dict[str, Any], dict[str, Any]]:
+    """
+    Run ``trial`` here (lockstep, as its config deploys it) and return (its row, its run facts).
+
+    A study's trials are in-process (private context); a sweep's may start node processes.
     A trial that raises gives a failed row with the error (and, with ``record_failed``, is
     run again with its bag recorded: a lockstep trial fails the same way twice). Only
-    KeyboardInterrupt and SystemExit go through.
+    KeyboardInterrupt and SystemExit go through. ``storage``: the bag's storage plugin.
     """
     _quiet_nodes()
     began = time.perf_counter()
     bag = trial.bag if trial.bag and not trial.record_failed else None
-    counts: Facts = {}
+    counts: dict[str, Any] = {}
     try:
-        row, counts = _run(trial, bag)
+        row, counts = _run(trial, bag, storage)
     except Exception as exc:  # noqa: BLE001 - any failure is the trial's, recorded in its row
         row = failed_row(trial, f'{type(exc).__name__}: {exc}'.strip())
         if trial.bag and trial.record_failed:
             with contextlib.suppress(Exception):
-                _run(trial, trial.bag)
+                _run(trial, trial.bag, storage, warm=False)
             row['bag'] = trial.bag if Path(trial.bag).exists() else ''
-    facts = {'key': trial.key, 'index': trial.index, 'status': row['status'],
-             'host': socket.gethostname(), 'pid': os.getpid(),
-             'domain': worker_domain[0] if worker_domain else -1,
-             'wall_s': time.perf_counter() - began, **counts}
-    return row, facts
+    return row, run_facts(trial, row, time.perf_counter() - began, counts)
 
 
-def _text(value: Cell) -> str:
+def _text(value: Any) -> str:
     if isinstance(value, float):
         return repr(value)  # round-trips exactly: the table is the same bit for bit
     return str(value)
 
 
-def _parse(name: str, text: str) -> Cell:
+def _parse(name: str, text: str) -> Any:
     kind = TYPES[name]
     return float(text) if kind is float else int(text) if kind is int else text
 
@@ -186,9 +227,9 @@ class StudyTable:
     def __init__(self, directory: Path) -> None:
         self.path = directory / TABLE
         self.runs_path = directory / RUNS
-        self.keys: set[str] = {row_key(row) for row in self.rows()}
+        self.keys: set[str] = {row['key'] for row in self.rows()}
 
-    def rows(self) -> list[Row]:
+    def rows(self) -> list[dict[str, Any]]:
         """Return the rows in the study's order, the first of each key, whole rows only."""
         if not self.path.is_file():
             return []
@@ -203,7 +244,7 @@ class StudyTable:
         if tuple(header) != NAMES:
             raise ValueError(f'{self.path} is not a study table of this version (its columns: '
                              f'{", ".join(header[:5])}, ...)')
-        rows: dict[str, Row] = {}
+        rows: dict[str, dict[str, Any]] = {}
         for values in reader:
             if len(values) != len(NAMES):
                 continue
@@ -211,8 +252,29 @@ class StudyTable:
                 row = {name: _parse(name, v) for name, v in zip(NAMES, values)}
             except ValueError:
                 continue
-            rows.setdefault(row_key(row), row)
+            rows.setdefault(row['key'], row)
         return sorted(rows.values(), key=lambda r: r['index'])
+
+    def forget(self, keys: Iterable[str]) -> None:
+        """
+        Drop the rows of ``keys`` (a sweep runs them again): the file rewritten, then replaced.
+
+        Only a sweep's trials are run again by key (its bag was incomplete); a study's
+        ``--resume`` runs only keys missing from the table.
+        """
+        gone = set(keys) & self.keys
+        if not gone:
+            return
+        kept = [row for row in self.rows() if row['key'] not in gone]
+        fresh = self.path.with_name(self.path.name + '.new')
+        with fresh.open('w', newline='') as handle:
+            writer = csv.writer(handle, lineterminator='\n')
+            writer.writerow(NAMES)
+            writer.writerows([_text(row[name]) for name in NAMES] for row in kept)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(fresh, self.path)
+        self.keys -= gone
 
     def _open_for_append(self) -> io.TextIOWrapper:
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -229,12 +291,12 @@ class StudyTable:
         return handle
 
     @contextlib.contextmanager
-    def appending(self) -> Iterator[Add]:
+    def appending(self) -> Iterator[Callable[[dict[str, Any], dict[str, Any]], bool]]:
         """Yield ``add(row, facts)``: append a row unless its key is there (False then)."""
         with self._open_for_append() as handle, self.runs_path.open('a') as runs:
             writer = csv.writer(handle, lineterminator='\n')
 
-            def add(row: Row, facts: Facts) -> bool:
+            def add(row: dict[str, Any], facts: dict[str, Any]) -> bool:
                 runs.write(json.dumps({**facts, 'counted': row['key'] not in self.keys})
                            + '\n')
                 runs.flush()
@@ -243,7 +305,7 @@ class StudyTable:
                 writer.writerow([_text(row[name]) for name in NAMES])
                 handle.flush()
                 os.fsync(handle.fileno())
-                self.keys.add(row_key(row))
+                self.keys.add(row['key'])
                 return True
 
             yield add
@@ -269,7 +331,7 @@ class Progress:
     total: int
     already: int = 0
     """Done before this run (``--resume``)."""
-    stream: IO[str] = sys.stdout
+    stream: Any = sys.stdout
     done: int = 0
     failed: int = 0
     started: float = 0.0
@@ -303,9 +365,15 @@ class Progress:
             print(self.line(), file=self.stream, flush=True)
 
 
+Add = Callable[[dict[str, Any], dict[str, Any]], bool]
+
+
 def run_serial(trials: Iterable[StudyTrial], add: Add, progress: Progress) -> None:
     """Run each trial here, one after another, appending its row."""
-    for trial in trials:
-        row, facts = run_row(trial)
-        add(row, facts)
-        progress.update(row['status'] == 'ok')
+    try:
+        for trial in trials:
+            row, facts = run_row(trial)
+            add(row, facts)
+            progress.update(row['status'] == 'ok')
+    finally:
+        close_warm()
