@@ -111,8 +111,8 @@ free one per trial."""
 
 def _quiet_nodes() -> None:
     """Let the in-process nodes log warnings and errors only (a study runs thousands)."""
-    import rclpy.logging
     from rclpy.impl.logging_severity import LoggingSeverity
+    import rclpy.logging
 
     for name in NODE_LOGGERS:
         rclpy.logging.set_logger_level(name, LoggingSeverity.WARN)
