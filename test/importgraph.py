@@ -4,7 +4,8 @@
 The project's import graph, read from the source (``ast``), never from a hand-kept list.
 
 ``imports(module)`` is what a module imports: at load time only (statements in the module's
-body, also under ``if``/``try``), or everything (``lazy=True``: imports inside functions too).
+body, also under ``if``/``try``, but not under ``if TYPE_CHECKING:``, which never runs), or
+everything (``lazy=True``: imports inside functions and type-checking ones too).
 ``reaches(module, prefixes)`` follows the project's own modules transitively and returns the
 first chain that ends in a module starting with one of ``prefixes``.
 
@@ -149,10 +150,18 @@ class ImportGraph:
         return found
 
 
+def _type_checking(test: ast.expr) -> bool:
+    """Whether ``test`` is ``TYPE_CHECKING`` (or ``typing.TYPE_CHECKING``): False at run time."""
+    return (isinstance(test, ast.Name) and test.id == 'TYPE_CHECKING'
+            or isinstance(test, ast.Attribute) and test.attr == 'TYPE_CHECKING')
+
+
 def _load_time(body: list[ast.stmt]) -> Iterator[ast.stmt]:
     for stmt in body:
         if isinstance(stmt, (ast.Import, ast.ImportFrom)):
             yield stmt
+        elif isinstance(stmt, ast.If) and _type_checking(stmt.test):
+            yield from _load_time(stmt.orelse)  # its body is for the type checker only
         elif isinstance(stmt, (ast.If, ast.Try)):
             yield from _load_time(stmt.body)
             yield from _load_time(getattr(stmt, 'orelse', []))

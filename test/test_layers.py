@@ -170,6 +170,17 @@ def test_the_checker_reports_a_lower_folder_importing_a_higher_one(tmp_path, tex
     assert set(found) <= {('pkg.low.a', 'pkg.high.b'), ('pkg.low.a', 'pkg.high')}, found
 
 
+def test_an_import_for_the_type_checker_is_not_loaded_but_still_a_layer_arrow(tmp_path):
+    text = ('from typing import TYPE_CHECKING\nimport typing\n\nif TYPE_CHECKING:\n'
+            '    from pkg.high import b\nelse:\n    import csv\n'
+            'if typing.TYPE_CHECKING:\n    import pkg.high.b\n')
+    graph = _tree(tmp_path, {**CLEAN, 'pkg/low/a.py': text})
+    assert graph.imports('pkg.low.a') == ('typing', 'csv')
+    assert graph.reaches('pkg.low.a', ('pkg.high',)) is None
+    assert graph.reaches('pkg.low.a', ('pkg.high',), lazy=True) is not None
+    assert ('pkg.low.a', 'pkg.high.b') in graph.upward_imports(SYNTHETIC_LAYERS)
+
+
 def test_the_checker_reports_a_folder_without_a_layer(tmp_path):
     graph = _tree(tmp_path, {**CLEAN, 'pkg/new/__init__.py': '', 'pkg/new/c.py': ''})
     assert graph.unplaced_folders(SYNTHETIC_LAYERS) == ['pkg/new']

@@ -16,18 +16,17 @@ A worker lost mid-trial: the scheduler runs its task again on another worker (up
 from __future__ import annotations
 
 import atexit
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import CancelledError
 import contextlib
 import math
 import os
 import time
-from typing import Any
 
-from distributed import as_completed, Client, LocalCluster
+from distributed import as_completed, Client, Future, LocalCluster
 from distributed.diagnostics.plugin import WorkerPlugin
 from exosuit_control.trials import study_engine
-from exosuit_control.trials.study_engine import Add, failed_row, Progress, run_row
+from exosuit_control.trials.study_engine import Add, Facts, failed_row, Progress, Row, run_row
 from exosuit_control.trials.study_spec import StudyTrial
 
 
@@ -68,7 +67,7 @@ def _dashboard() -> str | None:
 
 
 @contextlib.contextmanager
-def connect(workers: int, scheduler: str | None, timeout_s: float = 10.0) -> Any:
+def connect(workers: int, scheduler: str | None, timeout_s: float = 10.0) -> Iterator[Client]:
     """
     Yield a Dask client: of the scheduler at ``scheduler``, or of a local cluster.
 
@@ -89,7 +88,7 @@ def connect(workers: int, scheduler: str | None, timeout_s: float = 10.0) -> Any
         yield client
 
 
-def dashboard_link(client: Any) -> str | None:
+def dashboard_link(client: Client) -> str | None:
     """Return the cluster's dashboard URL, if it serves one."""
     try:
         info = client.scheduler_info()
@@ -99,7 +98,7 @@ def dashboard_link(client: Any) -> str | None:
     return None if port is None else client.dashboard_link
 
 
-def run_dask(client: Any, trials: Sequence[StudyTrial], add: Add, progress: Progress,
+def run_dask(client: Client, trials: Sequence[StudyTrial], add: Add, progress: Progress,
              in_flight: int = 0, storage: str = 'mcap') -> None:
     """
     Run the trials on the client's cluster, appending each row as it comes back.
@@ -115,7 +114,7 @@ def run_dask(client: Any, trials: Sequence[StudyTrial], add: Add, progress: Prog
     pending = iter(trials)
     by_key: dict[str, StudyTrial] = {}
 
-    def submit() -> Any | None:
+    def submit() -> Future[tuple[Row, Facts]] | None:
         trial = next(pending, None)
         if trial is None:
             return None

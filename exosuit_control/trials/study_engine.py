@@ -29,11 +29,14 @@ from pathlib import Path
 import socket
 import sys
 import time
-from typing import Any
+from typing import IO, TYPE_CHECKING
 
 from exosuit_control.trials.study_spec import ARM_FIELDS, StudyTrial
 from exosuit_control.trials.summary import TrialSummary
 from exosuit_sim.plant_backend import PlantBackendError, true_arm
+
+if TYPE_CHECKING:  # live imports rclpy, which the report, importing this module, must not
+    from exosuit_control.trials.live import WarmGraphs
 
 COLUMNS: tuple[tuple[str, type], ...] = (
     ('key', str), ('index', int), ('wearer', int), ('sex', str), ('stature_m', float),
@@ -60,6 +63,14 @@ command or request that came late, twice, with no effect on the trial) go to ``r
 """
 NAMES = tuple(name for name, _ in COLUMNS)
 TYPES = dict(COLUMNS)
+Cell = float | int | str
+"""A cell of the table: of its column's type (``COLUMNS``)."""
+Row = dict[str, Cell]
+"""A row of the table, by column name."""
+Facts = dict[str, object]
+"""How a trial ran (a line of ``runs.jsonl``): host, pid, domain, wall time, counts."""
+Add = Callable[[Row, Facts], bool]
+"""Append a trial's row and facts to the study (False: its key was there already)."""
 FIGURES = ('rms_human_torque_nm', 'peak_human_torque_nm', 'rms_tracking_error_rad',
            'max_tracking_error_rad', 'sigma_true', 'sigma_hat_final', 'sigma_error_final',
            'sigma_error_at_1s', 'sigma_convergence_time_s', 'metabolic_energy_j',
@@ -76,12 +87,17 @@ NODE_LOGGERS = ('arm_plant', 'agc_controller', 'cable_transmission', 'metabolic_
                 'trial_observer')
 
 
-def _blank(name: str) -> Any:
+def row_key(row: Row) -> str:
+    """Return the row's ``key`` (a str column)."""
+    return str(row['key'])
+
+
+def _blank(name: str) -> Cell:
     kind = TYPES[name]
     return math.nan if kind is float else -1 if kind is int else ''
 
 
-def trial_columns(trial: StudyTrial) -> dict[str, Any]:
+def trial_columns(trial: StudyTrial) -> Row:
     """Return the columns that say what a trial is (known before it runs)."""
     c = trial.config
     try:  # the forearm alone (no payload), arm26's own on opensim_arm26
@@ -98,7 +114,7 @@ def trial_columns(trial: StudyTrial) -> dict[str, Any]:
             'plant_model': c.plant_model}
 
 
-def failed_row(trial: StudyTrial, error: str) -> dict[str, Any]:
+def failed_row(trial: StudyTrial, error: str) -> Row:
     """Return the row of a trial that did not finish, with its error."""
     return {**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
             'status': 'failed', 'error': error}
@@ -123,7 +139,7 @@ RUN_COUNTS = ('stale_commands', 'resends')
 
 
 def row_of(trial: StudyTrial, summary: TrialSummary,
-           bag: str | None) -> tuple[dict[str, Any], dict[str, Any]]:
+           bag: str | None) -> tuple[Row, Facts]:
     """Return (the row, the wall-clock counts) of a trial that finished with ``summary``."""
     return ({**{name: _blank(name) for name in NAMES}, **trial_columns(trial),
              'status': 'ok', **{name: getattr(summary, name) for name in FIGURES},
@@ -131,17 +147,15 @@ def row_of(trial: StudyTrial, summary: TrialSummary,
             {name: getattr(summary, name) for name in RUN_COUNTS})
 
 
-def run_facts(trial: StudyTrial, row: dict[str, Any], wall_s: float,
-              counts: dict[str, Any]) -> dict[str, Any]:
+def run_facts(trial: StudyTrial, row: Row, wall_s: float, counts: Facts) -> Facts:
     """Return a trial run's facts for ``runs.jsonl``: where and how long it ran, not results."""
     return {'key': trial.key, 'index': trial.index, 'status': row['status'],
             'host': socket.gethostname(), 'pid': os.getpid(),
             'domain': worker_domain[0] if worker_domain else -1, 'wall_s': wall_s, **counts}
 
 
-_warm: list[Any] = []
-"""This process's ``live.WarmGraphs`` for its in-process trials without a bag (``close_warm``;
-``Any``: live imports rclpy, which the report, importing this module, must not)."""
+_warm: list[WarmGraphs] = []
+"""This process's ``live.WarmGraphs`` for its in-process trials without a bag (``close_warm``)."""
 
 
 def close_warm() -> None:
@@ -155,7 +169,7 @@ atexit.register(close_warm)
 
 
 def _run(trial: StudyTrial, bag: str | None, storage: str,
-         warm: bool = True) -> tuple[dict[str, Any], dict[str, Any]]:
+         warm: bool = True) -> tuple[Row, Facts]:
     """
     Run ``trial``; return its row and counts.
 
@@ -186,7 +200,7 @@ def _run(trial: StudyTrial, bag: str | None, storage: str,
     return row_of(trial, result.summary, bag)
 
 
-def run_row(trial: StudyTrial, storage: str = 'mcap') -> tuple[dict[str, Any], dict[str, Any]]:
+def run_row(trial: StudyTrial, storage: str = 'mcap') -> tuple[Row, Facts]:
     """
     Run ``trial`` here (lockstep, as its config deploys it) and return (its row, its run facts).
 
@@ -198,7 +212,7 @@ def run_row(trial: StudyTrial, storage: str = 'mcap') -> tuple[dict[str, Any], d
     _quiet_nodes()
     began = time.perf_counter()
     bag = trial.bag if trial.bag and not trial.record_failed else None
-    counts: dict[str, Any] = {}
+    counts: Facts = {}
     try:
         row, counts = _run(trial, bag, storage)
     except Exception as exc:  # noqa: BLE001 - any failure is the trial's, recorded in its row
@@ -210,13 +224,13 @@ def run_row(trial: StudyTrial, storage: str = 'mcap') -> tuple[dict[str, Any], d
     return row, run_facts(trial, row, time.perf_counter() - began, counts)
 
 
-def _text(value: Any) -> str:
+def _text(value: Cell) -> str:
     if isinstance(value, float):
         return repr(value)  # round-trips exactly: the table is the same bit for bit
     return str(value)
 
 
-def _parse(name: str, text: str) -> Any:
+def _parse(name: str, text: str) -> Cell:
     kind = TYPES[name]
     return float(text) if kind is float else int(text) if kind is int else text
 
@@ -227,9 +241,9 @@ class StudyTable:
     def __init__(self, directory: Path) -> None:
         self.path = directory / TABLE
         self.runs_path = directory / RUNS
-        self.keys: set[str] = {row['key'] for row in self.rows()}
+        self.keys: set[str] = {row_key(row) for row in self.rows()}
 
-    def rows(self) -> list[dict[str, Any]]:
+    def rows(self) -> list[Row]:
         """Return the rows in the study's order, the first of each key, whole rows only."""
         if not self.path.is_file():
             return []
@@ -244,7 +258,7 @@ class StudyTable:
         if tuple(header) != NAMES:
             raise ValueError(f'{self.path} is not a study table of this version (its columns: '
                              f'{", ".join(header[:5])}, ...)')
-        rows: dict[str, dict[str, Any]] = {}
+        rows: dict[str, Row] = {}
         for values in reader:
             if len(values) != len(NAMES):
                 continue
@@ -252,7 +266,7 @@ class StudyTable:
                 row = {name: _parse(name, v) for name, v in zip(NAMES, values)}
             except ValueError:
                 continue
-            rows.setdefault(row['key'], row)
+            rows.setdefault(row_key(row), row)
         return sorted(rows.values(), key=lambda r: r['index'])
 
     def forget(self, keys: Iterable[str]) -> None:
@@ -291,12 +305,12 @@ class StudyTable:
         return handle
 
     @contextlib.contextmanager
-    def appending(self) -> Iterator[Callable[[dict[str, Any], dict[str, Any]], bool]]:
+    def appending(self) -> Iterator[Add]:
         """Yield ``add(row, facts)``: append a row unless its key is there (False then)."""
         with self._open_for_append() as handle, self.runs_path.open('a') as runs:
             writer = csv.writer(handle, lineterminator='\n')
 
-            def add(row: dict[str, Any], facts: dict[str, Any]) -> bool:
+            def add(row: Row, facts: Facts) -> bool:
                 runs.write(json.dumps({**facts, 'counted': row['key'] not in self.keys})
                            + '\n')
                 runs.flush()
@@ -305,7 +319,7 @@ class StudyTable:
                 writer.writerow([_text(row[name]) for name in NAMES])
                 handle.flush()
                 os.fsync(handle.fileno())
-                self.keys.add(row['key'])
+                self.keys.add(row_key(row))
                 return True
 
             yield add
@@ -331,7 +345,7 @@ class Progress:
     total: int
     already: int = 0
     """Done before this run (``--resume``)."""
-    stream: Any = sys.stdout
+    stream: IO[str] = sys.stdout
     done: int = 0
     failed: int = 0
     started: float = 0.0
@@ -363,9 +377,6 @@ class Progress:
         elif last or now - self._last >= 5.0 or self.done == 1:
             self._last = now
             print(self.line(), file=self.stream, flush=True)
-
-
-Add = Callable[[dict[str, Any], dict[str, Any]], bool]
 
 
 def run_serial(trials: Iterable[StudyTrial], add: Add, progress: Progress) -> None:

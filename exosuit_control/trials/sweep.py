@@ -31,7 +31,6 @@ from dataclasses import replace
 from pathlib import Path
 import shutil
 import time
-from typing import Any
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
@@ -57,8 +56,11 @@ from exosuit_control.trials.live import record_trial, TrialResult, WarmGraph, Wa
 from exosuit_control.trials.results import load_trial, trial_name, TrialData, write_results
 from exosuit_control.trials.study_engine import (
     Add,
+    Facts,
     failed_row,
     Progress,
+    Row,
+    row_key,
     row_of,
     run_facts,
     StudyTable,
@@ -168,7 +170,7 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
     return trials
 
 
-def _with_bag(row: dict[str, Any], config: TrialConfig) -> dict[str, Any]:
+def _with_bag(row: Row, config: TrialConfig) -> Row:
     """Return ``row`` with its bag as the sweep's DIR names it (``bags/<trial>``), if any."""
     return {**row, 'bag': f'bags/{trial_name(config)}' if row['bag'] else ''}
 
@@ -191,10 +193,10 @@ def _sweep_on_workers(planned: Sequence[StudyTrial], bags: Path, storage: str,
         names = {t.key: trial_name(t.config) for t in to_run}
         configs = {t.key: t.config for t in to_run}
 
-        def append(row: dict[str, Any], facts: dict[str, Any]) -> bool:
+        def append(row: Row, facts: Facts) -> bool:
             if row['status'] != 'ok':
-                failed.append(f'{names[row["key"]]}: {row["error"]}')
-            return add(_with_bag(row, configs[row['key']]), facts)
+                failed.append(f'{names[row_key(row)]}: {row["error"]}')
+            return add(_with_bag(row, configs[row_key(row)]), facts)
 
         run_dask(client, to_run, append, Progress(total=len(planned), already=len(kept)),
                  storage=storage)
