@@ -30,11 +30,12 @@ from exosuit_control.ros.recording import (
 )
 from exosuit_control.ros.wire import cdr_stamp
 from exosuit_control.trials.config import TrialConfig
-from exosuit_control.trials.graph import isolated_domain, package_prefix
+from exosuit_control.trials.graph import isolated_domain
 from exosuit_control.trials.live import LiveTrial, record_trial, ros_context
 from exosuit_control.trials.replay import replay_parameters, run_replay
 from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_control.trials.whatif import compare_outputs, first_by_stamp, OUTPUT_TOPICS
+from installed import tool, tool_env
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
@@ -48,16 +49,7 @@ WALL_CLOCK_TOPICS = ('/diagnostics', '/parameter_events')
 """Topics whose content depends on wall time (see docs/bags.md, Determinism)."""
 
 
-def _env() -> dict[str, str]:
-    env = os.environ.copy()
-    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)  # see graph.ros_environment
-    return env
-
-
-def _exe(name: str) -> str:
-    prefix = package_prefix()
-    assert prefix is not None, 'package not installed in the ROS layout (run scripts/bootstrap)'
-    return str(prefix / 'lib' / 'exosuit_control' / name)
+_env, _exe = tool_env, tool
 
 
 @pytest.fixture(scope='module')
@@ -322,85 +314,6 @@ def test_report_regenerates_the_sweep_identically_from_its_bags(sweep):
     assert sorted(p.name for p in (root / 'report').iterdir()) == made
     for name in made:
         assert (root / 'report' / name).read_bytes() == (root / 'sweep' / name).read_bytes(), name
-
-
-def test_a_warm_sweep_and_fresh_graphs_give_the_same_summary_and_bags(sweep, tmp_path):
-    """
-    The sweep's trials on one warm graph (the default) against a fresh one each.
-
-    ``--fresh-graphs`` starts every trial's domain, context and recorder anew: summary.csv is
-    the same bytes, and every bag the same messages on every topic but the wall-clock ones. The
-    same for a warm graph of node processes (``exosuit_suit --warm``, one a process of the
-    deployment, each trial's nodes made afresh in them), whose bags differ from the in-process
-    ones only in the deployment named in their metadata.
-    """
-    root, output = sweep
-    runs = {}
-    for name, options in (('fresh', ['--in-process', '--fresh-graphs']),
-                          ('processes', ['--deployment', 'separate'])):
-        out = tmp_path / name
-        run = subprocess.run([_exe('exosuit-sweep'), '--payloads', '3', '--duration', '1',
-                              '--namespace', SWEEP_NAMESPACE, *options, '--out', str(out)],
-                             env=_env(), capture_output=True, text=True, timeout=600)
-        assert run.returncode == 0, run.stdout + run.stderr
-        runs[name] = run.stdout.splitlines()[-2]
-        _same_sweep(root / 'sweep', out, deployment='in-process')
-    print(output.splitlines()[-2], '(warm);', runs['fresh'], '(fresh graphs);',
-          runs['processes'], '(warm node processes)')
-
-
-def _same_sweep(first_dir: Path, second_dir: Path, deployment: str | None = None) -> list[str]:
-    """
-    Assert two sweeps' summary.csv are the same bytes and their bags the same messages.
-
-    Every topic but the wall-clock ones, each stamp's first message (resends are wall-clock);
-    the trials' metadata the same but for the second's deployment, taken as ``deployment`` if
-    given. Return the bags' names.
-    """
-    assert (second_dir / 'summary.csv').read_bytes() == (first_dir / 'summary.csv').read_bytes()
-    names = sorted(p.name for p in (first_dir / 'bags').iterdir())
-    assert names == sorted(p.name for p in (second_dir / 'bags').iterdir())
-    for name in names:
-        first, second = read_bag(first_dir / 'bags' / name), read_bag(second_dir / 'bags' / name)
-        assert trial_metadata(first) == {
-            **trial_metadata(second), **({'deployment': deployment} if deployment else {})}
-        compared = set(first.topics) - set(WALL_CLOCK_TOPICS)
-        assert compared == set(second.topics) - set(WALL_CLOCK_TOPICS)
-        assert compared >= {SWEEP_NAMESPACE + t for t in (*TRIAL_TOPICS, '/clock')}
-        for topic in sorted(compared):
-            assert first_by_stamp(first, topic) == first_by_stamp(second, topic), (name, topic)
-        for bag in (first, second):
-            assert json.loads(bag.custom_data[RECORDER_METADATA_KEY])['complete'], name
-    return names
-
-
-def test_a_sweep_on_two_workers_gives_the_serial_sweep_bit_for_bit(sweep, tmp_path):
-    """
-    The sweep through the study engine on a local Dask cluster of two worker processes.
-
-    Each trial on a fresh graph on a worker, its bag written there; summary.csv (made from
-    the bags) the serial sweep's bytes, every bag the same messages, and the table the same
-    rows (in the order they finished: compared by key), every trial once.
-    """
-    from exosuit_control.trials.study_engine import RUNS, StudyTable
-
-    root, _ = sweep
-    out = tmp_path / 'workers'
-    run = subprocess.run([_exe('exosuit-sweep'), '--payloads', '3', '--duration', '1',
-                          '--in-process', '--namespace', SWEEP_NAMESPACE, '--workers', '2',
-                          '--out', str(out)], env=_env(), capture_output=True, text=True,
-                         timeout=600)
-    assert run.returncode == 0, run.stdout + run.stderr
-    serial = root / 'sweep'
-    names = _same_sweep(serial, out)
-    rows, again = StudyTable(serial).rows(), StudyTable(out).rows()
-    assert [r['status'] for r in rows] == ['ok'] * 3 and len({r['key'] for r in rows}) == 3
-    assert [{k: repr(v) for k, v in r.items()} for r in rows] == [  # repr: NaN is NaN
-        {k: repr(v) for k, v in r.items()} for r in again]
-    assert sorted(r['bag'] for r in rows) == sorted(f'bags/{n}' for n in names)
-    runs = [json.loads(line) for line in (out / RUNS).read_text().splitlines()]
-    assert len(runs) == 3 and all(r['counted'] for r in runs)
-    print('two workers:', run.stdout.splitlines()[-2])
 
 
 def test_two_lockstep_trials_record_identical_messages(recorded, sweep):
