@@ -480,7 +480,10 @@ def test_the_console_watches_and_steers_a_lockstep_trial_in_a_browser(tmp_path):
 def start_console(trial: LiveTrial, name: str) -> tuple[Any, str, str]:
     """Another console on the trial's graph: (its process, base URL, token)."""
     url_file = trial.graph.workdir / f'{name}.url'
-    proc = trial.graph.start('exosuit_console', {'port': 0, 'url_file': str(url_file)})
+    # STOP confirmed within 30 s, not the default 3: what is checked here is not how soon a
+    # loaded machine answers (a 503 after 3 s is the console's right answer then, seen once).
+    proc = trial.graph.start('exosuit_console', {'port': 0, 'url_file': str(url_file),
+                                                 'stop_deadline': 30.0})
     trial.spin_until(lambda: url_file.is_file() and bool(url_file.read_text().strip()),
                      f'{name} to serve')
     url = url_file.read_text().strip()

@@ -24,8 +24,8 @@ import subprocess
 import sys
 import time
 
-from exosuit_control.trials.graph import package_prefix
 from exosuit_control.trials.study_engine import NAMES, RUNS, StudyTable, TABLE
+from installed import tool, tool_env
 import pytest
 import table2
 
@@ -34,16 +34,7 @@ STUDY = ['--wearers', '2', '--seed', '4', '--payloads', '2', '--controllers', 'n
 TRIALS = 12
 
 
-def _env() -> dict[str, str]:
-    env = os.environ.copy()
-    env.pop('_ROS_WHEELS_BOOTSTRAP_COMPLETE', None)  # see graph.ros_environment
-    return env
-
-
-def _tool(name: str) -> str:
-    prefix = package_prefix()
-    assert prefix is not None, 'package not installed in the ROS layout (run scripts/bootstrap)'
-    return str(prefix / 'lib' / 'exosuit_control' / name)
+_env, _tool = tool_env, tool
 
 
 def _dask() -> str:
