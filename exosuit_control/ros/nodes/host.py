@@ -30,7 +30,7 @@ make a host build, clear or reconfigure anything.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 import faulthandler
 import gc
 import json
@@ -43,7 +43,7 @@ from typing import IO
 
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.nodes.registry import make_nodes
-from exosuit_control.ros.nodes.runner import make_executor
+from exosuit_control.ros.nodes.runner import hand_to_nodes, make_executor
 from exosuit_control.ros.params import ParameterError
 from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
@@ -138,14 +138,6 @@ class Host:
         # cache removes a node by name: its endpoints then show as _NODE_NAME_UNKNOWN_).
         gc.collect()
 
-    def failed(self, exc: Exception) -> None:
-        """Hand an exception out of the executor to the nodes, as ``runner.spin`` does."""
-        for node in self.nodes:
-            callback_failed: Callable[[str, Exception], None] | None = getattr(
-                node, 'callback_failed', None)
-            if callback_failed is not None:
-                callback_failed('the executor', exc)
-
 
 def serve(names: Sequence[str], executor_kind: str) -> int:
     """Take orders on standard input until it ends or a signal comes (module docstring)."""
@@ -172,7 +164,7 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
                     except Exception as exc:  # the process boundary, as in runner.spin
                         if not ok():
                             raise
-                        host.failed(exc)
+                        hand_to_nodes(host.nodes, exc)
                 wait = 0.0
             else:
                 wait = WAIT

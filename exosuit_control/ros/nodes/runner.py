@@ -102,10 +102,15 @@ def spin(executor: Executor, context: Context, nodes: Sequence[Node] = ()) -> No
             except Exception as exc:  # the process boundary: log, go safe, keep spinning
                 if not context.ok():
                     raise
-                for node in nodes:
-                    failed = getattr(node, 'callback_failed', None)
-                    if failed is not None:
-                        failed('the executor', exc)
+                hand_to_nodes(nodes, exc)
+
+
+def hand_to_nodes(nodes: Sequence[Node], exc: Exception) -> None:
+    """Hand an exception that escaped the executor to each node as a failed callback."""
+    for node in nodes:
+        failed = getattr(node, 'callback_failed', None)
+        if failed is not None:
+            failed('the executor', exc)
 
 
 def drain(executor: Executor, quiet: float = 0.05, limit: float = 1.0) -> None:
