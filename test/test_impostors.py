@@ -298,6 +298,9 @@ def test_a_transmission_stalled_past_its_lease_is_paired_again_and_assists():
             plant = next(p for p in graph.processes if p.name == 'arm_plant')
             assert plant.log_tail(200).count('/motor_torque_cmd: paired with') >= 2, \
                 plant.log_tail(200)
+            # The transmission knew it had been frozen and made its readers again (ros.inputs).
+            assert 'every input subscription made again' in cable.log_tail(200), \
+                cable.log_tail(200)
             graph.check_alive()
 
 
