@@ -410,3 +410,18 @@ def test_a_recording_reads_the_truth_and_an_old_bag_its_measured_topics():
         '/joint_states': [joint(0.49)], '/human_torque': [torque(2.5)],
         '/ground_truth/joint_states': [joint(0.5)], '/ground_truth/human_torque': [torque(2.0)]}))
     assert new.joints[1000].angle == 0.5 and new.human_torque[1000] == 2.0
+
+
+def test_metadata_is_read_with_yaml_1_2_plain_scalars_as_rosbags_writes_them():
+    """The fast loader types what ruamel.yaml (rosbags' YAML) types, and nothing else."""
+    from exosuit_control.data.bags import _MetadataLoader
+    import ruamel.yaml
+    import yaml
+
+    text = ('a: yes\nb: 1:20\nc: 010\nd: 0x1F\ne: 1e3\nf: .inf\ng: true\nh: null\ni: on\n'
+            "j: 12\nk: -3.5\nl: '010'\nm: 0o17\nn: ~\no: No\np: 1.\nq: '1:20'\n")
+    assert yaml.load(text, Loader=_MetadataLoader) == dict(
+        ruamel.yaml.YAML(typ='safe').load(text))
+    # Values a trial's custom data could hold, unquoted: strings under YAML 1.2, as written.
+    assert yaml.load('x: yes\ny: 1:20\nz: off\n', Loader=_MetadataLoader) == {
+        'x': 'yes', 'y': '1:20', 'z': 'off'}

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 import os
 from pathlib import Path
+import re
 import sqlite3
 import struct
 from typing import Any, BinaryIO, cast, Final, Literal, TYPE_CHECKING
@@ -53,7 +54,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_typestore, Stores
-from ruamel.yaml import YAML
+import yaml
 
 if TYPE_CHECKING:
     from rosbags.rosbag2.writer import StorageWriter
@@ -322,9 +323,41 @@ def read_bag(path: Path | str) -> Bag:
     return Bag(path, 'sqlite3', topics, messages, complete=False)
 
 
+class _MetadataLoader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):  # type: ignore[misc]
+    """
+    libyaml's parser (where PyYAML has it) with YAML 1.2's core schema, as rosbags writes it.
+
+    About 10 times faster than a pure-Python parser on the 20 kB of a trial's metadata (its
+    description is in the custom data), read once a trial. YAML 1.1's resolvers (PyYAML's)
+    would read an unquoted ``yes`` as true and ``1:20`` as 80: only 1.2's plain scalars are
+    typed here, everything else stays a string.
+    """
+
+
+_MetadataLoader.yaml_implicit_resolvers = {}
+for _tag, _pattern, _first in (
+        ('bool', r'^(?:true|True|TRUE|false|False|FALSE)$', 'tTfF'),
+        ('int', r'^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$', '-+0123456789'),
+        ('float', r'^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?'
+                  r'|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$', '-+0123456789.'),
+        ('null', r'^(?:~|null|Null|NULL|)$', ['~', 'n', 'N', ''])):
+    _MetadataLoader.add_implicit_resolver(f'tag:yaml.org,2002:{_tag}', re.compile(_pattern),
+                                          list(_first))
+
+
+def _core_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> int:
+    """YAML 1.2's int: ``010`` is ten (1.1 read it as octal)."""
+    text = str(loader.construct_scalar(node))
+    return int(text, 0) if text[:2] in ('0o', '0x') else int(text, 10)
+
+
+_MetadataLoader.add_constructor('tag:yaml.org,2002:int', _core_int)
+
+
 def read_metadata(path: Path | str) -> dict[str, Any]:
     """Read a closed bag's ``metadata.yaml``: storage, message counts per topic, custom data."""
-    info = YAML(typ='safe').load(Path(path) / 'metadata.yaml')['rosbag2_bagfile_information']
+    text = (Path(path) / 'metadata.yaml').read_text(encoding='utf-8')
+    info = yaml.load(text, Loader=_MetadataLoader)['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: int(t['message_count'])
               for t in info['topics_with_message_count']}
     return {'storage': str(info['storage_identifier']), 'messages': int(info['message_count']),

@@ -337,6 +337,8 @@ class LiveTrial:
 
     def _destroy_nodes(self) -> None:
         nodes, self.nodes = self.nodes, []
+        if not nodes:  # node processes: nothing of theirs here to collect
+            return
         while nodes:  # no name left on a node here for the collection below to miss it
             nodes.pop().destroy_node()
         # A destroyed lifecycle node (controller, cable) stays in the ROS graph until the
