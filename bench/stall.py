@@ -65,7 +65,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for proc in busy:
             proc.kill()
             proc.wait()
-    back = [float(r['seconds']) for r in runs if r['seconds'] is not None]  # type: ignore[arg-type]
+    back = [float(str(r['seconds'])) for r in runs if r['seconds'] is not None]
     if back:
         print(f'assistance back after SIGCONT: min {min(back):.2f} s, median '
               f'{statistics.median(back):.2f} s, max {max(back):.2f} s over {len(back)} runs; '
