@@ -30,20 +30,6 @@ docs/results/ and the table in docs/safety.md."""
 DOCUMENTED = ROOT / 'docs' / 'results' / 'fault_catalogue.json'
 """The catalogue of the last full run, as docs/safety.md shows it."""
 
-LONGEST_FIRST = (
-    'test_graph.py', 'test_sweep_graphs.py', 'test_bag_trials.py', 'test_overload.py',
-    'test_faults.py', 'test_impostors.py', 'test_opensim_arm26.py', 'test_attacks.py',
-    'test_offline_faults.py', 'test_cli.py', 'test_stop_live.py', 'test_console.py')
-"""The files that take longest (each 40-140 s of a full run's ~1280 s of tests, 2026-12-24),
-longest first. ``scripts/test`` hands each file to one of two workers (``--dist loadfile``) in
-collection order: started first, the long ones no longer leave one worker finishing alone."""
-
-
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Put ``LONGEST_FIRST``'s files first, in that order; the rest after them as collected."""
-    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(LONGEST_FIRST)))
-
 
 def pytest_sessionfinish(session: pytest.Session) -> None:
     """In a pytest-xdist worker: hand this worker's catalogue counts to the controller."""
