@@ -978,9 +978,9 @@ def test_a_keyless_publisher_there_when_a_frozen_transmission_renews_its_inputs_
     """
     The renewal's attack: the keyed controller gone and a keyless one publishing when it renews.
 
-    The new reader's matches are new ones (``Matches`` adds a renewed input's readers; without
-    that, the keyless publisher is followed): it never proves the key, so every answer is zero;
-    once the keyed one is back, assistance resumes (no lock-out).
+    The new reader's first match is a new epoch (``Matches`` adds a renewed input's readers):
+    the keyless publisher never proves the key, so every answer is zero; once the keyed one is
+    back, assistance resumes (no lock-out).
     """
     from exosuit_control.ros.inputs import FROZEN_AFTER
 

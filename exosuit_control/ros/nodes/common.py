@@ -220,9 +220,8 @@ class CountingNode(TypedNode):
             elif service.srv_type is SetParametersAtomically:
                 service.callback = self._admit_all(service.callback)
         self.inputs = Inputs(self.destroy_subscription)
-        """The node's renewable subscriptions (``create_input``), made again after a freeze."""
-        self.create_timer(WATCH_PERIOD, self._watch_inputs,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        """The node's renewable subscriptions (``create_input``), made again after a freeze;
+        watched from a steady timer made with the first of them."""
 
     def _admission(self, parameters: list[Any]) -> Admission:
         current = self.get_parameter(TIME_SOURCE_PARAMETER).value
@@ -314,6 +313,9 @@ class CountingNode(TypedNode):
         """
         def make() -> Subscription:
             return self.create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        if not self.inputs.watched:
+            self.create_timer(WATCH_PERIOD, self._watch_inputs,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         return self.inputs.add(make)
 
     def _watch_inputs(self) -> None:
@@ -585,9 +587,16 @@ class Matches:
         inputs.on_renewal(self.renewed)  # required: a renewed reader must be a new epoch
 
     def renewed(self) -> None:
-        """Every input has a new reader, which counts from zero: its matches add to the old."""
+        """
+        Every input has a new reader, whose matches add to the old reader's.
+
+        Its first match is counted now, before its event comes: from the renewal on, nothing
+        is of the old epoch (a reader matches before its matched event is handled, and a
+        publisher it matched in between would otherwise be taken for the paired one).
+        """
         for topic in self.total:
-            self._base[topic], self._reader[topic] = self.total[topic], 0
+            self._base[topic], self._reader[topic] = self.total[topic], 1
+            self.total[topic] += 1
 
     def events(self, topic: str, on_change: Callable[[], None] | None = None
                ) -> SubscriptionEventCallbacks:
