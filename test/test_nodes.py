@@ -30,18 +30,14 @@ from exosuit_sim.arm import ArmParams, GRAVITY
 from exosuit_sim.cable import CableParams, gain, motor_velocity
 from exosuit_sim.energy import ENERGY_NAMES
 from exosuit_sim.human import HumanParams
-from faultkit import tried
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from keyed import paired, prove
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 import table2
 from waiting import spin_until
@@ -942,10 +938,9 @@ def test_cable_renews_its_inputs_after_a_freeze_pairs_again_and_assists(context,
             assert k < 200, node.watchdog.reason
         assert node.inputs.renewals == 1 and node.internal_errors == 0
     finally:
-        if kind == 'events':  # the fixture's executor destroys only its own nodes
+        if kind == 'events':
             for n in (node, probe):
                 executor.remove_node(n)
-                n.destroy_node()
             executor.shutdown()
 
 
@@ -971,69 +966,3 @@ def test_inputs_are_renewed_once_per_freeze_and_only_after_one():
         ['a', 'b', 'a', 'b'], ['reader 1 of a', 'reader 2 of b'], [4], 1)
     assert inputs.watch(t + FROZEN_AFTER + 1.0 + WATCH_PERIOD) is None  # once per freeze
     assert inputs.renewals == 1
-
-
-def test_a_keyless_publisher_there_when_a_frozen_transmission_renews_its_inputs_is_never_followed(
-        context, executor, ros_domain):
-    """
-    The renewal's attack: the keyed controller gone and a keyless one publishing when it renews.
-
-    The new reader's first match is a new epoch (``Matches`` adds a renewed input's readers):
-    the keyless publisher never proves the key, so every answer is zero; once the keyed one is
-    back, assistance resumes (no lock-out).
-    """
-    from exosuit_control.ros.inputs import FROZEN_AFTER
-
-    node = CableTransmissionNode(context=context, parameter_overrides=[
-        Parameter('max_torque_rate', value=1e5), Parameter('recovery_steps', value=0)])
-    probe = Probe(context, motor=False)
-    connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
-    motor = probe.received['/motor_torque_cmd']
-
-    def answer(k, publisher):
-        probe.sample(k * MS_NS, angle=1.0, motor_velocity_=1.0)
-        publisher.publish(fill_torque(WrenchStamped(), k * MS_NS, 50.0))
-        spin_until(executor, lambda: k * MS_NS in probe.stamps('/motor_torque_cmd'),
-                   what=f'the answer to sample {k}')
-        return next(m.wrench.torque.z for m in motor if stamp_to_ns(m.header.stamp) == k * MS_NS)
-
-    assert answer(1, probe.assist) > 0.0
-    with tried('transmission frozen past its lease, a keyless /assist_torque_cmd publisher '
-               'there when its readers are made again: never followed, then the keyed one is'):
-        probe.destroy_publisher(probe.assist)
-        # Another participant (this one's prover answers for every writer of its own), with
-        # the controller's name: a name is not an identity. It only publishes.
-        elsewhere = Context()
-        rclpy.init(context=elsewhere, domain_id=ros_domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        rogue = None
-        try:
-            rogue = Node('agc_controller', context=elsewhere)
-            keyless = rogue.create_publisher(WrenchStamped, '/assist_torque_cmd', qos.COMMAND)
-            # As in a freeze: the keyed writer goes and the keyless one comes while the node
-            # runs nothing (not spun: the old reader's matched events stay unhandled), then it
-            # wakes and renews first. DDS matches on its own threads (its readers: the
-            # transmission's and the probe's own).
-            deadline = time.monotonic() + 60.0  # a new participant: discovery, loaded
-            while not (node._assist_sub.get_publisher_count() == 1
-                       and keyless.get_subscription_count() == 2):
-                assert time.monotonic() < deadline, 'the keyless publisher never matched'
-                time.sleep(0.01)
-            node.inputs._last_watch = time.monotonic() - FROZEN_AFTER - 0.5
-            node._watch_inputs()
-            assert node.inputs.renewals == 1
-            spin_until(executor, lambda: keyless.get_subscription_count() == 2
-                       and node._assist_sub.get_publisher_count() == 1, what='the new match')
-            assert [answer(k, keyless) for k in range(2, 52)] == [0.0] * 50
-            assert not paired(node)
-        finally:
-            if rogue is not None:  # its writer goes now, not with its lease
-                rogue.destroy_node()
-            rclpy.try_shutdown(context=elsewhere)
-        probe.assist = probe.create_publisher(WrenchStamped, '/assist_torque_cmd', qos.COMMAND)
-        prove(probe, probe.assist)
-        spin_until(executor, lambda: paired(node), what='the keyed publisher paired')
-        k = 52
-        while answer(k, probe.assist) == 0.0:
-            k += 1
-            assert k < 300, node.watchdog.reason

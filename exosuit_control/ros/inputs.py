@@ -67,11 +67,6 @@ class Inputs:
         self.renewals = 0
         """Times every input was made again (a freeze each)."""
 
-    @property
-    def watched(self) -> bool:
-        """Whether there is an input to watch (the node makes the watch's timer with the first)."""
-        return bool(self._all)
-
     def add(self, make: Callable[[], Subscription]) -> Input:
         """Subscribe with ``make`` (a node's ``create_subscription`` call), renewably."""
         made = Input(make, self._destroy)

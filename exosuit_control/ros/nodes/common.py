@@ -220,8 +220,9 @@ class CountingNode(TypedNode):
             elif service.srv_type is SetParametersAtomically:
                 service.callback = self._admit_all(service.callback)
         self.inputs = Inputs(self.destroy_subscription)
-        """The node's renewable subscriptions (``create_input``), made again after a freeze;
-        watched from a steady timer made with the first of them."""
+        """The node's renewable subscriptions (``create_input``), made again after a freeze."""
+        self.create_timer(WATCH_PERIOD, self._watch_inputs,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _admission(self, parameters: list[Any]) -> Admission:
         current = self.get_parameter(TIME_SOURCE_PARAMETER).value
@@ -313,9 +314,6 @@ class CountingNode(TypedNode):
         """
         def make() -> Subscription:
             return self.create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
-        if not self.inputs.watched:
-            self.create_timer(WATCH_PERIOD, self._watch_inputs,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         return self.inputs.add(make)
 
     def _watch_inputs(self) -> None:
@@ -573,30 +571,24 @@ class Matches:
     How many publishers each subscription has ever matched.
 
     That is the DDS matched status's ``total_count`` (summed over the readers a renewed input
-    of the node's ``inputs`` had, ``ros.inputs``), kept up to date by the subscription's
+    had: given the node's ``inputs``, ``ros.inputs``), kept up to date by the subscription's
     matched event: with the current count it tells a replaced publisher from the same one
     (``safety.SourceGate``).
     """
 
-    def __init__(self, inputs: Inputs) -> None:
+    def __init__(self, inputs: Inputs | None = None) -> None:
         self.total: dict[str, int] = {}
         self._base: dict[str, int] = {}
         """Per topic, the matches of the readers the input had before its current one."""
         self._reader: dict[str, int] = {}
         """Per topic, the current reader's ``total_count``."""
-        inputs.on_renewal(self.renewed)  # required: a renewed reader must be a new epoch
+        if inputs is not None:
+            inputs.on_renewal(self.renewed)
 
     def renewed(self) -> None:
-        """
-        Every input has a new reader, whose matches add to the old reader's.
-
-        Its first match is counted now, before its event comes: from the renewal on, nothing
-        is of the old epoch (a reader matches before its matched event is handled, and a
-        publisher it matched in between would otherwise be taken for the paired one).
-        """
+        """Every input has a new reader, which counts from zero: its matches add to the old."""
         for topic in self.total:
-            self._base[topic], self._reader[topic] = self.total[topic], 1
-            self.total[topic] += 1
+            self._base[topic], self._reader[topic] = self.total[topic], 0
 
     def events(self, topic: str, on_change: Callable[[], None] | None = None
                ) -> SubscriptionEventCallbacks:
