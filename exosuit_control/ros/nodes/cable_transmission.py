@@ -105,10 +105,6 @@ class CableTransmissionNode(ManagedNode):
     publisher is paired: a plant that waits for a paired command publisher then starts with the
     whole chain paired.
 
-    After a freeze of this process past its DDS lease, its four readers (the two inputs, the
-    pairing's challenges and proofs) are made again (``ros.inputs``): new matches, so the source
-    gates and the pairing hold zero until they have passed again.
-
     After a trip, torque resumes only after ``recovery_steps`` valid steps (``recovery_hold``
     seconds in real time), ramping up from zero at ``max_torque_rate``. Every trip and recovery
     is logged too (ERROR / INFO).

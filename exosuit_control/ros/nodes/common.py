@@ -188,11 +188,6 @@ class CountingNode(TypedNode):
     to say so before its first sample (``trials.live``). Any process can make readers come and
     go; a flood of them costs the node a report per event at most, and the reports past the
     limit are carried by the next periodic one.
-
-    **Inputs.** A subscription made with ``create_input`` is made again, with the same
-    arguments, after the process did not run for ``inputs.FROZEN_AFTER`` (a freeze its DDS
-    peers may have dropped it for, after which its old readers may stay deaf): logged, and
-    counted as ``inputs_renewed`` in ``diagnostics()`` (``ros.inputs``).
     """
 
     STOP_PARAMETERS: frozenset[str] = frozenset()
