@@ -5,7 +5,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.control.admission import TIME_SOURCE_FIXED
@@ -894,75 +893,3 @@ def test_a_node_reports_to_a_new_reader_and_once_quiet_within_its_rate(context, 
     assert len(sent) < 2 + REPORT_RATE.burst * 2
     assert reports.counts['reports refused'] > 0
     node.destroy_node()
-
-
-@pytest.mark.parametrize('kind', ['single', 'events'])
-def test_cable_renews_its_inputs_after_a_freeze_pairs_again_and_assists(context, executor, kind):
-    """
-    A process frozen past the DDS lease makes its readers again (``ros.inputs``).
-
-    The new readers are new matches: the transmission holds zero until its controller has
-    proved the key again, then assists as before; nothing stays locked out. On both executors
-    the nodes run on: the readers are destroyed and made inside the watch's timer callback.
-    """
-    from exosuit_control.ros.inputs import FROZEN_AFTER
-    from exosuit_control.ros.nodes.runner import make_executor
-
-    if kind == 'events':
-        executor = make_executor('events', context)
-    node = CableTransmissionNode(context=context, parameter_overrides=[
-        Parameter('max_torque_rate', value=1e5), Parameter('recovery_steps', value=0)])
-    probe = Probe(context, motor=False)
-    try:
-        connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
-        motor = probe.received['/motor_torque_cmd']
-
-        def step(k):
-            probe.sample(k * MS_NS, angle=1.0, motor_velocity_=1.0)
-            probe.assist.publish(fill_torque(WrenchStamped(), k * MS_NS, 5.0))
-            spin_until(executor, lambda: k * MS_NS in probe.stamps('/motor_torque_cmd'),
-                       what=f'the answer to sample {k}')
-            return next(m.wrench.torque.z for m in motor
-                        if stamp_to_ns(m.header.stamp) == k * MS_NS)
-
-        assert step(1) > 0.0
-        matched = dict(node._matches.total)
-        # As if the process had not run for longer than FROZEN_AFTER: the next watch renews.
-        node.inputs._last_watch = time.monotonic() - FROZEN_AFTER - 0.5
-        spin_until(executor, lambda: node.inputs.renewals == 1, what='the renewal')
-        spin_until(executor, lambda: all(node._matches.total[t] > matched[t] for t in matched)
-                   and paired(node), what='the new readers matched and paired')
-        k = 2
-        while step(k) == 0.0:  # the source gates and the watchdog's recovery let torque back
-            k += 1
-            assert k < 200, node.watchdog.reason
-        assert node.inputs.renewals == 1 and node.internal_errors == 0
-    finally:
-        if kind == 'events':
-            for n in (node, probe):
-                executor.remove_node(n)
-            executor.shutdown()
-
-
-def test_inputs_are_renewed_once_per_freeze_and_only_after_one():
-    """``Inputs.watch``: a gap of ``FROZEN_AFTER`` between two runs renews every input, once."""
-    from exosuit_control.ros.inputs import FROZEN_AFTER, Inputs, WATCH_PERIOD
-
-    made, destroyed, told = [], [], []
-    inputs = Inputs(destroyed.append)
-    inputs.on_renewal(lambda: told.append(len(made)))
-    for topic in ('a', 'b'):
-        inputs.add(lambda topic=topic: made.append(topic) or f'reader {len(made)} of {topic}')
-    assert made == ['a', 'b']
-    t = 100.0
-    assert inputs.watch(t) is None  # the first run: nothing to compare with
-    for _ in range(40):  # on time (and late, up to just under the limit): nothing renewed
-        t += WATCH_PERIOD
-        assert inputs.watch(t) is None
-    assert inputs.watch(t + FROZEN_AFTER - 0.01) is None
-    t += FROZEN_AFTER - 0.01
-    assert inputs.watch(t + FROZEN_AFTER + 1.0) == pytest.approx(FROZEN_AFTER + 1.0)
-    assert (made, destroyed, told, inputs.renewals) == (
-        ['a', 'b', 'a', 'b'], ['reader 1 of a', 'reader 2 of b'], [4], 1)
-    assert inputs.watch(t + FROZEN_AFTER + 1.0 + WATCH_PERIOD) is None  # once per freeze
-    assert inputs.renewals == 1

@@ -28,7 +28,6 @@ from exosuit_control.control.safety import Fault
 from exosuit_control.control.supervision import CableSupervisor, ControllerSupervisor
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import MalformedMessage, Parsed, wire_parser
-from exosuit_control.ros.inputs import FROZEN_AFTER, Input, Inputs, WATCH_PERIOD
 from exosuit_control.ros.typed_node import TypedLifecycleNode, TypedNode
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
@@ -214,10 +213,6 @@ class CountingNode(TypedNode):
                 service.callback = self._admit_each(service.callback)
             elif service.srv_type is SetParametersAtomically:
                 service.callback = self._admit_all(service.callback)
-        self.inputs = Inputs(self.destroy_subscription)
-        """The node's renewable subscriptions (``create_input``), made again after a freeze."""
-        self.create_timer(WATCH_PERIOD, self._watch_inputs,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _admission(self, parameters: list[Any]) -> Admission:
         current = self.get_parameter(TIME_SOURCE_PARAMETER).value
@@ -293,32 +288,11 @@ class CountingNode(TypedNode):
                             qos_profile: QoSProfile | int, **kwargs: Any) -> Subscription:
         events = kwargs.get('event_callbacks')
         name = expand_topic_name(topic, self.get_name(), self.get_namespace())  # as ROS shows it
-        if (events is not None and events.matched is not None
-                and not getattr(events.matched, 'guarded', False)):  # once, renewed or not
+        if events is not None and events.matched is not None:
             events.matched = self.guarded(events.matched, f'matched event of {name}')
         return super().create_subscription(
             msg_type, topic, self.guarded(callback, f'subscription {name}'), qos_profile,
             **kwargs)
-
-    def create_input(self, msg_type: object, topic: str, callback: Callable[..., None],
-                     qos_profile: QoSProfile | int, **kwargs: object) -> Input:
-        """
-        Subscribe to an input the node acts on: made again after a freeze (``ros.inputs``).
-
-        Use it for every subscription the node's decisions depend on (a deaf one is a lock-out).
-        """
-        def make() -> Subscription:
-            return self.create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
-        return self.inputs.add(make)
-
-    def _watch_inputs(self) -> None:
-        frozen = self.inputs.watch(time.monotonic())
-        if frozen is not None:
-            self.get_logger().warning(
-                f'this process did not run for {frozen:.1f} s (longer than {FROZEN_AFTER:g} s: '
-                'its peers may have dropped it): every input subscription made again, so that '
-                'DDS matches it afresh')
-            self._publish_diagnostics()
 
     def create_timer(self, timer_period_sec: float, callback: Callable[[], object],
                      *args: Any, **kwargs: Any) -> Timer:
@@ -565,25 +539,13 @@ class Matches:
     """
     How many publishers each subscription has ever matched.
 
-    That is the DDS matched status's ``total_count`` (summed over the readers a renewed input
-    had: given the node's ``inputs``, ``ros.inputs``), kept up to date by the subscription's
+    That is the DDS matched status's ``total_count``, kept up to date by the subscription's
     matched event: with the current count it tells a replaced publisher from the same one
     (``safety.SourceGate``).
     """
 
-    def __init__(self, inputs: Inputs | None = None) -> None:
+    def __init__(self) -> None:
         self.total: dict[str, int] = {}
-        self._base: dict[str, int] = {}
-        """Per topic, the matches of the readers the input had before its current one."""
-        self._reader: dict[str, int] = {}
-        """Per topic, the current reader's ``total_count``."""
-        if inputs is not None:
-            inputs.on_renewal(self.renewed)
-
-    def renewed(self) -> None:
-        """Every input has a new reader, which counts from zero: its matches add to the old."""
-        for topic in self.total:
-            self._base[topic], self._reader[topic] = self.total[topic], 0
 
     def events(self, topic: str, on_change: Callable[[], None] | None = None
                ) -> SubscriptionEventCallbacks:
@@ -593,14 +555,9 @@ class Matches:
         ``on_change`` runs after every match or unmatch.
         """
         self.total.setdefault(topic, 0)
-        self._base.setdefault(topic, 0)
-        self._reader.setdefault(topic, 0)
 
         def matched(info: QoSSubscriptionMatchedInfo) -> None:
-            # The total, not its change: the EventsExecutor hands the status over already read
-            # (every ``*_change`` 0).
-            self._reader[topic] = max(self._reader[topic], int(info.total_count))
-            self.total[topic] = self._base[topic] + self._reader[topic]
+            self.total[topic] = max(self.total[topic], int(info.total_count))
             if on_change is not None:
                 on_change()
 
@@ -664,9 +621,6 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
     if admission is not None:
         counts = {**admission.counts, 'parameter_requests_admitted': admission.admitted,
                   **counts}
-    inputs = getattr(node, 'inputs', None)
-    if isinstance(inputs, Inputs):
-        counts = {'inputs_renewed': inputs.renewals, **counts}
     if 'published /diagnostics' in counts:
         counts['published /diagnostics'] += 1
     status = DiagnosticStatus(
