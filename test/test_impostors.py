@@ -269,8 +269,9 @@ def test_a_transmission_stalled_past_its_lease_is_paired_again_and_assists():
 
     8 s is longer than the DDS lease (5 s): the plant drops the transmission's participant and
     rediscovers it after SIGCONT (once without its node name). The motor stage pairs it again
-    by its key: assistance back, no lock-out (real time, 200 Hz). How soon (the issue's target: 3 s) is printed, not
-    asserted: a loaded machine may be slow, never locked out; bench/stall.py runs it many times.
+    by its key: assistance back, no lock-out (real time, 200 Hz). How soon (the issue's target:
+    3 s) is printed, not asserted: a loaded machine may be slow, never locked out;
+    bench/stall.py runs it many times.
     """
     with realtime_suit() as (graph, observer, executor):
         cable = next(p for p in graph.processes if p.name == 'cable_transmission')
