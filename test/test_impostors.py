@@ -268,15 +268,15 @@ def test_a_transmission_stalled_past_its_lease_is_paired_again_and_assists():
     Check the issue's acceptance: SIGSTOP of the transmission for 8 s, then SIGCONT.
 
     8 s is longer than the DDS lease (5 s): the plant drops the transmission's participant and
-    rediscovers it after SIGCONT (once without its node name). The motor stage pairs it again
-    by its key: assistance back, no lock-out (real time, 200 Hz). How soon (the issue's target:
-    3 s) is printed, not asserted: a loaded machine may be slow, never locked out;
-    bench/stall.py runs it many times.
+    rediscovers it after SIGCONT (once without its node name). The transmission makes its
+    readers again (``ros.inputs``) and the motor stage pairs it again by its key: assistance
+    back, no lock-out (real time, 200 Hz). How soon (the issue's target: 3 s) is printed, not
+    asserted: a loaded machine may be slow, never locked out; bench/stall.py runs it many times.
     """
     with realtime_suit() as (graph, observer, executor):
         cable = next(p for p in graph.processes if p.name == 'cable_transmission')
-        with tried('transmission stalled (SIGSTOP) 8 s, past its lease: paired again, '
-                   'assistance back (the time printed; bench/stall.py)'):
+        with tried('transmission stalled (SIGSTOP) 8 s, past its lease: inputs made again, '
+                   'paired again, assistance back (the time printed; bench/stall.py)'):
             cable.signal(signal.SIGSTOP)
             stalled = time.monotonic()
             spin_until(executor, lambda: time.monotonic() - stalled >= 8.0, timeout=20,
@@ -299,6 +299,9 @@ def test_a_transmission_stalled_past_its_lease_is_paired_again_and_assists():
             plant = next(p for p in graph.processes if p.name == 'arm_plant')
             assert plant.log_tail(200).count('/motor_torque_cmd: paired with') >= 2, \
                 plant.log_tail(200)
+            # The transmission knew it had been frozen and made its readers again (ros.inputs).
+            assert 'every input subscription made again' in cable.log_tail(200), \
+                cable.log_tail(200)
             graph.check_alive()
 
 

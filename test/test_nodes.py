@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from exosuit_control.control.admission import TIME_SOURCE_FIXED
@@ -29,14 +30,18 @@ from exosuit_sim.arm import ArmParams, GRAVITY
 from exosuit_sim.cable import CableParams, gain, motor_velocity
 from exosuit_sim.energy import ENERGY_NAMES
 from exosuit_sim.human import HumanParams
+from faultkit import tried
 from geometry_msgs.msg import AccelStamped, WrenchStamped
 from keyed import paired, prove
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import pytest
+import rclpy
+from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 import table2
 from waiting import spin_until
@@ -893,3 +898,202 @@ def test_a_node_reports_to_a_new_reader_and_once_quiet_within_its_rate(context, 
     assert len(sent) < 2 + REPORT_RATE.burst * 2
     assert reports.counts['reports refused'] > 0
     node.destroy_node()
+
+
+@pytest.mark.parametrize('kind', ['single', 'events'])
+def test_cable_renews_its_inputs_after_a_freeze_pairs_again_and_assists(context, executor, kind):
+    """
+    A process frozen past the DDS lease makes its readers again (``ros.inputs``).
+
+    The new readers are new matches: the transmission holds zero until its controller has
+    proved the key again, then assists as before; nothing stays locked out. On both executors
+    the nodes run on: the readers are made and retired inside the watch's timer callback.
+    """
+    from exosuit_control.ros.inputs import FROZEN_AFTER
+    from exosuit_control.ros.nodes.runner import make_executor
+
+    if kind == 'events':
+        executor = make_executor('events', context)
+    node = CableTransmissionNode(context=context, parameter_overrides=[
+        Parameter('max_torque_rate', value=1e5), Parameter('recovery_steps', value=0)])
+    probe = Probe(context, motor=False)
+    try:
+        connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
+        motor = probe.received['/motor_torque_cmd']
+
+        def step(k):
+            probe.sample(k * MS_NS, angle=1.0, motor_velocity_=1.0)
+            probe.assist.publish(fill_torque(WrenchStamped(), k * MS_NS, 5.0))
+            spin_until(executor, lambda: k * MS_NS in probe.stamps('/motor_torque_cmd'),
+                       what=f'the answer to sample {k}')
+            return next(m.wrench.torque.z for m in motor
+                        if stamp_to_ns(m.header.stamp) == k * MS_NS)
+
+        assert step(1) > 0.0
+        matched = dict(node._matches.total)
+        # As if the process had not run for longer than FROZEN_AFTER: the next watch renews.
+        node.inputs._last_watch = time.monotonic() - FROZEN_AFTER - 0.5
+        spin_until(executor, lambda: node.inputs.renewals == 1, what='the renewal')
+        spin_until(executor, lambda: all(node._matches.total[t] > matched[t] for t in matched)
+                   and paired(node), what='the new readers matched and paired')
+        k = 2
+        while step(k) == 0.0:  # the source gates and the watchdog's recovery let torque back
+            k += 1
+            assert k < 200, node.watchdog.reason
+        assert node.inputs.renewals == 1 and node.internal_errors == 0
+    finally:
+        if kind == 'events':  # the fixture's executor destroys only its own nodes
+            for n in (node, probe):
+                executor.remove_node(n)
+                n.destroy_node()
+            executor.shutdown()
+
+
+def test_inputs_are_renewed_once_per_freeze_and_only_after_one():
+    """
+    ``Inputs.watch``: a gap of ``FROZEN_AFTER`` between two runs renews every input, once.
+
+    The old readers are muted and detached at once, destroyed only by a run on time
+    ``RETIRE_AFTER`` later (or ``release``), never while the freeze's backlog may be queued.
+    """
+    from exosuit_control.ros.inputs import FROZEN_AFTER, Inputs, RETIRE_AFTER, WATCH_PERIOD
+
+    made, lives, detached, destroyed, told = [], [], [], [], []
+    inputs = Inputs(detached.append, destroyed.append)
+    inputs.on_renewal(lambda: told.append(len(made)))
+
+    def make(topic):
+        def subscribe(live):
+            made.append(topic)
+            lives.append(live)
+            return f'reader {len(made)} of {topic}'
+        return subscribe
+
+    for topic in ('a', 'b'):
+        inputs.add(make(topic))
+    assert made == ['a', 'b'] and all(live() for live in lives)
+    t = 100.0
+    assert inputs.watch(t) is None  # the first run: nothing to compare with
+    for _ in range(40):  # on time (and late, up to just under the limit): nothing renewed
+        t += WATCH_PERIOD
+        assert inputs.watch(t) is None
+    t += FROZEN_AFTER - 0.01
+    assert inputs.watch(t) is None
+    t += FROZEN_AFTER + 1.0
+    assert inputs.watch(t) == pytest.approx(FROZEN_AFTER + 1.0)
+    old = ['reader 1 of a', 'reader 2 of b']
+    assert (made, detached, destroyed, told, inputs.renewals) == (
+        ['a', 'b', 'a', 'b'], old, [], [4], 1)
+    assert [live() for live in lives] == [False, False, True, True]
+    renewed = t
+    while t + WATCH_PERIOD < renewed + RETIRE_AFTER:  # kept, detached, for RETIRE_AFTER
+        t += WATCH_PERIOD
+        assert inputs.watch(t) is None  # once per freeze
+        assert destroyed == [] and inputs.retired == 2
+    t += WATCH_PERIOD
+    assert inputs.watch(t) is None
+    assert destroyed == old and inputs.retired == 0 and inputs.renewals == 1
+    t += FROZEN_AFTER  # a second freeze; ``release`` (a node destroyed) takes the rest at once
+    inputs.watch(t)
+    assert inputs.renewals == 2 and inputs.retired == 2
+    inputs.release()
+    assert destroyed == old + ['reader 3 of a', 'reader 4 of b'] and inputs.retired == 0
+
+
+def test_a_retired_reader_is_muted_detached_and_destroyed_later(context, executor):
+    """
+    A renewed input's old reader hears nothing more and leaves the node's entities at once.
+
+    It is destroyed ``RETIRE_AFTER`` later (``ros.inputs``); what it still received is dropped,
+    and destroying the node destroys the readers retired and not yet destroyed.
+    """
+    from exosuit_control.ros.inputs import RETIRE_AFTER
+
+    node = CableTransmissionNode(context=context)
+    old = node._joint_sub.subscription
+    handlers = list(old.event_handlers)
+    assert old in list(node.subscriptions) and handlers
+    node.inputs.renew(time.monotonic())
+    new = node._joint_sub.subscription
+    assert new is not old and new in list(node.subscriptions)
+    assert old not in list(node.subscriptions)
+    assert not set(handlers) & set(node.waitables)
+    before = dict(node.counts)
+    old.callback(b'not a joint state')  # as a queued event of the old reader would: dropped
+    assert node.counts == before and node.internal_errors == 0
+    new.callback(b'not a joint state')  # the new reader's callback does read it (refused)
+    assert node.counts != before
+    assert node.inputs.retired == 4  # the two inputs and the pairing's challenge and proof
+    node.inputs.watch(time.monotonic() + RETIRE_AFTER)
+    node.inputs.watch(time.monotonic() + RETIRE_AFTER + 0.1)
+    assert node.inputs.retired == 0
+    node.inputs.renew(time.monotonic())
+    assert node.inputs.retired == 4
+    node.destroy_node()
+    assert node.inputs.retired == 0
+
+
+def test_a_keyless_publisher_there_when_a_frozen_transmission_renews_its_inputs_is_never_followed(
+        context, executor, ros_domain):
+    """
+    The renewal's attack: the keyed controller gone and a keyless one publishing when it renews.
+
+    The new reader's matches are new ones (``Matches`` adds a renewed input's readers; without
+    that, the keyless publisher is followed): it never proves the key, so every answer is zero;
+    once the keyed one is back, assistance resumes (no lock-out).
+    """
+    from exosuit_control.ros.inputs import FROZEN_AFTER
+
+    node = CableTransmissionNode(context=context, parameter_overrides=[
+        Parameter('max_torque_rate', value=1e5), Parameter('recovery_steps', value=0)])
+    probe = Probe(context, motor=False)
+    connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
+    motor = probe.received['/motor_torque_cmd']
+
+    def answer(k, publisher):
+        probe.sample(k * MS_NS, angle=1.0, motor_velocity_=1.0)
+        publisher.publish(fill_torque(WrenchStamped(), k * MS_NS, 50.0))
+        spin_until(executor, lambda: k * MS_NS in probe.stamps('/motor_torque_cmd'),
+                   what=f'the answer to sample {k}')
+        return next(m.wrench.torque.z for m in motor if stamp_to_ns(m.header.stamp) == k * MS_NS)
+
+    assert answer(1, probe.assist) > 0.0
+    with tried('transmission frozen past its lease, a keyless /assist_torque_cmd publisher '
+               'there when its readers are made again: never followed, then the keyed one is'):
+        probe.destroy_publisher(probe.assist)
+        # Another participant (this one's prover answers for every writer of its own), with
+        # the controller's name: a name is not an identity. It only publishes.
+        elsewhere = Context()
+        rclpy.init(context=elsewhere, domain_id=ros_domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        rogue = None
+        try:
+            rogue = Node('agc_controller', context=elsewhere)
+            keyless = rogue.create_publisher(WrenchStamped, '/assist_torque_cmd', qos.COMMAND)
+            # As in a freeze: the keyed writer goes and the keyless one comes while the node
+            # runs nothing (not spun: the old reader's matched events stay unhandled), then it
+            # wakes and renews first. DDS matches on its own threads (its readers: the
+            # transmission's and the probe's own).
+            deadline = time.monotonic() + 60.0  # a new participant: discovery, loaded
+            while not (node._assist_sub.get_publisher_count() == 1
+                       and keyless.get_subscription_count() == 2):
+                assert time.monotonic() < deadline, 'the keyless publisher never matched'
+                time.sleep(0.01)
+            node.inputs._last_watch = time.monotonic() - FROZEN_AFTER - 0.5
+            node._watch_inputs()
+            assert node.inputs.renewals == 1
+            spin_until(executor, lambda: keyless.get_subscription_count() == 2
+                       and node._assist_sub.get_publisher_count() == 1, what='the new match')
+            assert [answer(k, keyless) for k in range(2, 52)] == [0.0] * 50
+            assert not paired(node)
+        finally:
+            if rogue is not None:  # its writer goes now, not with its lease
+                rogue.destroy_node()
+            rclpy.try_shutdown(context=elsewhere)
+        probe.assist = probe.create_publisher(WrenchStamped, '/assist_torque_cmd', qos.COMMAND)
+        prove(probe, probe.assist)
+        spin_until(executor, lambda: paired(node), what='the keyed publisher paired')
+        k = 52
+        while answer(k, probe.assist) == 0.0:
+            k += 1
+            assert k < 300, node.watchdog.reason

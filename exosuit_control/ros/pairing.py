@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable
 import secrets
 import time
+from typing import Protocol
 
 from exosuit_control.control.pairing import (
     Challenge,
@@ -36,8 +37,21 @@ from exosuit_control.ros import qos
 from exosuit_control.ros.params import ParameterError
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.subscription import Subscription
 from std_msgs.msg import String
+
+
+class Subscribed(Protocol):
+    """What the pairing asks of the command topic's reader (a subscription or a renewable one)."""
+
+    @property
+    def topic_name(self) -> str: ...
+
+    def get_publisher_count(self) -> int: ...
+
+
+Subscribe = Callable[..., object]
+"""How the pairing subscribes to its own topics: ``Node.create_subscription``'s signature (a
+node's ``create_input`` makes them renewable after a freeze, ``ros.inputs``)."""
 
 
 def node_key(node: Node, parameter: str) -> bytes:
@@ -75,8 +89,9 @@ class CommandVerifier:
     unpaired); ``who`` describes the publisher for a refusal message.
     """
 
-    def __init__(self, node: Node, sub: Subscription, matches: dict[str, int], match_key: str,
-                 key: bytes, on_paired: Callable[[], None] | None = None) -> None:
+    def __init__(self, node: Node, sub: Subscribed, matches: dict[str, int], match_key: str,
+                 key: bytes, on_paired: Callable[[], None] | None = None,
+                 subscribe: Subscribe | None = None) -> None:
         self._node, self._sub, self._matches, self._match_key = node, sub, matches, match_key
         self.topic = sub.topic_name
         self.verifier = Verifier(key, self.topic)
@@ -84,7 +99,8 @@ class CommandVerifier:
         self._on_paired = on_paired
         self._pub = node.create_publisher(String, f'{self.topic}/challenge', qos.PAIRING)
         self._msg = String()
-        node.create_subscription(String, f'{self.topic}/proof', self._on_proof, qos.PAIRING)
+        (subscribe or node.create_subscription)(String, f'{self.topic}/proof', self._on_proof,
+                                                qos.PAIRING)
         self.refusals: dict[str, int] = {}
 
     def matches(self) -> tuple[int, int]:
@@ -161,7 +177,8 @@ class CommandProver:
     """
 
     def __init__(self, node: Node, pub: Publisher, key: bytes,
-                 ready: Callable[[], bool] = lambda: True) -> None:
+                 ready: Callable[[], bool] = lambda: True,
+                 subscribe: Subscribe | None = None) -> None:
         self._node, self._pub, self._ready = node, pub, ready
         self.topic = pub.topic_name
         self.prover = Prover(key, self.topic)
@@ -171,8 +188,8 @@ class CommandProver:
         self._msg = String()
         self.pending: Challenge | None = None
         """The newest challenge for one of ours that came while not ready."""
-        node.create_subscription(String, f'{self.topic}/challenge', self._on_challenge,
-                                 qos.PAIRING)
+        (subscribe or node.create_subscription)(String, f'{self.topic}/challenge',
+                                                self._on_challenge, qos.PAIRING)
 
     def _find_own(self) -> None:
         self.prover.own = frozenset(

@@ -38,6 +38,7 @@ from exosuit_control.ros.conversions import (
     torque_from_msg,
     torque_out,
 )
+from exosuit_control.ros.inputs import Input
 from exosuit_control.ros.nodes.common import (
     diagnostics,
     ManagedNode,
@@ -53,7 +54,6 @@ from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.lifecycle import State as LifecycleState
 from rclpy.lifecycle import TransitionCallbackReturn
-from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 
 ESTIMATE_NAMES = ('inertia', 'damping', 'sigma', 'prediction_error', 'excitation')
@@ -183,13 +183,14 @@ class AgcControllerNode(ManagedNode):
 
         self._pub_cmd = self.create_publisher(WrenchStamped, 'assist_torque_cmd', qos.COMMAND)
         # Proves the key for this writer to the transmission (control.pairing).
-        self._prover = CommandProver(self, self._pub_cmd, node_key(self, p.auth_key_file))
+        self._prover = CommandProver(self, self._pub_cmd, node_key(self, p.auth_key_file),
+                                     subscribe=self.create_input)
         self._pub_est = self.create_publisher(JointState, 'agc/estimate', qos.STATE,
                                               report_matches=True)
         self.reports = Reports(self, self._publish_diagnostics)
         self._pub_diag = self.reports.publisher
-        self._matches = Matches()
-        self._subs: dict[str, Subscription] = {}
+        self._matches = Matches(self.inputs)
+        self._subs: dict[str, Input] = {}
         for msg_type, topic, parse, stream in (
                 (JointState, 'joint_states', stamped_joint_sample, 'joint'),
                 (AccelStamped, 'elbow/acceleration', acceleration_from_msg, 'accel'),
@@ -197,7 +198,7 @@ class AgcControllerNode(ManagedNode):
             if stream not in self.supervisor.topics:
                 continue  # acceleration_input none: not subscribed at all
             read, raw = reader(parse)
-            self._subs[stream] = self.create_subscription(
+            self._subs[stream] = self.create_input(
                 msg_type, topic, self._on_message(stream, topic, read), qos.LOOP_INPUT,
                 raw=raw, event_callbacks=self._matches.events(topic))
         self._msg_cmd, self._msg_est = WrenchStamped(), JointState()

@@ -226,14 +226,15 @@ class ArmPlantNode(CountingNode):
         """Dynamics faults reported so far (a new one is reported at once)."""
         self.reports = Reports(self, self._publish_diagnostics)
         self._pub_diag = self.reports.publisher
-        self._matches = Matches()
-        self._cmd_sub = self.create_subscription(  # bytes on the wire path: see conversions
+        self._matches = Matches(self.inputs)
+        self._cmd_sub = self.create_input(  # bytes on the wire path: see conversions
             WrenchStamped, 'motor_torque_cmd', self._on_command, qos.COMMAND,
             raw=wire_enabled(), event_callbacks=self._matches.events(
                 'motor_torque_cmd', on_change=self._source_changed))
         self._verifier = CommandVerifier(self, self._cmd_sub, self._matches.total,
                                          'motor_torque_cmd', node_key(self, p.auth_key_file),
-                                         on_paired=self._source_changed)
+                                         on_paired=self._source_changed,
+                                         subscribe=self.create_input)
         self._msg_joint, self._msg_accel = JointState(), AccelStamped()
         self._msg_human, self._msg_ref, self._msg_clock = WrenchStamped(), JointState(), ClockMsg()
         self._msg_true_joint, self._msg_true_human = JointState(), WrenchStamped()

@@ -105,6 +105,10 @@ class CableTransmissionNode(ManagedNode):
     publisher is paired: a plant that waits for a paired command publisher then starts with the
     whole chain paired.
 
+    After a freeze of this process past its DDS lease, its four readers (the two inputs, the
+    pairing's challenges and proofs) are made again (``ros.inputs``): new matches, so the source
+    gates and the pairing hold zero until they have passed again.
+
     After a trip, torque resumes only after ``recovery_steps`` valid steps (``recovery_hold``
     seconds in real time), ramping up from zero at ``max_torque_rate``. Every trip and recovery
     is logged too (ERROR / INFO).
@@ -143,21 +147,23 @@ class CableTransmissionNode(ManagedNode):
         self.reports = Reports(self, self._publish_diagnostics)
         self._pub_diag = self.reports.publisher
         # Raw subscriptions where the wire path reads the bytes (conversions.reader).
-        self._matches = Matches()
+        self._matches = Matches(self.inputs)
         self._read_assist, raw = reader(torque_from_msg)
-        self._assist_sub = self.create_subscription(
+        self._assist_sub = self.create_input(
             WrenchStamped, 'assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw,
             event_callbacks=self._matches.events('assist_torque_cmd',
                                                  on_change=self._assist_changed))
         key = node_key(self, p.auth_key_file)
         self._assist_source = CommandVerifier(self, self._assist_sub, self._matches.total,
                                               'assist_torque_cmd', key,
-                                              on_paired=self._assist_paired)
+                                              on_paired=self._assist_paired,
+                                              subscribe=self.create_input)
         self._next_source_check = 0.0
-        self._prover = CommandProver(self, self._pub, key, ready=self._assist_source.trusted)
+        self._prover = CommandProver(self, self._pub, key, ready=self._assist_source.trusted,
+                                     subscribe=self.create_input)
         self._read_joint, raw = reader(stamped_joint_sample)
         self._joint_flood = None if self._lockstep else sample_flood_limit(p.rate_hz)
-        self._joint_sub = self.create_subscription(
+        self._joint_sub = self.create_input(
             JointState, 'joint_states', self._on_joint, qos.LOOP_INPUT, raw=raw,
             event_callbacks=self._matches.events('joint_states'))
         self._msg = WrenchStamped()

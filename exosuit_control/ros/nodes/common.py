@@ -13,7 +13,7 @@ from collections.abc import Callable, Mapping
 import importlib
 import time
 import traceback
-from typing import Any
+from typing import Any, cast
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from exosuit_control.control.admission import (
@@ -28,12 +28,22 @@ from exosuit_control.control.safety import Fault
 from exosuit_control.control.supervision import CableSupervisor, ControllerSupervisor
 from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import MalformedMessage, Parsed, wire_parser
+from exosuit_control.ros.inputs import (
+    FROZEN_AFTER,
+    gated,
+    gated_events,
+    Input,
+    Inputs,
+    Live,
+    WATCH_PERIOD,
+)
 from exosuit_control.ros.typed_node import TypedLifecycleNode, TypedNode
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.event_handler import (
+    EventHandler,
     PublisherEventCallbacks,
     QoSPublisherMatchedInfo,
     QoSSubscriptionMatchedInfo,
@@ -187,6 +197,11 @@ class CountingNode(TypedNode):
     to say so before its first sample (``trials.live``). Any process can make readers come and
     go; a flood of them costs the node a report per event at most, and the reports past the
     limit are carried by the next periodic one.
+
+    **Inputs.** A subscription made with ``create_input`` is made again, with the same
+    arguments, after the process did not run for ``inputs.FROZEN_AFTER`` (a freeze its DDS
+    peers may have dropped it for, after which its old readers may stay deaf): logged, and
+    counted as ``inputs_renewed`` in ``diagnostics()`` (``ros.inputs``).
     """
 
     STOP_PARAMETERS: frozenset[str] = frozenset()
@@ -213,6 +228,10 @@ class CountingNode(TypedNode):
                 service.callback = self._admit_each(service.callback)
             elif service.srv_type is SetParametersAtomically:
                 service.callback = self._admit_all(service.callback)
+        self.inputs = Inputs(self._detach_subscription, self._destroy_detached)
+        """The node's renewable subscriptions (``create_input``), made again after a freeze."""
+        self.create_timer(WATCH_PERIOD, self._watch_inputs,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _admission(self, parameters: list[Any]) -> Admission:
         current = self.get_parameter(TIME_SOURCE_PARAMETER).value
@@ -293,6 +312,48 @@ class CountingNode(TypedNode):
         return super().create_subscription(
             msg_type, topic, self.guarded(callback, f'subscription {name}'), qos_profile,
             **kwargs)
+
+    def create_input(self, msg_type: object, topic: str, callback: Callable[..., None],
+                     qos_profile: QoSProfile | int, **kwargs: object) -> Input:
+        """
+        Subscribe to an input the node acts on: made again after a freeze (``ros.inputs``).
+
+        Use it for every subscription the node's decisions depend on (a deaf one is a lock-out).
+        """
+        events = kwargs.pop('event_callbacks', None)
+        if events is not None and not isinstance(events, SubscriptionEventCallbacks):
+            raise TypeError(f'event_callbacks must be SubscriptionEventCallbacks, got {events!r}')
+
+        def make(live: Live) -> Subscription:  # each reader's callbacks muted once it retires
+            return self.create_subscription(msg_type, topic, gated(callback, live), qos_profile,
+                                            event_callbacks=gated_events(events, live), **kwargs)
+        return self.inputs.add(make)
+
+    def _detach_subscription(self, subscription: Subscription) -> None:
+        """Take ``subscription`` out of the node's entities, not destroying it (``ros.inputs``)."""
+        if subscription in self._subscriptions:
+            self._subscriptions.remove(subscription)
+            # rclpy 7.1 annotates the list of handlers as one handler.
+            for handler in cast('list[EventHandler]', subscription.event_handlers):
+                self.remove_waitable(handler)
+            self._wake_executor()  # type: ignore[no-untyped-call]  # it lets go of them
+
+    def _destroy_detached(self, subscription: Subscription) -> None:
+        """Destroy a reader ``_detach_subscription`` took out (the executor holds it no more)."""
+        subscription.destroy()
+
+    def destroy_node(self) -> None:
+        self.inputs.release()  # the retired readers, which the node no longer lists
+        super().destroy_node()
+
+    def _watch_inputs(self) -> None:
+        frozen = self.inputs.watch(time.monotonic())
+        if frozen is not None:
+            self.get_logger().warning(
+                f'this process did not run for {frozen:.1f} s (longer than {FROZEN_AFTER:g} s: '
+                'its peers may have dropped it): every input subscription made again, so that '
+                'DDS matches it afresh')
+            self._publish_diagnostics()
 
     def create_timer(self, timer_period_sec: float, callback: Callable[[], object],
                      *args: Any, **kwargs: Any) -> Timer:
@@ -539,13 +600,32 @@ class Matches:
     """
     How many publishers each subscription has ever matched.
 
-    That is the DDS matched status's ``total_count``, kept up to date by the subscription's
+    That is the DDS matched status's ``total_count`` (summed over the readers a renewed input
+    of the node's ``inputs`` had, ``ros.inputs``), kept up to date by the subscription's
     matched event: with the current count it tells a replaced publisher from the same one
     (``safety.SourceGate``).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, inputs: Inputs) -> None:
         self.total: dict[str, int] = {}
+        self._base: dict[str, int] = {}
+        """Per topic, the matches of the readers the input had before its current one."""
+        self._reader: dict[str, int] = {}
+        """Per topic, the current reader's ``total_count``."""
+        inputs.on_renewal(self.renewed)  # required: a renewed reader must be a new epoch
+
+    def renewed(self) -> None:
+        """
+        Every input has a new reader: a new epoch at once, and its matches add to the old.
+
+        The renewal itself counts as one match, before any event of the new reader comes: a
+        reader matches before its matched event is handled, and a publisher matched in between
+        must not find the old epoch, the one paired (``Verifier.trusted``). The new reader's
+        first match is then another new epoch.
+        """
+        for topic in self.total:
+            self._base[topic], self._reader[topic] = self.total[topic] + 1, 0
+            self.total[topic] = self._base[topic]
 
     def events(self, topic: str, on_change: Callable[[], None] | None = None
                ) -> SubscriptionEventCallbacks:
@@ -555,9 +635,14 @@ class Matches:
         ``on_change`` runs after every match or unmatch.
         """
         self.total.setdefault(topic, 0)
+        self._base.setdefault(topic, 0)
+        self._reader.setdefault(topic, 0)
 
         def matched(info: QoSSubscriptionMatchedInfo) -> None:
-            self.total[topic] = max(self.total[topic], int(info.total_count))
+            # The total, not its change: the EventsExecutor hands the status over already read
+            # (every ``*_change`` 0).
+            self._reader[topic] = max(self._reader[topic], int(info.total_count))
+            self.total[topic] = self._base[topic] + self._reader[topic]
             if on_change is not None:
                 on_change()
 
@@ -621,6 +706,9 @@ def diagnostics(node: Node, message: str, values: Mapping[str, object],
     if admission is not None:
         counts = {**admission.counts, 'parameter_requests_admitted': admission.admitted,
                   **counts}
+    inputs = getattr(node, 'inputs', None)
+    if isinstance(inputs, Inputs):
+        counts = {'inputs_renewed': inputs.renewals, **counts}
     if 'published /diagnostics' in counts:
         counts['published /diagnostics'] += 1
     status = DiagnosticStatus(

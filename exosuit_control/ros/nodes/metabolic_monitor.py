@@ -28,6 +28,7 @@ from exosuit_control.ros.conversions import (
     torque_from_msg,
     torque_out,
 )
+from exosuit_control.ros.inputs import Input
 from exosuit_control.ros.nodes.common import CountingNode, diagnostics, Matches, Reports
 from exosuit_control.ros.nodes.runner import run
 from exosuit_control.ros.params import ParameterSet
@@ -40,7 +41,6 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.expand_topic_name import expand_topic_name
-from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 from sensor_msgs.msg import JointState
 
@@ -125,8 +125,8 @@ class MetabolicMonitorNode(CountingNode):
         # The truth is trusted only from one publisher, the same one (``safety.SourceGate``):
         # a second publisher's samples are dropped before they reach the stamp gates, so a rival
         # can neither restart nor feed the integration.
-        self._matches = Matches()
-        self._sources: dict[str, tuple[Subscription, str, SourceGate]] = {}
+        self._matches = Matches(self.inputs)
+        self._sources: dict[str, tuple[Input, str, SourceGate]] = {}
         self._rival_reported = 0
         self._rival_reason = ''
         self.counts.update(rival_publishers=0, publisher_changes=0)
@@ -135,7 +135,7 @@ class MetabolicMonitorNode(CountingNode):
                 ('joint', JointState, 'ground_truth/joint_states', stamped_joint_sample)):
             read, raw = reader(parse)
             name = expand_topic_name(topic, self.get_name(), self.get_namespace())
-            subscription = self.create_subscription(
+            subscription = self.create_input(
                 msg_type, topic, self._on_message(stream, read), qos.OBSERVE, raw=raw,
                 event_callbacks=self._matches.events(name))
             self._sources[stream] = (subscription, name, SourceGate(name))
