@@ -907,7 +907,8 @@ def test_cable_renews_its_inputs_after_a_freeze_pairs_again_and_assists(context,
 
     The new readers are new matches: the transmission holds zero until its controller has
     proved the key again, then assists as before; nothing stays locked out. On both executors
-    the nodes run on: the readers are made and retired inside the watch's timer callback.
+    the nodes run on: the readers are made and retired inside the watch's timer callback with
+    the old readers' messages queued, and destroyed 2 s later.
     """
     from exosuit_control.ros.inputs import FROZEN_AFTER
     from exosuit_control.ros.nodes.runner import make_executor
@@ -931,15 +932,23 @@ def test_cable_renews_its_inputs_after_a_freeze_pairs_again_and_assists(context,
 
         assert step(1) > 0.0
         matched = dict(node._matches.total)
-        # As if the process had not run for longer than FROZEN_AFTER: the next watch renews.
+        # As if the process had not run for longer than FROZEN_AFTER: the next watch renews,
+        # with a backlog of the old readers' messages queued as after a freeze.
+        for k in range(2, 102):
+            probe.sample(k * MS_NS, angle=1.0, motor_velocity_=1.0)
+            probe.assist.publish(fill_torque(WrenchStamped(), k * MS_NS, 5.0))
         node.inputs._last_watch = time.monotonic() - FROZEN_AFTER - 0.5
         spin_until(executor, lambda: node.inputs.renewals == 1, what='the renewal')
         spin_until(executor, lambda: all(node._matches.total[t] > matched[t] for t in matched)
                    and paired(node), what='the new readers matched and paired')
-        k = 2
+        k = 102
         while step(k) == 0.0:  # the source gates and the watchdog's recovery let torque back
             k += 1
-            assert k < 200, node.watchdog.reason
+            assert k < 300, node.watchdog.reason
+        # The old readers, muted and detached, are destroyed by a watch on time 2 s later; the
+        # node runs on and assists.
+        spin_until(executor, lambda: node.inputs.retired == 0, what='the old readers destroyed')
+        assert step(k + 1) > 0.0
         assert node.inputs.renewals == 1 and node.internal_errors == 0
     finally:
         if kind == 'events':  # the fixture's executor destroys only its own nodes
