@@ -3,7 +3,7 @@
 """
 A transmission stalled past its DDS lease, many times over: prints how soon assistance is back.
 
-    .venv/bin/python bench/stall.py [--runs 20] [--load 0] [--json PATH]
+    .venv/bin/python bench/stall.py [--runs 20] [--load 0] [--json PATH] [--keep DIR]
 
 Runs test/test_impostors.py's stall case (SIGSTOP of the transmission for 8 s in a real-time
 graph at 200 Hz, then SIGCONT) ``--runs`` times, one after another, each a pytest process of its
@@ -32,16 +32,29 @@ import sys
 ROOT = Path(__file__).resolve().parents[1]
 TEST = ('test/test_impostors.py::'
         'test_a_transmission_stalled_past_its_lease_is_paired_again_and_assists')
+TARGET = 3.0
+"""s: issue 17's target for assistance back after SIGCONT."""
 BACK = re.compile(r'assistance back ([0-9.]+) s after SIGCONT')
 
 
-def run_once() -> tuple[float | None, str]:
-    """Run the stall case once; return (seconds until assistance, or None, the pytest outcome)."""
+def run_once(keep: Path | None = None) -> tuple[float | None, str]:
+    """
+    Run the stall case once; return (seconds until assistance, or None, the pytest outcome).
+
+    The output of a run that failed or took longer than ``TARGET`` is written into ``keep``
+    (``run-N.txt``), if given: the test prints the nodes' logs then.
+    """
     done = subprocess.run([sys.executable, '-m', 'pytest', '-p', 'no:cacheprovider', '-q', '-s',
                            TEST], cwd=ROOT, capture_output=True, text=True, check=False)
     found = BACK.search(done.stdout)
     outcome = 'passed' if done.returncode == 0 else f'failed ({done.returncode})'
-    return (float(found.group(1)) if found else None), outcome
+    seconds = float(found.group(1)) if found else None
+    if keep is not None and (done.returncode != 0 or seconds is None or seconds > TARGET):
+        keep.mkdir(parents=True, exist_ok=True)
+        kept = keep / f'run-{len(list(keep.glob("run-*.txt"))) + 1}.txt'
+        kept.write_text(done.stdout + done.stderr)
+        outcome += f', output in {kept}'
+    return seconds, outcome
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -50,13 +63,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--load', type=int, default=0, metavar='N',
                         help='busy processes beside the runs (default: none)')
     parser.add_argument('--json', type=Path, metavar='PATH')
+    parser.add_argument('--keep', type=Path, metavar='DIR',
+                        help='write the output of each run that failed or was late into DIR')
     args = parser.parse_args(argv)
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
             for _ in range(args.load)]
     runs: list[dict[str, object]] = []
     try:
         for k in range(args.runs):
-            seconds, outcome = run_once()
+            seconds, outcome = run_once(args.keep)
             load = os.getloadavg()[0]
             runs.append({'seconds': seconds, 'outcome': outcome, 'load': load})
             shown = 'no assistance' if seconds is None else f'{seconds:.2f} s'
@@ -69,7 +84,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if back:
         print(f'assistance back after SIGCONT: min {min(back):.2f} s, median '
               f'{statistics.median(back):.2f} s, max {max(back):.2f} s over {len(back)} runs; '
-              f'over 3 s: {sum(s > 3.0 for s in back)}; lock-outs: {len(runs) - len(back)}')
+              f'over {TARGET:g} s: {sum(s > TARGET for s in back)}; '
+              f'lock-outs: {len(runs) - len(back)}')
     if args.json:
         args.json.write_text(json.dumps({'load': args.load, 'runs': runs}, indent=1))
     return 0

@@ -295,6 +295,8 @@ def test_a_transmission_stalled_past_its_lease_is_paired_again_and_assists():
                 raise
             seconds = time.monotonic() - resumed
             print(f'assistance back {seconds:.2f} s after SIGCONT (8 s SIGSTOP)')
+            if seconds > 3.0:  # past the issue's target: what the nodes said meanwhile
+                print(logs(graph))
             # Paired again by its key after the rediscovery: the first pairing and this one.
             plant = next(p for p in graph.processes if p.name == 'arm_plant')
             assert plant.log_tail(200).count('/motor_torque_cmd: paired with') >= 2, \

@@ -91,3 +91,43 @@ def test_repeated_signals_while_a_graph_shuts_down_end_it_cleanly(pattern):
         log = proc.log_tail(200)
     assert code == 0, log
     assert 'terminate called' not in log and 'Traceback' not in log, log
+
+
+RESTARTING = """
+import os, sys
+from exosuit_control.ros.nodes.common import CountingNode
+from exosuit_control.ros.nodes.runner import run
+
+class Restarting(CountingNode):
+    def __init__(self):
+        super().__init__('restarting')
+        start = int(os.environ.get('EXOSUIT_TEST_STARTS', '0'))
+        print(f'start {start} pid {os.getpid()} args {sys.argv[1:]}', flush=True)
+        os.environ['EXOSUIT_TEST_STARTS'] = str(start + 1)
+        self.create_timer(0.05, (lambda: self.request_restart('the test asks')) if start == 0
+                          else self.request_exit)
+
+sys.exit(run(Restarting, sys.argv))
+"""
+
+
+def test_a_node_that_asks_for_a_restart_runs_again_in_the_same_process(ros_domain):
+    """
+    A node asks for a restart (a steady input deaf after a renewal, ``ros.inputs``).
+
+    Its process destroys its nodes, shuts its context down and executes itself again, with the
+    same interpreter, arguments and PID; the new process runs as the first did.
+    """
+    import subprocess
+    import sys
+
+    env = {**os.environ}
+    env.pop('EXOSUIT_TEST_STARTS', None)
+    done = subprocess.run([sys.executable, '-c', RESTARTING, '--executor', 'events'], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    starts = [line.split() for line in done.stdout.splitlines() if line.startswith('start ')]
+    assert [s[1] for s in starts] == ['0', '1'], done.stdout
+    assert starts[0][3] == starts[1][3]  # the same PID
+    assert starts[0][5:] == starts[1][5:] == ["['--executor',", "'events']"]
+    assert 'restarting this process: the test asks' in done.stderr

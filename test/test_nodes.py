@@ -910,7 +910,7 @@ def test_cable_renews_its_inputs_after_a_freeze_pairs_again_and_assists(context,
     the nodes run on: the readers are made and retired inside the watch's timer callback with
     the old readers' messages queued, and destroyed 2 s later.
     """
-    from exosuit_control.ros.inputs import FROZEN_AFTER
+    from exosuit_control.ros.inputs import FROZEN_AFTER, RECOVER_AFTER
     from exosuit_control.ros.nodes.runner import make_executor
 
     if kind == 'events':
@@ -949,6 +949,11 @@ def test_cable_renews_its_inputs_after_a_freeze_pairs_again_and_assists(context,
         # node runs on and assists.
         spin_until(executor, lambda: node.inputs.retired == 0, what='the old readers destroyed')
         assert step(k + 1) > 0.0
+        # Recovered: RECOVER_AFTER past the renewal, nothing makes it ask for a restart.
+        renewed = time.monotonic()
+        while time.monotonic() - renewed < RECOVER_AFTER + 0.5:
+            step(k := k + 2)
+        assert node.restart_requested == ''
         assert node.inputs.renewals == 1 and node.internal_errors == 0
     finally:
         if kind == 'events':  # the fixture's executor destroys only its own nodes
@@ -972,14 +977,14 @@ def test_inputs_are_renewed_once_per_freeze_and_only_after_one():
     inputs.on_renewal(lambda: told.append(len(made)))
 
     def make(topic):
-        def subscribe(live):
+        def subscribe(on_message, live):
             made.append(topic)
             lives.append(live)
             return f'reader {len(made)} of {topic}'
         return subscribe
 
     for topic in ('a', 'b'):
-        inputs.add(make(topic))
+        inputs.add(make(topic), print)
     assert made == ['a', 'b'] and all(live() for live in lives)
     t = 100.0
     assert inputs.watch(t) is None  # the first run: nothing to compare with
@@ -1007,6 +1012,44 @@ def test_inputs_are_renewed_once_per_freeze_and_only_after_one():
     assert inputs.renewals == 2 and inputs.retired == 2
     inputs.release()
     assert destroyed == old + ['reader 3 of a', 'reader 4 of b'] and inputs.retired == 0
+
+
+def test_a_steady_input_unheard_after_a_renewal_is_deaf_once():
+    """
+    ``Inputs.after_renewal``: a steady input unheard after a renewal is named, once.
+
+    One that flowed before the freeze and whose new reader hears nothing; not one heard again,
+    nor one not steady, nor one quiet before the freeze.
+    """
+    from exosuit_control.ros.inputs import Inputs, RECOVER_AFTER, WATCH_PERIOD
+
+    inputs = Inputs(lambda sub: None, lambda sub: None)
+    handlers = {}
+
+    class Reader:
+        def __init__(self, topic, on_message):
+            self.topic_name = topic
+            handlers[topic] = on_message
+
+    def make(topic):
+        return lambda on_message, live: Reader(topic, on_message)
+
+    heard = []
+    for topic, steady in (('/stream', True), ('/heard_again', True), ('/quiet', True),
+                          ('/proof', False)):
+        inputs.add(make(topic), heard.append, steady=steady)
+    t = time.monotonic()
+    inputs.watch(t)
+    for topic in ('/stream', '/heard_again', '/proof'):
+        handlers[topic](f'{topic} before')  # /quiet: never heard before the freeze
+    assert len(heard) == 3
+    t += 10.0  # frozen
+    assert inputs.watch(t) is not None
+    handlers['/heard_again']('after')
+    assert heard[-1] == 'after'
+    assert inputs.after_renewal(t + RECOVER_AFTER - WATCH_PERIOD) is None  # not yet
+    assert inputs.after_renewal(t + RECOVER_AFTER) == ['/stream']
+    assert inputs.after_renewal(t + RECOVER_AFTER + WATCH_PERIOD) is None  # once per renewal
 
 
 def test_a_retired_reader_is_muted_detached_and_destroyed_later(context, executor):

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 import copy
+import time
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.subscription import Subscription
@@ -41,6 +42,12 @@ WATCH_PERIOD = 0.25
 """s between two runs of the watch (steady time)."""
 RETIRE_AFTER = 2.0
 """s a retired reader is kept, detached and muted, before it is destroyed."""
+RECOVER_AFTER = 3.0
+"""s after a renewal by which a node must have recovered (a steady input that flowed before
+the freeze heard again, its pairings made again); one that has not asks for a restart of its
+process (``Inputs.after_renewal``)."""
+FLOWING_WITHIN = 1.0
+"""s before a freeze within which a steady input heard counts as flowing."""
 EVENT_NAMES = ('deadline', 'incompatible_qos', 'liveliness', 'message_lost',
                'incompatible_type', 'matched')
 """The callbacks of ``SubscriptionEventCallbacks`` (rclpy 7.1), each muted with its reader."""
@@ -74,19 +81,35 @@ class Input:
     """
     A subscription that can be made again with the same arguments (``renew``).
 
-    ``make(live)`` subscribes with every callback gated by ``live``. The input stands for its
-    current subscription where the node asks about it (``topic_name``,
-    ``get_publisher_count``).
+    ``make(on_message, live)`` subscribes with ``on_message`` as its callback and every event
+    callback gated by ``live``; ``on_message`` hands ``callback`` what the current reader
+    receives and notes when (``last_heard``). A ``steady`` input is a stream that flows all the
+    time while its publisher runs (a loop input), so a renewed reader that hears nothing of it
+    is deaf (``Inputs.after_renewal``). The input stands for its current subscription where
+    the node asks about it (``topic_name``, ``get_publisher_count``).
     """
 
-    def __init__(self, make: Callable[[Live], Subscription]) -> None:
-        self._make = make
+    def __init__(self, make: Callable[[Callable[[object], None], Live], Subscription],
+                 callback: Callable[[object], object], steady: bool = False) -> None:
+        self._make, self._callback, self.steady = make, callback, steady
         self.generation = 0
+        self.last_heard: float | None = None
+        """Steady time of the newest message the current reader passed on."""
+        self.flowing = False
+        """Whether it was heard just before the last renewal's freeze."""
         self.subscription = self._new()
 
     def _new(self) -> Subscription:
         generation = self.generation
-        return self._make(lambda: self.generation == generation)
+
+        def live() -> bool:
+            return self.generation == generation
+
+        def on_message(msg: object) -> None:
+            if self.generation == generation:
+                self.last_heard = time.monotonic()
+                self._callback(msg)
+        return self._make(on_message, live)
 
     @property
     def topic_name(self) -> str:
@@ -95,10 +118,13 @@ class Input:
     def get_publisher_count(self) -> int:
         return self.subscription.get_publisher_count()
 
-    def renew(self) -> Subscription:
+    def renew(self, frozen_since: float) -> Subscription:
         """Make a new reader; mute the old one and return it (to be retired)."""
         old = self.subscription
+        self.flowing = self.last_heard is not None and (
+            self.last_heard >= frozen_since - FLOWING_WITHIN)
         self.generation += 1
+        self.last_heard = None
         self.subscription = self._new()
         return old
 
@@ -119,12 +145,15 @@ class Inputs:
         self._last_watch: float | None = None
         self._retired: list[tuple[float, Subscription]] = []
         """(when, reader): detached and muted, destroyed ``RETIRE_AFTER`` later."""
+        self._renewed_at: float | None = None
+        """When the last renewal was, until ``deaf`` has looked at it."""
         self.renewals = 0
         """Times every input was made again (a freeze each)."""
 
-    def add(self, make: Callable[[Live], Subscription]) -> Input:
+    def add(self, make: Callable[[Callable[[object], None], Live], Subscription],
+            callback: Callable[[object], object], steady: bool = False) -> Input:
         """Subscribe with ``make`` (a node's ``create_subscription``, gated), renewably."""
-        made = Input(make)
+        made = Input(make, callback, steady)
         self._all.append(made)
         return made
 
@@ -144,7 +173,7 @@ class Inputs:
         if last is None:
             return None
         if now - last >= FROZEN_AFTER:
-            self.renew(now)
+            self.renew(now, frozen_since=last)
             return now - last
         if now - last < 2 * WATCH_PERIOD:
             self.release(now - RETIRE_AFTER)
@@ -154,13 +183,14 @@ class Inputs:
         """Have ``callback`` run after each renewal, before any event of the new readers."""
         self._renewed.append(callback)
 
-    def renew(self, now: float) -> None:
+    def renew(self, now: float, frozen_since: float | None = None) -> None:
         """Make every input again (``Input.renew``), retire the old readers, tell the callbacks."""
         for made in self._all:
-            old = made.renew()
+            old = made.renew(now if frozen_since is None else frozen_since)
             self._detach(old)
             self._retired.append((now, old))
         self.renewals += 1
+        self._renewed_at = now
         for callback in self._renewed:
             callback()
 
@@ -173,3 +203,23 @@ class Inputs:
             else:
                 keep.append((when, old))
         self._retired = keep
+
+    def after_renewal(self, now: float) -> list[str] | None:
+        """
+        ``RECOVER_AFTER`` past the last renewal, once: the steady inputs still unheard.
+
+        Those that flowed just before the freeze and whose new reader has heard nothing since
+        (their topics). None when no renewal's look is due (before, and after it).
+
+        New readers do not cure every freeze (docs/safety.md): about once in 25 stalls of 8 s at
+        load 7-8 on two cores, one peer's process and this one stayed deaf to each other in
+        one direction, below the endpoints (a renewed reader of the controller's heard nothing
+        of it; or the controller heard none of this process's challenges). Only a new
+        participant mends that: the node then asks for its process to start again
+        (``CountingNode.request_restart``), with what else it finds not recovered.
+        """
+        if self._renewed_at is None or now - self._renewed_at < RECOVER_AFTER:
+            return None
+        self._renewed_at = None
+        return [made.topic_name for made in self._all
+                if made.steady and made.flowing and made.last_heard is None]

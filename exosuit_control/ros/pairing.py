@@ -54,6 +54,11 @@ Subscribe = Callable[..., object]
 node's ``create_input`` makes them renewable after a freeze, ``ros.inputs``)."""
 
 
+CHALLENGED_WITHIN = 1.0
+"""s: a prover challenged this recently is not paired with its reader (``unrecovered``); a
+paired reader challenges only when its publisher changes."""
+
+
 def node_key(node: Node, parameter: str) -> bytes:
     """Return the key named by ``parameter`` (``auth.key_file``); refuse to start without one."""
     path = key_path(parameter)
@@ -151,6 +156,12 @@ class CommandVerifier:
                 self._on_paired()
         return verifier.trusted(publishers, matches)
 
+    def unrecovered(self) -> str | None:
+        """Why this hop is not back after a freeze (a recovery check): unpaired, else None."""
+        if self.trusted():
+            return None
+        return f'{self.topic} not paired'
+
     def _on_proof(self, msg: String) -> None:
         proof = parse_proof(msg.data) if isinstance(msg.data, str) else None
         if proof is None:
@@ -188,6 +199,8 @@ class CommandProver:
         self._msg = String()
         self.pending: Challenge | None = None
         """The newest challenge for one of ours that came while not ready."""
+        self.last_challenged: float | None = None
+        """Steady time of the newest challenge for one of ours (a reader not paired with it)."""
         (subscribe or node.create_subscription)(String, f'{self.topic}/challenge',
                                                 self._on_challenge, qos.PAIRING)
 
@@ -203,10 +216,24 @@ class CommandProver:
             return  # not for a writer of this process: nothing to do, nothing to log
         if challenge.gid not in self.prover.own:
             self._find_own()
+        if challenge.gid in self.prover.own:
+            self.last_challenged = time.monotonic()
         if not self._ready():
             self.pending = challenge if challenge.gid in self.prover.own else None
             return
         self._answer(challenge)
+
+    def unrecovered(self) -> str | None:
+        """
+        Why this hop is not back after a freeze (a recovery check), else None.
+
+        A reader of ours that still challenges us (within the last ``CHALLENGED_WITHIN``) is
+        not paired with us: our proofs do not reach it, or we may not answer yet.
+        """
+        last = self.last_challenged
+        if last is not None and time.monotonic() - last < CHALLENGED_WITHIN:
+            return f'{self.topic} still challenged (its reader is not paired with us)'
+        return None
 
     def _answer(self, challenge: Challenge) -> None:
         proof = self.prover.answer(challenge, time.monotonic())

@@ -185,6 +185,7 @@ class AgcControllerNode(ManagedNode):
         # Proves the key for this writer to the transmission (control.pairing).
         self._prover = CommandProver(self, self._pub_cmd, node_key(self, p.auth_key_file),
                                      subscribe=self.create_input)
+        self.recovery_checks.append(self._prover.unrecovered)
         self._pub_est = self.create_publisher(JointState, 'agc/estimate', qos.STATE,
                                               report_matches=True)
         self.reports = Reports(self, self._publish_diagnostics)
@@ -200,7 +201,7 @@ class AgcControllerNode(ManagedNode):
             read, raw = reader(parse)
             self._subs[stream] = self.create_input(
                 msg_type, topic, self._on_message(stream, topic, read), qos.LOOP_INPUT,
-                raw=raw, event_callbacks=self._matches.events(topic))
+                raw=raw, steady=True, event_callbacks=self._matches.events(topic))
         self._msg_cmd, self._msg_est = WrenchStamped(), JointState()
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)

@@ -229,12 +229,13 @@ class ArmPlantNode(CountingNode):
         self._matches = Matches(self.inputs)
         self._cmd_sub = self.create_input(  # bytes on the wire path: see conversions
             WrenchStamped, 'motor_torque_cmd', self._on_command, qos.COMMAND,
-            raw=wire_enabled(), event_callbacks=self._matches.events(
+            raw=wire_enabled(), steady=True, event_callbacks=self._matches.events(
                 'motor_torque_cmd', on_change=self._source_changed))
         self._verifier = CommandVerifier(self, self._cmd_sub, self._matches.total,
                                          'motor_torque_cmd', node_key(self, p.auth_key_file),
                                          on_paired=self._source_changed,
                                          subscribe=self.create_input)
+        self.recovery_checks.append(self._verifier.unrecovered)
         self._msg_joint, self._msg_accel = JointState(), AccelStamped()
         self._msg_human, self._msg_ref, self._msg_clock = WrenchStamped(), JointState(), ClockMsg()
         self._msg_true_joint, self._msg_true_human = JointState(), WrenchStamped()

@@ -150,7 +150,7 @@ class CableTransmissionNode(ManagedNode):
         self._matches = Matches(self.inputs)
         self._read_assist, raw = reader(torque_from_msg)
         self._assist_sub = self.create_input(
-            WrenchStamped, 'assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw,
+            WrenchStamped, 'assist_torque_cmd', self._on_assist, qos.COMMAND, raw=raw, steady=True,
             event_callbacks=self._matches.events('assist_torque_cmd',
                                                  on_change=self._assist_changed))
         key = node_key(self, p.auth_key_file)
@@ -161,10 +161,11 @@ class CableTransmissionNode(ManagedNode):
         self._next_source_check = 0.0
         self._prover = CommandProver(self, self._pub, key, ready=self._assist_source.trusted,
                                      subscribe=self.create_input)
+        self.recovery_checks += [self._assist_source.unrecovered, self._prover.unrecovered]
         self._read_joint, raw = reader(stamped_joint_sample)
         self._joint_flood = None if self._lockstep else sample_flood_limit(p.rate_hz)
         self._joint_sub = self.create_input(
-            JointState, 'joint_states', self._on_joint, qos.LOOP_INPUT, raw=raw,
+            JointState, 'joint_states', self._on_joint, qos.LOOP_INPUT, raw=raw, steady=True,
             event_callbacks=self._matches.events('joint_states'))
         self._msg = WrenchStamped()
         steady = Clock(clock_type=ClockType.STEADY_TIME)

@@ -30,11 +30,11 @@ from exosuit_control.ros import qos
 from exosuit_control.ros.conversions import MalformedMessage, Parsed, wire_parser
 from exosuit_control.ros.inputs import (
     FROZEN_AFTER,
-    gated,
     gated_events,
     Input,
     Inputs,
     Live,
+    RECOVER_AFTER,
     WATCH_PERIOD,
 )
 from exosuit_control.ros.typed_node import TypedLifecycleNode, TypedNode
@@ -212,6 +212,11 @@ class CountingNode(TypedNode):
         self.exit_requested = Future()
         """Done when the node asks its process to end (``request_exit``); ``runner.spin``
         then stops spinning, as on SIGINT."""
+        self.restart_requested = ''
+        """Why the node asked for its process to start again (``request_restart``), if it did."""
+        self.recovery_checks: list[Callable[[], str | None]] = []
+        """What must hold ``inputs.RECOVER_AFTER`` after a renewal (why not, else None): its
+        pairings (``pairing.CommandVerifier.unrecovered``, ``CommandProver.unrecovered``)."""
         # Services made while Node.__init__ ran (parameters, type description) went through
         # create_service below already, except those rclpy builds by hand: guard those too.
         for service in self.services:
@@ -314,20 +319,24 @@ class CountingNode(TypedNode):
             **kwargs)
 
     def create_input(self, msg_type: object, topic: str, callback: Callable[..., None],
-                     qos_profile: QoSProfile | int, **kwargs: object) -> Input:
+                     qos_profile: QoSProfile | int, *, steady: bool = False,
+                     **kwargs: object) -> Input:
         """
         Subscribe to an input the node acts on: made again after a freeze (``ros.inputs``).
 
         Use it for every subscription the node's decisions depend on (a deaf one is a lock-out).
+        ``steady``: a stream that flows all the time while its publisher runs (a loop input);
+        one still unheard after a renewal makes the node ask for a restart (``request_restart``).
         """
         events = kwargs.pop('event_callbacks', None)
         if events is not None and not isinstance(events, SubscriptionEventCallbacks):
             raise TypeError(f'event_callbacks must be SubscriptionEventCallbacks, got {events!r}')
 
-        def make(live: Live) -> Subscription:  # each reader's callbacks muted once it retires
-            return self.create_subscription(msg_type, topic, gated(callback, live), qos_profile,
+        def make(on_message: Callable[[object], None], live: Live) -> Subscription:
+            # Each reader's callbacks muted once it retires.
+            return self.create_subscription(msg_type, topic, on_message, qos_profile,
                                             event_callbacks=gated_events(events, live), **kwargs)
-        return self.inputs.add(make)
+        return self.inputs.add(make, callback, steady)
 
     def _detach_subscription(self, subscription: Subscription) -> None:
         """Take ``subscription`` out of the node's entities, not destroying it (``ros.inputs``)."""
@@ -347,13 +356,50 @@ class CountingNode(TypedNode):
         super().destroy_node()
 
     def _watch_inputs(self) -> None:
-        frozen = self.inputs.watch(time.monotonic())
+        now = time.monotonic()
+        frozen = self.inputs.watch(now)
         if frozen is not None:
             self.get_logger().warning(
                 f'this process did not run for {frozen:.1f} s (longer than {FROZEN_AFTER:g} s: '
                 'its peers may have dropped it): every input subscription made again, so that '
                 'DDS matches it afresh')
             self._publish_diagnostics()
+        unheard = self.inputs.after_renewal(now)
+        if unheard is not None:
+            reasons = [f'{topic} unheard' for topic in unheard]
+            reasons += [r for r in (check() for check in self.recovery_checks) if r]
+            if reasons:
+                reason = (f'{"; ".join(reasons)} {RECOVER_AFTER:g} s after its readers were '
+                          'made again (a channel between a peer and this process broken below '
+                          'the readers)')
+                if self._in_lockstep():  # the trial's pace: never restarted
+                    self.get_logger().error(
+                        f'not recovered from a freeze: {reason}; a node in lockstep is not '
+                        'restarted (its trial would not survive it)')
+                else:
+                    self.request_restart(reason)
+
+    def _in_lockstep(self) -> bool:
+        """Whether this node runs in a lockstep trial (its ``timing``, else sim time)."""
+        lockstep = getattr(self, '_lockstep', None)
+        if isinstance(lockstep, bool):
+            return lockstep
+        return bool(self.get_parameter('use_sim_time').value)
+
+    def request_restart(self, reason: str) -> None:
+        """
+        Ask for this node's process to be started again, with the same arguments.
+
+        A node executable (``runner.run_nodes``) then ends its spin, destroys its nodes, shuts
+        its context down (its DDS participant says goodbye) and executes itself anew: same PID,
+        a new participant. Nodes made in another process (a trial in-process, a warm node
+        process) only log it: their process is not theirs to restart.
+        """
+        if self.restart_requested:
+            return
+        self.restart_requested = reason
+        self.get_logger().error(f'restarting this process: {reason}')
+        self.request_exit()
 
     def create_timer(self, timer_period_sec: float, callback: Callable[[], object],
                      *args: Any, **kwargs: Any) -> Timer:

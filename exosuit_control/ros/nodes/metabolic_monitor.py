@@ -137,7 +137,7 @@ class MetabolicMonitorNode(CountingNode):
             name = expand_topic_name(topic, self.get_name(), self.get_namespace())
             subscription = self.create_input(
                 msg_type, topic, self._on_message(stream, read), qos.OBSERVE, raw=raw,
-                event_callbacks=self._matches.events(name))
+                steady=True, event_callbacks=self._matches.events(name))
             self._sources[stream] = (subscription, name, SourceGate(name))
         self._msgs = (JointState(), JointState(), WrenchStamped())
         self._timer: Timer | None = None

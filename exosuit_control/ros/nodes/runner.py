@@ -28,6 +28,7 @@ import argparse
 from collections.abc import Callable, Sequence
 import gc
 import os
+import signal
 import sys
 import time
 
@@ -222,6 +223,7 @@ def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
     nodes: list[Node] = []
     executor: Executor | None = None
     status = 0
+    signalled = False
     try:
         nodes = build(options)
         apply_realtime_options(options, nodes)
@@ -231,6 +233,7 @@ def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
         freeze_start_up_objects()
         spin(executor, nodes[0].context, nodes)
     except KeyboardInterrupt:
+        signalled = True  # a signal's end is never a restart
         # A node that must not lose what was already sent to it (a recorder) says so.
         if executor is not None and any(getattr(n, 'drain_on_stop', False) for n in nodes):
             drain(executor)  # later signals are ignored (interrupts): it ends within its limit
@@ -244,4 +247,21 @@ def run_nodes(build: Callable[[argparse.Namespace], list[Node]],
         for node in nodes:
             node.destroy_node()
         try_shutdown()
+    if not (status or signalled) and any(getattr(n, 'restart_requested', '') for n in nodes):
+        restart_process()
     return status
+
+
+def restart_process() -> None:
+    """
+    Execute this process again, with the interpreter and arguments it was started with.
+
+    Same PID (whoever started it still waits on it), same environment, a new DDS participant:
+    what a node asks for when its inputs stayed deaf after a freeze (``CountingNode.
+    request_restart``). Called after the nodes are destroyed and the context shut down.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    for sig in (signal.SIGINT, signal.SIGTERM):  # ignored while ending: not in the new image
+        signal.signal(sig, signal.SIG_DFL)
+    os.execv(sys.executable, [sys.executable, *sys.orig_argv[1:]])
