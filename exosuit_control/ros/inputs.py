@@ -24,6 +24,11 @@ Instead the old reader is *retired*: its callbacks and events are muted at once 
 knows its generation), it is taken out of its node's entities (the executor clears its
 middleware callbacks and drops its queued events on the next update, without freeing it), and
 only ``RETIRE_AFTER`` later, from a watch that ran on time (no backlog left), is it destroyed.
+
+**When new readers are not enough** (a channel between a peer's process and this one broken
+below the endpoints): ``RECOVER_AFTER`` past a renewal, ``after_renewal`` names the steady
+inputs still unheard, and the node, with its own recovery checks (its pairings), asks for its
+process to start again (``CountingNode.request_restart``).
 """
 
 from __future__ import annotations
@@ -146,7 +151,7 @@ class Inputs:
         self._retired: list[tuple[float, Subscription]] = []
         """(when, reader): detached and muted, destroyed ``RETIRE_AFTER`` later."""
         self._renewed_at: float | None = None
-        """When the last renewal was, until ``deaf`` has looked at it."""
+        """When the last renewal was, until ``after_renewal`` has looked at it."""
         self.renewals = 0
         """Times every input was made again (a freeze each)."""
 
