@@ -1149,3 +1149,54 @@ def test_a_keyless_publisher_there_when_a_frozen_transmission_renews_its_inputs_
         while answer(k, probe.assist) == 0.0:
             k += 1
             assert k < 300, node.watchdog.reason
+
+
+def test_forged_challenges_after_a_renewal_cost_one_restart_at_most(context, executor):
+    """
+    The restart's attack: a rogue challenges the transmission's writer after it renewed.
+
+    Anyone can send a challenge naming a writer's GID; after a renewal, one still coming
+    ``RECOVER_AFTER`` later reads as a reader not paired with us (``CommandProver.unrecovered``),
+    and a node process would start again. That is what a forger gets: one restart request per
+    freeze (none without a freeze), and assistance as before meanwhile (in-process, a request
+    only logs).
+    """
+    import secrets
+
+    from exosuit_control.control.pairing import Challenge, GID_BYTES
+    from exosuit_control.ros.inputs import FROZEN_AFTER, RECOVER_AFTER
+    from std_msgs.msg import String
+
+    node = CableTransmissionNode(context=context, parameter_overrides=[
+        Parameter('max_torque_rate', value=1e5), Parameter('recovery_steps', value=0)])
+    probe = Probe(context, motor=False)
+    connect(executor, probe, node, ['/joint_states', '/assist_torque_cmd'])
+    motor = probe.received['/motor_torque_cmd']
+    forger = probe.create_publisher(String, '/motor_torque_cmd/challenge', qos.PAIRING)
+    (writer,) = [bytes(i.endpoint_gid)[:GID_BYTES]
+                 for i in probe.get_publishers_info_by_topic('/motor_torque_cmd')]
+    requests = []
+    node.request_restart = requests.append
+    node._in_lockstep = lambda: False  # as in real time (lockstep only logs it), stamps as here
+
+    def step(k):
+        forger.publish(String(data=Challenge(secrets.token_bytes(16), writer).encode()))
+        probe.sample(k * MS_NS, angle=1.0, motor_velocity_=1.0)
+        probe.assist.publish(fill_torque(WrenchStamped(), k * MS_NS, 5.0))
+        spin_until(executor, lambda: k * MS_NS in probe.stamps('/motor_torque_cmd'),
+                   what=f'the answer to sample {k}')
+        return next(m.wrench.torque.z for m in motor if stamp_to_ns(m.header.stamp) == k * MS_NS)
+
+    with tried('forged challenges for the transmission\'s writer after it renewed its inputs: '
+               'one restart request at most, assistance as before'):
+        k, began = 1, time.monotonic()
+        while time.monotonic() - began < RECOVER_AFTER + 1.0:  # no freeze: no request
+            step(k := k + 1)
+        assert requests == []
+        node.inputs._last_watch = time.monotonic() - FROZEN_AFTER - 0.5
+        spin_until(executor, lambda: node.inputs.renewals == 1, what='the renewal')
+        renewed = time.monotonic()
+        while time.monotonic() - renewed < 2 * RECOVER_AFTER:
+            step(k := k + 1)
+        assert len(requests) == 1 and 'still challenged' in requests[0], requests
+        assert step(k + 1) > 0.0
