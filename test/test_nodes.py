@@ -1187,7 +1187,7 @@ def test_forged_challenges_after_a_renewal_cost_one_restart_at_most(context, exe
                    what=f'the answer to sample {k}')
         return next(m.wrench.torque.z for m in motor if stamp_to_ns(m.header.stamp) == k * MS_NS)
 
-    with tried('forged challenges for the transmission\'s writer after it renewed its inputs: '
+    with tried('forged challenges for the writer of a transmission that renewed its inputs: '
                'one restart request at most, assistance as before'):
         k, began = 1, time.monotonic()
         while time.monotonic() - began < RECOVER_AFTER + 1.0:  # no freeze: no request
