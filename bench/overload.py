@@ -27,8 +27,9 @@ Attacks (each a process of its own, as another program on the domain would be):
   clock (the stamps the gates would take).
 * ``clock``: a ``/clock`` publisher 1000 s ahead at 1 kHz, and ``use_sim_time := true`` asked of
   every node; withdrawn after the phase; ``after`` then says when assistance was back.
-* ``future``: a rival ``/joint_states`` publisher sends 5 samples stamped 1000 s ahead of the
-  clock, then stays silent (and goes at the end of the phase).
+* ``future``: a rival ``/joint_states`` publisher sends samples stamped 1000 s ahead of the
+  clock every 20 ms for the phase's first second, then stays silent (and goes at the end of
+  the phase).
 
 CPU load (``--load``) runs for the whole measurement: ``stress-ng --cpu 1`` (one worker busy on
 one core) if installed, else ``busy``: a Python process spinning on the same.
@@ -60,6 +61,8 @@ LOADS = ('none', 'stress-ng', 'busy')
 PARAMETER_RATE = 1000.0
 SENSOR_RATE = 10000.0
 CLOCK_AHEAD_S = 1000.0
+FUTURE_BURST_S = 1.0
+"""How long the ``future`` attacker sends its samples (every 20 ms), then stays silent."""
 BACK_WITHIN = 30.0
 READ_ANSWERS_WITHIN = 10.0
 """The flooder reads answers this long after its flood (``pending_at_end`` are still unread:
@@ -260,12 +263,16 @@ def attack_future(seconds: float, out: Path) -> None:
         time.sleep(0.01)  # the controller and the cable matched (a process of its own)
     started(out)
     ahead = round(CLOCK_AHEAD_S * 1e9)
-    for _ in range(5):
+    # A burst, not 5 samples: matched on this side is not yet matched on the reader's (its
+    # discovery runs apart), and a best-effort sample sent before then is lost.
+    sent, burst_end = 0, time.monotonic() + min(FUTURE_BURST_S, seconds / 2)
+    while time.monotonic() < burst_end:
         pub.publish(fill_joint_state(JointState(), JointSample(
             node.get_clock().now().nanoseconds + ahead, 1.0, 0.0, 0.0, RIVAL_MARK, 0.0, 0.0)))
-        time.sleep(0.01)
-    out.write_text(json.dumps({'sent': 5, 'ahead_s': CLOCK_AHEAD_S}) + '\n')
-    time.sleep(max(0.0, seconds - 0.05))
+        sent += 1
+        time.sleep(0.02)
+    out.write_text(json.dumps({'sent': sent, 'ahead_s': CLOCK_AHEAD_S}) + '\n')
+    time.sleep(max(0.0, seconds - min(FUTURE_BURST_S, seconds / 2)))
     node.destroy_node()
     rclpy.try_shutdown()
 
