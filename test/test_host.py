@@ -18,6 +18,7 @@ from faultkit import tried
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from waiting import spin_until
 
 NODE = 'metabolic_monitor'
@@ -73,25 +74,51 @@ def test_a_refused_parameter_is_the_answer_and_nothing_is_left_built(host, tmp_p
         assert warm.order(60, build={NODE: []}) == {'up': [NODE]}  # nothing was left built
 
 
-def test_nodes_built_cleared_and_built_again_are_in_the_graph_each_time(host):
-    """
-    A lifecycle node made again is in the graph under its name each time.
+def endpoints(probe, name):
+    """Return the topics and services node ``name`` offers, as ``probe`` sees them."""
+    try:
+        return _endpoints(probe, name)
+    except rclpy_implementation.NodeNameNonExistentError:  # not discovered yet
+        return set()
 
-    Left to a later collection, the first one's rmw node took the second's name out of the ROS
-    graph with it: its endpoints then had no node (so it failed with a name left on the node
-    in ``Host.clear``).
+
+def _endpoints(probe, name):
+    return ({t for t, _ in probe.get_publisher_names_and_types_by_node(name, '/')}
+            | {t for t, _ in probe.get_subscriber_names_and_types_by_node(name, '/')}
+            | {s for s, _ in probe.get_service_names_and_types_by_node(name, '/')})
+
+
+def test_nodes_built_cleared_and_built_again_keep_their_rcl_nodes(host):
+    """
+    Cleared, a node keeps its name in the graph and nothing else; built again, it is one node.
+
+    Its rcl node is kept (``ros.kept``): its publishers, subscriptions, parameter and lifecycle
+    services go at the clear and come back at the next build, on the same node (what stays is
+    the rcl node's own: ``/rosout`` and its type description service). Before it was
+    kept, a lifecycle node left to a later collection took the next one's name out of the ROS
+    graph with it.
     """
     warm, probe, executor = host
     warm.order(60, clear=True)
+    names = (NODE, LIFECYCLE_NODE)
+    first: dict[str, set[str]] = {}
     for _ in range(3):
         assert warm.order(60, build={NODE: [], LIFECYCLE_NODE: []}) == {
             'up': [NODE, LIFECYCLE_NODE]}
         assert json.dumps(warm.order(60, build={NODE: []})).count('already built') == 1
-        spin_until(executor, lambda: {NODE, LIFECYCLE_NODE} <= names_seen(probe, executor),
-                   timeout=30, what='both nodes in the graph')
+        spin_until(executor, lambda: all(
+            f'/{n}/get_parameters' in endpoints(probe, n) for n in names),
+            timeout=30, what='both nodes built, their parameter services offered')
+        first = first or {n: endpoints(probe, n) for n in names}
+        assert f'/{LIFECYCLE_NODE}/get_state' in first[LIFECYCLE_NODE]
+        spin_until(executor, lambda first=first: {n: endpoints(probe, n) for n in names} == first,
+                   timeout=30, what='the same endpoints as at the first build')
         assert warm.order(60, clear=True) == {'idle': True}
-        spin_until(executor, lambda: not {NODE, LIFECYCLE_NODE} & names_seen(probe, executor),
-                   timeout=30, what='both nodes gone from the graph')
+        spin_until(executor, lambda: all(  # but the rcl node's own: rosout, type descriptions
+            endpoints(probe, n) <= {'/rosout', f'/{n}/get_type_description'} for n in names),
+            timeout=30, what="the nodes' endpoints gone")
+        listed = [name.lstrip('/') for name in visible_nodes(probe)]
+        assert sorted(listed) == sorted(names), listed  # kept, each once
 
 
 def test_the_end_of_its_orders_ends_the_host(tmp_path):

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 import contextlib
 from dataclasses import dataclass, field, replace
+import functools
 import gc
 import json
 import os
@@ -220,13 +221,18 @@ class LiveTrial:
                                                     self.graph.key_file), self.graph.workdir)])
                 except ParameterError as refused:  # a node process says it and exits with 2
                     raise TrialError(str(refused)) from None
-            self.observer = TrialObserver(
-                context=self.context, namespace=ns,
-                streams=(*STREAMS, *MUSCLE_TRUTH_STREAMS) if self.config.muscle_truth
-                else STREAMS)
-            # Destroyed with the trial: a node left to the garbage collector keeps its DDS
-            # participant, and the next trial on this domain would see it (a ghost observer).
-            stack.callback(self.observer.destroy_node)
+            streams = ((*STREAMS, *MUSCLE_TRUTH_STREAMS) if self.config.muscle_truth
+                       else STREAMS)
+            observer = functools.partial(TrialObserver, context=self.context, namespace=ns,
+                                         streams=streams)
+            if warm is not None:  # on the warm graph's rcl node: its readers matched at once
+                self.observer = warm.kept.make('observer', (ns,), observer)
+                stack.callback(warm.kept.release, self.observer)
+            else:
+                self.observer = observer()
+                # Destroyed with the trial: a node left to the garbage collector keeps its DDS
+                # participant, and the next trial on this domain would see it (a ghost).
+                stack.callback(self.observer.destroy_node)
             self.executor = make_executor(self.config.executor, self.context)
             stack.callback(self.executor.shutdown)
             for node in (*self.nodes, self.observer):
@@ -543,7 +549,9 @@ class WarmGraph:
     they are made in this context, on the trial's own executor; in node processes
     (``deployment``), by warm processes started once here (``exosuit_suit --warm``,
     ``ros.nodes.host``), one per process of the deployment, which make a trial's nodes on its
-    orders and destroy them at its end. What it saves is what does not change between trials:
+    orders and destroy them at its end, keeping their rcl nodes for the next (``ros.kept``), as
+    this graph keeps the observer's: endpoints on a node the domain knows are matched at once, a
+    new node's up to a second late. What it saves is what does not change between trials:
     the domain probe (once here; each trial watches the domain as it runs), the context, the
     node processes' start-up (imports, rclpy, their DDS participants) and the recorder's
     (``trial_recorder`` closes a trial's bag and opens the next one when its ``path`` is set;
@@ -577,6 +585,7 @@ class WarmGraph:
                 self.hosts = [self.graph.start_host(group)
                               for group in parse_deployment(self.deployment)]
             self.context = stack.enter_context(ros_context(self.domain))
+            from exosuit_control.ros.kept import KeptNodes
             import rclpy
             from rclpy.parameter_client import AsyncParameterClient
 
@@ -585,6 +594,9 @@ class WarmGraph:
             self.node = rclpy.create_node('_exosuit_warm_graph', context=self.context,
                                           namespace=self.namespace or None)
             stack.callback(self.node.destroy_node)
+            self.kept = KeptNodes()
+            """The trials' observers' rcl node (``ros.kept``)."""
+            stack.callback(self.kept.destroy)
             self.recorder = AsyncParameterClient(self.node, 'trial_recorder')
             self._stack = stack.pop_all()
         return self

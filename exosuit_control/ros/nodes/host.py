@@ -20,9 +20,10 @@ end of input
     Destroy the nodes and exit 0 (as do SIGINT and SIGTERM, at any time).
 
 What is kept from one trial to the next is what does not depend on it: the interpreter with its
-imports, the context and its participant (discovery of the next trial's nodes is of endpoints
-only). Every node starts from its parameters as in a new process; the sweep's warm-graph test
-checks that the bags and the summary are the same bit for bit.
+imports, the context and its participant, and each node's rcl node (``ros.kept``: endpoints made
+on a node the domain knows are matched at once, a new node's up to a second late). Every node is
+a new object made from its parameters, its parameter files read as a new process reads them; the
+sweep's warm-graph test checks that the bags and the summary are the same bit for bit.
 
 Orders come through a pipe only the parent holds, never over ROS: no process on the domain can
 make a host build, clear or reconfigure anything.
@@ -32,6 +33,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import faulthandler
+import functools
 import gc
 import json
 import os
@@ -42,7 +44,8 @@ import threading
 from typing import IO
 
 from exosuit_control.ros import interrupts
-from exosuit_control.ros.nodes.registry import make_nodes
+from exosuit_control.ros.kept import KeptNodes, node_options
+from exosuit_control.ros.nodes.registry import node_class
 from exosuit_control.ros.nodes.runner import hand_to_nodes, make_executor
 from exosuit_control.ros.params import ParameterError
 from rclpy.executors import Executor, ExternalShutdownException
@@ -76,6 +79,8 @@ class Host:
     def __init__(self, names: Sequence[str], executor_kind: str, answers: IO[str]) -> None:
         self.names, self.executor_kind, self.answers = list(names), executor_kind, answers
         self.nodes: list[Node] = []
+        self.kept = KeptNodes()
+        """The nodes' rcl nodes, from one trial to the next."""
         self.executor: Executor | None = None
         """The trial's own executor, made with its nodes: one that has had nodes removed and
         others added crashed the process here (rclpy 7.1.6's EventsExecutor, SIGSEGV)."""
@@ -111,8 +116,10 @@ class Host:
             return
         try:
             for name, args in nodes.items():
-                self.nodes += make_nodes([name], cli_args=args)
-        except ParameterError as refused:
+                cli_args, overrides = node_options(args, name)
+                self.nodes.append(self.kept.make(name, cli_args, functools.partial(
+                    node_class(name), cli_args=cli_args, parameter_overrides=overrides)))
+        except (ParameterError, RuntimeError) as refused:
             self.clear()
             self.answer(error=str(refused))
             return
@@ -130,12 +137,10 @@ class Host:
             self.executor.shutdown()
             self.executor = None
         nodes, self.nodes = self.nodes, []
-        while nodes:  # no name left on a node here for the collection below to miss it
-            nodes.pop().destroy_node()
-        # A lifecycle node is in a reference cycle, and its rmw node goes with its Python object:
-        # left to a later collection, it would go after the next trial's node of the same name
-        # had been made, and take that one's name out of the ROS graph with it (rmw's graph
-        # cache removes a node by name: its endpoints then show as _NODE_NAME_UNKNOWN_).
+        while nodes:  # the rcl nodes kept, nothing else
+            self.kept.release(nodes.pop())
+        # The last trial's objects (a lifecycle node is in a reference cycle) go now, not in
+        # the next trial's loop; their rcl nodes are kept, so their end changes no ROS graph.
         gc.collect()
 
 
@@ -180,5 +185,6 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
     finally:
         interrupts.shutting_down()
         host.clear()
+        host.kept.destroy()
         try_shutdown()
     return 0
