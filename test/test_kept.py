@@ -101,9 +101,24 @@ def test_other_arguments_a_failed_build_or_another_name_never_reuse_a_kept_node(
     assert len(kept) == 0  # the failed build took it
 
     kept.release(kept.make('probe', (), lambda: Probe(context=context)))
-    with pytest.raises(RuntimeError, match='made on the rcl node of kept_probe'):
-        kept.make('probe', (), lambda: rclpy.create_node('another_name', context=context))
-    assert len(kept) == 0
+    other = kept.make('probe', (), lambda: rclpy.create_node('another_name', context=context))
+    assert other.get_name() == 'another_name'  # an rcl node of its own
+    assert len(kept) == 0  # and the kept one, not its, gone
+    kept.release(other)
+    again = kept.make('probe', (), lambda: rclpy.create_node('another_name', context=context))
+    assert again.handle.pointer == other.handle.pointer  # kept under the caller's name
+    kept.release(again)
+    kept.destroy()
+
+
+def test_a_reserved_rcl_node_is_the_first_nodes(context):
+    kept = KeptNodes()
+    kept.reserve('probe', 'kept_probe', ['--ros-args'], context=context)
+    assert len(kept) == 1
+    node = kept.make('probe', ['--ros-args'], lambda: Probe(context=context,
+                                                            cli_args=['--ros-args']))
+    assert len(kept) == 0 and node.get_parameter('gain').value == 1.0
+    kept.release(node)
     kept.destroy()
 
 

@@ -14,7 +14,7 @@ from collections.abc import MutableMapping
 from pathlib import Path
 
 PROFILE = Path(__file__).with_name('fastdds_profile.xml')
-"""Participant lease 5 s, announced every second (Fast DDS's defaults: 20 s, 3 s)."""
+"""Participant lease 5 s, announced every 0.3 s (Fast DDS's defaults: 20 s, 3 s)."""
 PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 
 

@@ -13,12 +13,15 @@ in the ROS graph), and nothing else:
 
 - ``release(node)`` destroys what the node made, exactly as ``destroy_node`` does (its
   publishers, subscriptions, services, timers, the lifecycle state machine), and keeps the rcl
-  node under the node's full name;
-- ``make(name, build)`` has the next node of that name made on it: a new Python object, built
-  by its own constructor from its parameters, with new endpoints; nothing of the last trial's
-  node is left in it. Its parameters come from its parameter files (``parameter_files``), read
-  anew: the rcl node parsed the first trial's when it was made.
+  node under the name the node was made by;
+- ``make(name, cli_args, build)`` has the next node of that name made on it: a new Python
+  object, built by its own constructor from its parameters, with new endpoints; nothing of the
+  last trial's node is left in it. Its parameters come from its parameter files, read anew
+  (``node_options``): an rcl node holds the files it was made with, so none is made with any;
+- ``reserve`` makes a node's rcl node before its first trial, for the domain to learn it while
+  the process waits.
 
+What stays on a released rcl node is its own: ``/rosout`` and its type description service.
 What a node made this way publishes is what a node made in a new process publishes; the sweep's
 warm-graph test checks the bags bit for bit. rclpy has no public call for this: ``make`` hands
 the kept rcl node to ``rclpy.node.Node.__init__`` in place of the one it would create, and
@@ -75,12 +78,12 @@ class _Handover:
         if name != 'Node':
             return getattr(self._real, name)
 
-        def kept_node(node_name: str, *_: object) -> RclNode:
-            if self.taken:  # only the node being built gets it
-                raise RuntimeError('a kept rcl node is handed over once')
-            if node_name != self._handle.get_node_name():
-                raise RuntimeError(f'node {node_name} made on the rcl node of '
-                                   f'{self._handle.get_node_name()}')
+        def kept_node(node_name: str, *args: object) -> RclNode:
+            if self.taken or node_name != self._handle.get_node_name():
+                # Only the node being built gets it, and only under its own name: any other
+                # gets an rcl node of its own, as it would without a kept one.
+                made: RclNode = self._real.Node(node_name, *args)
+                return made
             self.taken = True
             return self._handle
         return kept_node
@@ -137,7 +140,8 @@ class KeptNodes:
         whatever else its rcl node is made from: a kept rcl node made with others (a remap, a
         namespace) is destroyed and a new one made.
         A construction that fails takes the kept rcl node with it (what it made on it cannot
-        be told from what it did not): the next node of that name is made anew.
+        be told from what it did not), and so does a node of another node name (it gets an rcl
+        node of its own): the next node of that name is made anew.
         """
         kept = self._handles.pop(name, None)
         if kept is not None and kept[1] != tuple(cli_args):
@@ -152,13 +156,26 @@ class KeptNodes:
             try:
                 node = build()
             except BaseException:
-                if handover.taken:
-                    handle.destroy_when_not_in_use()
+                handle.destroy_when_not_in_use()  # taken or not, it goes: made anew next time
                 raise
-        if not handover.taken:  # built without rclpy's Node constructor: the rcl node unused
+        if not handover.taken:  # another node name: the kept rcl node is not its own
             handle.destroy_when_not_in_use()
         self._made[node] = (name, tuple(cli_args))
         return node
+
+    def reserve(self, name: str, node_name: str, cli_args: Sequence[str] = (),
+                **node_options: object) -> None:
+        """
+        Make an rcl node for the node ``name`` will be (named ``node_name``), and keep it.
+
+        A process that will make its nodes later (a warm node process, before its first trial)
+        has the domain learn them now, while it waits: the first trial's endpoints are then
+        made on nodes the domain knows, as every later trial's are.
+        """
+        args = list(cli_args)
+        self.release(self.make(name, args, lambda: Node(
+            node_name, cli_args=args, start_parameter_services=False,
+            enable_logger_service=False, **node_options)))  # type: ignore[arg-type]
 
     def release(self, node: Node) -> None:
         """Destroy ``node`` as ``destroy_node`` does, keeping its rcl node for the next one."""

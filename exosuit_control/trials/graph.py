@@ -39,7 +39,7 @@ from exosuit_control.control.pairing import create_key, KEY_ENV
 from exosuit_control.params.common import KEY_PARAMETER
 from exosuit_control.params.registry import TABLES
 from exosuit_control.ros import interrupts
-from exosuit_control.ros.dds import PROFILE_VARIABLES, use_suit_profile
+from exosuit_control.ros.dds import use_suit_profile
 
 if TYPE_CHECKING:  # rclpy is imported where it is used
     from rclpy.context import Context
@@ -148,18 +148,24 @@ def ros_context(domain: int) -> Iterator[Context]:
     Yield an initialised rclpy context on ``domain``; shut it down on exit.
 
     Discovery is kept on this host. rcl reads the discovery range and static peers from the
-    environment, and only in ``rcl_init``, and Fast DDS its profile file at the process's first
-    participant (made in there): the ``ROS_`` variables and the DDS profile of
-    ``graph.ros_environment`` are set for that call and put back right after, so the caller's
-    environment (another test's domain) stays as it was.
+    environment, and only in ``rcl_init``: the ``ROS_`` variables of ``graph.ros_environment``
+    are set for that call and put back right after, so the caller's environment (another
+    test's domain) stays as it was. Fast DDS reads its profile file once, at the process's first
+    participant, which rmw_fastrtps makes with the context's first node, after ``rcl_init``:
+    the suit's profile stays set in this process's environment (unless it names its own), as
+    a node process's does. Put back with the rest, it was never read: this process's
+    participants had Fast DDS's defaults (announced every 3 s, a 20 s lease), and a recorder
+    started beside them was matched up to 3 s late (2026-12-25).
     """
     import rclpy
     from rclpy.context import Context
     from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import try_shutdown
 
-    def ours(key: str) -> bool:  # what rcl and Fast DDS read at init (the DDS profile too)
-        return key.startswith('ROS_') or key in PROFILE_VARIABLES
+    def ours(key: str) -> bool:  # what rcl reads at init
+        return key.startswith('ROS_')
+
+    use_suit_profile(os.environ)
 
     wanted = {k: v for k, v in ros_environment(domain).items() if ours(k)}
     saved = {k: v for k, v in os.environ.items() if ours(k)}
@@ -191,7 +197,8 @@ GHOST_TIME = 8.0
 
 
 def probe_domain(domain: int, check: Callable[[Node], str | None] | None = None,
-                 wait: float = PROBE_TIME, patience: float = 0.0) -> str | None:
+                 wait: float = PROBE_TIME, patience: float = 0.0,
+                 node: Node | None = None) -> str | None:
     """
     Listen to ``domain`` for ``wait`` seconds; return why it is not free, or None.
 
@@ -199,35 +206,41 @@ def probe_domain(domain: int, check: Callable[[Node], str | None] | None = None,
     but hidden ones: ``ros.domain.visible_nodes``). With ``patience``, a reason seen is waited
     out for that long more (the nodes of a trial that just ended on this domain, killed or slow
     to say goodbye, leave with their lease): only one that stays is returned.
+
+    ``node``: listen through it (a node of ``domain`` that stays), not a probe of its own. A
+    probe destroyed just before a graph starts costs that graph: the endpoints made in the
+    next seconds are matched late (the recorder's by the trial's observer 3 s late, measured
+    2026-12-25, with the probe in a participant of its own or in the graph's).
     """
     from exosuit_control.ros.domain import visible_nodes
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    def any_node(node: Node) -> str | None:
-        found = visible_nodes(node)
+    def any_node(graph: Node) -> str | None:
+        found = visible_nodes(graph)
         return f'nodes {", ".join(found)} on it' if found else None
 
-    with ros_context(domain) as context:
-        node = rclpy.create_node('_exosuit_domain_probe', context=context)
-        executor = SingleThreadedExecutor(context=context)
+    with contextlib.ExitStack() as stack:
+        if node is None:
+            context = stack.enter_context(ros_context(domain))
+            node = rclpy.create_node('_exosuit_domain_probe', context=context)
+            stack.callback(node.destroy_node)
+        executor = SingleThreadedExecutor(context=node.context)
         executor.add_node(node)
-        try:
-            # To the end of the window even once a reason is seen: the graph may name a node
-            # a moment after its endpoints appeared (_NODE_NAME_UNKNOWN_ until then).
-            start = time.monotonic()
-            while True:
-                with interrupts.deferred():
-                    executor.spin_once(timeout_sec=0.02)
-                reason = (check or any_node)(node)
-                elapsed = time.monotonic() - start
-                # Listened long enough to have heard of what is there: free as soon as nothing
-                # is (a ghost gone), not free once something stayed through the patience.
-                if elapsed >= wait and (reason is None or elapsed >= wait + patience):
-                    return reason
-        finally:
-            executor.shutdown()
-            node.destroy_node()
+        stack.callback(executor.shutdown)
+        # To the end of the window even once a reason is seen: the graph may name a node a
+        # moment after its endpoints appeared (_NODE_NAME_UNKNOWN_ until then).
+        start = time.monotonic()
+        while True:
+            with interrupts.deferred():
+                executor.spin_once(timeout_sec=0.02)
+            reason = (check or any_node)(node)
+            elapsed = time.monotonic() - start
+            # Listened long enough to have heard of what is there: free as soon as nothing is
+            # (a ghost gone), not free once something stayed through the patience.
+            if elapsed >= wait and (reason is None or elapsed >= wait + patience):
+                return reason
+    raise AssertionError('unreachable')
 
 
 def package_prefix(env: Mapping[str, str] | None = None) -> Path | None:

@@ -65,6 +65,7 @@ from exosuit_control.trials.summary import (
 
 if TYPE_CHECKING:  # rclpy is imported where it is used: `exosuit-trial --help` stays fast
     from rcl_interfaces.srv import SetParameters
+    from rclpy.context import Context
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
@@ -162,6 +163,8 @@ class LiveTrial:
         too), ``finished`` (the last sample seen), ``recorded``, ``stopped``; what the bench
         (bench/trial_overhead.py) reports."""
         self._phase_start = time.monotonic()
+        self._context: Context | None = None
+        """The trial's context when made before its graph (``_domain``)."""
 
     def mark(self, phase: str) -> None:
         """Note the wall time since the last phase ended as ``phase``'s (``phases``)."""
@@ -171,8 +174,9 @@ class LiveTrial:
 
     def __enter__(self) -> LiveTrial:
         # Imported here so that `exosuit-trial --help` does not pay for rclpy.
+        from exosuit_control.ros.kept import node_options
         from exosuit_control.ros.nodes.observer import TrialObserver
-        from exosuit_control.ros.nodes.registry import make_nodes
+        from exosuit_control.ros.nodes.registry import make_nodes, node_class
         from exosuit_control.ros.nodes.runner import make_executor
         from exosuit_control.ros.params import ParameterError
         from rclpy.task import Future
@@ -190,9 +194,12 @@ class LiveTrial:
                     namespace=self.config.namespace))
             ns = self.config.namespace
             if self.bag_path is not None:
-                if self.bag_path.exists():
+                if warm is not None and warm.opened == self.bag_path:  # opened for this trial
+                    warm.opened = None
+                    self._bag_opened = True
+                elif self.bag_path.exists():
                     raise TrialError(f'{self.bag_path} exists; a bag is never overwritten')
-                if warm is None or not warm.recording:
+                elif warm is None or not warm.recording:
                     # Sim time from this graph's plant (its clock is in the namespace too).
                     self.graph.start('trial_recorder', recorder_parameters(
                         self.config, self.bag_path, self.storage),
@@ -209,16 +216,22 @@ class LiveTrial:
                     self.graph.start_group({name: parameters[name] for name in group})
             if self.console is not None:
                 self._start_console()
-            self.context = (warm.context if warm is not None
-                            else stack.enter_context(ros_context(domain)))
+            self.context = (warm.context if warm is not None else self._context
+                            or stack.enter_context(ros_context(domain)))
             stack.callback(self._destroy_nodes)
             for name in (NODES if self.in_process else ()):
                 # The same parameter files a node process would get.
+                args = ['--ros-args', *(['-r', f'__ns:={ns}'] if ns else []),
+                        *parameter_args(name, keyed(name, parameters[name], self.graph.key_file),
+                                        self.graph.workdir)]
                 try:
-                    self.nodes += make_nodes([name], context=self.context, cli_args=[
-                        '--ros-args', *(['-r', f'__ns:={ns}'] if ns else []),
-                        *parameter_args(name, keyed(name, parameters[name],
-                                                    self.graph.key_file), self.graph.workdir)])
+                    if warm is None:
+                        self.nodes += make_nodes([name], context=self.context, cli_args=args)
+                    else:  # on the rcl node of the last trial's, as a warm node process does
+                        cli_args, overrides = node_options(args, name)
+                        self.nodes.append(warm.kept.make(name, cli_args, functools.partial(
+                            node_class(name), context=self.context, cli_args=cli_args,
+                            parameter_overrides=overrides)))
                 except ParameterError as refused:  # a node process says it and exits with 2
                     raise TrialError(str(refused)) from None
             streams = ((*STREAMS, *MUSCLE_TRUTH_STREAMS) if self.config.muscle_truth
@@ -259,10 +272,20 @@ class LiveTrial:
         self._stack.close()
 
     def _domain(self, stack: contextlib.ExitStack) -> int:
-        """Return the domain to run on: the given one once free of other graphs, or a free one."""
+        """
+        Return the domain to run on: the given one once free of other graphs, or a free one.
+
+        On the given one, the trial's context is made here, and a node on it to listen through
+        that stays to the trial's end (``free_domain``).
+        """
         if self.domain is None:
             return stack.enter_context(isolated_domain())
-        free_domain(self.domain, self.config.namespace)
+        import rclpy
+
+        self._context = stack.enter_context(ros_context(self.domain))
+        probe = rclpy.create_node('_exosuit_domain_probe', context=self._context)
+        stack.callback(probe.destroy_node)  # with the trial, not before it (``probe_domain``)
+        free_domain(self.domain, self.config.namespace, probe)
         self.mark('domain free')
         return self.domain
 
@@ -344,6 +367,10 @@ class LiveTrial:
     def _destroy_nodes(self) -> None:
         nodes, self.nodes = self.nodes, []
         if not nodes:  # node processes: nothing of theirs here to collect
+            return
+        if self.warm is not None:  # their rcl nodes kept: their end changes no ROS graph
+            while nodes:
+                self.warm.kept.release(nodes.pop())
             return
         while nodes:  # no name left on a node here for the collection below to miss it
             nodes.pop().destroy_node()
@@ -524,17 +551,18 @@ class LiveTrial:
         return self.codes
 
 
-def free_domain(domain: int, namespace: str) -> None:
+def free_domain(domain: int, namespace: str, node: Node | None = None) -> None:
     """
     Raise ``DomainBusy`` if another graph publishes the trial topics on ``domain`` (given).
 
     Waited out for a while (``GHOST_TIME``): on a domain given to every trial of a sweep, the
-    last trial's nodes may still be in discovery data a moment after they ended.
+    last trial's nodes may still be in discovery data a moment after they ended. ``node``: one
+    of the graph's own that stays, to listen through (``probe_domain``).
     """
     from exosuit_control.ros.domain import foreign_graph
 
-    reason = probe_domain(domain, lambda node: foreign_graph(
-        node, namespace, WATCHED_TOPICS, own=0), patience=GHOST_TIME)
+    reason = probe_domain(domain, lambda graph: foreign_graph(
+        graph, namespace, WATCHED_TOPICS, own=0), patience=GHOST_TIME, node=node)
     if reason is not None:
         raise DomainBusy(f'{reason} (ROS domain {domain}): choose another ROS_DOMAIN_ID, or '
                          'leave it unset for a free one')
@@ -561,12 +589,18 @@ class WarmGraph:
     """
 
     def __init__(self, namespace: str = '', executor: str = 'events', storage: str = 'mcap',
-                 domain: int | None = None, deployment: str = IN_PROCESS) -> None:
+                 domain: int | None = None, deployment: str = IN_PROCESS,
+                 first_bag: tuple[TrialConfig, Path] | None = None) -> None:
         self.namespace, self.executor, self.storage = namespace, executor, storage
         self.deployment = deployment
         self._given = domain
+        self._first_bag = first_bag
+        """The first trial and its bag: the recorder starts with the graph, on that bag."""
         self.recording = False
-        """The recorder process runs (started by the first trial with a bag)."""
+        """The recorder process runs (started here for ``first_bag``, else by the first trial
+        with a bag)."""
+        self.opened: Path | None = None
+        """The bag the recorder was started on that no trial has taken yet (``first_bag``)."""
         self.hosts: list[WarmHost] = []
         """The warm node processes (none in-process)."""
         self.broken = False
@@ -575,17 +609,9 @@ class WarmGraph:
 
     def __enter__(self) -> WarmGraph:
         with contextlib.ExitStack() as stack:  # all undone if a step fails
-            if self._given is not None:
-                free_domain(self._given, self.namespace)
             self.domain = (self._given if self._given is not None
                            else stack.enter_context(isolated_domain()))
-            self.graph = stack.enter_context(NodeGraph(
-                self.domain, extra_args=['--executor', self.executor], namespace=self.namespace))
-            if self.deployment != IN_PROCESS:  # starting while this process sets up
-                self.hosts = [self.graph.start_host(group)
-                              for group in parse_deployment(self.deployment)]
             self.context = stack.enter_context(ros_context(self.domain))
-            from exosuit_control.ros.kept import KeptNodes
             import rclpy
             from rclpy.parameter_client import AsyncParameterClient
 
@@ -594,9 +620,33 @@ class WarmGraph:
             self.node = rclpy.create_node('_exosuit_warm_graph', context=self.context,
                                           namespace=self.namespace or None)
             stack.callback(self.node.destroy_node)
+            if self._given is not None:  # listened to through that node (``probe_domain``)
+                free_domain(self._given, self.namespace, self.node)
+            self.graph = stack.enter_context(NodeGraph(
+                self.domain, extra_args=['--executor', self.executor], namespace=self.namespace))
+            if self.deployment != IN_PROCESS:  # starting while this process sets up
+                self.hosts = [self.graph.start_host(group)
+                              for group in parse_deployment(self.deployment)]
+            if self._first_bag is not None:  # so is the recorder, on the first trial's bag
+                config, bag = self._first_bag
+                if bag.exists():
+                    raise TrialError(f'{bag} exists; a bag is never overwritten')
+                ns = self.namespace
+                self.graph.start('trial_recorder', recorder_parameters(config, bag, self.storage),
+                                 remaps=[f'/clock:={ns}/clock'] if ns else [])
+                self.recording, self.opened = True, bag
+            from exosuit_control.ros.kept import KeptNodes
+            from exosuit_control.ros.nodes.observer import TrialObserver
             self.kept = KeptNodes()
-            """The trials' observers' rcl node (``ros.kept``)."""
+            """The rcl nodes of the trials' observers and in-process nodes (``ros.kept``); the
+            observer's made now: known to the domain when the first trial's nodes come."""
             stack.callback(self.kept.destroy)
+            self.kept.release(self.kept.make('observer', (self.namespace,), lambda: (
+                TrialObserver(context=self.context, namespace=self.namespace))))
+            if self.deployment == IN_PROCESS:  # and so are the nodes' (a trial's arguments)
+                remap = ['-r', f'__ns:={self.namespace}'] if self.namespace else []
+                for name in NODES:
+                    self.kept.reserve(name, name, ['--ros-args', *remap], context=self.context)
             self.recorder = AsyncParameterClient(self.node, 'trial_recorder')
             self._stack = stack.pop_all()
         return self
@@ -621,8 +671,12 @@ class WarmGraphs:
         self.graph: WarmGraph | None = None
         self._stack: contextlib.ExitStack | None = None
 
-    def for_trial(self, config: TrialConfig) -> WarmGraph | None:
-        """Return the warm graph ``config`` runs on: in this process or in node processes."""
+    def for_trial(self, config: TrialConfig, bag: Path | None = None) -> WarmGraph | None:
+        """
+        Return the warm graph ``config`` runs on: in this process or in node processes.
+
+        ``bag``: the trial's; a new warm graph starts its recorder on it at once.
+        """
         graph = self.graph
         if graph is not None and (graph.broken or (
                 graph.namespace, graph.executor, graph.deployment) != (
@@ -632,7 +686,7 @@ class WarmGraphs:
             self._stack = self.held.enter_context(contextlib.ExitStack())
             self.graph = self._stack.enter_context(WarmGraph(
                 config.namespace, config.executor, self.storage, self.domain,
-                config.deployment))
+                config.deployment, None if bag is None else (config, bag)))
         return self.graph
 
     def drop(self) -> None:

@@ -224,10 +224,10 @@ def _sweep_trial(k: int, trial: StudyTrial, count: int, bags: Path, storage: str
             add(_with_bag(row, config), run_facts(trial, row, 0.0, counts))
         return kept
     began = time.perf_counter()
-    warm = None if graphs is None else graphs.for_trial(config)
+    bag = bags / name if bagged else None
+    warm = None if graphs is None else graphs.for_trial(config, bag)
     try:
-        result = _record(config, bags / name if bagged else None, storage, domain, log,
-                         warm, graphs)
+        result = _record(config, bag, storage, domain, log, warm, graphs)
     except BaseException as exc:
         if graphs is not None:
             graphs.drop()

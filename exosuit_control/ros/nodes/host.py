@@ -43,6 +43,7 @@ import sys
 import threading
 from typing import IO
 
+from exosuit_control.params.registry import SHORT_NAMES
 from exosuit_control.ros import interrupts
 from exosuit_control.ros.kept import KeptNodes, node_options
 from exosuit_control.ros.nodes.registry import node_class
@@ -85,6 +86,11 @@ class Host:
         """The trial's own executor, made with its nodes: one that has had nodes removed and
         others added crashed the process here (rclpy 7.1.6's EventsExecutor, SIGSEGV)."""
 
+    def reserve(self) -> None:
+        """Make the nodes' rcl nodes now, before the first trial (``KeptNodes.reserve``)."""
+        for name in self.names:  # with the arguments of a build, parameter files read apart
+            self.kept.reserve(name, SHORT_NAMES.get(name, name), ['--ros-args'])
+
     def answer(self, **reply: object) -> None:
         self.answers.write(json.dumps(reply) + '\n')
 
@@ -102,6 +108,10 @@ class Host:
         elif order.get('clear') is True:
             self.clear()
             self.answer(idle=True)
+            # The last trial's objects (a lifecycle node is in a reference cycle) go now, not
+            # in the next trial's loop, and after the answer: the parent has the trial's
+            # summary to make meanwhile. Their rcl nodes are kept: their end changes no graph.
+            gc.collect()
         else:
             self.answer(error=f'unknown order {sorted(order)}; orders: build, clear')
 
@@ -126,8 +136,8 @@ class Host:
         self.executor = make_executor(self.executor_kind)
         for node in self.nodes:
             self.executor.add_node(node)
-        # As a node process does once (runner.freeze_start_up_objects), undone by ``clear``.
-        gc.collect()
+        # As a node process does once (runner.freeze_start_up_objects), undone by ``clear``;
+        # collected since the last trial (``obey``), so only this build's garbage is frozen.
         gc.freeze()
         self.answer(up=[n.get_name() for n in self.nodes])
 
@@ -139,9 +149,6 @@ class Host:
         nodes, self.nodes = self.nodes, []
         while nodes:  # the rcl nodes kept, nothing else
             self.kept.release(nodes.pop())
-        # The last trial's objects (a lifecycle node is in a reference cycle) go now, not in
-        # the next trial's loop; their rcl nodes are kept, so their end changes no ROS graph.
-        gc.collect()
 
 
 def serve(names: Sequence[str], executor_kind: str) -> int:
@@ -152,6 +159,7 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
     threading.Thread(target=_read_orders, args=(sys.stdin.buffer, orders),
                      daemon=True).start()
     host = Host(names, executor_kind, answers)
+    host.reserve()
     stop: Future = Future()
 
     def end(_: object = None) -> None:
