@@ -11,6 +11,7 @@ protocol itself (``exosuit_control.ros.nodes.host``), against a real host proces
 from __future__ import annotations
 
 import json
+import signal
 
 from exosuit_control.ros.domain import visible_nodes
 from exosuit_control.trials.graph import isolated_domain, NodeGraph, ros_context
@@ -127,3 +128,25 @@ def test_the_end_of_its_orders_ends_the_host(tmp_path):
         assert warm.order(60, build={NODE: []}) == {'up': [NODE]}
         warm.process.popen.stdin.close()
         assert warm.process.popen.wait(timeout=60) == 0
+
+
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('state', ['idle', 'built'])
+def test_a_signal_ends_the_host_cleanly_idle_or_built(sig, state):
+    """
+    SIGINT or SIGTERM ends a host with 0, whatever it is doing: never a lock-up or an abort.
+
+    Raised at once, the signal once landed in a finaliser the collector ran and was dropped (the
+    host then waited for SIGKILL: a sweep's end took 7 s); with its orders read from a buffered
+    standard input, the interpreter's finalisation aborted (exit -6).
+    """
+    with isolated_domain() as domain, NodeGraph(domain) as graph:
+        warm = graph.start_host([NODE, LIFECYCLE_NODE])
+        for _ in range(2):  # a trial's garbage to collect, as after a sweep's trials
+            assert warm.order(60, build={NODE: [], LIFECYCLE_NODE: []}) == {
+                'up': [NODE, LIFECYCLE_NODE]}
+            assert warm.order(60, clear=True) == {'idle': True}
+        if state == 'built':
+            assert warm.order(60, build={NODE: []}) == {'up': [NODE]}
+        warm.process.signal(getattr(signal, sig))
+        assert warm.process.popen.wait(timeout=60) == 0, warm.process.log_tail()

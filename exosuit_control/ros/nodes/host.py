@@ -66,11 +66,22 @@ def _answers() -> IO[str]:
     return answers
 
 
-def _read_orders(source: IO[bytes], orders: queue.SimpleQueue[bytes | None]) -> None:
-    """Put each line of ``source`` on ``orders`` (None at its end)."""
-    for line in source:
-        if line.strip():
-            orders.put(line)
+def _read_orders(fd: int, orders: queue.SimpleQueue[bytes | None]) -> None:
+    """
+    Put each line read from ``fd`` on ``orders`` (None at its end).
+
+    Read from the descriptor, not ``sys.stdin``: a thread blocked in a buffered read holds the
+    buffer's lock, and Python's finalisation, at the host's exit on a signal, aborted on it
+    (``could not acquire lock for <stdin> at interpreter shutdown``, exit -6).
+    """
+    pending = b''
+    while chunk := os.read(fd, 65536):
+        *lines, pending = (pending + chunk).split(b'\n')
+        for line in lines:
+            if line.strip():
+                orders.put(line + b'\n')
+    if pending.strip():
+        orders.put(pending)
     orders.put(None)
 
 
@@ -156,7 +167,7 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
     answers = _answers()
     faulthandler.register(signal.SIGUSR1)  # where it is, in its log, should it stop answering
     orders: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
-    threading.Thread(target=_read_orders, args=(sys.stdin.buffer, orders),
+    threading.Thread(target=_read_orders, args=(sys.stdin.fileno(), orders),
                      daemon=True).start()
     host = Host(names, executor_kind, answers)
     host.reserve()
@@ -167,9 +178,12 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
             stop.set_result(None)
 
     try:
-        while ok() and not stop.done():
-            if host.executor is not None:
-                with interrupts.deferred(wake=end):
+        # Every signal deferred, idle or spinning: raised at once, it could land in a
+        # finaliser the collector runs (``Future.__del__``, seen here), where Python prints
+        # and drops it, and the host, its signals ignored from then on, waited for SIGKILL.
+        with interrupts.deferred(wake=end):
+            while ok() and not stop.done():
+                if host.executor is not None:
                     try:
                         host.executor.spin_until_future_complete(stop, timeout_sec=WAIT)
                     except ExternalShutdownException:
@@ -178,16 +192,16 @@ def serve(names: Sequence[str], executor_kind: str) -> int:
                         if not ok():
                             raise
                         hand_to_nodes(host.nodes, exc)
-                wait = 0.0
-            else:
-                wait = WAIT
-            try:
-                line = orders.get(timeout=wait) if wait else orders.get_nowait()
-            except queue.Empty:
-                continue
-            if line is None:
-                break
-            host.obey(line)
+                    wait = 0.0
+                else:
+                    wait = WAIT
+                try:
+                    line = orders.get(timeout=wait) if wait else orders.get_nowait()
+                except queue.Empty:
+                    continue
+                if line is None:
+                    break
+                host.obey(line)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
