@@ -32,6 +32,7 @@ import json
 from pathlib import Path
 import re
 import shutil
+import statistics
 import sys
 from typing import Any
 
@@ -562,11 +563,32 @@ def expected() -> dict[Path, str]:
     performance = docs / 'performance.md'
     files[performance] = performance_section(performance.read_text())
     readme = ROOT / 'README.md'
-    files[readme] = replace_between(
+    files[readme] = replace_between(replace_between(
         readme_examples(readme.read_text(),
                         json.loads((RESULTS / 'readme_example.json').read_text())),
-        'nodes', nodes_table())
+        'nodes', nodes_table()), 'sweep-times',
+        sweep_times(json.loads((RESULTS / 'sweep_times.json').read_text())))
     return files
+
+
+def sweep_times(found: dict[str, Any]) -> str:
+    """Return README's sentence on the sweep's time, from bench/sweep_times.py's JSON."""
+    separate, in_process = found['runs']
+
+    def trial(figures: dict[str, Any]) -> str:
+        overhead = figures['overhead_s']
+        return (f'{statistics.fmean(overhead):.1f} s a trial beside its stepping: '
+                f'{overhead[0]:.1f} s for the first, which starts the warm graph, then '
+                f'{min(overhead[1:]):.1f}–{max(overhead[1:]):.1f} s')
+    return (f"{separate['wall_s']:.0f} s on this two-core machine after the set-up "
+            f"({separate['trials_s']:.0f} s for the {separate['trials']} trials, of which "
+            f"{separate['stepping_s']:.0f} s stepping; {trial(separate)}, the node processes "
+            'started once for the sweep and kept warm; `--in-process`, every node in the '
+            f"sweep's own process: {in_process['wall_s']:.0f} s, {in_process['trials_s']:.0f} s "
+            f"for the trials of which {in_process['stepping_s']:.0f} s stepping; "
+            f"{trial(in_process)}; at load {separate['load_before'].split()[0]} and "
+            f"{in_process['load_before'].split()[0]} on {found['date']}, "
+            '`bench/sweep_times.py`).')
 
 
 def readme_examples(text: str, example: dict[str, Any]) -> str:

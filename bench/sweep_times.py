@@ -1,0 +1,98 @@
+# Copyright 2026 exosuit_control developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+How long the sweep command takes, whole, and what of it is stepping (issue 23): prints figures.
+
+    .venv/bin/python bench/sweep_times.py [--payloads 0 3 5 10] [--modes separate,in-process]
+        [--json PATH]
+
+Runs ``exosuit-sweep --payloads ... --out DIR`` (and with ``--in-process``) as a user does, one
+after the other, and reads back what the sweep wrote: each trial's wall time (``runs.jsonl``,
+from its start to its row, the warm graph's start-up in the first) and stepping time (its steps
+at the plant's own ``lockstep_steps_per_s``, ``summary.json``). Reported per command: the
+command's wall time (Python's start and the figures included), the trials', the stepping, and
+the overhead of each trial (its wall time − its stepping). The README's sweep times are
+rendered from the JSON (``tools/generate_docs.py``).
+
+Nothing here is a test: it prints what it measures. The machine is shared: the load average is
+printed with the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+import json
+import os
+from pathlib import Path
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load() -> str:
+    return ' '.join(f'{x:.1f}' for x in os.getloadavg())
+
+
+def sweep_command() -> list[str]:
+    """Return the installed ``exosuit-sweep`` (where ``ros2 run`` finds it), else the venv's."""
+    for where in (Path(sys.prefix, 'lib', 'exosuit_control'), Path(sys.prefix, 'bin')):
+        if (where / 'exosuit-sweep').exists():
+            return [str(where / 'exosuit-sweep')]
+    raise SystemExit('exosuit-sweep is not installed: run ./scripts/bootstrap')
+
+
+def measure(payloads: Sequence[str], in_process: bool) -> dict[str, Any]:
+    """Run the sweep once; return its figures."""
+    with tempfile.TemporaryDirectory(prefix='exosuit-sweep-times-') as tmp:
+        out = Path(tmp, 'sweep')
+        cmd = [*sweep_command(), '--payloads', *payloads, '--out', str(out),
+               *(['--in-process'] if in_process else [])]
+        load = _load()
+        began = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        wall = time.perf_counter() - began
+        trials = json.loads((out / 'summary.json').read_text())['trials']
+        runs = [json.loads(line) for line in (out / 'runs.jsonl').read_text().splitlines()]
+    stepping = [t['summary']['steps'] / t['summary']['lockstep_steps_per_s'] for t in trials]
+    walls = [float(r['wall_s']) for r in runs]
+    return {'command': ' '.join(['exosuit-sweep', '--payloads', *payloads, '--out', 'DIR',
+                                 *(['--in-process'] if in_process else [])]),
+            'load_before': load, 'wall_s': wall, 'trials_s': sum(walls),
+            'stepping_s': sum(stepping), 'trials': len(trials),
+            'overhead_s': [w - s for w, s in zip(walls, stepping)]}
+
+
+def report(figures: dict[str, Any]) -> None:
+    overhead = figures['overhead_s']
+    print(f"{figures['command']} (load {figures['load_before']}): "
+          f"{figures['wall_s']:.1f} s in all, {figures['trials_s']:.1f} s for "
+          f"{figures['trials']} trials, {figures['stepping_s']:.1f} s stepping; overhead a "
+          f'trial {statistics.fmean(overhead):.2f} s (first {overhead[0]:.2f} s, then '
+          f'{min(overhead[1:], default=0):.2f}–{max(overhead[1:], default=0):.2f} s)')
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--payloads', nargs='+', default=['0', '3', '5', '10'])
+    parser.add_argument('--modes', default='separate,in-process')
+    parser.add_argument('--json', type=Path, metavar='PATH')
+    args = parser.parse_args(argv)
+    found: list[dict[str, Any]] = []
+    for mode in args.modes.split(','):
+        figures = measure(args.payloads, mode == 'in-process')
+        report(figures)
+        found.append(figures)
+    if args.json:
+        args.json.write_text(json.dumps({'date': time.strftime('%Y-%m-%d'), 'runs': found},
+                                        indent=1) + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
