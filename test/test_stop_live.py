@@ -229,11 +229,15 @@ def test_stop_with_the_transmission_sigstopped_is_503_the_motor_stage_holds_and_
             assert console.paths() == {'cable_transmission': 'not reached',
                                        'arm_plant': 'latched'}
             steps_past(trial, after, 20)  # the plant steps on its own timeout, with zero
+            # Its first attempt given up before SIGCONT (its own deadline ends a moment after
+            # the HTTP answer's): the retry is what latches it, not a late answer to the first.
+            deadline_spin(trial, lambda: (
+                'STOP attempt 1 on cable_transmission estop not confirmed' in console.log()),
+                'the first attempt given up')
         # SIGCONT: the transmission serves the STOP it was sent; the retry is confirmed.
         console.wait_paths({'cable_transmission': 'latched', 'arm_plant': 'latched'},
                            'the retry to latch the transmission')
         cable_reports_stop(trial)
-        assert 'STOP attempt 1 on cable_transmission estop not confirmed' in console.log()
         assert 'STOP confirmed by cable_transmission estop (attempt' in console.log()
         held = held_at_zero(trial, after)
         print(f'STOP with the transmission SIGSTOPped: HTTP {status}; {held} samples after '
