@@ -27,7 +27,6 @@ import os
 from pathlib import Path
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from typing import Any
@@ -40,11 +39,13 @@ def _load() -> str:
 
 
 def sweep_command() -> list[str]:
-    """Return the installed ``exosuit-sweep`` (where ``ros2 run`` finds it), else the venv's."""
-    for where in (Path(sys.prefix, 'lib', 'exosuit_control'), Path(sys.prefix, 'bin')):
-        if (where / 'exosuit-sweep').exists():
-            return [str(where / 'exosuit-sweep')]
-    raise SystemExit('exosuit-sweep is not installed: run ./scripts/bootstrap')
+    """Return the installed ``exosuit-sweep``, where ``ros2 run`` finds it."""
+    from exosuit_control.trials.graph import executable
+
+    try:
+        return executable('exosuit-sweep')
+    except KeyError:  # not in the ROS layout, and no module to run instead
+        raise SystemExit('exosuit-sweep is not installed: run ./scripts/bootstrap') from None
 
 
 def measure(payloads: Sequence[str], in_process: bool) -> dict[str, Any]:

@@ -11,7 +11,7 @@ and that it fails loudly, never silently, if rclpy changes under it.
 
 from __future__ import annotations
 
-from exosuit_control.ros.kept import KeptNodes, node_options, without_parameter_files
+from exosuit_control.ros.kept import KeptNodes, node_options
 import pytest
 import rclpy
 from rclpy.lifecycle import LifecycleNode
@@ -122,14 +122,19 @@ def test_a_reserved_rcl_node_is_the_first_nodes(context):
     kept.destroy()
 
 
-def test_a_node_not_made_by_the_keeper_is_destroyed_whole(context):
+def test_a_node_not_made_by_the_keeper_is_destroyed_whole(context, executor):
+    """Released, a node made elsewhere leaves the graph: its rcl node may hold its files."""
     kept = KeptNodes()
-    node = Probe(context=context)
-    kept.release(node)
+    observer = rclpy.create_node('_kept_observer', context=context)
+    executor.add_node(observer)
+
+    def listed():
+        return [n for n, _ in observer.get_node_names_and_namespaces()].count('kept_probe')
+    kept.release(kept.make('probe', (), lambda: Probe(context=context)))
+    spin_until(executor, lambda: listed() == 1, timeout=10, what='the kept one listed')
+    kept.destroy()
+    spin_until(executor, lambda: listed() == 0, timeout=10, what='the kept one gone')
+    other = Probe(context=context)  # held here: gone by its release, not by the collector
+    kept.release(other)
     assert len(kept) == 0
-
-
-def test_parameter_files_are_taken_out_of_the_arguments():
-    assert without_parameter_files(
-        ['--ros-args', '-r', '__ns:=/a', '--params-file', 'x.yaml', '-p', 'a:=1']) == [
-        '--ros-args', '-r', '__ns:=/a', '-p', 'a:=1']
+    spin_until(executor, lambda: listed() == 0, timeout=10, what='the other one gone')

@@ -122,7 +122,8 @@ def test_a_file_that_is_not_a_parameter_file_is_refused_with_its_name(tmp_path):
 
 def test_the_files_and_the_namespace_come_from_the_arguments():
     args = ['--ros-args', '-r', '__ns:=/a', '--params-file', 'x.yaml', '--params-file', 'y.yaml']
-    assert parameter_files(args) == ['x.yaml', 'y.yaml']
+    assert parameter_files([*args, '-p', 'a:=1']) == (
+        ['x.yaml', 'y.yaml'], ['--ros-args', '-r', '__ns:=/a', '-p', 'a:=1'])
     assert namespace_of(['prog', '--ros-args', '-r', '__ns:=/a']) == '/a'
     assert namespace_of(['prog', '-r', '__ns:=/a']) == ''  # not a ROS argument
     assert namespace_of(['--ros-args', '--remap', 'probe:__ns:=/b'], args) == '/a'

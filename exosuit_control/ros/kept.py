@@ -136,7 +136,7 @@ class KeptNodes:
         """
         Return ``build()``, made on the rcl node kept as ``name`` if there is one.
 
-        ``cli_args`` are the node's arguments without parameter files (``node_options``), or
+        ``cli_args`` are the node's arguments but its parameter files (``node_options``), or
         whatever else its rcl node is made from: a kept rcl node made with others (a remap, a
         namespace) is destroyed and a new one made.
         A construction that fails takes the kept rcl node with it (what it made on it cannot
@@ -206,19 +206,6 @@ class KeptNodes:
             handle.destroy_when_not_in_use()
 
 
-def without_parameter_files(cli_args: Sequence[str]) -> list[str]:
-    """Return ``cli_args`` without their ``--params-file`` pairs (read by ``node_options``)."""
-    args, skip = [], False
-    for arg in cli_args:
-        if skip:
-            skip = False
-        elif arg == '--params-file':
-            skip = True
-        else:
-            args.append(arg)
-    return args
-
-
 def node_options(cli_args: Sequence[str], name: str) -> tuple[list[str], list[Parameter]]:
     """
     Return the ``cli_args`` and ``parameter_overrides`` a node made by ``KeptNodes.make`` takes.
@@ -228,6 +215,5 @@ def node_options(cli_args: Sequence[str], name: str) -> tuple[list[str], list[Pa
     overrides; the rest of ``cli_args`` stays. So the rcl node holds no
     parameter file of its own and the next node made on it gets its files alone.
     """
-    files = parameter_files(cli_args)
-    namespace = namespace_of(sys.argv, cli_args)
-    return without_parameter_files(cli_args), read_parameter_files(files, name, namespace)
+    files, rest = parameter_files(cli_args)
+    return rest, read_parameter_files(files, name, namespace_of(sys.argv, cli_args))

@@ -42,9 +42,19 @@ _SPECIAL = {'.nan': math.nan, '.NaN': math.nan, '.NAN': math.nan, '.inf': math.i
 Value = bool | int | float | str
 
 
-def parameter_files(cli_args: Sequence[str]) -> list[str]:
-    """Return the ``--params-file`` paths of ``cli_args``, in order."""
-    return [cli_args[i + 1] for i, arg in enumerate(cli_args[:-1]) if arg == '--params-file']
+def parameter_files(cli_args: Sequence[str]) -> tuple[list[str], list[str]]:
+    """Return the ``--params-file`` paths of ``cli_args``, in order, and the other arguments."""
+    files: list[str] = []
+    rest: list[str] = []
+    args = iter(cli_args)
+    for arg in args:
+        if arg == '--params-file':
+            path = next(args, None)
+            if path is not None:
+                files.append(path)
+        else:
+            rest.append(arg)
+    return files, rest
 
 
 def namespace_of(*arguments: Sequence[str]) -> str:

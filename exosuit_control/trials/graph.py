@@ -239,8 +239,8 @@ def probe_domain(domain: int, check: Callable[[Node], str | None] | None = None,
             # Listened long enough to have heard of what is there: free as soon as nothing is
             # (a ghost gone), not free once something stayed through the patience.
             if elapsed >= wait and (reason is None or elapsed >= wait + patience):
-                return reason
-    raise AssertionError('unreachable')
+                break
+    return reason
 
 
 def package_prefix(env: Mapping[str, str] | None = None) -> Path | None:
@@ -480,11 +480,11 @@ class NodeGraph:
         And ``remaps``: ``FROM:=TO`` rules.
         """
         cmd = [*executable(name, self.env), *self.extra_args, *node_args, '--ros-args',
-               *self._namespace_args(), *(a for rule in remaps for a in ('-r', rule)),
+               *self.namespace_args(), *(a for rule in remaps for a in ('-r', rule)),
                *parameter_args(name, parameters, self.workdir, self.env)]
         return self.start_command(name, cmd)
 
-    def _namespace_args(self) -> list[str]:
+    def namespace_args(self) -> list[str]:
         return ['-r', f'__ns:={self.namespace}'] if self.namespace else []
 
     def start_group(self, nodes: Mapping[str, Mapping[str, object] | None],
@@ -499,7 +499,7 @@ class NodeGraph:
             ((name, parameters),) = nodes.items()
             return self.start(name, parameters, node_args)
         cmd = [*executable('exosuit_suit', self.env), '--nodes', ','.join(nodes),
-               *self.extra_args, *node_args, '--ros-args', *self._namespace_args()]
+               *self.extra_args, *node_args, '--ros-args', *self.namespace_args()]
         for name, parameters in nodes.items():
             cmd += parameter_args(name, parameters, self.workdir, self.env)
         return self.start_command('+'.join(nodes), cmd)
@@ -512,7 +512,7 @@ class NodeGraph:
         (``WarmHost``, ``exosuit_control.ros.nodes.host``).
         """
         cmd = [*executable('exosuit_suit', self.env), '--nodes', ','.join(nodes), '--warm',
-               *self.extra_args, '--ros-args', *self._namespace_args()]
+               *self.extra_args, '--ros-args', *self.namespace_args()]
         return WarmHost(self.start_command('+'.join(nodes), cmd, orders=True), tuple(nodes))
 
     def start_command(self, name: str, cmd: Sequence[str], orders: bool = False) -> NodeProcess:

@@ -221,7 +221,7 @@ class LiveTrial:
             stack.callback(self._destroy_nodes)
             for name in (NODES if self.in_process else ()):
                 # The same parameter files a node process would get.
-                args = ['--ros-args', *(['-r', f'__ns:={ns}'] if ns else []),
+                args = ['--ros-args', *self.graph.namespace_args(),
                         *parameter_args(name, keyed(name, parameters[name], self.graph.key_file),
                                         self.graph.workdir)]
                 try:
@@ -644,9 +644,9 @@ class WarmGraph:
             self.kept.release(self.kept.make('observer', (self.namespace,), lambda: (
                 TrialObserver(context=self.context, namespace=self.namespace))))
             if self.deployment == IN_PROCESS:  # and so are the nodes' (a trial's arguments)
-                remap = ['-r', f'__ns:={self.namespace}'] if self.namespace else []
-                for name in NODES:
-                    self.kept.reserve(name, name, ['--ros-args', *remap], context=self.context)
+                for name in NODES:  # a trial's arguments but its parameter files
+                    self.kept.reserve(name, name, ['--ros-args', *self.graph.namespace_args()],
+                                      context=self.context)
             self.recorder = AsyncParameterClient(self.node, 'trial_recorder')
             self._stack = stack.pop_all()
         return self
