@@ -234,6 +234,37 @@ def test_sigkill_leaves_what_was_flushed_readable(tmp_path):
         assert reader.message_count == len(bag.messages)
 
 
+def test_in_process_the_recorder_is_a_node_here_and_its_writer_can_die(tmp_path):
+    """
+    In-process, the recorder is a node of the trial's process; its bag, a child's to write.
+
+    SIGKILL of that child mid-trial: the loop steps on to the end, every command on time, the
+    recorder says it could not close the bag, and the trial reports it unfinished, with what
+    the child had written up to its death kept (a prefix of the samples).
+    """
+    path = tmp_path / 'writer_killed'
+    config = replace(CONFIG, deployment='in-process', payload_kg=0.0, duration_s=2.0)
+    with LiveTrial(config, path) as trial:
+        assert trial.recorder is not None and trial.recorder.context is trial.context
+        assert all(p.name != 'trial_recorder' for p in trial.graph.processes)
+        trial.start()
+        storage = path / 'writer_killed.mcap'
+        trial.spin_until(lambda: len(trial.recording.joints) > 500 and storage.exists()
+                         and storage.stat().st_size > 100_000, 'the writer to flush')
+        bags = trial.recorder.bags
+        assert bags is not None and bags.pid != os.getpid()
+        os.kill(bags.pid, signal.SIGKILL)
+        trial.wait_finished()  # the trial does not depend on its recorder
+        trial.stop()
+    result_bag = read_bag(path)
+    assert not result_bag.complete and not (path / 'metadata.yaml').exists()
+    stamps = sorted(recording_from_bag(result_bag).joints)
+    assert stamps == list(range(0, stamps[-1] + 1, config.dt_ns))
+    assert 0 < stamps[-1] < config.steps * config.dt_ns
+    status = trial.status('arm_plant')
+    assert status.get('finished') == 'true' and status.get('missed_commands') == '0', status
+
+
 SWEEP_NAMESPACE = '/left_arm'
 
 

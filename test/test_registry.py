@@ -85,5 +85,5 @@ def test_the_deployments_the_suit_and_the_console_take_the_registry_graph():
     assert parse_deployment('one') == (GRAPH,)
     assert suit._node_list('plant,cable') == ['arm_plant', 'cable_transmission']
     for spec in NODES:
-        if spec.graph:
+        if spec.node_class:  # the recorder too: an in-process trial makes it by name
             assert node_class(spec.name).__name__ == spec.node_class

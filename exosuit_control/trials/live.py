@@ -20,7 +20,7 @@ import json
 import os
 from pathlib import Path
 import time
-from typing import TYPE_CHECKING
+from typing import cast, Protocol, TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.ros import interrupts
@@ -83,6 +83,13 @@ RECORDED_STREAMS = (*TRIAL_TOPICS, '/clock')
 
 WATCHED_TOPICS = RECORDED_STREAMS
 """The trial's topics, each with one publisher at most: a second is another graph's."""
+
+
+class _Closing(Protocol):
+    """The in-process recorder's call a trial makes (``ros.nodes.trial_recorder``)."""
+
+    def close(self) -> None:
+        """Close the bag (it stays a node, subscribed: what comes is dropped)."""
 
 
 @dataclass(frozen=True)
@@ -165,6 +172,8 @@ class LiveTrial:
         self._phase_start = time.monotonic()
         self._context: Context | None = None
         """The trial's context when made before its graph (``_domain``)."""
+        self.recorder: Node | None = None
+        """With a bag, in-process: the recorder, a node of this process (``start_recorder``)."""
 
     def mark(self, phase: str) -> None:
         """Note the wall time since the last phase ended as ``phase``'s (``phases``)."""
@@ -193,20 +202,24 @@ class LiveTrial:
                     domain, extra_args=['--executor', self.config.executor],
                     namespace=self.config.namespace))
             ns = self.config.namespace
+            self.context = (warm.context if warm is not None else self._context
+                            or stack.enter_context(ros_context(domain)))
             if self.bag_path is not None:
                 if warm is not None and warm.opened == self.bag_path:  # opened for this trial
                     warm.opened = None
                     self._bag_opened = True
                 elif self.bag_path.exists():
                     raise TrialError(f'{self.bag_path} exists; a bag is never overwritten')
-                elif warm is None or not warm.recording:
-                    # Sim time from this graph's plant (its clock is in the namespace too).
-                    self.graph.start('trial_recorder', recorder_parameters(
-                        self.config, self.bag_path, self.storage),
-                        remaps=[f'/clock:={ns}/clock'] if ns else [])
+                elif warm is None:
+                    self.recorder = start_recorder(
+                        stack, self.graph, self.config, self.bag_path, self.storage,
+                        self.context if self.in_process else None)
                     self._bag_opened = True
-                    if warm is not None:
-                        warm.recording = True
+                elif not warm.recording:
+                    warm.start_recorder(self.config, self.bag_path)
+                    self._bag_opened = True
+            if warm is not None:
+                self.recorder = warm.recorder_node
             parameters = node_parameters(self.config, recorder=self.bag_path is not None)
             if warm is not None and warm.hosts:
                 stack.callback(self._clear_hosts)
@@ -216,8 +229,6 @@ class LiveTrial:
                     self.graph.start_group({name: parameters[name] for name in group})
             if self.console is not None:
                 self._start_console()
-            self.context = (warm.context if warm is not None else self._context
-                            or stack.enter_context(ros_context(domain)))
             stack.callback(self._destroy_nodes)
             for name in (NODES if self.in_process else ()):
                 # The same parameter files a node process would get.
@@ -251,8 +262,11 @@ class LiveTrial:
             for node in (*self.nodes, self.observer):
                 self.executor.add_node(node)
             if warm is not None:  # spun by this trial's executor while it runs
-                self.executor.add_node(warm.node)
-                stack.callback(self.executor.remove_node, warm.node)
+                for node in (warm.node, *([warm.recorder_node] if warm.recorder_node else [])):
+                    self.executor.add_node(node)
+                    stack.callback(self.executor.remove_node, node)
+            elif self.recorder is not None:
+                self.executor.add_node(self.recorder)
             # Done only when the watch finds another graph: spin_until_future_complete runs its
             # timeout otherwise (and in-process, with events always queued, the whole trial:
             # hence the watch is a timer of the observer's, not a look between two spins).
@@ -542,6 +556,8 @@ class LiveTrial:
         """
         if self.warm is None:
             self.codes = self.graph.stop(last=('trial_recorder',))
+            if self.recorder is not None:  # in-process: its bag closed, whole, here
+                cast(_Closing, self.recorder).close()
         else:
             if self.bag_path is not None and self._bag_opened:
                 self._recorder_path('')  # answered once the bag is closed
@@ -599,6 +615,8 @@ class WarmGraph:
         self.recording = False
         """The recorder process runs (started here for ``first_bag``, else by the first trial
         with a bag)."""
+        self.recorder_node: Node | None = None
+        """The recorder, in-process: a node in this process, its bags written by a child."""
         self.opened: Path | None = None
         """The bag the recorder was started on that no trial has taken yet (``first_bag``)."""
         self.hosts: list[WarmHost] = []
@@ -627,14 +645,13 @@ class WarmGraph:
             if self.deployment != IN_PROCESS:  # starting while this process sets up
                 self.hosts = [self.graph.start_host(group)
                               for group in parse_deployment(self.deployment)]
+            self._stack = stack
             if self._first_bag is not None:  # so is the recorder, on the first trial's bag
                 config, bag = self._first_bag
                 if bag.exists():
                     raise TrialError(f'{bag} exists; a bag is never overwritten')
-                ns = self.namespace
-                self.graph.start('trial_recorder', recorder_parameters(config, bag, self.storage),
-                                 remaps=[f'/clock:={ns}/clock'] if ns else [])
-                self.recording, self.opened = True, bag
+                self.start_recorder(config, bag)
+                self.opened = bag
             from exosuit_control.ros.kept import KeptNodes
             from exosuit_control.ros.nodes.observer import TrialObserver
             self.kept = KeptNodes()
@@ -653,6 +670,13 @@ class WarmGraph:
 
     def __exit__(self, *exc: object) -> None:
         self._stack.close()
+
+    def start_recorder(self, config: TrialConfig, bag: Path) -> None:
+        """Start the recorder on ``bag``: its process, or in-process its node, for the graph."""
+        self.recorder_node = start_recorder(
+            self._stack, self.graph, config, bag, self.storage,
+            self.context if self.deployment == IN_PROCESS else None)
+        self.recording = True
 
 
 class WarmGraphs:
@@ -725,6 +749,40 @@ def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],
     spin_until(answered, what)
     done = answered_any(futures)  # copies still in flight complete futures nobody reads
     return None if done is None else done.result()
+
+
+def start_recorder(stack: contextlib.ExitStack, graph: NodeGraph, config: TrialConfig,
+                   bag: Path, storage: str,
+                   context: Context | None = None) -> Node | None:
+    """
+    Start the trial recorder on ``bag``, stopped with ``stack``; in ``context``: in this process.
+
+    Its own process (``trial_recorder``), or with ``context`` a node of this process, which the
+    caller spins, returned: an in-process trial's loop then delivers to a reader of its own
+    process, not to another process's (which cost it about half its steps/s), and the bag is
+    written by a child process (``data.bag_process``), not in the loop's thread. The same
+    parameters and arguments either way: sim time from the graph's plant, whose clock is in the
+    namespace too.
+    """
+    ns = config.namespace
+    remaps = [f'/clock:={ns}/clock'] if ns else []
+    parameters = recorder_parameters(config, bag, storage)
+    if context is None:
+        graph.start('trial_recorder', parameters, remaps=remaps)
+        return None
+    from exosuit_control.data.bag_process import BagProcess
+    from exosuit_control.ros.nodes.registry import node_class
+    from exosuit_control.ros.params import ParameterError
+
+    args = ['--ros-args', *graph.namespace_args(), *(a for r in remaps for a in ('-r', r)),
+            *parameter_args('trial_recorder', parameters, graph.workdir)]
+    bags = stack.enter_context(BagProcess())
+    try:
+        recorder = node_class('trial_recorder')(bags=bags, context=context, cli_args=args)
+    except ParameterError as refused:  # its process says it and exits with 2
+        raise TrialError(str(refused)) from None
+    stack.callback(recorder.destroy_node)  # the bag closed, before its writer ends
+    return recorder
 
 
 def recorder_parameters(config: TrialConfig, bag: Path,

@@ -19,10 +19,12 @@ from rclpy.node import Node
 
 NODE_CLASSES = {n.name: (n.module, n.node_class) for n in NODES if n.graph}
 """Node name → (module, class), imported on demand (from ``params.registry``)."""
+_EVERY_CLASS = {n.name: (n.module, n.node_class) for n in NODES if n.node_class}
+"""The graph's and the tools' (the trial recorder, which an in-process trial makes here)."""
 
 
 def node_class(name: str) -> Callable[..., Node]:
-    module, cls = NODE_CLASSES[SHORT_NAMES.get(name, name)]
+    module, cls = _EVERY_CLASS[SHORT_NAMES.get(name, name)]
     node: Callable[..., Node] = getattr(importlib.import_module(module), cls)
     return node
 

@@ -11,6 +11,7 @@ import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
+from exosuit_control.data.bag_process import BagProcess, ChildBag
 from exosuit_control.data.bags import BagWriter, qos_profile, Topic
 from exosuit_control.data.delivery import DeliveryCheck, reported_counts
 from exosuit_control.params.trial_recorder import PARAMETERS
@@ -83,6 +84,11 @@ class TrialRecorderNode(CountingNode):
     closed, an sqlite3 transaction committed), so a SIGKILL leaves everything up to the last
     flush readable (``exosuit_control.data.bags.read_bag``, ``recover``).
 
+    Made in another program's process (``bags``: a ``data.bag_process.BagProcess``, as a trial
+    in-process does), it writes its bags in that child process instead of its own thread: the
+    same bags, but the loop beside it in the process pays a list append per message, not the
+    MCAP record (``TrialRecorderNode(..., bags=BagProcess())``).
+
     Bad input: a ``path`` that exists, unknown ``storage`` or bad ``custom_data`` JSON refuse
     start-up (exit status 2); a topic whose publishers disagree on its type is not recorded
     (warned); a publisher whose QoS cannot match the reader chosen earlier is warned about.
@@ -94,13 +100,19 @@ class TrialRecorderNode(CountingNode):
     """On SIGINT/SIGTERM the executable spins on until the queues are empty (``runner``)."""
 
     @property
+    def bags(self) -> BagProcess | None:
+        """Return the child process that writes the bags, if given one (else: this process)."""
+        return self._bags
+
+    @property
     def params(self) -> TrialRecorderParameters:
         """Return the node's parameters, typed: a fresh frozen instance after each change."""
         return self.parameter_set.current
 
-    def __init__(self, **node_options: object) -> None:
+    def __init__(self, bags: BagProcess | None = None, **node_options: object) -> None:
         super().__init__('trial_recorder', **node_options)
-        self.writer: BagWriter | None = None
+        self._bags = bags
+        self.writer: BagWriter | ChildBag | None = None
         self.parameter_set = ParameterSet(self, PARAMETERS, TrialRecorderParameters,
                                           on_change=self._rotate, combined=self._check_rotation)
         p = self.params
@@ -127,8 +139,9 @@ class TrialRecorderNode(CountingNode):
     def _open(self, path: Path, custom: dict[str, str]) -> None:
         """Start a bag at ``path``: what the recorder knows of the graph starts afresh too."""
         self.path = path
-        self.writer = BagWriter(path, self.params.storage,
-                                {str(k): str(v) for k, v in custom.items()})
+        custom_data = {str(k): str(v) for k, v in custom.items()}
+        self.writer = (BagWriter(path, self.params.storage, custom_data) if self._bags is None
+                       else self._bags.new_bag(path, self.params.storage, custom_data))
         self.check = DeliveryCheck()
         self._subs: dict[str, Subscription] = {}
         self.newest: dict[str, int] = {}
@@ -268,11 +281,16 @@ class TrialRecorderNode(CountingNode):
     def _receiver(self, topic: str) -> Any:
         stamped = topic in self._stamped
         diagnostics_topic = topic == '/diagnostics'
+        # The clock's own handle, as Clock.now reads it, without a Time made each message:
+        # ~3 µs of the ~6 this takes in the loop's thread when the recorder is in-process.
+        clock = self.get_clock().handle
 
         def receive(data: bytes) -> None:
-            if self.writer is None:
+            writer = self.writer
+            if writer is None:
                 return
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+            with clock:
+                writer.write(topic, clock.get_now().nanoseconds, data)
             self.check.on_message(topic)
             if stamped:
                 stamp = cdr_stamp(data)
@@ -331,7 +349,13 @@ class TrialRecorderNode(CountingNode):
                                   for d in deliveries.values()),
                   'lost': sum(d.lost for d in deliveries.values()),
                   'topics': {k: d.as_dict() for k, d in deliveries.items()}}
-        writer.close({RECORDER_METADATA_KEY: json.dumps(report, sort_keys=True)})
+        try:
+            writer.close({RECORDER_METADATA_KEY: json.dumps(report, sort_keys=True)})
+        except Exception as failed:  # noqa: BLE001 - a bag that cannot be closed ends no node
+            self._say(f'could not close {self.path}: {failed}; it is left unfinished, readable '
+                      'up to its last flush (exosuit_control.data.bags.read_bag, recover)',
+                      warning=True)
+            return
         checked = [d for d in deliveries.values() if d.checked]
         self._say(f'closed {self.path}: {sum(writer.counts.values())} messages on '
                   f'{len(writer.counts)} topics; {len(checked)} checked against their '
