@@ -30,9 +30,13 @@ version or date, so the same series always give the same bytes.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
+import contextlib
 import math
+import multiprocessing
 from pathlib import Path
+import signal
 from typing import Any, Protocol, TYPE_CHECKING, TypedDict
 
 from exosuit_control.trials.config import TrialConfig
@@ -240,16 +244,48 @@ def figure_9(trials: Trials, path: Path) -> Path:
     return _save(fig, path)
 
 
-def write_figures(out: Path, trials: Trials,
-                  table: Sequence[dict[str, object]]) -> list[Path]:
-    files = []
-    for payload in sorted({c.payload_kg for c, _ in trials}):
-        files.append(figure_6(payload, [(c, s) for c, s in trials if c.payload_kg == payload],
-                              out / f'fig6_{payload:g}kg.png'))
-    files.append(figure_7(trials, out / 'fig7_parameter_error.png'))
-    files.append(figure_8(table, out / 'fig8_metabolic_reduction.png'))
-    files.append(figure_9(trials, out / 'fig9_metabolic_cost.png'))
-    return files
+def write_figures(out: Path, trials: Trials, table: Sequence[dict[str, object]],
+                  helper: Executor | None = None) -> list[Path]:
+    """
+    Draw Figs. 6 (one a payload), 7, 8 and 9 into ``out``; return their paths.
+
+    With ``helper`` (``figure_helper``: another process), every other figure is drawn there
+    while this process draws the rest: the same files, in about half the time on two cores.
+    """
+    jobs: list[tuple[Callable[..., Path], tuple[object, ...]]] = [
+        (figure_6, (payload, [(c, s) for c, s in trials if c.payload_kg == payload],
+                    out / f'fig6_{payload:g}kg.png'))
+        for payload in sorted({c.payload_kg for c, _ in trials})]
+    jobs += [(figure_7, (trials, out / 'fig7_parameter_error.png')),
+             (figure_8, (table, out / 'fig8_metabolic_reduction.png')),
+             (figure_9, (trials, out / 'fig9_metabolic_cost.png'))]
+    there = {k: helper.submit(draw, *args) for k, (draw, args) in enumerate(jobs)
+             if helper is not None and k % 2 == 0}
+    here = {k: draw(*args) for k, (draw, args) in enumerate(jobs) if k not in there}
+    return [there[k].result() if k in there else here[k] for k in range(len(jobs))]
+
+
+def _ready() -> None:
+    """Nothing: the helper has imported this module (matplotlib) once it has run this."""
+
+
+def _quiet() -> None:
+    # Ctrl-C reaches the whole process group: the sweep decides what it means, not the helper.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def figure_helper() -> Iterator[Executor]:
+    """
+    Start a process that draws figures beside this one (``write_figures``), ended on exit.
+
+    Started at once and told to import this module: a sweep starts it before its first trial,
+    and by its last the helper is ready. It ends with its parent, whatever ends that.
+    """
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
+                             initializer=_quiet) as helper:
+        helper.submit(_ready)
+        yield helper
 
 
 ESTIMATOR_COLOURS = {'filtered': 'tab:red', 'least_squares': 'tab:orange',

@@ -12,6 +12,7 @@ configurations only (never from command-line arguments), for the same reason.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import Executor
 import csv
 from dataclasses import dataclass
 import json
@@ -325,9 +326,12 @@ def write_study(out: Path, trials: Sequence[TrialData]) -> list[Path]:
     return files
 
 
-def write_results(out: Path, trials: Sequence[TrialData]) -> list[Path]:
+def write_results(out: Path, trials: Sequence[TrialData],
+                  helper: Executor | None = None) -> list[Path]:
     """
     Write summary.json, summary.csv and the PNG figures into ``out``; return the files.
+
+    ``helper``: a process that draws half the figures meanwhile (``plots.figure_helper``).
 
     With trials of several conditions (sensor presets, GC's errors), the paper's table and
     figures are of the first (``primary``), and ``write_study`` compares them all.
@@ -344,7 +348,8 @@ def write_results(out: Path, trials: Sequence[TrialData]) -> list[Path]:
         writer.writeheader()
         for row in doc['table']:
             writer.writerow(_csv_row(row))
-    files += plots.write_figures(out, [(t.config, s) for t, s in series], doc['table'])
+    files += plots.write_figures(out, [(t.config, s) for t, s in series], doc['table'],
+                                 helper)
     return files + write_study(out, everything)
 
 

@@ -373,13 +373,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupts.install()
     print(f'exosuit-sweep: {len(configs)} trials ({args.duration:g} s at {args.rate:g} Hz, '
           f'lockstep) into {args.out}', flush=True)
-    trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage,
-                                                   domain=domain, resume=args.resume,
-                                                   warm=not args.fresh_graphs,
-                                                   workers=args.workers, spec=spec))
-    if trials is None:
-        return status
-    files = write_results(args.out, trials)
+    from exosuit_control.trials.plots import figure_helper
+
+    with figure_helper() as helper:  # ready by the trials' end: half the figures drawn there
+        trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage,
+                                                       domain=domain, resume=args.resume,
+                                                       warm=not args.fresh_graphs,
+                                                       workers=args.workers, spec=spec))
+        if trials is None:
+            return status
+        files = write_results(args.out, trials, helper)
     print('wrote ' + ', '.join(str(f.relative_to(args.out)) for f in files), flush=True)
     return 0
 
