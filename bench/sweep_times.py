@@ -4,15 +4,18 @@
 How long the sweep command takes, whole, and what of it is stepping (issue 23): prints figures.
 
     .venv/bin/python bench/sweep_times.py [--payloads 0 3 5 10] [--modes separate,in-process]
-        [--json PATH]
+        [--repeat N] [--json PATH]
 
 Runs ``exosuit-sweep --payloads ... --out DIR`` (and with ``--in-process``) as a user does, one
 after the other, and reads back what the sweep wrote: each trial's wall time (``runs.jsonl``,
 from its start to its row, the warm graph's start-up in the first) and stepping time (its steps
 at the plant's own ``lockstep_steps_per_s``, ``summary.json``). Reported per command: the
 command's wall time (Python's start and the figures included), the trials', the stepping, and
-the overhead of each trial (its wall time − its stepping). The README's sweep times are
-rendered from the JSON (``tools/generate_docs.py``).
+the overhead of each trial (its wall time − its stepping). ``--repeat N`` runs the modes in
+turn N times (separate, in-process, separate, ...): this shared machine's speed drifts by half
+between two minutes, so one run says little; each command's median run (by its wall time) is
+what the README and docs/performance.md show, with the range of the others, rendered from the
+JSON (``tools/generate_docs.py``).
 
 Nothing here is a test: it prints what it measures. The machine is shared: the load average is
 printed with the figures.
@@ -82,16 +85,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--payloads', nargs='+', default=['0', '3', '5', '10'])
     parser.add_argument('--modes', default='separate,in-process')
+    parser.add_argument('--repeat', type=int, default=1, metavar='N')
     parser.add_argument('--json', type=Path, metavar='PATH')
     args = parser.parse_args(argv)
     found: list[dict[str, Any]] = []
-    for mode in args.modes.split(','):
-        figures = measure(args.payloads, mode == 'in-process')
-        report(figures)
-        found.append(figures)
+    for _ in range(args.repeat):
+        for mode in args.modes.split(','):
+            figures = measure(args.payloads, mode == 'in-process')
+            report(figures)
+            found.append(figures)
     if args.json:
-        args.json.write_text(json.dumps({'date': time.strftime('%Y-%m-%d'), 'runs': found},
-                                        indent=1) + '\n')
+        args.json.write_text(json.dumps({'date': time.strftime('%Y-%m-%d'), 'runs': found,
+                                         'load_after': _load()}, indent=1) + '\n')
     return 0
 
 

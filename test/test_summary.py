@@ -233,3 +233,37 @@ def test_loop_health_of_a_plant_that_reported_nothing_is_unknown_not_an_error():
     health = LoopHealth.of({'unanswered': '5', 'skipped_ticks': '3', 'first_stamp': '10',
                             'last_stamp': '2000000010', 'on_time_pct': '99.5'})
     assert (health.unanswered, health.skipped_ticks, health.stamp_span_s) == (5, 3, 2.0)
+
+
+def test_the_figure_helper_draws_the_same_figures_and_a_dead_one_costs_none(tmp_path, capfd):
+    """
+    Half the figures drawn by the sweep's helper process are the bytes drawn here.
+
+    A helper killed before it is asked: every figure drawn here all the same.
+    """
+    import os
+    import signal
+
+    from exosuit_control.trials.plots import FigureHelper
+    from exosuit_control.trials.results import TrialData, write_results
+    from exosuit_control.trials.sweep import conditions
+
+    configs = conditions([0.0, 3.0], ['none', 'gc', 'agc'], ['least_squares'],
+                         replace(CONFIG, duration_s=0.2))
+    trials = [TrialData(f'trial{k}', c, recording(c, SIGMA, 1.0 + k))
+              for k, c in enumerate(configs)]
+    here = write_results(tmp_path / 'here', trials)
+    with FigureHelper() as helper:
+        helped = write_results(tmp_path / 'helped', trials, helper)
+    assert 'figure helper' not in capfd.readouterr().err  # it drew its half
+    with FigureHelper() as dead:
+        os.kill(dead.pid, signal.SIGKILL)
+        without = write_results(tmp_path / 'dead', trials, dead)
+    assert capfd.readouterr().err.count('drawn here') == 3  # figs 6 at 0 kg, 7 and 9
+    pngs = [p.name for p in here if p.suffix == '.png']
+    assert len(pngs) == 5 and [p.name for p in helped] == [p.name for p in without] == [
+        p.name for p in here]
+    for name in pngs:
+        drawn = (tmp_path / 'here' / name).read_bytes()
+        assert (tmp_path / 'helped' / name).read_bytes() == drawn, name
+        assert (tmp_path / 'dead' / name).read_bytes() == drawn, name

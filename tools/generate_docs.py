@@ -561,7 +561,9 @@ def expected() -> dict[Path, str]:
     files[results] = replace_between(text, 'tendons', tendon_table(
         json.loads((RESULTS / 'tendon_ablation.json').read_text()), passive))
     performance = docs / 'performance.md'
-    files[performance] = performance_section(performance.read_text())
+    files[performance] = replace_between(
+        performance_section(performance.read_text()), 'sweep-times',
+        sweep_times_table(json.loads((RESULTS / 'sweep_times.json').read_text())))
     readme = ROOT / 'README.md'
     files[readme] = replace_between(replace_between(
         readme_examples(readme.read_text(),
@@ -571,24 +573,57 @@ def expected() -> dict[Path, str]:
     return files
 
 
+def median_runs(found: dict[str, Any]) -> dict[str, tuple[dict[str, Any], list[float]]]:
+    """Return each command's median run of bench/sweep_times.py's (by wall time), all walls."""
+    by_command: dict[str, list[dict[str, Any]]] = {}
+    for run in found['runs']:
+        by_command.setdefault(run['command'], []).append(run)
+    return {command: (sorted(runs, key=lambda r: r['wall_s'])[(len(runs) - 1) // 2],
+                      sorted(r['wall_s'] for r in runs))
+            for command, runs in by_command.items()}
+
+
+def sweep_times_table(found: dict[str, Any]) -> str:
+    """Return docs/performance.md's table of the sweep's times, from bench/sweep_times.py."""
+    lines = ['| command | runs: wall, median [min–max] | the median run: trials | stepping '
+             '| overhead a trial: mean (first; the others) | load before |',
+             '|---|---|---|---|---|---|']
+    for command, (run, walls) in median_runs(found).items():
+        overhead = run['overhead_s']
+        lines.append(
+            f"| `{command}` | {len(walls)}: {run['wall_s']:.1f} s "
+            f'[{walls[0]:.1f}–{walls[-1]:.1f}] '
+            f"| {run['trials_s']:.1f} s | {run['stepping_s']:.1f} s "
+            f'| {statistics.fmean(overhead):.2f} s ({overhead[0]:.2f}; '
+            f'{min(overhead[1:]):.2f}–{max(overhead[1:]):.2f}) | {run["load_before"]} |')
+    return '\n'.join(lines + ['', f"Measured {found['date']} with `bench/sweep_times.py`; the "
+                              'load average (1, 5, 15 min) after the last run: '
+                              f"{found.get('load_after', '?')}."])
+
+
 def sweep_times(found: dict[str, Any]) -> str:
     """Return README's sentence on the sweep's time, from bench/sweep_times.py's JSON."""
-    separate, in_process = found['runs']
+    (separate, separate_walls), (in_process, in_process_walls) = median_runs(found).values()
 
     def trial(figures: dict[str, Any]) -> str:
         overhead = figures['overhead_s']
         return (f'{statistics.fmean(overhead):.1f} s a trial beside its stepping: '
                 f'{overhead[0]:.1f} s for the first, which starts the warm graph, then '
                 f'{min(overhead[1:]):.1f}–{max(overhead[1:]):.1f} s')
+
+    def runs(walls: list[float]) -> str:
+        return (f'the median of {len(walls)} runs, {walls[0]:.0f}–{walls[-1]:.0f} s; '
+                if len(walls) > 1 else '')
     return (f"{separate['wall_s']:.0f} s on this two-core machine after the set-up "
-            f"({separate['trials_s']:.0f} s for the {separate['trials']} trials, of which "
-            f"{separate['stepping_s']:.0f} s stepping; {trial(separate)}, the node processes "
-            'started once for the sweep and kept warm; `--in-process`, every node in the '
-            f"sweep's own process: {in_process['wall_s']:.0f} s, {in_process['trials_s']:.0f} s "
-            f"for the trials of which {in_process['stepping_s']:.0f} s stepping; "
-            f"{trial(in_process)}; at load {separate['load_before'].split()[0]} and "
-            f"{in_process['load_before'].split()[0]} on {found['date']}, "
-            '`bench/sweep_times.py`).')
+            f"({runs(separate_walls)}{separate['trials_s']:.0f} s for the "
+            f"{separate['trials']} trials, of which {separate['stepping_s']:.0f} s stepping; "
+            f'{trial(separate)}, the node processes started once for the sweep and kept warm; '
+            "`--in-process`, every node in the sweep's own process: "
+            f"{in_process['wall_s']:.0f} s ({runs(in_process_walls)}"
+            f"{in_process['trials_s']:.0f} s for the trials of which "
+            f"{in_process['stepping_s']:.0f} s stepping; {trial(in_process)}); at load "
+            f"{separate['load_before'].split()[0]} and {in_process['load_before'].split()[0]} "
+            f"before the median runs, on {found['date']}, `bench/sweep_times.py`).")
 
 
 def readme_examples(text: str, example: dict[str, Any]) -> str:

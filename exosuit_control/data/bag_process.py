@@ -19,25 +19,23 @@ not do. If the caller dies, even by SIGKILL, the child reads the end of its pipe
 it was sent and exits: the bag is left unfinished, as a killed recorder's is, and readable up
 to its last message (``bags.read_bag``, ``recover``).
 
-The pipe is the parent's alone: nothing else can write to it. The child ignores SIGINT, which
-a terminal sends the whole process group: it ends when its parent tells it or is gone.
+The pipe is the parent's alone (``framing``): nothing else can write to it. The child ignores
+SIGINT, which a terminal sends the whole process group: it ends when its parent tells it or is
+gone.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 import contextlib
-import os
 from pathlib import Path
-import pickle
 import select
 import signal
-import struct
-import subprocess
 import sys
 import time
 from typing import cast, IO, TYPE_CHECKING
 
+from exosuit_control.data.framing import Child, child_answers, Message, receive, send
 from exosuit_control.data.storages import STORAGES
 
 if TYPE_CHECKING:
@@ -47,51 +45,18 @@ BATCH = 512
 """Messages held before they go to the child (about 60 KiB of samples: one pipe's buffer)."""
 CLOSE_TIMEOUT = 60.0
 """s the child may take to close a bag (~0.1 s for a trial's 52 000 messages)."""
-_LENGTH = struct.Struct('<I')
-Order = tuple[object, ...]
-"""An order or an answer on the pipe: its kind (a str), then what it carries."""
 
 
 class BagProcessError(RuntimeError):
     """The child process could not do what it was told, or is gone."""
 
 
-def _send(pipe: IO[bytes], order: Order) -> None:
-    body = pickle.dumps(order, protocol=pickle.HIGHEST_PROTOCOL)
-    pipe.write(_LENGTH.pack(len(body)))
-    pipe.write(body)
-    pipe.flush()
-
-
-def _receive(pipe: IO[bytes]) -> Order | None:
-    """Return the next order, or None at the end of the pipe (or a cut one)."""
-    head = pipe.read(_LENGTH.size)
-    if len(head) < _LENGTH.size:
-        return None
-    (length,) = _LENGTH.unpack(head)
-    body = pipe.read(length)
-    if len(body) < length:
-        return None
-    order = pickle.loads(body)  # noqa: S301 - the parent's own pipe, nobody else's
-    assert isinstance(order, tuple)
-    return order
-
-
-class BagProcess:
+class BagProcess(Child):
     """The child process that writes bags; ``new_bag`` starts one, ``close`` ends the child."""
 
     def __init__(self) -> None:
-        self._child = subprocess.Popen(
-            [sys.executable, '-m', __name__], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
-        assert self._child.stdin is not None and self._child.stdout is not None
-        self._orders: IO[bytes] = self._child.stdin
-        self._answers: IO[bytes] = self._child.stdout
+        super().__init__(__name__)
         self._bag: ChildBag | None = None
-
-    @property
-    def pid(self) -> int:
-        """Return the child's process ID."""
-        return self._child.pid
 
     def new_bag(self, path: Path | str, storage: str = 'mcap',
                 custom_data: Mapping[str, str] | None = None) -> ChildBag:
@@ -110,12 +75,12 @@ class BagProcess:
 
     def _order(self, *order: object) -> None:
         try:
-            _send(self._orders, order)
+            send(self._orders, order)
         except (BrokenPipeError, ValueError):  # ValueError: the pipe closed on our side
             raise BagProcessError(
                 f'the bag writer process is gone (exit status {self._child.poll()})') from None
 
-    def _answer(self, what: str, timeout: float = CLOSE_TIMEOUT) -> Order:
+    def _answer(self, what: str, timeout: float = CLOSE_TIMEOUT) -> Message:
         deadline = time.monotonic() + timeout
         while not select.select([self._answers], [], [], 0.1)[0]:
             if self._child.poll() is not None:
@@ -123,7 +88,7 @@ class BagProcess:
             if time.monotonic() > deadline:
                 self._child.kill()
                 raise BagProcessError(f'the bag writer process did not {what} in {timeout:g} s')
-        answer = _receive(self._answers)
+        answer = receive(self._answers)
         if answer is None:
             raise BagProcessError(f'the bag writer process exited (status '
                                   f'{self._child.wait()}) before it could {what}')
@@ -131,25 +96,9 @@ class BagProcess:
             raise BagProcessError(f'could not {what}: {answer[1]}')
         return answer
 
-    def close(self) -> None:
+    def close(self, timeout: float = CLOSE_TIMEOUT) -> None:
         """End the child: an open bag is left unfinished (flushed), as a killed writer's is."""
-        if self._child.poll() is None:
-            try:
-                self._orders.close()  # the end of its orders: it flushes and exits
-            except BrokenPipeError:
-                pass
-            try:
-                self._child.wait(timeout=CLOSE_TIMEOUT)
-            except subprocess.TimeoutExpired:
-                self._child.kill()
-                self._child.wait()
-        self._answers.close()
-
-    def __enter__(self) -> BagProcess:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+        super().close(timeout)
 
 
 class ChildBag:
@@ -209,7 +158,7 @@ def serve(orders: IO[bytes], answers: IO[bytes]) -> None:
 
     writer: BagWriter | None = None
     failed: str | None = None
-    while (order := _receive(orders)) is not None:
+    while (order := receive(orders)) is not None:
         kind, *carried = order
         try:
             if kind == 'open':
@@ -217,12 +166,12 @@ def serve(orders: IO[bytes], answers: IO[bytes]) -> None:
                 path, storage, custom_data = carried
                 writer = BagWriter(cast(str, path), cast(str, storage),
                                    cast('dict[str, str]', custom_data))
-                _send(answers, ('opened',))
+                send(answers, ('opened',))
             elif kind == 'close':
                 done, writer = writer, None
                 if failed is None and done is not None:
                     done.close(cast('dict[str, str]', carried[0]))
-                _send(answers, ('closed',) if failed is None else ('error', failed))
+                send(answers, ('closed',) if failed is None else ('error', failed))
             elif writer is None:  # failed: the bag stays as it was at the failure
                 continue
             elif kind == 'write':
@@ -237,7 +186,7 @@ def serve(orders: IO[bytes], answers: IO[bytes]) -> None:
             text = f'{kind} failed: {type(exc).__name__}: {exc}'
             print(f'bag writer: {text}', file=sys.stderr)
             if kind in ('open', 'close'):
-                _send(answers, ('error', text))
+                send(answers, ('error', text))
             elif writer is not None:  # what came before it kept, if the bag can still take it
                 with contextlib.suppress(Exception):
                     writer.flush()
@@ -248,10 +197,7 @@ def serve(orders: IO[bytes], answers: IO[bytes]) -> None:
 
 def _child() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # Answers on a descriptor of their own: a library that prints to stdout cannot garble them.
-    answers = os.fdopen(os.dup(sys.stdout.fileno()), 'wb')
-    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
-    serve(sys.stdin.buffer, answers)
+    serve(sys.stdin.buffer, child_answers())
 
 
 if __name__ == '__main__':

@@ -30,15 +30,17 @@ version or date, so the same series always give the same bytes.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
-import contextlib
+from collections.abc import Callable, Sequence
+import functools
 import math
-import multiprocessing
 from pathlib import Path
+import queue
 import signal
-from typing import Any, Protocol, TYPE_CHECKING, TypedDict
+import sys
+import threading
+from typing import Any, cast, Protocol, TYPE_CHECKING, TypedDict
 
+from exosuit_control.data.framing import Child, child_answers, receive, send
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.estimation import EstimationRun
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD
@@ -245,12 +247,13 @@ def figure_9(trials: Trials, path: Path) -> Path:
 
 
 def write_figures(out: Path, trials: Trials, table: Sequence[dict[str, object]],
-                  helper: Executor | None = None) -> list[Path]:
+                  helper: FigureHelper | None = None) -> list[Path]:
     """
     Draw Figs. 6 (one a payload), 7, 8 and 9 into ``out``; return their paths.
 
-    With ``helper`` (``figure_helper``: another process), every other figure is drawn there
-    while this process draws the rest: the same files, in about half the time on two cores.
+    With ``helper`` (another process), every other figure is drawn there while this process
+    draws the rest: the same files, in about half the time on two cores. One the helper fails
+    to draw is drawn here.
     """
     jobs: list[tuple[Callable[..., Path], tuple[object, ...]]] = [
         (figure_6, (payload, [(c, s) for c, s in trials if c.payload_kg == payload],
@@ -259,33 +262,86 @@ def write_figures(out: Path, trials: Trials, table: Sequence[dict[str, object]],
     jobs += [(figure_7, (trials, out / 'fig7_parameter_error.png')),
              (figure_8, (table, out / 'fig8_metabolic_reduction.png')),
              (figure_9, (trials, out / 'fig9_metabolic_cost.png'))]
-    there = {k: helper.submit(draw, *args) for k, (draw, args) in enumerate(jobs)
+    there = {k: helper.draw(draw.__name__, args) for k, (draw, args) in enumerate(jobs)
              if helper is not None and k % 2 == 0}
     here = {k: draw(*args) for k, (draw, args) in enumerate(jobs) if k not in there}
-    return [there[k].result() if k in there else here[k] for k in range(len(jobs))]
+    for k, drawn in there.items():
+        try:
+            here[k] = drawn()
+        except HelperError as failed:
+            print(f'figure helper: {failed}; drawn here', file=sys.stderr)
+            draw, args = jobs[k]
+            here[k] = draw(*args)
+    return [here[k] for k in range(len(jobs))]
 
 
-def _ready() -> None:
-    """Nothing: the helper has imported this module (matplotlib) once it has run this."""
+class HelperError(RuntimeError):
+    """The figure helper could not draw a figure, or is gone."""
 
 
-def _quiet() -> None:
-    # Ctrl-C reaches the whole process group: the sweep decides what it means, not the helper.
+class FigureHelper(Child):
+    """
+    A child process that draws figures for ``write_figures``, started now, ended on ``close``.
+
+    A sweep starts it before its first trial: by the last, the child has imported matplotlib
+    and waits. Orders and answers go through its standard input and a pipe of its own
+    (``data.framing``), in order; the child ignores SIGINT (the sweep decides what a Ctrl-C
+    means) and ends at the end of its orders, so with its parent, whatever ends that.
+    """
+
+    def __init__(self) -> None:
+        super().__init__(__name__)
+        self._sent = self._read = 0
+        self._results: dict[int, Path | str] = {}
+        # A figure's data (MBs) fills the pipe while the child draws the last one: sent from a
+        # thread (the write waits without the GIL), so this process draws its own meanwhile.
+        self._queue: queue.SimpleQueue[tuple[object, ...] | None] = queue.SimpleQueue()
+        self._sender = threading.Thread(target=self._send, name='figure-helper', daemon=True)
+        self._sender.start()
+
+    def _send(self) -> None:
+        while (order := self._queue.get()) is not None:
+            try:
+                send(self._orders, order)
+            except (BrokenPipeError, ValueError):  # gone: its answers say so
+                return
+
+    def draw(self, figure: str, args: tuple[object, ...]) -> Callable[[], Path]:
+        """Have the child call ``figure(*args)``; return what waits for its path."""
+        self._queue.put(('draw', figure, args))
+        number, self._sent = self._sent, self._sent + 1
+        return functools.partial(self._result, number)
+
+    def _result(self, number: int) -> Path:
+        while number >= self._read:
+            answer = receive(self._answers)
+            if answer is None:
+                raise HelperError(f'it exited with status {self._child.wait()}')
+            self._results[self._read] = cast('Path | str', answer[1])
+            self._read += 1
+        result = self._results.pop(number)
+        if isinstance(result, str):
+            raise HelperError(result)
+        return result
+
+    def close(self, timeout: float = 30.0) -> None:
+        self._queue.put(None)
+        self._sender.join(timeout=timeout)
+        super().close(timeout)
+
+
+def _help() -> None:
+    """Draw what the parent asks for until it stops asking: the helper's loop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-@contextlib.contextmanager
-def figure_helper() -> Iterator[Executor]:
-    """
-    Start a process that draws figures beside this one (``write_figures``), ended on exit.
-
-    Started at once and told to import this module: a sweep starts it before its first trial,
-    and by its last the helper is ready. It ends with its parent, whatever ends that.
-    """
-    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
-                             initializer=_quiet) as helper:
-        helper.submit(_ready)
-        yield helper
+    answers = child_answers()
+    while (order := receive(sys.stdin.buffer)) is not None:
+        _, figure, args = order
+        try:
+            answer: tuple[object, ...] = ('drawn', globals()[cast(str, figure)](
+                *cast('tuple[object, ...]', args)))
+        except Exception as exc:  # noqa: BLE001 - the parent draws it itself
+            answer = ('failed', f'{figure} failed: {type(exc).__name__}: {exc}')
+        send(answers, answer)
 
 
 ESTIMATOR_COLOURS = {'filtered': 'tab:red', 'least_squares': 'tab:orange',
@@ -452,3 +508,7 @@ def sensor_reduction_figure(study: Sequence[dict[str, Any]], path: Path) -> Path
     fig.suptitle('Where AGC beats GC: RMS human-torque reduction on measured signals')
     fig.tight_layout()
     return _save(fig, path)
+
+
+if __name__ == '__main__':
+    _help()

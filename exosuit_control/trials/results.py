@@ -12,13 +12,12 @@ configurations only (never from command-line arguments), for the same reason.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from concurrent.futures import Executor
 import csv
 from dataclasses import dataclass
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, TYPE_CHECKING
 
 from exosuit_control.control.controllers import MODES
 from exosuit_control.control.estimators import ESTIMATOR_KINDS
@@ -29,6 +28,9 @@ from exosuit_control.trials.metrics import reduction_percent
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD, PAPER_TABLE_5
 from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_sim.plant_backend import PLANT_MODELS, true_arm
+
+if TYPE_CHECKING:
+    from exosuit_control.trials.plots import FigureHelper
 
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}
 
@@ -327,11 +329,11 @@ def write_study(out: Path, trials: Sequence[TrialData]) -> list[Path]:
 
 
 def write_results(out: Path, trials: Sequence[TrialData],
-                  helper: Executor | None = None) -> list[Path]:
+                  helper: FigureHelper | None = None) -> list[Path]:
     """
     Write summary.json, summary.csv and the PNG figures into ``out``; return the files.
 
-    ``helper``: a process that draws half the figures meanwhile (``plots.figure_helper``).
+    ``helper``: a process that draws half the figures meanwhile (``plots.FigureHelper``).
 
     With trials of several conditions (sensor presets, GC's errors), the paper's table and
     figures are of the first (``primary``), and ``write_study`` compares them all.

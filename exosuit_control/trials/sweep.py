@@ -373,9 +373,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupts.install()
     print(f'exosuit-sweep: {len(configs)} trials ({args.duration:g} s at {args.rate:g} Hz, '
           f'lockstep) into {args.out}', flush=True)
-    from exosuit_control.trials.plots import figure_helper
+    from exosuit_control.trials.plots import FigureHelper
 
-    with figure_helper() as helper:  # ready by the trials' end: half the figures drawn there
+    with FigureHelper() as helper:  # ready by the trials' end: half the figures drawn there
         trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage,
                                                        domain=domain, resume=args.resume,
                                                        warm=not args.fresh_graphs,
