@@ -564,6 +564,8 @@ def expected() -> dict[Path, str]:
     files[performance] = replace_between(
         performance_section(performance.read_text()), 'sweep-times',
         sweep_times_table(json.loads((RESULTS / 'sweep_times.json').read_text())))
+    files[performance] = replace_between(files[performance], 'trial-phases', trial_phases_table(
+        json.loads((RESULTS / 'trial_overhead.json').read_text())))
     readme = ROOT / 'README.md'
     files[readme] = replace_between(replace_between(
         readme_examples(readme.read_text(),
@@ -601,6 +603,37 @@ def sweep_times_table(found: dict[str, Any]) -> str:
                               f"{found.get('load_after', '?')}."])
 
 
+def trial_phases_table(found: dict[str, Any]) -> str:
+    """Return docs/performance.md's phase table, from bench/trial_overhead.py's JSON."""
+    modes = found['runs']
+    # In a trial's order (the first has no 'recorder told'); 'finished' is the stepping.
+    fullest = max((t['phases'] for trials in modes.values() for t in trials), key=len)
+    phases = list(dict.fromkeys(
+        [*fullest, *(p for trials in modes.values() for t in trials for p in t['phases'])]))
+    phases.remove('finished')
+
+    def cells(values: list[float], first: float | None) -> str:
+        spread = (f' [{min(values):.2f}–{max(values):.2f}]'
+                  if max(values) - min(values) >= 0.005 else '')
+        return (f'{statistics.fmean(values):.2f}{spread} | '
+                + ('—' if first is None else f'{first:.2f}'))
+    header = ' | '.join(f'{mode} | first' for mode in modes)
+    lines = [f'| phase | {header} |', '|---|' + '---|---|' * len(modes)]
+    for phase in phases:
+        row = [cells([t['phases'][phase] for t in trials if phase in t['phases']],
+                     trials[0]['phases'].get(phase)) if any(phase in t['phases'] for t in trials)
+               else '— | —' for trials in modes.values()]
+        lines.append(f'| {phase} | ' + ' | '.join(row) + ' |')
+    lines.append("| **overhead** (wall − steps / the plant's steps/s) | " + ' | '.join(
+        cells([t['overhead'] for t in trials], trials[0]['overhead'])
+        for trials in modes.values()) + ' |')
+    per_trial = '; '.join(
+        mode + ' ' + ', '.join(f"{t['overhead']:.2f}" for t in trials) + ' s'
+        for mode, trials in modes.items())
+    return '\n'.join(lines + ['', f'Per trial: {per_trial}. Load average before: '
+                              f"{found.get('load_before', '?')}."])
+
+
 def sweep_times(found: dict[str, Any]) -> str:
     """Return README's sentence on the sweep's time, from bench/sweep_times.py's JSON."""
     (separate, separate_walls), (in_process, in_process_walls) = median_runs(found).values()
@@ -623,7 +656,9 @@ def sweep_times(found: dict[str, Any]) -> str:
             f"{in_process['trials_s']:.0f} s for the trials of which "
             f"{in_process['stepping_s']:.0f} s stepping; {trial(in_process)}); at load "
             f"{separate['load_before'].split()[0]} and {in_process['load_before'].split()[0]} "
-            f"before the median runs, on {found['date']}, `bench/sweep_times.py`).")
+            f"before the median runs, on {found['date']}, `bench/sweep_times.py`; this shared "
+            "machine's speed drifts by more than half within minutes: "
+            '[docs/performance.md](docs/performance.md)).')
 
 
 def readme_examples(text: str, example: dict[str, Any]) -> str:

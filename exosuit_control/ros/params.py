@@ -212,10 +212,19 @@ class ParameterSet(Generic[Typed]):
             value = float(parameter.value) if isinstance(row.default, float) else parameter.value
             if self._values.get(row.name) != value:
                 self._node.get_logger().info(
-                    f'{row.name}: {self._values.get(row.name)!r} -> {value!r}')
+                    f'{row.name}: {_shown(self._values.get(row.name))} -> {_shown(value)}')
                 self._values[row.name] = value
                 changed.add(row.name)
         if changed:
             self.current = typed_values(self._typed, self._table, self._values)
         if changed and self._on_change is not None:
             self._on_change(changed)
+
+
+SHOWN = 120
+"""Characters of a value a parameter change's log line shows (a trial's JSON has ~600)."""
+
+
+def _shown(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= SHOWN else f'{text[:SHOWN]}... ({len(text)} characters)'
