@@ -64,6 +64,7 @@ from exosuit_control.trials.summary import (
 )
 
 if TYPE_CHECKING:  # rclpy is imported where it is used: `exosuit-trial --help` stays fast
+    from exosuit_control.data.bag_process import BagProcess
     from rcl_interfaces.srv import SetParameters
     from rclpy.context import Context
     from rclpy.node import Node
@@ -197,6 +198,9 @@ class LiveTrial:
                 domain = warm.domain
                 self.graph = warm.graph
             else:
+                # Its writer's process imports while the domain is probed (0.3 s of listening).
+                bags = (start_bag_process(stack) if self.in_process and self.bag_path is not None
+                        else None)
                 domain = self._domain(stack)
                 self.graph = stack.enter_context(NodeGraph(
                     domain, extra_args=['--executor', self.config.executor],
@@ -213,7 +217,7 @@ class LiveTrial:
                 elif warm is None:
                     self.recorder = start_recorder(
                         stack, self.graph, self.config, self.bag_path, self.storage,
-                        self.context if self.in_process else None)
+                        self.context if self.in_process else None, bags)
                     self._bag_opened = True
                 elif not warm.recording:
                     warm.start_recorder(self.config, self.bag_path)
@@ -615,6 +619,8 @@ class WarmGraph:
         self.recording = False
         """The recorder process runs (started here for ``first_bag``, else by the first trial
         with a bag)."""
+        self._bags: BagProcess | None = None
+        """The first bag's writer process, started first (``start_bag_process``)."""
         self.recorder_node: Node | None = None
         """The recorder, in-process: a node in this process, its bags written by a child."""
         self.opened: Path | None = None
@@ -627,6 +633,9 @@ class WarmGraph:
 
     def __enter__(self) -> WarmGraph:
         with contextlib.ExitStack() as stack:  # all undone if a step fails
+            # The first bag's writer imports while the domain is probed (0.3 s of listening).
+            self._bags = (start_bag_process(stack) if self.deployment == IN_PROCESS
+                          and self._first_bag is not None else None)
             self.domain = (self._given if self._given is not None
                            else stack.enter_context(isolated_domain()))
             self.context = stack.enter_context(ros_context(self.domain))
@@ -675,7 +684,7 @@ class WarmGraph:
         """Start the recorder on ``bag``: its process, or in-process its node, for the graph."""
         self.recorder_node = start_recorder(
             self._stack, self.graph, config, bag, self.storage,
-            self.context if self.deployment == IN_PROCESS else None)
+            self.context if self.deployment == IN_PROCESS else None, self._bags)
         self.recording = True
 
 
@@ -751,9 +760,16 @@ def set_parameters(client: AsyncParameterClient, parameters: list[Parameter],
     return None if done is None else done.result()
 
 
+def start_bag_process(stack: contextlib.ExitStack) -> BagProcess:
+    """Start an in-process recorder's bag writer (``start_recorder``), ended with ``stack``."""
+    from exosuit_control.data.bag_process import BagProcess
+
+    return stack.enter_context(BagProcess())
+
+
 def start_recorder(stack: contextlib.ExitStack, graph: NodeGraph, config: TrialConfig,
-                   bag: Path, storage: str,
-                   context: Context | None = None) -> Node | None:
+                   bag: Path, storage: str, context: Context | None = None,
+                   bags: BagProcess | None = None) -> Node | None:
     """
     Start the trial recorder on ``bag``, stopped with ``stack``; in ``context``: in this process.
 
@@ -762,7 +778,7 @@ def start_recorder(stack: contextlib.ExitStack, graph: NodeGraph, config: TrialC
     process, not to another process's (which cost it about half its steps/s), and the bag is
     written by a child process (``data.bag_process``), not in the loop's thread. The same
     parameters and arguments either way: sim time from the graph's plant, whose clock is in the
-    namespace too.
+    namespace too. ``bags``: its writer's process, if started already (``start_bag_process``).
     """
     ns = config.namespace
     remaps = [f'/clock:={ns}/clock'] if ns else []
@@ -770,13 +786,12 @@ def start_recorder(stack: contextlib.ExitStack, graph: NodeGraph, config: TrialC
     if context is None:
         graph.start('trial_recorder', parameters, remaps=remaps)
         return None
-    from exosuit_control.data.bag_process import BagProcess
     from exosuit_control.ros.nodes.registry import node_class
     from exosuit_control.ros.params import ParameterError
 
     args = ['--ros-args', *graph.namespace_args(), *(a for r in remaps for a in ('-r', r)),
             *parameter_args('trial_recorder', parameters, graph.workdir)]
-    bags = stack.enter_context(BagProcess())
+    bags = bags or start_bag_process(stack)
     try:
         recorder = node_class('trial_recorder')(bags=bags, context=context, cli_args=args)
     except ParameterError as refused:  # its process says it and exits with 2

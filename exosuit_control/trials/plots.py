@@ -33,6 +33,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 import functools
 import math
+import os
 from pathlib import Path
 import queue
 import signal
@@ -275,6 +276,10 @@ def write_figures(out: Path, trials: Trials, table: Sequence[dict[str, object]],
     return [here[k] for k in range(len(jobs))]
 
 
+HELPER_NICE = 10
+"""How much nicer the figure helper runs than the sweep that started it."""
+
+
 class HelperError(RuntimeError):
     """The figure helper could not draw a figure, or is gone."""
 
@@ -333,6 +338,8 @@ class FigureHelper(Child):
 def _help() -> None:
     """Draw what the parent asks for until it stops asking: the helper's loop."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Its start (importing matplotlib, ~1 s) comes with a sweep's first trial: that goes first.
+    os.nice(HELPER_NICE)
     answers = child_answers()
     while (order := receive(sys.stdin.buffer)) is not None:
         _, figure, args = order
