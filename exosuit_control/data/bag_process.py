@@ -142,10 +142,6 @@ class ChildBag:
         self._process._order('close', dict(custom_data or {}))
         self._process._answer(f'close {self.path}')
 
-    @property
-    def storage_file(self) -> Path:
-        return self.path / f'{self.path.name}.{"mcap" if self.storage == "mcap" else "db3"}'
-
 
 def serve(orders: IO[bytes], answers: IO[bytes]) -> None:
     """

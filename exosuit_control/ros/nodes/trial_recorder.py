@@ -290,7 +290,8 @@ class TrialRecorderNode(CountingNode):
             if writer is None:
                 return
             with clock:
-                writer.write(topic, clock.get_now().nanoseconds, data)
+                now = clock.get_now().nanoseconds
+            writer.write(topic, now, data)
             self.check.on_message(topic)
             if stamped:
                 stamp = cdr_stamp(data)
