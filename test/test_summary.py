@@ -20,6 +20,7 @@ from exosuit_control.ros.conversions import JointSample
 from exosuit_control.ros.recording import Recording
 from exosuit_control.trials.config import TrialConfig, TrialError
 from exosuit_control.trials.procstat import ProcessUsage
+from exosuit_control.trials.results import TrialData
 from exosuit_control.trials.summary import (
     BagInfo,
     comparison,
@@ -199,7 +200,7 @@ def test_a_sweep_of_several_conditions_tables_its_first_and_studies_them_all(tmp
     The paper's table is of ideal sensors and GC told the truth; study.json has a row per
     trial with its reductions' inputs, and the figures over the presets and over GC's error.
     """
-    from exosuit_control.trials.results import TrialData, write_results
+    from exosuit_control.trials.results import write_results
     from exosuit_control.trials.sweep import conditions
 
     base = replace(CONFIG, duration_s=0.5)
@@ -235,6 +236,16 @@ def test_loop_health_of_a_plant_that_reported_nothing_is_unknown_not_an_error():
     assert (health.unanswered, health.skipped_ticks, health.stamp_span_s) == (5, 3, 2.0)
 
 
+def _sweep_of_two_payloads() -> tuple[list[TrialConfig], list[TrialData]]:
+    """Return the configs and made-up trials of ``exosuit-sweep --payloads 0 3`` (0.2 s each)."""
+    from exosuit_control.trials.sweep import conditions
+
+    configs = conditions([0.0, 3.0], ['none', 'gc', 'agc'], ['least_squares'],
+                         replace(CONFIG, duration_s=0.2))
+    return configs, [TrialData(f'trial{k}', c, recording(c, SIGMA, 1.0 + k))
+                     for k, c in enumerate(configs)]
+
+
 def test_the_figure_helper_draws_the_same_figures_and_a_dead_one_costs_none(tmp_path, capfd):
     """
     Half the figures drawn by the sweep's helper process are the bytes drawn here.
@@ -245,13 +256,9 @@ def test_the_figure_helper_draws_the_same_figures_and_a_dead_one_costs_none(tmp_
     import signal
 
     from exosuit_control.trials.plots import FigureHelper
-    from exosuit_control.trials.results import TrialData, write_results
-    from exosuit_control.trials.sweep import conditions
+    from exosuit_control.trials.results import write_results
 
-    configs = conditions([0.0, 3.0], ['none', 'gc', 'agc'], ['least_squares'],
-                         replace(CONFIG, duration_s=0.2))
-    trials = [TrialData(f'trial{k}', c, recording(c, SIGMA, 1.0 + k))
-              for k, c in enumerate(configs)]
+    configs, trials = _sweep_of_two_payloads()
     here = write_results(tmp_path / 'here', trials)
     with FigureHelper() as helper:
         helped = write_results(tmp_path / 'helped', trials, helper)
@@ -267,3 +274,37 @@ def test_the_figure_helper_draws_the_same_figures_and_a_dead_one_costs_none(tmp_
         drawn = (tmp_path / 'here' / name).read_bytes()
         assert (tmp_path / 'helped' / name).read_bytes() == drawn, name
         assert (tmp_path / 'dead' / name).read_bytes() == drawn, name
+
+
+def test_each_payloads_fig_6_drawn_as_its_trials_come_in_is_the_one_drawn_at_the_end(tmp_path):
+    """
+    A payload's Fig. 6 drawn once its last trial is in is the file ``write_results`` draws.
+
+    ``EarlyFigures`` has the helper draw it then, and ``write_results`` takes it. One drawn
+    of other trials (a sweep planned without GC at 0 kg) is not taken for the file of all
+    three: it is drawn again, after the helper saved its own.
+    """
+    from exosuit_control.trials.plots import FigureHelper
+    from exosuit_control.trials.results import EarlyFigures, write_results
+
+    configs, trials = _sweep_of_two_payloads()
+    here = write_results(tmp_path / 'here', trials)
+    with FigureHelper() as helper:
+        early = EarlyFigures(tmp_path / 'early', configs, helper)
+        for k, trial in enumerate(trials):
+            early.add(trial)
+            assert len(early.drawn) == (k + 1) // 3  # at 0 kg's third trial, at 3 kg's
+        early.add(trials[0])  # a trial again: nothing more
+        assert len(early.drawn) == 2
+        assert [p.name for p in write_results(tmp_path / 'early', trials, helper, early)] == [
+            p.name for p in here]
+        other = EarlyFigures(tmp_path / 'other', [c for c in configs if c.controller != 'gc'
+                                                  or c.payload_kg != 0.0], helper)
+        for trial in trials:
+            other.add(trial)
+        assert len(other.drawn) == 2  # 0 kg's without GC, and 3 kg's
+        write_results(tmp_path / 'other', trials, helper, other)
+    for name in (p.name for p in here if p.suffix == '.png'):
+        drawn = (tmp_path / 'here' / name).read_bytes()
+        assert (tmp_path / 'early' / name).read_bytes() == drawn, name
+        assert (tmp_path / 'other' / name).read_bytes() == drawn, name

@@ -31,7 +31,9 @@ version or date, so the same series always give the same bytes.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+import contextlib
 import functools
+import json
 import math
 import os
 from pathlib import Path
@@ -39,7 +41,7 @@ import queue
 import signal
 import sys
 import threading
-from typing import Any, cast, Protocol, TYPE_CHECKING, TypedDict
+from typing import Any, cast, NamedTuple, Protocol, TYPE_CHECKING, TypedDict
 
 from exosuit_control.data.framing import Child, child_answers, receive, send
 from exosuit_control.trials.config import TrialConfig
@@ -247,32 +249,63 @@ def figure_9(trials: Trials, path: Path) -> Path:
     return _save(fig, path)
 
 
+class Job(NamedTuple):
+    """A figure to draw: the function, its arguments (the file last) and what it is of."""
+
+    draw: Callable[..., Path]
+    args: tuple[object, ...]
+    of: tuple[str, ...] = ()
+    """The configs (JSON) of the trials it is drawn from, when those alone make it (a payload's
+    Fig. 6): the same trials, the same file, so one drawn early (``results.EarlyFigures``)
+    stands for it."""
+
+    @property
+    def path(self) -> Path:
+        return cast(Path, self.args[-1])
+
+
+def figure_6_job(out: Path, payload: float, trials: Trials) -> Job:
+    """Return Fig. 6 of ``payload`` into ``out``, of ``trials`` (that payload's, in order)."""
+    return Job(figure_6, (payload, list(trials), out / f'fig6_{payload:g}kg.png'),
+               tuple(json.dumps(c.to_json(), sort_keys=True) for c, _ in trials))
+
+
+Drawn = dict[tuple[Path, tuple[str, ...]], Callable[[], Path]]
+"""Figures the helper was given before ``write_figures``: what waits for each one's path, by
+its file and the trials it is of (``Job.path``, ``Job.of``)."""
+
+
 def write_figures(out: Path, trials: Trials, table: Sequence[dict[str, object]],
-                  helper: FigureHelper | None = None) -> list[Path]:
+                  helper: FigureHelper | None = None, drawn: Drawn | None = None) -> list[Path]:
     """
     Draw Figs. 6 (one a payload), 7, 8 and 9 into ``out``; return their paths.
 
     With ``helper`` (another process), every other figure is drawn there while this process
     draws the rest: the same files, in about half the time on two cores. One the helper fails
-    to draw is drawn here.
+    to draw is drawn here. ``drawn``: figures the helper has been drawing since their trials
+    came in, taken for those of the same file and trials.
     """
-    jobs: list[tuple[Callable[..., Path], tuple[object, ...]]] = [
-        (figure_6, (payload, [(c, s) for c, s in trials if c.payload_kg == payload],
-                    out / f'fig6_{payload:g}kg.png'))
-        for payload in sorted({c.payload_kg for c, _ in trials})]
-    jobs += [(figure_7, (trials, out / 'fig7_parameter_error.png')),
-             (figure_8, (table, out / 'fig8_metabolic_reduction.png')),
-             (figure_9, (trials, out / 'fig9_metabolic_cost.png'))]
-    there = {k: helper.draw(draw.__name__, args) for k, (draw, args) in enumerate(jobs)
-             if helper is not None and k % 2 == 0}
-    here = {k: draw(*args) for k, (draw, args) in enumerate(jobs) if k not in there}
-    for k, drawn in there.items():
+    jobs = [figure_6_job(out, payload, [(c, s) for c, s in trials if c.payload_kg == payload])
+            for payload in sorted({c.payload_kg for c, _ in trials})]
+    jobs += [Job(figure_7, (trials, out / 'fig7_parameter_error.png')),
+             Job(figure_8, (table, out / 'fig8_metabolic_reduction.png')),
+             Job(figure_9, (trials, out / 'fig9_metabolic_cost.png'))]
+    early = dict(drawn or {})
+    there = {k: early.pop((job.path, job.of)) for k, job in enumerate(jobs)
+             if job.of and (job.path, job.of) in early}
+    for other in early.values():  # of other trials: its file is drawn again, once it is saved
+        with contextlib.suppress(HelperError):
+            other()
+    rest = [k for k in range(len(jobs)) if k not in there]
+    if helper is not None:
+        there |= {k: helper.draw(jobs[k].draw.__name__, jobs[k].args) for k in rest[::2]}
+    here = {k: jobs[k].draw(*jobs[k].args) for k in rest if k not in there}
+    for k, pending in there.items():
         try:
-            here[k] = drawn()
+            here[k] = pending()
         except HelperError as failed:
             print(f'figure helper: {failed}; drawn here', file=sys.stderr)
-            draw, args = jobs[k]
-            here[k] = draw(*args)
+            here[k] = jobs[k].draw(*jobs[k].args)
     return [here[k] for k in range(len(jobs))]
 
 
@@ -349,6 +382,9 @@ def _help() -> None:
         except Exception as exc:  # noqa: BLE001 - the parent draws it itself
             answer = ('failed', f'{figure} failed: {type(exc).__name__}: {exc}')
         send(answers, answer)
+    # Every order answered, every figure saved and closed: the interpreter's teardown
+    # (~0.25 s with matplotlib loaded) would only keep the sweep waiting in ``close``.
+    os._exit(0)
 
 
 ESTIMATOR_COLOURS = {'filtered': 'tab:red', 'least_squares': 'tab:orange',

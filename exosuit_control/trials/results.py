@@ -30,7 +30,7 @@ from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_sim.plant_backend import PLANT_MODELS, true_arm
 
 if TYPE_CHECKING:
-    from exosuit_control.trials.plots import FigureHelper
+    from exosuit_control.trials.plots import Drawn, FigureHelper
 
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}
 
@@ -83,16 +83,25 @@ def primary(trials: Sequence[TrialData]) -> list[TrialData]:
     Ideal sensors (else the first preset there is), and GC told the truth (else GC's first
     condition under that preset).
     """
-    if not trials:
-        return []
-    presets = [t.config.sensors for t in trials]
+    chosen = primary_condition([t.config for t in trials])
+    return [t for t in trials if of_condition(t.config, chosen)]
+
+
+def primary_condition(configs: Sequence[TrialConfig]) -> tuple[str, Condition | None]:
+    """Return the sensor preset and GC's condition ``primary`` keeps of trials of ``configs``."""
+    if not configs:
+        return 'ideal', None
+    presets = [c.sensors for c in configs]
     preset = 'ideal' if 'ideal' in presets else presets[0]
-    told = [condition(t.config) for t in trials
-            if t.config.controller == 'gc' and t.config.sensors == preset]
+    told = [condition(c) for c in configs if c.controller == 'gc' and c.sensors == preset]
     truth: Condition = (preset, 0.0, None)
-    gc = truth if truth in told else (told[0] if told else None)
-    return [t for t in trials if t.config.sensors == preset
-            and (t.config.controller != 'gc' or condition(t.config) == gc)]
+    return preset, truth if truth in told else (told[0] if told else None)
+
+
+def of_condition(config: TrialConfig, chosen: tuple[str, Condition | None]) -> bool:
+    """Return whether a trial of ``config`` is one ``primary`` keeps (``primary_condition``)."""
+    preset, gc = chosen
+    return config.sensors == preset and (config.controller != 'gc' or condition(config) == gc)
 
 
 def _order(trial: TrialData) -> tuple[float, int, int]:
@@ -328,12 +337,54 @@ def write_study(out: Path, trials: Sequence[TrialData]) -> list[Path]:
     return files
 
 
-def write_results(out: Path, trials: Sequence[TrialData],
-                  helper: FigureHelper | None = None) -> list[Path]:
+class EarlyFigures:
+    """
+    A sweep's Figs. 6, each drawn by the figure helper as soon as its trials are in.
+
+    A payload's Fig. 6 is of that payload's trials alone (of the primary condition, which the
+    planned configs already tell): once the last of them comes (``add``), the helper draws it
+    while the sweep runs on, on the core the trials leave idle. ``write_results`` takes it as
+    drawn (the same file: ``plots.write_figures`` checks it is of the same trials). Without a
+    helper nothing is drawn early. A sweep that fails later leaves these figures in its DIR.
+    """
+
+    def __init__(self, out: Path, planned: Sequence[TrialConfig],
+                 helper: FigureHelper | None) -> None:
+        self._out, self._helper = out, helper
+        chosen = primary_condition(planned)
+        self._waiting: dict[float, list[TrialConfig]] = {}
+        for config in planned:
+            if of_condition(config, chosen):
+                self._waiting.setdefault(config.payload_kg, []).append(config)
+        self._in: dict[float, list[TrialData]] = {}
+        self.drawn: Drawn = {}
+        """What waits for each figure given to the helper (``plots.write_figures``'s)."""
+
+    def add(self, trial: TrialData) -> None:
+        """Take a trial that is in; have its payload's Fig. 6 drawn if it was the last one."""
+        payload = trial.config.payload_kg
+        waiting = self._waiting.get(payload, [])
+        if self._helper is None or trial.config not in waiting:
+            return
+        waiting.remove(trial.config)
+        self._in.setdefault(payload, []).append(trial)
+        if not waiting:  # in the order write_results draws them in: summary_document's
+            from exosuit_control.trials import plots
+
+            self._out.mkdir(parents=True, exist_ok=True)
+            job = plots.figure_6_job(self._out, payload, [
+                (t.config, trial_series(t.config, t.recording))
+                for t in sorted(self._in.pop(payload), key=_order)])
+            self.drawn[(job.path, job.of)] = self._helper.draw(job.draw.__name__, job.args)
+
+
+def write_results(out: Path, trials: Sequence[TrialData], helper: FigureHelper | None = None,
+                  early: EarlyFigures | None = None) -> list[Path]:
     """
     Write summary.json, summary.csv and the PNG figures into ``out``; return the files.
 
-    ``helper``: a process that draws half the figures meanwhile (``plots.FigureHelper``).
+    ``helper``: a process that draws half the figures meanwhile (``plots.FigureHelper``);
+    ``early``: the figures it has drawn since their trials came in (``EarlyFigures``).
 
     With trials of several conditions (sensor presets, GC's errors), the paper's table and
     figures are of the first (``primary``), and ``write_study`` compares them all.
@@ -351,7 +402,7 @@ def write_results(out: Path, trials: Sequence[TrialData],
         for row in doc['table']:
             writer.writerow(_csv_row(row))
     files += plots.write_figures(out, [(t.config, s) for t, s in series], doc['table'],
-                                 helper)
+                                 helper, None if early is None else early.drawn)
     return files + write_study(out, everything)
 
 

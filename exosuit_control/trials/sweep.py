@@ -53,7 +53,13 @@ from exosuit_control.trials.cli import (
 )
 from exosuit_control.trials.config import DomainBusy, node_parameters, TrialConfig, TrialError
 from exosuit_control.trials.live import record_trial, TrialResult, WarmGraph, WarmGraphs
-from exosuit_control.trials.results import load_trial, trial_name, TrialData, write_results
+from exosuit_control.trials.results import (
+    EarlyFigures,
+    load_trial,
+    trial_name,
+    TrialData,
+    write_results,
+)
 from exosuit_control.trials.study_engine import (
     Add,
     Facts,
@@ -118,8 +124,8 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
               log: Callable[..., object] = print, domain: int | None = None,
               resume: bool = False, bagged: bool = True,
               on_result: Callable[[TrialResult], object] | None = None,
-              warm: bool = True, workers: int = 0,
-              spec: StudySpec | None = None) -> list[TrialData]:
+              warm: bool = True, workers: int = 0, spec: StudySpec | None = None,
+              on_trial: Callable[[TrialData], object] | None = None) -> list[TrialData]:
     """
     Run ``configs``, each recorded into ``out/bags``; return their data.
 
@@ -131,7 +137,8 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
     trial that finds another graph on its domain (``DomainBusy``) runs once more on another.
     ``resume``: a trial whose bag is complete is read from it, not run again; an incomplete one
     (the sweep was interrupted while it ran) is run again. ``bagged`` false: no bags (the
-    bench's runs without a recorder); ``on_result`` hears of each trial run.
+    bench's runs without a recorder); ``on_result`` hears of each trial run, ``on_trial`` of
+    each trial's data once it is in (run or kept; on workers, all at the end).
 
     ``warm``: trials run one after another on one warm graph (``live.WarmGraph``: its domain,
     context, recorder and node processes kept, each trial's nodes made afresh, the same bags bit
@@ -158,6 +165,9 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
     table.forget(t.key for t in planned if t.index not in kept)  # before the table is opened
     if workers:
         trials = _sweep_on_workers(planned, bags, storage, kept, table, workers)
+        for data in trials:
+            if on_trial is not None:
+                on_trial(data)
     else:
         trials = []
         with contextlib.ExitStack() as held, table.appending() as add:
@@ -166,6 +176,8 @@ def run_sweep(configs: Sequence[TrialConfig], out: Path, storage: str = 'mcap',
                 trials.append(_sweep_trial(k, trial, len(planned), bags, storage, domain, log,
                                            kept.get(trial.index), bagged, on_result, graphs,
                                            table, add))
+                if on_trial is not None:
+                    on_trial(trials[-1])
     log(f'{len(configs)} trials in {time.perf_counter() - start:.0f} s', flush=True)
     return trials
 
@@ -375,14 +387,17 @@ def main(argv: Sequence[str] | None = None) -> int:
           f'lockstep) into {args.out}', flush=True)
     from exosuit_control.trials.plots import FigureHelper
 
-    with FigureHelper() as helper:  # ready by the trials' end: half the figures drawn there
+    # The helper draws each payload's Fig. 6 once its trials are in, half the rest at the end.
+    with FigureHelper() as helper:
+        early = EarlyFigures(args.out, configs, helper)
         trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage,
                                                        domain=domain, resume=args.resume,
                                                        warm=not args.fresh_graphs,
-                                                       workers=args.workers, spec=spec))
+                                                       workers=args.workers, spec=spec,
+                                                       on_trial=early.add))
         if trials is None:
             return status
-        files = write_results(args.out, trials, helper)
+        files = write_results(args.out, trials, helper, early)
     print('wrote ' + ', '.join(str(f.relative_to(args.out)) for f in files), flush=True)
     return 0
 
