@@ -15,12 +15,14 @@ from __future__ import annotations
 from dataclasses import replace
 import json
 import math
+from pathlib import Path
+import time
 
 from exosuit_control.ros.conversions import JointSample
 from exosuit_control.ros.recording import Recording
 from exosuit_control.trials.config import TrialConfig, TrialError
 from exosuit_control.trials.procstat import ProcessUsage
-from exosuit_control.trials.results import TrialData
+from exosuit_control.trials.results import TrialData, write_results
 from exosuit_control.trials.summary import (
     BagInfo,
     comparison,
@@ -246,34 +248,76 @@ def _sweep_of_two_payloads() -> tuple[list[TrialConfig], list[TrialData]]:
                      for k, c in enumerate(configs)]
 
 
-def test_the_figure_helper_draws_the_same_figures_and_a_dead_one_costs_none(tmp_path, capfd):
+def test_the_figure_helpers_draw_the_same_figures_and_a_dead_one_costs_none(tmp_path, capfd):
     """
-    Half the figures drawn by the sweep's helper process are the bytes drawn here.
+    The figures drawn by the sweep's two helper processes are the bytes drawn here.
 
-    A helper killed before it is asked: every figure drawn here all the same.
+    One of them gone before it is asked: the other draws them all. Both killed: every figure
+    is drawn here all the same.
     """
     import os
     import signal
 
-    from exosuit_control.trials.plots import FigureHelper
-    from exosuit_control.trials.results import write_results
+    from exosuit_control.trials.drawing import FigureHelper, Helpers
 
     configs, trials = _sweep_of_two_payloads()
     here = write_results(tmp_path / 'here', trials)
-    with FigureHelper() as helper:
-        helped = write_results(tmp_path / 'helped', trials, helper)
-    assert 'figure helper' not in capfd.readouterr().err  # it drew its half
-    with FigureHelper() as dead:
+    with FigureHelper() as one, FigureHelper() as two:
+        helped = write_results(tmp_path / 'helped', trials, Helpers([one, two]))
+    assert 'figure helper' not in capfd.readouterr().err  # they drew all
+    with FigureHelper() as dead, FigureHelper() as alive:
         os.kill(dead.pid, signal.SIGKILL)
-        without = write_results(tmp_path / 'dead', trials, dead)
-    assert capfd.readouterr().err.count('drawn here') == 3  # figs 6 at 0 kg, 7 and 9
+        deadline = time.monotonic() + 30.0
+        while dead.load() != math.inf and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert dead.load() == math.inf  # gone: never given a figure
+        one_dead = write_results(tmp_path / 'one_dead', trials, Helpers([dead, alive]))
+    assert 'drawn here' not in capfd.readouterr().err
+    with FigureHelper() as dead, FigureHelper() as killed:
+        os.kill(dead.pid, signal.SIGKILL)
+        os.kill(killed.pid, signal.SIGKILL)
+        without = write_results(tmp_path / 'dead', trials, Helpers([dead, killed]))
+    assert capfd.readouterr().err.count('drawn here') == 5
     pngs = [p.name for p in here if p.suffix == '.png']
-    assert len(pngs) == 5 and [p.name for p in helped] == [p.name for p in without] == [
-        p.name for p in here]
+    assert len(pngs) == 5
+    for files in (helped, one_dead, without):
+        assert [p.name for p in files] == [p.name for p in here]
     for name in pngs:
         drawn = (tmp_path / 'here' / name).read_bytes()
-        assert (tmp_path / 'helped' / name).read_bytes() == drawn, name
-        assert (tmp_path / 'dead' / name).read_bytes() == drawn, name
+        for folder in ('helped', 'one_dead', 'dead'):
+            assert (tmp_path / folder / name).read_bytes() == drawn, (folder, name)
+
+
+def test_a_sweep_with_figure_helpers_never_imports_matplotlib_itself(tmp_path):
+    """
+    The sweep's process leaves matplotlib (0.7 s to import) to its helpers.
+
+    Its modules, the early figures and ``write_results`` with helpers: all drawn, none here.
+    """
+    import subprocess
+    import sys
+
+    script = f"""
+from pathlib import Path
+import sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from exosuit_control.trials import sweep
+from exosuit_control.trials.drawing import FigureHelper, Helpers
+from exosuit_control.trials.results import EarlyFigures, write_results
+from test_summary import _sweep_of_two_payloads
+
+configs, trials = _sweep_of_two_payloads()
+with FigureHelper() as one, FigureHelper() as two:
+    helpers = Helpers([one, two])
+    early = EarlyFigures(Path(sys.argv[1]), configs, helpers)
+    for trial in trials:
+        early.add(trial)
+    files = write_results(Path(sys.argv[1]), trials, helpers, early)
+print(len([f for f in files if f.suffix == '.png']), 'matplotlib' in sys.modules)
+"""
+    done = subprocess.run([sys.executable, '-c', script, str(tmp_path / 'out')],
+                          capture_output=True, text=True, timeout=120)
+    assert done.stdout.split() == ['5', 'False'], done.stderr
 
 
 def test_each_payloads_fig_6_drawn_as_its_trials_come_in_is_the_one_drawn_at_the_end(tmp_path):
@@ -284,12 +328,13 @@ def test_each_payloads_fig_6_drawn_as_its_trials_come_in_is_the_one_drawn_at_the
     of other trials (a sweep planned without GC at 0 kg) is not taken for the file of all
     three: it is drawn again, after the helper saved its own.
     """
-    from exosuit_control.trials.plots import FigureHelper
+    from exosuit_control.trials.drawing import FigureHelper, Helpers
     from exosuit_control.trials.results import EarlyFigures, write_results
 
     configs, trials = _sweep_of_two_payloads()
     here = write_results(tmp_path / 'here', trials)
-    with FigureHelper() as helper:
+    with FigureHelper() as one:
+        helper = Helpers([one])
         early = EarlyFigures(tmp_path / 'early', configs, helper)
         for k, trial in enumerate(trials):
             early.add(trial)

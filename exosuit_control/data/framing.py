@@ -4,7 +4,7 @@
 Framed, pickled messages over a pipe between a process and the child it started.
 
 A child that works for its parent (``Child``: ``bag_process``, the sweep's figure helper in
-``trials.plots``) reads orders from its standard input and answers on a descriptor of its own.
+``trials.drawing``) reads orders from its standard input and answers on a descriptor of its own.
 Each message is its length (4 bytes, little-endian) and its pickle. The pipe is the parent's
 alone, nobody else can write to it: unpickling what comes through it is safe.
 """

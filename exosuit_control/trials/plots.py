@@ -30,20 +30,11 @@ version or date, so the same series always give the same bytes.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-import contextlib
-import functools
-import json
+from collections.abc import Sequence
 import math
-import os
 from pathlib import Path
-import queue
-import signal
-import sys
-import threading
-from typing import Any, cast, NamedTuple, Protocol, TYPE_CHECKING, TypedDict
+from typing import Any, Protocol, TYPE_CHECKING, TypedDict
 
-from exosuit_control.data.framing import Child, child_answers, receive, send
 from exosuit_control.trials.config import TrialConfig
 from exosuit_control.trials.estimation import EstimationRun
 from exosuit_control.trials.paper import PAPER_FIG_8_HIGH_PAYLOAD
@@ -249,144 +240,6 @@ def figure_9(trials: Trials, path: Path) -> Path:
     return _save(fig, path)
 
 
-class Job(NamedTuple):
-    """A figure to draw: the function, its arguments (the file last) and what it is of."""
-
-    draw: Callable[..., Path]
-    args: tuple[object, ...]
-    of: tuple[str, ...] = ()
-    """The configs (JSON) of the trials it is drawn from, when those alone make it (a payload's
-    Fig. 6): the same trials, the same file, so one drawn early (``results.EarlyFigures``)
-    stands for it."""
-
-    @property
-    def path(self) -> Path:
-        return cast(Path, self.args[-1])
-
-
-def figure_6_job(out: Path, payload: float, trials: Trials) -> Job:
-    """Return Fig. 6 of ``payload`` into ``out``, of ``trials`` (that payload's, in order)."""
-    return Job(figure_6, (payload, list(trials), out / f'fig6_{payload:g}kg.png'),
-               tuple(json.dumps(c.to_json(), sort_keys=True) for c, _ in trials))
-
-
-Drawn = dict[tuple[Path, tuple[str, ...]], Callable[[], Path]]
-"""Figures the helper was given before ``write_figures``: what waits for each one's path, by
-its file and the trials it is of (``Job.path``, ``Job.of``)."""
-
-
-def write_figures(out: Path, trials: Trials, table: Sequence[dict[str, object]],
-                  helper: FigureHelper | None = None, drawn: Drawn | None = None) -> list[Path]:
-    """
-    Draw Figs. 6 (one a payload), 7, 8 and 9 into ``out``; return their paths.
-
-    With ``helper`` (another process), every other figure is drawn there while this process
-    draws the rest: the same files, in about half the time on two cores. One the helper fails
-    to draw is drawn here. ``drawn``: figures the helper has been drawing since their trials
-    came in, taken for those of the same file and trials.
-    """
-    jobs = [figure_6_job(out, payload, [(c, s) for c, s in trials if c.payload_kg == payload])
-            for payload in sorted({c.payload_kg for c, _ in trials})]
-    jobs += [Job(figure_7, (trials, out / 'fig7_parameter_error.png')),
-             Job(figure_8, (table, out / 'fig8_metabolic_reduction.png')),
-             Job(figure_9, (trials, out / 'fig9_metabolic_cost.png'))]
-    early = dict(drawn or {})
-    there = {k: early.pop((job.path, job.of)) for k, job in enumerate(jobs)
-             if job.of and (job.path, job.of) in early}
-    for other in early.values():  # of other trials: its file is drawn again, once it is saved
-        with contextlib.suppress(HelperError):
-            other()
-    rest = [k for k in range(len(jobs)) if k not in there]
-    if helper is not None:
-        there |= {k: helper.draw(jobs[k].draw.__name__, jobs[k].args) for k in rest[::2]}
-    here = {k: jobs[k].draw(*jobs[k].args) for k in rest if k not in there}
-    for k, pending in there.items():
-        try:
-            here[k] = pending()
-        except HelperError as failed:
-            print(f'figure helper: {failed}; drawn here', file=sys.stderr)
-            here[k] = jobs[k].draw(*jobs[k].args)
-    return [here[k] for k in range(len(jobs))]
-
-
-HELPER_NICE = 10
-"""How much nicer the figure helper runs than the sweep that started it."""
-
-
-class HelperError(RuntimeError):
-    """The figure helper could not draw a figure, or is gone."""
-
-
-class FigureHelper(Child):
-    """
-    A child process that draws figures for ``write_figures``, started now, ended on ``close``.
-
-    A sweep starts it before its first trial: by the last, the child has imported matplotlib
-    and waits. Orders and answers go through its standard input and a pipe of its own
-    (``data.framing``), in order; the child ignores SIGINT (the sweep decides what a Ctrl-C
-    means) and ends at the end of its orders, so with its parent, whatever ends that.
-    """
-
-    def __init__(self) -> None:
-        super().__init__(__name__)
-        self._sent = self._read = 0
-        self._results: dict[int, Path | str] = {}
-        # A figure's data (MBs) fills the pipe while the child draws the last one: sent from a
-        # thread (the write waits without the GIL), so this process draws its own meanwhile.
-        self._queue: queue.SimpleQueue[tuple[object, ...] | None] = queue.SimpleQueue()
-        self._sender = threading.Thread(target=self._send, name='figure-helper', daemon=True)
-        self._sender.start()
-
-    def _send(self) -> None:
-        while (order := self._queue.get()) is not None:
-            try:
-                send(self._orders, order)
-            except (BrokenPipeError, ValueError):  # gone: its answers say so
-                return
-
-    def draw(self, figure: str, args: tuple[object, ...]) -> Callable[[], Path]:
-        """Have the child call ``figure(*args)``; return what waits for its path."""
-        self._queue.put(('draw', figure, args))
-        number, self._sent = self._sent, self._sent + 1
-        return functools.partial(self._result, number)
-
-    def _result(self, number: int) -> Path:
-        while number >= self._read:
-            answer = receive(self._answers)
-            if answer is None:
-                raise HelperError(f'it exited with status {self._child.wait()}')
-            self._results[self._read] = cast('Path | str', answer[1])
-            self._read += 1
-        result = self._results.pop(number)
-        if isinstance(result, str):
-            raise HelperError(result)
-        return result
-
-    def close(self, timeout: float = 30.0) -> None:
-        self._queue.put(None)
-        self._sender.join(timeout=timeout)
-        super().close(timeout)
-
-
-def _help() -> None:
-    """Draw what the parent asks for until it stops asking: the helper's loop."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # Its start (importing matplotlib, ~1 s) comes with a sweep's first trial: that goes first.
-    os.nice(HELPER_NICE)
-    answers = child_answers()
-    while (order := receive(sys.stdin.buffer)) is not None:
-        _, figure, args = order
-        try:
-            answer: tuple[object, ...] = ('drawn', globals()[cast(str, figure)](
-                *cast('tuple[object, ...]', args)))
-        except Exception as exc:  # noqa: BLE001 - the parent draws it itself
-            answer = ('failed', f'{figure} failed: {type(exc).__name__}: {exc}')
-        send(answers, answer)
-    # Every order answered, every figure saved and closed: the interpreter's teardown
-    # (~0.25 s with matplotlib loaded) would only keep the sweep waiting in ``close``.
-    os._exit(0)
-
-
 ESTIMATOR_COLOURS = {'filtered': 'tab:red', 'least_squares': 'tab:orange',
                      'gradient': 'tab:brown'}
 """In figures of AGC alone, a colour per estimator (style and marker as ``ESTIMATOR_STYLES``
@@ -551,7 +404,3 @@ def sensor_reduction_figure(study: Sequence[dict[str, Any]], path: Path) -> Path
     fig.suptitle('Where AGC beats GC: RMS human-torque reduction on measured signals')
     fig.tight_layout()
     return _save(fig, path)
-
-
-if __name__ == '__main__':
-    _help()

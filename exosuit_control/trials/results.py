@@ -30,7 +30,7 @@ from exosuit_control.trials.summary import summarise, TrialSummary
 from exosuit_sim.plant_backend import PLANT_MODELS, true_arm
 
 if TYPE_CHECKING:
-    from exosuit_control.trials.plots import Drawn, FigureHelper
+    from exosuit_control.trials.drawing import Drawn, Helpers
 
 LABELS = {'none': 'unassisted', 'gc': 'GC', 'agc': 'AGC'}
 
@@ -41,6 +41,16 @@ class TrialData:
     """The trial's bag directory name, e.g. ``agc_least_squares_3kg``."""
     config: TrialConfig
     recording: Recording
+    known: TrialSummary | None = None
+    """``summarise(config, recording)`` if already made (a sweep's trial: its summary without
+    the run); None: made when asked (``summary``)."""
+
+    @property
+    def summary(self) -> TrialSummary:
+        """Return what the recording says (``summary.summarise``), made once."""
+        if self.known is None:
+            self.known = summarise(self.config, self.recording)
+        return self.known
 
 
 def trial_name(config: TrialConfig) -> str:
@@ -231,20 +241,19 @@ def _csv_row(row: dict[str, Any]) -> dict[str, object]:
             for k, v in out.items()}
 
 
-def summary_document(trials: Sequence[TrialData]) -> tuple[dict[str, Any],
-                                                           list[tuple[TrialData, Series]]]:
-    """summary.json's content, and each trial's series, from the recordings."""
-    ordered = sorted(trials, key=_order)
-    summaries = [(t, summarise(t.config, t.recording)) for t in ordered]
-    doc = {
+def _summary(ordered: Sequence[TrialData]) -> dict[str, Any]:
+    """Return summary.json's content of ``ordered`` (by ``_order``)."""
+    summaries = [(t, t.summary) for t in ordered]
+    doc = _finite({
         'trials': [{'name': t.name, 'bag': t.name, 'config': t.config.to_json(),
                     'summary': s.to_json()} for t, s in summaries],
         'table': sweep_table(summaries),
         'paper': {'table_5_pct': {f'{k:g}': {'gc': v[0], 'agc': v[1]}
                                   for k, v in PAPER_TABLE_5.items()},
                   'fig_8_high_payload_pct': dict(zip(('gc', 'agc'), PAPER_FIG_8_HIGH_PAYLOAD))},
-    }
-    return _finite(doc), [(t, trial_series(t.config, t.recording)) for t in ordered]
+    })
+    assert isinstance(doc, dict)
+    return doc
 
 
 def study_rows(trials: Sequence[TrialData]) -> list[dict[str, Any]]:
@@ -280,7 +289,7 @@ def study_rows(trials: Sequence[TrialData]) -> list[dict[str, Any]]:
             'gc_payload': c.gc_payload if c.controller == 'gc' else None,
             'told': ('GC told the payload' if told else 'GC not told the payload')
             if c.controller == 'gc' else label,
-            'summary': summarise(c, t.recording).to_json()}))
+            'summary': t.summary.to_json()}))
     return rows
 
 
@@ -298,10 +307,10 @@ def write_study(out: Path, trials: Sequence[TrialData]) -> list[Path]:
     .png`` over GC's arm error (with several errors there). Returns the files (none for one
     condition).
     """
-    from exosuit_control.trials import plots
-
     if len({condition(t.config) for t in trials}) < 2:
         return []
+    from exosuit_control.trials import plots
+
     rows = study_rows(trials)
     base = {(r['payload_kg'], r['sensors']): r['summary'] for r in rows
             if r['label'] == 'unassisted'}
@@ -339,18 +348,17 @@ def write_study(out: Path, trials: Sequence[TrialData]) -> list[Path]:
 
 class EarlyFigures:
     """
-    A sweep's Figs. 6, each drawn by the figure helper as soon as its trials are in.
+    A sweep's Figs. 6, each drawn by a figure helper as soon as its trials are in.
 
     A payload's Fig. 6 is of that payload's trials alone (of the primary condition, which the
-    planned configs already tell): once the last of them comes (``add``), the helper draws it
+    planned configs already tell): once the last of them comes (``add``), a helper draws it
     while the sweep runs on, on the core the trials leave idle. ``write_results`` takes it as
-    drawn (the same file: ``plots.write_figures`` checks it is of the same trials). Without a
-    helper nothing is drawn early. A sweep that fails later leaves these figures in its DIR.
+    drawn (the same file: ``drawing.Figures`` checks it is of the same trials). Without
+    helpers nothing is drawn early. A sweep that fails later leaves these figures in its DIR.
     """
 
-    def __init__(self, out: Path, planned: Sequence[TrialConfig],
-                 helper: FigureHelper | None) -> None:
-        self._out, self._helper = out, helper
+    def __init__(self, out: Path, planned: Sequence[TrialConfig], helpers: Helpers) -> None:
+        self._out, self._helpers = out, helpers
         chosen = primary_condition(planned)
         self._waiting: dict[float, list[TrialConfig]] = {}
         for config in planned:
@@ -358,42 +366,45 @@ class EarlyFigures:
                 self._waiting.setdefault(config.payload_kg, []).append(config)
         self._in: dict[float, list[TrialData]] = {}
         self.drawn: Drawn = {}
-        """What waits for each figure given to the helper (``plots.write_figures``'s)."""
+        """What waits for each figure given to a helper (``drawing.Figures``' ``drawn``)."""
 
     def add(self, trial: TrialData) -> None:
         """Take a trial that is in; have its payload's Fig. 6 drawn if it was the last one."""
         payload = trial.config.payload_kg
         waiting = self._waiting.get(payload, [])
-        if self._helper is None or trial.config not in waiting:
+        if not self._helpers or trial.config not in waiting:
             return
         waiting.remove(trial.config)
         self._in.setdefault(payload, []).append(trial)
-        if not waiting:  # in the order write_results draws them in: summary_document's
-            from exosuit_control.trials import plots
+        if not waiting:  # in the order write_results gives them (``_order``)
+            from exosuit_control.trials.drawing import figure_6_job
 
             self._out.mkdir(parents=True, exist_ok=True)
-            job = plots.figure_6_job(self._out, payload, [
+            job = figure_6_job(self._out, payload, [
                 (t.config, trial_series(t.config, t.recording))
                 for t in sorted(self._in.pop(payload), key=_order)])
-            self.drawn[(job.path, job.of)] = self._helper.draw(job.draw.__name__, job.args)
+            self.drawn[(job.path, job.of)] = self._helpers.draw(job)
 
 
-def write_results(out: Path, trials: Sequence[TrialData], helper: FigureHelper | None = None,
+def write_results(out: Path, trials: Sequence[TrialData], helpers: Helpers | None = None,
                   early: EarlyFigures | None = None) -> list[Path]:
     """
     Write summary.json, summary.csv and the PNG figures into ``out``; return the files.
 
-    ``helper``: a process that draws half the figures meanwhile (``plots.FigureHelper``);
-    ``early``: the figures it has drawn since their trials came in (``EarlyFigures``).
+    ``helpers``: processes that draw the figures (``drawing.FigureHelper``; else drawn here);
+    ``early``: the figures they have drawn since their trials came in (``EarlyFigures``).
 
     With trials of several conditions (sensor presets, GC's errors), the paper's table and
     figures are of the first (``primary``), and ``write_study`` compares them all.
     """
-    from exosuit_control.trials import plots
+    from exosuit_control.trials.drawing import Figures
 
     out.mkdir(parents=True, exist_ok=True)
-    everything, trials = trials, primary(trials)
-    doc, series = summary_document(trials)
+    everything, ordered = trials, sorted(primary(trials), key=_order)
+    # The figures of the series alone are drawn (by the helpers) while the table is made.
+    figures = Figures(out, [(t.config, trial_series(t.config, t.recording)) for t in ordered],
+                      helpers, None if early is None else early.drawn)
+    doc = _summary(ordered)
     files = [out / 'summary.json', out / 'summary.csv']
     files[0].write_text(json.dumps(doc, indent=2, sort_keys=True) + '\n')
     with files[1].open('w', newline='') as f:
@@ -401,9 +412,7 @@ def write_results(out: Path, trials: Sequence[TrialData], helper: FigureHelper |
         writer.writeheader()
         for row in doc['table']:
             writer.writerow(_csv_row(row))
-    files += plots.write_figures(out, [(t.config, s) for t, s in series], doc['table'],
-                                 helper, None if early is None else early.drawn)
-    return files + write_study(out, everything)
+    return files + figures.finish(doc['table']) + write_study(out, everything)
 
 
 def load_trial(path: Path) -> TrialData:

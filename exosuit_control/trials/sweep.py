@@ -74,7 +74,7 @@ from exosuit_control.trials.study_engine import (
 )
 from exosuit_control.trials.study_spec import check, SpecError, StudySpec, StudyTrial
 from exosuit_control.trials.study_spec import trials as study_trials
-from exosuit_control.trials.summary import summarise, TrialSummary
+from exosuit_control.trials.summary import TrialSummary
 from exosuit_sim.reference import REFERENCE_KINDS
 
 DEFAULT_PAYLOADS = (0.0, 3.0, 5.0, 10.0)
@@ -256,7 +256,7 @@ def _sweep_trial(k: int, trial: StudyTrial, count: int, bags: Path, storage: str
     add(_with_bag(row, config), run_facts(trial, row, wall, counts))
     if on_result is not None:
         on_result(result)
-    return TrialData(name, config, result.recording)
+    return TrialData(name, config, result.recording, replace(result.summary, run=None))
 
 
 def _complete_trial(bag: Path) -> tuple[TrialData, TrialSummary] | None:
@@ -265,7 +265,7 @@ def _complete_trial(bag: Path) -> tuple[TrialData, TrialSummary] | None:
         return None
     try:
         trial = load_trial(bag)
-        summary = summarise(trial.config, trial.recording)  # a bag cut short has samples missing
+        summary = trial.summary  # a bag cut short has samples missing: it raises
         return trial, summary
     except (OSError, ValueError, TrialError):
         shutil.rmtree(bag)
@@ -385,11 +385,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupts.install()
     print(f'exosuit-sweep: {len(configs)} trials ({args.duration:g} s at {args.rate:g} Hz, '
           f'lockstep) into {args.out}', flush=True)
-    from exosuit_control.trials.plots import FigureHelper
+    from exosuit_control.trials.drawing import FIGURE_HELPERS, FigureHelper, Helpers
 
-    # The helper draws each payload's Fig. 6 once its trials are in, half the rest at the end.
-    with FigureHelper() as helper:
-        early = EarlyFigures(args.out, configs, helper)
+    # The helpers draw each payload's Fig. 6 once its trials are in, and the rest at the end.
+    with contextlib.ExitStack() as held:
+        helpers = Helpers([held.enter_context(FigureHelper()) for _ in range(FIGURE_HELPERS)])
+        early = EarlyFigures(args.out, configs, helpers)
         trials, status = run_guarded(lambda: run_sweep(configs, args.out, args.storage,
                                                        domain=domain, resume=args.resume,
                                                        warm=not args.fresh_graphs,
@@ -397,7 +398,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                        on_trial=early.add))
         if trials is None:
             return status
-        files = write_results(args.out, trials, helper, early)
+        files = write_results(args.out, trials, helpers, early)
     print('wrote ' + ', '.join(str(f.relative_to(args.out)) for f in files), flush=True)
     return 0
 

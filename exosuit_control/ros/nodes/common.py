@@ -107,8 +107,10 @@ class Reports:
     loop; a refused one waits for the next period, and is counted (``reports refused``).
     """
 
-    QUIET = 0.05
-    """s without a publication (after some) that make the node report: lockstep's end."""
+    QUIET = 0.02
+    """s without a publication (after some) that make the node report: lockstep's end. A
+    trial's wrap-up waits for these reports (0.05 s cost it 0.06 s more a trial); at 1 kHz in
+    real time the loop is never that quiet unless stalled, and the reports are bounded."""
 
     def __init__(self, node: CountingNode, report: Callable[[], None],
                  timer: bool = True) -> None:
