@@ -265,6 +265,23 @@ def test_in_process_the_recorder_is_a_node_here_and_its_writer_can_die(tmp_path)
     assert status.get('finished') == 'true' and status.get('missed_commands') == '0', status
 
 
+def test_a_recorder_under_a_namespace_is_seen_to_hold_the_whole_trial(tmp_path):
+    """
+    Under a namespace the recorder's topics are the namespace's: the trial sees it done.
+
+    The trial reads the newest stamp of each stream from the recorder's status by the name
+    the recorder records it by; by the bare names it waited ``wait_recorded``'s 10 s at
+    every namespaced trial's end and went on as if something were lost.
+    """
+    config = replace(CONFIG, deployment='in-process', duration_s=0.5, namespace=SWEEP_NAMESPACE)
+    with LiveTrial(config, tmp_path / 'namespaced') as trial:
+        trial.start()
+        trial.wait_finished()
+        assert trial.wait_recorded(), trial.status('trial_recorder')
+        trial.stop()
+    assert read_bag(tmp_path / 'namespaced').complete
+
+
 SWEEP_NAMESPACE = '/left_arm'
 
 

@@ -537,7 +537,8 @@ class LiveTrial:
         """
         status = self._recorder_status()
         return status.get('complete') == 'true' and all(
-            int(status.get(f'newest {topic}', -1)) >= self.final_stamp
+            int(status.get(f'newest {recorded_topic(self.config.namespace, topic)}', -1))
+            >= self.final_stamp
             for topic in RECORDED_STREAMS
             if topic != '/elbow/acceleration' or self.config.acceleration_published)
 
@@ -800,6 +801,11 @@ def start_recorder(stack: contextlib.ExitStack, graph: NodeGraph, config: TrialC
     return recorder
 
 
+def recorded_topic(namespace: str, topic: str) -> str:
+    """Return the name the recorder of a graph in ``namespace`` records ``topic`` by."""
+    return topic if topic in ('/parameter_events', '/diagnostics') else f'{namespace}{topic}'
+
+
 def recorder_parameters(config: TrialConfig, bag: Path,
                         storage: str = 'mcap') -> dict[str, ParameterValue]:
     """
@@ -809,8 +815,7 @@ def recorder_parameters(config: TrialConfig, bag: Path,
     """
     recorded = (*DEFAULT_TOPICS, *MUSCLE_TRUTH_TOPICS) if config.muscle_truth else DEFAULT_TOPICS
     topics = {} if not config.namespace and recorded == DEFAULT_TOPICS else {'topics': ' '.join(
-        t if t in ('/parameter_events', '/diagnostics') else f'{config.namespace}{t}'
-        for t in recorded)}
+        recorded_topic(config.namespace, t) for t in recorded)}
     return {'path': str(bag), 'storage': storage, 'use_sim_time': True, **topics,
             'custom_data': json.dumps({TRIAL_METADATA_KEY: json.dumps(config.to_json())})}
 
@@ -835,8 +840,9 @@ def record_trial(config: TrialConfig, bag: Path | str | None = None,
                      '"Foxglove WebSocket" connection)')
         trial.start()
         trial.wait_finished()
-        if bag is not None:
-            trial.wait_recorded()
+        if bag is not None and not trial.wait_recorded():
+            announce(f'{bag}: the recorder did not show the whole trial held within 10 s; '
+                     "the bag's delivery check says what is missing")
         codes = trial.stop()
     run = TrialRun(deployment=config.deployment, exit_codes=codes,
                    failure_logs=dict(trial.graph.failure_logs), pids=dict(trial.pids),
