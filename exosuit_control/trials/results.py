@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 import csv
 from dataclasses import dataclass
+import functools
 import json
 import math
 from pathlib import Path
@@ -51,6 +52,11 @@ class TrialData:
         if self.known is None:
             self.known = summarise(self.config, self.recording)
         return self.known
+
+    @functools.cached_property
+    def series(self) -> Series:
+        """Return its time series for the figures (``trial_series``), made once."""
+        return trial_series(self.config, self.recording)
 
 
 def trial_name(config: TrialConfig) -> str:
@@ -381,7 +387,7 @@ class EarlyFigures:
 
             self._out.mkdir(parents=True, exist_ok=True)
             job = figure_6_job(self._out, payload, [
-                (t.config, trial_series(t.config, t.recording))
+                (t.config, t.series)
                 for t in sorted(self._in.pop(payload), key=_order)])
             self.drawn[(job.path, job.of)] = self._helpers.draw(job)
 
@@ -402,7 +408,7 @@ def write_results(out: Path, trials: Sequence[TrialData], helpers: Helpers | Non
     out.mkdir(parents=True, exist_ok=True)
     everything, ordered = trials, sorted(primary(trials), key=_order)
     # The figures of the series alone are drawn (by the helpers) while the table is made.
-    figures = Figures(out, [(t.config, trial_series(t.config, t.recording)) for t in ordered],
+    figures = Figures(out, [(t.config, t.series) for t in ordered],
                       helpers, None if early is None else early.drawn)
     doc = _summary(ordered)
     files = [out / 'summary.json', out / 'summary.csv']

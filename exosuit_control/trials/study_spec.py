@@ -259,7 +259,8 @@ def trials(spec: StudySpec, base: TrialConfig | None = None) -> list[StudyTrial]
     default is a study's, in-process. Unassisted and AGC trials take neither GC's error nor
     its payload: they do not depend on them (``results.condition``).
     """
-    average = average_arm()
+    # What GC is told of a sampled wearer (0.19 s to make): not made for the paper's arm alone.
+    average = average_arm() if spec.wearers else ArmParams()
     base = replace(TrialConfig(deployment='in-process') if base is None else base,
                    duration_s=spec.duration, rate_hz=spec.rate)
     out: list[StudyTrial] = []
