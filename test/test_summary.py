@@ -12,6 +12,7 @@ loop and the paper in test_graph.py.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import replace
 import json
 import math
@@ -286,6 +287,35 @@ def test_the_figure_helpers_draw_the_same_figures_and_a_dead_one_costs_none(tmp_
         drawn = (tmp_path / 'here' / name).read_bytes()
         for folder in ('helped', 'one_dead', 'dead'):
             assert (tmp_path / folder / name).read_bytes() == drawn, (folder, name)
+
+
+def test_a_figure_helper_that_hangs_is_given_up_and_its_figures_drawn_here(tmp_path, capfd):
+    """
+    A helper that owes an answer and gives none for its patience is killed, not waited for.
+
+    Stopped (SIGSTOP) before it is given anything: the figures it was given are drawn here
+    once its patience is out, the same bytes; the other helper draws its own.
+    """
+    import os
+    import signal
+
+    from exosuit_control.trials.drawing import FigureHelper, Helpers
+
+    _, trials = _sweep_of_two_payloads()
+    here = write_results(tmp_path / 'here', trials)
+    with FigureHelper(patience=2.0) as stopped, FigureHelper() as alive:
+        os.kill(stopped.pid, signal.SIGSTOP)
+        try:
+            files = write_results(tmp_path / 'hung', trials, Helpers([stopped, alive]))
+            assert stopped.load() == math.inf  # killed: gone
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(stopped.pid, signal.SIGKILL)
+    err = capfd.readouterr().err
+    assert 'ended by signal 9; drawn here' in err, err
+    assert [p.name for p in files] == [p.name for p in here]
+    for name in (p.name for p in here if p.suffix == '.png'):
+        assert (tmp_path / 'hung' / name).read_bytes() == (tmp_path / 'here' / name).read_bytes()
 
 
 def test_a_sweep_with_figure_helpers_never_imports_matplotlib_itself(tmp_path):

@@ -21,7 +21,6 @@ import math
 import os
 from pathlib import Path
 import queue
-import select
 import signal
 import sys
 import threading
@@ -86,11 +85,18 @@ class FigureHelper(Child):
     A sweep starts it before its first trial: by the last, the child has imported matplotlib
     and waits. Orders and answers go through its standard input and a pipe of its own
     (``data.framing``), in order; the child ignores SIGINT (the sweep decides what a Ctrl-C
-    means) and ends at the end of its orders, so with its parent, whatever ends that.
+    means) and ends at the end of its orders, so with its parent, whatever ends that. One that
+    owes an answer and gives none for ``patience`` s (hung, stopped) is killed: gone, like one
+    that died, its figures are drawn by the sweep itself.
     """
 
-    def __init__(self) -> None:
+    PATIENCE = 60.0
+    """s a helper may owe an answer without giving one (a figure takes ~1 s; its first one
+    may wait for matplotlib's import, which builds the font cache on a new machine)."""
+
+    def __init__(self, patience: float = PATIENCE) -> None:
         super().__init__(__name__)
+        self._patience = patience
         self._sent = self._read = 0
         self._given: dict[int, float] = {}
         """The weight of each figure given and not yet answered, by its number."""
@@ -101,6 +107,12 @@ class FigureHelper(Child):
         self._queue: queue.SimpleQueue[tuple[object, ...] | None] = queue.SimpleQueue()
         self._sender = threading.Thread(target=self._send, name='figure-helper', daemon=True)
         self._sender.start()
+        # Answers are read by a thread of their own too: waited for with a deadline, looked at
+        # without waiting (``load``); None once the pipe ends.
+        self._answered: queue.SimpleQueue[tuple[object, ...] | None] = queue.SimpleQueue()
+        self._reader = threading.Thread(target=self._receive, name='figure-answers',
+                                        daemon=True)
+        self._reader.start()
 
     def _send(self) -> None:
         while (order := self._queue.get()) is not None:
@@ -108,6 +120,14 @@ class FigureHelper(Child):
                 send(self._orders, order)
             except (BrokenPipeError, ValueError):  # gone: its answers say so
                 return
+
+    def _receive(self) -> None:
+        try:
+            while (answer := receive(self._answers)) is not None:
+                self._answered.put(answer)
+        except (OSError, ValueError):  # closed under it: the end
+            pass
+        self._answered.put(None)
 
     def draw(self, job: Job) -> Callable[[], Path]:
         """Have the child draw ``job``; return what waits for its path (``HelperError``)."""
@@ -118,28 +138,37 @@ class FigureHelper(Child):
 
     def load(self) -> float:
         """Return the weight of the figures it has still to draw (inf once it is gone)."""
-        # Answers that came, read without waiting: each is one write of the child's.
-        while (self._given and not self._gone
-               and select.select([self._answers], [], [], 0.0)[0]):
-            self._take_answer()
+        while self._given and not self._gone and self._take_answer(None):
+            pass
         if self._gone or (self._child.poll() is not None and not self._given):
             return math.inf
         return math.fsum(self._given.values())
 
-    def _take_answer(self) -> None:
-        answer = receive(self._answers)
+    def _take_answer(self, timeout: float | None) -> bool:
+        """Take the next answer, waiting ``timeout`` s for it (None: not at all); True if one."""
+        try:
+            answer = (self._answered.get_nowait() if timeout is None
+                      else self._answered.get(timeout=timeout))
+        except queue.Empty:
+            if timeout is not None:  # owed an answer that long: hung, stopped
+                self._child.kill()
+                self._gone = True
+            return False
         if answer is None:
             self._gone = True
-            return
+            return False
         self._results[self._read] = cast('Path | str', answer[1])
         self._given.pop(self._read, None)
         self._read += 1
+        return True
 
     def _result(self, number: int) -> Path:
         while number >= self._read:
             if self._gone:
-                raise HelperError(f'it exited with status {self._child.wait()}')
-            self._take_answer()
+                code = self._child.wait()
+                raise HelperError(f'it exited with status {code}' if code >= 0 else
+                                  f'it ended by signal {-code}')
+            self._take_answer(self._patience)
         result = self._results.pop(number)
         if isinstance(result, str):
             raise HelperError(result)
@@ -149,6 +178,7 @@ class FigureHelper(Child):
         self._queue.put(None)
         self._sender.join(timeout=timeout)
         super().close(timeout)
+        self._reader.join(timeout=timeout)
 
 
 class Helpers:
