@@ -88,15 +88,14 @@ class Recorder:
         return self.proc is not None and self.proc.poll() is None
 
     def start(self, path: Path, namespace: str, lockstep: bool) -> None:
-        from exosuit_control.ros.recording import DEFAULT_TOPICS
+        from exosuit_control.ros.recording import DEFAULT_TOPICS, recorded_topic
         from exosuit_control.trials.graph import (
             dying_with_this_process,
             executable,
             parameter_args,
         )
 
-        topics = ' '.join(t if t in ('/parameter_events', '/diagnostics') else f'{namespace}{t}'
-                          for t in DEFAULT_TOPICS)
+        topics = ' '.join(recorded_topic(namespace, t) for t in DEFAULT_TOPICS)
         params = {'path': str(path), 'topics': topics, 'use_sim_time': lockstep}
         cmd = [*executable('trial_recorder'), '--ros-args',
                *(['-r', f'/clock:={namespace}/clock'] if namespace and lockstep else []),

@@ -44,6 +44,8 @@ TRIAL_TOPICS = (
 """Every topic the trial's nodes exchange or report results on."""
 DEFAULT_TOPICS = (*TRIAL_TOPICS, '/clock', '/parameter_events', '/diagnostics')
 """What the trial recorder records unless told otherwise."""
+GLOBAL_TOPICS = ('/parameter_events', '/diagnostics')
+"""Of ``DEFAULT_TOPICS``, those a graph in a namespace still has at the root."""
 MUSCLE_TRUTH_TOPICS = ('/ground_truth/metabolic_power', '/ground_truth/activations')
 """What a muscle-driven plant (``opensim_arm26``) publishes beyond ``TRIAL_TOPICS``: the
 muscles' metabolic power (Umberger 2010 probe, W) and activations; recorded when it runs."""
@@ -51,6 +53,11 @@ TRIAL_METADATA_KEY = 'exosuit.trial'
 """Bag custom data: the trial's configuration (JSON), as ``TrialConfig`` fields."""
 RECORDER_METADATA_KEY = 'exosuit.recorder'
 """Bag custom data: the recorder's message counts and loss check (JSON)."""
+
+
+def recorded_topic(namespace: str, topic: str) -> str:
+    """Return the name ``topic`` has in a graph under ``namespace`` (what its recorder records)."""
+    return topic if topic in GLOBAL_TOPICS else f'{namespace}{topic}'
 
 
 @dataclass

@@ -138,19 +138,22 @@ class FigureHelper(Child):
 
     def load(self) -> float:
         """Return the weight of the figures it has still to draw (inf once it is gone)."""
-        while self._given and not self._gone and self._take_answer(None):
+        while self._given and not self._gone and self._take_answer(wait=False):
             pass
         if self._gone or (self._child.poll() is not None and not self._given):
             return math.inf
         return math.fsum(self._given.values())
 
-    def _take_answer(self, timeout: float | None) -> bool:
-        """Take the next answer, waiting ``timeout`` s for it (None: not at all); True if one."""
+    def _take_answer(self, wait: bool) -> bool:
+        """
+        Take the next answer if there is one, or with ``wait`` once it comes; True if taken.
+
+        Waited for no longer than its patience: a helper that owes it that long is killed.
+        """
         try:
-            answer = (self._answered.get_nowait() if timeout is None
-                      else self._answered.get(timeout=timeout))
+            answer = self._answered.get(block=wait, timeout=self._patience if wait else None)
         except queue.Empty:
-            if timeout is not None:  # owed an answer that long: hung, stopped
+            if wait:  # hung, stopped
                 self._child.kill()
                 self._gone = True
             return False
@@ -168,7 +171,7 @@ class FigureHelper(Child):
                 code = self._child.wait()
                 raise HelperError(f'it exited with status {code}' if code >= 0 else
                                   f'it ended by signal {-code}')
-            self._take_answer(self._patience)
+            self._take_answer(wait=True)
         result = self._results.pop(number)
         if isinstance(result, str):
             raise HelperError(result)

@@ -28,6 +28,7 @@ from exosuit_control.ros.recording import (
     DEFAULT_TOPICS,
     MUSCLE_TRUTH_STREAMS,
     MUSCLE_TRUTH_TOPICS,
+    recorded_topic,
     Recording,
     STREAMS,
     TRIAL_METADATA_KEY,
@@ -799,11 +800,6 @@ def start_recorder(stack: contextlib.ExitStack, graph: NodeGraph, config: TrialC
         raise TrialError(str(refused)) from None
     stack.callback(recorder.destroy_node)  # the bag closed, before its writer ends
     return recorder
-
-
-def recorded_topic(namespace: str, topic: str) -> str:
-    """Return the name the recorder of a graph in ``namespace`` records ``topic`` by."""
-    return topic if topic in ('/parameter_events', '/diagnostics') else f'{namespace}{topic}'
 
 
 def recorder_parameters(config: TrialConfig, bag: Path,
