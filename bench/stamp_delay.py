@@ -80,7 +80,8 @@ def measure(seconds: float, rate_hz: float = 1000.0) -> dict[str, Any]:
     parameters = node_parameters(config)
     pairs: list[tuple[int, int]] = []
     plant: dict[str, str] = {}
-    reports = [0]
+    reported = [-1]
+    """The plant's newest report's stamp (ns; in real time its clock, the samples' clock)."""
     with isolated_domain() as domain, NodeGraph(domain) as graph:
         for name in NODES:
             graph.start(name, parameters[name])
@@ -97,7 +98,7 @@ def measure(seconds: float, rate_hz: float = 1000.0) -> dict[str, Any]:
                     if status.name == 'arm_plant':
                         plant.clear()
                         plant.update((kv.key, kv.value) for kv in status.values)
-                        reports[0] += 1
+                        reported[0] = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
             watcher.create_subscription(JointState, '/joint_states', on_sample, qos.OBSERVE,
                                         raw=True)
@@ -116,11 +117,14 @@ def measure(seconds: float, rate_hz: float = 1000.0) -> dict[str, Any]:
                            'autostart')
             spin_until(lambda: len(pairs) > 1 and pairs[-1][0] - pairs[0][0] >= seconds * 1e9,
                        f'{seconds:g} s of samples')
-            seen = reports[0]  # the plant's counts from after the last sample taken
-            spin_until(lambda: reports[0] > seen, "the plant's next report")
+            # The samples taken, and the plant's counts from a report made after the last
+            # of them (not merely received after it: one made before may come later).
+            taken = list(pairs)
+            spin_until(lambda: reported[0] >= taken[-1][0],
+                       "the plant's report of its last sample")
             spinner.shutdown()
         graph.stop()
-    figures: dict[str, Any] = delay_figures(pairs)
+    figures: dict[str, Any] = delay_figures(taken)
     figures['rate_hz'] = rate_hz
     figures['plant'] = {k: plant[k] for k in ('step', 'skipped_ticks', 'missed_commands')
                         if k in plant}

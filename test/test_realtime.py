@@ -37,13 +37,10 @@ def test_real_time_stamps_stay_on_the_clock_and_skipped_ticks_are_counted():
     assert figures['span_s'] >= 5.0
     assert abs(figures['drift_ms']) < 100.0, figures
     assert figures['delay_last_tenth_ms'] < 100.0, figures
-    plant = figures['plant']  # the plant's counts, as its diagnostics report them
-    # Every tick of the stamps' span either fired (a step) or was skipped (counted). The plant's
-    # last report may have been made a step or two before its last sample (reports go out at
-    # once when quiet, since issue 23): the samples seen beyond its step count as their ticks.
-    late = max(0, figures['samples'] - 1 - int(plant['step']))
-    ticks = int(plant['step']) + int(plant['skipped_ticks']) + late
-    assert ticks >= math.floor(figures['span_s'] * figures['rate_hz']) - 1, (late, figures)
+    plant = figures['plant']  # the plant's counts, from a report made after the last sample
+    # Every tick of the stamps' span either fired (a step) or was skipped (counted).
+    ticks = int(plant['step']) + int(plant['skipped_ticks'])
+    assert ticks >= math.floor(figures['span_s'] * figures['rate_hz']) - 1, figures
 
 
 def test_a_real_time_trial_counts_a_stall_in_its_summary():
